@@ -1,0 +1,6 @@
+"""Robot models (Pinocchio) from the example-robot-data package."""
+
+from .registry import SPECS, load, names, robots_dir
+from .robot import COMMON_FRAMES, Robot
+
+__all__ = ["COMMON_FRAMES", "Robot", "SPECS", "load", "names", "robots_dir"]
