@@ -195,3 +195,25 @@ def condition_gaussian(
     log_det = np.log(np.diagonal(L, axis1=1, axis2=2)).sum(1)
     log_h = -0.5 * (in_dims.size * LOG_2PI + (z * z).sum(-1)) - log_det[None]
     return mu, sigma, log_h
+
+
+def gaussian_product(means: np.ndarray, precisions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Product of Gaussians ``prod_j N(mu_j, Q_j^-1)`` (TP-GMM, section 4.1), vectorized.
+
+    Args:
+        means: shape (..., P, D), one mean per factor.
+        precisions: shape (..., P, D, D).
+
+    Returns:
+        ``(mean, cov, precision)`` of the (renormalized) product, shapes (..., D), (..., D, D),
+        (..., D, D): ``Q = sum_j Q_j``, ``mu = Q^-1 sum_j Q_j mu_j`` (solved by Cholesky).
+    """
+    Q = precisions.sum(axis=-3)
+    Q = 0.5 * (Q + np.swapaxes(Q, -1, -2))
+    rhs = np.einsum("...pij,...pj->...i", precisions, means)
+    L = np.linalg.cholesky(Q)
+    D = Q.shape[-1]
+    Linv = np.linalg.solve(L, np.broadcast_to(np.eye(D), Q.shape))
+    cov = np.swapaxes(Linv, -1, -2) @ Linv
+    mean = np.einsum("...ij,...j->...i", cov, rhs)
+    return mean, 0.5 * (cov + np.swapaxes(cov, -1, -2)), Q

@@ -1,0 +1,85 @@
+"""Base class of every model: ``.npz`` persistence (no pickle), ``repr``, fitted checks.
+
+A subclass implements three hooks:
+
+- ``_config() -> dict``: its constructor arguments (JSON-serializable),
+- ``_state() -> dict[str, np.ndarray]``: its fitted parameters,
+- ``_set_state(state)``: restores them,
+
+and calls ``self._mark_fitted()`` at the end of ``fit``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from ..exceptions import DataFileError, NotFittedError
+
+M = TypeVar("M", bound="Model")
+
+
+class Model:
+    """Common persistence and bookkeeping of occtrl models."""
+
+    _fitted: bool = False
+
+    # -- hooks
+    def _config(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def _state(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _set_state(self, state: dict[str, np.ndarray]) -> None:
+        raise NotImplementedError
+
+    # -- bookkeeping
+    def _mark_fitted(self) -> None:
+        self._fitted = True
+
+    def _check_fitted(self) -> None:
+        if not self._fitted:
+            raise NotFittedError(f"{type(self).__name__} is not fitted: call fit() first")
+
+    @property
+    def fitted(self) -> bool:
+        """True after ``fit`` (or ``load``)."""
+        return self._fitted
+
+    def _size(self) -> str:
+        """Extra text for ``repr`` (e.g. number of parameters); override when useful."""
+        return ""
+
+    def __repr__(self) -> str:
+        cfg = ", ".join(f"{k}={v!r}" for k, v in self._config().items())
+        size = self._size()
+        status = size if self._fitted and size else ("fitted" if self._fitted else "not fitted")
+        return f"{type(self).__name__}({cfg}) [{status}]"
+
+    # -- persistence
+    def save(self, path: str | Path) -> None:
+        """Write the configuration and fitted parameters to ``.npz`` (no pickle)."""
+        self._check_fitted()
+        state = {k: np.asarray(v) for k, v in self._state().items()}
+        meta = json.dumps({"class": type(self).__name__, "config": self._config()})
+        np.savez(path, __meta__=np.array(meta), **state)
+
+    @classmethod
+    def load(cls: type[M], path: str | Path) -> M:
+        """Read a model written by :meth:`save`."""
+        try:
+            f = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise DataFileError(f"{path}: cannot read model ({exc})") from None
+        with f:
+            meta = json.loads(str(f["__meta__"]))
+            if meta["class"] != cls.__name__:
+                raise DataFileError(f"{path}: holds a {meta['class']}, not a {cls.__name__}")
+            model = cls(**meta["config"])
+            model._set_state({k: f[k] for k in f.files if k != "__meta__"})
+        model._mark_fitted()
+        return model

@@ -1,0 +1,83 @@
+"""Gaussian mixture regression (chapter section 3.4, eq. 14-19), the functional core.
+
+Used by :class:`GMM` and by HMM/HSMM states alike: any mixture ``(priors, means, covs)``
+can be conditioned on any subset of its dimensions, changeable at every call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import as_array, check_dims, check_finite
+from ..exceptions import InputError
+from .gaussian import condition_gaussian, logsumexp
+
+
+@dataclass(frozen=True)
+class ConditionalMixture:
+    """The multimodal conditional ``p(x_O | x_I)`` at N queries (eq. 14-17).
+
+    Attributes:
+        weights: ``h_k(x_I)``, shape (N, K), rows sum to one (eq. 17).
+        means: conditional means ``mu_k(x_I)``, shape (N, K, O) (eq. 15).
+        covariances: conditional covariances, shape (K, O, O) (eq. 16; independent of x_I).
+    """
+
+    weights: np.ndarray
+    means: np.ndarray
+    covariances: np.ndarray
+
+
+def gmr(
+    priors: np.ndarray,
+    means: np.ndarray,
+    covariances: np.ndarray,
+    x_in: np.ndarray,
+    in_dims: np.ndarray | list[int],
+    out_dims: np.ndarray | list[int],
+    multimodal: bool = False,
+) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, ConditionalMixture]:
+    """Condition a Gaussian mixture on ``x_in`` and moment-match the result (eq. 18-19).
+
+    Args:
+        priors: mixing weights, shape (K,).
+        means: shape (K, D).
+        covariances: full covariances, shape (K, D, D).
+        x_in: queries, shape (N, I) (or (N,) when I = 1, or (I,) for one query when I > 1).
+        in_dims: I input dimensions; out_dims: O output dimensions (disjoint).
+        multimodal: also return the full conditional mixture.
+
+    Returns:
+        ``(mean (N, O), cov (N, O, O))`` and, when ``multimodal``, the
+        :class:`ConditionalMixture`. Queries far from every component fall back on the
+        component with the largest log-weight (no NaN).
+    """
+    priors = np.asarray(priors, dtype=float)
+    means = np.asarray(means, dtype=float)
+    covariances = np.asarray(covariances, dtype=float)
+    K, D = means.shape
+    i_dims = check_dims(in_dims, D, "in_dims")
+    o_dims = check_dims(out_dims, D, "out_dims")
+    if np.intersect1d(i_dims, o_dims).size:
+        raise InputError(f"in_dims {i_dims.tolist()} and out_dims {o_dims.tolist()} overlap")
+    x = as_array(x_in, "x_in")
+    if x.ndim == 0:
+        x = x.reshape(1, 1)
+    elif x.ndim == 1:
+        x = x[:, None] if i_dims.size == 1 else x[None, :]
+    if x.ndim != 2 or x.shape[1] != i_dims.size:
+        raise InputError(f"x_in: expected (N, {i_dims.size}) for in_dims {i_dims.tolist()}, got shape {np.shape(x_in)}")
+    check_finite(x, "x_in")
+    mu, sigma, log_h = condition_gaussian(means, covariances, x, i_dims, o_dims)
+    with np.errstate(divide="ignore"):
+        log_w = log_h + np.log(priors)[None]
+    h = np.exp(log_w - logsumexp(log_w, axis=1)[:, None])  # eq. 17
+    mean = np.einsum("nk,nko->no", h, mu)  # eq. 18
+    diff = mu - mean[:, None, :]
+    cov = np.einsum("nk,koq->noq", h, sigma) + np.einsum("nk,nko,nkq->noq", h, diff, diff)  # eq. 19
+    cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
+    if multimodal:
+        return mean, cov, ConditionalMixture(h, mu, sigma)
+    return mean, cov
