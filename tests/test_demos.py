@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+
+from occtrl.data import Demo, Demos
+from occtrl.exceptions import DataFileError, InputError
+
+
+def make(n=3, D=2):
+    rng = np.random.default_rng(1)
+    return Demos([Demo(np.linspace(0, 1 + i, 20 + 5 * i), rng.normal(size=(20 + 5 * i, D))) for i in range(n)])
+
+
+def test_list_like():
+    d = make(4)
+    assert len(d) == 4 and d.D == 2
+    assert isinstance(d[1], Demo) and len(d[1:3]) == 2 and len(d[[0, 3]]) == 2
+    assert [x.T for x in d] == [20, 25, 30, 35]
+
+
+def test_resample_and_features_shapes():
+    d = make(3)
+    r = d.resample(50)
+    assert all(x.T == 50 for x in r)
+    f = d.features(order=2, time=True)
+    assert [a.shape for a in f] == [(20, 7), (25, 7), (30, 7)]
+    assert d.stacked().shape == (75, 2)
+
+
+def test_npz_and_csv_round_trip(tmp_path):
+    d = make(3)
+    d.save(tmp_path / "d.npz")
+    e = Demos.load(tmp_path / "d.npz")
+    for a, b in zip(d, e):
+        np.testing.assert_array_equal(a.t, b.t)
+        np.testing.assert_array_equal(a.x, b.x)
+    paths = d.to_csv(tmp_path / "csv")
+    f = Demos.from_folder(tmp_path / "csv")
+    assert f.names == d.names and len(f) == 3
+    for a, b in zip(d, f):
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.t, b.t)
+    g = Demos.from_csv(paths[1])
+    np.testing.assert_array_equal(g[0].x, d[1].x)
+
+
+def test_given_derivatives_survive_npz(tmp_path):
+    t = np.linspace(0, 1, 10)
+    d = Demos([Demo(t, t[:, None] ** 2, {1: 2 * t[:, None]})])
+    d.save(tmp_path / "g.npz")
+    np.testing.assert_array_equal(Demos.load(tmp_path / "g.npz")[0].derivative(1), 2 * t[:, None])
+
+
+def test_errors():
+    with pytest.raises(InputError, match="no demonstration"):
+        Demos([])
+    t = np.linspace(0, 1, 5)
+    with pytest.raises(InputError, match=r"demo 1 has shape \(5, 3\).*demo 0 has shape \(5, 2\)"):
+        Demos([Demo(t, np.zeros((5, 2))), Demo(t, np.zeros((5, 3)))])
+    with pytest.raises(InputError, match="demo 1: non-finite"):
+        Demos([(t, np.zeros(5)), (t, np.array([0, 1, np.nan, 0, 0.0]))])
+
+
+def test_csv_errors(tmp_path):
+    p = tmp_path / "bad.csv"
+    p.write_text("a,b\n1,2\n")
+    with pytest.raises(DataFileError, match="no time column"):
+        Demos.from_csv(p)
+    with pytest.raises(DataFileError, match="cannot read"):
+        Demos.from_csv(tmp_path / "missing.csv")
+    with pytest.raises(DataFileError, match="not a folder"):
+        Demos.from_folder(tmp_path / "nope")

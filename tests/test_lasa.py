@@ -1,0 +1,30 @@
+import numpy as np
+import pytest
+
+import occtrl as oc
+from occtrl.exceptions import UnknownNameError
+
+
+def test_thirty_shapes_seven_demos_thousand_samples():
+    names = oc.data.lasa_names()
+    assert len(names) == 30 and "Snake" in names
+    assert len(oc.data.multi_model_names()) == 4
+    for name in names:
+        d = oc.data.lasa(name)
+        assert len(d) == 7 and d.D == 2
+        assert all(x.T == 1000 for x in d)
+        # every demo ends at the origin (the attractor), positions in mm
+        np.testing.assert_allclose([x.x[-1] for x in d], 0.0, atol=1e-6)
+
+
+def test_given_velocity_matches_finite_differences():
+    d = oc.data.lasa("Snake")[0]
+    v_fd = d.derivative(1, given=False)
+    v = d.derivative(1)
+    assert np.sqrt(np.mean((v_fd - v) ** 2)) < 0.05 * np.sqrt(np.mean(v**2))
+
+
+def test_unknown_shape_suggests_close_names():
+    with pytest.raises(UnknownNameError, match="Snake"):
+        oc.data.lasa("Snak")
+    assert len(oc.data.lasa("snake")) == 7  # case-insensitive

@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from occtrl import Reference
+from occtrl.exceptions import InputError
+from occtrl.reference import covariance_to_precision
+
+
+def random_spd(rng, T, n):
+    A = rng.normal(size=(T, n, n))
+    return A @ np.swapaxes(A, 1, 2) + 0.1 * np.eye(n)
+
+
+def test_from_covariances_inverts():
+    rng = np.random.default_rng(0)
+    S = random_spd(rng, 5, 3)
+    ref = Reference.from_covariances(rng.normal(size=(5, 3)), S, reg=0.0)
+    np.testing.assert_allclose(ref.Q @ S, np.broadcast_to(np.eye(3), (5, 3, 3)), atol=1e-10)
+    np.testing.assert_array_equal(ref.Q, np.swapaxes(ref.Q, 1, 2))
+    assert ref.T == 5 and ref.n == 3
+
+
+def test_select_is_marginal_precision():
+    rng = np.random.default_rng(1)
+    S = random_spd(rng, 4, 4)
+    ref = Reference.from_covariances(rng.normal(size=(4, 4)), S, reg=0.0)
+    sub = ref.select([0, 2])
+    expected = np.linalg.inv(S[:, [[0], [2]], [0, 2]])
+    np.testing.assert_allclose(sub.Q, expected, rtol=1e-8)
+    np.testing.assert_array_equal(sub.mu, ref.mu[:, [0, 2]])
+
+
+def test_via_points_embed_slice():
+    ref = Reference.via_points(100, {50: ([2.0, 5.0], 1.0), -1: ([3.0, 1.0], np.eye(2))})
+    assert np.count_nonzero(np.abs(ref.Q).sum(axis=(1, 2))) == 2
+    big = ref.embed(4, [0, 1])
+    assert big.n == 4 and np.all(big.Q[:, 2:, :] == 0) and np.all(big.Q[99, :2, :2] == np.eye(2))
+    assert big[40:60].T == 20 and big[40:60].Q[10, 0, 0] == 1.0
+    # marginal of a free step stays free
+    assert np.all(big.select([0, 1]).Q[0] == 0)
+
+
+def test_validation_names_step():
+    Q = np.tile(np.eye(2), (3, 1, 1))
+    Q[1] = [[1.0, 2.0], [0.0, 1.0]]
+    with pytest.raises(InputError, match="step 1 is not symmetric"):
+        Reference(np.zeros((3, 2)), Q)
+    Q[1] = -np.eye(2)
+    with pytest.raises(InputError, match="step 1 is not positive semi-definite"):
+        Reference(np.zeros((3, 2)), Q)
+    with pytest.raises(InputError, match="expected shape"):
+        Reference(np.zeros((3, 2)), np.zeros((3, 3, 3)))
+    with pytest.raises(InputError, match="non-finite"):
+        Reference(np.array([[0.0, np.nan]]), np.eye(2))
+    with pytest.raises(InputError, match="step 0 is not positive definite"):
+        covariance_to_precision(np.array([[[1.0, 0.0], [0.0, -1.0]]]), reg=0.0)
+
+
+def test_immutable_and_inputs_untouched(tmp_path):
+    mu = np.zeros((3, 2))
+    Q = np.tile(np.eye(2), (3, 1, 1))
+    ref = Reference(mu, Q, states=[0, 0, 1], dt=0.1)
+    mu[0, 0] = 9.0
+    assert ref.mu[0, 0] == 0.0
+    with pytest.raises(ValueError):
+        ref.Q[0, 0, 0] = 3.0
+    ref.save(tmp_path / "r.npz")
+    back = Reference.load(tmp_path / "r.npz")
+    np.testing.assert_array_equal(back.Q, ref.Q)
+    assert back.dt == 0.1 and back.states.tolist() == [0, 0, 1]
