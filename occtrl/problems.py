@@ -4,11 +4,13 @@ A problem is a module of ``problems/`` that defines ``NAME`` (str), ``DESCRIPTIO
 (one line) and ``run(out_dir, **options) -> dict`` which writes its artifacts (PNG figures,
 ``.npz`` data, ``metrics.json``) into ``out_dir`` and returns its metrics. ``DEFAULT = True``
 marks the problem ``occtrl run`` solves when no name is given; ``OPTIONS`` may map option
-names to their types for the command line.
+names to their types (``int``, ``float``, ``str``, ``bool``) for the command line. These
+declarations are literals, read by parsing the module, so listing problems imports none.
 """
 
 from __future__ import annotations
 
+import ast
 import importlib
 import json
 import os
@@ -26,12 +28,17 @@ from .exceptions import UnknownNameError
 
 @dataclass(frozen=True)
 class Problem:
-    """A discovered solve script."""
+    """A discovered solve script (its module is imported on first use, not to list it)."""
 
     name: str
     description: str
-    module: ModuleType
+    module_name: str
     default: bool = False
+    declared_options: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def module(self) -> ModuleType:
+        return importlib.import_module(self.module_name)
 
     def run(self, out_dir: str | Path, **options: Any) -> dict[str, Any]:
         """Create ``out_dir`` and solve; ``metrics.json`` is written atomically at the end."""
@@ -43,7 +50,25 @@ class Problem:
 
     @property
     def options(self) -> dict[str, type]:
-        return dict(getattr(self.module, "OPTIONS", {}))
+        """Option names and types (read from the module's ``OPTIONS`` without importing it)."""
+        return {k: _TYPES[v] for k, v in self.declared_options}
+
+
+_TYPES = {"int": int, "float": float, "str": str, "bool": bool}
+
+
+def _literal_assignments(path: Path) -> dict[str, Any]:
+    """Top-level ``NAME = <literal>`` assignments of a module, read by parsing it."""
+    tree = ast.parse(path.read_text(), str(path))
+    out: dict[str, Any] = {}
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            key = node.targets[0].id
+            if key in ("NAME", "DESCRIPTION", "DEFAULT"):
+                out[key] = ast.literal_eval(node.value)
+            elif key == "OPTIONS" and isinstance(node.value, ast.Dict):
+                out[key] = tuple((ast.literal_eval(k), v.id) for k, v in zip(node.value.keys, node.value.values) if isinstance(v, ast.Name))
+    return out
 
 
 def _jsonable(value: Any) -> Any:
@@ -81,10 +106,13 @@ def discover() -> dict[str, Problem]:
     for info in pkgutil.iter_modules(pkg.__path__):
         if info.name.startswith("_"):
             continue
-        mod = importlib.import_module(f"problems.{info.name}")
-        if not (hasattr(mod, "NAME") and hasattr(mod, "run")):
+        path = Path(info.module_finder.path) / f"{info.name}.py"  # type: ignore[union-attr]
+        decl = _literal_assignments(path)
+        if "NAME" not in decl:
             continue
-        found[mod.NAME] = Problem(mod.NAME, getattr(mod, "DESCRIPTION", ""), mod, bool(getattr(mod, "DEFAULT", False)))
+        found[decl["NAME"]] = Problem(
+            decl["NAME"], decl.get("DESCRIPTION", ""), f"problems.{info.name}", bool(decl.get("DEFAULT", False)), decl.get("OPTIONS", ())
+        )
     return dict(sorted(found.items()))
 
 

@@ -1,0 +1,26 @@
+"""Cross-entropy method: elite averaging (chapter eq. 64 with w_n = 1/N_e on the elites)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .optimizer import Optimizer
+from .weights import cem_weights
+
+
+class CEM(Optimizer):
+    """CEM.
+
+    Args:
+        n_elite: number of elites N_e averaged per update.
+        **kwargs: see :class:`Optimizer`.
+    """
+
+    def __init__(self, mean: np.ndarray, cov: Any, n_elite: int = 5, **kwargs: Any) -> None:
+        super().__init__(mean, cov, **kwargs)
+        self.n_elite = int(n_elite)
+
+    def _update(self, samples: np.ndarray, costs: np.ndarray) -> None:
+        self._weighted_step(samples, cem_weights(costs, self.n_elite))
