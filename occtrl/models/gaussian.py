@@ -123,10 +123,11 @@ def log_gaussian(X: np.ndarray, means: np.ndarray, prec_chol: np.ndarray, covari
     K = means.shape[0]
     if covariance_type == "full":
         log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
-        maha = np.empty((N, K))
-        for k in range(K):
-            y = X @ prec_chol[k] - means[k] @ prec_chol[k]
-            maha[:, k] = np.einsum("ij,ij->i", y, y)
+        # one BLAS call for all components: X (N, D) @ [U_1 ... U_K] (D, K D)
+        U = np.swapaxes(prec_chol, 0, 1).reshape(D, K * D)
+        Y = (X @ U).reshape(N, K, D)
+        Y -= np.einsum("kd,kde->ke", means, prec_chol)[None]
+        maha = np.einsum("nkd,nkd->nk", Y, Y)
     elif covariance_type == "tied":
         log_det = np.full(K, np.log(np.diag(prec_chol)).sum())
         Y = X @ prec_chol
@@ -169,31 +170,36 @@ def condition_gaussian(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Condition Gaussians on their input dimensions (eq. 15-16), vectorized.
 
+    The components are either shared by all queries (``mean (K, D)``, ``cov (K, D, D)``) or
+    given per query (``mean (N, K, D)``, ``cov (N, K, D, D)``, e.g. a TP-GMM whose frames
+    move with time).
+
     Args:
-        mean: shape (K, D).
-        cov: full covariances, shape (K, D, D).
+        mean: shape (K, D) or (N, K, D).
+        cov: full covariances, shape (K, D, D) or (N, K, D, D).
         x_in: query inputs, shape (N, I).
         in_dims, out_dims: index arrays of lengths I and O.
 
     Returns:
-        ``(mu, sigma, log_h)``: conditional means (N, K, O), conditional covariances (K, O, O)
-        (independent of the query) and input log-densities ``log N(x_in | mu_I, Sigma_II)``
-        of shape (N, K) (the unnormalized log of eq. 17's weights).
+        ``(mu, sigma, log_h)``: conditional means (N, K, O), conditional covariances
+        (K, O, O) (or (N, K, O, O) for per-query components; independent of the query) and
+        input log-densities ``log N(x_in | mu_I, Sigma_II)`` of shape (N, K) (the
+        unnormalized log of eq. 17's weights).
     """
-    S_ii = cov[:, in_dims[:, None], in_dims]
-    S_oi = cov[:, out_dims[:, None], in_dims]
-    S_oo = cov[:, out_dims[:, None], out_dims]
+    S_ii = cov[..., in_dims[:, None], in_dims]
+    S_oi = cov[..., out_dims[:, None], in_dims]
+    S_oo = cov[..., out_dims[:, None], out_dims]
     L = np.linalg.cholesky(S_ii)
     # gain A_k = S_oi S_ii^-1 via two triangular solves on the transposes
-    Y = np.linalg.solve(L, np.swapaxes(S_oi, 1, 2))  # L^-1 S_io
-    A = np.swapaxes(np.linalg.solve(np.swapaxes(L, 1, 2), Y), 1, 2)  # (K, O, I)
-    sigma = S_oo - np.swapaxes(Y, 1, 2) @ Y
-    sigma = 0.5 * (sigma + np.swapaxes(sigma, 1, 2))
-    diff = x_in[:, None, :] - mean[None, :, in_dims]  # (N, K, I)
-    mu = mean[None, :, out_dims] + np.einsum("koi,nki->nko", A, diff)
-    z = np.linalg.solve(L[None], diff[..., None])[..., 0]  # (N, K, I)
-    log_det = np.log(np.diagonal(L, axis1=1, axis2=2)).sum(1)
-    log_h = -0.5 * (in_dims.size * LOG_2PI + (z * z).sum(-1)) - log_det[None]
+    Y = np.linalg.solve(L, np.swapaxes(S_oi, -1, -2))  # L^-1 S_io
+    A = np.swapaxes(np.linalg.solve(np.swapaxes(L, -1, -2), Y), -1, -2)  # (..., K, O, I)
+    sigma = S_oo - np.swapaxes(Y, -1, -2) @ Y
+    sigma = 0.5 * (sigma + np.swapaxes(sigma, -1, -2))
+    diff = x_in[:, None, :] - mean[..., in_dims]  # (N, K, I)
+    mu = mean[..., out_dims] + (A @ diff[..., None])[..., 0]  # eq. 15
+    z = np.linalg.solve(L, diff[..., None])[..., 0]  # (N, K, I)
+    log_det = np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(-1)
+    log_h = -0.5 * (in_dims.size * LOG_2PI + (z * z).sum(-1)) - log_det
     return mu, sigma, log_h
 
 

@@ -42,9 +42,10 @@ def gmr(
     """Condition a Gaussian mixture on ``x_in`` and moment-match the result (eq. 18-19).
 
     Args:
-        priors: mixing weights, shape (K,).
-        means: shape (K, D).
-        covariances: full covariances, shape (K, D, D).
+        priors: mixing weights, shape (K,) (or (N, K) with per-query components).
+        means: shape (K, D), or (N, K, D) for a different mixture at each query (e.g. a
+            TP-GMM in moving frames).
+        covariances: full covariances, shape (K, D, D) or (N, K, D, D).
         x_in: queries, shape (N, I) (or (N,) when I = 1, or (I,) for one query when I > 1).
         in_dims: I input dimensions; out_dims: O output dimensions (disjoint).
         multimodal: also return the full conditional mixture.
@@ -57,7 +58,14 @@ def gmr(
     priors = np.asarray(priors, dtype=float)
     means = np.asarray(means, dtype=float)
     covariances = np.asarray(covariances, dtype=float)
-    K, D = means.shape
+    if means.ndim not in (2, 3) or covariances.shape != means.shape + means.shape[-1:]:
+        raise InputError(
+            f"gmr: means (K, D) or (N, K, D) and covariances (..., K, D, D) expected, got shapes "
+            f"{means.shape} and {covariances.shape}"
+        )
+    K, D = means.shape[-2:]
+    if priors.shape[-1] != K:
+        raise InputError(f"gmr: {priors.shape[-1]} priors for {K} components")
     i_dims = check_dims(in_dims, D, "in_dims")
     o_dims = check_dims(out_dims, D, "out_dims")
     if np.intersect1d(i_dims, o_dims).size:
@@ -70,13 +78,21 @@ def gmr(
     if x.ndim != 2 or x.shape[1] != i_dims.size:
         raise InputError(f"x_in: expected (N, {i_dims.size}) for in_dims {i_dims.tolist()}, got shape {np.shape(x_in)}")
     check_finite(x, "x_in")
+    if means.ndim == 3 and means.shape[0] != x.shape[0]:
+        raise InputError(f"gmr: {means.shape[0]} per-query mixtures for {x.shape[0]} queries")
     mu, sigma, log_h = condition_gaussian(means, covariances, x, i_dims, o_dims)
     with np.errstate(divide="ignore"):
-        log_w = log_h + np.log(priors)[None]
+        log_w = log_h + np.log(priors)
     h = np.exp(log_w - logsumexp(log_w, axis=1)[:, None])  # eq. 17
     mean = np.einsum("nk,nko->no", h, mu)  # eq. 18
     diff = mu - mean[:, None, :]
-    cov = np.einsum("nk,koq->noq", h, sigma) + np.einsum("nk,nko,nkq->noq", h, diff, diff)  # eq. 19
+    hd = h[..., None] * diff
+    # eq. 19: sum_k h_k (Sigma_k + mu_k mu_k^T) - mu mu^T, written on centered means
+    spread = np.swapaxes(hd, 1, 2) @ diff  # (N, O, O) batched GEMM over queries
+    if sigma.ndim == 3:
+        cov = (h @ sigma.reshape(K, -1)).reshape(spread.shape) + spread
+    else:
+        cov = np.einsum("nk,nkoq->noq", h, sigma) + spread
     cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
     if multimodal:
         return mean, cov, ConditionalMixture(h, mu, sigma)
