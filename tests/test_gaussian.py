@@ -1,0 +1,129 @@
+"""Tests of occtrl.models.gaussian against scipy and closed forms."""
+
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
+
+from occtrl.exceptions import DegenerateDataWarning, InputError
+from occtrl.models.gaussian import (
+    check_covariance_type,
+    condition_gaussian,
+    estimate_covariances,
+    gaussian_product,
+    log_gaussian,
+    logsumexp,
+    precision_cholesky,
+    to_full,
+)
+
+rng = np.random.default_rng(0)
+K, D, N = 3, 4, 50
+
+
+def _spd(k, d, r=rng):
+    A = r.normal(size=(k, d, d))
+    return A @ np.swapaxes(A, 1, 2) + 0.5 * np.eye(d)
+
+
+def _native(ct):
+    full = _spd(K, D)
+    return {
+        "full": full,
+        "diag": rng.uniform(0.5, 2.0, size=(K, D)),
+        "spherical": rng.uniform(0.5, 2.0, size=K),
+        "tied": full[0],
+    }[ct]
+
+
+@pytest.mark.parametrize("ct", ["full", "diag", "spherical", "tied"])
+def test_log_gaussian_matches_scipy(ct):
+    X = rng.normal(size=(N, D))
+    means = rng.normal(size=(K, D))
+    cov = _native(ct)
+    lp = log_gaussian(X, means, precision_cholesky(cov, ct), ct)
+    full = to_full(cov, ct, K, D)
+    ref = np.stack([multivariate_normal(means[k], full[k]).logpdf(X) for k in range(K)], axis=1)
+    np.testing.assert_allclose(lp, ref, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("ct", ["full", "diag", "spherical", "tied"])
+def test_estimate_covariances_weighted(ct):
+    X = rng.normal(size=(N, D))
+    resp = rng.uniform(size=(N, K))
+    resp /= resp.sum(1, keepdims=True)
+    nk = resp.sum(0)
+    means = resp.T @ X / nk[:, None]
+    cov = estimate_covariances(X, resp, nk, means, ct, 0.1)
+    full = np.stack([np.cov(X.T, aweights=resp[:, k], bias=True) for k in range(K)])
+    if ct == "full":
+        ref = full + 0.1 * np.eye(D)
+    elif ct == "diag":
+        ref = np.diagonal(full, axis1=1, axis2=2) + 0.1
+    elif ct == "spherical":
+        ref = np.diagonal(full, axis1=1, axis2=2).mean(1) + 0.1
+    else:
+        ref = (nk[:, None, None] * full).sum(0) / nk.sum() + 0.1 * np.eye(D)
+    np.testing.assert_allclose(cov, ref, rtol=1e-10, atol=1e-12)
+
+
+def test_precision_cholesky_singular_warns_and_stays_finite():
+    cov = np.zeros((2, 3, 3))
+    cov[0] = np.eye(3)
+    cov[1] = np.outer([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])  # rank one
+    with pytest.warns(DegenerateDataWarning):
+        U = precision_cholesky(cov, "full")
+    assert np.isfinite(U).all()
+    np.testing.assert_allclose(U[0] @ U[0].T, np.eye(3))
+    with pytest.warns(DegenerateDataWarning):
+        assert np.isfinite(precision_cholesky(np.array([0.0, 1.0]), "spherical")).all()
+
+
+def test_logsumexp_no_nan():
+    a = np.array([[-np.inf, -np.inf], [1000.0, 1000.0], [-1000.0, 0.0]])
+    out = logsumexp(a, axis=1)
+    assert out[0] == -np.inf
+    np.testing.assert_allclose(out[1:], [1000.0 + np.log(2), np.log1p(np.exp(-1000.0))])
+
+
+def test_condition_gaussian_closed_form_shared_and_per_query():
+    mean = rng.normal(size=(K, D))
+    cov = _spd(K, D)
+    i, o = np.array([0, 2]), np.array([3, 1])
+    x = rng.normal(size=(5, 2))
+    mu, sigma, log_h = condition_gaussian(mean, cov, x, i, o)
+    for k in range(K):
+        Sii = cov[k][np.ix_(i, i)]
+        Soi = cov[k][np.ix_(o, i)]
+        G = Soi @ np.linalg.inv(Sii)
+        np.testing.assert_allclose(mu[:, k], mean[k, o] + (x - mean[k, i]) @ G.T, rtol=1e-12)
+        np.testing.assert_allclose(sigma[k], cov[k][np.ix_(o, o)] - G @ Soi.T, rtol=1e-12, atol=1e-13)
+        np.testing.assert_allclose(log_h[:, k], multivariate_normal(mean[k, i], Sii).logpdf(x), rtol=1e-12)
+    # per-query components (here all equal) give the same answer
+    mu2, sigma2, log_h2 = condition_gaussian(
+        np.broadcast_to(mean, (5, K, D)), np.broadcast_to(cov, (5, K, D, D)), x, i, o
+    )
+    np.testing.assert_allclose(mu2, mu, rtol=1e-13)
+    np.testing.assert_allclose(sigma2, np.broadcast_to(sigma, (5, K, 2, 2)), rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(log_h2, log_h, rtol=1e-13)
+
+
+def test_gaussian_product_closed_form():
+    P = 3
+    means = rng.normal(size=(P, D))
+    covs = _spd(P, D)
+    Q = np.linalg.inv(covs)
+    mean, cov, prec = gaussian_product(means, Q)
+    cov_ref = np.linalg.inv(Q.sum(0))
+    np.testing.assert_allclose(cov, cov_ref, rtol=1e-10)
+    np.testing.assert_allclose(mean, cov_ref @ np.einsum("pij,pj->i", Q, means), rtol=1e-10)
+    np.testing.assert_allclose(prec, Q.sum(0), rtol=1e-12)
+    # the product density is proportional to the product of the factor densities
+    xs = rng.normal(size=(4, D))
+    lp = sum(multivariate_normal(means[p], covs[p]).logpdf(xs) for p in range(P))
+    lq = multivariate_normal(mean, cov).logpdf(xs)
+    np.testing.assert_allclose(np.diff(lp - lq), 0.0, atol=1e-9)
+
+
+def test_check_covariance_type():
+    with pytest.raises(InputError, match="covariance_type"):
+        check_covariance_type("fulll")

@@ -1,0 +1,240 @@
+"""Tests of occtrl.models.gmm.GMM (scikit-learn used only as a test reference)."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
+from sklearn.mixture import GaussianMixture
+
+from occtrl.exceptions import DegenerateDataWarning, InputError, NotFittedError
+from occtrl.models import GMM, Reference
+from occtrl.models.gaussian import to_full
+from occtrl.models.init import kbins
+
+TYPES = ["full", "diag", "spherical", "tied"]
+
+
+def _blobs(seed=0, n=150):
+    rng = np.random.default_rng(seed)
+    A = np.array([[1.0, 0.3, 0.0], [0.0, 0.5, 0.2], [0.1, 0.0, 0.8]])
+    return np.vstack([rng.normal(size=(n, 3)) @ A * s + c for c, s in (([0, 0, 0], 1.0), ([4, 0, 1], 0.7), ([0, 5, 2], 1.3))])
+
+
+def _sklearn_from(g0, ct, max_iter):
+    cov = g0.covariances_
+    prec = np.linalg.inv(cov) if ct in ("full", "tied") else 1.0 / cov
+    sk = GaussianMixture(
+        g0.n_components, covariance_type=ct, reg_covar=1e-6, max_iter=max_iter, tol=1e-300,
+        weights_init=g0.weights_, means_init=g0.means_, precisions_init=prec,
+    )
+    return sk
+
+
+@pytest.mark.parametrize("ct", TYPES)
+def test_loglik_equals_sklearn_per_iteration(ct):
+    X = _blobs()
+    n_iter = 8
+    g = GMM(3, ct, init="random", max_iter=n_iter, tol=0.0, random_state=1).fit(X)
+    g0 = GMM(3, ct, init="random", max_iter=0, tol=0.0, random_state=1).fit(X)
+    hist = np.array(g.log_likelihood_history_)
+    assert hist.shape == (n_iter + 1,)
+    for it in range(1, n_iter + 1):
+        sk = _sklearn_from(g0, ct, it)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # sklearn's ConvergenceWarning
+            sk.fit(X)
+        # sklearn's lower bound at iteration it is the log-lik before its last M-step
+        np.testing.assert_allclose(hist[it - 1], sk.lower_bound_ * len(X), rtol=1e-8)
+    np.testing.assert_allclose(g.score(X), sk.score(X) * len(X), rtol=1e-8)
+    np.testing.assert_allclose(g.means_, sk.means_, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(g.predict_proba(X), sk.predict_proba(X), atol=1e-8)
+    np.testing.assert_allclose(g.bic(X), sk.bic(X), rtol=1e-8)
+    np.testing.assert_allclose(g.aic(X), sk.aic(X), rtol=1e-8)
+    np.testing.assert_array_equal(g.predict(X), sk.predict(X))
+
+
+@pytest.mark.parametrize("ct", TYPES)
+@pytest.mark.parametrize("init", ["kmeans++", "random"])
+def test_em_monotone(ct, init):
+    X = _blobs(seed=3)
+    g = GMM(4, ct, init=init, max_iter=40, tol=0.0, random_state=2).fit(X)
+    h = np.array(g.log_likelihood_history_)
+    assert np.all(np.diff(h) >= -1e-9 * np.abs(h[:-1]))
+    assert np.isclose(h[-1], g.score(X), rtol=1e-12)
+
+
+def test_relative_tolerance_stops():
+    X = _blobs()
+    g = GMM(3, init="kmeans++", max_iter=500, tol=1e-6, random_state=0).fit(X)
+    h = g.log_likelihood_history_
+    assert g.converged_ and g.n_iter_ < 500 and len(h) == g.n_iter_ + 1
+    assert abs(h[-1] - h[-2]) <= 1e-6 * abs(h[-2])
+    assert abs(h[-2] - h[-3]) > 1e-6 * abs(h[-3])
+
+
+@pytest.mark.parametrize("ct", TYPES)
+def test_score_samples_is_mixture_density(ct):
+    X = _blobs()
+    g = GMM(3, ct, random_state=0, max_iter=5, tol=0).fit(X)
+    cov = g.full_covariances
+    dens = sum(g.weights_[k] * multivariate_normal(g.means_[k], cov[k]).pdf(X) for k in range(3))
+    np.testing.assert_allclose(g.score_samples(X), np.log(dens), rtol=1e-11)
+    np.testing.assert_allclose(g.predict_proba(X).sum(1), 1.0, rtol=1e-12)
+
+
+def test_kbins_init_uses_time_segments():
+    rng = np.random.default_rng(0)
+    seqs = [np.column_stack([np.linspace(0, 1, T), np.sin(np.linspace(0, 3, T)) + 0.01 * rng.normal(size=T)]) for T in (60, 75, 90)]
+    g = GMM(5, init="kbins", max_iter=0).fit(seqs)
+    np.testing.assert_allclose(g.means_, kbins(seqs, 5), rtol=1e-12)
+    # the same with a stacked array and lengths
+    g2 = GMM(5, init="kbins", max_iter=0).fit(np.vstack(seqs), lengths=[60, 75, 90])
+    np.testing.assert_array_equal(g2.means_, g.means_)
+    with pytest.raises(InputError, match="sequence 0.*fewer than K"):
+        GMM(70, init="kbins").fit(seqs)
+
+
+def test_given_init_forms():
+    X = _blobs()
+    g0 = GMM(3, random_state=0, max_iter=3, tol=0).fit(X)
+    params = {"means": g0.means_, "weights": g0.weights_, "covariances": g0.covariances_}
+    g = GMM(3, init=params, max_iter=0).fit(X)
+    np.testing.assert_array_equal(g.means_, g0.means_)
+    np.testing.assert_array_equal(g.covariances_, g0.covariances_)
+    resp = g0.predict_proba(X)
+    gr = GMM(3, init={"resp": resp}, max_iter=0).fit(X)
+    np.testing.assert_allclose(gr.means_, resp.T @ X / resp.sum(0)[:, None], rtol=1e-12)
+    gm = GMM(3, init=g0.means_, max_iter=0).fit(X)  # means only: nearest-mean partition
+    assert np.isfinite(gm.covariances_).all()
+    with pytest.raises(InputError, match="init means"):
+        GMM(3, init={"means": np.zeros((2, 3))}).fit(X)
+    with pytest.raises(InputError, match="init covariances"):
+        GMM(3, "diag", init={"means": g0.means_, "covariances": np.ones((3, 3, 3))}).fit(X)
+
+
+def test_sample_moments_and_reproducible():
+    g = GMM.from_params([0.3, 0.7], [[0.0, 0.0], [5.0, 1.0]], [np.eye(2), [[2.0, 0.5], [0.5, 1.0]]])
+    X, lab = g.sample(40000, random_state=0, return_labels=True)
+    np.testing.assert_allclose(np.mean(lab == 1), 0.7, atol=0.01)
+    np.testing.assert_allclose(X[lab == 1].mean(0), [5.0, 1.0], atol=0.03)
+    np.testing.assert_allclose(np.cov(X[lab == 1].T), [[2.0, 0.5], [0.5, 1.0]], atol=0.05)
+    np.testing.assert_array_equal(g.sample(10, random_state=3), g.sample(10, random_state=3))
+
+
+def test_same_random_state_identical():
+    X = _blobs()
+    a = GMM(4, random_state=5, max_iter=20).fit(X)
+    b = GMM(4, random_state=5, max_iter=20).fit(X)
+    np.testing.assert_array_equal(a.means_, b.means_)
+    np.testing.assert_array_equal(a.covariances_, b.covariances_)
+    assert a.log_likelihood_history_ == b.log_likelihood_history_
+    c = GMM(4, random_state=6, max_iter=20).fit(X)
+    assert not np.array_equal(a.log_likelihood_history_, c.log_likelihood_history_)
+
+
+def _finite(g):
+    return all(np.isfinite(a).all() for a in (g.weights_, g.means_, g.covariances_, g.log_likelihood_history_))
+
+
+@pytest.mark.parametrize("ct", TYPES)
+def test_degenerate_more_components_than_points(ct):
+    X = np.repeat(np.array([[1.0, 2.0], [3.0, 1.0], [0.0, 0.0]]), 20, axis=0)
+    with pytest.warns(DegenerateDataWarning):
+        g = GMM(5, ct, max_iter=30, random_state=0).fit(X)
+    assert _finite(g) and np.isfinite(g.score_samples(X)).all()
+    np.testing.assert_allclose(g.weights_.sum(), 1.0)
+
+
+def test_degenerate_constant_dimension_and_identical_points():
+    rng = np.random.default_rng(0)
+    X = np.column_stack([rng.normal(size=200), np.full(200, 3.0), rng.normal(size=200)])
+    with pytest.warns(DegenerateDataWarning, match="constant"):
+        g = GMM(3, max_iter=30, random_state=0).fit(X)
+    assert _finite(g)
+    np.testing.assert_allclose(g.covariances_[:, 1, 1], 1e-6, rtol=1e-6)
+    with pytest.warns(DegenerateDataWarning):
+        g = GMM(2, max_iter=10, random_state=0).fit(np.ones((30, 2)))
+    assert _finite(g)
+
+
+def test_collapsing_component_reseeded():
+    rng = np.random.default_rng(1)
+    X = np.vstack([rng.normal(size=(100, 2)), np.tile([[6.0, 6.0]], (15, 1))])
+    # start one component exactly on the repeated point: it collapses to reg
+    init = {"means": [[0.0, 0.0], [1.0, 1.0], [6.0, 6.0]], "covariances": np.stack([np.eye(2)] * 3)}
+    with pytest.warns(DegenerateDataWarning):
+        g = GMM(3, init=init, max_iter=20, tol=0, random_state=0).fit(X)
+    assert g.n_reseeded_ >= 1 and _finite(g)
+
+
+def test_bad_input_errors():
+    X = _blobs()
+    bad = X.copy()
+    bad[7, 2] = np.nan
+    with pytest.raises(InputError, match="sequence 1.*sample 7, dimension 2"):
+        GMM(2).fit([X, bad])
+    g = GMM(2, random_state=0, max_iter=5).fit(X)
+    with pytest.raises(InputError, match="D=2.*D=3"):
+        g.score(X[:, :2])
+    with pytest.raises(InputError, match="overlap"):
+        g.regress(X[:, :2], in_dims=[0, 1], out_dims=[1, 2])
+    with pytest.raises(InputError, match="out of range"):
+        g.regress(X[:, :1], in_dims=[0], out_dims=[3])
+    with pytest.raises(InputError, match="expected"):
+        g.regress(X[:, :2], in_dims=[0], out_dims=[1, 2])
+    with pytest.raises(NotFittedError):
+        GMM(2).score(X)
+    with pytest.raises(InputError, match="samples for"):
+        GMM(10).fit(X[:5])
+    with pytest.raises(InputError, match="init"):
+        GMM(2, init="kmeans+")
+
+
+def test_caller_arrays_unmodified():
+    X = _blobs()
+    X0 = X.copy()
+    means = np.array([[0.0, 0, 0], [4, 0, 1], [0, 5, 2]])
+    m0 = means.copy()
+    g = GMM(3, init={"means": means}, max_iter=5).fit(X)
+    q = X[:10, :1].copy()
+    g.regress(q, [0], [1, 2])
+    g.score(X)
+    np.testing.assert_array_equal(X, X0)
+    np.testing.assert_array_equal(means, m0)
+    np.testing.assert_array_equal(q, X0[:10, :1])
+
+
+@pytest.mark.parametrize("ct", TYPES)
+def test_save_load_round_trip(tmp_path, ct):
+    X = _blobs()
+    g = GMM(3, ct, random_state=0, max_iter=10).fit(X)
+    path = tmp_path / "gmm.npz"
+    g.save(path)
+    h = GMM.load(path)
+    assert repr(h) == repr(g) and "K=3" in repr(h)
+    assert h.score(X) == g.score(X)
+    assert h.log_likelihood_history_ == g.log_likelihood_history_
+    np.testing.assert_array_equal(h.regress(X[:5, :1], [0])[1], g.regress(X[:5, :1], [0])[1])
+    # a model fitted from given parameters keeps them in its configuration
+    gi = GMM(3, ct, init={"means": g.means_}, max_iter=2).fit(X)
+    gi.save(path)
+    assert GMM.load(path).score(X) == gi.score(X)
+
+
+def test_reference_from_time():
+    t = np.tile(np.linspace(0, 2, 100), 3)
+    rng = np.random.default_rng(0)
+    X = np.column_stack([t, np.sin(t) + 0.05 * rng.normal(size=t.size), np.cos(t) + 0.05 * rng.normal(size=t.size)])
+    g = GMM(4, init="kbins", max_iter=50).fit(X, lengths=[100] * 3)
+    ref = g.reference(T=50)
+    assert isinstance(ref, Reference) and ref.mu.shape == (50, 2) and ref.Q.shape == (50, 2, 2)
+    np.testing.assert_allclose(ref.dt, 2 / 49)
+    mean, cov = g.regress(np.linspace(0, 2, 50), [0], [1, 2])
+    np.testing.assert_allclose(ref.mu, mean)
+    np.testing.assert_allclose(ref.Q, np.linalg.inv(cov + 1e-6 * np.eye(2)), rtol=1e-8)
+    np.testing.assert_allclose(ref.mu[:, 0], np.sin(np.linspace(0, 2, 50)), atol=0.08)
+    ref2 = g.reference(np.linspace(0, 2, 50), in_dims=[0], out_dims=[2])
+    np.testing.assert_allclose(ref2.mu[:, 0], mean[:, 1])
+    with pytest.raises(InputError, match="exactly one"):
+        g.reference()
