@@ -12,7 +12,7 @@ import numpy as np
 
 from .._validation import as_array, check_dims, check_finite
 from ..exceptions import InputError
-from .gaussian import condition_gaussian, logsumexp
+from .gaussian import condition_gaussian
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,10 @@ def gmr(
     mu, sigma, log_h = condition_gaussian(means, covariances, x, i_dims, o_dims)
     with np.errstate(divide="ignore"):
         log_w = log_h + np.log(priors)
-    h = np.exp(log_w - logsumexp(log_w, axis=1)[:, None])  # eq. 17
+    # eq. 17; normalized by the sum (not by exp(logsumexp)) so rows sum to one even when
+    # the log-weights are huge in magnitude (queries far from every component)
+    h = np.exp(log_w - np.max(log_w, axis=1, keepdims=True))
+    h /= h.sum(axis=1, keepdims=True)
     mean = np.einsum("nk,nko->no", h, mu)  # eq. 18
     diff = mu - mean[:, None, :]
     hd = h[..., None] * diff
