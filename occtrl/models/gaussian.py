@@ -190,16 +190,25 @@ def condition_gaussian(
     S_oi = cov[..., out_dims[:, None], in_dims]
     S_oo = cov[..., out_dims[:, None], out_dims]
     L = np.linalg.cholesky(S_ii)
-    # gain A_k = S_oi S_ii^-1 via two triangular solves on the transposes
-    Y = np.linalg.solve(L, np.swapaxes(S_oi, -1, -2))  # L^-1 S_io
-    A = np.swapaxes(np.linalg.solve(np.swapaxes(L, -1, -2), Y), -1, -2)  # (..., K, O, I)
-    sigma = S_oo - np.swapaxes(Y, -1, -2) @ Y
+    # L^-1 of the small (I, I) factors, once per component; the queries then only see
+    # batched matrix products (no per-query factorization or solve)
+    Linv = np.linalg.inv(L)
+    Y = Linv @ np.swapaxes(S_oi, -1, -2)  # L^-1 S_io
+    A = np.swapaxes(Y, -1, -2) @ Linv  # gain S_oi S_ii^-1, (..., K, O, I)
+    sigma = S_oo - np.swapaxes(Y, -1, -2) @ Y  # eq. 16
     sigma = 0.5 * (sigma + np.swapaxes(sigma, -1, -2))
-    diff = x_in[:, None, :] - mean[..., in_dims]  # (N, K, I)
-    mu = mean[..., out_dims] + (A @ diff[..., None])[..., 0]  # eq. 15
-    z = np.linalg.solve(L, diff[..., None])[..., 0]  # (N, K, I)
     log_det = np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(-1)
-    log_h = -0.5 * (in_dims.size * LOG_2PI + (z * z).sum(-1)) - log_det
+    if mean.ndim == 2:  # shared components: (K, N, .) layout, one GEMM per component
+        diff = x_in[None, :, :] - mean[:, None, in_dims]  # (K, N, I)
+        mu = np.swapaxes(mean[:, None, out_dims] + diff @ np.swapaxes(A, 1, 2), 0, 1)  # eq. 15
+        z = diff @ np.swapaxes(Linv, 1, 2)
+        maha = np.einsum("kni,kni->nk", z, z)
+    else:
+        diff = x_in[:, None, :] - mean[..., in_dims]  # (N, K, I)
+        mu = mean[..., out_dims] + (A @ diff[..., None])[..., 0]  # eq. 15
+        z = (Linv @ diff[..., None])[..., 0]
+        maha = np.einsum("nki,nki->nk", z, z)
+    log_h = -0.5 * (in_dims.size * LOG_2PI + maha) - log_det
     return mu, sigma, log_h
 
 

@@ -185,9 +185,14 @@ class GMM(Model):
     def _e_step(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Returns per-sample log-likelihood (N,), responsibilities (N, K), log_prob (N, K)."""
         lp = self._log_prob(X)
-        ll = logsumexp(lp, axis=1)
-        resp = np.exp(lp - ll[:, None])
-        return ll, resp, lp
+        # log-sum-exp and normalization share one exp (the E-step's largest cost)
+        m = lp.max(axis=1, keepdims=True)
+        m[~np.isfinite(m)] = 0.0
+        e = np.exp(lp - m)
+        s = e.sum(axis=1, keepdims=True)
+        with np.errstate(divide="ignore"):
+            ll = (np.log(s) + m)[:, 0]
+        return ll, e / s, lp
 
     def _initial_resp_or_params(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K, (N, D) = self.n_components, X.shape
