@@ -1,8 +1,20 @@
 """Models fitted on demonstrations; each emits a :class:`~occtrl.reference.Reference`."""
 
 from ..reference import Reference
+from .frames import Frames, product_of_frames
 from .gmm import GMM
 from .gmr import ConditionalMixture, gmr
 from .init import kbins, kmeans_plus_plus
+from .tpgmm import TPGMM
 
-__all__ = ["Reference", "GMM", "ConditionalMixture", "gmr", "kbins", "kmeans_plus_plus"]
+__all__ = [
+    "Reference",
+    "GMM",
+    "ConditionalMixture",
+    "gmr",
+    "kbins",
+    "kmeans_plus_plus",
+    "Frames",
+    "product_of_frames",
+    "TPGMM",
+]

@@ -52,7 +52,9 @@ class GMM(Model):
         covariance_type: ``"full"``, ``"diag"``, ``"spherical"`` or ``"tied"`` (Fig. 5).
         reg: added to the diagonal of every covariance at every M-step, in squared units of
             the data (as scikit-learn's ``reg_covar``); keeps covariances positive definite
-            on degenerate data (e.g. a constant dimension gets variance ``reg``).
+            on degenerate data (e.g. a constant dimension gets variance ``reg``). EM is
+            monotone in the log-likelihood for ``reg = 0``; a ``reg`` comparable to a
+            component's variance can lower it slightly from one iteration to the next.
         init: ``"kmeans++"`` (k-means++ seeds, then each sample assigned to its nearest
             seed), ``"kbins"`` (each demonstration cut into K equal time segments; needs
             ``lengths`` or a list of sequences), ``"random"`` (random responsibilities), or
