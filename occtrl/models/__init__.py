@@ -6,6 +6,8 @@ from .gmm import GMM
 from .gmr import ConditionalMixture, gmr
 from .init import kbins, kmeans_plus_plus
 from .tpgmm import TPGMM
+from .trajectory_gaussian import TrajectoryGaussian
+from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
 
 __all__ = [
     "Reference",
@@ -17,4 +19,9 @@ __all__ = [
     "Frames",
     "product_of_frames",
     "TPGMM",
+    "TrajectoryGaussian",
+    "TrajectoryGMM",
+    "dynamic_features",
+    "dynamic_operator",
+    "trajectory_from_states",
 ]
