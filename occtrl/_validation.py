@@ -57,6 +57,6 @@ def check_dims(dims: Any, n: int, name: str) -> np.ndarray:
         raise InputError(f"{name}: empty list of dimensions")
     if (idx < 0).any() or (idx >= n).any():
         raise InputError(f"{name}: indices {idx.tolist()} out of range for {n} dimensions")
-    if np.unique(idx).size != idx.size:
+    if len(set(idx.tolist())) != idx.size:  # (np.unique is slow on the usual few indices)
         raise InputError(f"{name}: repeated indices {idx.tolist()}")
     return idx.astype(int)

@@ -13,9 +13,13 @@ Run: ``PYTHONPATH=. python scripts/bench_gmm.py``.
 
 from __future__ import annotations
 
+import statistics
 import sys
+import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402  (pins BLAS threads before numpy loads)
@@ -24,6 +28,20 @@ import numpy as np  # noqa: E402
 
 import occtrl as oc  # noqa: E402
 from occtrl.models import GMM  # noqa: E402
+
+
+def interleaved(fa: Callable[[], Any], fb: Callable[[], Any], repeat: int, number: int = 1) -> tuple[float, float]:
+    """Median times of ``fa`` and ``fb`` measured alternately, so that load changes on a
+    shared machine hit both alike."""
+    fa(), fb()
+    ta, tb = [], []
+    for _ in range(repeat):
+        for f, acc in ((fa, ta), (fb, tb)):
+            t0 = time.perf_counter()
+            for _ in range(number):
+                f()
+            acc.append((time.perf_counter() - t0) / number)
+    return statistics.median(ta), statistics.median(tb)
 
 
 def main() -> None:
@@ -47,8 +65,7 @@ def main() -> None:
             warnings.simplefilter("ignore")  # sklearn's ConvergenceWarning at max_iter
             peer.fit(X)
 
-    t_ours = _bench.timeit(lambda: ours.fit(X), repeat=5)
-    t_peer = _bench.timeit(fit_peer, repeat=5)
+    t_ours, t_peer = interleaved(lambda: ours.fit(X), fit_peer, repeat=7)
     ll_ours, ll_peer = ours.score(X), peer.score(X) * X.shape[0]
     rel = abs(ll_ours - ll_peer) / abs(ll_peer)
     rows = [(f"GMM EM K={K} full, N={X.shape[0]}, {n_iter} it", t_ours, t_peer,
@@ -57,8 +74,7 @@ def main() -> None:
     q = np.linspace(X[:, 0].min(), X[:, 0].max(), 1000)
     g = gmr_pkg.GMM(n_components=K, priors=ours.weights_, means=ours.means_, covariances=ours.covariances_)
     idx = np.array([0])
-    t_gmr = _bench.timeit(lambda: ours.regress(q, [0], [1, 2]), repeat=21, number=5)
-    t_gmr_peer = _bench.timeit(lambda: g.predict(idx, q[:, None]), repeat=21, number=5)
+    t_gmr, t_gmr_peer = interleaved(lambda: ours.regress(q, [0], [1, 2]), lambda: g.predict(idx, q[:, None]), repeat=31, number=5)
     m_ours, _ = ours.regress(q, [0], [1, 2])
     err = np.abs(m_ours - g.predict(idx, q[:, None])).max()
     rows.append(("GMR 1000 queries t -> (x1, x2), full cov", t_gmr, t_gmr_peer,

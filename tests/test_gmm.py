@@ -9,7 +9,6 @@ from sklearn.mixture import GaussianMixture
 
 from occtrl.exceptions import DegenerateDataWarning, InputError, NotFittedError
 from occtrl.models import GMM, Reference
-from occtrl.models.gaussian import to_full
 from occtrl.models.init import kbins
 
 TYPES = ["full", "diag", "spherical", "tied"]

@@ -88,8 +88,14 @@ def precision_cholesky(cov: np.ndarray, covariance_type: str) -> np.ndarray:
     if covariance_type in ("full", "tied"):
         C = cov[None] if covariance_type == "tied" else cov
         D = C.shape[-1]
+        try:  # common case: all components at once
+            L = np.linalg.cholesky(C)
+            out = np.triu(np.swapaxes(np.linalg.inv(L), 1, 2))  # (L^-1)^T is upper: P = L^-T L^-1
+            return out[0] if covariance_type == "tied" else out
+        except np.linalg.LinAlgError:
+            pass
         out = np.empty_like(C)
-        for k in range(C.shape[0]):
+        for k in range(C.shape[0]):  # find and repair the failing components
             try:
                 L = np.linalg.cholesky(C[k])
             except np.linalg.LinAlgError:

@@ -68,7 +68,7 @@ def gmr(
         raise InputError(f"gmr: {priors.shape[-1]} priors for {K} components")
     i_dims = check_dims(in_dims, D, "in_dims")
     o_dims = check_dims(out_dims, D, "out_dims")
-    if np.intersect1d(i_dims, o_dims).size:
+    if set(i_dims.tolist()) & set(o_dims.tolist()):
         raise InputError(f"in_dims {i_dims.tolist()} and out_dims {o_dims.tolist()} overlap")
     x = as_array(x_in, "x_in")
     if x.ndim == 0:
