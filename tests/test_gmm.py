@@ -11,6 +11,9 @@ from occtrl.exceptions import DegenerateDataWarning, InputError, NotFittedError
 from occtrl.models import GMM, Reference
 from occtrl.models.init import kbins
 
+# short EM runs on purpose: not reaching tol is expected here
+pytestmark = pytest.mark.filterwarnings("ignore::occtrl.exceptions.ConvergenceWarning")
+
 TYPES = ["full", "diag", "spherical", "tied"]
 
 
@@ -237,3 +240,10 @@ def test_reference_from_time():
     np.testing.assert_allclose(ref2.mu[:, 0], mean[:, 1])
     with pytest.raises(InputError, match="exactly one"):
         g.reference()
+
+
+def test_convergence_warning_when_max_iter_reached():
+    from occtrl.exceptions import ConvergenceWarning
+
+    with pytest.warns(ConvergenceWarning, match="not converged after 2"):
+        GMM(3, max_iter=2, tol=1e-12, random_state=0).fit(_blobs())

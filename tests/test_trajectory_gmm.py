@@ -13,6 +13,9 @@ from occtrl.models.trajectory_gmm import (
     trajectory_from_states,
 )
 
+# short EM runs on purpose: not reaching tol is expected here
+pytestmark = pytest.mark.filterwarnings("ignore::occtrl.exceptions.ConvergenceWarning")
+
 rng = np.random.default_rng(0)
 
 

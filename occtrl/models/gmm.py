@@ -303,7 +303,10 @@ class GMM(Model):
                 DegenerateDataWarning,
                 stacklevel=2,
             )
-        n_distinct = np.unique(X, axis=0).shape[0]
+        # distinct points: a prefix usually settles it without sorting all N samples
+        n_distinct = np.unique(X[: max(1000, 10 * K)], axis=0).shape[0]
+        if n_distinct < K and N > max(1000, 10 * K):
+            n_distinct = np.unique(X, axis=0).shape[0]
         if n_distinct < K:
             warnings.warn(
                 f"X: {n_distinct} distinct points for {K} components; components will coincide",
