@@ -17,7 +17,7 @@ import numpy as np
 
 from .._validation import as_array, check_dims
 from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError
-from ..progress import Progress
+from ..progress import Progress, stage
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
 from .gaussian import (
@@ -350,6 +350,11 @@ class GMM(Model):
             )
         self.n_iter_ = it
         self.log_likelihood_history_ = history
+        stage(
+            f"GMM.fit: {it} iterations, log-likelihood {history[-1]:.6g}"
+            + (" (converged)" if self.converged_ else ""),
+            enabled=self.verbose,
+        )
         self.n_features_ = D
         self.data_min_, self.data_max_ = X.min(axis=0), X.max(axis=0)
         if not self.converged_ and self.max_iter > 0 and self.tol > 0:

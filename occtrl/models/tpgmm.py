@@ -20,7 +20,7 @@ import numpy as np
 
 from .._validation import as_array, check_dims
 from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError
-from ..progress import Progress
+from ..progress import Progress, stage
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
 from .frames import Frames, product_of_frames
@@ -230,6 +230,11 @@ class TPGMM(Model):
             warnings.warn(f"TPGMM.fit: not converged after {self.max_iter} iterations", ConvergenceWarning, stacklevel=2)
         self.n_iter_ = it
         self.log_likelihood_history_ = history
+        stage(
+            f"TPGMM.fit: {it} iterations, log-likelihood {history[-1]:.6g}"
+            + (" (converged)" if self.converged_ else ""),
+            enabled=self.verbose,
+        )
         self.data_min_, self.data_max_ = Xw.min(axis=0), Xw.max(axis=0)
         self._mark_fitted()
         return self
