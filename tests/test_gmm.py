@@ -247,3 +247,14 @@ def test_convergence_warning_when_max_iter_reached():
 
     with pytest.warns(ConvergenceWarning, match="not converged after 2"):
         GMM(3, max_iter=2, tol=1e-12, random_state=0).fit(_blobs())
+
+
+def test_recovers_known_mixture():
+    true = GMM.from_params([0.2, 0.3, 0.5], [[0.0, 0.0], [6.0, 0.0], [0.0, 6.0]],
+                           [[[1.0, 0.4], [0.4, 0.6]], np.eye(2) * 0.5, [[0.8, -0.3], [-0.3, 1.2]]])
+    X = true.sample(6000, random_state=2)
+    g = GMM(3, random_state=0, max_iter=300).fit(X)
+    order = np.argsort(g.means_[:, 0] + 2 * g.means_[:, 1])  # match components: (0,0), (6,0), (0,6)
+    np.testing.assert_allclose(g.weights_[order], true.weights_, atol=0.02)
+    np.testing.assert_allclose(g.means_[order], true.means_, atol=0.06)
+    np.testing.assert_allclose(g.covariances_[order], true.covariances_, atol=0.08)
