@@ -41,6 +41,24 @@ def plot_gaussians(
         ax.plot(*m, ".", color=color, ms=4)
 
 
+def plot_band(
+    ax: Any,
+    x: np.ndarray,
+    mean: np.ndarray,
+    std: np.ndarray,
+    color: Any = "tab:blue",
+    alpha: float = 0.25,
+    n_std: float = 1.0,
+    label: str | None = None,
+    lw: float = 1.8,
+) -> None:
+    """A 1-D regression curve ``mean`` (N,) over ``x`` (N,) with a shaded ``n_std`` band
+    (``std`` (N,), standard deviations, same units as ``mean``)."""
+    x, mean, std = np.asarray(x), np.asarray(mean), np.asarray(std)
+    ax.fill_between(x, mean - n_std * std, mean + n_std * std, color=color, alpha=alpha, lw=0)
+    ax.plot(x, mean, color=color, lw=lw, label=label)
+
+
 def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
     """Save and close a figure; returns the path."""
     path = Path(path)
@@ -49,4 +67,4 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
     return path
 
 
-__all__ = ["ellipse_points", "plot_gaussians", "plt", "save_figure"]
+__all__ = ["ellipse_points", "plot_band", "plot_gaussians", "plt", "save_figure"]
