@@ -59,6 +59,17 @@ def plot_band(
     ax.plot(x, mean, color=color, lw=lw, label=label)
 
 
+def plot_matrix(ax: Any, M: Any, title: str | None = None) -> None:
+    """A matrix as blocks with gray levels proportional to ``|M|`` (white = exact zero), as the
+    chapter draws operators and covariances (Fig. 9)."""
+    A = np.abs(np.asarray(M.toarray() if hasattr(M, "toarray") else M, dtype=float))
+    ax.imshow(A / max(A.max(), 1e-300), cmap="Greys", vmin=0.0, vmax=1.0, interpolation="nearest")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title, fontsize=9)
+
+
 def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
     """Save and close a figure; returns the path."""
     path = Path(path)
@@ -67,4 +78,4 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
     return path
 
 
-__all__ = ["ellipse_points", "plot_band", "plot_gaussians", "plt", "save_figure"]
+__all__ = ["ellipse_points", "plot_band", "plot_gaussians", "plot_matrix", "plt", "save_figure"]
