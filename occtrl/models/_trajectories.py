@@ -1,0 +1,42 @@
+"""Read the demonstrations a movement primitive is fitted on (one place for all of them)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..data import Demo, Demos
+from ..exceptions import InputError
+
+
+def as_demos(data: Any) -> Demos:
+    """Accept ``Demos``, one ``Demo``, a ``(t, x)`` pair, or a list of ``Demo`` / ``(t, x)``
+    pairs / bare (T, D) arrays (bare arrays get ``t = linspace(0, 1, T)``: 1 s long).
+
+    Every array is copied by :class:`~occtrl.data.Demo`: the caller's arrays (time stamps
+    included) are never modified.
+    """
+    if isinstance(data, Demos):
+        return data
+    if isinstance(data, Demo):
+        return Demos([data])
+    if isinstance(data, np.ndarray):
+        data = [data] if data.ndim <= 2 else list(data)
+    if isinstance(data, tuple) and len(data) == 2 and np.ndim(data[0]) == 1 and np.ndim(data[1]) in (1, 2) and not isinstance(data[0], Demo):
+        if np.shape(data[0])[0] == np.shape(data[1])[0] and np.ndim(data[1]) >= 1:
+            return Demos([data])
+    items = []
+    try:
+        seq = list(data)
+    except TypeError:
+        raise InputError(f"expected demonstrations (Demos, Demo, (t, x) pairs or arrays), got {type(data).__name__}") from None
+    for i, d in enumerate(seq):
+        if isinstance(d, Demo) or isinstance(d, tuple):
+            items.append(d)
+        else:
+            x = np.asarray(d, dtype=float)
+            if x.ndim not in (1, 2):
+                raise InputError(f"demo {i}: expected an array (T, D), got shape {x.shape}")
+            items.append(Demo(np.linspace(0.0, 1.0, x.shape[0]), x, index=i))
+    return Demos(items)

@@ -1,0 +1,440 @@
+"""Discrete dynamical movement primitive (chapter section 3.3, eq. 11-12).
+
+Transformation system (eq. 11) with temporal scaling ``tau`` (the movement duration, s):
+
+    tau^2 x'' = kp (g - x) - kv tau x' + a * f(s),       tau s' = -alpha s,
+
+with ``f(s) = sum_k phi_k(s) s F_k`` (rescaled RBFs, eq. 8, centred at regular time
+intervals) learned by LWR (eq. 12) or, in the Fig. 3 variant, by GMR on a GMM of
+``[s, f]``. ``a`` handles the motion amplitude as the chapter's note suggests: the forcing
+term is learned for the normalized variable ``(x - x0) / (g - x0)`` and multiplied by
+``a = g - x0`` of the new start and goal (``scaling="amplitude"``, per dimension). A
+rollout to a new start/goal is then the demo scaled about its start, dimension by
+dimension. When ``g = x0`` in a dimension this normalization is undefined (the demo's
+shape would be scaled by zero): fitting such a demo, or asking for such a rollout, raises
+:class:`~occtrl.exceptions.InputError` and ``scaling="none"`` (forcing term in absolute
+units, the goal only moves the attractor) is the way to learn or replay it.
+
+Rollouts integrate the linear transformation system exactly
+(:mod:`occtrl.models.spring_damper`), vectorized over steps, dimensions and parameter
+vectors; phase stopping (the phase slows down while the robot lags behind,
+``tau_eff = tau (1 + gain |x_actual - x|^2)``) is the one sequential path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from .._validation import as_array, check_finite
+from ..exceptions import InputError
+from ..reference import Reference
+from .base import Model
+from .basis import RadialBasis, widths_from_overlap
+from .least_squares import _check_ridge, weighted_least_squares
+from .lwr import LWR
+from .spring_damper import discretize, rollout as _sd_rollout
+from ._trajectories import as_demos
+
+Scaling = Literal["amplitude", "none"]
+
+
+@dataclass(frozen=True)
+class DMPRollout:
+    """A rollout: time (T,) in s, positions (T, D), velocities (T, D) per s, phase (T,)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    dx: np.ndarray
+    s: np.ndarray
+
+
+class DMP(Model):
+    """Discrete DMP with forcing terms learned by LWR (eq. 12) or GMR (Fig. 3).
+
+    Args:
+        n_basis: number K of RBFs per dimension (LWR forcing).
+        stiffness: ``kp`` in normalized time (1/tau^2 units); default 156.25 (= 25 * 6.25).
+        damping: ``kv``; default ``2 sqrt(kp)`` (critical damping: no overshoot of the
+            spring-damper once the forcing has vanished).
+        alpha: phase decay; default ``log(100)``: the phase reaches 0.01 at ``t = tau``.
+        overlap: value of an RBF at its neighbour's centre, in (0, 1).
+        scaling: "amplitude" (forcing times ``g - x0``, see module docstring) or "none".
+        regression: "lwr": K independent local regressions (eq. 12, the chapter's LWR);
+            "global": one least squares on the blended design ``phi_k(s) s`` (the fit
+            movement-primitives uses; lower residual for few basis functions).
+        ridge: Tikhonov term of the regression (units of s^2 x weight), >= 0.
+        forcing: "lwr" (eq. 12) or "gmr" (Fig. 3; needs :class:`~occtrl.models.GMM`).
+        n_components: GMM components of the GMR forcing.
+        precision: constant precision of :meth:`reference` for the LWR forcing, in
+            1/units^2 (the LWR DMP has no variance of its own).
+
+    Attributes (after ``fit``):
+        start_, goal_: start and goal of the (first) demo, shape (D,).
+        tau_: mean demo duration, s.
+        weights: forcing parameters as a flat vector (D * K,) ordered dimension-major
+            (``F.T.ravel()``), get/set (for policy search).
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 50,
+        stiffness: float = 156.25,
+        damping: float | None = None,
+        alpha: float | None = None,
+        overlap: float = 0.5,
+        scaling: Scaling = "amplitude",
+        regression: str = "lwr",
+        ridge: float = 1e-10,
+        forcing: str = "lwr",
+        n_components: int = 10,
+        precision: float = 1.0,
+    ) -> None:
+        if int(n_basis) != n_basis or n_basis < 2:
+            raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
+        if not (np.isfinite(stiffness) and stiffness > 0):
+            raise InputError(f"stiffness must be positive, got {stiffness}")
+        damping = 2.0 * np.sqrt(stiffness) if damping is None else float(damping)
+        if not (np.isfinite(damping) and damping > 0):
+            raise InputError(f"damping must be positive, got {damping}")
+        alpha = float(np.log(100.0)) if alpha is None else float(alpha)
+        if not (np.isfinite(alpha) and alpha > 0):
+            raise InputError(f"alpha must be positive, got {alpha}")
+        if scaling not in ("amplitude", "none"):
+            raise InputError(f"scaling must be 'amplitude' or 'none', got {scaling!r}")
+        if regression not in ("lwr", "global"):
+            raise InputError(f"regression must be 'lwr' or 'global', got {regression!r}")
+        if forcing not in ("lwr", "gmr"):
+            raise InputError(f"forcing must be 'lwr' or 'gmr', got {forcing!r}")
+        self.n_basis, self.stiffness, self.damping, self.alpha = int(n_basis), float(stiffness), damping, alpha
+        self.overlap, self.scaling, self.regression = float(overlap), scaling, regression
+        self.ridge, self.forcing, self.n_components = _check_ridge(ridge), forcing, int(n_components)
+        self.precision = float(precision)
+        # RBFs at regular time intervals, i.e. at s = exp(-alpha u_k) (section 3.3)
+        centers = np.exp(-alpha * np.linspace(0.0, 1.0, self.n_basis))
+        self.basis = RadialBasis(centers, widths_from_overlap(centers, self.overlap), normalized=True)
+        self._cache: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
+
+    # ------------------------------------------------------------------ phase and forcing
+    def phase(self, t: np.ndarray, tau: float | None = None) -> np.ndarray:
+        """Phase ``s(t) = exp(-alpha t / tau)`` (solution of ``tau s' = -alpha s``), shape (T,)."""
+        tau = self.tau_ if tau is None else tau
+        return np.exp(-self.alpha * np.asarray(t, dtype=float) / tau)
+
+    def _design(self, s: np.ndarray) -> np.ndarray:
+        """``Psi[t, k] = phi_k(s_t) s_t`` (eq. 11), shape (T, K)."""
+        P = self.basis(s)
+        P *= s[:, None]
+        return P
+
+    def _rollout_design(self, T: int, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Phase (T,) and design (T, K) on a rollout grid, cached: repeated rollouts (policy
+        search) only pay for the filter."""
+        key = (T, h)
+        hit = self._cache.get(key)
+        if hit is None:
+            s = np.exp(-self.alpha * h * np.arange(T))
+            hit = (s, self._design(s))
+            hit[0].setflags(write=False)
+            hit[1].setflags(write=False)
+            if len(self._cache) > 16:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
+
+    def forcing_term(self, s: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+        """Normalized forcing term ``f(s)``, shape (T, D) (or (B, T, D) for a batch of weights).
+
+        Args:
+            s: phase values, shape (T,).
+            weights: optional flat parameters (D * K,) or (B, D * K); default the fitted ones.
+        """
+        self._check_fitted()
+        s = as_array(s, "s", ndim=1)
+        if self.forcing == "gmr" and weights is None:
+            return self._gmr_forcing(s)[0]
+        F = self._weights_matrix(weights)  # (B, K, D) or (K, D)
+        return self._design(s) @ F
+
+    def _weights_matrix(self, weights: np.ndarray | None) -> np.ndarray:
+        if weights is None:
+            return self.F_
+        w = as_array(weights, "weights")
+        n = self.n_basis * self.D_
+        if w.shape[-1] != n or w.ndim > 2:
+            raise InputError(f"weights: expected shape ({n},) or (B, {n}), got {w.shape}")
+        check_finite(w.reshape(-1, n), "weights")
+        return np.swapaxes(w.reshape(w.shape[:-1] + (self.D_, self.n_basis)), -1, -2)
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Forcing parameters ``F`` (K, D) as a flat vector (D * K,), dimension-major."""
+        self._check_fitted()
+        return self.F_.T.ravel().copy()
+
+    @weights.setter
+    def weights(self, value: np.ndarray) -> None:
+        self._check_fitted()
+        self.F_ = self._weights_matrix(value).copy()
+
+    @property
+    def n_weights(self) -> int:
+        """Length of :attr:`weights`."""
+        return self.n_basis * self.D_
+
+    # ------------------------------------------------------------------ fit
+    def fit(self, demos: Any) -> DMP:
+        """Learn the forcing term from one or several demos (eq. 12).
+
+        Each demo gives targets ``(x'' - kp (g - x) + kv x') / a`` in normalized time
+        (its own duration, start and goal); the targets of all demos are regressed together.
+
+        Args:
+            demos: :class:`~occtrl.data.Demos`, a ``Demo``, (t, x) pairs, or (T, D) arrays.
+
+        Raises:
+            InputError: NaN, too few samples, or (amplitude scaling) a demo whose goal equals
+                its start in some dimension.
+        """
+        demos = as_demos(demos)
+        self.D_ = demos.D
+        S, Fs = [], []
+        for i, d in enumerate(demos):
+            tau = d.duration
+            x, dx, ddx = d.x, d.derivative(1) * tau, d.derivative(2) * tau**2
+            x0, g = x[0], x[-1]
+            a = self._amplitude(x0, g, extent=np.ptp(x, axis=0), what=f"demo {i}")
+            s = self.phase(d.t - d.t[0], tau)
+            f = (ddx - self.stiffness * (g - x) + self.damping * dx) / a  # eq. (12), X^O
+            S.append(s)
+            Fs.append(f)
+        s, f = np.concatenate(S), np.vstack(Fs)
+        self.start_, self.goal_ = demos[0].x[0].copy(), demos[0].x[-1].copy()
+        self.tau_ = float(np.mean([d.duration for d in demos]))
+        self.T_ = int(round(np.mean([d.T for d in demos])))
+        self._v0 = demos[0].derivative(1)[0] * demos[0].duration
+        if self.forcing == "gmr":
+            self._fit_gmr(s, f)
+        elif self.regression == "lwr":
+            # eq. (12): X^I = s, A_k = F_k, W_k = diag(phi_k(s)); local model f = s F_k
+            lwr = LWR(degree=1, intercept=False, centered=False, ridge=self.ridge, basis=self.basis)
+            lwr.fit(s, f)
+            self.F_ = lwr.coef_[:, 0, :].copy()  # (K, D)
+        else:
+            self.F_ = weighted_least_squares(self._design(s), f, ridge=self.ridge, form="left")
+        if self.forcing != "gmr":
+            self.F_ = np.asarray(self.F_).reshape(self.n_basis, self.D_)
+        self._mark_fitted()
+        return self
+
+    def _amplitude(self, x0: np.ndarray, g: np.ndarray, extent: np.ndarray | None = None, what: str = "rollout") -> np.ndarray:
+        if self.scaling == "none":
+            return np.ones_like(x0)
+        a = g - x0
+        scale = np.maximum(np.abs(x0), np.abs(g)) if extent is None else extent
+        bad = np.abs(a) <= 1e-9 * np.maximum(scale, 1e-300)
+        if bad.any():
+            d = int(np.flatnonzero(bad)[0])
+            raise InputError(
+                f"{what}: goal equals start in dimension {d} ({g[d]:.6g}); the amplitude scaling "
+                "(x - x0) / (g - x0) of section 3.3 is undefined there. Use DMP(scaling='none') "
+                "to learn or replay movements that return to their start"
+            )
+        return a
+
+    # ------------------------------------------------------------------ rollout
+    def rollout(
+        self,
+        T: int | None = None,
+        goal: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+        tau: float | None = None,
+        duration: float | None = None,
+        start_velocity: np.ndarray | None = None,
+        weights: np.ndarray | None = None,
+        disturbance: Callable[[int, np.ndarray], np.ndarray] | None = None,
+        phase_stop_gain: float = 0.0,
+        full: bool = False,
+    ) -> np.ndarray | DMPRollout:
+        """Integrate the DMP (exact discretization of eq. 11).
+
+        Args:
+            T: number of samples (default: the demos' length).
+            goal: new goal ``g`` (D,) (default: the demo's); spatial scaling.
+            start: new start ``x0`` (D,) (default: the demo's).
+            tau: movement duration in s (default: the demos' mean); temporal scaling.
+            duration: time span of the rollout in s (default ``tau``); longer lets the
+                attractor settle.
+            start_velocity: initial velocity (D,) in units/s. Default: the first demo's
+                initial velocity, scaled like the movement (``a_new / a_demo``, and
+                ``tau_demo / tau``), so that the DMP starts from the demo's state; pass zeros
+                to start at rest.
+            weights: forcing parameters (D * K,) or a batch (B, D * K) (default: fitted).
+                A batch is rolled out in one vectorized call.
+            disturbance: ``disturbance(k, x_k) -> x_actual`` (D,), the position the robot
+                really has at step k; with ``phase_stop_gain > 0`` the phase slows down by
+                ``1 + gain |x_actual - x_k|^2`` (phase stopping). Sequential path.
+            phase_stop_gain: gain in 1/units^2.
+            full: return a :class:`DMPRollout` (t, x, dx, s) instead of the positions.
+
+        Returns:
+            positions (T, D) (or (B, T, D) for a batch of weights), or a ``DMPRollout``.
+        """
+        self._check_fitted()
+        T = self.T_ if T is None else T
+        if int(T) != T or T < 2:
+            raise InputError(f"T must be an integer >= 2, got {T}")
+        T = int(T)
+        tau = self.tau_ if tau is None else float(tau)
+        duration = tau if duration is None else float(duration)
+        if not (np.isfinite(tau) and tau > 0 and np.isfinite(duration) and duration > 0):
+            raise InputError(f"tau and duration must be positive, got {tau}, {duration}")
+        D = self.D_
+        x0 = self.start_ if start is None else _vec(start, D, "start")
+        g = self.goal_ if goal is None else _vec(goal, D, "goal")
+        a = self._amplitude(x0, g)
+        if start_velocity is None:
+            # the demo's initial state, scaled like the rest of the movement
+            v0 = self._v0 * (a / self._amplitude(self.start_, self.goal_))
+        else:
+            v0 = _vec(start_velocity, D, "start_velocity") * tau
+        h = duration / (T - 1) / tau  # step in normalized time
+        t = np.linspace(0.0, duration, T)
+        if disturbance is not None and phase_stop_gain > 0:
+            if weights is not None and np.ndim(weights) == 2:
+                raise InputError("phase stopping rolls out one parameter vector at a time")
+            return self._rollout_phase_stop(t, h, tau, x0, v0, g, a, weights, disturbance, float(phase_stop_gain), full)
+        if self.forcing == "gmr" and weights is None:
+            s = self.phase(t, tau)
+            f = self.forcing_term(s)
+        else:
+            s, Psi = self._rollout_design(T, h)
+            f = Psi @ self._weights_matrix(weights)  # (T, D) or (B, T, D)
+        u = self.stiffness * g + a * f
+        if u.ndim == 3:
+            B = u.shape[0]
+            uc = np.moveaxis(u, 0, 1).reshape(T, B * D)
+            x, v = _sd_rollout(self.stiffness, self.damping, h, uc, np.tile(x0, B), np.tile(v0, B))
+            x = np.moveaxis(x.reshape(T, B, D), 1, 0)
+            v = np.moveaxis(v.reshape(T, B, D), 1, 0)
+        else:
+            x, v = _sd_rollout(self.stiffness, self.damping, h, u, x0, v0)
+        if full:
+            return DMPRollout(t, x, v / tau, s)
+        return x
+
+    def _rollout_phase_stop(self, t, h, tau, x0, v0, g, a, weights, disturbance, gain, full):  # type: ignore[no-untyped-def]
+        T, D = t.size, self.D_
+        kp, kv = self.stiffness, self.damping
+        F = self._weights_matrix(weights) if (weights is not None or self.forcing != "gmr") else None
+        x, v, s = np.empty((T, D)), np.empty((T, D)), np.empty(T)
+        x[0], v[0], s[0] = x0, v0, 1.0
+
+        def u_of(sk: float) -> np.ndarray:
+            sv = np.array([sk])
+            f = (self._design(sv) @ F)[0] if F is not None else self._gmr_forcing(sv)[0][0]
+            return kp * g + a * f
+
+        uk = u_of(1.0)
+        for k in range(T - 1):  # the phase depends on the state: sequential
+            actual = np.asarray(disturbance(k, x[k].copy()), dtype=float)
+            c = 1.0 + gain * float(np.sum((actual - x[k]) ** 2))
+            he = h / c  # tau_eff = c tau: the whole system runs slower
+            s[k + 1] = s[k] * np.exp(-self.alpha * he)
+            un = u_of(s[k + 1])
+            Ad, B0, B1 = discretize(kp, kv, float(he))
+            st = Ad @ np.stack([x[k], v[k]]) + B0[:, None] * uk + B1[:, None] * un
+            x[k + 1], v[k + 1] = st
+            # velocities are kept in nominal normalized time; the real ones are slower by c
+            uk = un
+        if full:
+            return DMPRollout(t, x, v / tau, s)
+        return x
+
+    # ------------------------------------------------------------------ reference
+    def reference(self, T: int | None = None, goal: np.ndarray | None = None, start: np.ndarray | None = None,
+                  tau: float | None = None, order: int = 1) -> Reference:
+        """The rolled-out trajectory as a :class:`~occtrl.reference.Reference`.
+
+        Args:
+            T, goal, start, tau: as in :meth:`rollout`.
+            order: 1 for positions (n = D), 2 for ``[x, dx]`` (n = 2 D, velocities per s).
+
+        Returns:
+            Reference with ``dt = tau / (T - 1)``; precision ``precision * I`` for the LWR
+            forcing, the inverse of the propagated forcing covariance for the GMR forcing.
+        """
+        r = self.rollout(T, goal=goal, start=start, tau=tau, full=True)
+        assert isinstance(r, DMPRollout)
+        mu = r.x if order == 1 else np.hstack([r.x, r.dx])
+        if order not in (1, 2):
+            raise InputError(f"order must be 1 or 2, got {order}")
+        dt = float(r.t[1] - r.t[0])
+        if self.forcing == "gmr":
+            cov = self._rollout_covariance(r, goal, start, tau, order)
+            return Reference.from_covariances(mu, cov, dt=dt)
+        n = mu.shape[1]
+        return Reference(mu, np.broadcast_to(self.precision * np.eye(n), (mu.shape[0], n, n)), dt=dt)
+
+    # ------------------------------------------------------------------ GMR forcing (Fig. 3)
+    def _fit_gmr(self, s: np.ndarray, f: np.ndarray) -> None:
+        raise InputError("DMP(forcing='gmr') needs occtrl.models.GMM, which is not available in this build")
+
+    def _gmr_forcing(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise InputError("DMP(forcing='gmr') needs occtrl.models.GMM, which is not available in this build")
+
+    def _rollout_covariance(self, r: DMPRollout, goal: Any, start: Any, tau: Any, order: int) -> np.ndarray:
+        raise InputError("DMP(forcing='gmr') needs occtrl.models.GMM, which is not available in this build")
+
+    # ------------------------------------------------------------------ persistence
+    def _config(self) -> dict[str, Any]:
+        return {
+            "n_basis": self.n_basis,
+            "stiffness": self.stiffness,
+            "damping": self.damping,
+            "alpha": self.alpha,
+            "overlap": self.overlap,
+            "scaling": self.scaling,
+            "regression": self.regression,
+            "ridge": self.ridge,
+            "forcing": self.forcing,
+            "n_components": self.n_components,
+            "precision": self.precision,
+        }
+
+    def _state(self) -> dict[str, np.ndarray]:
+        st = {"start": self.start_, "goal": self.goal_, "tau": np.array(self.tau_), "T": np.array(self.T_), "v0": self._v0}
+        if self.forcing == "lwr":
+            st["F"] = self.F_
+        else:
+            st.update(self._gmr_state())
+        return st
+
+    def _set_state(self, state: dict[str, np.ndarray]) -> None:
+        self.start_, self.goal_ = state["start"], state["goal"]
+        self.tau_, self.T_, self._v0 = float(state["tau"]), int(state["T"]), state["v0"]
+        self.D_ = self.start_.size
+        if self.forcing == "lwr":
+            self.F_ = state["F"]
+        else:
+            self._set_gmr_state(state)
+
+    def _gmr_state(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _set_gmr_state(self, state: dict[str, np.ndarray]) -> None:
+        raise NotImplementedError
+
+    def _size(self) -> str:
+        return f"D={self.D_}, tau={self.tau_:.3g} s"
+
+
+def _vec(v: Any, D: int, name: str) -> np.ndarray:
+    arr = as_array(v, name).ravel()
+    if arr.size != D:
+        raise InputError(f"{name}: expected {D} values, got shape {np.shape(v)}")
+    check_finite(arr, name)
+    return arr

@@ -1,0 +1,78 @@
+"""Exact discrete-time rollout of the DMP transformation system (eq. 11), shared by
+:class:`~occtrl.models.DMP` and :class:`~occtrl.models.PeriodicDMP`.
+
+Per dimension, in the DMP's normalized time (time divided by ``tau``):
+``x'' = -kp x - kv x' + u`` with ``u = kp g + f`` the attractor plus the forcing term.
+The 2x2 system is discretized exactly for an input that is linear between samples
+(first-order hold), through one matrix exponential, so there is no integration error
+beyond the interpolation of the forcing term and no stability limit on the step.
+
+The rollout is linear, so it is run as a second-order linear filter
+(``scipy.signal.lfilter``) over all samples and dimensions at once: by Cayley-Hamilton,
+``s_{k+2} - t s_{k+1} + d s_k = (Ad - t I) b_k + b_{k+1}`` with ``t = tr Ad``,
+``d = det Ad`` and ``b_k`` the input contribution of step k.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.signal import lfilter
+
+
+@lru_cache(maxsize=256)
+def discretize(kp: float, kv: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact first-order-hold discretization of ``x'' = -kp x - kv x' + u`` over a step h.
+
+    Returns:
+        ``(Ad (2, 2), B0 (2,), B1 (2,))`` with ``s_{k+1} = Ad s_k + B0 u_k + B1 u_{k+1}``,
+        ``s = [x, x']``.
+    """
+    A = np.array([[0.0, 1.0], [-kp, -kv]])
+    M = np.zeros((4, 4))
+    M[:2, :2] = A * h
+    M[:2, 2] = [0.0, h]  # B h
+    M[2, 3] = 1.0
+    E = expm(M)
+    Ad, G1, G2 = E[:2, :2], E[:2, 2], E[:2, 3]
+    # u(t) = u_k + (u_{k+1} - u_k) t / h  ->  s_{k+1} = Ad s_k + G1 u_k + G2 (u_{k+1} - u_k)
+    for arr in (Ad, G1, G2):
+        arr.setflags(write=False)
+    return Ad, G1 - G2, G2
+
+
+def rollout(kp: float, kv: float, h: float, u: np.ndarray, x0: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities of the spring-damper driven by ``u``, all columns at once.
+
+    Args:
+        kp, kv: stiffness and damping (normalized time units).
+        h: step in normalized time.
+        u: inputs at the T samples, shape (T, C) (C independent channels, e.g. dimensions
+            times rollouts).
+        x0, v0: initial positions and velocities (normalized time), shape (C,).
+
+    Returns:
+        ``(x (T, C), v (T, C))``.
+    """
+    Ad, B0, B1 = discretize(float(kp), float(kv), float(h))
+    T = u.shape[0]
+    x = np.empty_like(u)
+    v = np.empty_like(u)
+    x[0], v[0] = x0, v0
+    if T == 1:
+        return x, v
+    b = B0[:, None, None] * u[None, :-1] + B1[:, None, None] * u[None, 1:]  # (2, T-1, C)
+    s1 = Ad @ np.stack([x0, v0]) + b[:, 0]
+    x[1], v[1] = s1
+    if T == 2:
+        return x, v
+    tr, det = Ad[0, 0] + Ad[1, 1], Ad[0, 0] * Ad[1, 1] - Ad[0, 1] * Ad[1, 0]
+    r = np.einsum("ij,jtc->itc", Ad - tr * np.eye(2), b[:, :-1]) + b[:, 1:]  # (2, T-2, C)
+    a = np.array([1.0, -tr, det])
+    for out, y0, y1, rc in ((x, x0, s1[0], r[0]), (v, v0, s1[1], r[1])):
+        # transposed direct form II state for the past outputs y_1, y_0
+        zi = np.stack([tr * y1 - det * y0, -det * y1])
+        out[2:] = lfilter([1.0], a, rc, axis=0, zi=zi)[0]
+    return x, v
