@@ -147,10 +147,12 @@ class LWR(Model):
         """Recursive (online) update with the samples ``(x_n, y_n)`` in order.
 
         Per local model k, weighted recursive least squares with forgetting factor
-        ``lam`` in (0, 1]: ``g = w P x / (lam + w x^T P x)``, ``A += g (y - x^T A)``,
-        ``P = (P - g x^T P) / lam``, starting from ``P = I / ridge`` (the ridge prior).
+        ``l_k = lam^w`` (w: the sample's weight in model k, so a model forgets only the
+        data it is given): ``g = w P x / (l_k + w x^T P x)``, ``A += g (y - x^T A)``,
+        ``P = (P - g x^T P) / l_k``, starting from ``P = I / ridge`` (the ridge prior).
         With ``lam = 1`` the result equals :meth:`fit` on all the data seen so far; with
-        ``lam < 1`` old samples are down-weighted by ``lam`` per sample.
+        ``lam < 1`` it equals the batch fit in which sample n of model k is down-weighted by
+        ``lam^(sum of model k's weights of the later samples)``.
 
         Args:
             x: inputs, shape (N,) or (N, I); y: outputs, shape (N,) or (N, O).
@@ -171,15 +173,18 @@ class LWR(Model):
             self._vec = vec
         Xk = self._local_design(x)  # (K, N, P)
         W = self._weights(x)  # (K, N)
-        A, Pm, lam = self.coef_, self._P, float(forgetting)
+        A, Pm = self.coef_, self._P
+        # a model forgets in proportion to the weight of the sample it receives (lam^w_k):
+        # models far from the data keep their memory instead of letting P blow up
+        LAM = float(forgetting) ** W
         for n in range(x.shape[0]):  # sequential by nature; vectorized over the K models
             xn = Xk[:, n, :]  # (K, P)
             Px = np.einsum("kij,kj->ki", Pm, xn)
-            w = W[:, n]
+            w, lam = W[:, n], LAM[:, n]
             g = (w / (lam + w * np.einsum("ki,ki->k", xn, Px)))[:, None] * Px  # (K, P)
             e = y[n][None, :] - np.einsum("ki,kio->ko", xn, A)  # (K, O)
             A = A + g[:, :, None] * e[:, None, :]
-            Pm = (Pm - g[:, :, None] * Px[:, None, :]) / lam
+            Pm = (Pm - g[:, :, None] * Px[:, None, :]) / lam[:, None, None]
         self.coef_, self._P = A, 0.5 * (Pm + np.swapaxes(Pm, 1, 2))
         self._mark_fitted()
         return self
