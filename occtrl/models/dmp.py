@@ -71,6 +71,10 @@ class DMP(Model):
         n_components: GMM components of the GMR forcing.
         precision: constant precision of :meth:`reference` for the LWR forcing, in
             1/units^2 (the LWR DMP has no variance of its own).
+        given_derivatives: use the velocities/accelerations stored in the demos instead of
+            finite differences of the positions. Off by default: the integrator reproduces
+            positions, so derivatives consistent with them fit better (LASA's stored
+            derivatives are zeroed at the last sample although the hand still moves there).
 
     Attributes (after ``fit``):
         start_, goal_: start and goal of the (first) demo, shape (D,).
@@ -92,6 +96,7 @@ class DMP(Model):
         forcing: str = "lwr",
         n_components: int = 10,
         precision: float = 1.0,
+        given_derivatives: bool = False,
     ) -> None:
         if int(n_basis) != n_basis or n_basis < 2:
             raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
@@ -113,6 +118,7 @@ class DMP(Model):
         self.overlap, self.scaling, self.regression = float(overlap), scaling, regression
         self.ridge, self.forcing, self.n_components = _check_ridge(ridge), forcing, int(n_components)
         self.precision = float(precision)
+        self.given_derivatives = bool(given_derivatives)
         # RBFs at regular time intervals, i.e. at s = exp(-alpha u_k) (section 3.3)
         centers = np.exp(-alpha * np.linspace(0.0, 1.0, self.n_basis))
         self.basis = RadialBasis(centers, widths_from_overlap(centers, self.overlap), normalized=True)
@@ -204,7 +210,8 @@ class DMP(Model):
         S, Fs = [], []
         for i, d in enumerate(demos):
             tau = d.duration
-            x, dx, ddx = d.x, d.derivative(1) * tau, d.derivative(2) * tau**2
+            gd = self.given_derivatives
+            x, dx, ddx = d.x, d.derivative(1, given=gd) * tau, d.derivative(2, given=gd) * tau**2
             x0, g = x[0], x[-1]
             a = self._amplitude(x0, g, extent=np.ptp(x, axis=0), what=f"demo {i}")
             s = self.phase(d.t - d.t[0], tau)
@@ -215,7 +222,7 @@ class DMP(Model):
         self.start_, self.goal_ = demos[0].x[0].copy(), demos[0].x[-1].copy()
         self.tau_ = float(np.mean([d.duration for d in demos]))
         self.T_ = int(round(np.mean([d.T for d in demos])))
-        self._v0 = demos[0].derivative(1)[0] * demos[0].duration
+        self._v0 = demos[0].derivative(1, given=self.given_derivatives)[0] * demos[0].duration
         if self.forcing == "gmr":
             self._fit_gmr(s, f)
         elif self.regression == "lwr":
@@ -333,21 +340,28 @@ class DMP(Model):
         x, v, s = np.empty((T, D)), np.empty((T, D)), np.empty(T)
         x[0], v[0], s[0] = x0, v0, 1.0
 
+        c_k = self.basis.centers[:, 0]
+        w_k = self.basis.widths[:, 0]
+
         def u_of(sk: float) -> np.ndarray:
-            sv = np.array([sk])
-            f = (self._design(sv) @ F)[0] if F is not None else self._gmr_forcing(sv)[0][0]
+            if F is None:
+                f = self._gmr_forcing(np.array([sk]))[0][0]
+            else:  # eq. (8) and (11) inlined for one phase value: this runs every step
+                lp = -0.5 * ((sk - c_k) / w_k) ** 2
+                phi = np.exp(lp - lp.max())
+                f = (sk / phi.sum()) * (phi @ F)
             return kp * g + a * f
 
         uk = u_of(1.0)
         for k in range(T - 1):  # the phase depends on the state: sequential
-            actual = np.asarray(disturbance(k, x[k].copy()), dtype=float)
-            c = 1.0 + gain * float(np.sum((actual - x[k]) ** 2))
+            err = np.asarray(disturbance(k, x[k].copy()), dtype=float) - x[k]
+            c = 1.0 + gain * float(err @ err)
             he = h / c  # tau_eff = c tau: the whole system runs slower
             s[k + 1] = s[k] * np.exp(-self.alpha * he)
             un = u_of(s[k + 1])
             Ad, B0, B1 = discretize(kp, kv, float(he))
-            st = Ad @ np.stack([x[k], v[k]]) + B0[:, None] * uk + B1[:, None] * un
-            x[k + 1], v[k + 1] = st
+            x[k + 1] = Ad[0, 0] * x[k] + Ad[0, 1] * v[k] + B0[0] * uk + B1[0] * un
+            v[k + 1] = Ad[1, 0] * x[k] + Ad[1, 1] * v[k] + B0[1] * uk + B1[1] * un
             # velocities are kept in nominal normalized time; the real ones are slower by c
             uk = un
         if full:
@@ -403,6 +417,7 @@ class DMP(Model):
             "forcing": self.forcing,
             "n_components": self.n_components,
             "precision": self.precision,
+            "given_derivatives": self.given_derivatives,
         }
 
     def _state(self) -> dict[str, np.ndarray]:

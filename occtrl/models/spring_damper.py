@@ -18,8 +18,24 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.signal import lfilter
+
+
+def _expm(M: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a small matrix: scaling and squaring with an 18-term Taylor
+    series (error below 1e-16 once the norm is scaled under 1/2). scipy's Pade-based expm
+    takes milliseconds on these 4x4 matrices, too slow for the phase-stopping loop."""
+    norm = np.abs(M).sum(axis=0).max()
+    sq = max(0, int(np.ceil(np.log2(norm))) + 1) if norm > 0.5 else 0
+    A = M / 2.0**sq
+    E = np.eye(M.shape[0])
+    term = np.eye(M.shape[0])
+    for j in range(1, 19):
+        term = term @ A / j
+        E = E + term
+    for _ in range(sq):
+        E = E @ E
+    return E
 
 
 @lru_cache(maxsize=256)
@@ -35,7 +51,7 @@ def discretize(kp: float, kv: float, h: float) -> tuple[np.ndarray, np.ndarray, 
     M[:2, :2] = A * h
     M[:2, 2] = [0.0, h]  # B h
     M[2, 3] = 1.0
-    E = expm(M)
+    E = _expm(M)
     Ad, G1, G2 = E[:2, :2], E[:2, 2], E[:2, 3]
     # u(t) = u_k + (u_{k+1} - u_k) t / h  ->  s_{k+1} = Ad s_k + G1 u_k + G2 (u_{k+1} - u_k)
     for arr in (Ad, G1, G2):

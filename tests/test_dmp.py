@@ -1,0 +1,197 @@
+"""Discrete DMP (eq. 11-12): reproduction of LASA Snake, goals, scaling, integrator, errors."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import occtrl as oc
+from occtrl.data import Demo
+from occtrl.exceptions import InputError
+from occtrl.models.dmp import DMP
+
+SNAKE = oc.data.lasa("Snake")
+
+
+@pytest.fixture(scope="module")
+def dmp():
+    return DMP(n_basis=50).fit(SNAKE[:1])
+
+
+def _rmse(a, b):
+    return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
+
+
+def _min_jerk(T=400, start=(0.0, 0.0), goal=(10.0, 5.0), duration=2.0):
+    t = np.linspace(0, duration, T)
+    u = t / duration
+    p = 10 * u**3 - 15 * u**4 + 6 * u**5
+    x = np.asarray(start) + p[:, None] * (np.asarray(goal) - np.asarray(start))
+    return Demo(t, x)
+
+
+def test_reproduces_snake_demo0(dmp):
+    y = dmp.rollout(T=1000)
+    assert y.shape == (1000, 2)
+    assert _rmse(y, SNAKE[0].x) <= 0.75  # mm
+
+
+def test_global_regression_variant_is_tighter():
+    y = DMP(n_basis=50, regression="global").fit(SNAKE[:1]).rollout(T=1000)
+    assert _rmse(y, SNAKE[0].x) <= 0.05
+
+
+def test_converges_to_new_goal(dmp):
+    # the Snake demo reaches its goal still moving (6.8 mm/s): the DMP does the same, swings
+    # past and settles on the attractor once the phase has decayed
+    g = np.array([-5.0, 8.0])
+    y = dmp.rollout(T=3000, goal=g, duration=4.0 * dmp.tau_)
+    np.testing.assert_allclose(y[-1], g, atol=1e-3)
+    dist = np.linalg.norm(y - g, axis=1)
+    assert dist[-750:].max() < 0.05
+
+
+def test_spatial_scaling_is_the_demo_scaled_about_its_start(dmp):
+    # amplitude scaling (section 3.3): x <- (x - x0) / (g - x0), per dimension
+    x0, g = np.array([10.0, -3.0]), np.array([40.0, 20.0])
+    y = dmp.rollout(T=1000, start=x0, goal=g)
+    ref = dmp.rollout(T=1000)
+    c = (g - x0) / (dmp.goal_ - dmp.start_)
+    np.testing.assert_allclose(y, x0 + c * (ref - dmp.start_), atol=1e-9)
+
+
+@pytest.mark.parametrize("fraction", [0.2, 0.5, 0.8])
+def test_no_overshoot_of_a_goal_between_start_and_goal(fraction):
+    demo = _min_jerk()
+    m = DMP(n_basis=30).fit([demo])
+    g = demo.x[0] + fraction * (demo.x[-1] - demo.x[0])
+    y = m.rollout(T=800, goal=g, duration=2.0 * m.tau_)
+    e = (g - demo.x[0]) / np.linalg.norm(g - demo.x[0])
+    past = (y - g) @ e  # signed distance beyond the goal along the motion
+    assert past.max() <= 0.05 * np.linalg.norm(g - demo.x[0])
+    np.testing.assert_allclose(y[-1], g, atol=1e-3 * np.linalg.norm(g - demo.x[0]))
+
+
+def test_integrator_matches_adaptive_ode_solution(dmp):
+    # eq. (11) integrated by scipy at tight tolerance, forcing evaluated continuously
+    r = dmp.rollout(T=1000, full=True)
+    tau, kp, kv, g, x0, a = dmp.tau_, dmp.stiffness, dmp.damping, dmp.goal_, dmp.start_, dmp.goal_ - dmp.start_
+
+    def rhs(t, y):
+        x, v = y[:2], y[2:]
+        f = dmp.forcing_term(dmp.phase(np.array([t])))[0]
+        return np.concatenate([v, (kp * (g - x) - kv * tau * v + a * f) / tau**2])
+
+    v0 = r.dx[0]
+    sol = solve_ivp(rhs, (0, r.t[-1]), np.concatenate([x0, v0]), t_eval=r.t, rtol=1e-10, atol=1e-10, method="DOP853")
+    assert np.abs(sol.y[:2].T - r.x).max() < 2e-3  # mm: only the forcing's linear interpolation differs
+
+
+def test_temporal_scaling(dmp):
+    r1 = dmp.rollout(T=500, full=True)
+    r2 = dmp.rollout(T=500, tau=3.0 * dmp.tau_, full=True)
+    np.testing.assert_allclose(r2.x, r1.x, atol=1e-9)
+    np.testing.assert_allclose(r2.dx, r1.dx / 3.0, atol=1e-9)
+    np.testing.assert_allclose(r2.t, 3.0 * r1.t)
+
+
+def test_velocities_are_derivatives_of_positions(dmp):
+    r = dmp.rollout(T=4000, full=True)
+    fd = np.gradient(r.x, r.t, axis=0)
+    assert np.abs(fd[5:-5] - r.dx[5:-5]).max() < 1e-2 * np.abs(r.dx).max()
+
+
+def test_phase_stopping_waits_while_held(dmp):
+    hold = dmp.rollout(T=500)[150].copy()
+
+    def held(k, x):  # the robot is stuck at `hold` during steps 150..299
+        return hold if 150 <= k < 300 else x
+
+    kw = dict(T=1500, duration=3.0 * dmp.tau_, full=True)
+    r = dmp.rollout(disturbance=held, phase_stop_gain=10.0, **kw)
+    free = dmp.rollout(**kw)
+    # without disturbance the sequential path equals the filter
+    same = dmp.rollout(disturbance=lambda k, x: x, phase_stop_gain=10.0, **kw)
+    np.testing.assert_allclose(same.x, free.x, atol=1e-8)
+    # the phase (nearly) stops while held, then the movement completes at the goal
+    assert r.s[160] - r.s[299] < 0.1 * (free.s[160] - free.s[299])
+    np.testing.assert_allclose(r.x[-1], dmp.goal_, atol=0.05)
+    # and it is the free movement, re-timed: same positions at the same phase
+    i = np.searchsorted(-free.s, -r.s[::50])
+    assert np.abs(free.x[np.clip(i, 0, 1499)] - r.x[::50]).max() < 1.0
+
+
+def test_weights_vector_and_batch_rollout(dmp):
+    w = dmp.weights
+    assert w.shape == (dmp.n_weights,) == (100,)
+    rng = np.random.default_rng(0)
+    W = w + rng.standard_normal((3, w.size))
+    Yb = dmp.rollout(T=300, weights=W)
+    assert Yb.shape == (3, 300, 2)
+    m2 = DMP(n_basis=50).fit(SNAKE[:1])
+    for b in range(3):
+        m2.weights = W[b]
+        np.testing.assert_allclose(m2.rollout(T=300), Yb[b], atol=1e-10)
+        np.testing.assert_array_equal(m2.weights, W[b])
+    # forcing weights act per dimension: dimension-major layout
+    m2.weights = w
+    w_x = w.copy()
+    w_x[:50] += 1.0
+    m2.weights = w_x
+    d = m2.rollout(T=300) - dmp.rollout(T=300)
+    assert np.abs(d[:, 0]).max() > 1e-3 and np.abs(d[:, 1]).max() < 1e-12
+
+
+def test_several_demos():
+    one = DMP(n_basis=50).fit(SNAKE[:1])
+    twice = DMP(n_basis=50).fit([SNAKE[0], SNAKE[0]])
+    np.testing.assert_allclose(twice.weights, one.weights, rtol=1e-7)
+    many = DMP(n_basis=50).fit(SNAKE[:4])
+    errs = [_rmse(many.rollout(T=1000, start=d.x[0], goal=d.x[-1]), d.x) for d in SNAKE[:4]]
+    assert max(errs) < 4.0  # mm: one shared forcing term for four demos
+
+
+def test_reference(dmp):
+    ref = dmp.reference(T=200)
+    assert ref.mu.shape == (200, 2) and ref.Q.shape == (200, 2, 2)
+    ref2 = dmp.reference(T=200, order=2)
+    assert ref2.mu.shape == (200, 4)
+    np.testing.assert_allclose(ref2.mu[:, :2], ref.mu)
+    assert ref.dt == pytest.approx(dmp.tau_ / 199)
+
+
+def test_goal_equal_to_start():
+    t = np.linspace(0, 1, 200)
+    loop = np.column_stack([np.sin(2 * np.pi * t), 1 - np.cos(2 * np.pi * t) + t])  # x returns to its start
+    with pytest.raises(InputError, match="goal equals start in dimension 0"):
+        DMP(n_basis=20).fit([(t, loop)])
+    m = DMP(n_basis=30, scaling="none", regression="global").fit([(t, loop)])
+    assert _rmse(m.rollout(T=200), loop) < 0.01
+    m2 = DMP(n_basis=20).fit(SNAKE[:1])
+    with pytest.raises(InputError, match="goal equals start"):
+        m2.rollout(goal=m2.start_)
+
+
+def test_bad_input_and_no_mutation():
+    t = SNAKE[0].t.copy()
+    x = SNAKE[0].x.copy()
+    t.setflags(write=False)
+    DMP(n_basis=10).fit([(t, x)])
+    np.testing.assert_array_equal(t, SNAKE[0].t)
+    np.testing.assert_array_equal(x, SNAKE[0].x)
+    xn = x.copy()
+    xn[10, 1] = np.nan
+    with pytest.raises(InputError, match="sample 10"):
+        DMP().fit([(t, xn)])
+    with pytest.raises(InputError):
+        DMP(n_basis=10).fit(SNAKE[:1]).rollout(T=1)
+    with pytest.raises(InputError):
+        DMP(n_basis=10).fit(SNAKE[:1]).rollout(goal=[1.0, np.nan])
+    g = np.array([1.0, 2.0])
+    DMP(n_basis=10).fit(SNAKE[:1]).rollout(goal=g)
+    np.testing.assert_array_equal(g, [1.0, 2.0])
+
+
+def test_save_load(tmp_path, dmp):
+    dmp.save(tmp_path / "dmp.npz")
+    m = DMP.load(tmp_path / "dmp.npz")
+    np.testing.assert_allclose(m.rollout(T=300), dmp.rollout(T=300))
