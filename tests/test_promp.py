@@ -1,0 +1,185 @@
+"""ProMP (eq. 25-31): fit, distributions, conditioning, sampling, reference, errors."""
+
+import numpy as np
+import pytest
+
+import occtrl as oc
+from occtrl.data import Demo
+from occtrl.exceptions import InputError
+from occtrl.models.promp import ProMP
+
+SNAKE = oc.data.lasa("Snake")
+
+
+@pytest.fixture(scope="module")
+def promp():
+    return ProMP(n_basis=20).fit(SNAKE[:5])
+
+
+def test_weights_are_per_demo_ridge_regressions(promp):
+    K = 20
+    for m, d in enumerate(SNAKE[:5]):
+        z = (d.t - d.t[0]) / d.duration
+        Phi = promp.basis(z)
+        W = np.linalg.solve(Phi.T @ Phi + 1e-8 * np.eye(K), Phi.T @ d.x)  # eq. (29)
+        np.testing.assert_allclose(promp.weights_[m].reshape(K, 2), W, rtol=1e-8, atol=1e-8)
+    flat = promp.weights_
+    np.testing.assert_allclose(promp.mean_w, flat.mean(0))
+    lam = np.linalg.eigvalsh(promp.cov_w)
+    assert lam.min() >= 1e-6 - 1e-12 * lam.max()  # eq. (25) floor
+
+
+def test_trajectory_distribution_eq31(promp):
+    T = 50
+    mu, S = promp.trajectory_distribution(T)
+    m, C = promp.mean_cov(T)
+    np.testing.assert_allclose(mu.reshape(T, 2), m, atol=1e-10)
+    for t in (0, 17, 49):
+        np.testing.assert_allclose(S[2 * t:2 * t + 2, 2 * t:2 * t + 2], C[t], atol=1e-9)
+    m2, v = promp.mean_var(T)
+    np.testing.assert_allclose(v, np.diagonal(C, axis1=1, axis2=2), atol=1e-10)
+    # the mean follows the demos' mean
+    demo_mean = np.mean([d.resample(T).x for d in SNAKE[:5]], axis=0)
+    assert np.abs(m - demo_mean).max() < 0.5
+
+
+def test_demos_of_different_lengths():
+    demos = [SNAKE[0], SNAKE[1].resample(400), SNAKE[2].resample(731)]
+    p = ProMP(15).fit(demos)
+    ref = ProMP(15).fit([d.resample(1000) for d in demos])
+    assert np.abs(p.mean(200) - ref.mean(200)).max() < 0.05
+
+
+def _information_form(p, H, y, Sy):
+    P0 = np.linalg.inv(p.cov_w)
+    Pn = P0 + H.T @ np.linalg.solve(Sy, H)
+    C = np.linalg.inv(Pn)
+    return C @ (P0 @ p.mean_w + H.T @ np.linalg.solve(Sy, y)), C
+
+
+def test_conditioning_equals_information_form():
+    promp = ProMP(n_basis=20, min_eigenvalue=1e-2).fit(SNAKE[:5])  # well conditioned inverse for the reference
+    xv = np.array([20.0, 10.0])
+    c = promp.condition(0.5, xv, 1e-2 * np.eye(2))
+    H = np.kron(promp.basis(np.array([0.5])), np.eye(2))
+    mu, C = _information_form(promp, H, xv, 1e-2 * np.eye(2))
+    np.testing.assert_allclose(c.mean_w, mu, atol=1e-6)
+    np.testing.assert_allclose(c.cov_w, C, atol=1e-6)
+
+
+def test_passes_through_every_via_point_within_3_std():
+    # the eigenvalue floor (eq. 25) is the room the prior leaves outside the demos' span:
+    # 0.1 mm^2 lets via-points of a held-out demo be reached
+    promp = ProMP(n_basis=20, min_eigenvalue=0.1).fit(SNAKE[:5])
+    held_out = SNAKE[6]
+    z = np.array([0.0, 0.3, 0.55, 1.0])
+    X = held_out.x[np.round(z * (held_out.T - 1)).astype(int)]
+    covs = np.stack([np.diag([1e-2, 4e-2]), 1e-4 * np.eye(2), np.array([[1e-2, 5e-3], [5e-3, 1e-2]]), 1e-3 * np.eye(2)])
+    c = promp.condition(z, X, covs)
+    mean, cov = c.mean_cov(z, noise=False)
+    for j in range(4):
+        r = mean[j] - X[j]
+        assert np.sqrt(r @ np.linalg.solve(covs[j], r)) < 3.0
+        # and its own spread there is no larger than the via-point's
+        assert np.linalg.eigvalsh(covs[j] - cov[j]).min() > -1e-9
+    # samples of the conditioned ProMP go through the via-point too
+    S = c.sample(200, z, rng=0)
+    assert np.abs(S[:, 1] - X[1]).max() < 3 * np.sqrt(1e-4) * 3
+
+
+def test_several_at_once_equals_one_after_another(promp):
+    a = promp.condition([0.2, 0.7], np.array([[30.0, 5.0], [5.0, 0.0]]), 1e-3 * np.eye(2))
+    b = promp.condition(0.2, [30.0, 5.0], 1e-3 * np.eye(2)).condition(0.7, [5.0, 0.0], 1e-3 * np.eye(2))
+    np.testing.assert_allclose(a.mean_w, b.mean_w, atol=1e-6)
+    np.testing.assert_allclose(a.cov_w, b.cov_w, atol=1e-6)
+
+
+def test_velocity_via_point(promp):
+    dx = np.array([-5.0, 3.0])  # mm/s at mid-movement
+    c = promp.condition(0.5, dx=dx, dx_cov=1e-4 * np.eye(2))
+    T = 2001
+    m = c.mean(T)
+    vel = np.gradient(m, c.duration_ / (T - 1), axis=0)
+    np.testing.assert_allclose(vel[1000], dx, atol=0.05)
+
+
+def test_infinitely_wide_via_point_returns_the_prior(promp):
+    with np.errstate(invalid="ignore"):
+        wide = np.inf * np.eye(2)  # inf on the diagonal, inf * 0 = NaN off it
+    c = promp.condition(0.5, [1e3, -1e3], wide)
+    np.testing.assert_array_equal(c.mean_w, promp.mean_w)
+    np.testing.assert_array_equal(c.cov_w, promp.cov_w)
+    c2 = promp.condition(0.5, [1e3, -1e3], 1e14 * np.eye(2))
+    np.testing.assert_allclose(c2.mean_w, promp.mean_w, atol=1e-6)
+    # one free coordinate: only the other one constrains
+    half = promp.condition(0.5, [20.0, 1e3], np.diag([1e-4, np.inf]))
+    ref = promp.condition(0.5, [20.0, 0.0], np.diag([1e-4, 1e16]))
+    np.testing.assert_allclose(half.mean_w, ref.mean_w, atol=1e-6)
+
+
+def test_sampling_statistics(promp):
+    S = promp.sample(4000, 30, rng=1)
+    m, v = promp.mean_var(30, noise=False)
+    np.testing.assert_allclose(S.mean(0), m, atol=4 * np.sqrt(v.max() / 4000))
+    np.testing.assert_allclose(S.var(0), v, rtol=0.15, atol=1e-4)
+
+
+def test_reference_positions_and_velocities(promp):
+    ref = promp.reference(100)
+    m, C = promp.mean_cov(100)
+    np.testing.assert_allclose(ref.mu, m)
+    np.testing.assert_allclose(ref.Q[40], np.linalg.inv(C[40] + 1e-6 * np.eye(2)), rtol=1e-6)
+    r2 = promp.reference(100, order=2)
+    assert r2.mu.shape == (100, 4) and r2.Q.shape == (100, 4, 4)
+    fd = np.gradient(r2.mu[:, :2], r2.dt, axis=0)
+    assert np.abs(fd[2:-2] - r2.mu[2:-2, 2:]).max() < 0.05 * np.abs(r2.mu[:, 2:]).max()
+
+
+def test_no_user_array_modified():
+    # movement_primitives' ProMP.imitate normalizes the caller's time array in place
+    ts = [d.t.copy() for d in SNAKE[:3]]
+    xs = [d.x.copy() for d in SNAKE[:3]]
+    ProMP(10).fit(list(zip(ts, xs)))
+    for t, x, d in zip(ts, xs, SNAKE[:3]):
+        np.testing.assert_array_equal(t, d.t)
+        np.testing.assert_array_equal(x, d.x)
+    p = ProMP(10).fit(SNAKE[:3])
+    xv, cv = np.array([1.0, 2.0]), 1e-3 * np.eye(2)
+    p.condition(0.4, xv, cv)
+    np.testing.assert_array_equal(xv, [1.0, 2.0])
+    np.testing.assert_array_equal(cv, 1e-3 * np.eye(2))
+
+
+def test_the_peer_does_modify_time_arrays():
+    mp = pytest.importorskip("movement_primitives.promp")
+    Ts = np.array([d.t for d in SNAKE[:3]])
+    before = Ts.copy()
+    mp.ProMP(n_dims=2, n_weights_per_dim=10).imitate(Ts, np.array([d.x for d in SNAKE[:3]]))
+    assert not np.array_equal(Ts, before)  # what we guard against
+
+
+def test_bad_input(promp):
+    with pytest.raises(InputError, match="outside"):
+        promp.condition(1.2, [0.0, 0.0])
+    with pytest.raises(InputError, match="outside"):
+        promp.condition([0.5, -0.1], np.zeros((2, 2)))
+    with pytest.raises(InputError):
+        promp.condition(0.5, [0.0, np.nan])
+    with pytest.raises(InputError):
+        promp.condition(0.5)
+    short = Demo(np.linspace(0, 1, 8), np.zeros((8, 2)))
+    with pytest.raises(InputError, match="8 samples for 20 weights"):
+        ProMP(20, ridge=0.0).fit([short, short])
+    ProMP(20, ridge=1e-6).fit([short, short])
+    bad = SNAKE[0].x.copy()
+    bad[5] = np.nan
+    with pytest.raises(InputError, match="sample 5"):
+        ProMP().fit([(SNAKE[0].t, bad)])
+
+
+def test_save_load(tmp_path, promp):
+    promp.save(tmp_path / "p.npz")
+    p = ProMP.load(tmp_path / "p.npz")
+    np.testing.assert_allclose(p.mean(50), promp.mean(50))
+    np.testing.assert_allclose(p.condition(0.5, [20.0, 10.0], 1e-4 * np.eye(2)).mean_w,
+                               promp.condition(0.5, [20.0, 10.0], 1e-4 * np.eye(2)).mean_w)
