@@ -5,6 +5,7 @@ from .basis import BasisFunctions, BernsteinBasis, FourierBasis, PeriodicRadialB
 from .dmp import DMP, DMPRollout
 from .least_squares import LeastSquares, parameter_covariance, polynomial_features, weighted_least_squares
 from .lwr import LWR
+from .periodic_dmp import PeriodicDMP, estimate_period
 from .promp import ProMP
 
 __all__ = [
@@ -21,5 +22,7 @@ __all__ = [
     "LWR",
     "DMP",
     "DMPRollout",
+    "PeriodicDMP",
+    "estimate_period",
     "ProMP",
 ]
