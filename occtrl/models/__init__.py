@@ -3,13 +3,33 @@
 from ..reference import Reference
 from .basis import BasisFunctions, BernsteinBasis, FourierBasis, PeriodicRadialBasis, RadialBasis
 from .dmp import DMP, DMPRollout
+from .frames import Frames, product_of_frames
+from .gmm import GMM
+from .gmr import ConditionalMixture, gmr
+from .init import kbins, kmeans_plus_plus
 from .least_squares import LeastSquares, parameter_covariance, polynomial_features, weighted_least_squares
 from .lwr import LWR
 from .periodic_dmp import PeriodicDMP, estimate_period
 from .promp import ProMP
+from .tpgmm import TPGMM
+from .trajectory_gaussian import TrajectoryGaussian
+from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
 
 __all__ = [
     "Reference",
+    "GMM",
+    "ConditionalMixture",
+    "gmr",
+    "kbins",
+    "kmeans_plus_plus",
+    "Frames",
+    "product_of_frames",
+    "TPGMM",
+    "TrajectoryGaussian",
+    "TrajectoryGMM",
+    "dynamic_features",
+    "dynamic_operator",
+    "trajectory_from_states",
     "BasisFunctions",
     "BernsteinBasis",
     "FourierBasis",
