@@ -195,3 +195,55 @@ def test_save_load(tmp_path, dmp):
     dmp.save(tmp_path / "dmp.npz")
     m = DMP.load(tmp_path / "dmp.npz")
     np.testing.assert_allclose(m.rollout(T=300), dmp.rollout(T=300))
+
+
+# ---------------------------------------------------------------------- GMR forcing (Fig. 3)
+@pytest.fixture(scope="module")
+def gmr_dmp():
+    return DMP(forcing="gmr", n_components=10).fit(SNAKE[:4])
+
+
+def test_gmr_forcing_reproduces_demo():
+    m = DMP(forcing="gmr", n_components=10).fit(SNAKE[:1])
+    assert _rmse(m.rollout(T=1000), SNAKE[0].x) < 0.75
+    # the forcing is GMR on the joint [s, f] (eq. 18)
+    s = np.linspace(0.05, 1.0, 30)
+    mean, _ = m.gmm_.regress(s[:, None], in_dims=[0], out_dims=[1, 2])
+    np.testing.assert_allclose(m.forcing_term(s), mean, atol=1e-10)
+
+
+def test_gmr_forcing_converges_and_scales(gmr_dmp):
+    g = np.array([-5.0, 8.0])
+    y = gmr_dmp.rollout(T=3000, goal=g, duration=4.0 * gmr_dmp.tau_)
+    np.testing.assert_allclose(y[-1], g, atol=1e-3)
+
+
+def test_gmr_reference_covariance_matches_monte_carlo(gmr_dmp):
+    from occtrl.models.spring_damper import rollout as sd_rollout
+
+    T = 300
+    ref = gmr_dmp.reference(T=T)
+    assert ref.cov.shape == (T, 2, 2)
+    np.testing.assert_allclose(ref.cov[0], 0.0, atol=1e-12)  # the start is given
+    r = gmr_dmp.rollout(T=T, full=True)
+    mu_f, cov_f = gmr_dmp._gmr_forcing(r.s)
+    L = np.linalg.cholesky(cov_f + 1e-12 * np.eye(2))
+    a = gmr_dmp.goal_ - gmr_dmp.start_
+    eps = np.random.default_rng(0).standard_normal((2, 4000))
+    f = mu_f[:, :, None] + np.einsum("tij,jn->tin", L, eps)  # (T, 2, n): one eps per movement
+    u = (gmr_dmp.stiffness * gmr_dmp.goal_[None, :, None] + a[None, :, None] * f).reshape(T, -1)
+    h = (r.t[1] - r.t[0]) / gmr_dmp.tau_
+    x, _ = sd_rollout(gmr_dmp.stiffness, gmr_dmp.damping, h, u, np.repeat(gmr_dmp.start_, 4000), np.repeat(r.dx[0] * gmr_dmp.tau_, 4000))
+    x = x.reshape(T, 2, 4000)
+    mc = np.einsum("tin,tjn->tij", x - x.mean(2, keepdims=True), x - x.mean(2, keepdims=True)) / 3999
+    scale = np.abs(ref.cov).max()
+    assert np.abs(mc - ref.cov).max() < 0.1 * scale
+    np.testing.assert_allclose(x.mean(2), r.x, atol=0.2)
+
+
+def test_gmr_save_load_and_no_weights(tmp_path, gmr_dmp):
+    gmr_dmp.save(tmp_path / "g.npz")
+    m = DMP.load(tmp_path / "g.npz")
+    np.testing.assert_allclose(m.rollout(T=200), gmr_dmp.rollout(T=200), atol=1e-10)
+    with pytest.raises(InputError, match="no basis weights"):
+        gmr_dmp.weights

@@ -166,6 +166,8 @@ class DMP(Model):
         return self._design(s) @ F
 
     def _weights_matrix(self, weights: np.ndarray | None) -> np.ndarray:
+        if self.forcing == "gmr":
+            raise InputError("a DMP with GMR forcing has no basis weights (forcing='lwr' has)")
         if weights is None:
             return self.F_
         w = as_array(weights, "weights")
@@ -179,7 +181,7 @@ class DMP(Model):
     def weights(self) -> np.ndarray:
         """Forcing parameters ``F`` (K, D) as a flat vector (D * K,), dimension-major."""
         self._check_fitted()
-        return self.F_.T.ravel().copy()
+        return self._weights_matrix(None).T.ravel().copy()
 
     @weights.setter
     def weights(self, value: np.ndarray) -> None:
@@ -189,6 +191,7 @@ class DMP(Model):
     @property
     def n_weights(self) -> int:
         """Length of :attr:`weights`."""
+        self._weights_matrix(None)
         return self.n_basis * self.D_
 
     # ------------------------------------------------------------------ fit
@@ -219,12 +222,13 @@ class DMP(Model):
             S.append(s)
             Fs.append(f)
         s, f = np.concatenate(S), np.vstack(Fs)
+        lengths = [d.T for d in demos]
         self.start_, self.goal_ = demos[0].x[0].copy(), demos[0].x[-1].copy()
         self.tau_ = float(np.mean([d.duration for d in demos]))
         self.T_ = int(round(np.mean([d.T for d in demos])))
         self._v0 = demos[0].derivative(1, given=self.given_derivatives)[0] * demos[0].duration
         if self.forcing == "gmr":
-            self._fit_gmr(s, f)
+            self._fit_gmr(s, f, lengths)
         elif self.regression == "lwr":
             # eq. (12): X^I = s, A_k = F_k, W_k = diag(phi_k(s)); local model f = s F_k
             lwr = LWR(degree=1, intercept=False, centered=False, ridge=self.ridge, basis=self.basis)
@@ -336,7 +340,7 @@ class DMP(Model):
     def _rollout_phase_stop(self, t, h, tau, x0, v0, g, a, weights, disturbance, gain, full):  # type: ignore[no-untyped-def]
         T, D = t.size, self.D_
         kp, kv = self.stiffness, self.damping
-        F = self._weights_matrix(weights) if (weights is not None or self.forcing != "gmr") else None
+        F = None if self.forcing == "gmr" else self._weights_matrix(weights)
         x, v, s = np.empty((T, D)), np.empty((T, D)), np.empty(T)
         x[0], v[0], s[0] = x0, v0, 1.0
 
@@ -394,14 +398,50 @@ class DMP(Model):
         return Reference(mu, np.broadcast_to(self.precision * np.eye(n), (mu.shape[0], n, n)), dt=dt)
 
     # ------------------------------------------------------------------ GMR forcing (Fig. 3)
-    def _fit_gmr(self, s: np.ndarray, f: np.ndarray) -> None:
-        raise InputError("DMP(forcing='gmr') needs occtrl.models.GMM, which is not available in this build")
+    def _fit_gmr(self, s: np.ndarray, f: np.ndarray, lengths: list[int]) -> None:
+        from .gmm import GMM  # the mixture model lives in its own module
+
+        # GMM on the joint [s, f] (Fig. 3), initialized on equal time segments of each demo
+        X = np.column_stack([s, f])
+        self.gmm_ = GMM(self.n_components, init="kbins", random_state=0).fit(X, lengths=lengths)
+        self.s_min_ = float(s.min())
 
     def _gmr_forcing(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        raise InputError("DMP(forcing='gmr') needs occtrl.models.GMM, which is not available in this build")
+        """GMR forcing mean (T, D) and covariance (T, D, D) at phases s (eq. 18-19).
+
+        Beyond the demonstrated phases (``s < s_min``) the forcing of ``s_min`` is faded out
+        linearly in s, as the factor s of eq. (11) does, so that the attractor is reached.
+        """
+        sc = np.maximum(s, self.s_min_)
+        mean, cov = self.gmm_.regress(sc[:, None], in_dims=[0], out_dims=list(range(1, self.D_ + 1)))
+        gate = np.minimum(1.0, s / self.s_min_)
+        return mean * gate[:, None], cov * (gate**2)[:, None, None]
 
     def _rollout_covariance(self, r: DMPRollout, goal: Any, start: Any, tau: Any, order: int) -> np.ndarray:
-        raise InputError("DMP(forcing='gmr') needs occtrl.models.GMM, which is not available in this build")
+        """Covariance of the rollout propagated from the GMR forcing covariance.
+
+        The forcing is modelled as ``f_t = mu_t + L_t eps`` with ``L_t L_t^T`` the GMR
+        covariance and one ``eps ~ N(0, I)`` for the whole movement (the forcing deviates
+        as a smooth function, not as white noise, so the result does not depend on the
+        step). The system is linear, so ``x_t = mean_t + S_t eps`` with ``S_t`` the response
+        to the inputs ``a * L_t[:, i]``: D extra zero-state rollouts.
+        """
+        T, D = r.x.shape
+        tau = self.tau_ if tau is None else float(tau)
+        x0 = self.start_ if start is None else _vec(start, D, "start")
+        g = self.goal_ if goal is None else _vec(goal, D, "goal")
+        a = self._amplitude(x0, g)
+        _, cov_f = self._gmr_forcing(r.s)
+        L = np.linalg.cholesky(cov_f + 1e-12 * np.eye(D))  # (T, D, D)
+        h = (r.t[1] - r.t[0]) / tau
+        U = (a[None, :, None] * L).reshape(T, D * D)  # columns (d, i): input to dim d from eps_i
+        Sx, Sv = _sd_rollout(self.stiffness, self.damping, h, U, np.zeros(D * D), np.zeros(D * D))
+        Sx = Sx.reshape(T, D, D)
+        if order == 2:
+            S = np.concatenate([Sx, Sv.reshape(T, D, D) / tau], axis=1)  # (T, 2D, D)
+        else:
+            S = Sx
+        return S @ np.swapaxes(S, 1, 2)
 
     # ------------------------------------------------------------------ persistence
     def _config(self) -> dict[str, Any]:
@@ -422,7 +462,7 @@ class DMP(Model):
 
     def _state(self) -> dict[str, np.ndarray]:
         st = {"start": self.start_, "goal": self.goal_, "tau": np.array(self.tau_), "T": np.array(self.T_), "v0": self._v0}
-        if self.forcing == "lwr":
+        if self.forcing != "gmr":
             st["F"] = self.F_
         else:
             st.update(self._gmr_state())
@@ -432,16 +472,21 @@ class DMP(Model):
         self.start_, self.goal_ = state["start"], state["goal"]
         self.tau_, self.T_, self._v0 = float(state["tau"]), int(state["T"]), state["v0"]
         self.D_ = self.start_.size
-        if self.forcing == "lwr":
+        if self.forcing != "gmr":
             self.F_ = state["F"]
         else:
             self._set_gmr_state(state)
 
     def _gmr_state(self) -> dict[str, np.ndarray]:
-        raise NotImplementedError
+        g = self.gmm_
+        return {"gmm_weights": g.weights_, "gmm_means": g.means_, "gmm_covariances": g.full_covariances,
+                "s_min": np.array(self.s_min_)}
 
     def _set_gmr_state(self, state: dict[str, np.ndarray]) -> None:
-        raise NotImplementedError
+        from .gmm import GMM
+
+        self.gmm_ = GMM.from_params(state["gmm_weights"], state["gmm_means"], state["gmm_covariances"])
+        self.s_min_ = float(state["s_min"])
 
     def _size(self) -> str:
         return f"D={self.D_}, tau={self.tau_:.3g} s"
