@@ -66,6 +66,11 @@ def main() -> None:
     ):
         t = _bench.timeit(fn, repeat=7)
         rows.append((label, t, t_peer, f"RMSE {rmse(fn(), Y0):.3f} mm vs peer {e_peer:.3f} mm"))
+    def gmr_dmp() -> np.ndarray:
+        return DMP(forcing="gmr", n_components=10).fit(demos[:1]).rollout(T=1000)
+
+    t = _bench.timeit(gmr_dmp, repeat=3)
+    rows.append(("DMP fit+rollout, GMR forcing, 10 comp.", t, t_peer, f"RMSE {rmse(gmr_dmp(), Y0):.3f} mm (Fig. 3 variant)"))
     m = DMP(n_basis=50).fit(demos[:1])
     W = m.weights + np.random.default_rng(0).standard_normal((100, m.n_weights))
     t_batch = _bench.timeit(lambda: m.rollout(T=1000, weights=W), repeat=7) / 100

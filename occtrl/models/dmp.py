@@ -341,7 +341,7 @@ class DMP(Model):
         T, D = t.size, self.D_
         kp, kv = self.stiffness, self.damping
         F = None if self.forcing == "gmr" else self._weights_matrix(weights)
-        x, v, s = np.empty((T, D)), np.empty((T, D)), np.empty(T)
+        x, v, s, slow = np.empty((T, D)), np.empty((T, D)), np.empty(T), np.ones(T)
         x[0], v[0], s[0] = x0, v0, 1.0
 
         c_k = self.basis.centers[:, 0]
@@ -360,16 +360,17 @@ class DMP(Model):
         for k in range(T - 1):  # the phase depends on the state: sequential
             err = np.asarray(disturbance(k, x[k].copy()), dtype=float) - x[k]
             c = 1.0 + gain * float(err @ err)
+            slow[k] = c
             he = h / c  # tau_eff = c tau: the whole system runs slower
             s[k + 1] = s[k] * np.exp(-self.alpha * he)
             un = u_of(s[k + 1])
             Ad, B0, B1 = discretize(kp, kv, float(he))
             x[k + 1] = Ad[0, 0] * x[k] + Ad[0, 1] * v[k] + B0[0] * uk + B1[0] * un
             v[k + 1] = Ad[1, 0] * x[k] + Ad[1, 1] * v[k] + B0[1] * uk + B1[1] * un
-            # velocities are kept in nominal normalized time; the real ones are slower by c
             uk = un
-        if full:
-            return DMPRollout(t, x, v / tau, s)
+        slow[-1] = slow[-2]
+        if full:  # v is the derivative in nominal (phase) time: the real one is slower by c
+            return DMPRollout(t, x, v / (tau * slow[:, None]), s)
         return x
 
     # ------------------------------------------------------------------ reference
@@ -385,11 +386,11 @@ class DMP(Model):
             Reference with ``dt = tau / (T - 1)``; precision ``precision * I`` for the LWR
             forcing, the inverse of the propagated forcing covariance for the GMR forcing.
         """
+        if order not in (1, 2):
+            raise InputError(f"order must be 1 or 2, got {order}")
         r = self.rollout(T, goal=goal, start=start, tau=tau, full=True)
         assert isinstance(r, DMPRollout)
         mu = r.x if order == 1 else np.hstack([r.x, r.dx])
-        if order not in (1, 2):
-            raise InputError(f"order must be 1 or 2, got {order}")
         dt = float(r.t[1] - r.t[0])
         if self.forcing == "gmr":
             cov = self._rollout_covariance(r, goal, start, tau, order)
