@@ -320,18 +320,23 @@ class DMP(Model):
             return self._rollout_phase_stop(t, h, tau, x0, v0, g, a, weights, disturbance, float(phase_stop_gain), full)
         if self.forcing == "gmr" and weights is None:
             s = self.phase(t, tau)
+            F = None
             f = self.forcing_term(s)
         else:
             s, Psi = self._rollout_design(T, h)
-            f = Psi @ self._weights_matrix(weights)  # (T, D) or (B, T, D)
-        u = self.stiffness * g + a * f
-        if u.ndim == 3:
-            B = u.shape[0]
-            uc = np.moveaxis(u, 0, 1).reshape(T, B * D)
-            x, v = _sd_rollout(self.stiffness, self.damping, h, uc, np.tile(x0, B), np.tile(v0, B))
+            F = self._weights_matrix(weights)  # (K, D) or (B, K, D)
+        if F is not None and F.ndim == 3:
+            # a batch of parameter vectors: one GEMM and one filter over all B * D channels
+            B = F.shape[0]
+            f = Psi @ np.moveaxis(F, 0, 1).reshape(self.n_basis, B * D)  # (T, B * D)
+            u = np.tile(self.stiffness * g, B) + np.tile(a, B) * f
+            x, v = _sd_rollout(self.stiffness, self.damping, h, u, np.tile(x0, B), np.tile(v0, B))
             x = np.moveaxis(x.reshape(T, B, D), 1, 0)
             v = np.moveaxis(v.reshape(T, B, D), 1, 0)
         else:
+            if F is not None:
+                f = Psi @ F
+            u = self.stiffness * g + a * f
             x, v = _sd_rollout(self.stiffness, self.damping, h, u, x0, v0)
         if full:
             return DMPRollout(t, x, v / tau, s)

@@ -79,16 +79,20 @@ def rollout(kp: float, kv: float, h: float, u: np.ndarray, x0: np.ndarray, v0: n
     x[0], v[0] = x0, v0
     if T == 1:
         return x, v
-    b = B0[:, None, None] * u[None, :-1] + B1[:, None, None] * u[None, 1:]  # (2, T-1, C)
-    s1 = Ad @ np.stack([x0, v0]) + b[:, 0]
+    s1 = Ad @ np.stack([x0, v0]) + B0[:, None] * u[0] + B1[:, None] * u[1]
     x[1], v[1] = s1
     if T == 2:
         return x, v
     tr, det = Ad[0, 0] + Ad[1, 1], Ad[0, 0] * Ad[1, 1] - Ad[0, 1] * Ad[1, 0]
-    r = np.einsum("ij,jtc->itc", Ad - tr * np.eye(2), b[:, :-1]) + b[:, 1:]  # (2, T-2, C)
+    # (Ad - t I) b_k + b_{k+1} = c0 u_k + c1 u_{k+1} + c2 u_{k+2}: an FIR part on the inputs
+    N = Ad - tr * np.eye(2)
+    c0, c1, c2 = N @ B0, N @ B1 + B0, B1
     a = np.array([1.0, -tr, det])
-    for out, y0, y1, rc in ((x, x0, s1[0], r[0]), (v, v0, s1[1], r[1])):
-        # transposed direct form II state for the past outputs y_1, y_0
+    for i, (out, y0, y1) in enumerate(((x, x0, s1[0]), (v, v0, s1[1]))):
+        r = c0[i] * u[:-2]
+        r += c1[i] * u[1:-1]
+        r += c2[i] * u[2:]
+        # transposed direct form II state holding the past outputs y_1, y_0
         zi = np.stack([tr * y1 - det * y0, -det * y1])
-        out[2:] = lfilter([1.0], a, rc, axis=0, zi=zi)[0]
+        out[2:] = lfilter([1.0], a, r, axis=0, zi=zi)[0]
     return x, v
