@@ -48,6 +48,9 @@ def test_demos_of_different_lengths():
     p = ProMP(15).fit(demos)
     ref = ProMP(15).fit([d.resample(1000) for d in demos])
     assert np.abs(p.mean(200) - ref.mean(200)).max() < 0.05
+    # bare arrays of different lengths are read on the phase [0, 1] as well
+    bare = ProMP(15).fit([d.x for d in demos])
+    np.testing.assert_allclose(bare.mean(200), p.mean(200), atol=1e-9)
 
 
 def _information_form(p, H, y, Sy):

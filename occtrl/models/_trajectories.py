@@ -23,20 +23,27 @@ def as_demos(data: Any) -> Demos:
         return Demos([data])
     if isinstance(data, np.ndarray):
         data = [data] if data.ndim <= 2 else list(data)
-    if isinstance(data, tuple) and len(data) == 2 and np.ndim(data[0]) == 1 and np.ndim(data[1]) in (1, 2) and not isinstance(data[0], Demo):
-        if np.shape(data[0])[0] == np.shape(data[1])[0] and np.ndim(data[1]) >= 1:
-            return Demos([data])
-    items = []
+    elif _is_pair(data):
+        return Demos([data])
     try:
         seq = list(data)
     except TypeError:
         raise InputError(f"expected demonstrations (Demos, Demo, (t, x) pairs or arrays), got {type(data).__name__}") from None
+    items: list[Demo | tuple[np.ndarray, np.ndarray]] = []
     for i, d in enumerate(seq):
-        if isinstance(d, Demo) or isinstance(d, tuple):
+        if isinstance(d, (Demo, tuple)):
             items.append(d)
-        else:
-            x = np.asarray(d, dtype=float)
-            if x.ndim not in (1, 2):
-                raise InputError(f"demo {i}: expected an array (T, D), got shape {x.shape}")
-            items.append(Demo(np.linspace(0.0, 1.0, x.shape[0]), x, index=i))
+            continue
+        x = np.asarray(d, dtype=float)
+        if x.ndim not in (1, 2):
+            raise InputError(f"demo {i}: expected an array (T, D), got shape {x.shape}")
+        items.append(Demo(np.linspace(0.0, 1.0, x.shape[0]), x, index=i))
     return Demos(items)
+
+
+def _is_pair(data: Any) -> bool:
+    """A single ``(t, x)`` pair: t of shape (T,), x of shape (T,) or (T, D)."""
+    if not (isinstance(data, tuple) and len(data) == 2) or isinstance(data[0], Demo):
+        return False
+    t_shape, x_shape = np.shape(data[0]), np.shape(data[1])
+    return len(t_shape) == 1 and len(x_shape) in (1, 2) and x_shape[0] == t_shape[0]
