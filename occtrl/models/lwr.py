@@ -31,7 +31,8 @@ class LWR(Model):
         n_basis: number K of local models (RBFs evenly covering the input range); ignored
             when ``basis`` is given.
         degree: degree of each local polynomial (0: local constants, 1: local lines, ...).
-        normalized: rescaled weights (eq. 8) instead of independent RBFs (eq. 7).
+        normalized: fit the local models with rescaled weights (eq. 8) instead of independent
+            RBFs (eq. 7); predictions are blended with the rescaled weights either way.
         overlap: value of an RBF at its neighbour's centre, in (0, 1).
         ridge: Tikhonov term of each local regression (units of weight x input^2), >= 0.
             It is also the prior of the recursive update.
