@@ -1,10 +1,16 @@
 """Models fitted on demonstrations; each emits a :class:`~occtrl.reference.Reference`."""
 
 from ..reference import Reference
+from .basis import BasisFunctions, BernsteinBasis, FourierBasis, PeriodicRadialBasis, RadialBasis
+from .dmp import DMP, DMPRollout
 from .frames import Frames, product_of_frames
 from .gmm import GMM
 from .gmr import ConditionalMixture, gmr
 from .init import kbins, kmeans_plus_plus
+from .least_squares import LeastSquares, parameter_covariance, polynomial_features, weighted_least_squares
+from .lwr import LWR
+from .periodic_dmp import PeriodicDMP, estimate_period
+from .promp import ProMP
 from .tpgmm import TPGMM
 from .trajectory_gaussian import TrajectoryGaussian
 from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
@@ -24,4 +30,19 @@ __all__ = [
     "dynamic_features",
     "dynamic_operator",
     "trajectory_from_states",
+    "BasisFunctions",
+    "BernsteinBasis",
+    "FourierBasis",
+    "PeriodicRadialBasis",
+    "RadialBasis",
+    "LeastSquares",
+    "weighted_least_squares",
+    "parameter_covariance",
+    "polynomial_features",
+    "LWR",
+    "DMP",
+    "DMPRollout",
+    "PeriodicDMP",
+    "estimate_period",
+    "ProMP",
 ]
