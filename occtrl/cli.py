@@ -7,6 +7,7 @@ exits with status 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -94,14 +95,16 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from . import robots, viz
 
     robot = robots.load(args.robot)
-    viewer = viz.MeshcatViewer(robot)
-    viewer.display(robot.q0)
-    print(f"Meshcat viewer: {viewer.url}  (Ctrl-C to stop)")
-    try:
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        return 0
+    # SIGTERM exits through the `with` too, so the viewer's Meshcat server is ended
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    with viz.MeshcatViewer(robot) as viewer:
+        viewer.display(robot.q0)
+        print(f"Meshcat viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            return 0
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -183,16 +183,15 @@ def test_screenshot_in_headless_chromium_shows_the_robot(talos, tmp_path) -> Non
     from PIL import Image
 
     img = np.asarray(Image.open(png).convert("RGB")).astype(int)
-    h, w, _ = img.shape
-    # meshcat's background is a blue gradient (b - r > 80) with faint grid lines; the robot
-    # is grey, white, black and orange (b - r small or negative)
-    robot_px = (img[..., 2] - img[..., 0]) < 30
+    w = img.shape[1]
+    # meshcat's background (sky gradient, horizon, grid lines seen edge-on) is constant
+    # along each image row: robot pixels are those far from their row's median colour.
+    # Measured at 400x300: Talos 11% of the central third, an empty scene 0.4%.
+    robot_px = np.abs(img - np.median(img, axis=1, keepdims=True)).sum(axis=-1) > 60
     robot_px[:25] = False  # the "Open Controls" bar
-    centre = robot_px[:, w // 3 : 2 * w // 3]
-    assert centre.mean() > 0.05, f"only {centre.mean():.1%} robot pixels in the centre"
-    corners = np.concatenate([robot_px[25:60, :40].ravel(), robot_px[-40:, :40].ravel(), robot_px[-40:, -40:].ravel()])
-    assert corners.mean() < 0.01  # the test tells background from robot
-    assert img[h // 4 : 3 * h // 4, w // 3 : 2 * w // 3].std() > 20
+    centre, sides = robot_px[:, w // 3 : 2 * w // 3], np.hstack([robot_px[:, : w // 4], robot_px[:, -w // 4 :]])
+    assert centre.mean() > 0.03, f"only {centre.mean():.2%} robot pixels in the centre: blank render?"
+    assert sides.mean() < 0.02, f"{sides.mean():.2%} non-background pixels at the sides"
 
 
 def test_cli_view_parser_knows_the_viewer() -> None:
