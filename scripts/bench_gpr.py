@@ -17,6 +17,7 @@ import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import statistics  # noqa: E402
 import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -46,10 +47,14 @@ def case(name: str, ours_kernel, sk_kernel, X, Y, restarts: int, repeat: int) ->
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        t_ours = _bench.timeit(ours, repeat=repeat)
-        t_peer = _bench.timeit(peer, repeat=repeat)
+        # interleaved runs, median of each: load from other processes hits both alike
+        t_ours, t_peer = [], []
         lml_ours = ours().log_marginal_likelihood_value_
         lml_peer = peer().log_marginal_likelihood_value_
+        for _ in range(repeat):
+            t_ours.append(_bench.timeit(ours, repeat=1, warmup=0))
+            t_peer.append(_bench.timeit(peer, repeat=1, warmup=0))
+        t_ours, t_peer = statistics.median(t_ours), statistics.median(t_peer)
     note = f"lml ours {lml_ours:.4f} peer {lml_peer:.4f} (diff {lml_ours - lml_peer:+.2e})"
     return (name, t_ours, t_peer, note)
 

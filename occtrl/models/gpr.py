@@ -25,6 +25,7 @@ import numpy as np
 from scipy.linalg import cho_solve, cholesky, solve_triangular
 from scipy.linalg.lapack import dpotri
 from scipy.optimize import minimize
+from scipy.spatial.distance import squareform
 
 from .._validation import as_array, check_finite
 from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError, SolverError
@@ -229,32 +230,32 @@ class GPR(Model):
         """Log marginal likelihood (summed over outputs) and its gradient w.r.t.
         ``[kernel.theta, log noise]`` (the last entry only when the noise is free)."""
         N, O = Y.shape
-        if eval_gradient:
-            K, dK = kernel(X, eval_gradient=True)
-        else:
-            K, dK = kernel(X), None
-        K[np.diag_indices_from(K)] += noise + self.jitter  # eq. (21)
+        g = kernel.gram(X, eval_gradient)
+        K = squareform(g.off, checks=False) if N > 1 else np.zeros((1, 1))
+        K[np.diag_indices_from(K)] = g.diag + (noise + self.jitter)  # eq. (21)
         n_grad = kernel.n_dims + int(self._noise_free)
         try:
-            L = cholesky(K, lower=True, check_finite=False)
+            L = cholesky(K, lower=True, overwrite_a=True, check_finite=False)
         except np.linalg.LinAlgError:
             return -np.inf, (np.zeros(n_grad) if eval_gradient else None)
         alpha = cho_solve((L, True), Y, check_finite=False)
         lml = -0.5 * float(np.sum(Y * alpha)) - O * float(np.log(np.diag(L)).sum()) - 0.5 * N * O * _LOG_2PI
         if not eval_gradient:
             return lml, None
-        # d lml / d theta_j = 0.5 tr((alpha alpha^T - O K~^-1) dK~/dtheta_j), summed over outputs
-        Kinv, info = dpotri(L, lower=1)
+        # d lml / d theta_j = 0.5 tr(W dK~/dtheta_j), W = alpha alpha^T - O K~^-1 (summed over
+        # outputs); with condensed K: 0.5 (2 W_off . dK_off + W_diag . dK_diag)
+        Kinv, info = dpotri(L, lower=1)  # lower triangle of K~^-1 from L
         if info != 0:
             return -np.inf, np.zeros(n_grad)
-        Kinv = np.tril(Kinv) + np.tril(Kinv, -1).T
         W = alpha @ alpha.T
-        W -= O * Kinv
+        W -= O * Kinv.T  # only the upper triangle and the diagonal are read below
+        w_diag = np.diag(W).copy()
         grad = np.empty(n_grad)
         if kernel.n_dims:
-            grad[: kernel.n_dims] = 0.5 * (dK.reshape(kernel.n_dims, -1) @ W.ravel())
+            w_off = squareform(W, force="tovector", checks=False) if N > 1 else np.zeros(0)
+            grad[: kernel.n_dims] = g.d_off @ w_off + 0.5 * (g.d_diag @ w_diag)
         if self._noise_free:
-            grad[-1] = 0.5 * noise * float(np.trace(W))  # dK~/dlog noise = noise I
+            grad[-1] = 0.5 * noise * float(w_diag.sum())  # dK~/dlog noise = noise I
         return lml, grad
 
     def log_marginal_likelihood(

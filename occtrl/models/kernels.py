@@ -15,8 +15,12 @@ and their sums ``k1 + k2`` and products ``k1 * k2`` (a number stands for a
 
 Hyperparameters are positive; the optimizer sees them in log space, ``theta = log(value)``,
 and every kernel returns the analytic gradient ``dK / dtheta`` of shape (p, N, N) (p free
-hyperparameters first, so that ``dK.reshape(p, -1) @ W.ravel()`` contracts it in one
-matrix-vector product). A hyperparameter with ``bounds="fixed"`` is not in ``theta``.
+hyperparameters first). A hyperparameter with ``bounds="fixed"`` is not in ``theta``.
+
+Internally a symmetric Gram matrix is kept *condensed*: its strict upper triangle as a
+vector of ``N (N - 1) / 2`` entries (``scipy.spatial.distance.pdist`` order) and its
+diagonal, and so are the gradients. Every elementwise operation then runs on half the
+entries, and the likelihood gradient is ``2 dK_off @ W_off + dK_diag @ W_diag``.
 The semantics (values, bounds, ``White`` only on the diagonal of ``k(X)``) follow
 scikit-learn's ``gaussian_process.kernels`` so that results can be compared one to one.
 """
@@ -87,6 +91,33 @@ def _as_inputs(X: Any, name: str = "X") -> np.ndarray:
     return X
 
 
+def _full(off: np.ndarray, diag: np.ndarray) -> np.ndarray:
+    K = squareform(off, checks=False) if off.size else np.zeros((diag.size, diag.size))
+    K[np.diag_indices_from(K)] = diag
+    return K
+
+
+@dataclass(frozen=True)
+class Gram:
+    """A symmetric Gram matrix in condensed form.
+
+    Attributes:
+        off: strict upper triangle, shape (N (N - 1) / 2,), ``pdist`` order.
+        diag: diagonal, shape (N,).
+        d_off, d_diag: their derivatives w.r.t. the log-hyperparameters, shapes (p, N (N - 1) / 2)
+            and (p, N); None when not asked for.
+    """
+
+    off: np.ndarray
+    diag: np.ndarray
+    d_off: np.ndarray | None = None
+    d_diag: np.ndarray | None = None
+
+    def full(self) -> np.ndarray:
+        """The (N, N) matrix."""
+        return _full(self.off, self.diag)
+
+
 class Kernel(abc.ABC):
     """Abstract covariance function ``k(x_i, x_j)``; see the module docstring."""
 
@@ -151,9 +182,26 @@ class Kernel(abc.ABC):
 
     # ------------------------------------------------------------------ evaluation
     @abc.abstractmethod
-    def _evaluate(self, X: np.ndarray, Y: np.ndarray | None, eval_gradient: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """``K`` (N, M) and, if asked (only with ``Y is None``), the gradient w.r.t. the logs
-        of *all* hyperparameter entries, free and fixed, shape (p_all, N, N)."""
+    def _cross(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """``K(X, Y)``, shape (N, M)."""
+
+    @abc.abstractmethod
+    def _gram(self, X: np.ndarray, eval_gradient: bool) -> Gram:
+        """Condensed ``K(X)`` and, if asked, its gradient w.r.t. the logs of *all*
+        hyperparameter entries, free and fixed (see :class:`Gram`)."""
+
+    def gram(self, X: np.ndarray, eval_gradient: bool = False) -> Gram:
+        """Condensed ``K(X)`` (and gradient w.r.t. the free ``theta``); see :class:`Gram`.
+
+        Args:
+            X: inputs, shape (N, D) or (N,).
+        """
+        g = self._gram(_as_inputs(X), eval_gradient)
+        if eval_gradient:
+            mask = self._free_mask()
+            if not mask.all():
+                g = Gram(g.off, g.diag, g.d_off[mask], g.d_diag[mask])
+        return g
 
     def __call__(
         self, X: np.ndarray, Y: np.ndarray | None = None, eval_gradient: bool = False
@@ -175,11 +223,14 @@ class Kernel(abc.ABC):
             raise InputError(f"Y: {Yv.shape[1]} input dimensions, X has {X.shape[1]}")
         if eval_gradient and Yv is not None:
             raise InputError("eval_gradient is only defined for Y=None")
-        K, dK = self._evaluate(X, Yv, eval_gradient)
+        if Yv is not None:
+            return self._cross(X, Yv)
+        g = self.gram(X, eval_gradient)
+        K = g.full()
         if not eval_gradient:
             return K
-        mask = self._free_mask()
-        return K, (dK if mask.all() else dK[mask])
+        dK = np.stack([_full(o, d) for o, d in zip(g.d_off, g.d_diag)]) if g.d_off.shape[0] else np.zeros((0,) + K.shape)
+        return K, dK
 
     @abc.abstractmethod
     def diag(self, X: np.ndarray) -> np.ndarray:
@@ -282,10 +333,15 @@ class Constant(_Leaf):
         """The constant ``c``."""
         return float(self._p["value"][0])
 
-    def _evaluate(self, X, Y, eval_gradient):
-        M = X.shape[0] if Y is None else Y.shape[0]
-        K = np.full((X.shape[0], M), self.value)
-        return K, (K[None].copy() if eval_gradient else None)
+    def _cross(self, X, Y):
+        return np.full((X.shape[0], Y.shape[0]), self.value)
+
+    def _gram(self, X, eval_gradient):
+        n = X.shape[0]
+        off, diag = np.full(n * (n - 1) // 2, self.value), np.full(n, self.value)
+        if not eval_gradient:
+            return Gram(off, diag)
+        return Gram(off, diag, off[None], diag[None])  # dc/dlog c = c
 
     def diag(self, X: np.ndarray) -> np.ndarray:
         return np.full(_as_inputs(X).shape[0], self.value)
@@ -312,11 +368,15 @@ class White(_Leaf):
         """Noise variance."""
         return float(self._p["noise_level"][0])
 
-    def _evaluate(self, X, Y, eval_gradient):
-        if Y is not None:
-            return np.zeros((X.shape[0], Y.shape[0])), None
-        K = self.noise_level * np.eye(X.shape[0])
-        return K, (K[None].copy() if eval_gradient else None)
+    def _cross(self, X, Y):
+        return np.zeros((X.shape[0], Y.shape[0]))
+
+    def _gram(self, X, eval_gradient):
+        n = X.shape[0]
+        off, diag = np.zeros(n * (n - 1) // 2), np.full(n, self.noise_level)
+        if not eval_gradient:
+            return Gram(off, diag)
+        return Gram(off, diag, off[None], diag[None])
 
     def diag(self, X: np.ndarray) -> np.ndarray:
         return np.full(_as_inputs(X).shape[0], self.noise_level)
@@ -350,21 +410,23 @@ class RBF(_Leaf):
             raise InputError(f"RBF: {ls.size} length scales for {X.shape[1]}-D inputs")
         return ls
 
-    def _evaluate(self, X, Y, eval_gradient):
+    def _cross(self, X, Y):
+        ls = self._check_dim(X)
+        return np.exp(-0.5 * cdist(X / ls, Y / ls, "sqeuclidean"))
+
+    def _gram(self, X, eval_gradient):
         ls = self._check_dim(X)
         Xs = X / ls
-        if Y is None:
-            d2 = squareform(pdist(Xs, "sqeuclidean"))
-        else:
-            d2 = cdist(Xs, Y / ls, "sqeuclidean")
-        K = np.exp(-0.5 * d2)
+        d2 = pdist(Xs, "sqeuclidean")
+        off = np.exp(-0.5 * d2)
+        diag = np.ones(X.shape[0])
         if not eval_gradient:
-            return K, None
+            return Gram(off, diag)
         if ls.size == 1:
-            return K, (K * d2)[None]
-        # dK/dlog l_d = K (x_id - x_jd)^2 / l_d^2, one slice per input dimension
-        diff2 = (Xs.T[:, :, None] - Xs.T[:, None, :]) ** 2
-        return K, diff2 * K[None]
+            d_off = (off * d2)[None]  # dK/dlog l = K |x_i - x_j|^2 / l^2
+        else:  # dK/dlog l_d = K (x_id - x_jd)^2 / l_d^2, one row per input dimension
+            d_off = np.stack([pdist(Xs[:, [d]], "sqeuclidean") for d in range(ls.size)]) * off
+        return Gram(off, diag, d_off, np.zeros((ls.size, X.shape[0])))
 
     def diag(self, X: np.ndarray) -> np.ndarray:
         return np.ones(_as_inputs(X).shape[0])
@@ -402,17 +464,24 @@ class Periodic(_Leaf):
         """Period ``p``."""
         return self._get("period")  # type: ignore[return-value]
 
-    def _evaluate(self, X, Y, eval_gradient):
+    def _cross(self, X, Y):
+        s = np.sin(np.pi * cdist(X, Y, "euclidean") / self.period)
+        return np.exp(-2.0 * (s / self.length_scale) ** 2)
+
+    def _gram(self, X, eval_gradient):
         ls, p = self.length_scale, self.period
-        d = squareform(pdist(X, "euclidean")) if Y is None else cdist(X, Y, "euclidean")
-        arg = np.pi * d / p
+        arg = pdist(X, "euclidean")
+        arg *= np.pi / p
         s = np.sin(arg)
-        K = np.exp(-2.0 * (s / ls) ** 2)
+        s2 = (s / ls) ** 2
+        off = np.exp(-2.0 * s2)
+        diag = np.ones(X.shape[0])
         if not eval_gradient:
-            return K, None
-        dls = 4.0 * (s / ls) ** 2 * K
-        dp = 4.0 * arg * s * np.cos(arg) * K / ls**2
-        return K, np.stack([dls, dp])
+            return Gram(off, diag)
+        d_off = np.empty((2, off.size))
+        np.multiply(4.0 * s2, off, out=d_off[0])  # dK/dlog l
+        np.multiply(arg * (4.0 / ls**2) * s * np.cos(arg), off, out=d_off[1])  # dK/dlog p
+        return Gram(off, diag, d_off, np.zeros((2, X.shape[0])))
 
     def diag(self, X: np.ndarray) -> np.ndarray:
         return np.ones(_as_inputs(X).shape[0])
@@ -444,10 +513,16 @@ class _Binary(Kernel):
 class Sum(_Binary):
     """``k1 + k2``."""
 
-    def _evaluate(self, X, Y, eval_gradient):
-        K1, d1 = self.k1._evaluate(X, Y, eval_gradient)
-        K2, d2 = self.k2._evaluate(X, Y, eval_gradient)
-        return K1 + K2, (np.concatenate([d1, d2]) if eval_gradient else None)
+    def _cross(self, X, Y):
+        return self.k1._cross(X, Y) + self.k2._cross(X, Y)
+
+    def _gram(self, X, eval_gradient):
+        a, b = self.k1._gram(X, eval_gradient), self.k2._gram(X, eval_gradient)
+        if not eval_gradient:
+            return Gram(a.off + b.off, a.diag + b.diag)
+        return Gram(
+            a.off + b.off, a.diag + b.diag, np.concatenate([a.d_off, b.d_off]), np.concatenate([a.d_diag, b.d_diag])
+        )
 
     def diag(self, X: np.ndarray) -> np.ndarray:
         return self.k1.diag(X) + self.k2.diag(X)
@@ -459,12 +534,20 @@ class Sum(_Binary):
 class Product(_Binary):
     """``k1 * k2`` (elementwise on Gram matrices)."""
 
-    def _evaluate(self, X, Y, eval_gradient):
-        K1, d1 = self.k1._evaluate(X, Y, eval_gradient)
-        K2, d2 = self.k2._evaluate(X, Y, eval_gradient)
+    def _cross(self, X, Y):
+        return self.k1._cross(X, Y) * self.k2._cross(X, Y)
+
+    def _gram(self, X, eval_gradient):
+        a, b = self.k1._gram(X, eval_gradient), self.k2._gram(X, eval_gradient)
+        off, diag = a.off * b.off, a.diag * b.diag
         if not eval_gradient:
-            return K1 * K2, None
-        return K1 * K2, np.concatenate([d1 * K2[None], K1[None] * d2])
+            return Gram(off, diag)
+        p1, p2 = a.d_off.shape[0], b.d_off.shape[0]
+        d_off = np.empty((p1 + p2, off.size))
+        np.multiply(a.d_off, b.off, out=d_off[:p1])  # product rule
+        np.multiply(b.d_off, a.off, out=d_off[p1:])
+        d_diag = np.concatenate([a.d_diag * b.diag, b.d_diag * a.diag])
+        return Gram(off, diag, d_off, d_diag)
 
     def diag(self, X: np.ndarray) -> np.ndarray:
         return self.k1.diag(X) * self.k2.diag(X)
