@@ -199,3 +199,10 @@ def test_cli_view_parser_knows_the_viewer() -> None:
 
     args = build_parser().parse_args(["view", "simple_humanoid"])
     assert args.robot == "simple_humanoid" and args.func.__name__ == "_cmd_view"
+
+
+def test_external_url_check_tells_resources_from_namespaces() -> None:
+    page = '<script>document.createElementNS("http://www.w3.org/1999/xhtml","canvas")</script>'
+    assert external_urls(page) == []
+    assert external_urls(page + '<img src="https://example.org/a.png">') == ["https://example.org/a.png"]
+    assert external_urls("fetch('http://127.0.0.1:7000/x')") == ["http://127.0.0.1:7000/x"]
