@@ -4,8 +4,11 @@ from ..reference import Reference
 from .basis import BasisFunctions, BernsteinBasis, FourierBasis, PeriodicRadialBasis, RadialBasis
 from .dmp import DMP, DMPRollout
 from .frames import Frames, product_of_frames
+from . import kernels
 from .gmm import GMM
+from .gpr import GPR
 from .gmr import ConditionalMixture, gmr
+from .kernels import RBF, Constant, Kernel, Periodic, White
 from .init import kbins, kmeans_plus_plus
 from .least_squares import LeastSquares, parameter_covariance, polynomial_features, weighted_least_squares
 from .lwr import LWR
@@ -45,4 +48,11 @@ __all__ = [
     "PeriodicDMP",
     "estimate_period",
     "ProMP",
+    "GPR",
+    "kernels",
+    "Kernel",
+    "RBF",
+    "Periodic",
+    "White",
+    "Constant",
 ]
