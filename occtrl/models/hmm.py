@@ -1,0 +1,370 @@
+"""Hidden Markov model with Gaussian emissions (chapter section 3.7.2, eq. 37-42).
+
+Functional core: :func:`forward_backward` (scaled, batched over sequences) and
+:func:`viterbi`; :class:`HMM` is the thin EM (Baum-Welch) wrapper.
+
+The scaled forward recursion ``alpha_t = (alpha_{t-1} A) * b_t`` is linear in ``alpha``, so
+it is a chain of matrix products ``alpha_t = alpha_0 G_1 ... G_t`` with ``G_t = A diag(b_t)``.
+Instead of ``T`` Python steps on K-vectors, the chain is cut into blocks of ``L ~ sqrt(T)``
+steps: prefix products inside all blocks (of all sequences) are formed at once, ``L`` batched
+matrix products, then the blocks are chained (``T / L`` steps) and the per-step ``alpha_t``
+recovered by one contraction. Every prefix-product row is renormalized at every step (its
+log-scale kept apart), so nothing under- or overflows: this is the scaled recursion of
+Rabiner, reorganized, and equals it to rounding. The backward pass is the same scan on the
+transposed matrices in reversed time.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InputError
+from .gaussian import logsumexp
+from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
+
+_TINY = np.finfo(float).tiny
+
+
+def _scan(v0: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Normalized ``v_t = v_{t-1} G_t / ||.||_1`` for t = 1..n, batched over C chains.
+
+    Args:
+        v0: start vectors, shape (C, K), non-negative, rows summing to one.
+        G: non-negative matrices, shape (C, n, K, K).
+
+    Returns:
+        ``(v, log_norm)``: normalized vectors (C, n, K) and ``log ||v0 G_1 ... G_n||_1`` (C,).
+    """
+    C, n, K, _ = G.shape
+    if n == 0:
+        return np.zeros((C, 0, K)), np.zeros(C)
+    L = max(1, int(np.sqrt(1.5 * n)))  # prefix steps are cheaper than chaining steps
+    nb = -(-n // L)
+    # time-major, block-minor layout: step j of every block of every chain is one slab
+    Gpad = np.empty((C, nb * L, K, K))
+    Gpad[:, :n] = G
+    Gpad[:, n:] = np.eye(K)  # identity padding after the last step
+    Gb = np.ascontiguousarray(np.moveaxis(Gpad.reshape(C, nb, L, K, K), 2, 0)).reshape(L, C * nb, K, K)
+    P = np.empty_like(Gb)  # row-normalized prefix products
+    S = np.empty((L, C * nb, K))  # their row log-scales
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cur = Gb[0]
+        for j in range(L):
+            if j:
+                cur = np.matmul(P[j - 1], Gb[j])
+            r = np.einsum("...ij->...i", cur)
+            np.log(r, out=S[j])
+            if j:
+                S[j] += S[j - 1]
+            r[r == 0] = 1.0
+            np.divide(cur, r[..., None], out=P[j])
+        P = P.reshape(L, C, nb, K, K)
+        S = S.reshape(L, C, nb, K)
+        # chain the blocks: normalized v at the start of every block, log-norm kept apart
+        starts = np.empty((nb, C, K))
+        logs = np.empty((nb, C))
+        v = v0
+        Pend, Send = P[-1], S[-1]
+        for b in range(nb):
+            starts[b] = v
+            w = np.log(v) + Send[:, b]
+            wmax = w.max(1)
+            wmax[~np.isfinite(wmax)] = 0.0
+            u = np.matmul(np.exp(w - wmax[:, None])[:, None, :], Pend[:, b])[:, 0]
+            s = u.sum(1)
+            logs[b] = wmax + np.log(s)
+            s[s == 0] = 1.0
+            v = u / s[:, None]
+        # every step at once: v_{b,j} ~ sum_i start_{b,i} exp(S_{b,j,i}) P_{b,j,i,:}
+        w = np.log(np.moveaxis(starts, 0, 1))[None] + S  # (L, C, nb, K)
+        wmax = w.max(-1, keepdims=True)
+        wmax[~np.isfinite(wmax)] = 0.0
+    out = np.matmul(np.exp(w - wmax)[..., None, :], P)[..., 0, :]  # (L, C, nb, K)
+    out = np.moveaxis(out, 0, 2).reshape(C, nb * L, K)[:, :n]
+    out /= np.maximum(out.sum(-1, keepdims=True), _TINY)
+    return out, logs.sum(0)
+
+
+def forward_backward(
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled forward-backward of a batch of sequences (Rabiner's alpha-beta recursion).
+
+    Args:
+        log_b: log emission likelihoods ``log p(x_t | s_t = k)``, shape (M, T_max, K), any
+            value after a sequence's end.
+        lengths: T_m of each sequence, shape (M,).
+        startprob: initial distribution Pi (eq. 40), shape (K,).
+        transmat: transition matrix A (eq. 39), shape (K, K).
+
+    Returns:
+        ``(log_lik (M,), gamma (M, T_max, K), xi_sum (K, K), alpha (M, T_max, K))``: per-sequence
+        log-likelihoods, state posteriors ``p(s_t | x_{1:T})`` (zero after each end),
+        expected transition counts summed over sequences and time, filtered
+        ``p(s_t | x_{1:t})``.
+    """
+    M, T, K = log_b.shape
+    valid = np.arange(T)[None] < lengths[:, None]  # (M, T)
+    off = np.where(valid, log_b.max(axis=2), 0.0)  # per-step scale keeps max_k b = 1
+    bt = np.where(valid[..., None], np.exp(log_b - off[..., None]), 1.0)
+    with np.errstate(divide="ignore"):
+        a0 = startprob[None] * bt[:, 0]
+        s0 = a0.sum(1)
+        a0 = a0 / np.where(s0 > 0, s0, 1.0)[:, None]
+        # G_t = A diag(b_t); identity after a sequence's end (the chain stops changing)
+        G = transmat[None, None] * bt[:, 1:, None, :]
+        G[~valid[:, 1:]] = np.eye(K)
+        # backward: beta_t^T = beta_{t+1}^T G_{t+1}^T in reversed time; both directions
+        # run as one batch of 2M chains
+        GT = np.swapaxes(G[:, ::-1], 2, 3)
+        v, lf = _scan(np.concatenate([a0, np.full((M, K), 1.0 / K)]), np.concatenate([G, GT]))
+        alpha = np.concatenate([a0[:, None], v[:M]], axis=1)
+        beta_rev = v[M:]
+        log_lik = np.log(s0) + lf[:M] + off.sum(1)
+    beta = np.concatenate([beta_rev[:, ::-1], np.full((M, 1, K), 1.0 / K)], axis=1)
+    gamma = alpha * beta
+    gamma /= np.maximum(gamma.sum(-1, keepdims=True), _TINY)
+    gamma[~valid] = 0.0
+    # xi_t(i, j) ~ alpha_t(i) a_ij b_{t+1}(j) beta_{t+1}(j), normalized per t
+    u = alpha[:, :-1]
+    v = bt[:, 1:] * beta[:, 1:]
+    z = ((u @ transmat) * v).sum(-1)
+    w = np.where(valid[:, 1:], 1.0 / np.maximum(z, _TINY), 0.0)
+    xi_sum = transmat * ((u * w[..., None]).reshape(-1, K).T @ v.reshape(-1, K))
+    return log_lik, gamma, xi_sum, alpha
+
+
+def viterbi(log_b: np.ndarray, log_startprob: np.ndarray, log_transmat: np.ndarray) -> tuple[np.ndarray, float]:
+    """Most likely state sequence of one sequence (log-domain Viterbi).
+
+    Args:
+        log_b: log emission likelihoods, shape (T, K).
+        log_startprob: shape (K,); log_transmat: shape (K, K) (``-inf`` where forbidden).
+
+    Returns:
+        ``(states (T,), log p(x, s*))``.
+    """
+    T, K = log_b.shape
+    back = np.empty((T, K), dtype=np.intp)
+    delta = log_startprob + log_b[0]
+    for t in range(1, T):
+        cand = delta[:, None] + log_transmat
+        back[t] = np.argmax(cand, axis=0)
+        delta = cand[back[t], np.arange(K)] + log_b[t]
+    states = np.empty(T, dtype=int)
+    states[-1] = int(np.argmax(delta))
+    for t in range(T - 1, 0, -1):
+        states[t - 1] = back[t, states[t]]
+    return states, float(delta[states[-1]])
+
+
+class HMM(MarkovModel):
+    """Hidden Markov model with one Gaussian per state, trained by Baum-Welch EM (eq. 42).
+
+    Args:
+        n_states: K.
+        covariance_type: "full", "diag", "spherical" or "tied" (Fig. 5).
+        topology: "ergodic" (any transition), "left-right" (i -> i, i + 1; starts in state 0)
+            or "periodic" (left-right plus K-1 -> 0). Forbidden transitions stay exactly zero
+            through EM.
+        reg: added to the diagonal of every covariance, in squared units of the data.
+        init: "kbins" (each sequence cut into K equal segments), "kmeans++", or a dict with
+            "means" (K, D) and optionally "covariances" (native shape), "startprob" (K,),
+            "transmat" (K, K).
+        max_iter: maximum number of EM iterations.
+        tol: stop when the total log-likelihood changes by less than ``tol * |log-lik|``
+            (0 disables).
+        random_state: seed of k-means++ and of :meth:`sample`.
+        verbose: show an EM progress bar.
+    """
+
+    def __init__(
+        self,
+        n_states: int,
+        covariance_type: str = "full",
+        topology: str = "ergodic",
+        reg: float = 1e-6,
+        init: str | dict[str, Any] = "kbins",
+        max_iter: int = 100,
+        tol: float = 1e-6,
+        random_state: int | None = None,
+        verbose: bool = False,
+    ) -> None:
+        super().__init__(n_states, covariance_type, topology, reg, init, max_iter, tol, random_state, verbose)
+
+    # ------------------------------------------------------------------ EM
+    def fit(self, sequences: Any) -> HMM:
+        """Baum-Welch EM on a list of sequences of shape (T_m, D) (different T_m allowed).
+
+        Raises:
+            InputError: non-finite values (naming sequence, sample and dimension),
+                different D, or (left-right) a sequence shorter than K.
+        """
+        self._fit(sequences)
+        return self
+
+    def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+        K = self.n_states
+        self._init_emissions(seqs, X, rng)
+        mask = self._transition_mask()
+        smask = self._start_mask()
+        user = self.init if isinstance(self.init, dict) else {}
+        if "startprob" in user:
+            pi = finite_init(user["startprob"], "init['startprob']", (K,))
+        else:
+            pi = smask / smask.sum()
+        if "transmat" in user:
+            A = finite_init(user["transmat"], "init['transmat']", (K, K))
+        else:
+            # expected stay of T/K steps per state (a k-bins segment), the rest spread
+            stay = 1.0 - min(0.5, K / np.mean([len(s) for s in seqs]))
+            off = mask & ~np.eye(K, dtype=bool)
+            n_off = off.sum(1, keepdims=True)
+            A = np.where(off, (1.0 - stay) / np.maximum(n_off, 1), 0.0)
+            A[np.diag_indices(K)] = np.where(n_off[:, 0] > 0, stay, 1.0)
+        if (pi < 0).any() or (A < 0).any():
+            raise InputError("init: startprob and transmat must be non-negative")
+        self.startprob_ = pi * smask / (pi * smask).sum()
+        A = A * mask
+        self.transmat_ = A / A.sum(1, keepdims=True)
+        self.state_weights_ = np.full(K, 1.0 / K)
+
+    def _batch(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return pad_sequences(seqs, self._log_emissions(X))
+
+    def _e_step(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[float, Any]:
+        log_b, lengths = self._batch(seqs, X)
+        ll, gamma, xi_sum, _ = forward_backward(log_b, lengths, self.startprob_, self.transmat_)
+        return float(ll.sum()), (gamma, xi_sum, lengths)
+
+    def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
+        gamma, xi_sum, lengths = stats
+        valid = np.arange(gamma.shape[1])[None] < lengths[:, None]
+        g = gamma[valid]  # (N, K) in the order of X
+        pi = gamma[:, 0].sum(0) * self._start_mask()
+        if pi.sum() > 0:
+            self.startprob_ = pi / pi.sum()
+        A = xi_sum * self._transition_mask()
+        rows = A.sum(1)
+        ok = rows > 0  # a state never left keeps its row (no NaN)
+        self.transmat_[ok] = A[ok] / rows[ok, None]
+        self._emission_mstep(X, g)
+        self.state_weights_ = g.sum(0) / g.sum()
+
+    # ------------------------------------------------------------------ inference
+    def score(self, sequences: Any) -> float:
+        """Total log-likelihood ``sum_m log p(X_m)`` of a list of sequences."""
+        return float(self.score_sequences(sequences).sum())
+
+    def score_sequences(self, sequences: Any) -> np.ndarray:
+        """Log-likelihood of each sequence, shape (M,)."""
+        self._check_fitted()
+        seqs = check_sequences(sequences, n_features=self.n_features_)
+        log_b, lengths = self._batch(seqs, np.vstack(seqs))
+        return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[0]
+
+    def predict_proba(self, sequence: np.ndarray) -> np.ndarray:
+        """State posteriors ``p(s_t | x_{1:T})`` of one sequence, shape (T, K)."""
+        self._check_fitted()
+        seqs = check_sequences([sequence], "sequence", self.n_features_)
+        log_b, lengths = self._batch(seqs, seqs[0])
+        return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[1][0]
+
+    def decode(self, sequence: np.ndarray) -> tuple[np.ndarray, float]:
+        """Viterbi path of one sequence: ``(states (T,), log p(x, s*))``."""
+        self._check_fitted()
+        x = check_sequences([sequence], "sequence", self.n_features_)[0]
+        with np.errstate(divide="ignore"):
+            return viterbi(self._log_emissions(x), np.log(self.startprob_), np.log(self.transmat_))
+
+    def predict(self, sequence: np.ndarray) -> np.ndarray:
+        """Viterbi states of one sequence, shape (T,)."""
+        return self.decode(sequence)[0]
+
+    def forward_step(self, alpha: np.ndarray | None, x: np.ndarray | None) -> np.ndarray:
+        """One step of the online forward variable ``p(s_t | x_{1:t})`` (normalized).
+
+        Args:
+            alpha: previous forward variable (K,), or None at the first step.
+            x: the new observation (D,), or None to predict without observation.
+
+        Returns:
+            the new forward variable, shape (K,), summing to one.
+        """
+        self._check_fitted()
+        prior = self.startprob_ if alpha is None else np.asarray(alpha, dtype=float) @ self.transmat_
+        if x is None:
+            return prior / prior.sum()
+        xv = np.asarray(x, dtype=float).reshape(1, -1)
+        if xv.shape[1] != self.n_features_ or not np.isfinite(xv).all():
+            raise InputError(f"x: expected a finite ({self.n_features_},) observation, got {np.shape(x)}")
+        with np.errstate(divide="ignore"):
+            la = np.log(prior) + self._log_emissions(xv)[0]
+        la -= logsumexp(la, axis=0)
+        return np.exp(la)
+
+    def activation(self, T: int) -> np.ndarray:
+        """State marginals ``p(s_t)`` without observations (``Pi A^t``), shape (T, K)."""
+        self._check_fitted()
+        T = _check_horizon(T)
+        h = np.empty((T, self.n_states))
+        h[0] = self.startprob_
+        for t in range(1, T):
+            h[t] = h[t - 1] @ self.transmat_
+        return h
+
+    def state_sequence(self, T: int, method: str = "activation", random_state: Any = None) -> np.ndarray:
+        """States for a horizon of T steps without observations.
+
+        Args:
+            T: horizon.
+            method: "activation" (argmax of :meth:`activation` at each step), "viterbi" (the
+                most probable Markov-chain path) or "sample".
+            random_state: seed for "sample" (default: the model's).
+        """
+        self._check_fitted()
+        T = _check_horizon(T)
+        if method == "activation":
+            return np.argmax(self.activation(T), axis=1)
+        if method == "viterbi":
+            with np.errstate(divide="ignore"):
+                return viterbi(np.zeros((T, self.n_states)), np.log(self.startprob_), np.log(self.transmat_))[0]
+        if method == "sample":
+            return self.sample(T, random_state)[1]
+        raise InputError(f"method must be 'activation', 'viterbi' or 'sample', got {method!r}")
+
+    def sample(self, T: int, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Draw one sequence: ``(X (T, D), states (T,))``."""
+        self._check_fitted()
+        T = _check_horizon(T)
+        rng = np.random.default_rng(self.random_state if random_state is None else random_state)
+        states = np.empty(T, dtype=int)
+        cdfA = np.cumsum(self.transmat_, axis=1)
+        u = rng.random(T)
+        states[0] = min(int(np.searchsorted(np.cumsum(self.startprob_), u[0] * self.startprob_.sum())), self.n_states - 1)
+        for t in range(1, T):
+            row = cdfA[states[t - 1]]
+            states[t] = min(int(np.searchsorted(row, u[t] * row[-1])), self.n_states - 1)
+        return self._sample_emissions(states, rng), states
+
+    def reference(self, T: int | None = None, states: np.ndarray | None = None, method: str = "activation", dt: float | None = None):  # noqa: ANN201
+        """Step-wise :class:`~occtrl.reference.Reference` (targets mu_s, precisions Sigma_s^-1).
+
+        Args:
+            T: horizon (states from :meth:`state_sequence` with ``method``), or
+            states: an explicit state sequence (T,), e.g. ``decode(demo)[0]``.
+            dt: time step in seconds, stored on the Reference.
+        """
+        if states is None:
+            if T is None:
+                raise InputError("reference: give T or states")
+            states = self.state_sequence(T, method)
+        return self.reference_from_states(states, dt)
+
+
+def _check_horizon(T: Any) -> int:
+    if int(T) != T or T < 1:
+        raise InputError(f"T must be a positive integer (steps), got {T!r}")
+    return int(T)

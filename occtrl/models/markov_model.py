@@ -1,0 +1,357 @@
+"""Abstract base of the Markov-chain models with Gaussian emissions (HMM, HSMM, TP-HSMM).
+
+What HMM and HSMM share lives here once: validation of lists of sequences (different
+lengths, same dimension), padding for batched recursions, Gaussian emissions through
+:mod:`occtrl.models.gaussian` (all four covariance types), their initialization and M-step,
+topologies, GMR over the states (eq. 14-19 via :func:`occtrl.models.gmr.gmr`) and the
+step-wise :class:`~occtrl.reference.Reference` of a state sequence (Fig. 13).
+
+Regularization ``reg`` is added to the diagonal of every emission covariance, in squared
+units of the data.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .._validation import as_array, check_finite
+from ..exceptions import InputError
+from ..progress import Progress
+from ..reference import Reference
+from .base import Model
+from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, precision_cholesky, to_full
+from .gmr import ConditionalMixture, gmr
+from .init import kbins_labels, kmeans_plus_plus
+from .sequences import as_sequences
+
+TOPOLOGIES = ("ergodic", "left-right", "periodic")
+INITS = ("kbins", "kmeans++")
+
+
+def check_topology(topology: str) -> str:
+    """Raise unless ``topology`` is one of :data:`TOPOLOGIES`."""
+    if topology not in TOPOLOGIES:
+        raise InputError(f"topology must be one of {TOPOLOGIES}, got {topology!r}")
+    return topology
+
+
+def check_sequences(sequences: Any, name: str = "sequences", n_features: int | None = None) -> list[np.ndarray]:
+    """Validated copies of a list of (T_m, D) sequences (see :func:`as_sequences`), with
+    the dimension checked against a fitted model's ``n_features`` when given."""
+    seqs = as_sequences(sequences, name=name)
+    if n_features is not None and seqs[0].shape[1] != n_features:
+        raise InputError(f"{name}: sequences have D={seqs[0].shape[1]} dimensions but the model was fitted on D={n_features}")
+    return seqs
+
+
+def pad_sequences(sequences: Sequence[np.ndarray], values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stack per-sample rows of concatenated sequences into a padded (M, T_max, ...) array.
+
+    Args:
+        sequences: M sequences (only their lengths are used).
+        values: per-sample values of all sequences concatenated, shape (sum T_m, ...).
+
+    Returns:
+        ``(padded, lengths)``: zeros after each sequence's end; lengths (M,).
+    """
+    lengths = np.array([len(s) for s in sequences])
+    out = np.zeros((len(lengths), lengths.max()) + values.shape[1:])
+    mask = np.arange(lengths.max())[None] < lengths[:, None]
+    out[mask] = values
+    return out, lengths
+
+
+class MarkovModel(Model):
+    """Shared machinery of Markov models with one Gaussian per state.
+
+    Fitted attributes (set by the subclasses' ``fit``): ``means_`` (K, D),
+    ``covariances_`` (native shape of ``covariance_type``), ``startprob_`` (K,),
+    ``transmat_`` (K, K), ``state_weights_`` (K,) (average state occupancy over the training
+    data, the GMR priors), ``log_likelihoods_`` (one total log-likelihood per EM iteration,
+    at the parameters before that iteration's M-step), ``n_iter_``, ``converged_``.
+    """
+
+    def __init__(
+        self,
+        n_states: int,
+        covariance_type: str = "full",
+        topology: str = "ergodic",
+        reg: float = 1e-6,
+        init: str | dict[str, Any] = "kbins",
+        max_iter: int = 100,
+        tol: float = 1e-6,
+        random_state: int | None = None,
+        verbose: bool = False,
+    ) -> None:
+        if int(n_states) != n_states or n_states < 1:
+            raise InputError(f"n_states must be a positive integer, got {n_states!r}")
+        self.n_states = int(n_states)
+        self.covariance_type = check_covariance_type(covariance_type)
+        self.topology = check_topology(topology)
+        if not (np.isfinite(reg) and reg >= 0):
+            raise InputError(f"reg must be >= 0 (squared data units), got {reg!r}")
+        self.reg = float(reg)
+        if not isinstance(init, dict) and init not in INITS:
+            raise InputError(f"init must be one of {INITS} or a dict of initial parameters, got {init!r}")
+        self.init = init
+        if int(max_iter) != max_iter or max_iter < 0:
+            raise InputError(f"max_iter must be a non-negative integer, got {max_iter!r}")
+        self.max_iter = int(max_iter)
+        self.tol = float(tol)
+        self.random_state = random_state
+        self.verbose = bool(verbose)
+
+    # ------------------------------------------------------------------ persistence hooks
+    def _config(self) -> dict[str, Any]:
+        return {
+            "n_states": self.n_states,
+            "covariance_type": self.covariance_type,
+            "topology": self.topology,
+            "reg": self.reg,
+            "init": self.init if isinstance(self.init, str) else "kbins",
+            "max_iter": self.max_iter,
+            "tol": self.tol,
+            "random_state": self.random_state if isinstance(self.random_state, (int, type(None))) else None,
+            "verbose": self.verbose,
+        }
+
+    def _state(self) -> dict[str, np.ndarray]:
+        return {
+            "means": self.means_,
+            "covariances": self.covariances_,
+            "startprob": self.startprob_,
+            "transmat": self.transmat_,
+            "state_weights": self.state_weights_,
+            "log_likelihoods": np.asarray(self.log_likelihoods_, dtype=float),
+        }
+
+    def _set_state(self, state: dict[str, np.ndarray]) -> None:
+        self.means_ = np.array(state["means"], dtype=float)
+        self.covariances_ = np.array(state["covariances"], dtype=float)
+        self.startprob_ = np.array(state["startprob"], dtype=float)
+        self.transmat_ = np.array(state["transmat"], dtype=float)
+        self.state_weights_ = np.array(state["state_weights"], dtype=float)
+        self.log_likelihoods_ = list(np.asarray(state["log_likelihoods"], dtype=float))
+        self.n_iter_ = len(self.log_likelihoods_)
+        self.converged_ = True
+        self._update_emissions()
+
+    def _size(self) -> str:
+        return f"K={self.n_states}, D={self.n_features_}"
+
+    # ------------------------------------------------------------------ emissions
+    @property
+    def n_features_(self) -> int:
+        """Dimension D of the observations."""
+        self._check_fitted_or_fitting()
+        return int(self.means_.shape[1])
+
+    def _check_fitted_or_fitting(self) -> None:
+        if not hasattr(self, "means_"):
+            self._check_fitted()
+
+    def _update_emissions(self) -> None:
+        self._prec_chol = precision_cholesky(self.covariances_, self.covariance_type)
+
+    def _log_emissions(self, X: np.ndarray) -> np.ndarray:
+        """``log N(x_n | mu_k, Sigma_k)``, shape (N, K)."""
+        return log_gaussian(X, self.means_, self._prec_chol, self.covariance_type)
+
+    def _emission_mstep(self, X: np.ndarray, gamma: np.ndarray) -> None:
+        """Weighted means and covariances from state posteriors ``gamma`` (N, K)."""
+        nk = gamma.sum(axis=0)
+        # a state that received no data keeps its emission (no NaN); its weight is ~0
+        empty = nk < 10 * np.finfo(float).eps
+        nk_safe = np.where(empty, 1.0, nk)
+        means = (gamma.T @ X) / nk_safe[:, None]
+        means[empty] = self.means_[empty]
+        cov = estimate_covariances(X, gamma, nk_safe, means, self.covariance_type, self.reg)
+        if empty.any() and self.covariance_type != "tied":
+            cov[empty] = self.covariances_[empty]
+        self.means_, self.covariances_ = means, cov
+        self._update_emissions()
+
+    @property
+    def full_covariances_(self) -> np.ndarray:
+        """Emission covariances as full matrices, shape (K, D, D)."""
+        self._check_fitted_or_fitting()
+        return to_full(self.covariances_, self.covariance_type, self.n_states, self.means_.shape[1])
+
+    # ------------------------------------------------------------------ initialization
+    def _rng(self) -> np.random.Generator:
+        return np.random.default_rng(self.random_state)
+
+    def _init_emissions(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+        """Initial means/covariances: k-bins (each sequence cut into K equal segments),
+        k-means++ on the stacked samples, or the user's dict."""
+        K, D = self.n_states, X.shape[1]
+        if isinstance(self.init, dict) and "means" in self.init:
+            means = finite_init(self.init["means"], "init['means']", (K, D))
+            cov_shape = {"full": (K, D, D), "diag": (K, D), "spherical": (K,), "tied": (D, D)}[self.covariance_type]
+            if "covariances" in self.init:
+                cov = finite_init(self.init["covariances"], "init['covariances']", cov_shape)
+            else:  # hard assignment to the given means
+                labels = np.argmin(((X[:, None, :] - means[None]) ** 2).sum(-1), axis=1)
+                cov = self._hard_covariances(X, labels, means)
+            self.means_, self.covariances_ = means, cov
+            self._update_emissions()
+            return
+        if self.init == "kbins" or isinstance(self.init, dict):
+            labels = kbins_labels([len(s) for s in seqs], K)
+            means = np.array([X[labels == k].mean(0) for k in range(K)])
+        else:
+            means = np.asarray(kmeans_plus_plus(X, K, rng), dtype=float)
+            labels = np.argmin(((X[:, None, :] - means[None]) ** 2).sum(-1), axis=1)
+        self.means_ = means
+        self.covariances_ = self._hard_covariances(X, labels, means)
+        self._update_emissions()
+
+    def _hard_covariances(self, X: np.ndarray, labels: np.ndarray, means: np.ndarray) -> np.ndarray:
+        resp = np.zeros((X.shape[0], self.n_states))
+        resp[np.arange(X.shape[0]), labels] = 1.0
+        # a component with fewer than two samples gets the data's covariance (no NaN)
+        nk = resp.sum(0)
+        few = nk < 2
+        if few.any():
+            resp[:, few] = 1.0 / X.shape[0]
+            nk = resp.sum(0)
+        return estimate_covariances(X, resp, nk, means, self.covariance_type, self.reg)
+
+    # ------------------------------------------------------------------ topology
+    def _transition_mask(self) -> np.ndarray:
+        """Allowed transitions (K, K) of the topology (self-transitions included)."""
+        K = self.n_states
+        if self.topology == "ergodic":
+            return np.ones((K, K), dtype=bool)
+        mask = np.eye(K, dtype=bool) | np.eye(K, k=1, dtype=bool)
+        if self.topology == "periodic":
+            mask[K - 1, 0] = True
+        return mask
+
+    def _start_mask(self) -> np.ndarray:
+        mask = np.ones(self.n_states, dtype=bool)
+        if self.topology == "left-right":
+            mask[1:] = False
+        return mask
+
+    def _check_lengths(self, seqs: list[np.ndarray], name: str = "sequences") -> None:
+        if self.topology == "left-right":
+            for m, s in enumerate(seqs):
+                if len(s) < self.n_states:
+                    raise InputError(
+                        f"{name}[{m}]: {len(s)} samples is shorter than the {self.n_states} states of the "
+                        "left-right model (every state must be visited)"
+                    )
+
+    # ------------------------------------------------------------------ EM driver
+    @abstractmethod
+    def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None: ...
+
+    @abstractmethod
+    def _e_step(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[float, Any]: ...
+
+    @abstractmethod
+    def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None: ...
+
+    def _fit(self, sequences: Any) -> None:
+        seqs = check_sequences(sequences)
+        self._check_lengths(seqs)
+        X = np.vstack(seqs)
+        rng = self._rng()
+        for attr in ("means_",):  # a refit starts from scratch
+            if hasattr(self, attr):
+                delattr(self, attr)
+        self._fitted = False
+        self._init_params(seqs, X, rng)
+        self.log_likelihoods_: list[float] = []
+        self.converged_ = False
+        bar = Progress(range(self.max_iter), f"{type(self).__name__} EM", enabled=self.verbose)
+        for _ in bar:
+            ll, stats = self._e_step(seqs, X)
+            self.log_likelihoods_.append(ll)
+            bar.info = f"log-lik {ll:.6g}"
+            self._m_step(seqs, X, stats)
+            if len(self.log_likelihoods_) > 1 and self.tol > 0:
+                prev = self.log_likelihoods_[-2]
+                if abs(ll - prev) <= self.tol * max(abs(ll), 1.0):
+                    self.converged_ = True
+                    break
+        self.n_iter_ = len(self.log_likelihoods_)
+        self._mark_fitted()
+
+    # ------------------------------------------------------------------ GMR over states
+    def regress(
+        self,
+        x_in: np.ndarray,
+        in_dims: Sequence[int] | np.ndarray,
+        out_dims: Sequence[int] | np.ndarray,
+        priors: np.ndarray | None = None,
+        multimodal: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, ConditionalMixture]:
+        """GMR over the states (eq. 14-19): ``p(x_O | x_I)`` with the states as components.
+
+        Args:
+            x_in: queries, shape (N, I) (see :func:`occtrl.models.gmr.gmr`).
+            in_dims, out_dims: disjoint dimension indices (changeable at every call).
+            priors: state weights (K,); default ``state_weights_`` (average occupancy).
+                Pass e.g. a row of :meth:`HSMM.activation` for time-driven weights.
+            multimodal: also return the conditional mixture.
+
+        Returns:
+            mean (N, O), covariance (N, O, O) [, ConditionalMixture].
+        """
+        self._check_fitted()
+        w = self.state_weights_ if priors is None else as_array(priors, "priors", ndim=1)
+        if w.shape != (self.n_states,) or (w < 0).any() or w.sum() <= 0:
+            raise InputError(f"priors: expected {self.n_states} non-negative weights, got {w}")
+        return gmr(w / w.sum(), self.means_, self.full_covariances_, x_in, in_dims, out_dims, multimodal)
+
+    # ------------------------------------------------------------------ references
+    def reference_from_states(self, states: np.ndarray, dt: float | None = None) -> Reference:
+        """Step-wise Reference of a state sequence (Fig. 13): ``mu_t = mu_{s_t}``,
+        ``Q_t = Sigma_{s_t}^{-1}``, with ``states`` set.
+
+        Args:
+            states: state index per step, shape (T,).
+            dt: time step in seconds (optional).
+        """
+        self._check_fitted()
+        s = np.asarray(states)
+        if s.ndim != 1 or s.dtype.kind not in "iu" or (s < 0).any() or (s >= self.n_states).any():
+            raise InputError(f"states: expected (T,) integers in [0, {self.n_states}), got {states!r}")
+        cov = self.full_covariances_
+        # the covariances already carry reg; their precisions are exact Cholesky inverses
+        U = self._prec_chol_full()
+        prec = U @ np.swapaxes(U, 1, 2)  # P = U U^T
+        return Reference(self.means_[s], prec[s], cov=cov[s], states=s, dt=dt)
+
+    def _prec_chol_full(self) -> np.ndarray:
+        """Upper Cholesky factors of the precisions as (K, D, D) matrices."""
+        K, D = self.n_states, self.means_.shape[1]
+        pc = self._prec_chol
+        if self.covariance_type == "full":
+            return pc
+        if self.covariance_type == "tied":
+            return np.broadcast_to(pc, (K, D, D)).copy()
+        if self.covariance_type == "diag":
+            return np.einsum("kd,de->kde", pc, np.eye(D))
+        return pc[:, None, None] * np.eye(D)[None]
+
+    # ------------------------------------------------------------------ sampling helper
+    def _sample_emissions(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        L = np.linalg.cholesky(self.full_covariances_)
+        z = rng.standard_normal((states.size, self.means_.shape[1]))
+        return self.means_[states] + np.einsum("tij,tj->ti", L[states], z)
+
+
+def finite_init(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """A user-given initial parameter: finite and of the expected shape."""
+    arr = as_array(value, name)
+    if arr.shape != shape:
+        raise InputError(f"{name}: expected shape {shape}, got {arr.shape}")
+    check_finite(arr.reshape(-1, 1) if arr.ndim == 0 else arr, name)
+    return arr
