@@ -1,0 +1,491 @@
+"""Hidden semi-Markov model: explicit state durations (chapter section 3.7.3, eq. 43-44).
+
+The HMM's implicit geometric duration (eq. 43) is replaced by an explicit duration
+distribution per state, Gaussian or lognormal, discretized on ``1..max_duration`` steps.
+Training is a true explicit-duration EM: forward-backward over *segments* (state, start,
+duration), after Yu & Kobayashi (2006) / Murphy (2002), not durations counted from Viterbi
+paths.
+
+Functional core: :func:`duration_pmf`, :func:`segment_forward` and
+:func:`segment_forward_backward`, batched over sequences and vectorized over states and
+durations; the only Python loop runs over time. The forward keeps, per sequence, a window
+``W[e, k]`` over segment *end* times ``e in [t, t + D)``: the (scaled) probability that a
+segment of state k covers step t and ends at e. A new segment starting at t adds
+``start_t(k) p_k(e - t + 1)``; every step multiplies the window by the emissions and
+renormalizes; ``W[t]`` leaves the window as the mass of segments ending at t, which feeds the
+next starts through the transition matrix. The backward pass is the mirror image over
+segment start times. Expected segment counts then give the transition, initial and
+duration statistics; state posteriors follow from cumulative starts minus ends.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DegenerateDataWarning, InputError
+from ..reference import Reference
+from .gaussian import logsumexp
+from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
+
+DURATIONS = ("gaussian", "lognormal")
+_TINY = np.finfo(float).tiny
+
+
+def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int) -> np.ndarray:
+    """Discretized duration distributions ``p_k(d)``, d = 1..max_duration, shape (K, D).
+
+    Args:
+        kind: "gaussian" (``mean``, ``var`` in steps and steps^2) or "lognormal" (``mean``,
+            ``var`` of ``log d``).
+        mean, var: shape (K,).
+        max_duration: D, the cap.
+
+    Returns:
+        rows summing to one (normalized over the cap in the log domain: no NaN even when the
+        mode lies far outside ``1..D``).
+    """
+    d = np.arange(1, max_duration + 1, dtype=float)
+    x = d if kind == "gaussian" else np.log(d)
+    logp = -0.5 * (x[None] - mean[:, None]) ** 2 / var[:, None]
+    if kind == "lognormal":
+        logp = logp - x[None]  # density of d, not of log d
+    p = np.exp(logp - logsumexp(logp, axis=1)[:, None])
+    return p / p.sum(1, keepdims=True)
+
+
+def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M, T, K) log-likelihoods -> time-major emissions scaled to max 1, offsets, validity."""
+    M, T, K = log_b.shape
+    valid = np.arange(T)[None] < lengths[:, None]
+    off = np.where(valid, log_b.max(axis=2), 0.0)
+    bt = np.where(valid[..., None], np.exp(log_b - off[..., None]), 1.0)
+    return np.ascontiguousarray(np.swapaxes(bt, 0, 1)), off, valid
+
+
+def segment_forward(
+    bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled explicit-duration forward pass, batched over M sequences.
+
+    Args:
+        bt: emission likelihoods (any positive scale per step), time-major (T, M, K); use 1
+            for unobserved steps (time-only activation, Fig. 12).
+        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(ends, starts, filtered, log_z)``: ``ends[t]`` the scaled mass of segments ending
+        at t (T, M, K), ``starts[t]`` that of segments starting at t (T, M, K),
+        ``filtered[t] = p(s_t | x_{0:t})`` (T, M, K) and the per-step log normalizers (T, M).
+    """
+    T, M, K = bt.shape
+    D = pmf.shape[1]
+    PdT = np.ascontiguousarray(pmf.T)[:, None, :]  # (D, 1, K)
+    W = np.zeros((T + D, M, K))
+    starts = np.empty((T, M, K))
+    filt = np.empty((T, M, K))
+    log_z = np.empty((T, M))
+    st = np.broadcast_to(startprob, (M, K))
+    with np.errstate(divide="ignore"):
+        for t in range(T):
+            if t:
+                st = W[t - 1] @ transmat
+            starts[t] = st
+            win = W[t : t + D]
+            q = np.einsum("dmk->mk", win) + st  # p(s_t = k, x_{0:t-1}), scaled
+            q *= bt[t]
+            z = q.sum(1)
+            z[z == 0] = 1.0
+            np.log(z, out=log_z[t])
+            np.divide(q, z[:, None], out=filt[t])
+            win += st * PdT
+            win *= bt[t] / z[:, None]
+    return W[:T], starts, filt, log_z
+
+
+def segment_forward_backward(
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Explicit-duration forward-backward (exact, with the duration cap of ``pmf``).
+
+    The last segment of every sequence ends at its last sample.
+
+    Args:
+        log_b: log emission likelihoods, shape (M, T_max, K) (any value after an end).
+        lengths: T_m, shape (M,).
+        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(log_lik (M,), gamma (M, T_max, K), trans (K, K), init (K,), dur (K, D))``: the
+        log-likelihoods, state posteriors, expected transition counts, expected first
+        states and expected segment counts per state and duration (all summed over
+        sequences).
+    """
+    M, T, K = log_b.shape
+    D = pmf.shape[1]
+    bt, off, valid = _scaled_emissions(log_b, lengths)
+    ends, starts, _, log_z = segment_forward(bt, startprob, transmat, pmf)
+    Lf = np.cumsum(log_z, axis=0)  # (T, M)
+    last = lengths - 1
+    m_idx = np.arange(M)
+    with np.errstate(divide="ignore"):
+        log_p = Lf[last, m_idx] + np.log(ends[last, m_idx].sum(1))  # scaled log p(X)
+    ok = np.isfinite(log_p)
+    log_p_safe = np.where(ok, log_p, 0.0)
+    Lf_prev = np.vstack([np.zeros((1, M)), Lf[:-1]])  # Lf_{t-1}
+    tgrid = np.arange(T)[:, None]
+    is_end = (tgrid == last[None])[..., None]  # (T, M, 1)
+    before = (tgrid < last[None])[..., None]
+    live = (tgrid < lengths[None]) & ok[None]  # (T, M)
+
+    PdT = np.ascontiguousarray(pmf.T)  # (D, K)
+    PdT3 = PdT[:, None, :]
+    AT = np.ascontiguousarray(transmat.T)
+    U = np.zeros((T + D, M, K))
+    Bs = np.empty((T, M, K))
+    V = np.empty((T, M, K))
+    logY = np.empty((T, M))  # log prod_{s > t} y_s
+    c = np.empty((T, M))
+    R = np.zeros((D, K))
+    run = np.zeros(M)
+    y = np.ones(M)
+    v = np.where(is_end[T - 1], 1.0, 0.0) * np.ones((M, K))
+    with np.errstate(divide="ignore", over="ignore"):
+        for t in range(T - 1, -1, -1):
+            V[t] = v
+            U[t] = v
+            win = U[t : t + D]
+            win *= bt[t] / y[:, None]
+            bs = np.einsum("dmk,dk->mk", win, PdT)
+            Bs[t] = bs
+            logY[t] = run
+            ct = np.where(live[t], np.exp(Lf_prev[t] + run - log_p_safe), 0.0)
+            c[t] = ct
+            R += np.einsum("dmk,mk->dk", win, ct[:, None] * starts[t])
+            y = bs.sum(1)
+            y[y == 0] = 1.0
+            run = run + np.log(y)
+            if t:
+                v = np.where(is_end[t - 1], 1.0, np.where(before[t - 1], bs @ AT, 0.0))
+    dur = (PdT * R).T
+    seg_start = c[..., None] * starts * Bs  # p(segment starts at t in state k | X)
+    logY_next = np.vstack([logY[1:], np.zeros((1, M))])
+    with np.errstate(over="ignore", invalid="ignore"):
+        ce = np.where(live, np.exp(Lf + logY_next - log_p_safe), 0.0)
+    seg_end = ce[..., None] * ends * V
+    gamma = np.cumsum(seg_start, axis=0)
+    gamma[1:] -= np.cumsum(seg_end, axis=0)[:-1]
+    np.maximum(gamma, 0.0, out=gamma)
+    gamma /= np.maximum(gamma.sum(-1, keepdims=True), _TINY)
+    gamma = np.swapaxes(gamma, 0, 1) * valid[..., None]
+    trans = transmat * ((c[1:, :, None] * ends[:-1]).reshape(-1, K).T @ Bs[1:].reshape(-1, K))
+    init = seg_start[0].sum(0)
+    return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
+
+
+class HSMM(MarkovModel):
+    """Hidden semi-Markov model with Gaussian emissions and explicit durations (eq. 44).
+
+    Args:
+        n_states: K.
+        duration: "gaussian" or "lognormal" state durations.
+        max_duration: cap D of the durations, in steps; None sets
+            ``ceil(2.5 * max_m T_m / K)`` at fit time. Cost is linear in D.
+        covariance_type: emission covariance type (Fig. 5).
+        topology: "left-right" (default: segments in order, the last state absorbing — the
+            usual model of a discrete movement), "ergodic" (any other state next: no
+            self-transitions, eq. 44) or "periodic" (left-right, then K-1 -> 0).
+        reg: added to every emission covariance diagonal, in squared data units.
+        duration_reg: added to every duration variance, in squared steps ("gaussian") or
+            squared log-steps ("lognormal").
+        init: "kbins", "kmeans++" or a dict with "means" and optionally "covariances",
+            "startprob", "transmat", "duration_mean", "duration_var".
+        max_iter, tol: EM stopping (relative log-likelihood change; 0 disables).
+        random_state: seed of k-means++ and of sampling.
+        verbose: EM progress bar.
+    """
+
+    def __init__(
+        self,
+        n_states: int,
+        duration: str = "gaussian",
+        max_duration: int | None = None,
+        covariance_type: str = "full",
+        topology: str = "left-right",
+        reg: float = 1e-6,
+        duration_reg: float = 1e-3,
+        init: str | dict[str, Any] = "kbins",
+        max_iter: int = 100,
+        tol: float = 1e-6,
+        random_state: int | None = None,
+        verbose: bool = False,
+    ) -> None:
+        super().__init__(n_states, covariance_type, topology, reg, init, max_iter, tol, random_state, verbose)
+        if duration not in DURATIONS:
+            raise InputError(f"duration must be one of {DURATIONS}, got {duration!r}")
+        self.duration = duration
+        if max_duration is not None and (int(max_duration) != max_duration or max_duration < 1):
+            raise InputError(f"max_duration must be a positive integer (steps) or None, got {max_duration!r}")
+        self.max_duration = None if max_duration is None else int(max_duration)
+        if not (np.isfinite(duration_reg) and duration_reg > 0):
+            raise InputError(f"duration_reg must be > 0, got {duration_reg!r}")
+        self.duration_reg = float(duration_reg)
+
+    # ------------------------------------------------------------------ persistence
+    def _config(self) -> dict[str, Any]:
+        cfg = super()._config()
+        cfg.update(duration=self.duration, max_duration=self.max_duration, duration_reg=self.duration_reg)
+        return cfg
+
+    def _state(self) -> dict[str, np.ndarray]:
+        st = super()._state()
+        st.update(duration_mean=self.duration_mean_, duration_var=self.duration_var_, max_duration=np.array(self.max_duration_))
+        return st
+
+    def _set_state(self, state: dict[str, np.ndarray]) -> None:
+        self.duration_mean_ = np.array(state["duration_mean"], dtype=float)
+        self.duration_var_ = np.array(state["duration_var"], dtype=float)
+        self.max_duration_ = int(state["max_duration"])
+        super()._set_state(state)
+
+    def _size(self) -> str:
+        return f"K={self.n_states}, D={self.n_features_}, max_duration={self.max_duration_}"
+
+    # ------------------------------------------------------------------ structure
+    def _segment_mask(self) -> np.ndarray:
+        """Allowed transitions between consecutive segments."""
+        K = self.n_states
+        if self.topology == "ergodic":
+            return ~np.eye(K, dtype=bool) if K > 1 else np.ones((1, 1), dtype=bool)
+        mask = np.eye(K, k=1, dtype=bool)
+        if self.topology == "periodic":
+            mask[K - 1, 0] = True
+        else:
+            mask[K - 1, K - 1] = True  # the last state of a left-right model renews itself
+        return mask
+
+    @property
+    def duration_pmf_(self) -> np.ndarray:
+        """``p_k(d)`` for d = 1..max_duration_, shape (K, max_duration_)."""
+        self._check_fitted_or_fitting()
+        return duration_pmf(self.duration, self.duration_mean_, self.duration_var_, self.max_duration_)
+
+    @property
+    def expected_durations_(self) -> np.ndarray:
+        """Mean duration of each state in steps (of the capped, discretized pmf), (K,)."""
+        return self.duration_pmf_ @ np.arange(1, self.max_duration_ + 1)
+
+    # ------------------------------------------------------------------ EM
+    def fit(self, sequences: Any) -> HSMM:
+        """Explicit-duration EM on a list of (T_m, D) sequences.
+
+        Raises:
+            InputError: non-finite values (naming sequence, sample and dimension),
+                different D, or (left-right) a sequence shorter than K.
+        """
+        self._fit(sequences)
+        pmf = self.duration_pmf_
+        if (pmf[:, -1] > 1e-3 * pmf.max(1)).any():
+            warnings.warn(
+                f"HSMM: duration distributions reach max_duration={self.max_duration_}; increase it",
+                DegenerateDataWarning,
+                stacklevel=2,
+            )
+        return self
+
+    def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+        K = self.n_states
+        T_max = max(len(s) for s in seqs)
+        self.max_duration_ = self.max_duration or max(2, int(np.ceil(2.5 * T_max / K)))
+        self._init_emissions(seqs, X, rng)
+        user = self.init if isinstance(self.init, dict) else {}
+        smask = self._start_mask()
+        pi = finite_init(user["startprob"], "init['startprob']", (K,)) if "startprob" in user else smask / smask.sum()
+        self.startprob_ = pi * smask / (pi * smask).sum()
+        mask = self._segment_mask()
+        A = finite_init(user["transmat"], "init['transmat']", (K, K)) if "transmat" in user else mask.astype(float)
+        A = A * mask
+        self.transmat_ = A / A.sum(1, keepdims=True)
+        seg = np.mean([len(s) for s in seqs]) / K  # a k-bins segment
+        if self.duration == "gaussian":
+            mean, var = np.full(K, seg), np.full(K, (seg / 2.0) ** 2)
+        else:
+            mean, var = np.full(K, np.log(seg)), np.full(K, 0.25)
+        self.duration_mean_ = finite_init(user["duration_mean"], "init['duration_mean']", (K,)) if "duration_mean" in user else mean
+        self.duration_var_ = finite_init(user["duration_var"], "init['duration_var']", (K,)) if "duration_var" in user else var
+        self.state_weights_ = np.full(K, 1.0 / K)
+
+    def _e_step(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[float, Any]:
+        log_b, lengths = pad_sequences(seqs, self._log_emissions(X))
+        ll, gamma, trans, init, dur = segment_forward_backward(
+            log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_
+        )
+        return float(ll.sum()), (gamma, trans, init, dur, lengths)
+
+    def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
+        gamma, trans, init, dur, lengths = stats
+        g = gamma[np.arange(gamma.shape[1])[None] < lengths[:, None]]
+        pi = init * self._start_mask()
+        if pi.sum() > 0:
+            self.startprob_ = pi / pi.sum()
+        A = trans * self._segment_mask()
+        rows = A.sum(1)
+        ok = rows > 0
+        self.transmat_[ok] = A[ok] / rows[ok, None]
+        n = dur.sum(1)
+        seen = n > 10 * np.finfo(float).eps  # an unvisited state keeps its duration model
+        d = np.arange(1, dur.shape[1] + 1, dtype=float)
+        x = d if self.duration == "gaussian" else np.log(d)
+        mean = dur @ x / np.where(seen, n, 1.0)
+        var = dur @ x**2 / np.where(seen, n, 1.0) - mean**2
+        self.duration_mean_ = np.where(seen, mean, self.duration_mean_)
+        self.duration_var_ = np.where(seen, np.maximum(var, 0.0) + self.duration_reg, self.duration_var_)
+        self._emission_mstep(X, g)
+        self.state_weights_ = g.sum(0) / g.sum()
+
+    # ------------------------------------------------------------------ inference
+    def _posteriors(self, sequences: Any, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self._check_fitted()
+        seqs = check_sequences(sequences, name, self.n_features_)
+        log_b, lengths = pad_sequences(seqs, self._log_emissions(np.vstack(seqs)))
+        ll, gamma, *_ = segment_forward_backward(log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_)
+        return ll, gamma, lengths
+
+    def score(self, sequences: Any) -> float:
+        """Total log-likelihood of a list of sequences (each ending with a segment end)."""
+        return float(self._posteriors(sequences, "sequences")[0].sum())
+
+    def score_sequences(self, sequences: Any) -> np.ndarray:
+        """Log-likelihood of each sequence, shape (M,)."""
+        return self._posteriors(sequences, "sequences")[0]
+
+    def predict_proba(self, sequence: np.ndarray) -> np.ndarray:
+        """State posteriors ``p(s_t | x_{1:T})`` of one complete sequence, shape (T, K)."""
+        return self._posteriors([sequence], "sequence")[1][0]
+
+    def predict(self, sequence: np.ndarray) -> np.ndarray:
+        """Most probable state at each step of one sequence (posterior argmax), (T,)."""
+        return np.argmax(self.predict_proba(sequence), axis=1)
+
+    def activation(self, T: int, observations: np.ndarray | None = None) -> np.ndarray:
+        """Forward variable: state activation over a horizon (Fig. 12).
+
+        Without observations, the time-only activation ``p(s_t)`` driven by the initial
+        distribution, the transitions and the durations. With a partial sequence
+        ``observations`` (T_o, D), T_o <= T, the first T_o rows are the online state
+        estimates ``p(s_t | x_{1:t})`` and the rest their prediction without observations.
+
+        Returns:
+            shape (T, K), rows summing to one.
+        """
+        self._check_fitted()
+        T = _check_horizon(T)
+        bt = np.ones((T, 1, self.n_states))
+        if observations is not None:
+            x = check_sequences([observations], "observations", self.n_features_)[0]
+            if len(x) > T:
+                raise InputError(f"observations: {len(x)} samples for a horizon of T={T}")
+            lb = self._log_emissions(x)
+            bt[: len(x), 0] = np.exp(lb - lb.max(1, keepdims=True))
+        return segment_forward(bt, self.startprob_, self.transmat_, self.duration_pmf_)[2][:, 0]
+
+    def forward_step(self, window: np.ndarray | None, x: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """One online step of the explicit-duration forward variable.
+
+        Args:
+            window: the previous step's window (max_duration, K) (scaled mass of the
+                ongoing segments by remaining duration), or None at the first step.
+            x: the new observation (D,), or None to advance in time without observation.
+
+        Returns:
+            ``(window, activation)``: the new window and ``p(s_t | x_{1:t})`` (K,).
+        """
+        self._check_fitted()
+        K = self.n_states
+        pmf_t = self.duration_pmf_.T  # (D, K)
+        if window is None:
+            st = self.startprob_
+            W = np.zeros_like(pmf_t)
+        else:
+            W0 = np.asarray(window, dtype=float)
+            if W0.shape != pmf_t.shape:
+                raise InputError(f"window: expected shape {pmf_t.shape}, got {W0.shape}")
+            st = W0[0] @ self.transmat_
+            W = np.vstack([W0[1:], np.zeros((1, K))])
+        if x is None:
+            b = np.ones(K)
+        else:
+            xv = np.asarray(x, dtype=float).reshape(1, -1)
+            if xv.shape[1] != self.n_features_ or not np.isfinite(xv).all():
+                raise InputError(f"x: expected a finite ({self.n_features_},) observation, got {np.shape(x)}")
+            lb = self._log_emissions(xv)[0]
+            b = np.exp(lb - lb.max())
+        q = (W.sum(0) + st) * b
+        z = q.sum()
+        z = z if z > 0 else 1.0
+        W = (W + st * pmf_t) * (b / z)
+        return W, q / z
+
+    def state_sequence(self, T: int, method: str = "activation", random_state: Any = None) -> np.ndarray:
+        """States for a horizon of T steps without observations.
+
+        Args:
+            T: horizon in steps.
+            method: "activation" (the most likely state at each step: argmax of
+                :meth:`activation`), "mode" (most likely segment chain: start in the most
+                probable state, stay for the duration mode, move to the most probable next
+                state) or "sample" (segments drawn from the model).
+            random_state: seed for "sample" (default: the model's).
+        """
+        self._check_fitted()
+        T = _check_horizon(T)
+        if method == "activation":
+            return np.argmax(self.activation(T), axis=1)
+        pmf = self.duration_pmf_
+        if method == "mode":
+            s, out = int(np.argmax(self.startprob_)), []
+            while len(out) < T:
+                out.extend([s] * (int(np.argmax(pmf[s])) + 1))
+                s = int(np.argmax(self.transmat_[s]))
+            return np.array(out[:T])
+        if method == "sample":
+            return self._sample_states(T, np.random.default_rng(self.random_state if random_state is None else random_state))
+        raise InputError(f"method must be 'activation', 'mode' or 'sample', got {method!r}")
+
+    def _sample_states(self, T: int, rng: np.random.Generator) -> np.ndarray:
+        pmf = self.duration_pmf_
+        K = self.n_states
+        s, out = rng.choice(K, p=self.startprob_), []
+        while len(out) < T:
+            out.extend([s] * (int(rng.choice(pmf.shape[1], p=pmf[s])) + 1))
+            s = rng.choice(K, p=self.transmat_[s])
+        return np.array(out[:T])
+
+    def sample(self, T: int, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Draw one sequence of T steps: ``(X (T, D), states (T,))``."""
+        self._check_fitted()
+        T = _check_horizon(T)
+        rng = np.random.default_rng(self.random_state if random_state is None else random_state)
+        states = self._sample_states(T, rng)
+        return self._sample_emissions(states, rng), states
+
+    def reference(
+        self, T: int, method: str = "activation", dt: float | None = None, random_state: Any = None
+    ) -> Reference:
+        """Step-wise Reference of the generated state sequence (Fig. 13): targets mu_{s_t},
+        full precisions Sigma_{s_t}^{-1}, covariances and ``states`` set.
+
+        Args:
+            T: horizon in steps (the model's time step: durations are in steps).
+            method: how the state sequence is generated (see :meth:`state_sequence`).
+            dt: time step in seconds stored on the Reference.
+        """
+        return self.reference_from_states(self.state_sequence(T, method, random_state), dt)
+
+
+def _check_horizon(T: Any) -> int:
+    if int(T) != T or T < 1:
+        raise InputError(f"T must be a positive integer (steps), got {T!r}")
+    return int(T)
