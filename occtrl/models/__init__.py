@@ -3,6 +3,8 @@
 from ..reference import Reference
 from .gmm import GMM
 from .gmr import ConditionalMixture, gmr
+from .hmm import HMM
+from .hsmm import HSMM
 from .init import kbins, kmeans_plus_plus
 
-__all__ = ["Reference", "GMM", "ConditionalMixture", "gmr", "kbins", "kmeans_plus_plus"]
+__all__ = ["Reference", "GMM", "ConditionalMixture", "gmr", "HMM", "HSMM", "kbins", "kmeans_plus_plus"]

@@ -251,7 +251,6 @@ class HMM(MarkovModel):
         ok = rows > 0  # a state never left keeps its row (no NaN)
         self.transmat_[ok] = A[ok] / rows[ok, None]
         self._emission_mstep(X, g)
-        self.state_weights_ = g.sum(0) / g.sum()
 
     # ------------------------------------------------------------------ inference
     def score(self, sequences: Any) -> float:
@@ -261,21 +260,21 @@ class HMM(MarkovModel):
     def score_sequences(self, sequences: Any) -> np.ndarray:
         """Log-likelihood of each sequence, shape (M,)."""
         self._check_fitted()
-        seqs = check_sequences(sequences, n_features=self.n_features_)
+        seqs = check_sequences(sequences, "HMM.score", self.n_features_)
         log_b, lengths = self._batch(seqs, np.vstack(seqs))
         return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[0]
 
     def predict_proba(self, sequence: np.ndarray) -> np.ndarray:
         """State posteriors ``p(s_t | x_{1:T})`` of one sequence, shape (T, K)."""
         self._check_fitted()
-        seqs = check_sequences([sequence], "sequence", self.n_features_)
+        seqs = check_sequences([sequence], "HMM.predict_proba", self.n_features_)
         log_b, lengths = self._batch(seqs, seqs[0])
         return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[1][0]
 
     def decode(self, sequence: np.ndarray) -> tuple[np.ndarray, float]:
         """Viterbi path of one sequence: ``(states (T,), log p(x, s*))``."""
         self._check_fitted()
-        x = check_sequences([sequence], "sequence", self.n_features_)[0]
+        x = check_sequences([sequence], "HMM.decode", self.n_features_)[0]
         with np.errstate(divide="ignore"):
             return viterbi(self._log_emissions(x), np.log(self.startprob_), np.log(self.transmat_))
 

@@ -343,7 +343,6 @@ class HSMM(MarkovModel):
         self.duration_mean_ = np.where(seen, mean, self.duration_mean_)
         self.duration_var_ = np.where(seen, np.maximum(var, 0.0) + self.duration_reg, self.duration_var_)
         self._emission_mstep(X, g)
-        self.state_weights_ = g.sum(0) / g.sum()
 
     # ------------------------------------------------------------------ inference
     def _posteriors(self, sequences: Any, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -355,15 +354,15 @@ class HSMM(MarkovModel):
 
     def score(self, sequences: Any) -> float:
         """Total log-likelihood of a list of sequences (each ending with a segment end)."""
-        return float(self._posteriors(sequences, "sequences")[0].sum())
+        return float(self._posteriors(sequences, "HSMM.score")[0].sum())
 
     def score_sequences(self, sequences: Any) -> np.ndarray:
         """Log-likelihood of each sequence, shape (M,)."""
-        return self._posteriors(sequences, "sequences")[0]
+        return self._posteriors(sequences, "HSMM.score")[0]
 
     def predict_proba(self, sequence: np.ndarray) -> np.ndarray:
         """State posteriors ``p(s_t | x_{1:T})`` of one complete sequence, shape (T, K)."""
-        return self._posteriors([sequence], "sequence")[1][0]
+        return self._posteriors([sequence], "HSMM.predict_proba")[1][0]
 
     def predict(self, sequence: np.ndarray) -> np.ndarray:
         """Most probable state at each step of one sequence (posterior argmax), (T,)."""
@@ -384,7 +383,7 @@ class HSMM(MarkovModel):
         T = _check_horizon(T)
         bt = np.ones((T, 1, self.n_states))
         if observations is not None:
-            x = check_sequences([observations], "observations", self.n_features_)[0]
+            x = check_sequences([observations], "HSMM.activation(observations)", self.n_features_)[0]
             if len(x) > T:
                 raise InputError(f"observations: {len(x)} samples for a horizon of T={T}")
             lb = self._log_emissions(x)

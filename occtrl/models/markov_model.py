@@ -71,8 +71,9 @@ class MarkovModel(Model):
     Fitted attributes (set by the subclasses' ``fit``): ``means_`` (K, D),
     ``covariances_`` (native shape of ``covariance_type``), ``startprob_`` (K,),
     ``transmat_`` (K, K), ``state_weights_`` (K,) (average state occupancy over the training
-    data, the GMR priors), ``log_likelihoods_`` (one total log-likelihood per EM iteration,
-    at the parameters before that iteration's M-step), ``n_iter_``, ``converged_``.
+    data, the GMR priors), ``log_likelihood_history_`` (total log-likelihood of the training
+    data after 0, 1, ..., ``n_iter_`` EM iterations; entry 0 is the initialization, as for
+    :class:`GMM`), ``n_iter_`` (M-steps run), ``converged_``.
     """
 
     def __init__(
@@ -126,7 +127,8 @@ class MarkovModel(Model):
             "startprob": self.startprob_,
             "transmat": self.transmat_,
             "state_weights": self.state_weights_,
-            "log_likelihoods": np.asarray(self.log_likelihoods_, dtype=float),
+            "log_likelihood_history": np.asarray(self.log_likelihood_history_, dtype=float),
+            "converged": np.array(self.converged_),
         }
 
     def _set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -135,9 +137,9 @@ class MarkovModel(Model):
         self.startprob_ = np.array(state["startprob"], dtype=float)
         self.transmat_ = np.array(state["transmat"], dtype=float)
         self.state_weights_ = np.array(state["state_weights"], dtype=float)
-        self.log_likelihoods_ = list(np.asarray(state["log_likelihoods"], dtype=float))
-        self.n_iter_ = len(self.log_likelihoods_)
-        self.converged_ = True
+        self.log_likelihood_history_ = np.asarray(state["log_likelihood_history"], dtype=float).tolist()
+        self.n_iter_ = len(self.log_likelihood_history_) - 1
+        self.converged_ = bool(state["converged"])
         self._update_emissions()
 
     def _size(self) -> str:
@@ -238,12 +240,12 @@ class MarkovModel(Model):
             mask[1:] = False
         return mask
 
-    def _check_lengths(self, seqs: list[np.ndarray], name: str = "sequences") -> None:
+    def _check_lengths(self, seqs: list[np.ndarray], name: str) -> None:
         if self.topology == "left-right":
             for m, s in enumerate(seqs):
                 if len(s) < self.n_states:
                     raise InputError(
-                        f"{name}[{m}]: {len(s)} samples is shorter than the {self.n_states} states of the "
+                        f"{name} sequence {m}: {len(s)} samples is shorter than the {self.n_states} states of the "
                         "left-right model (every state must be visited)"
                     )
 
@@ -258,8 +260,9 @@ class MarkovModel(Model):
     def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None: ...
 
     def _fit(self, sequences: Any) -> None:
-        seqs = check_sequences(sequences)
-        self._check_lengths(seqs)
+        name = f"{type(self).__name__}.fit"
+        seqs = check_sequences(sequences, name)
+        self._check_lengths(seqs, name)
         X = np.vstack(seqs)
         rng = self._rng()
         for attr in ("means_",):  # a refit starts from scratch
@@ -267,20 +270,25 @@ class MarkovModel(Model):
                 delattr(self, attr)
         self._fitted = False
         self._init_params(seqs, X, rng)
-        self.log_likelihoods_: list[float] = []
+        history: list[float] = []
         self.converged_ = False
-        bar = Progress(range(self.max_iter), f"{type(self).__name__} EM", enabled=self.verbose)
-        for _ in bar:
+        bar = Progress(range(self.max_iter + 1), f"{type(self).__name__} EM", enabled=self.verbose)
+        for it in bar:
             ll, stats = self._e_step(seqs, X)
-            self.log_likelihoods_.append(ll)
+            history.append(ll)
             bar.info = f"log-lik {ll:.6g}"
+            if it > 0 and self.tol > 0 and abs(ll - history[-2]) <= self.tol * max(abs(ll), 1.0):
+                self.converged_ = True
+                break
+            if it == self.max_iter:
+                break
             self._m_step(seqs, X, stats)
-            if len(self.log_likelihoods_) > 1 and self.tol > 0:
-                prev = self.log_likelihoods_[-2]
-                if abs(ll - prev) <= self.tol * max(abs(ll), 1.0):
-                    self.converged_ = True
-                    break
-        self.n_iter_ = len(self.log_likelihoods_)
+        self.log_likelihood_history_ = history
+        self.n_iter_ = len(history) - 1
+        # GMR priors: average occupancy under the final parameters (stats = (gamma, ..., lengths))
+        gamma, lengths = stats[0], stats[-1]
+        g = gamma[np.arange(gamma.shape[1])[None] < lengths[:, None]].sum(0)
+        self.state_weights_ = g / g.sum()
         self._mark_fitted()
 
     # ------------------------------------------------------------------ GMR over states

@@ -1,0 +1,245 @@
+"""Tests of occtrl.models.hmm (hmmlearn is used only as a test reference)."""
+
+import itertools
+
+import numpy as np
+import pytest
+from hmmlearn.hmm import GaussianHMM
+
+from occtrl.exceptions import InputError, NotFittedError
+from occtrl.models import HMM, Reference
+from occtrl.models.gaussian import logsumexp
+from occtrl.models.hmm import forward_backward, viterbi
+
+TYPES = ["full", "diag", "spherical", "tied"]
+
+
+def _walks(seed=0, lengths=(60, 85, 70), D=3):
+    rng = np.random.default_rng(seed)
+    return [0.4 * rng.standard_normal((n, D)).cumsum(0) for n in lengths]
+
+
+def _hmmlearn_from(m0, ct):
+    h = GaussianHMM(
+        m0.n_states, covariance_type=ct, init_params="", params="stmc", n_iter=1,
+        covars_prior=0.0, tol=-np.inf, implementation="scaling",
+    )
+    h.startprob_ = m0.startprob_.copy()
+    h.transmat_ = m0.transmat_.copy()
+    h.means_ = m0.means_.copy()
+    h.covars_ = m0.covariances_.copy()
+    return h
+
+
+@pytest.mark.parametrize("ct", TYPES)
+def test_em_loglik_equals_hmmlearn_per_iteration(ct):
+    seqs = _walks()
+    n_iter = 8
+    # reg=0 and covars_prior=0 make both M-steps the plain maximum-likelihood update
+    m = HMM(4, covariance_type=ct, reg=0.0, max_iter=n_iter, tol=0.0).fit(seqs)
+    m0 = HMM(4, covariance_type=ct, reg=0.0, max_iter=0).fit(seqs)
+    h = _hmmlearn_from(m0, ct)
+    X, lengths = np.vstack(seqs), [len(s) for s in seqs]
+    peer = []
+    for _ in range(n_iter):  # one EM iteration per fit: history[-1] is the log-lik before it
+        h.fit(X, lengths)
+        peer.append(h.monitor_.history[-1])
+    np.testing.assert_allclose(m.log_likelihood_history_[:n_iter], peer, rtol=1e-8)
+    np.testing.assert_allclose(m.score(seqs), h.score(X, lengths), rtol=1e-8)
+    np.testing.assert_allclose(m.transmat_, h.transmat_, rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(m.means_, h.means_, rtol=1e-7, atol=1e-10)
+
+
+def test_posteriors_equal_hmmlearn():
+    seqs = _walks(3)
+    m = HMM(3, max_iter=5).fit(seqs)
+    h = _hmmlearn_from(m, "full")
+    np.testing.assert_allclose(m.predict_proba(seqs[1]), h.predict_proba(seqs[1]), atol=1e-9)
+    np.testing.assert_array_equal(m.decode(seqs[2])[0], h.decode(seqs[2], algorithm="viterbi")[1])
+
+
+@pytest.mark.parametrize("topology", ["ergodic", "left-right", "periodic"])
+def test_em_never_decreases_loglik(topology):
+    seqs = _walks(1, (120, 90, 150))
+    m = HMM(5, topology=topology, max_iter=30, tol=0.0).fit(seqs)
+    ll = np.array(m.log_likelihood_history_)
+    assert ll.shape == (31,)
+    assert np.all(np.diff(ll) >= -1e-9 * np.abs(ll[1:]))
+    assert ll[-1] > ll[0]
+
+
+@pytest.mark.parametrize("topology", ["left-right", "periodic"])
+def test_topology_zeros_stay_zero(topology):
+    m = HMM(5, topology=topology, max_iter=15, tol=0.0).fit(_walks(2))
+    allowed = np.eye(5, dtype=bool) | np.eye(5, k=1, dtype=bool)
+    if topology == "periodic":
+        allowed[4, 0] = True
+    assert np.all(m.transmat_[~allowed] == 0.0)
+    np.testing.assert_allclose(m.transmat_.sum(1), 1.0)
+    if topology == "left-right":
+        assert m.startprob_[0] == 1.0 and np.all(m.startprob_[1:] == 0.0)
+
+
+def _tiny_model(seed=0, K=3, D=2):
+    rng = np.random.default_rng(seed)
+    pi = rng.dirichlet(np.ones(K))
+    A = rng.dirichlet(np.ones(K), size=K)
+    means = 2.0 * rng.standard_normal((K, D))
+    cov = np.array([np.eye(D) * (0.5 + k) for k in range(K)])
+    X = rng.standard_normal((6, D)) * 1.5
+    init = {"means": means, "covariances": cov, "startprob": pi, "transmat": A}
+    return HMM(K, init=init, max_iter=0).fit([X]), X
+
+
+def _enumerate(m, X):
+    """log p(x, s) for every state path (brute force)."""
+    lb = m._log_emissions(X)
+    paths = np.array(list(itertools.product(range(m.n_states), repeat=len(X))))
+    with np.errstate(divide="ignore"):
+        lp = np.log(m.startprob_)[paths[:, 0]] + lb[0, paths[:, 0]]
+        for t in range(1, len(X)):
+            lp += np.log(m.transmat_)[paths[:, t - 1], paths[:, t]] + lb[t, paths[:, t]]
+    return paths, lp
+
+
+def test_viterbi_equals_brute_force():
+    m, X = _tiny_model()
+    paths, lp = _enumerate(m, X)
+    states, logp = m.decode(X)
+    np.testing.assert_array_equal(states, paths[np.argmax(lp)])
+    np.testing.assert_allclose(logp, lp.max(), rtol=1e-12)
+
+
+def test_score_and_posteriors_equal_brute_force():
+    m, X = _tiny_model(1)
+    paths, lp = _enumerate(m, X)
+    total = logsumexp(lp, axis=0)
+    np.testing.assert_allclose(m.score([X]), total, rtol=1e-12)
+    w = np.exp(lp - total)
+    gamma = np.zeros((len(X), m.n_states))
+    for t in range(len(X)):
+        np.add.at(gamma[t], paths[:, t], w)
+    np.testing.assert_allclose(m.predict_proba(X), gamma, atol=1e-12)
+
+
+def test_block_scan_survives_extreme_likelihoods():
+    # emissions that differ by e^-2000 between states, long sequences of different lengths
+    rng = np.random.default_rng(4)
+    K, T = 4, 400
+    log_b = -2000.0 * rng.random((2, T, K))
+    A = rng.dirichlet(np.ones(K), size=K)
+    pi = np.full(K, 0.25)
+    ll, gamma, xi, alpha = forward_backward(log_b, np.array([T, 250]), pi, A)
+    # reference: plain log-domain forward, one step at a time
+    for m, n in enumerate((T, 250)):
+        la = np.log(pi) + log_b[m, 0]
+        for t in range(1, n):
+            la = logsumexp(la[:, None] + np.log(A), axis=0) + log_b[m, t]
+        np.testing.assert_allclose(ll[m], logsumexp(la, axis=0), rtol=1e-12)
+        np.testing.assert_allclose(alpha[m, n - 1], np.exp(la - logsumexp(la, axis=0)), atol=1e-10)
+    assert np.isfinite(gamma).all() and np.allclose(gamma[1, :250].sum(1), 1.0)
+    assert np.all(gamma[1, 250:] == 0.0)
+    np.testing.assert_allclose(xi.sum(), (T - 1) + (250 - 1), rtol=1e-10)
+
+
+def test_online_forward_step_equals_batch_filter():
+    seqs = _walks(5)
+    m = HMM(4, max_iter=10).fit(seqs)
+    x = seqs[0]
+    log_b = m._log_emissions(x)[None]
+    alpha_batch = forward_backward(log_b, np.array([len(x)]), m.startprob_, m.transmat_)[3][0]
+    alpha = None
+    for t in range(len(x)):
+        alpha = m.forward_step(alpha, x[t])
+        np.testing.assert_allclose(alpha, alpha_batch[t], atol=1e-10)
+    # a step without observation is the prediction alpha A
+    np.testing.assert_allclose(m.forward_step(alpha, None), alpha @ m.transmat_)
+
+
+def test_sample_and_refit_recovers_means():
+    means = np.array([[0.0, 0.0], [6.0, 0.0], [6.0, 6.0]])
+    A = np.array([[0.9, 0.1, 0.0], [0.0, 0.9, 0.1], [0.1, 0.0, 0.9]])
+    init = {"means": means, "covariances": np.array([0.3 * np.eye(2)] * 3), "startprob": np.ones(3) / 3, "transmat": A}
+    true = HMM(3, init=init, max_iter=0).fit([np.zeros((5, 2))])
+    seqs = [true.sample(300, random_state=s)[0] for s in range(4)]
+    X, states = true.sample(300, random_state=0)
+    np.testing.assert_allclose(X, seqs[0])
+    assert set(np.unique(states)) == {0, 1, 2}
+    fit = HMM(3, init="kmeans++", random_state=0, max_iter=50).fit(seqs)
+    order = np.argsort(fit.means_[:, 0] + 0.1 * fit.means_[:, 1])
+    np.testing.assert_allclose(fit.means_[order], means, atol=0.15)
+    np.testing.assert_allclose(fit.transmat_[np.ix_(order, order)], A, atol=0.05)
+
+
+def test_reference_is_stepwise_mean_and_precision():
+    m = HMM(4, topology="left-right", max_iter=10).fit(_walks(6))
+    ref = m.reference(T=50)
+    assert isinstance(ref, Reference)
+    states = np.argmax(m.activation(50), axis=1)
+    np.testing.assert_array_equal(ref.states, states)
+    np.testing.assert_allclose(ref.mu, m.means_[states])
+    np.testing.assert_allclose(ref.Q @ m.covariances_[states], np.broadcast_to(np.eye(3), (50, 3, 3)), atol=1e-8)
+    dec = m.reference(states=m.decode(_walks(6)[0])[0])
+    assert dec.mu.shape == (60, 3)
+    np.testing.assert_allclose(m.activation(20).sum(1), 1.0)
+
+
+def test_regress_over_states_equals_gmr_of_the_states():
+    from occtrl.models import gmr
+
+    m = HMM(4, max_iter=10).fit(_walks(7))
+    xq = np.linspace(-1, 1, 7)[:, None]
+    mean, cov = m.regress(xq, [0], [1, 2])
+    ref_mean, ref_cov = gmr(m.state_weights_, m.means_, m.covariances_, xq, [0], [1, 2])
+    np.testing.assert_allclose(mean, ref_mean)
+    np.testing.assert_allclose(cov, ref_cov)
+    with pytest.raises(InputError, match="out of range"):
+        m.regress(xq, [0], [3])
+
+
+def test_bad_input_is_named():
+    seqs = _walks()
+    bad = [s.copy() for s in seqs]
+    bad[2][7, 1] = np.nan
+    with pytest.raises(InputError, match=r"sequence 2.*sample 7, dimension 1"):
+        HMM(3).fit(bad)
+    with pytest.raises(InputError, match=r"sequence 1.*shorter than the 5 states"):
+        HMM(5, topology="left-right").fit([seqs[0], seqs[0][:4]])
+    m = HMM(3, max_iter=2).fit(seqs)
+    with pytest.raises(InputError, match="D=2.*D=3"):
+        m.score([seqs[0][:, :2]])
+    with pytest.raises(InputError, match="has D=2 but sequence 0 has D=3"):
+        HMM(3).fit([seqs[0], seqs[1][:, :2]])
+    with pytest.raises(InputError, match="topology"):
+        HMM(3, topology="loop")
+    with pytest.raises(NotFittedError):
+        HMM(3).score(seqs)
+
+
+def test_caller_arrays_unmodified():
+    seqs = _walks()
+    copies = [s.copy() for s in seqs]
+    m = HMM(3, max_iter=5).fit(seqs)
+    m.score(seqs), m.predict_proba(seqs[0]), m.decode(seqs[1]), m.forward_step(None, seqs[0][0])
+    for s, c in zip(seqs, copies):
+        np.testing.assert_array_equal(s, c)
+
+
+def test_save_load_round_trip(tmp_path):
+    seqs = _walks()
+    m = HMM(3, covariance_type="diag", topology="left-right", max_iter=5).fit(seqs)
+    m.save(tmp_path / "hmm.npz")
+    m2 = HMM.load(tmp_path / "hmm.npz")
+    assert repr(m2) == repr(m) and "K=3, D=3" in repr(m2)
+    np.testing.assert_allclose(m2.score(seqs), m.score(seqs), rtol=1e-14)
+    np.testing.assert_array_equal(m2.transmat_, m.transmat_)
+    np.testing.assert_array_equal(m2.reference(T=30).mu, m.reference(T=30).mu)
+
+
+def test_same_random_state_identical():
+    seqs = _walks(8)
+    a = HMM(4, init="kmeans++", random_state=3, max_iter=10).fit(seqs)
+    b = HMM(4, init="kmeans++", random_state=3, max_iter=10).fit(seqs)
+    np.testing.assert_array_equal(a.means_, b.means_)
+    np.testing.assert_array_equal(a.log_likelihood_history_, b.log_likelihood_history_)
+    np.testing.assert_array_equal(a.sample(40)[0], b.sample(40)[0])
