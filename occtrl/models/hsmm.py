@@ -24,6 +24,7 @@ import warnings
 from typing import Any
 
 import numpy as np
+from scipy.special import ndtr
 
 from ..exceptions import DegenerateDataWarning, InputError
 from ..reference import Reference
@@ -194,8 +195,9 @@ class HSMM(MarkovModel):
         max_duration: cap D of the durations, in steps; None sets
             ``ceil(2.5 * max_m T_m / K)`` at fit time. Cost is linear in D.
         covariance_type: emission covariance type (Fig. 5).
-        topology: "left-right" (default: segments in order, the last state absorbing — the
-            usual model of a discrete movement), "ergodic" (any other state next: no
+        topology: "left-right" (default: segments in order, the usual model of a discrete
+            movement; training sequences end in the last state, which is held when
+            generating beyond its duration), "ergodic" (any other state next: no
             self-transitions, eq. 44) or "periodic" (left-right, then K-1 -> 0).
         reg: added to every emission covariance diagonal, in squared data units.
         duration_reg: added to every duration variance, in squared steps ("gaussian") or
@@ -262,9 +264,16 @@ class HSMM(MarkovModel):
         mask = np.eye(K, k=1, dtype=bool)
         if self.topology == "periodic":
             mask[K - 1, 0] = True
-        else:
-            mask[K - 1, K - 1] = True  # the last state of a left-right model renews itself
-        return mask
+        return mask  # left-right: the last state has no successor (the movement ends in it)
+
+    def _generation_transmat(self) -> np.ndarray:
+        """Transitions used without an end in sight (activation, filtering, sampling): a
+        state without successor (the last of a left-right model) is held, renewing its
+        segment, so the activation keeps summing to one after the movement's end."""
+        A = self.transmat_.copy()
+        dead = A.sum(1) == 0
+        A[dead, dead] = 1.0
+        return A
 
     @property
     def duration_pmf_(self) -> np.ndarray:
@@ -286,10 +295,14 @@ class HSMM(MarkovModel):
                 different D, or (left-right) a sequence shorter than K.
         """
         self._fit(sequences)
-        pmf = self.duration_pmf_
-        if (pmf[:, -1] > 1e-3 * pmf.max(1)).any():
+        # mass of the untruncated duration distributions beyond the cap
+        cap = self.max_duration_ + 0.5 if self.duration == "gaussian" else np.log(self.max_duration_ + 0.5)
+        beyond = ndtr(-(cap - self.duration_mean_) / np.sqrt(self.duration_var_))
+        if (beyond > 0.01).any():
+            k = int(np.argmax(beyond))
             warnings.warn(
-                f"HSMM: duration distributions reach max_duration={self.max_duration_}; increase it",
+                f"HSMM: {100 * beyond[k]:.1f}% of state {k}'s duration distribution lies beyond "
+                f"max_duration={self.max_duration_}; increase it",
                 DegenerateDataWarning,
                 stacklevel=2,
             )
@@ -307,7 +320,8 @@ class HSMM(MarkovModel):
         mask = self._segment_mask()
         A = finite_init(user["transmat"], "init['transmat']", (K, K)) if "transmat" in user else mask.astype(float)
         A = A * mask
-        self.transmat_ = A / A.sum(1, keepdims=True)
+        rows = A.sum(1, keepdims=True)
+        self.transmat_ = A / np.where(rows > 0, rows, 1.0)
         seg = np.mean([len(s) for s in seqs]) / K  # a k-bins segment
         if self.duration == "gaussian":
             mean, var = np.full(K, seg), np.full(K, (seg / 2.0) ** 2)
@@ -322,7 +336,17 @@ class HSMM(MarkovModel):
         ll, gamma, trans, init, dur = segment_forward_backward(
             log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_
         )
+        self._check_possible(ll)
         return float(ll.sum()), (gamma, trans, init, dur, lengths)
+
+    def _check_possible(self, ll: np.ndarray) -> None:
+        bad = np.flatnonzero(~np.isfinite(ll))
+        if bad.size:
+            raise InputError(
+                f"HSMM: sequence {bad[0]} has zero probability under the model (with max_duration="
+                f"{self.max_duration_} and the {self.topology} topology it cannot be cut into segments); "
+                "increase max_duration"
+            )
 
     def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
         gamma, trans, init, dur, lengths = stats
@@ -388,7 +412,7 @@ class HSMM(MarkovModel):
                 raise InputError(f"observations: {len(x)} samples for a horizon of T={T}")
             lb = self._log_emissions(x)
             bt[: len(x), 0] = np.exp(lb - lb.max(1, keepdims=True))
-        return segment_forward(bt, self.startprob_, self.transmat_, self.duration_pmf_)[2][:, 0]
+        return segment_forward(bt, self.startprob_, self._generation_transmat(), self.duration_pmf_)[2][:, 0]
 
     def forward_step(self, window: np.ndarray | None, x: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """One online step of the explicit-duration forward variable.
@@ -411,7 +435,7 @@ class HSMM(MarkovModel):
             W0 = np.asarray(window, dtype=float)
             if W0.shape != pmf_t.shape:
                 raise InputError(f"window: expected shape {pmf_t.shape}, got {W0.shape}")
-            st = W0[0] @ self.transmat_
+            st = W0[0] @ self._generation_transmat()
             W = np.vstack([W0[1:], np.zeros((1, K))])
         if x is None:
             b = np.ones(K)
@@ -444,10 +468,11 @@ class HSMM(MarkovModel):
             return np.argmax(self.activation(T), axis=1)
         pmf = self.duration_pmf_
         if method == "mode":
+            A = self._generation_transmat()
             s, out = int(np.argmax(self.startprob_)), []
             while len(out) < T:
                 out.extend([s] * (int(np.argmax(pmf[s])) + 1))
-                s = int(np.argmax(self.transmat_[s]))
+                s = int(np.argmax(A[s]))
             return np.array(out[:T])
         if method == "sample":
             return self._sample_states(T, np.random.default_rng(self.random_state if random_state is None else random_state))
@@ -456,10 +481,11 @@ class HSMM(MarkovModel):
     def _sample_states(self, T: int, rng: np.random.Generator) -> np.ndarray:
         pmf = self.duration_pmf_
         K = self.n_states
+        A = self._generation_transmat()
         s, out = rng.choice(K, p=self.startprob_), []
         while len(out) < T:
             out.extend([s] * (int(rng.choice(pmf.shape[1], p=pmf[s])) + 1))
-            s = rng.choice(K, p=self.transmat_[s])
+            s = rng.choice(K, p=A[s])
         return np.array(out[:T])
 
     def sample(self, T: int, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:

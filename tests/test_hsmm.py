@@ -1,0 +1,235 @@
+"""Tests of occtrl.models.hsmm: explicit-duration EM checked against brute force."""
+
+import itertools
+import warnings
+
+import numpy as np
+import pytest
+
+from occtrl.exceptions import InputError
+from occtrl.models import HSMM, Reference
+from occtrl.models.hsmm import duration_pmf, segment_forward_backward
+
+
+def _random_hsmm(seed, K=3, D=4):
+    rng = np.random.default_rng(seed)
+    pi = rng.dirichlet(np.ones(K))
+    A = rng.random((K, K))
+    np.fill_diagonal(A, 0.0)
+    A /= A.sum(1, keepdims=True)
+    pmf = rng.dirichlet(np.ones(D), size=K)
+    return pi, A, pmf
+
+
+def _enumerate(log_b, pi, A, pmf):
+    """Every state path of a short sequence, split into segments (no self-transitions, so a
+    path is one segmentation): log-likelihood and all expected counts by brute force."""
+    T, K = log_b.shape
+    D = pmf.shape[1]
+    b = np.exp(log_b)
+    P, gam, tr, ini, du = 0.0, np.zeros((T, K)), np.zeros((K, K)), np.zeros(K), np.zeros((K, D))
+    for s in itertools.product(range(K), repeat=T):
+        segs, start = [], 0
+        for t in range(1, T + 1):
+            if t == T or s[t] != s[t - 1]:
+                segs.append((s[start], t - start))
+                start = t
+        if any(d > D for _, d in segs):
+            continue
+        p = pi[segs[0][0]] * np.prod(b[np.arange(T), list(s)])
+        for i, (k, d) in enumerate(segs):
+            p *= pmf[k, d - 1] * (A[segs[i - 1][0], k] if i else 1.0)
+        P += p
+        gam[np.arange(T), list(s)] += p
+        ini[segs[0][0]] += p
+        for i, (k, d) in enumerate(segs):
+            du[k, d - 1] += p
+            if i:
+                tr[segs[i - 1][0], k] += p
+    return np.log(P), gam / P, tr / P, ini / P, du / P
+
+
+def test_segment_forward_backward_equals_enumeration():
+    pi, A, pmf = _random_hsmm(1)
+    rng = np.random.default_rng(2)
+    lb0, lb1 = 3.0 * rng.standard_normal((7, 3)), 3.0 * rng.standard_normal((5, 3))
+    log_b = np.zeros((2, 7, 3))
+    log_b[0], log_b[1, :5] = lb0, lb1
+    ll, gamma, trans, init, dur = segment_forward_backward(log_b, np.array([7, 5]), pi, A, pmf)
+    r0, r1 = _enumerate(lb0, pi, A, pmf), _enumerate(lb1, pi, A, pmf)
+    np.testing.assert_allclose(ll, [r0[0], r1[0]], rtol=1e-12)
+    np.testing.assert_allclose(gamma[0], r0[1], atol=1e-12)
+    np.testing.assert_allclose(gamma[1, :5], r1[1], atol=1e-12)
+    assert np.all(gamma[1, 5:] == 0.0)
+    np.testing.assert_allclose(trans, r0[2] + r1[2], atol=1e-12)
+    np.testing.assert_allclose(init, r0[3] + r1[3], atol=1e-12)
+    np.testing.assert_allclose(dur, r0[4] + r1[4], atol=1e-12)
+
+
+def test_segment_forward_backward_equals_expanded_state_hmm():
+    """Independent check: the HSMM as an HMM on (state, remaining duration) pairs, dense
+    log-domain forward-backward, with the last segment ending at the last sample."""
+    K, D, T = 3, 6, 40
+    pi, A, pmf = _random_hsmm(3, K, D)
+    rng = np.random.default_rng(4)
+    log_b = -30.0 * rng.random((T, K))  # wide range of likelihoods
+    n = K * D  # expanded state (k, r): state k with r + 1 steps left, r = 0..D-1
+    E = np.zeros((n, n))
+    for k in range(K):
+        for r in range(1, D):
+            E[k * D + r, k * D + r - 1] = 1.0
+        for j in range(K):
+            E[k * D, j * D : (j + 1) * D] = A[k, j] * pmf[j]
+    with np.errstate(divide="ignore"):
+        logE, lb = np.log(E), np.repeat(log_b, D, axis=1)
+        la = np.log((pi[:, None] * pmf).ravel()) + lb[0]
+        alphas = [la]
+        for t in range(1, T):
+            la = np.logaddexp.reduce(la[:, None] + logE, axis=0) + lb[t]
+            alphas.append(la)
+        end = np.full(n, -np.inf)
+        end[::D] = 0.0  # only r = 0 (segment ends now) at the last sample
+        betas = [end]
+        for t in range(T - 2, -1, -1):
+            betas.append(np.logaddexp.reduce(logE + lb[t + 1] + betas[-1], axis=1))
+    betas = betas[::-1]
+    ll_ref = np.logaddexp.reduce(alphas[-1] + end)
+    post = np.exp(np.array(alphas) + np.array(betas) - ll_ref).reshape(T, K, D).sum(-1)
+    ll, gamma, *_ = segment_forward_backward(log_b[None], np.array([T]), pi, A, pmf)
+    np.testing.assert_allclose(ll[0], ll_ref, rtol=1e-12)
+    np.testing.assert_allclose(gamma[0], post, atol=1e-10)
+
+
+def _known_hsmm(duration="gaussian"):
+    means = np.array([[0.0, 0.0], [4.0, 1.0], [8.0, -1.0]])
+    cov = np.array([0.5 * np.eye(2)] * 3)
+    if duration == "gaussian":
+        dm, dv = np.array([20.0, 40.0, 30.0]), np.array([3.0, 5.0, 4.0]) ** 2
+    else:
+        dm, dv = np.log([20.0, 40.0, 30.0]), np.full(3, 0.15**2)
+    init = {"means": means, "covariances": cov, "duration_mean": dm, "duration_var": dv}
+    true = HSMM(3, duration=duration, max_duration=80, topology="left-right", init=init, max_iter=0)
+    return true.fit([np.zeros((10, 2))])
+
+
+@pytest.mark.parametrize("duration", ["gaussian", "lognormal"])
+def test_fitted_durations_come_back_within_ten_percent(duration):
+    true = _known_hsmm(duration)
+    # complete left-right draws: one segment per state, each duration from its pmf
+    rng = np.random.default_rng(0)
+    seqs = []
+    for _ in range(12):
+        d = [1 + rng.choice(80, p=true.duration_pmf_[k]) for k in range(3)]
+        seqs.append(true._sample_emissions(np.repeat([0, 1, 2], d), rng))
+    fit = HSMM(3, duration=duration, max_duration=80, max_iter=60, random_state=0).fit(seqs)
+    np.testing.assert_allclose(fit.expected_durations_, true.expected_durations_, rtol=0.10)
+    order = np.argsort(fit.means_[:, 0])
+    np.testing.assert_allclose(fit.means_[order], true.means_, atol=0.3)
+
+
+def test_activation_sums_to_one_and_matches_online_steps():
+    true = _known_hsmm()
+    h = true.activation(150)
+    np.testing.assert_allclose(h.sum(1), 1.0, atol=1e-12)
+    # time-only activation of a left-right model: state 0 first, state 2 at the end
+    assert h[0, 0] == 1.0 and np.argmax(h[-1]) == 2
+    X, states = true.sample(120, random_state=1)
+    part = X[:50]
+    a = true.activation(120, observations=part)
+    np.testing.assert_allclose(a.sum(1), 1.0, atol=1e-12)
+    window = None
+    for t in range(120):
+        window, act = true.forward_step(window, part[t] if t < 50 else None)
+        np.testing.assert_allclose(act, a[t], atol=1e-10)
+    # the online estimate follows the true state on the observed part
+    assert np.mean(np.argmax(a[:50], 1) == states[:50]) > 0.9
+
+
+def test_em_never_decreases_and_left_right_structure_kept():
+    true = _known_hsmm()
+    seqs = [true.sample(90, random_state=s)[0] for s in range(4)]
+    fit = HSMM(3, max_duration=60, max_iter=25, tol=0.0).fit(seqs)
+    ll = np.array(fit.log_likelihood_history_)
+    assert np.all(np.diff(ll) >= -1e-9 * np.abs(ll[1:]))
+    np.testing.assert_array_equal(fit.transmat_, [[0, 1, 0], [0, 0, 1], [0, 0, 0]])
+    np.testing.assert_array_equal(fit.startprob_, [1, 0, 0])
+    erg = HSMM(3, topology="ergodic", max_duration=60, max_iter=15, tol=0.0).fit(seqs)
+    assert np.all(np.diag(erg.transmat_) == 0.0)
+    ll = np.array(erg.log_likelihood_history_)
+    assert np.all(np.diff(ll) >= -1e-9 * np.abs(ll[1:]))
+
+
+def test_reference_of_generated_states():
+    true = _known_hsmm()
+    ref = true.reference(T=100)
+    assert isinstance(ref, Reference) and ref.states is not None
+    states = np.argmax(true.activation(100), axis=1)
+    np.testing.assert_array_equal(ref.states, states)
+    np.testing.assert_allclose(ref.mu, true.means_[states])
+    np.testing.assert_allclose(ref.Q[0], np.linalg.inv(true.covariances_[0]), rtol=1e-10)
+    mode = true.state_sequence(100, method="mode")
+    np.testing.assert_array_equal(mode, np.repeat([0, 1, 2], [20, 40, 40]))
+    s1, s2 = true.state_sequence(100, "sample", random_state=5), true.state_sequence(100, "sample", random_state=5)
+    np.testing.assert_array_equal(s1, s2)
+    mean, cov = true.regress(np.array([[0.0], [8.0]]), [0], [1], priors=true.activation(1)[0] + 1.0)
+    assert mean.shape == (2, 1) and cov.shape == (2, 1, 1)
+
+
+def test_duration_pmf_normalized_without_nan():
+    p = duration_pmf("lognormal", np.array([np.log(5.0), np.log(1e6)]), np.array([0.01, 0.01]), 30)
+    np.testing.assert_allclose(p.sum(1), 1.0)
+    assert np.isfinite(p).all() and p[1, -1] > 0.99
+    g = duration_pmf("gaussian", np.array([10.0]), np.array([4.0]), 40)
+    np.testing.assert_allclose(g @ np.arange(1, 41), 10.0, rtol=1e-6)
+
+
+def test_cap_warning_and_bad_input():
+    true = _known_hsmm()
+    seqs = [true.sample(90, random_state=s)[0] for s in range(3)]
+    with pytest.warns(Warning, match="beyond max_duration=34"):
+        HSMM(3, max_duration=34, max_iter=3).fit(seqs)
+    with pytest.raises(InputError, match="sequence 0 has zero probability.*increase max_duration"):
+        HSMM(3, max_duration=12, max_iter=3).fit(seqs)
+    bad = [s.copy() for s in seqs]
+    bad[1][3, 0] = np.inf
+    with pytest.raises(InputError, match=r"sequence 1.*sample 3, dimension 0"):
+        HSMM(3).fit(bad)
+    with pytest.raises(InputError, match=r"sequence 0.*shorter than the 3 states"):
+        HSMM(3).fit([seqs[0][:2]])
+    with pytest.raises(InputError, match="D=3.*D=2"):
+        true.activation(10, observations=np.zeros((4, 3)))
+    with pytest.raises(InputError, match="duration"):
+        HSMM(3, duration="poisson")
+
+
+def test_caller_arrays_unmodified_save_load_and_random_state(tmp_path):
+    true = _known_hsmm("lognormal")
+    seqs = [true.sample(90, random_state=s)[0] for s in range(3)]
+    copies = [s.copy() for s in seqs]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a = HSMM(3, duration="lognormal", init="kmeans++", random_state=2, max_iter=8).fit(seqs)
+        b = HSMM(3, duration="lognormal", init="kmeans++", random_state=2, max_iter=8).fit(seqs)
+    np.testing.assert_array_equal(a.log_likelihood_history_, b.log_likelihood_history_)
+    a.score(seqs), a.predict_proba(seqs[0]), a.activation(100, seqs[1][:20])
+    for s, c in zip(seqs, copies):
+        np.testing.assert_array_equal(s, c)
+    a.save(tmp_path / "hsmm.npz")
+    c = HSMM.load(tmp_path / "hsmm.npz")
+    assert repr(c) == repr(a) and "max_duration=" in repr(c)
+    np.testing.assert_allclose(c.score(seqs), a.score(seqs), rtol=1e-14)
+    np.testing.assert_array_equal(c.reference(60).mu, a.reference(60).mu)
+    np.testing.assert_array_equal(c.duration_pmf_, a.duration_pmf_)
+
+
+def test_lasa_pipeline_path():
+    import occtrl as oc
+
+    demos = oc.data.lasa("Snake")[:5].resample(200)
+    hsmm = HSMM(n_states=7, duration="lognormal", max_iter=30).fit(demos.features(order=1))
+    ref = hsmm.reference(T=200)
+    assert ref.mu.shape == (200, 4) and ref.Q.shape == (200, 4, 4)
+    assert len(np.unique(ref.states)) == 7 and np.all(np.diff(ref.states) >= 0)
+    # the step-wise reference visits the states in order and ends near the demos' end
+    end = np.mean([d.x[-1] for d in demos], axis=0)
+    assert np.linalg.norm(ref.mu[-1, :2] - end) < 0.1 * np.ptp(demos.stacked(), axis=0).max()
