@@ -142,46 +142,48 @@ def segment_forward_backward(
     live = (tgrid < lengths[None]) & ok[None]  # (T, M)
 
     PdT = np.ascontiguousarray(pmf.T)  # (D, K)
-    PdT3 = PdT[:, None, :]
     AT = np.ascontiguousarray(transmat.T)
+    # the backward pass is scaled by the forward normalizers (Rabiner's choice): products of
+    # forward and backward quantities are then posteriors up to O(1) factors, whatever the
+    # spread of the likelihoods or the sharpness of the duration distributions
+    logy = np.where(live, log_z, 0.0)  # (T, M); 0 after each end
+    logY = np.cumsum(logy[::-1], axis=0)[::-1] - logy  # log prod_{s > t} y_s
+    btb = bt.copy()
+    btb[:-1] *= np.exp(-logy[1:])[..., None]
+    with np.errstate(divide="ignore"):
+        logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
+        wst = np.exp(logc[..., None] + np.log(starts))  # c_t * starts_t without inf * 0
     U = np.zeros((T + D, M, K))
     Bs = np.empty((T, M, K))
     V = np.empty((T, M, K))
-    logY = np.empty((T, M))  # log prod_{s > t} y_s
-    c = np.empty((T, M))
     R = np.zeros((D, K))
-    run = np.zeros(M)
-    y = np.ones(M)
     v = np.where(is_end[T - 1], 1.0, 0.0) * np.ones((M, K))
-    with np.errstate(divide="ignore", over="ignore"):
-        for t in range(T - 1, -1, -1):
-            V[t] = v
-            U[t] = v
-            win = U[t : t + D]
-            win *= bt[t] / y[:, None]
-            bs = np.einsum("dmk,dk->mk", win, PdT)
-            Bs[t] = bs
-            logY[t] = run
-            ct = np.where(live[t], np.exp(Lf_prev[t] + run - log_p_safe), 0.0)
-            c[t] = ct
-            R += np.einsum("dmk,mk->dk", win, ct[:, None] * starts[t])
-            y = bs.sum(1)
-            y[y == 0] = 1.0
-            run = run + np.log(y)
-            if t:
-                v = np.where(is_end[t - 1], 1.0, np.where(before[t - 1], bs @ AT, 0.0))
+    for t in range(T - 1, -1, -1):
+        V[t] = v
+        U[t] = v
+        win = U[t : t + D]
+        win *= btb[t]
+        bs = np.einsum("dmk,dk->mk", win, PdT)
+        Bs[t] = bs
+        R += np.einsum("dmk,mk->dk", win, wst[t])
+        if t:
+            v = np.where(is_end[t - 1], 1.0, np.where(before[t - 1], bs @ AT, 0.0))
     dur = (PdT * R).T
-    seg_start = c[..., None] * starts * Bs  # p(segment starts at t in state k | X)
     logY_next = np.vstack([logY[1:], np.zeros((1, M))])
-    with np.errstate(over="ignore", invalid="ignore"):
-        ce = np.where(live, np.exp(Lf + logY_next - log_p_safe), 0.0)
-    seg_end = ce[..., None] * ends * V
+    with np.errstate(divide="ignore"):
+        log_starts, log_ends = np.log(starts), np.log(ends)
+        # p(segment starts at t in state k | X) and p(segment ends at t in state k | X)
+        seg_start = np.exp(logc[..., None] + log_starts + np.log(Bs))
+        lce = np.where(live, Lf + logY_next - log_p_safe, -np.inf)
+        seg_end = np.exp(lce[..., None] + log_ends + np.log(V))
+        # p(segment of i ends at t - 1, segment of k starts at t | X) = c_t F_{t-1}(i) a_ik Bs_t(k)
+        cF = np.exp(logc[1:, :, None] + log_ends[:-1])
     gamma = np.cumsum(seg_start, axis=0)
     gamma[1:] -= np.cumsum(seg_end, axis=0)[:-1]
     np.maximum(gamma, 0.0, out=gamma)
     gamma /= np.maximum(gamma.sum(-1, keepdims=True), _TINY)
     gamma = np.swapaxes(gamma, 0, 1) * valid[..., None]
-    trans = transmat * ((c[1:, :, None] * ends[:-1]).reshape(-1, K).T @ Bs[1:].reshape(-1, K))
+    trans = transmat * (cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K))
     init = seg_start[0].sum(0)
     return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
 
