@@ -9,8 +9,10 @@ from sklearn.mixture import GaussianMixture
 
 from occtrl.exceptions import DegenerateDataWarning, InputError, NotFittedError
 from occtrl.models import GMM, Reference
-from occtrl.models.gaussian import to_full
 from occtrl.models.init import kbins
+
+# short EM runs on purpose: not reaching tol is expected here
+pytestmark = pytest.mark.filterwarnings("ignore::occtrl.exceptions.ConvergenceWarning")
 
 TYPES = ["full", "diag", "spherical", "tied"]
 
@@ -238,3 +240,21 @@ def test_reference_from_time():
     np.testing.assert_allclose(ref2.mu[:, 0], mean[:, 1])
     with pytest.raises(InputError, match="exactly one"):
         g.reference()
+
+
+def test_convergence_warning_when_max_iter_reached():
+    from occtrl.exceptions import ConvergenceWarning
+
+    with pytest.warns(ConvergenceWarning, match="not converged after 2"):
+        GMM(3, max_iter=2, tol=1e-12, random_state=0).fit(_blobs())
+
+
+def test_recovers_known_mixture():
+    true = GMM.from_params([0.2, 0.3, 0.5], [[0.0, 0.0], [6.0, 0.0], [0.0, 6.0]],
+                           [[[1.0, 0.4], [0.4, 0.6]], np.eye(2) * 0.5, [[0.8, -0.3], [-0.3, 1.2]]])
+    X = true.sample(6000, random_state=2)
+    g = GMM(3, random_state=0, max_iter=300).fit(X)
+    order = np.argsort(g.means_[:, 0] + 2 * g.means_[:, 1])  # match components: (0,0), (6,0), (0,6)
+    np.testing.assert_allclose(g.weights_[order], true.weights_, atol=0.02)
+    np.testing.assert_allclose(g.means_[order], true.means_, atol=0.06)
+    np.testing.assert_allclose(g.covariances_[order], true.covariances_, atol=0.08)

@@ -1,10 +1,31 @@
 """Models fitted on demonstrations; each emits a :class:`~occtrl.reference.Reference`."""
 
 from ..reference import Reference
+from .frames import Frames, product_of_frames
 from .gmm import GMM
 from .gmr import ConditionalMixture, gmr
 from .hmm import HMM
 from .hsmm import HSMM
 from .init import kbins, kmeans_plus_plus
+from .tpgmm import TPGMM
+from .trajectory_gaussian import TrajectoryGaussian
+from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
 
-__all__ = ["Reference", "GMM", "ConditionalMixture", "gmr", "HMM", "HSMM", "kbins", "kmeans_plus_plus"]
+__all__ = [
+    "Reference",
+    "GMM",
+    "ConditionalMixture",
+    "gmr",
+    "HMM",
+    "HSMM",
+    "kbins",
+    "kmeans_plus_plus",
+    "Frames",
+    "product_of_frames",
+    "TPGMM",
+    "TrajectoryGaussian",
+    "TrajectoryGMM",
+    "dynamic_features",
+    "dynamic_operator",
+    "trajectory_from_states",
+]

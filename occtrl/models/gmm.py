@@ -17,7 +17,7 @@ import numpy as np
 
 from .._validation import as_array, check_dims
 from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError
-from ..progress import Progress
+from ..progress import Progress, stage
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
 from .gaussian import (
@@ -52,7 +52,9 @@ class GMM(Model):
         covariance_type: ``"full"``, ``"diag"``, ``"spherical"`` or ``"tied"`` (Fig. 5).
         reg: added to the diagonal of every covariance at every M-step, in squared units of
             the data (as scikit-learn's ``reg_covar``); keeps covariances positive definite
-            on degenerate data (e.g. a constant dimension gets variance ``reg``).
+            on degenerate data (e.g. a constant dimension gets variance ``reg``). EM is
+            monotone in the log-likelihood for ``reg = 0``; a ``reg`` comparable to a
+            component's variance can lower it slightly from one iteration to the next.
         init: ``"kmeans++"`` (k-means++ seeds, then each sample assigned to its nearest
             seed), ``"kbins"`` (each demonstration cut into K equal time segments; needs
             ``lengths`` or a list of sequences), ``"random"`` (random responsibilities), or
@@ -185,9 +187,14 @@ class GMM(Model):
     def _e_step(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Returns per-sample log-likelihood (N,), responsibilities (N, K), log_prob (N, K)."""
         lp = self._log_prob(X)
-        ll = logsumexp(lp, axis=1)
-        resp = np.exp(lp - ll[:, None])
-        return ll, resp, lp
+        # log-sum-exp and normalization share one exp (the E-step's largest cost)
+        m = lp.max(axis=1, keepdims=True)
+        m[~np.isfinite(m)] = 0.0
+        e = np.exp(lp - m)
+        s = e.sum(axis=1, keepdims=True)
+        with np.errstate(divide="ignore"):
+            ll = (np.log(s) + m)[:, 0]
+        return ll, e / s, lp
 
     def _initial_resp_or_params(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K, (N, D) = self.n_components, X.shape
@@ -296,7 +303,10 @@ class GMM(Model):
                 DegenerateDataWarning,
                 stacklevel=2,
             )
-        n_distinct = np.unique(X, axis=0).shape[0]
+        # distinct points: a prefix usually settles it without sorting all N samples
+        n_distinct = np.unique(X[: max(1000, 10 * K)], axis=0).shape[0]
+        if n_distinct < K and N > max(1000, 10 * K):
+            n_distinct = np.unique(X, axis=0).shape[0]
         if n_distinct < K:
             warnings.warn(
                 f"X: {n_distinct} distinct points for {K} components; components will coincide",
@@ -340,6 +350,11 @@ class GMM(Model):
             )
         self.n_iter_ = it
         self.log_likelihood_history_ = history
+        stage(
+            f"GMM.fit: {it} iterations, log-likelihood {history[-1]:.6g}"
+            + (" (converged)" if self.converged_ else ""),
+            enabled=self.verbose,
+        )
         self.n_features_ = D
         self.data_min_, self.data_max_ = X.min(axis=0), X.max(axis=0)
         if not self.converged_ and self.max_iter > 0 and self.tol > 0:

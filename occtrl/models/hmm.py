@@ -3,15 +3,20 @@
 Functional core: :func:`forward_backward` (scaled, batched over sequences) and
 :func:`viterbi`; :class:`HMM` is the thin EM (Baum-Welch) wrapper.
 
-The scaled forward recursion ``alpha_t = (alpha_{t-1} A) * b_t`` is linear in ``alpha``, so
-it is a chain of matrix products ``alpha_t = alpha_0 G_1 ... G_t`` with ``G_t = A diag(b_t)``.
-Instead of ``T`` Python steps on K-vectors, the chain is cut into blocks of ``L ~ sqrt(T)``
-steps: prefix products inside all blocks (of all sequences) are formed at once, ``L`` batched
-matrix products, then the blocks are chained (``T / L`` steps) and the per-step ``alpha_t``
-recovered by one contraction. Every prefix-product row is renormalized at every step (its
-log-scale kept apart), so nothing under- or overflows: this is the scaled recursion of
-Rabiner, reorganized, and equals it to rounding. The backward pass is the same scan on the
-transposed matrices in reversed time.
+The scaled forward recursion ``alpha_t = (alpha_{t-1} A) * b_t`` is linear in ``alpha``: a
+chain of products with ``G_t = A diag(b_t)``. Instead of ``T`` Python steps on K-vectors per
+sequence, every chain (all sequences, forward and backward at once) is cut into blocks of
+``L ~ sqrt(T)`` steps. (1) The products of all blocks are formed together, ``L`` steps of one
+batched GEMM with the shared ``A``; (2) the blocks are chained, ``T / L`` small steps, giving
+the exact normalized vector at every block start and the log-likelihood; (3) the ordinary
+scaled recursion runs inside all blocks at once from those starts, ``L`` steps. Rows of the
+block products are renormalized at every step with their log-scales kept apart, so nothing
+under- or overflows; the result equals Rabiner's scaled recursion to rounding.
+
+The backward pass is run as the same kind of chain on ``beta'_t = b_t * beta_t``:
+``beta'_t^T = (beta'_{t+1}^T A^T) * b_t`` in reversed time, so both directions share one
+loop; ``beta_t = A beta'_{t+1}`` and ``xi_t ~ alpha_t(i) a_ij beta'_{t+1}(j)`` need no
+division by emission likelihoods.
 """
 
 from __future__ import annotations
@@ -27,63 +32,68 @@ from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequenc
 _TINY = np.finfo(float).tiny
 
 
-def _scan(v0: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Normalized ``v_t = v_{t-1} G_t / ||.||_1`` for t = 1..n, batched over C chains.
+def _scan(v0: np.ndarray, E: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Normalized chains ``v_k = ((v_{k-1} B_c) * e_{c,k}) / ||.||_1``, k = 1..n.
 
     Args:
         v0: start vectors, shape (C, K), non-negative, rows summing to one.
-        G: non-negative matrices, shape (C, n, K, K).
+        E: non-negative step factors ``e_{c,k}``, shape (C, n, K).
+        B: row-stochastic matrices, shape (G, K, K); chain c uses ``B[c // (C // G)]``.
 
     Returns:
-        ``(v, log_norm)``: normalized vectors (C, n, K) and ``log ||v0 G_1 ... G_n||_1`` (C,).
+        ``(v, log_norm)``: normalized vectors (C, n, K) and
+        ``log ||v_0 B diag(e_1) ... B diag(e_n)||_1`` (C,). Steps with ``e = 1`` leave the norm
+        unchanged (B is row-stochastic): padding after a sequence's end costs nothing.
     """
-    C, n, K, _ = G.shape
+    C, n, K = E.shape
+    nG = B.shape[0]
     if n == 0:
         return np.zeros((C, 0, K)), np.zeros(C)
-    L = max(1, int(np.sqrt(1.5 * n)))  # prefix steps are cheaper than chaining steps
+    L = max(1, int(np.sqrt(n)))
     nb = -(-n // L)
-    # time-major, block-minor layout: step j of every block of every chain is one slab
-    Gpad = np.empty((C, nb * L, K, K))
-    Gpad[:, :n] = G
-    Gpad[:, n:] = np.eye(K)  # identity padding after the last step
-    Gb = np.ascontiguousarray(np.moveaxis(Gpad.reshape(C, nb, L, K, K), 2, 0)).reshape(L, C * nb, K, K)
-    P = np.empty_like(Gb)  # row-normalized prefix products
-    S = np.empty((L, C * nb, K))  # their row log-scales
+    # step-major layout: step j of block b of chain c is Eb[j, c, b]
+    Epad = np.ones((C, nb * L, K))
+    Epad[:, :n] = E
+    Eb = np.ascontiguousarray(np.moveaxis(Epad.reshape(C, nb, L, K), 2, 0))  # (L, C, nb, K)
+    R = C * nb // nG  # rows per matrix group
     with np.errstate(divide="ignore", invalid="ignore"):
-        cur = Gb[0]
+        # (1) block products, rows renormalized; S holds their log-scales
+        cur = B[:, None] * Eb[0].reshape(nG, R, 1, K)  # (G, R, K, K)
+        S = np.zeros((nG, R, K))
         for j in range(L):
             if j:
-                cur = np.matmul(P[j - 1], Gb[j])
-            r = np.einsum("...ij->...i", cur)
-            np.log(r, out=S[j])
-            if j:
-                S[j] += S[j - 1]
+                cur = (cur.reshape(nG, R * K, K) @ B).reshape(nG, R, K, K)
+                cur *= Eb[j].reshape(nG, R, 1, K)
+            r = np.einsum("grij->gri", cur)
+            S += np.log(r)
             r[r == 0] = 1.0
-            np.divide(cur, r[..., None], out=P[j])
-        P = P.reshape(L, C, nb, K, K)
-        S = S.reshape(L, C, nb, K)
-        # chain the blocks: normalized v at the start of every block, log-norm kept apart
+            cur /= r[..., None]
+        P = cur.reshape(C, nb, K, K)
+        S = S.reshape(C, nb, K)
+        # (2) chain the blocks: exact normalized vector at every block start
         starts = np.empty((nb, C, K))
         logs = np.empty((nb, C))
         v = v0
-        Pend, Send = P[-1], S[-1]
         for b in range(nb):
             starts[b] = v
-            w = np.log(v) + Send[:, b]
+            w = np.log(v) + S[:, b]
             wmax = w.max(1)
             wmax[~np.isfinite(wmax)] = 0.0
-            u = np.matmul(np.exp(w - wmax[:, None])[:, None, :], Pend[:, b])[:, 0]
+            u = (np.exp(w - wmax[:, None])[:, None, :] @ P[:, b])[:, 0]
             s = u.sum(1)
             logs[b] = wmax + np.log(s)
             s[s == 0] = 1.0
             v = u / s[:, None]
-        # every step at once: v_{b,j} ~ sum_i start_{b,i} exp(S_{b,j,i}) P_{b,j,i,:}
-        w = np.log(np.moveaxis(starts, 0, 1))[None] + S  # (L, C, nb, K)
-        wmax = w.max(-1, keepdims=True)
-        wmax[~np.isfinite(wmax)] = 0.0
-    out = np.matmul(np.exp(w - wmax)[..., None, :], P)[..., 0, :]  # (L, C, nb, K)
+    # (3) the scaled recursion inside all blocks at once
+    out = np.empty((L, C, nb, K))
+    v = np.moveaxis(starts, 0, 1).reshape(nG, R, K)
+    for j in range(L):
+        v = (v @ B) * Eb[j].reshape(nG, R, K)
+        s = v.sum(-1, keepdims=True)
+        s[s == 0] = 1.0
+        v /= s
+        out[j] = v.reshape(C, nb, K)
     out = np.moveaxis(out, 0, 2).reshape(C, nb * L, K)[:, :n]
-    out /= np.maximum(out.sum(-1, keepdims=True), _TINY)
     return out, logs.sum(0)
 
 
@@ -97,7 +107,7 @@ def forward_backward(
             value after a sequence's end.
         lengths: T_m of each sequence, shape (M,).
         startprob: initial distribution Pi (eq. 40), shape (K,).
-        transmat: transition matrix A (eq. 39), shape (K, K).
+        transmat: transition matrix A (eq. 39), shape (K, K), rows summing to one.
 
     Returns:
         ``(log_lik (M,), gamma (M, T_max, K), xi_sum (K, K), alpha (M, T_max, K))``: per-sequence
@@ -108,31 +118,26 @@ def forward_backward(
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]  # (M, T)
     off = np.where(valid, log_b.max(axis=2), 0.0)  # per-step scale keeps max_k b = 1
-    bt = np.where(valid[..., None], np.exp(log_b - off[..., None]), 1.0)
-    with np.errstate(divide="ignore"):
+    bt = np.exp(np.where(valid[..., None], log_b - off[..., None], 0.0))  # 1 after the end
+    with np.errstate(divide="ignore", invalid="ignore"):
         a0 = startprob[None] * bt[:, 0]
         s0 = a0.sum(1)
         a0 = a0 / np.where(s0 > 0, s0, 1.0)[:, None]
-        # G_t = A diag(b_t); identity after a sequence's end (the chain stops changing)
-        G = transmat[None, None] * bt[:, 1:, None, :]
-        G[~valid[:, 1:]] = np.eye(K)
-        # backward: beta_t^T = beta_{t+1}^T G_{t+1}^T in reversed time; both directions
-        # run as one batch of 2M chains
-        GT = np.swapaxes(G[:, ::-1], 2, 3)
-        v, lf = _scan(np.concatenate([a0, np.full((M, K), 1.0 / K)]), np.concatenate([G, GT]))
-        alpha = np.concatenate([a0[:, None], v[:M]], axis=1)
-        beta_rev = v[M:]
-        log_lik = np.log(s0) + lf[:M] + off.sum(1)
-    beta = np.concatenate([beta_rev[:, ::-1], np.full((M, 1, K), 1.0 / K)], axis=1)
+        bl = bt[:, -1] / bt[:, -1].sum(1, keepdims=True)  # beta'_{T-1} = b_{T-1}
+        E = np.concatenate([bt[:, 1:], bt[:, -2::-1]])  # forward steps, then reversed time
+        v, lf = _scan(np.concatenate([a0, bl]), E, np.stack([transmat, transmat.T]))
+    alpha = np.concatenate([a0[:, None], v[:M]], axis=1)
+    log_lik = np.log(s0) + lf[:M] + off.sum(1)
+    # beta'_t for t = 0..T-1, then beta'_T = 1 so that beta_{T-1} = A 1 = 1
+    bprime = np.concatenate([v[M:, ::-1], bl[:, None], np.ones((M, 1, K))], axis=1)
+    beta = bprime[:, 1:] @ transmat.T  # beta_t = A beta'_{t+1}
     gamma = alpha * beta
-    gamma /= np.maximum(gamma.sum(-1, keepdims=True), _TINY)
+    z = gamma.sum(-1, keepdims=True)
+    gamma /= np.maximum(z, _TINY)
     gamma[~valid] = 0.0
-    # xi_t(i, j) ~ alpha_t(i) a_ij b_{t+1}(j) beta_{t+1}(j), normalized per t
-    u = alpha[:, :-1]
-    v = bt[:, 1:] * beta[:, 1:]
-    z = ((u @ transmat) * v).sum(-1)
-    w = np.where(valid[:, 1:], 1.0 / np.maximum(z, _TINY), 0.0)
-    xi_sum = transmat * ((u * w[..., None]).reshape(-1, K).T @ v.reshape(-1, K))
+    # xi_t(i, j) ~ alpha_t(i) a_ij beta'_{t+1}(j), normalized by z_t = alpha_t . beta_t
+    w = np.where(valid[:, 1:, None], alpha[:, :-1] / np.maximum(z[:, :-1], _TINY), 0.0)
+    xi_sum = transmat * (w.reshape(-1, K).T @ bprime[:, 1:T].reshape(-1, K))
     return log_lik, gamma, xi_sum, alpha
 
 
