@@ -7,6 +7,7 @@ from .gmr import ConditionalMixture, gmr
 from .hmm import HMM
 from .hsmm import HSMM
 from .init import kbins, kmeans_plus_plus
+from .tphsmm import TPHSMM
 from .tpgmm import TPGMM
 from .trajectory_gaussian import TrajectoryGaussian
 from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
@@ -23,6 +24,7 @@ __all__ = [
     "Frames",
     "product_of_frames",
     "TPGMM",
+    "TPHSMM",
     "TrajectoryGaussian",
     "TrajectoryGMM",
     "dynamic_features",

@@ -297,6 +297,10 @@ class HSMM(MarkovModel):
                 different D, or (left-right) a sequence shorter than K.
         """
         self._fit(sequences)
+        self._warn_cap()
+        return self
+
+    def _warn_cap(self) -> None:
         # mass of the untruncated duration distributions beyond the cap
         cap = self.max_duration_ + 0.5 if self.duration == "gaussian" else np.log(self.max_duration_ + 0.5)
         beyond = ndtr(-(cap - self.duration_mean_) / np.sqrt(self.duration_var_))
@@ -306,9 +310,8 @@ class HSMM(MarkovModel):
                 f"HSMM: {100 * beyond[k]:.1f}% of state {k}'s duration distribution lies beyond "
                 f"max_duration={self.max_duration_}; increase it",
                 DegenerateDataWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
-        return self
 
     def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
         K = self.n_states

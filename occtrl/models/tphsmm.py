@@ -1,0 +1,293 @@
+"""Task-parameterized HSMM: the HSMM whose emissions are frame-parameterized (section 4.1).
+
+Each state k has one Gaussian per frame j, ``N(mu_kj, Sigma_kj)``, on the data seen from
+that frame, ``z_j = A_j^-1 (x - b_j)`` (:class:`~occtrl.models.frames.Frames`); its emission
+is ``log b_k(x) = sum_j log N(z_j | mu_kj, Sigma_kj)`` (as in TP-GMM). Training is the
+explicit-duration EM of :class:`~occtrl.models.hsmm.HSMM` on the stacked frame-local data
+``[z_1, ..., z_P]`` with these block emissions: durations and transitions are shared, only
+the emission code changes. For new frames the frame Gaussians of every state are mapped to
+the world and multiplied (:func:`~occtrl.models.frames.product_of_frames`), giving a
+world-frame HSMM and a step-wise :class:`~occtrl.reference.Reference`, also for frames that
+move over the horizon.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InputError
+from ..reference import Reference
+from .frames import Frames, product_of_frames
+from .gaussian import estimate_covariances, log_gaussian, precision_cholesky, to_full
+from .hsmm import HSMM, segment_forward_backward
+from .init import kbins_labels, kmeans_plus_plus
+from .markov_model import finite_init, pad_sequences
+from .sequences import as_sequences
+
+
+def local_sequences(demos: Any, frames: Sequence[Frames], who: str = "TPHSMM") -> list[np.ndarray]:
+    """Each demonstration seen from its frames: list of (T_m, P, D) arrays.
+
+    Raises:
+        InputError: a count, shape or step mismatch between demos and frames (named).
+    """
+    seqs = as_sequences(demos, name=f"{who} demos")
+    if isinstance(frames, Frames) or len(frames) != len(seqs):
+        n = 1 if isinstance(frames, Frames) else len(frames)
+        raise InputError(f"{who}: {len(seqs)} demos but {n} Frames (give one Frames per demo)")
+    P, D = frames[0].P, frames[0].D
+    out = []
+    for m, (x, f) in enumerate(zip(seqs, frames)):
+        if not isinstance(f, Frames):
+            raise InputError(f"{who}: frames of demo {m} must be a Frames, got {type(f).__name__}")
+        if (f.P, f.D) != (P, D):
+            raise InputError(f"{who}: demo {m} has P={f.P}, D={f.D} frames; demo 0 has P={P}, D={D}")
+        if x.shape[1] != D:
+            raise InputError(f"{who}: demo {m} has D={x.shape[1]} but its frames have D={D}")
+        if not f.constant and f.T != x.shape[0]:
+            raise InputError(f"{who}: demo {m} has {x.shape[0]} samples but {f.T} steps of frames")
+        out.append(f.to_local(x))
+    return out
+
+
+class TPHSMM(HSMM):
+    """HSMM with task-parameterized emissions (P frames per state).
+
+    Same arguments as :class:`HSMM`; ``reg`` is added to every frame covariance, in squared
+    units of the frame-local data. ``init`` may be a dict with "means" (K, P, D) and
+    optionally "covariances" (K, P, D, D for "full"), plus the HSMM entries.
+
+    Fitted attributes: ``means_`` (K, P, D) and ``covariances_`` (native shape per frame with
+    the frame axis after K: full (K, P, D, D), diag (K, P, D), spherical (K, P), tied
+    (P, D, D)), and the HSMM's transitions and durations.
+    """
+
+    # ------------------------------------------------------------------ frame blocks
+    @property
+    def n_frames_(self) -> int:
+        """Number of frames P."""
+        self._check_fitted_or_fitting()
+        return int(self.means_.shape[1])
+
+    @property
+    def n_features_(self) -> int:
+        """Dimension D of the (world and frame-local) data."""
+        self._check_fitted_or_fitting()
+        return int(self.means_.shape[2])
+
+    def _size(self) -> str:
+        return f"K={self.n_states}, P={self.n_frames_}, D={self.n_features_}, max_duration={self.max_duration_}"
+
+    def _frame_cov(self, cov: np.ndarray, j: int) -> np.ndarray:
+        return cov[j] if self.covariance_type == "tied" else cov[:, j]
+
+    def _stack(self, blocks: list[np.ndarray]) -> np.ndarray:
+        return np.stack(blocks, axis=0 if self.covariance_type == "tied" else 1)
+
+    @property
+    def full_covariances_(self) -> np.ndarray:
+        """Frame-local covariances as full matrices, shape (K, P, D, D)."""
+        K, P, D = self.means_.shape
+        return np.stack([to_full(self._frame_cov(self.covariances_, j), self.covariance_type, K, D) for j in range(P)], axis=1)
+
+    def _update_emissions(self) -> None:
+        P = self.means_.shape[1]
+        self._prec_chol = [precision_cholesky(self._frame_cov(self.covariances_, j), self.covariance_type) for j in range(P)]
+
+    def _log_emissions(self, X: np.ndarray) -> np.ndarray:
+        """``sum_j log N(z_j | mu_kj, Sigma_kj)`` for stacked local data X (N, P D): (N, K)."""
+        K, P, D = self.means_.shape
+        Z = X.reshape(X.shape[0], P, D)
+        return sum(log_gaussian(Z[:, j], self.means_[:, j], self._prec_chol[j], self.covariance_type) for j in range(P))
+
+    def _emission_mstep(self, X: np.ndarray, gamma: np.ndarray) -> None:
+        K, P, D = self.means_.shape
+        nk = gamma.sum(axis=0)
+        empty = nk < 10 * np.finfo(float).eps
+        nk_safe = np.where(empty, 1.0, nk)
+        means = (gamma.T @ X / nk_safe[:, None]).reshape(K, P, D)
+        means[empty] = self.means_[empty]
+        Z = X.reshape(-1, P, D)
+        cov = self._stack([estimate_covariances(Z[:, j], gamma, nk_safe, means[:, j], self.covariance_type, self.reg) for j in range(P)])
+        if empty.any() and self.covariance_type != "tied":
+            cov[empty] = self.covariances_[empty]
+        self.means_, self.covariances_ = means, cov
+        self._update_emissions()
+
+    def _init_emissions(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+        K = self.n_states
+        P, D = self._PD
+        N = X.shape[0]
+        user = self.init if isinstance(self.init, dict) else {}
+        if "means" in user:
+            means = finite_init(user["means"], "init['means']", (K, P, D))
+            flat = means.reshape(K, -1)
+            labels = np.argmin(((X[:, None, :] - flat[None]) ** 2).sum(-1), axis=1)
+        elif self.init == "kmeans++":
+            flat = np.asarray(kmeans_plus_plus(X, K, rng), dtype=float)
+            labels = np.argmin(((X[:, None, :] - flat[None]) ** 2).sum(-1), axis=1)
+        else:  # k-bins (also the default for a dict without means)
+            labels = kbins_labels([len(s) for s in seqs], K)
+        resp = np.zeros((N, K))
+        resp[np.arange(N), labels] = 1.0
+        if (resp.sum(0) < 2).any():  # a segment without data gets all the data (no NaN)
+            resp[:, resp.sum(0) < 2] = 1.0 / N
+        # one M-step from the hard assignment gives means and covariances of every frame
+        self.means_ = np.zeros((K, P, D))
+        self.covariances_ = self._stack([np.zeros((K, D, D))] * P)
+        self._emission_mstep(X, resp)
+        if "means" in user:
+            self.means_ = means
+            if "covariances" in user:
+                self.covariances_ = finite_init(user["covariances"], "init['covariances']", self.covariances_.shape)
+            self._update_emissions()
+
+    # ------------------------------------------------------------------ fit / inference
+    def _stacked(self, demos: Any, frames: Sequence[Frames]) -> list[np.ndarray]:
+        Zs = local_sequences(demos, frames)
+        if self._fitted and Zs[0].shape[1:] != self.means_.shape[1:]:
+            raise InputError(
+                f"TPHSMM: data seen from P={Zs[0].shape[1]} frames with D={Zs[0].shape[2]}, but the model "
+                f"has P={self.n_frames_}, D={self.n_features_}"
+            )
+        self._PD = Zs[0].shape[1:]
+        return [z.reshape(z.shape[0], -1) for z in Zs]
+
+    def fit(self, demos: Any, frames: Sequence[Frames]) -> TPHSMM:  # type: ignore[override]
+        """Explicit-duration EM on the frame-local data.
+
+        Args:
+            demos: list of world-frame demonstrations (T_m, D).
+            frames: one :class:`Frames` per demonstration (constant or with T_m steps).
+        """
+        Zs = local_sequences(demos, frames)  # validated before the model is touched
+        self._PD = Zs[0].shape[1:]
+        self._fit([z.reshape(z.shape[0], -1) for z in Zs])
+        self._warn_cap()
+        return self
+
+    def score(self, demos: Any, frames: Sequence[Frames]) -> float:  # type: ignore[override]
+        """Total log-likelihood of demonstrations seen from their frames."""
+        return float(self._posteriors_local(self._stacked(demos, frames))[0].sum())
+
+    def predict_proba(self, demo: np.ndarray, frames: Frames) -> np.ndarray:  # type: ignore[override]
+        """State posteriors of one complete demonstration, shape (T, K)."""
+        return self._posteriors_local(self._stacked([demo], [frames]))[1][0]
+
+    def _posteriors_local(self, Zs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        self._check_fitted()
+        log_b, lengths = pad_sequences(Zs, self._log_emissions(np.vstack(Zs)))
+        ll, gamma, *_ = segment_forward_backward(log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_)
+        return ll, gamma
+
+    def activation(self, T: int, observations: np.ndarray | None = None, frames: Frames | None = None) -> np.ndarray:  # type: ignore[override]
+        """Forward variable over a horizon (see :meth:`HSMM.activation`); partial
+        ``observations`` (T_o, D) need the ``frames`` they were seen from."""
+        if observations is None:
+            return super().activation(T)
+        if frames is None:
+            raise InputError("TPHSMM.activation: observations need their frames")
+        Z = self._stacked([observations], [frames])[0]
+        return self._activation_local(T, Z)
+
+    def _activation_local(self, T: int, Z: np.ndarray) -> np.ndarray:
+        from .hsmm import _check_horizon, segment_forward
+
+        self._check_fitted()
+        T = _check_horizon(T)
+        if len(Z) > T:
+            raise InputError(f"observations: {len(Z)} samples for a horizon of T={T}")
+        bt = np.ones((T, 1, self.n_states))
+        lb = self._log_emissions(Z)
+        bt[: len(Z), 0] = np.exp(lb - lb.max(1, keepdims=True))
+        return segment_forward(bt, self.startprob_, self._generation_transmat(), self.duration_pmf_)[2][:, 0]
+
+    def forward_step(self, window: np.ndarray | None, x: np.ndarray | None, frames: Frames | None = None) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[override]
+        """One online step (see :meth:`HSMM.forward_step`); an observation needs its
+        (constant) ``frames``."""
+        if x is None:
+            return super().forward_step(window, None)
+        if frames is None or not frames.constant:
+            raise InputError("TPHSMM.forward_step: an observation needs its constant frames")
+        z = self._stacked([np.atleast_2d(x)], [frames])[0][0]
+        return self._forward_step_local(window, z)
+
+    def _forward_step_local(self, window: np.ndarray | None, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lb = self._log_emissions(z[None])[0]
+        b = np.exp(lb - lb.max())
+        W, q = super().forward_step(window, None)  # time step without emission...
+        # ...then weigh the new segment mass by the emission and renormalize
+        W, q = W * b, q * b
+        z_ = q.sum() if q.sum() > 0 else 1.0
+        return W / z_, q / z_
+
+    # ------------------------------------------------------------------ world frame
+    def world_params(self, frames: Frames) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame state Gaussians for new frames (product of the frame Gaussians):
+        (K, D), (K, D, D) for constant frames, (T, K, D), (T, K, D, D) for frames over T steps."""
+        self._check_fitted()
+        if not isinstance(frames, Frames):
+            raise InputError(f"frames must be a Frames, got {type(frames).__name__}")
+        if (frames.P, frames.D) != self.means_.shape[1:]:
+            raise InputError(f"frames have P={frames.P}, D={frames.D} but the model has P={self.n_frames_}, D={self.n_features_}")
+        return product_of_frames(self.means_, self.full_covariances_, frames)
+
+    def world(self, frames: Frames) -> HSMM:
+        """The world-frame :class:`HSMM` for constant frames (shared durations/transitions)."""
+        if not isinstance(frames, Frames) or not frames.constant:
+            raise InputError("TPHSMM.world: needs constant Frames (use reference() for moving frames)")
+        means, covs = self.world_params(frames)
+        cfg = self._config()
+        h = HSMM(**{**cfg, "covariance_type": "full"})
+        h.means_, h.covariances_ = means, covs
+        h.startprob_, h.transmat_ = self.startprob_.copy(), self.transmat_.copy()
+        h.duration_mean_, h.duration_var_ = self.duration_mean_.copy(), self.duration_var_.copy()
+        h.max_duration_ = self.max_duration_
+        h.state_weights_ = self.state_weights_.copy()
+        h.log_likelihood_history_, h.n_iter_, h.converged_ = list(self.log_likelihood_history_), self.n_iter_, self.converged_
+        h._update_emissions()
+        h._mark_fitted()
+        return h
+
+    def regress(self, x_in: np.ndarray, in_dims: Any, out_dims: Any, frames: Frames | None = None, priors: np.ndarray | None = None, multimodal: bool = False):  # type: ignore[override]  # noqa: ANN201
+        """GMR over the states in the world frame of constant ``frames`` (eq. 14-19)."""
+        if frames is None:
+            raise InputError("TPHSMM.regress: give the frames")
+        return self.world(frames).regress(x_in, in_dims, out_dims, priors, multimodal)
+
+    def reference(  # type: ignore[override]
+        self,
+        T: int,
+        frames: Frames | None = None,
+        method: str = "activation",
+        dt: float | None = None,
+        random_state: Any = None,
+    ) -> Reference:
+        """World-frame step-wise Reference for new frames (Fig. 13 in moving frames).
+
+        Args:
+            T: horizon in steps.
+            frames: constant frames, or frames over exactly T steps (the product is then
+                taken at every step, for the state active at that step).
+            method: state sequence generation (see :meth:`HSMM.state_sequence`).
+        """
+        if frames is None:
+            raise InputError("TPHSMM.reference: give the frames of the new situation")
+        states = self.state_sequence(T, method, random_state)
+        means, covs = self.world_params(frames)
+        if frames.constant:
+            mu, cov = means[states], covs[states]
+        else:
+            if frames.T != states.size:
+                raise InputError(f"TPHSMM.reference: frames over {frames.T} steps for a horizon of T={states.size}")
+            t = np.arange(states.size)
+            mu, cov = means[t, states], covs[t, states]
+        return Reference.from_covariances(mu, cov, reg=0.0, states=states, dt=dt)
+
+    # ------------------------------------------------------------------ persistence
+    def _set_state(self, state: dict[str, np.ndarray]) -> None:
+        super()._set_state(state)
+        self._PD = self.means_.shape[1:]
