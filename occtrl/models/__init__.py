@@ -9,11 +9,14 @@ from .gmm import GMM
 from .gpr import GPR
 from .gmr import ConditionalMixture, gmr
 from .kernels import RBF, Constant, Kernel, Periodic, White
+from .hmm import HMM
+from .hsmm import HSMM
 from .init import kbins, kmeans_plus_plus
 from .least_squares import LeastSquares, parameter_covariance, polynomial_features, weighted_least_squares
 from .lwr import LWR
 from .periodic_dmp import PeriodicDMP, estimate_period
 from .promp import ProMP
+from .tphsmm import TPHSMM
 from .tpgmm import TPGMM
 from .trajectory_gaussian import TrajectoryGaussian
 from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
@@ -23,11 +26,14 @@ __all__ = [
     "GMM",
     "ConditionalMixture",
     "gmr",
+    "HMM",
+    "HSMM",
     "kbins",
     "kmeans_plus_plus",
     "Frames",
     "product_of_frames",
     "TPGMM",
+    "TPHSMM",
     "TrajectoryGaussian",
     "TrajectoryGMM",
     "dynamic_features",
