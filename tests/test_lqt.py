@@ -1,0 +1,244 @@
+import numpy as np
+import pytest
+
+import occtrl as oc
+from occtrl.control import Integrator, LinearSystem, Reference, augmented_precision, lifted, lqt
+from occtrl.control import _riccati
+from occtrl.exceptions import InputError
+
+METHODS = ("recursive", "batch", "augmented")
+
+
+def random_reference(rng, T, n, rank=None):
+    L = rng.normal(size=(T, n, rank or n))
+    return Reference(rng.normal(size=(T, n)), L @ np.swapaxes(L, 1, 2))
+
+
+def rel(a, b):
+    return np.abs(a - b).max() / max(np.abs(b).max(), 1e-300)
+
+
+def dense_batch(system, ref, R, x0):
+    """Eq. (50)-(52) with dense lifted matrices: the textbook form, independent of our solvers."""
+    T, n, m = ref.T, system.n, system.m
+    Sx, Su = (S.toarray() for S in lifted(system, T))
+    Qs = np.zeros((T * n, T * n))
+    for t in range(T):
+        Qs[t * n : (t + 1) * n, t * n : (t + 1) * n] = ref.Q[t]
+    Rs = np.kron(np.eye(T - 1), R) if np.ndim(R) == 2 else np.kron(np.eye(T - 1), R * np.eye(m))
+    H = Su.T @ Qs @ Su + Rs
+    u = np.linalg.solve(H, Su.T @ Qs @ (ref.mu.reshape(-1) - Sx @ x0))
+    cov_u = np.linalg.inv(H)
+    return (Sx @ x0 + Su @ u).reshape(T, n), u.reshape(T - 1, m), cov_u, Su @ cov_u @ Su.T
+
+
+@pytest.fixture(scope="module")
+def double_integrator():
+    return Integrator(dim=2, order=2, dt=0.01)
+
+
+def test_methods_agree_full_precisions(double_integrator):
+    rng = np.random.default_rng(0)
+    for T in (2, 3, 60):
+        ref = random_reference(rng, T, 4)
+        x0 = rng.normal(size=4)
+        sols = [lqt(double_integrator, ref, R=1e-3, x0=x0, method=m) for m in METHODS]
+        sols.append(lqt(double_integrator, ref, R=1e-3, x0=x0, backend="numpy"))
+        for s in sols[1:]:
+            assert rel(s.x, sols[0].x) < 1e-8 and rel(s.u, sols[0].u) < 1e-8, s.method
+
+
+def test_methods_agree_via_points(double_integrator):
+    ref = Reference.via_points(80, {20: ([1.0, -2.0], 1.0), 50: ([0.5, 0.3], np.diag([1.0, 10.0])), -1: ([2.0, 2.0], 1.0)})
+    for R in (1e-6, np.diag([1e-4, 1e-3])):
+        sols = [lqt(double_integrator, ref, R=R, x0=np.array([0.0, 0.0, 1.0, 0.0]), method=m) for m in METHODS]
+        for s in sols[1:]:
+            assert rel(s.x, sols[0].x) < 1e-8 and rel(s.u, sols[0].u) < 1e-8, s.method
+
+
+def test_matches_dense_textbook_batch_and_covariances():
+    rng = np.random.default_rng(1)
+    system = Integrator(dim=2, order=3, dt=0.05)  # n = 6, m = 2
+    ref = random_reference(rng, 25, 6, rank=2)  # singular (rank-2) precisions
+    x0 = rng.normal(size=6)
+    R = np.array([[2e-3, 5e-4], [5e-4, 1e-3]])
+    x, u, cov_u, cov_x = dense_batch(system, ref, R, x0)
+    for m in METHODS:
+        s = lqt(system, ref, R=R, x0=x0, method=m)
+        assert rel(s.x, x) < 1e-8 and rel(s.u, u) < 1e-8, m
+    s = lqt(system, ref, R=R, x0=x0, method="batch")
+    assert rel(s.cov_u(), cov_u) < 1e-8
+    assert rel(s.cov_x(sigma=2.0), 2.0 * cov_x) < 1e-8
+
+
+def test_time_varying_system_and_stepwise_R():
+    rng = np.random.default_rng(2)
+    T, n, m = 30, 3, 2
+    A = np.eye(n) + 0.1 * rng.normal(size=(T - 1, n, n))
+    B = rng.normal(size=(T - 1, n, m))
+    system = LinearSystem(A, B)
+    ref = random_reference(rng, T, n)
+    L = rng.normal(size=(T - 1, m, m))
+    R = L @ np.swapaxes(L, 1, 2) + 0.1 * np.eye(m)
+    x0 = rng.normal(size=n)
+    sols = [lqt(system, ref, R=R, x0=x0, method=me) for me in METHODS]
+    for s in sols[1:]:
+        assert rel(s.x, sols[0].x) < 1e-8 and rel(s.u, sols[0].u) < 1e-8
+    np.testing.assert_allclose(system.simulate(x0, sols[0].u), sols[0].x, atol=1e-12)
+
+
+def test_via_point_double_integrator_passes_within_1e4(double_integrator):
+    ref = Reference.via_points(100, {50: ([2.0, 5.0], np.eye(2)), 99: ([3.0, 1.0], np.eye(2))})
+    for m in METHODS:
+        s = lqt(double_integrator, ref, R=1e-9 * np.eye(2), x0=np.zeros(4), method=m)
+        assert np.linalg.norm(s.x[50, :2] - [2.0, 5.0]) < 1e-4, m
+        assert np.linalg.norm(s.x[99, :2] - [3.0, 1.0]) < 1e-4, m
+
+
+def test_position_reference_is_embedded_for_integrator(double_integrator):
+    ref = Reference.via_points(40, {-1: ([1.0, 1.0], 1.0)})
+    a = lqt(double_integrator, ref, R=1e-4, x0=np.zeros(4))
+    b = lqt(double_integrator, ref.embed(4, [0, 1]), R=1e-4, x0=np.zeros(4))
+    np.testing.assert_array_equal(a.x, b.x)
+    assert a.reference.n == 4
+
+
+def test_rollout_from_perturbed_start_is_optimal(double_integrator):
+    rng = np.random.default_rng(3)
+    ref = random_reference(rng, 50, 4)
+    x0 = rng.normal(size=4)
+    x1 = x0 + 0.3 * rng.normal(size=4)
+    fresh = lqt(double_integrator, ref, R=1e-2, x0=x1, method="batch")
+    for m in METHODS:
+        x, u = lqt(double_integrator, ref, R=1e-2, x0=x0, method=m).rollout(x1)
+        assert rel(x, fresh.x) < 1e-8 and rel(u, fresh.u) < 1e-8, m
+    # batched starts
+    starts = np.stack([x0, x1])
+    xs, us = lqt(double_integrator, ref, R=1e-2, x0=x0).rollout(starts)
+    assert xs.shape == (2, 50, 4) and rel(xs[1], fresh.x) < 1e-8
+
+
+def test_value_function_and_feedforward(double_integrator):
+    rng = np.random.default_rng(4)
+    ref = random_reference(rng, 40, 4)
+    x0, x1 = rng.normal(size=(2, 4))
+    s0 = lqt(double_integrator, ref, R=1e-2, x0=x0)
+    s1 = lqt(double_integrator, ref, R=1e-2, x0=x1)
+    # V_0(x) = x'P_0 x - 2 p_0'x + c  =>  cost difference between two starts
+    V = lambda x: x @ s0.P[0] @ x - 2 * s0.p[0] @ x  # noqa: E731
+    np.testing.assert_allclose(s1.cost() - s0.cost(), V(x1) - V(x0), rtol=1e-9)
+    # the chapter's form u_t = K_t (mu_t - x_t) + f_t (eq. 55)
+    u = np.einsum("tij,tj->ti", s0.K, ref.mu[:-1] - s0.x[:-1]) + s0.feedforward
+    np.testing.assert_allclose(u, s0.u, atol=1e-10)
+
+
+def test_optimal_cost_is_a_minimum(double_integrator):
+    rng = np.random.default_rng(5)
+    ref = random_reference(rng, 30, 4)
+    x0 = rng.normal(size=4)
+    s = lqt(double_integrator, ref, R=1e-2, x0=x0)
+    for _ in range(5):
+        u = s.u + 1e-3 * rng.normal(size=s.u.shape)
+        assert s.cost(double_integrator.simulate(x0, u), u) > s.cost()
+
+
+def test_augmented_precision_is_eq59():
+    rng = np.random.default_rng(6)
+    ref = random_reference(rng, 5, 3)
+    Qa = augmented_precision(ref.Q, ref.mu)
+    for t in range(5):
+        mu = ref.mu[t][:, None]
+        M = np.block([[np.linalg.inv(ref.Q[t]) + mu @ mu.T, mu], [mu.T, np.ones((1, 1))]])
+        np.testing.assert_allclose(Qa[t], np.linalg.inv(M), rtol=1e-7, atol=1e-9)
+
+
+def test_lifted_matches_simulation():
+    rng = np.random.default_rng(7)
+    system = Integrator(dim=3, order=2, dt=0.1)
+    Sx, Su = lifted(system, 12)
+    x0, u = rng.normal(size=6), rng.normal(size=(11, 3))
+    np.testing.assert_allclose((Sx @ x0 + Su @ u.reshape(-1)).reshape(12, 6), system.simulate(x0, u), atol=1e-12)
+
+
+def test_sample_statistics(double_integrator):
+    ref = Reference.via_points(30, {10: ([1.0, 0.0], 100.0), -1: ([0.0, 1.0], 100.0)})
+    s = lqt(double_integrator, ref, R=1.0, x0=np.zeros(4), method="batch")
+    xs, us = s.sample(4000, rng=0)
+    assert xs.shape == (4000, 30, 4) and us.shape == (4000, 29, 2)
+    np.testing.assert_array_equal(xs[:, 0], np.zeros((4000, 4)))
+    # sample mean and covariance of the controls match (u_hat, Sigma^u) within Monte Carlo error
+    sd = np.sqrt(np.diag(s.cov_u()))
+    assert np.all(np.abs(us.mean(0).reshape(-1) - s.u.reshape(-1)) < 5 * sd / np.sqrt(4000))
+    emp = np.cov(us.reshape(4000, -1).T)
+    assert np.abs(emp - s.cov_u()).max() < 0.15 * np.abs(s.cov_u()).max()
+    # the state marginal follows eq. (52)
+    var_x = xs[:, 10, 0].var()
+    assert abs(var_x - s.cov_x()[40, 40]) < 0.15 * s.cov_x()[40, 40]
+
+
+def test_numpy_and_c_kernels_agree():
+    if not _riccati.kernel_available():
+        pytest.skip("no C compiler: only the numpy loop is available")
+    rng = np.random.default_rng(8)
+    system = Integrator(dim=2, order=2, dt=0.01)
+    ref = random_reference(rng, 70, 4)
+    a = lqt(system, ref, R=1e-3, x0=np.ones(4), backend="c")
+    b = lqt(system, ref, R=1e-3, x0=np.ones(4), backend="numpy")
+    assert a.backend == "c" and b.backend == "numpy"
+    for name in ("x", "u", "K", "k", "P", "p"):
+        assert rel(getattr(a, name), getattr(b, name)) < 1e-12, name
+
+
+def test_inputs_not_modified(double_integrator):
+    rng = np.random.default_rng(9)
+    mu, L = rng.normal(size=(20, 4)), rng.normal(size=(20, 4, 4))
+    ref = Reference(mu, L @ np.swapaxes(L, 1, 2))
+    x0, R = rng.normal(size=4), np.diag([1e-2, 2e-2])
+    x0c, Rc = x0.copy(), R.copy()
+    for m in METHODS:
+        lqt(double_integrator, ref, R=R, x0=x0, method=m)
+    np.testing.assert_array_equal(x0, x0c)
+    np.testing.assert_array_equal(R, Rc)
+
+
+def test_bad_inputs(double_integrator):
+    ref = Reference.via_points(20, {-1: (np.ones(4), 1.0)})
+    x0 = np.zeros(4)
+    with pytest.raises(InputError, match="dimension 3"):
+        lqt(double_integrator, Reference.via_points(20, {-1: (np.ones(3), 1.0)}), R=1.0, x0=x0)
+    with pytest.raises(InputError, match="embed"):
+        lqt(LinearSystem(np.eye(4), np.ones((4, 1))), Reference.via_points(20, {-1: (np.ones(2), 1.0)}), R=1.0, x0=x0)
+    with pytest.raises(InputError, match="positive definite"):
+        lqt(double_integrator, ref, R=0.0, x0=x0)
+    with pytest.raises(InputError, match="positive definite"):
+        lqt(double_integrator, ref, R=np.diag([1.0, -1e-3]), x0=x0)
+    Rs = np.broadcast_to(np.eye(2), (19, 2, 2)).copy()
+    Rs[7] = np.diag([1.0, 0.0])
+    with pytest.raises(InputError, match="step 7"):
+        lqt(double_integrator, ref, R=Rs, x0=x0)
+    with pytest.raises(InputError, match="symmetric"):
+        lqt(double_integrator, ref, R=np.array([[1.0, 0.5], [0.0, 1.0]]), x0=x0)
+    with pytest.raises(InputError, match="R: expected"):
+        lqt(double_integrator, ref, R=np.eye(3), x0=x0)
+    with pytest.raises(InputError, match="dimension 2"):
+        lqt(double_integrator, ref, R=1.0, x0=np.array([0.0, 0.0, np.nan, 0.0]))
+    with pytest.raises(InputError, match="x0"):
+        lqt(double_integrator, ref, R=1.0, x0=np.zeros(3))
+    with pytest.raises(InputError, match="method"):
+        lqt(double_integrator, ref, R=1.0, x0=x0, method="riccati")
+    Q = np.broadcast_to(np.eye(4), (20, 4, 4)).copy()
+    Q[5] = -np.eye(4)
+    with pytest.raises(InputError, match="step 5"):
+        lqt(double_integrator, Reference(np.zeros((20, 4)), Q), R=1.0, x0=x0)
+    with pytest.raises(InputError, match="batch"):
+        lqt(double_integrator, ref, R=1.0, x0=x0).cov_u()
+    with pytest.raises(InputError, match="open loop"):
+        lqt(double_integrator, ref, R=1.0, x0=x0, method="batch").feedforward
+
+
+def test_public_entry_point():
+    system = oc.control.Integrator(dim=2, order=2, dt=0.01)
+    ref = Reference.via_points(30, {-1: (np.ones(4), 1.0)})
+    sol = oc.control.lqt(system, ref, R=1e-3, x0=np.zeros(4), method="recursive")
+    assert sol.x.shape == (30, 4) and sol.u.shape == (29, 2) and sol.K.shape == (29, 2, 4)
+    assert "recursive" in repr(sol)
