@@ -1,0 +1,162 @@
+import numpy as np
+import pytest
+
+from occtrl.control import Integrator, Reference, lqt
+from occtrl.control.ioc import IOCResult, demo_controls, ioc_bilevel, ioc_kkt, ioc_variability, kkt_residual
+from occtrl.exceptions import InputError
+
+SYSTEM = Integrator(dim=2, order=2, dt=0.05)
+T = 40
+SEG = np.repeat([0, 1], T // 2)
+Q_TRUE = np.stack([np.diag([10.0, 1.0, 0.5, 0.1]), np.diag([1.0, 20.0, 0.2, 0.3])])
+MU_SEG = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+R_TRUE = 0.01
+
+
+def make_demos(Q_seg=Q_TRUE, R=R_TRUE, M=6, seed=0):
+    ref = Reference(MU_SEG[SEG], Q_seg[SEG], states=SEG)
+    rng = np.random.default_rng(seed)
+    X = np.stack([lqt(SYSTEM, ref, R=R, x0=rng.normal(size=4)).x for _ in range(M)])
+    return ref, X
+
+
+def q_error(res, Q_seg=Q_TRUE, R=R_TRUE):
+    """Relative Frobenius error per segment, comparing at the scale trace(R) = m."""
+    R = R * np.eye(2) if np.ndim(R) == 0 else R
+    truth = Q_seg * 2 / np.trace(R)
+    return np.array([np.linalg.norm(res.Q[s] - truth[s]) / np.linalg.norm(truth[s]) for s in range(len(truth))])
+
+
+def test_kkt_recovers_diagonal_weights_noiseless():
+    ref, X = make_demos()
+    res = ioc_kkt(SYSTEM, X, mu=ref)  # segments taken from ref.states
+    assert isinstance(res, IOCResult) and res.method == "kkt"
+    assert q_error(res).max() < 0.05 and q_error(res).max() < 1e-8  # 5% asked; exact in fact
+    np.testing.assert_allclose(res.R, np.eye(2), atol=1e-12)
+    assert res.residual < 1e-8 and res.kkt_residual < 1e-8
+    # the recovered cost reproduces the demonstrations
+    sol = lqt(SYSTEM, res.reference(), R=res.R, x0=X[2, 0])
+    np.testing.assert_allclose(sol.x, X[2], atol=1e-8)
+
+
+def test_kkt_estimates_targets_too():
+    ref, X = make_demos()
+    res = ioc_kkt(SYSTEM, X, mu=None, segments=SEG)
+    assert q_error(res).max() < 1e-6
+    np.testing.assert_allclose(res.mu, MU_SEG[SEG], atol=1e-6)
+
+
+def test_kkt_full_weights_with_coupling():
+    rng = np.random.default_rng(1)
+    L = rng.normal(size=(2, 4, 4))
+    Q_full = L @ np.swapaxes(L, 1, 2) + 0.1 * np.eye(4)
+    R_full = np.array([[0.02, 0.005], [0.005, 0.01]])
+    ref, X = make_demos(Q_full, R_full, M=8)
+    res = ioc_kkt(SYSTEM, X, mu=ref, Q_form="full", R_form="full")
+    assert q_error(res, Q_full, R_full).max() < 1e-6
+    np.testing.assert_allclose(res.R, R_full * 2 / np.trace(R_full), atol=1e-8)
+    assert not res.info["projected"]
+
+
+def test_kkt_degrades_gracefully_with_noise():
+    ref, X = make_demos()
+    noise = np.random.default_rng(2).normal(size=X.shape)
+    errs, resid = [], []
+    for sigma in (1e-7, 1e-5, 1e-3):
+        res = ioc_kkt(SYSTEM, X + sigma * noise, mu=ref)
+        errs.append(q_error(res).max())
+        resid.append(res.residual)
+        assert np.all(np.linalg.eigvalsh(res.Q) >= 0) and np.all(np.linalg.eigvalsh(res.R) > 0)
+    # the error grows at most linearly with the noise level (about 17 sigma here)
+    assert all(e < 50 * s for e, s in zip(errs, (1e-7, 1e-5, 1e-3)))
+    assert errs[0] < errs[1] < errs[2] and resid[0] < resid[1] < resid[2]
+
+
+def test_bilevel_recovers_weights():
+    ref, X = make_demos(M=4)
+    res = ioc_bilevel(SYSTEM, X, mu=ref, R=0.5)  # any R: the result is reported at trace(R) = m
+    assert res.method == "bilevel" and res.info["status"] == "Solve_Succeeded"
+    assert q_error(res).max() < 0.05
+    assert res.residual < 1e-6 and res.kkt_residual < 1e-4
+    # noisy demos (starts kept): the output-error fit beats the KKT residual (5e-4 vs 2e-2 here)
+    noisy = X + 1e-3 * np.random.default_rng(3).normal(size=X.shape)
+    noisy[:, 0] = X[:, 0]
+    kkt = ioc_kkt(SYSTEM, noisy, mu=ref)
+    res_n = ioc_bilevel(SYSTEM, noisy, mu=ref, init=kkt)
+    assert q_error(res_n).max() < 0.01 and q_error(res_n).max() < 0.2 * q_error(kkt).max()
+    assert abs(res_n.residual - 1e-3) < 3e-4  # the fit stops at the noise level
+
+
+def test_bilevel_full_form():
+    ref, X = make_demos(M=4)
+    one = np.zeros(T, dtype=int)
+    # a single full precision for the whole horizon, data generated with it
+    Q1 = np.array([[5.0, 1.0, 0.0, 0.0], [1.0, 3.0, 0.0, 0.2], [0.0, 0.0, 0.5, 0.0], [0.0, 0.2, 0.0, 0.4]])
+    ref1 = Reference(MU_SEG[SEG], np.broadcast_to(Q1, (T, 4, 4)))
+    rng = np.random.default_rng(4)
+    X1 = np.stack([lqt(SYSTEM, ref1, R=R_TRUE, x0=rng.normal(size=4)).x for _ in range(4)])
+    res = ioc_bilevel(SYSTEM, X1, mu=ref1, segments=one, Q_form="full", R=R_TRUE)
+    assert np.linalg.norm(res.Q[0] - Q1 / R_TRUE) / np.linalg.norm(Q1 / R_TRUE) < 0.05
+
+
+def test_variability_is_inverse_covariance():
+    rng = np.random.default_rng(5)
+    Tn, M = 10, 3000
+    covs = np.stack([np.array([[1.0, 0.3], [0.3, 0.5]]), np.array([[0.1, 0.0], [0.0, 2.0]])])
+    seg = np.repeat([0, 1], Tn // 2)
+    mu = rng.normal(size=(Tn, 2))
+    X = mu + np.einsum("tij,mtj->mti", np.linalg.cholesky(covs[seg]), rng.normal(size=(M, Tn, 2)))
+    res = ioc_variability(X, segments=seg, reg=0.0)
+    for s in range(2):
+        err = np.linalg.norm(res.Q[s] - np.linalg.inv(covs[s])) / np.linalg.norm(np.linalg.inv(covs[s]))
+        assert err < 0.05
+    # per step: exactly the inverse of numpy's sample covariance
+    per = ioc_variability(X[:50], per_step=True, reg=0.0)
+    for t in (0, 7):
+        np.testing.assert_allclose(per.Q[t], np.linalg.inv(np.cov(X[:50, t].T)), rtol=1e-8)
+    assert per.reference().T == Tn
+
+
+def test_variability_with_system_reports_kkt_residual():
+    ref, X = make_demos()
+    res = ioc_variability(X, segments=SEG, system=SYSTEM, R=1.0)
+    assert np.isfinite(res.kkt_residual) and res.R.shape == (2, 2)
+    # the true weights satisfy the optimality conditions, the variability estimate does not
+    assert kkt_residual(SYSTEM, X, ref.Q, ref.mu, R_TRUE * np.eye(2)) < 1e-8 < res.kkt_residual
+
+
+def test_demo_controls_are_exact():
+    ref, X = make_demos(M=2)
+    U, dyn = demo_controls(SYSTEM, X)
+    np.testing.assert_allclose(U[0], lqt(SYSTEM, ref, R=R_TRUE, x0=X[0, 0]).u, atol=1e-9)
+    assert dyn < 1e-12
+
+
+def test_ioc_inputs_not_modified():
+    ref, X = make_demos(M=3)
+    Xc = X.copy()
+    ioc_kkt(SYSTEM, X, mu=ref)
+    ioc_variability(X)
+    np.testing.assert_array_equal(X, Xc)
+
+
+def test_ioc_bad_inputs():
+    ref, X = make_demos(M=3)
+    with pytest.raises(InputError, match="same shape"):
+        ioc_kkt(SYSTEM, [X[0], X[1][:-1]], mu=ref)
+    bad = X.copy()
+    bad[1, 7, 2] = np.nan
+    with pytest.raises(InputError, match="demo 1.*sample 7"):
+        ioc_kkt(SYSTEM, bad, mu=ref)
+    with pytest.raises(InputError, match="state dimension"):
+        ioc_kkt(SYSTEM, X[:, :, :2], mu=ref)
+    with pytest.raises(InputError, match="segments"):
+        ioc_kkt(SYSTEM, X, mu=ref.mu, segments=np.zeros(T + 1, dtype=int))
+    with pytest.raises(InputError, match="gaps"):
+        ioc_kkt(SYSTEM, X, mu=ref.mu, segments=np.repeat([0, 2], T // 2))
+    with pytest.raises(InputError, match="form"):
+        ioc_kkt(SYSTEM, X, mu=ref, Q_form="banded")
+    with pytest.raises(InputError, match="mu"):
+        ioc_bilevel(SYSTEM, X, mu=None)
+    with pytest.raises(InputError, match="2 demonstrations"):
+        ioc_variability(X[:1])
