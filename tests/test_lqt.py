@@ -50,6 +50,7 @@ def test_methods_agree_full_precisions(double_integrator):
 
 def test_methods_agree_via_points(double_integrator):
     ref = Reference.via_points(80, {20: ([1.0, -2.0], 1.0), 50: ([0.5, 0.3], np.diag([1.0, 10.0])), -1: ([2.0, 2.0], 1.0)})
+    ref = ref.embed(4, [0, 1])
     for R in (1e-6, np.diag([1e-4, 1e-3])):
         sols = [lqt(double_integrator, ref, R=R, x0=np.array([0.0, 0.0, 1.0, 0.0]), method=m) for m in METHODS]
         for s in sols[1:]:
@@ -89,18 +90,21 @@ def test_time_varying_system_and_stepwise_R():
 
 def test_via_point_double_integrator_passes_within_1e4(double_integrator):
     ref = Reference.via_points(100, {50: ([2.0, 5.0], np.eye(2)), 99: ([3.0, 1.0], np.eye(2))})
+    ref = ref.embed(4, double_integrator.position_dims())
     for m in METHODS:
         s = lqt(double_integrator, ref, R=1e-9 * np.eye(2), x0=np.zeros(4), method=m)
         assert np.linalg.norm(s.x[50, :2] - [2.0, 5.0]) < 1e-4, m
         assert np.linalg.norm(s.x[99, :2] - [3.0, 1.0]) < 1e-4, m
 
 
-def test_position_reference_is_embedded_for_integrator(double_integrator):
+def test_position_reference_needs_explicit_embedding(double_integrator):
     ref = Reference.via_points(40, {-1: ([1.0, 1.0], 1.0)})
-    a = lqt(double_integrator, ref, R=1e-4, x0=np.zeros(4))
-    b = lqt(double_integrator, ref.embed(4, [0, 1]), R=1e-4, x0=np.zeros(4))
-    np.testing.assert_array_equal(a.x, b.x)
-    assert a.reference.n == 4
+    with pytest.raises(InputError, match=r"embed\(4, system.position_dims\(\)\)"):
+        lqt(double_integrator, ref, R=1e-4, x0=np.zeros(4))
+    sol = lqt(double_integrator, ref.embed(4, double_integrator.position_dims()), R=1e-8, x0=np.zeros(4))
+    assert np.linalg.norm(sol.x[-1, :2] - 1.0) < 1e-2
+    with pytest.warns(UserWarning, match="dt"):
+        lqt(double_integrator, Reference(sol.reference.mu, sol.reference.Q, dt=0.02), R=1e-4, x0=np.zeros(4))
 
 
 def test_rollout_from_perturbed_start_is_optimal(double_integrator):
@@ -161,7 +165,7 @@ def test_lifted_matches_simulation():
 
 
 def test_sample_statistics(double_integrator):
-    ref = Reference.via_points(30, {10: ([1.0, 0.0], 100.0), -1: ([0.0, 1.0], 100.0)})
+    ref = Reference.via_points(30, {10: ([1.0, 0.0], 100.0), -1: ([0.0, 1.0], 100.0)}).embed(4, [0, 1])
     s = lqt(double_integrator, ref, R=1.0, x0=np.zeros(4), method="batch")
     xs, us = s.sample(4000, rng=0)
     assert xs.shape == (4000, 30, 4) and us.shape == (4000, 29, 2)

@@ -290,15 +290,19 @@ def riccati(
     Bc, tvB = _stack(B, T)
     Rc, tvR = _stack(R, T)
     Qc, qc = _c(Q), _c(q)
-    P = np.empty((T, n, n))
-    p = np.empty((T, n))
-    K = np.empty((T - 1, m, n))
-    k = np.empty((T - 1, m))
-    work = np.empty(2 * n * n + 2 * n * m + m * m + m * (n + 1))
+    # one buffer for every output and the workspace: fewer allocations and address look-ups
+    sizes = (T * n * n, T * n, (T - 1) * m * n, (T - 1) * m, 2 * n * n + 2 * n * m + m * m + m * (n + 1))
+    buf = np.empty(sum(sizes))
+    offs = np.concatenate(([0], np.cumsum(sizes)[:-1])).tolist()
+    base = buf.ctypes.data
+    o = [base + 8 * off for off in offs]
     status = lib.occtrl_riccati(
-        T, n, m, _ptr(Ac), tvA, _ptr(Bc), tvB, _ptr(Qc), _ptr(qc), _ptr(Rc), tvR,
-        _ptr(P), _ptr(p), _ptr(K), _ptr(k), _ptr(work),
-    )  # fmt: skip
+        T, n, m, _ptr(Ac), tvA, _ptr(Bc), tvB, _ptr(Qc), _ptr(qc), _ptr(Rc), tvR, o[0], o[1], o[2], o[3], o[4]
+    )
+    P = buf[offs[0] : offs[1]].reshape(T, n, n)
+    p = buf[offs[1] : offs[2]].reshape(T, n)
+    K = buf[offs[2] : offs[3]].reshape(T - 1, m, n)
+    k = buf[offs[3] : offs[4]].reshape(T - 1, m)
     if status:
         raise InputError(f"Riccati pass: R + B' P B is not positive definite at step {status - 1}")
     return P, p, K, k
@@ -361,10 +365,10 @@ def rollout(
             x[:, t + 1] = x[:, t] @ At.T + u[:, t] @ Bt.T
         return x, u
     lib = _load_kernel() if backend in ("auto", "c") else None
-    x = np.empty((T, n))
-    u = np.empty((T - 1, m))
-    x[0] = x0
     if lib is None:
+        x = np.empty((T, n))
+        u = np.empty((T - 1, m))
+        x[0] = x0
         for t in range(T - 1):
             At = A[t] if A.ndim == 3 else A
             Bt = B[t] if B.ndim == 3 else B
@@ -374,5 +378,8 @@ def rollout(
     Ac, tvA = _stack(A, T)
     Bc, tvB = _stack(B, T)
     Kc, kc = _c(K), _c(k)
-    lib.occtrl_rollout(T, n, m, _ptr(Ac), tvA, _ptr(Bc), tvB, _ptr(Kc), _ptr(kc), _ptr(x), _ptr(u))
-    return x, u
+    buf = np.empty(T * n + (T - 1) * m)
+    buf[:n] = x0
+    base = buf.ctypes.data
+    lib.occtrl_rollout(T, n, m, _ptr(Ac), tvA, _ptr(Bc), tvB, _ptr(Kc), _ptr(kc), base, base + 8 * T * n)
+    return buf[: T * n].reshape(T, n), buf[T * n :].reshape(T - 1, m)

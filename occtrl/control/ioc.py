@@ -33,7 +33,6 @@ All weights are returned with the scale fixed by ``trace(R) = m`` (``R = I`` for
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -528,7 +527,7 @@ def ioc_bilevel(
     return res
 
 
-__all__: Sequence[str] = [
+__all__ = [
     "IOCResult",
     "demo_controls",
     "ioc_bilevel",

@@ -29,6 +29,7 @@ Example::
 
 from __future__ import annotations
 
+import warnings
 from functools import lru_cache
 from typing import Any
 
@@ -65,40 +66,45 @@ def control_weights(R: Any, m: int, T: int) -> np.ndarray:
             raise InputError(f"R must be positive definite; got the scalar {float(R)}")
         return float(R) * np.eye(m)
     if R.shape == (m, m):
-        stack = R[None]
-    elif R.shape == (T - 1, m, m):
-        stack = R
-    else:
+        if np.abs(R - R.T).max() > 1e-10 * max(1.0, np.abs(R).max()):
+            raise InputError("R is not symmetric")
+        R = 0.5 * (R + R.T)
+        try:
+            np.linalg.cholesky(R)
+        except np.linalg.LinAlgError:
+            raise InputError(
+                f"R is not positive definite (min eigenvalue {np.linalg.eigvalsh(R).min():.3g})"
+            ) from None
+        return R
+    if R.shape != (T - 1, m, m):
         raise InputError(f"R: expected a scalar, ({m}, {m}) or ({T - 1}, {m}, {m}), got {R.shape}")
-    scale = np.maximum(1.0, np.abs(stack).max(axis=(1, 2)))
-    asym = np.abs(stack - np.swapaxes(stack, 1, 2)).max(axis=(1, 2))
-    bad = np.flatnonzero(asym > 1e-10 * scale)
-    where = lambda i: "" if R.ndim == 2 else f" at step {i}"  # noqa: E731
+    scale = np.maximum(1.0, np.abs(R).max(axis=(1, 2)))
+    bad = np.flatnonzero(np.abs(R - np.swapaxes(R, 1, 2)).max(axis=(1, 2)) > 1e-10 * scale)
     if bad.size:
-        raise InputError(f"R{where(bad[0])} is not symmetric")
-    stack = 0.5 * (stack + np.swapaxes(stack, 1, 2))
-    eig = np.linalg.eigvalsh(stack).min(axis=1)
+        raise InputError(f"R at step {bad[0]} is not symmetric")
+    R = 0.5 * (R + np.swapaxes(R, 1, 2))
+    eig = np.linalg.eigvalsh(R).min(axis=1)
     bad = np.flatnonzero(~(eig > 0))
     if bad.size:
-        raise InputError(f"R{where(bad[0])} is not positive definite (min eigenvalue {eig[bad[0]]:.3g})")
-    return stack[0] if R.ndim == 2 else stack
+        raise InputError(f"R at step {bad[0]} is not positive definite (min eigenvalue {eig[bad[0]]:.3g})")
+    return R
 
 
 def _match_reference(system: LinearSystem, reference: Reference) -> Reference:
-    """The reference over the state, embedding a position reference for an Integrator."""
+    """Check that the reference is over the state (no silent embedding, see :func:`lqt`)."""
     if not isinstance(reference, Reference):
         raise InputError(f"reference: expected an occtrl Reference, got {type(reference).__name__}")
     n = system.n
     if reference.n == n:
+        if reference.dt is not None and system.dt is not None and not np.isclose(reference.dt, system.dt):
+            warnings.warn(
+                f"reference dt = {reference.dt} differs from the system dt = {system.dt}", UserWarning, stacklevel=3
+            )
         return reference
     if isinstance(system, Integrator) and reference.n == system.dim:
-        # A position-only reference for a multi-integrator: velocities (and higher) free.
-        return reference.embed(n, system.position_dims())
-    hint = (
-        f" or a {system.dim}-D position reference"
-        if isinstance(system, Integrator)
-        else f"; embed a partial reference with ref.embed({n}, dims)"
-    )
+        hint = f"; for a position reference use reference.embed({n}, system.position_dims())"
+    else:
+        hint = f"; embed a partial reference with reference.embed({n}, dims)"
     raise InputError(f"reference has dimension {reference.n} but the system state has n = {n}{hint}")
 
 
@@ -437,10 +443,10 @@ def lqt(
     Args:
         system: a :class:`LinearSystem` (e.g. :class:`Integrator`), constant or time-varying.
         reference: a :class:`Reference` over the state (dimension n; targets (T, n),
-            precisions (T, n, n), zero on free steps). For an :class:`Integrator` a
-            reference over the positions only (dimension ``dim``) is also accepted and
-            embedded with the derivatives free (``reference.embed(n, system.position_dims())``).
-            The horizon is ``T = reference.T``.
+            precisions (T, n, n), zero on free steps); the horizon is ``T = reference.T``.
+            A reference over part of the state is not embedded silently (a 4-D [x, dx]
+            reference and a 4-D position state look alike): pass
+            ``reference.embed(n, system.position_dims())`` for positions only.
         R: control weight: scalar, (m, m), or per step (T-1, m, m); positive definite.
         x0: initial state (n,).
         method: ``"recursive"`` (eq. 53-57), ``"batch"`` (eq. 48-52) or ``"augmented"``
