@@ -32,6 +32,7 @@ def test_kkt_recovers_diagonal_weights_noiseless():
     res = ioc_kkt(SYSTEM, X, mu=ref)  # segments taken from ref.states
     assert isinstance(res, IOCResult) and res.method == "kkt"
     assert q_error(res).max() < 0.05 and q_error(res).max() < 1e-8  # 5% asked; exact in fact
+    np.testing.assert_allclose(res.relative_error(Q_TRUE, R_TRUE), q_error(res), atol=1e-12)
     np.testing.assert_allclose(res.R, np.eye(2), atol=1e-12)
     assert res.residual < 1e-8 and res.kkt_residual < 1e-8
     # the recovered cost reproduces the demonstrations

@@ -68,8 +68,8 @@ def test_matches_dense_textbook_batch_and_covariances():
         s = lqt(system, ref, R=R, x0=x0, method=m)
         assert rel(s.x, x) < 1e-8 and rel(s.u, u) < 1e-8, m
     s = lqt(system, ref, R=R, x0=x0, method="batch")
-    assert rel(s.cov_u(), cov_u) < 1e-8
-    assert rel(s.cov_x(sigma=2.0), 2.0 * cov_x) < 1e-8
+    assert rel(s.cov_u, cov_u) < 1e-8
+    assert rel(s.covariances(sigma=2.0)[1], 2.0 * cov_x) < 1e-8
 
 
 def test_time_varying_system_and_stepwise_R():
@@ -171,13 +171,13 @@ def test_sample_statistics(double_integrator):
     assert xs.shape == (4000, 30, 4) and us.shape == (4000, 29, 2)
     np.testing.assert_array_equal(xs[:, 0], np.zeros((4000, 4)))
     # sample mean and covariance of the controls match (u_hat, Sigma^u) within Monte Carlo error
-    sd = np.sqrt(np.diag(s.cov_u()))
+    sd = np.sqrt(np.diag(s.cov_u))
     assert np.all(np.abs(us.mean(0).reshape(-1) - s.u.reshape(-1)) < 5 * sd / np.sqrt(4000))
     emp = np.cov(us.reshape(4000, -1).T)
-    assert np.abs(emp - s.cov_u()).max() < 0.15 * np.abs(s.cov_u()).max()
+    assert np.abs(emp - s.cov_u).max() < 0.15 * np.abs(s.cov_u).max()
     # the state marginal follows eq. (52)
     var_x = xs[:, 10, 0].var()
-    assert abs(var_x - s.cov_x()[40, 40]) < 0.15 * s.cov_x()[40, 40]
+    assert abs(var_x - s.cov_x[40, 40]) < 0.15 * s.cov_x[40, 40]
 
 
 def test_numpy_and_c_kernels_agree():
@@ -235,7 +235,7 @@ def test_bad_inputs(double_integrator):
     with pytest.raises(InputError, match="step 5"):
         lqt(double_integrator, Reference(np.zeros((20, 4)), Q), R=1.0, x0=x0)
     with pytest.raises(InputError, match="batch"):
-        lqt(double_integrator, ref, R=1.0, x0=x0).cov_u()
+        lqt(double_integrator, ref, R=1.0, x0=x0).cov_u
     with pytest.raises(InputError, match="open loop"):
         lqt(double_integrator, ref, R=1.0, x0=x0, method="batch").feedforward
 

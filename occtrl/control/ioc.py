@@ -81,6 +81,25 @@ class IOCResult:
         Qt[on] = self.Q[self.segments[on]]
         return Qt
 
+    def relative_error(self, Q_true: np.ndarray, R_true: Any) -> np.ndarray:
+        """Relative Frobenius error of ``Q`` per segment against true weights, at the same scale.
+
+        Args:
+            Q_true: true precisions per segment (S, n, n).
+            R_true: true control weight, scalar or (m, m); both are rescaled to
+                ``trace(R) = m`` before comparing.
+
+        Returns:
+            errors (S,).
+        """
+        Q_true = np.asarray(Q_true, float)
+        m = self.R.shape[0] if self.R is not None else 1
+        R_true = np.asarray(R_true, float)
+        tr = float(R_true) * m if R_true.ndim == 0 else float(np.trace(R_true))
+        truth = Q_true * m / tr
+        own = self.Q * (m / np.trace(self.R) if self.R is not None else 1.0)
+        return np.linalg.norm(own - truth, axis=(1, 2)) / np.linalg.norm(truth, axis=(1, 2))
+
     def reference(self, dt: float | None = None) -> Reference:
         """The recovered cost as a :class:`Reference` (targets ``mu``, precisions ``Q_t``)."""
         return Reference(self.mu, self.Q_t, states=self.segments, dt=dt)

@@ -213,16 +213,27 @@ class LQTSolution:
             self._cov = self._kkt.covariances()
         return self._cov
 
-    def cov_u(self, sigma: float = 1.0) -> np.ndarray:
-        """Control-space covariance ``sigma (S^u' Q S^u + R)^{-1}`` (eq. 52), ((T-1) m, (T-1) m)."""
-        return sigma * self._covariances()[0]
+    @property
+    def cov_u(self) -> np.ndarray:
+        """Control-space covariance ``(S^u' Q S^u + R)^{-1}`` (eq. 52 with sigma = 1), ((T-1) m, (T-1) m).
 
-    def cov_x(self, sigma: float = 1.0) -> np.ndarray:
-        """State-space covariance ``sigma S^u (S^u' Q S^u + R)^{-1} S^u'`` (eq. 52), (T n, T n).
+        Computed on first access from the kept factorization (batch method only); O(T^2) memory.
+        """
+        return self._covariances()[0]
+
+    @property
+    def cov_x(self) -> np.ndarray:
+        """State-space covariance ``S^u (S^u' Q S^u + R)^{-1} S^u'`` (eq. 52, sigma = 1), (T n, T n).
 
         Rows and columns of ``x_0`` are zero (the start is given).
         """
-        return sigma * self._covariances()[1]
+        return self._covariances()[1]
+
+    def covariances(self, sigma: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """``(sigma cov_u, sigma cov_x)`` (eq. 52); per-step state covariances are the
+        diagonal blocks ``cov_x.reshape(T, n, T, n)[t, :, t]``."""
+        cu, cx = self._covariances()
+        return sigma * cu, sigma * cx
 
     def sample(
         self, n_samples: int, sigma: float = 1.0, rng: np.random.Generator | int | None = None
@@ -238,7 +249,7 @@ class LQTSolution:
             states (n_samples, T, n) and controls (n_samples, T-1, m).
         """
         rng = np.random.default_rng(rng)
-        S = self.cov_u(sigma)
+        S = sigma * self.cov_u
         w, V = np.linalg.eigh(S)  # PSD square root: robust where S is nearly singular
         L = V * np.sqrt(np.clip(w, 0.0, None))
         u = self.u.reshape(-1) + rng.standard_normal((n_samples, S.shape[0])) @ L.T
