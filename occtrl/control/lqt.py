@@ -193,13 +193,8 @@ class LQTSolution:
         check_finite(np.atleast_2d(x0), "x0")
         if self._kkt is not None:
             return self._kkt.solve(np.atleast_2d(x0), self.reference, batch=x0.ndim == 2)
-        A, B = self.system.matrices(self.T)
-        K, k = self._policy()
-        return _riccati.rollout(A if self.system.time_varying else self.system.A,
-                                B if self.system.time_varying else self.system.B, K, k, x0)  # fmt: skip
-
-    def _policy(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.K, self.k
+        A, B = _system_matrices(self.system, self.T)
+        return _riccati.rollout(A, B, self.K, self.k, x0)
 
     def _need_gains(self, what: str) -> None:
         if self.K is None:
@@ -421,8 +416,7 @@ def augmented_precision(Q: np.ndarray, mu: np.ndarray) -> np.ndarray:
 def augmented_system(system: LinearSystem, T: int) -> tuple[np.ndarray, np.ndarray]:
     """``A~ = blkdiag(A, 1)`` and ``B~ = [B; 0]`` of eq. (58), constant or stacked (T-1, ...)."""
     n, m = system.n, system.m
-    A = system.A if not system.time_varying else system.matrices(T)[0]
-    B = system.B if not system.time_varying else system.matrices(T)[1]
+    A, B = _system_matrices(system, T)
     lead = A.shape[:-2]
     Aa = np.zeros((*lead, n + 1, n + 1))
     Aa[..., :n, :n] = A
@@ -438,6 +432,11 @@ class _AugmentedSolution(LQTSolution):
     def __init__(self, *args: Any, Ka: np.ndarray, **kw: Any) -> None:
         super().__init__(*args, **kw)
         self.K_augmented = Ka  # eq. (62)-(63): u_t = -K~_t [x_t; 1]
+
+
+def _system_matrices(system: LinearSystem, T: int) -> tuple[np.ndarray, np.ndarray]:
+    """(n, n), (n, m) for a time-invariant system (no broadcast copies), else the stacks."""
+    return system.matrices(T) if system.time_varying else (system.A, system.B)
 
 
 # ---------------------------------------------------------------------------- entry point
@@ -486,10 +485,12 @@ def lqt(
         kkt = _BandedKKT(system, ref, Rw)
         x, u = kkt.solve(x0[None], ref)
         return LQTSolution(x, u, "batch", ref, system, Rw, backend="banded", _kkt=kkt)
-    use_c = backend != "numpy" and _riccati.kernel_available()
-    used = "c" if use_c else "numpy"
-    A = system.matrices(T)[0] if system.time_varying else system.A
-    B = system.matrices(T)[1] if system.time_varying else system.B
+    if backend not in ("auto", "c", "numpy"):
+        raise InputError(f"backend must be 'auto', 'c' or 'numpy', got {backend!r}")
+    if backend == "c" and not _riccati.kernel_available():
+        raise InputError("backend='c': the compiled Riccati kernel is not available (no C compiler?)")
+    used = "c" if backend != "numpy" and _riccati.kernel_available() else "numpy"
+    A, B = _system_matrices(system, T)
     if method == "recursive":
         q = np.einsum("tij,tj->ti", ref.Q, ref.mu)
         P, p, K, k = _riccati.riccati(A, B, ref.Q, q, Rw, backend=used)
