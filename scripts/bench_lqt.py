@@ -20,6 +20,9 @@ import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+import statistics  # noqa: E402
+import time  # noqa: E402
+
 import numpy as np  # noqa: E402
 
 from occtrl.control import Integrator, Reference, lqt  # noqa: E402
@@ -73,6 +76,26 @@ def peer_batch(system: Integrator, ref: Reference, R: np.ndarray, x0: np.ndarray
     return (Sx @ x0 + Su @ u).reshape(T, n)
 
 
+def measure(ours, peer, repeat: int = 15, peer_repeat: int = 5, number: int = 1) -> tuple[float, float, str]:
+    """Median times (the table) and the minima (the least disturbed run on a shared machine)."""
+    t_ours, m_ours = _stats(ours, repeat, number)
+    if peer is None:
+        return t_ours, float("nan"), f"min {1e3 * m_ours:.3f} ms"
+    t_peer, m_peer = _stats(peer, peer_repeat, 1)
+    return t_ours, t_peer, f"min {1e3 * m_ours:.3f} / {1e3 * m_peer:.3f} ms"
+
+
+def _stats(fn, repeat: int, number: int) -> tuple[float, float]:
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times), min(times)
+
+
 def main() -> None:
     print(f"Riccati kernel: {'compiled C' if _riccati.kernel_available() else 'numpy fallback'}")
     system, ref, R, x0 = problem(200)
@@ -80,27 +103,28 @@ def main() -> None:
     ours_b = lqt(system, ref, R=R, x0=x0, method="batch")
     err = max(np.abs(peer_recursive(system, ref, R, x0) - ours_r.x).max(), np.abs(peer_batch(system, ref, R, x0) - ours_b.x).max())
     print(f"T=200: max |ours - peer| on states = {err:.2e}")
-    rows = [
-        ("recursive T=200 (goal <= 0.3 ms)", _bench.timeit(lambda: lqt(system, ref, R=R, x0=x0, method="recursive"), repeat=31, number=10),
-         _bench.timeit(lambda: peer_recursive(system, ref, R, x0), repeat=7), "peer: eq. 53-57 numpy + inv"),
-        ("recursive T=200, numpy loop (our fallback)", _bench.timeit(lambda: lqt(system, ref, R=R, x0=x0, backend="numpy"), repeat=7),
-         _bench.timeit(lambda: peer_recursive(system, ref, R, x0), repeat=7), "peer: eq. 53-57 numpy + inv"),
-        ("augmented T=200", _bench.timeit(lambda: lqt(system, ref, R=R, x0=x0, method="augmented"), repeat=31, number=10),
-         _bench.timeit(lambda: peer_recursive(system, ref, R, x0), repeat=7), "peer: eq. 53-57 numpy + inv"),
-        ("batch T=200 (goal <= 3 ms)", _bench.timeit(lambda: lqt(system, ref, R=R, x0=x0, method="batch"), repeat=31, number=5),
-         _bench.timeit(lambda: peer_batch(system, ref, R, x0), repeat=5), "peer: eq. 50 dense inverse"),
-    ]  # fmt: skip
-    _bench.table(rows, "LQT, 2-D double integrator, full precisions (BLAS 1 thread)")
+    run = lambda method, backend="auto": lambda: lqt(system, ref, R=R, x0=x0, method=method, backend=backend)  # noqa: E731
+    p_rec = lambda: peer_recursive(system, ref, R, x0)  # noqa: E731
+    p_bat = lambda: peer_batch(system, ref, R, x0)  # noqa: E731
     rows = []
-    for T in (100, 300, 1000, 3000, 10000):  # dense peer batch only up to T = 300
+    for case, ours, peer, rep, num, label in (
+        ("recursive T=200 (goal <= 0.3 ms)", run("recursive"), p_rec, 41, 10, "peer: eq. 53-57, numpy + inv"),
+        ("recursive T=200, numpy loop (our fallback)", run("recursive", "numpy"), p_rec, 7, 1, "peer: eq. 53-57, numpy + inv"),
+        ("augmented T=200", run("augmented"), p_rec, 41, 10, "peer: eq. 53-57, numpy + inv"),
+        ("batch T=200 (goal <= 3 ms)", run("batch"), p_bat, 41, 5, "peer: eq. 50, dense inverse"),
+    ):
+        t, tp, note = measure(ours, peer, rep, 5, num)
+        rows.append((case, t, tp, f"{label}; {note}"))
+    _bench.table(rows, "LQT, 2-D double integrator, full precisions (BLAS 1 thread); median, then min ours / peer")
+    rows = []
+    for T in (100, 300, 1000, 3000, 10000):  # the dense peer batch only up to T = 300
         system, ref, R, x0 = problem(T)
         rep = 15 if T <= 1000 else 5
-        rec = _bench.timeit(lambda: lqt(system, ref, R=R, x0=x0, method="recursive"), repeat=rep)
-        rows.append((f"recursive T={T}", rec, _bench.timeit(lambda: peer_recursive(system, ref, R, x0), repeat=3), "peer: numpy + inv"))
-        bat = _bench.timeit(lambda: lqt(system, ref, R=R, x0=x0, method="batch"), repeat=rep)
-        peer = _bench.timeit(lambda: peer_batch(system, ref, R, x0), repeat=3) if T <= 300 else float("nan")
-        rows.append((f"batch T={T}", bat, peer, "peer: dense eq. 50" if T <= 300 else "peer skipped: dense O(T^2) memory"))
-    _bench.table(rows, "Scaling with the horizon T (ours is O(T) for both methods)")
+        t, tp, note = measure(run("recursive"), lambda: peer_recursive(system, ref, R, x0), rep, 3)
+        rows.append((f"recursive T={T}", t, tp, f"peer: numpy + inv; {note}"))
+        t, tp, note = measure(run("batch"), (lambda: peer_batch(system, ref, R, x0)) if T <= 300 else None, rep, 3)
+        rows.append((f"batch T={T}", t, tp, f"{'peer: dense eq. 50' if T <= 300 else 'no peer: dense O(T^2)'}; {note}"))
+    _bench.table(rows, "Scaling with the horizon T (both of ours are O(T))")
 
 
 if __name__ == "__main__":

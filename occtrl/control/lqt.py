@@ -262,8 +262,9 @@ class LQTSolution:
 
 # ---------------------------------------------------------------------------- batch (banded KKT)
 @lru_cache(maxsize=32)
-def _kkt_pattern(T: int, n: int, m: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """Row/column indices of the KKT entries in the order their values are assembled.
+def _kkt_pattern(T: int, n: int, m: int) -> tuple[np.ndarray, int]:
+    """Flat positions in LAPACK band storage of the KKT entries, in the order their values are
+    assembled, and the block size.
 
     Unknowns per step t (block of size b = 2n + m, the last one without u):
     ``[lambda_t, x_t, u_t]``; rows in the same order: the constraint that ``lambda_t``
@@ -273,7 +274,7 @@ def _kkt_pattern(T: int, n: int, m: int) -> tuple[np.ndarray, np.ndarray, int]:
     """
     b = 2 * n + m
     o = np.arange(T) * b  # block offsets
-    i_n, i_m = np.arange(n), np.arange(m)
+    i_n = np.arange(n)
 
     def block(r0: np.ndarray, c0: np.ndarray, nr: int, nc: int) -> tuple[np.ndarray, np.ndarray]:
         r = r0[:, None, None] + np.arange(nr)[None, :, None]
@@ -294,8 +295,11 @@ def _kkt_pattern(T: int, n: int, m: int) -> tuple[np.ndarray, np.ndarray, int]:
     eye_r = (o[:, None] + i_n).reshape(-1)  # identity couplings lambda_t <-> x_t
     rows += [eye_r, eye_r + n]
     cols += [eye_r + n, eye_r]
-    del i_m
-    return np.concatenate(rows), np.concatenate(cols), b
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    N, k = T * b - m, b - 1
+    flat = (2 * k + r - c) * N + c  # band storage: ab[kl + ku + i - j, j] = a[i, j], kl = ku = k
+    flat.setflags(write=False)
+    return flat, b
 
 
 class _BandedKKT:
@@ -305,7 +309,7 @@ class _BandedKKT:
         T, n, m = ref.T, system.n, system.m
         A, B = system.matrices(T)
         Rs = np.broadcast_to(R, (T - 1, m, m))
-        rows, cols, b = _kkt_pattern(T, n, m)
+        flat, b = _kkt_pattern(T, n, m)
         vals = np.concatenate(
             [
                 ref.Q.reshape(-1),
@@ -320,7 +324,7 @@ class _BandedKKT:
         N = T * b - m
         kl = ku = b - 1
         ab = np.zeros((2 * kl + ku + 1, N))
-        ab[kl + ku + rows - cols, cols] = vals  # LAPACK band storage (dgbtrf layout)
+        ab.ravel()[flat] = vals  # LAPACK band storage (dgbtrf layout)
         lu, piv, info = scipy.linalg.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
         if info != 0:
             raise SolverError(f"batch LQT: the KKT matrix is singular (LAPACK dgbtrf info={info})")
