@@ -116,6 +116,14 @@ def test_rollout_from_perturbed_start_is_optimal(double_integrator):
     for m in METHODS:
         x, u = lqt(double_integrator, ref, R=1e-2, x0=x0, method=m).rollout(x1)
         assert rel(x, fresh.x) < 1e-8 and rel(u, fresh.u) < 1e-8, m
+    # step-by-step feedback from the perturbed start reproduces the same trajectory
+    sol = lqt(double_integrator, ref, R=1e-2, x0=x0)
+    x = x1.copy()
+    for t in range(49):
+        x = double_integrator.A @ x + double_integrator.B @ sol.control(t, x)
+    np.testing.assert_allclose(x, fresh.x[-1], rtol=1e-8)
+    with pytest.raises(InputError, match="step 49"):
+        sol.control(49, x)
     # batched starts
     starts = np.stack([x0, x1])
     xs, us = lqt(double_integrator, ref, R=1e-2, x0=x0).rollout(starts)

@@ -168,6 +168,22 @@ class LQTSolution:
         self._need_gains("feedforward")
         return self.k - np.einsum("tij,tj->ti", self.K, self.reference.mu[:-1])
 
+    def control(self, t: int, x: np.ndarray) -> np.ndarray:
+        """Feedback command ``u_t = k_t - K_t x`` at step ``t`` for a measured state.
+
+        Args:
+            t: step, ``0 <= t < T-1`` (negative counts from the end).
+            x: state (n,) or states (N, n).
+
+        Returns:
+            control (m,) or (N, m).
+        """
+        self._need_gains("control")
+        T1 = self.T - 1
+        if not -T1 <= t < T1:
+            raise InputError(f"control: step {t} outside 0 .. {T1 - 1}")
+        return self.k[t] - np.asarray(x, float) @ self.K[t].T
+
     def cost(self, x: np.ndarray | None = None, u: np.ndarray | None = None) -> float:
         """Cost (eq. 47) of a trajectory (default: this solution), the ``x_0`` term included."""
         x = self.x if x is None else np.asarray(x, float)
