@@ -188,7 +188,10 @@ def _cache_dir() -> Path:
     """``$OCCTRL_CACHE_DIR``, else ``$XDG_CACHE_HOME/occtrl/kernels`` (``~/.cache`` by default)."""
     if os.environ.get("OCCTRL_CACHE_DIR"):
         return Path(os.environ["OCCTRL_CACHE_DIR"])
-    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    try:
+        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    except RuntimeError:  # no home directory
+        root = Path(tempfile.gettempdir())
     return root / "occtrl" / "kernels"
 
 
@@ -222,7 +225,7 @@ def _load_kernel() -> ctypes.CDLL | None:
                 )
                 os.replace(out, lib_path)  # atomic: concurrent processes may race here
         lib = ctypes.CDLL(str(lib_path))
-    except (OSError, subprocess.SubprocessError):
+    except (OSError, subprocess.SubprocessError):  # no writable cache, no compiler: numpy loop
         return None
     dptr = ctypes.c_void_p  # arrays are passed as raw addresses (a.ctypes.data): cheapest call
     i = ctypes.c_int
