@@ -132,7 +132,7 @@ class LQTSolution:
             (T, n+1, n+1) on ``[x; 1]`` (augmented); None for batch.
         p: value linear terms (T, n) (recursive only).
         method: the solver used.
-        reference: the Reference tracked (over the state, after embedding).
+        reference: the Reference tracked (over the state).
         system: the system.
         R: control weights (m, m) or (T-1, m, m).
         backend: ``"c"`` or ``"numpy"`` for the Riccati loop, ``"banded"`` for batch.
@@ -312,8 +312,9 @@ def _kkt_pattern(T: int, n: int, m: int) -> tuple[np.ndarray, int]:
     rows += [eye_r, eye_r + n]
     cols += [eye_r + n, eye_r]
     r, c = np.concatenate(rows), np.concatenate(cols)
-    N, k = T * b - m, b - 1
-    flat = (2 * k + r - c) * N + c  # band storage: ab[kl + ku + i - j, j] = a[i, j], kl = ku = k
+    k = b - 1
+    # band storage ab[kl + ku + i - j, j] = a[i, j] (kl = ku = k), column-major as LAPACK reads it
+    flat = c * (3 * k + 1) + (2 * k + r - c)
     flat.setflags(write=False)
     return flat, b
 
@@ -339,8 +340,8 @@ class _BandedKKT:
         )
         N = T * b - m
         kl = ku = b - 1
-        ab = np.zeros((2 * kl + ku + 1, N))
-        ab.ravel()[flat] = vals  # LAPACK band storage (dgbtrf layout)
+        ab = np.zeros((2 * kl + ku + 1, N), order="F")
+        ab.ravel(order="F")[flat] = vals  # LAPACK band storage (dgbtrf layout)
         lu, piv, info = scipy.linalg.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
         if info != 0:
             raise SolverError(f"batch LQT: the KKT matrix is singular (LAPACK dgbtrf info={info})")
