@@ -161,3 +161,20 @@ def test_ioc_bad_inputs():
         ioc_bilevel(SYSTEM, X, mu=None)
     with pytest.raises(InputError, match="2 demonstrations"):
         ioc_variability(X[:1])
+
+
+def test_kkt_with_free_steps_via_points():
+    # via-point cost: precisions only at steps 15 (segment 0) and 39 (segment 1), free elsewhere
+    seg = np.full(T, -1)
+    seg[15], seg[39] = 0, 1
+    Qv = np.stack([np.diag([3.0, 1.0, 0.0, 0.0]), np.diag([1.0, 2.0, 0.5, 0.5])])
+    Qt = np.zeros((T, 4, 4))
+    Qt[15], Qt[39] = Qv
+    mu = np.zeros((T, 4))
+    mu[15, :2], mu[39, :2] = [1.0, -1.0], [2.0, 0.5]
+    ref = Reference(mu, Qt, states=seg)
+    rng = np.random.default_rng(6)
+    X = np.stack([lqt(SYSTEM, ref, R=1e-3, x0=rng.normal(size=4)).x for _ in range(6)])
+    res = ioc_kkt(SYSTEM, X, mu=ref)
+    assert res.relative_error(Qv, 1e-3).max() < 1e-6
+    np.testing.assert_array_equal(res.Q_t[:15], 0.0)
