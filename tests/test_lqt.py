@@ -254,3 +254,25 @@ def test_public_entry_point():
     sol = oc.control.lqt(system, ref, R=1e-3, x0=np.zeros(4), method="recursive")
     assert sol.x.shape == (30, 4) and sol.u.shape == (29, 2) and sol.K.shape == (29, 2, 4)
     assert "recursive" in repr(sol)
+
+
+def test_hsmm_like_reference_pipeline():
+    # the main pipeline: a piecewise-constant reference over [x, dx] with full covariances
+    rng = np.random.default_rng(10)
+    system = oc.control.Integrator(dim=2, order=2, dt=0.01)
+    K, T = 5, 200
+    states = np.repeat(np.arange(K), T // K)
+    means = rng.normal(size=(K, 4))
+    L = 0.1 * rng.normal(size=(K, 4, 4))
+    covs = L @ np.swapaxes(L, 1, 2) + 1e-3 * np.eye(4)
+    ref = Reference.from_covariances(means[states], covs[states], states=states, dt=0.01)
+    x0 = means[0] + 0.05 * rng.normal(size=4)
+    sols = [oc.control.lqt(system, ref, R=1e-2, x0=x0, method=m) for m in METHODS]
+    for s in sols[1:]:
+        assert rel(s.x, sols[0].x) < 1e-8 and rel(s.u, sols[0].u) < 1e-8
+    # five reproductions from perturbed starts converge to the same end segment
+    xs, us = sols[0].rollout(x0 + 0.1 * rng.normal(size=(5, 4)))
+    assert xs.shape == (5, T, 4) and np.isfinite(xs).all()
+    spread_start = np.ptp(xs[:, 0, :2], axis=0).max()
+    spread_end = np.ptp(xs[:, -1, :2], axis=0).max()
+    assert spread_end < 0.5 * spread_start  # feedback pulls perturbed starts together
