@@ -101,7 +101,9 @@ def main() -> None:
     system, ref, R, x0 = problem(200)
     ours_r = lqt(system, ref, R=R, x0=x0, method="recursive")
     ours_b = lqt(system, ref, R=R, x0=x0, method="batch")
-    err = max(np.abs(peer_recursive(system, ref, R, x0) - ours_r.x).max(), np.abs(peer_batch(system, ref, R, x0) - ours_b.x).max())
+    err = max(
+        np.abs(peer_recursive(system, ref, R, x0) - ours_r.x).max(), np.abs(peer_batch(system, ref, R, x0) - ours_b.x).max()
+    )
     print(f"T=200: max |ours - peer| on states = {err:.2e}")
     run = lambda method, backend="auto": lambda: lqt(system, ref, R=R, x0=x0, method=method, backend=backend)  # noqa: E731
     p_rec = lambda: peer_recursive(system, ref, R, x0)  # noqa: E731

@@ -49,7 +49,8 @@ def test_methods_agree_full_precisions(double_integrator):
 
 
 def test_methods_agree_via_points(double_integrator):
-    ref = Reference.via_points(80, {20: ([1.0, -2.0], 1.0), 50: ([0.5, 0.3], np.diag([1.0, 10.0])), -1: ([2.0, 2.0], 1.0)})
+    points = {20: ([1.0, -2.0], 1.0), 50: ([0.5, 0.3], np.diag([1.0, 10.0])), -1: ([2.0, 2.0], 1.0)}
+    ref = Reference.via_points(80, points)
     ref = ref.embed(4, [0, 1])
     for R in (1e-6, np.diag([1e-4, 1e-3])):
         sols = [lqt(double_integrator, ref, R=R, x0=np.array([0.0, 0.0, 1.0, 0.0]), method=m) for m in METHODS]

@@ -127,7 +127,9 @@ def _demos(X: Any, n: int | None = None) -> np.ndarray:
             raise InputError("demos: no demonstration given")
         shapes = {x.shape for x in items}
         if len(shapes) > 1:
-            raise InputError(f"demos: all demonstrations need the same shape (T, n); got {sorted(shapes)} (resample them)")
+            raise InputError(
+                f"demos: all demonstrations need the same shape (T, n); got {sorted(shapes)} (resample them)"
+            )
         arr = np.stack(items)
     for j, x in enumerate(arr):
         check_finite(x, f"demo {j}")
@@ -500,8 +502,10 @@ def ioc_bilevel(
         raise InputError(f"Q_form must be 'diag' or 'full', got {Q_form!r}")
     nu = Su.shape[1]
     # one matrix-vector product each: vec(H) = vec(R) + [vec H_1 ... vec H_P] c
-    H = ca.reshape(ca.DM(Rs.reshape(-1, 1)) + ca.DM(np.stack([h.reshape(-1, order="F") for h in Hb], 1)) @ coeffs, nu, nu)
-    G = ca.reshape(ca.DM(np.stack([g.reshape(-1, order="F") for g in Gb], 1)) @ coeffs, nu, M)
+    Hcols = ca.DM(np.stack([h.reshape(-1, order="F") for h in Hb], 1))
+    Gcols = ca.DM(np.stack([g.reshape(-1, order="F") for g in Gb], 1))
+    H = ca.reshape(ca.DM(Rs.reshape(-1, 1)) + Hcols @ coeffs, nu, nu)
+    G = ca.reshape(Gcols @ coeffs, nu, M)
     Uopt = ca.solve(H, G)  # (T-1) m x M: differentiable linear solve
     Xopt = ca.DM(Su) @ Uopt + ca.DM(Sx @ x0.T)  # T n x M
     target = X.transpose(1, 2, 0).reshape(T * n, M)
@@ -549,8 +553,9 @@ def ioc_bilevel(
     qv = np.asarray(coeff_fn(th)).ravel().reshape(S, nq)
     Qs = np.einsum("sp,pij->sij", qv, EQ)
     scale = m / np.trace(Rm)  # report with trace(R) = m
-    res = IOCResult(Qs * scale, Rm * scale, mu_arr, seg, float(np.sqrt(float(sol["f"]) * max(f0, 1e-300) / n)), float("nan"),
-                    "bilevel", {"status": status, "iterations": stats.get("iter_count")})  # fmt: skip
+    rms = float(np.sqrt(float(sol["f"]) * max(f0, 1e-300) / n))
+    info = {"status": status, "iterations": stats.get("iter_count")}
+    res = IOCResult(Qs * scale, Rm * scale, mu_arr, seg, rms, float("nan"), "bilevel", info)
     res.kkt_residual = kkt_residual(system, X, res.Q_t, mu_arr, res.R)
     return res
 

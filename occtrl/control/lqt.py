@@ -273,7 +273,8 @@ class LQTSolution:
         return x, u
 
     def __repr__(self) -> str:
-        return f"LQTSolution(method={self.method!r}, T={self.T}, n={self.system.n}, m={self.system.m}, cost={self.cost():.6g})"
+        n, m = self.system.n, self.system.m
+        return f"LQTSolution(method={self.method!r}, T={self.T}, n={n}, m={m}, cost={self.cost():.6g})"
 
 
 # ---------------------------------------------------------------------------- batch (banded KKT)
