@@ -277,3 +277,18 @@ def test_hsmm_like_reference_pipeline():
     spread_start = np.ptp(xs[:, 0, :2], axis=0).max()
     spread_end = np.ptp(xs[:, -1, :2], axis=0).max()
     assert spread_end < 0.5 * spread_start  # feedback pulls perturbed starts together
+
+
+@pytest.mark.parametrize("n, m", [(1, 1), (3, 1), (2, 3), (7, 4)])
+def test_methods_agree_any_shape(n, m):
+    rng = np.random.default_rng(n * 10 + m)
+    T = 25
+    system = LinearSystem(np.eye(n) + 0.1 * rng.normal(size=(n, n)), rng.normal(size=(n, m)))
+    ref = random_reference(rng, T, n)
+    x0 = rng.normal(size=n)
+    L = rng.normal(size=(m, m))
+    R = L @ L.T + 0.1 * np.eye(m)
+    sols = [lqt(system, ref, R=R, x0=x0, method=me) for me in METHODS]
+    sols.append(lqt(system, ref, R=R, x0=x0, backend="numpy"))
+    for s in sols[1:]:
+        assert rel(s.x, sols[0].x) < 1e-8 and rel(s.u, sols[0].u) < 1e-8, s.method
