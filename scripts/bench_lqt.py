@@ -110,10 +110,10 @@ def main() -> None:
     p_bat = lambda: peer_batch(system, ref, R, x0)  # noqa: E731
     rows = []
     for case, ours, peer, rep, num, label in (
-        ("recursive T=200 (goal <= 0.3 ms)", run("recursive"), p_rec, 41, 10, "peer: eq. 53-57, numpy + inv"),
+        ("recursive T=200 (goal <= 0.3 ms)", run("recursive"), p_rec, 201, 1, "peer: eq. 53-57, numpy + inv"),
         ("recursive T=200, numpy loop (our fallback)", run("recursive", "numpy"), p_rec, 7, 1, "peer: eq. 53-57, numpy + inv"),
-        ("augmented T=200", run("augmented"), p_rec, 41, 10, "peer: eq. 53-57, numpy + inv"),
-        ("batch T=200 (goal <= 3 ms)", run("batch"), p_bat, 41, 5, "peer: eq. 50, dense inverse"),
+        ("augmented T=200", run("augmented"), p_rec, 201, 1, "peer: eq. 53-57, numpy + inv"),
+        ("batch T=200 (goal <= 3 ms)", run("batch"), p_bat, 101, 1, "peer: eq. 50, dense inverse"),
     ):
         t, tp, note = measure(ours, peer, rep, 5, num)
         rows.append((case, t, tp, f"{label}; {note}"))
@@ -121,7 +121,7 @@ def main() -> None:
     rows = []
     for T in (100, 300, 1000, 3000, 10000):  # the dense peer batch only up to T = 300
         system, ref, R, x0 = problem(T)
-        rep = 15 if T <= 1000 else 5
+        rep = 31 if T <= 1000 else 7
         t, tp, note = measure(run("recursive"), lambda: peer_recursive(system, ref, R, x0), rep, 3)
         rows.append((f"recursive T={T}", t, tp, f"peer: numpy + inv; {note}"))
         t, tp, note = measure(run("batch"), (lambda: peer_batch(system, ref, R, x0)) if T <= 300 else None, rep, 3)
