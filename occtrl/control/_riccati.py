@@ -127,20 +127,25 @@ int occtrl_riccati(int T, int n, int m,
                 for (int l = 0; l < m; ++l) s -= Bt[i * m + l] * Kt[l * n + j];
                 Acl[i * n + j] = s;
             }
-        /* M = Pn Acl ; P = Q + A' M (symmetrized) ; p = q + Acl' pn */
-        for (int i = 0; i < n; ++i)
-            for (int j = 0; j < n; ++j) {
-                double s = 0.0;
-                for (int l = 0; l < n; ++l) s += Pn[i * n + l] * Acl[l * n + j];
-                M[i * n + j] = s;
+        /* M = Pn Acl ; P = Q + A' M (symmetrized) ; p = q + Acl' pn.
+           Loops ordered i-l-j so that the innermost runs along contiguous rows. */
+        for (int i = 0; i < n; ++i) {
+            double *Mi = M + i * n;
+            for (int j = 0; j < n; ++j) Mi[j] = 0.0;
+            for (int l = 0; l < n; ++l) {
+                const double a = Pn[i * n + l], *Al = Acl + l * n;
+                for (int j = 0; j < n; ++j) Mi[j] += a * Al[j];
             }
+        }
         const double *Qt = Q + (size_t)t * nn, *qt = q + (size_t)t * n;
-        for (int i = 0; i < n; ++i)
-            for (int j = 0; j < n; ++j) {
-                double s = 0.0;
-                for (int l = 0; l < n; ++l) s += At[l * n + i] * M[l * n + j];
-                Pt[i * n + j] = Qt[i * n + j] + s;
+        for (int i = 0; i < n; ++i) {
+            double *Pi = Pt + i * n;
+            for (int j = 0; j < n; ++j) Pi[j] = Qt[i * n + j];
+            for (int l = 0; l < n; ++l) {
+                const double a = At[l * n + i], *Ml = M + l * n;
+                for (int j = 0; j < n; ++j) Pi[j] += a * Ml[j];
             }
+        }
         for (int i = 0; i < n; ++i)
             for (int j = i + 1; j < n; ++j) {
                 double s = 0.5 * (Pt[i * n + j] + Pt[j * n + i]);
