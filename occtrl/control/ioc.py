@@ -506,7 +506,7 @@ def ioc_bilevel(
     Gcols = ca.DM(np.stack([g.reshape(-1, order="F") for g in Gb], 1))
     H = ca.reshape(ca.DM(Rs.reshape(-1, 1)) + Hcols @ coeffs, nu, nu)
     G = ca.reshape(Gcols @ coeffs, nu, M)
-    Uopt = ca.solve(H, G)  # (T-1) m x M: differentiable linear solve
+    Uopt = ca.solve(H, G, "ldl")  # (T-1) m x M: differentiable linear solve (H is SPD)
     Xopt = ca.DM(Su) @ Uopt + ca.DM(Sx @ x0.T)  # T n x M
     target = X.transpose(1, 2, 0).reshape(T * n, M)
     err = Xopt - ca.DM(target)
