@@ -85,6 +85,10 @@ def test_bilevel_recovers_weights():
     kkt = ioc_kkt(SYSTEM, noisy, mu=ref)
     res_n = ioc_bilevel(SYSTEM, noisy, mu=ref, init=kkt)
     assert q_error(res_n).max() < 0.01 and q_error(res_n).max() < 0.2 * q_error(kkt).max()
+    # the condensed form (differentiating through the dense eq. 50 solve) finds the same optimum
+    res_c = ioc_bilevel(SYSTEM, noisy, mu=ref, init=kkt, formulation="condensed")
+    assert res_c.info["formulation"] == "condensed"
+    np.testing.assert_allclose(res_c.Q, res_n.Q, rtol=1e-5, atol=1e-8 * np.abs(res_n.Q).max())
     assert abs(res_n.residual - 1e-3) < 3e-4  # the fit stops at the noise level
 
 
@@ -159,6 +163,8 @@ def test_ioc_bad_inputs():
         ioc_kkt(SYSTEM, X, mu=ref, Q_form="banded")
     with pytest.raises(InputError, match="mu"):
         ioc_bilevel(SYSTEM, X, mu=None)
+    with pytest.raises(InputError, match="formulation"):
+        ioc_bilevel(SYSTEM, X, mu=ref, formulation="shooting")
     with pytest.raises(InputError, match="2 demonstrations"):
         ioc_variability(X[:1])
 

@@ -20,11 +20,11 @@ Three estimators, each returning an :class:`IOCResult`:
   equality-constrained least squares (exact on noiseless demos), a small QP when bounds
   become active, then a projection onto the PSD cone for full matrices (no SDP needed).
 * :func:`ioc_bilevel` (c): minimize the mismatch between the demonstrations and the LQT
-  solution from their starts. The LQT solution is written symbolically in CasADi in its
-  condensed form ``u = (S^u' Q S^u + R)^{-1} S^u' Q (mu - S^x x_0)`` (eq. 50), in which the
-  Hessian and gradient are linear in the entries of ``Q_s``; CasADi differentiates through
-  the linear solve and IPOPT solves the outer problem. Robust to noise in the demos, at
-  the cost of dense ``(T-1) m`` matrices (offline use).
+  solution from their starts, with IPOPT on a CasADi model of the LQT: either its
+  optimality conditions as constraints of the outer problem (``"full-space"``, sparse,
+  O(T)), or its condensed solution ``u = (S^u' Q S^u + R)^{-1} S^u' Q (mu - S^x x_0)``
+  (eq. 50) differentiated through the linear solve (``"condensed"``, dense, O(T^3)). Both
+  reach the same optimum; robust to noise in the demos where (b) is not.
 
 All weights are returned with the scale fixed by ``trace(R) = m`` (``R = I`` for a scalar
 ``R``): compare with a true ``(Q, R)`` as ``Q m / trace(R)`` (:meth:`IOCResult.relative_error`).
@@ -417,6 +417,30 @@ def ioc_variability(
 
 
 # ---------------------------------------------------------------------------- bilevel (c)
+def _weight_parameters(ca: Any, sym: Any, n: int, S: int, Q_form: str) -> tuple[Any, Any]:
+    """Decision variables and the basis coefficients of every ``Q_s`` (see :func:`_sym_basis`).
+
+    diag: ``Q_s[a, a] = exp(phi)`` (positive, and steps in phi are relative); full:
+    ``Q_s = L_s L_s'`` with the lower-triangular entries of ``L_s`` as variables.
+    """
+    if Q_form == "diag":
+        theta = sym.sym("log_q", S * n)
+        return theta, ca.exp(theta)
+    if Q_form == "full":
+        ntri = n * (n + 1) // 2
+        theta = sym.sym("l", S * ntri)
+        rows, cols = np.tril_indices(n)
+        parts = []
+        for s in range(S):
+            Ls = sym.zeros(n, n)
+            for k, (a, b) in enumerate(zip(rows, cols)):
+                Ls[a, b] = theta[s * ntri + k]
+            Qs = Ls @ Ls.T
+            parts += [Qs[a, b] for a in range(n) for b in range(a, n)]
+        return theta, ca.vertcat(*parts)
+    raise InputError(f"Q_form must be 'diag' or 'full', got {Q_form!r}")
+
+
 def ioc_bilevel(
     system: LinearSystem,
     X: Any,
@@ -425,24 +449,37 @@ def ioc_bilevel(
     Q_form: str = "diag",
     R: Any = None,
     init: IOCResult | np.ndarray | None = None,
+    formulation: str = "full-space",
     max_iter: int = 100,
     verbose: bool = False,
 ) -> IOCResult:
     """Inverse LQT by matching the LQT solution to the demos, through CasADi and IPOPT (method c).
 
     ``min_Q  sum_j |x^LQT(Q; x0_j) - x_j|^2 / (M T)`` over the precisions of each segment
-    (diagonal ``>= 0``, or full as ``L L'``), with ``R`` fixed to set the scale.
+    (diagonal ``>= 0``, or full as ``L L'``), with ``R`` fixed to set the scale. The inner
+    LQT enters in one of two equivalent forms:
+
+    * ``"full-space"`` (default): the LQT trajectories ``x_j, u_j`` and costates
+      ``lambda_j`` of every demo are variables, tied to ``Q`` by the LQT optimality
+      conditions (dynamics, stationarity in ``x`` and ``u``) as equality constraints. The
+      inner problem is an unconstrained strictly convex QP, so these conditions define its
+      solution exactly; IPOPT differentiates them (sparse, exact Hessian) — the implicit
+      derivative of the LQT solution. O(T) per iteration.
+    * ``"condensed"``: ``u(Q) = (S^u' Q S^u + R)^{-1} S^u' Q (mu - S^x x_0)`` (eq. 50) as a
+      CasADi expression, differentiated through the (dense, ``(T-1) m``) linear solve.
+      O(T^3) per iteration; kept as a cross-check for small horizons.
 
     Args:
         system: the :class:`LinearSystem`.
         X: state demonstrations (M, T, n); their first states are the starts.
-        mu: targets (T, n), (n,) or a :class:`Reference`.
+        mu: targets (T, n), (n,) or a :class:`Reference` (its ``states`` are the segments).
         segments: labels per step (T,), -1 for free steps.
         Q_form: ``"diag"`` or ``"full"``.
         R: the fixed control weight, scalar or (m, m) (default ``I``); the result is
             rescaled to ``trace(R) = m``.
         init: initial precisions (S, n, n) or a previous :class:`IOCResult` (e.g. from
             :func:`ioc_kkt`); default ``I``.
+        formulation: ``"full-space"`` or ``"condensed"``.
         max_iter: IPOPT iterations.
         verbose: print IPOPT's log.
 
@@ -451,10 +488,12 @@ def ioc_bilevel(
     """
     import casadi as ca
 
-    from .lqt import control_weights
+    from .lqt import control_weights, lqt
 
     if not isinstance(system, LinearSystem):
         raise InputError(f"system: expected an occtrl LinearSystem, got {type(system).__name__}")
+    if formulation not in ("full-space", "condensed"):
+        raise InputError(f"formulation must be 'full-space' or 'condensed', got {formulation!r}")
     X = _demos(X, system.n)
     M, T, n = X.shape
     m = system.m
@@ -468,50 +507,9 @@ def ioc_bilevel(
     Rm = control_weights(1.0 if R is None else R, m, T)
     if Rm.ndim != 2:
         raise InputError("ioc_bilevel: R must be constant (scalar or (m, m))")
-    Sx, Su = (S_.toarray() for S_ in lifted(system, T))
-    Su3 = Su.reshape(T, n, -1)  # block rows S_t (n, (T-1) m)
-    x0 = X[:, 0]
-    C = mu_arr[None] - (Sx @ x0.T).T.reshape(M, T, n)  # mu_t - S^x_t x0_j   (M, T, n)
     EQ = _sym_basis(n, Q_form)
     nq = EQ.shape[0]
-    # H(Q) = sum_{s,p} Q_s[p] H_sp + R_s ;  g_j(Q) = sum_{s,p} Q_s[p] g_spj   (eq. 50, linear in Q)
-    Hb, Gb = [], []
-    for s in range(S):
-        on = seg == s
-        for E in EQ:
-            Hb.append(np.einsum("tak,ab,tbl->kl", Su3[on], E, Su3[on]))
-            Gb.append(np.einsum("tak,ab,mtb->km", Su3[on], E, C[:, on]))
-    Rs = np.kron(np.eye(T - 1), Rm)
-    # parameters: diag -> Q_s[p] = exp(phi) (scale-free steps, Q >= 0); full -> Cholesky entries of L_s
-    if Q_form == "diag":
-        theta = ca.MX.sym("log_q", S * nq)
-        coeffs = ca.exp(theta)
-    elif Q_form == "full":
-        ntri = n * (n + 1) // 2
-        theta = ca.MX.sym("l", S * ntri)
-        parts = []
-        rows, cols = np.tril_indices(n)
-        for s in range(S):
-            Ls = ca.MX.zeros(n, n)
-            for k, (a, b) in enumerate(zip(rows, cols)):
-                Ls[a, b] = theta[s * ntri + k]
-            Qs = Ls @ Ls.T
-            parts += [Qs[a, b] for a in range(n) for b in range(a, n)]
-        coeffs = ca.vertcat(*parts)
-    else:
-        raise InputError(f"Q_form must be 'diag' or 'full', got {Q_form!r}")
-    nu = Su.shape[1]
-    # one matrix-vector product each: vec(H) = vec(R) + [vec H_1 ... vec H_P] c
-    Hcols = ca.DM(np.stack([h.reshape(-1, order="F") for h in Hb], 1))
-    Gcols = ca.DM(np.stack([g.reshape(-1, order="F") for g in Gb], 1))
-    H = ca.reshape(ca.DM(Rs.reshape(-1, 1)) + Hcols @ coeffs, nu, nu)
-    G = ca.reshape(Gcols @ coeffs, nu, M)
-    Uopt = ca.solve(H, G, "ldl")  # (T-1) m x M: differentiable linear solve (H is SPD)
-    Xopt = ca.DM(Su) @ Uopt + ca.DM(Sx @ x0.T)  # T n x M
-    target = X.transpose(1, 2, 0).reshape(T * n, M)
-    err = Xopt - ca.DM(target)
-    f = ca.sumsqr(err) / (M * T)
-    # initial guess
+    # initial weights
     Q0 = np.broadcast_to(np.eye(n), (S, n, n)) if init is None else (init.Q if isinstance(init, IOCResult) else init)
     Q0 = as_array(Q0, "init", ndim=3)
     if Q0.shape != (S, n, n):
@@ -519,14 +517,43 @@ def ioc_bilevel(
     if isinstance(init, IOCResult) and init.R is not None:  # rescale to the fixed R
         Q0 = Q0 * np.trace(Rm) / max(np.trace(init.R), 1e-300)
     if Q_form == "diag":
-        x_init = np.log(np.concatenate([np.maximum(np.diag(q), 1e-8 * max(np.abs(q).max(), 1.0)) for q in Q0]))
+        theta_init = np.log(np.concatenate([np.maximum(np.diag(q), 1e-8 * max(np.abs(q).max(), 1.0)) for q in Q0]))
+        w = np.log(np.trace(Rm) / m)  # weights within 1e-10 .. 1e10 of trace(R)/m: the fit is flat
+        theta_init = np.clip(theta_init, w - 23, w + 23)  # towards infinite weights, keep off it
+        lb_theta, ub_theta = np.full(theta_init.size, w - 23.0), np.full(theta_init.size, w + 23.0)
     else:
-        x_init = np.concatenate(
+        theta_init = np.concatenate(
             [np.linalg.cholesky(_psd(q, 1e-6 * max(np.trace(q), 1e-6))[0])[np.tril_indices(n)] for q in Q0]
         )
+        lb_theta, ub_theta = np.full(theta_init.size, -np.inf), np.full(theta_init.size, np.inf)
+
+    if formulation == "condensed":
+        theta, coeffs = _weight_parameters(ca, ca.MX, n, S, Q_form)
+        f = _condensed_mismatch(ca, system, X, mu_arr, seg, EQ, Rm, coeffs)
+        w_sym, w_init, lbw, ubw, g = theta, theta_init, lb_theta, ub_theta, None
+    else:
+        theta, coeffs = _weight_parameters(ca, ca.SX, n, S, Q_form)
+        if Q_form == "diag":
+            # constraints bilinear in (Q, x) rather than in (exp(phi), x): better Newton steps;
+            # weights relative to the initial ones, bounded like the log parameters above
+            q0 = np.exp(theta_init)
+            coeffs = ca.DM(q0) * theta
+            lb_theta, ub_theta = np.exp(lb_theta) / q0, np.exp(ub_theta) / q0
+            theta_init = np.ones_like(q0)
+        Qt0 = np.zeros((T, n, n))
+        Qt0[seg >= 0] = Q0[seg[seg >= 0]]
+        ref0 = Reference(mu_arr, Qt0)
+        inner = [lqt(system, ref0, R=Rm, x0=X[j, 0]) for j in range(M)]
+        f, g, z, z_init = _full_space_conditions(ca, system, X, mu_arr, seg, EQ, Rm, coeffs, inner)
+        w_sym = ca.vertcat(theta, z)
+        w_init = np.concatenate([theta_init, z_init])
+        lbw = np.concatenate([lb_theta, np.full(z_init.size, -np.inf)])
+        ubw = np.concatenate([ub_theta, np.full(z_init.size, np.inf)])
     # IPOPT's tolerances are absolute: scale the objective to 1 at the initial guess.
-    f0 = float(ca.Function("f0", [theta], [f])(x_init))
-    nlp = {"x": theta, "f": f / max(f0, 1e-300)}
+    f0 = max(float(ca.Function("f0", [w_sym], [f])(w_init)), 1e-300)
+    nlp = {"x": w_sym, "f": f / f0}
+    if g is not None:
+        nlp["g"] = g
     opts = {
         "ipopt.max_iter": int(max_iter),
         "ipopt.tol": 1e-12,
@@ -535,12 +562,10 @@ def ioc_bilevel(
         "ipopt.sb": "yes",
     }
     solver = ca.nlpsol("ioc_bilevel", "ipopt", nlp, opts)
-    if Q_form == "diag":  # weights within 1e-10 .. 1e10 of trace(R)/m: the fit is flat towards
-        # infinite weights once a target is tracked tightly, keep IPOPT off that plateau
-        w = np.log(np.trace(Rm) / m)
-        sol = solver(x0=np.clip(x_init, w - 23, w + 23), lbx=w - 23.0, ubx=w + 23.0)
-    else:
-        sol = solver(x0=x_init)
+    args = {"x0": w_init, "lbx": lbw, "ubx": ubw}
+    if g is not None:
+        args["lbg"] = args["ubg"] = 0.0
+    sol = solver(**args)
     stats = solver.stats()
     status = stats.get("return_status", "")
     if not stats.get("success", False) and status != "Solved_To_Acceptable_Level":
@@ -548,16 +573,106 @@ def ioc_bilevel(
             warnings.warn(f"ioc_bilevel: IPOPT stopped with {status}", ConvergenceWarning, stacklevel=2)
         else:
             raise SolverError(f"ioc_bilevel: IPOPT failed ({status})")
-    th = np.asarray(sol["x"]).ravel()
-    coeff_fn = ca.Function("coeffs", [theta], [coeffs])
-    qv = np.asarray(coeff_fn(th)).ravel().reshape(S, nq)
+    th = np.asarray(sol["x"]).ravel()[: theta.numel()]
+    qv = np.asarray(ca.Function("coeffs", [theta], [coeffs])(th)).ravel().reshape(S, nq)
     Qs = np.einsum("sp,pij->sij", qv, EQ)
     scale = m / np.trace(Rm)  # report with trace(R) = m
-    rms = float(np.sqrt(float(sol["f"]) * max(f0, 1e-300) / n))
-    info = {"status": status, "iterations": stats.get("iter_count")}
-    res = IOCResult(Qs * scale, Rm * scale, mu_arr, seg, rms, float("nan"), "bilevel", info)
+    res = IOCResult(Qs * scale, Rm * scale, mu_arr, seg, float("nan"), float("nan"), "bilevel",
+                    {"status": status, "iterations": stats.get("iter_count"), "formulation": formulation})  # fmt: skip
+    # residual: the RMS mismatch of the LQT solution at the recovered weights (recomputed
+    # exactly, whatever the formulation's constraint tolerance)
+    ref = res.reference()
+    fit = np.stack([lqt(system, ref, R=res.R, x0=X[j, 0]).x for j in range(M)])
+    res.residual = float(np.sqrt(np.mean((fit - X) ** 2)))
     res.kkt_residual = kkt_residual(system, X, res.Q_t, mu_arr, res.R)
     return res
+
+
+def _condensed_mismatch(
+    ca: Any, system: LinearSystem, X: np.ndarray, mu: np.ndarray, seg: np.ndarray, EQ: np.ndarray,
+    Rm: np.ndarray, coeffs: Any,
+) -> Any:  # fmt: skip
+    """Mismatch of the condensed LQT (eq. 50) with the demos, an MX expression of ``coeffs``."""
+    M, T, n = X.shape
+    S = int(seg.max()) + 1
+    Sx, Su = (S_.toarray() for S_ in lifted(system, T))
+    Su3 = Su.reshape(T, n, -1)  # block rows S_t (n, (T-1) m)
+    x0 = X[:, 0]
+    C = mu[None] - (Sx @ x0.T).T.reshape(M, T, n)  # mu_t - S^x_t x0_j   (M, T, n)
+    # H(Q) = sum_{s,p} Q_s[p] H_sp + R_s ;  g_j(Q) = sum_{s,p} Q_s[p] g_spj   (linear in Q)
+    Hb, Gb = [], []
+    for s in range(S):
+        on = seg == s
+        for E in EQ:
+            Hb.append(np.einsum("tak,ab,tbl->kl", Su3[on], E, Su3[on]))
+            Gb.append(np.einsum("tak,ab,mtb->km", Su3[on], E, C[:, on]))
+    nu = Su.shape[1]
+    Rs = np.kron(np.eye(T - 1), Rm)
+    # one matrix-vector product each: vec(H) = vec(R) + [vec H_1 ... vec H_P] c
+    Hcols = ca.DM(np.stack([h.reshape(-1, order="F") for h in Hb], 1))
+    Gcols = ca.DM(np.stack([g.reshape(-1, order="F") for g in Gb], 1))
+    H = ca.reshape(ca.DM(Rs.reshape(-1, 1)) + Hcols @ coeffs, nu, nu)
+    G = ca.reshape(Gcols @ coeffs, nu, M)
+    U = ca.solve(H, G, "ldl")  # (T-1) m x M: differentiable linear solve (H is SPD)
+    Xopt = ca.DM(Su) @ U + ca.DM(Sx @ x0.T)  # T n x M
+    target = X.transpose(1, 2, 0).reshape(T * n, M)
+    return ca.sumsqr(Xopt - ca.DM(target)) / (M * T)
+
+
+def _full_space_conditions(
+    ca: Any, system: LinearSystem, X: np.ndarray, mu: np.ndarray, seg: np.ndarray, EQ: np.ndarray,
+    Rm: np.ndarray, coeffs: Any, inner: list[Any],
+) -> tuple[Any, Any, Any, np.ndarray]:  # fmt: skip
+    """Mismatch, LQT optimality conditions, inner variables and their initial values (SX).
+
+    Per demo j, with x_0 fixed and lambda_T = 0 (0-based steps, see :func:`ioc_kkt`)::
+
+        x_{t+1} - A_t x_t - B_t u_t = 0                       t = 0 .. T-2
+        Q_t (x_t - mu_t) + lambda_t - A_t' lambda_{t+1} = 0   t = 1 .. T-1
+        R u_t - B_t' lambda_{t+1} = 0                         t = 0 .. T-2
+    """
+    M, T, n = X.shape
+    m = system.m
+    S = int(seg.max()) + 1
+    nq = EQ.shape[0]
+    Qsym = [sum((coeffs[s * nq + p] * ca.DM(EQ[p]) for p in range(nq)), ca.SX.zeros(n, n)) for s in range(S)]
+    A, B = system.matrices(T)
+    tv = system.time_varying
+    Rd = ca.DM(Rm)
+    cols_of = [np.flatnonzero(seg[1:] == s) for s in range(S)]  # columns of x_1 .. x_{T-1}
+    f = 0
+    g, z, z_init = [], [], []
+    for j in range(M):
+        Xv = ca.SX.sym(f"x{j}", n, T - 1)  # x_1 .. x_{T-1}
+        Uv = ca.SX.sym(f"u{j}", m, T - 1)  # u_0 .. u_{T-2}
+        Lv = ca.SX.sym(f"lam{j}", n, T - 1)  # lambda_1 .. lambda_{T-1}
+        Xall = ca.horzcat(ca.DM(X[j, 0]), Xv)
+        Lnext = ca.horzcat(Lv[:, 1:], ca.SX.zeros(n, 1))  # lambda_{t+1} for t = 1 .. T-1
+        E = Xv - ca.DM(mu[1:].T)
+        QE = ca.SX.zeros(n, T - 1)
+        for s in range(S):
+            if cols_of[s].size:
+                QE[:, cols_of[s].tolist()] = Qsym[s] @ E[:, cols_of[s].tolist()]
+        if tv:
+            dyn = ca.horzcat(*[Xv[:, t] - ca.DM(A[t]) @ Xall[:, t] - ca.DM(B[t]) @ Uv[:, t] for t in range(T - 1)])
+            AtL = ca.horzcat(*[ca.DM(A[t + 1].T) @ Lnext[:, t] for t in range(T - 2)], ca.SX.zeros(n, 1))
+            BtL = ca.horzcat(*[ca.DM(B[t].T) @ Lv[:, t] for t in range(T - 1)])
+        else:
+            dyn = Xv - ca.DM(A[0]) @ Xall[:, :-1] - ca.DM(B[0]) @ Uv
+            AtL = ca.DM(A[0].T) @ Lnext
+            BtL = ca.DM(B[0].T) @ Lv
+        g += [ca.vec(dyn), ca.vec(QE + Lv - AtL), ca.vec(Rd @ Uv - BtL)]
+        f += ca.sumsqr(Xv - ca.DM(X[j, 1:].T))
+        z += [ca.vec(Xv), ca.vec(Uv), ca.vec(Lv)]
+        # initial values: the LQT solution at the initial weights and its costates
+        x, u = inner[j].x, inner[j].u
+        Q0 = inner[j].reference.Q
+        lam = np.zeros((T, n))
+        for t in range(T - 1, 0, -1):
+            nxt = A[t].T @ lam[t + 1] if t < T - 1 else 0.0
+            lam[t] = nxt - Q0[t] @ (x[t] - mu[t])
+        z_init += [x[1:].T.ravel(order="F"), u.T.ravel(order="F"), lam[1:].T.ravel(order="F")]
+    return f / (M * T), ca.vertcat(*g), ca.vertcat(*z), np.concatenate(z_init)
 
 
 __all__ = [
