@@ -16,6 +16,15 @@ from .._validation import as_array, check_finite
 from ..exceptions import InputError
 
 
+def square_gain(g: float | np.ndarray, m: int, name: str) -> np.ndarray:
+    """A learning gain as an (m, m) matrix from a scalar or a matrix."""
+    G = np.asarray(g, dtype=float)
+    G = G * np.eye(m) if G.ndim == 0 else G
+    if G.shape != (m, m):
+        raise InputError(f"{name}: expected a scalar or ({m}, {m}), got {G.shape}")
+    return G
+
+
 class ILC:
     """P-, PD-type ILC with forgetting factor (eq. 66-68).
 
@@ -52,18 +61,11 @@ class ILC:
         if int(shift) != shift or shift < 0:
             raise InputError(f"shift must be a non-negative integer, got {shift}")
         self.T, self.m, self.kf, self.shift = int(n_steps), int(n_inputs), float(forgetting), int(shift)
-        self.Lp = self._gain(gain_p, "gain_p")
-        self.Ld = self._gain(gain_d, "gain_d")
+        self.Lp = square_gain(gain_p, self.m, "gain_p")
+        self.Ld = square_gain(gain_d, self.m, "gain_d")
         self.u0 = np.zeros((self.T, self.m)) if u0 is None else self._traj(u0, "u0")
         self.u = self.u0.copy()
         self.errors: list[float] = []
-
-    def _gain(self, g: float | np.ndarray, name: str) -> np.ndarray:
-        G = np.asarray(g, dtype=float)
-        G = G * np.eye(self.m) if G.ndim == 0 else G
-        if G.shape != (self.m, self.m):
-            raise InputError(f"{name}: expected a scalar or ({self.m}, {self.m}), got {G.shape}")
-        return G
 
     def _traj(self, x: np.ndarray, name: str) -> np.ndarray:
         a = as_array(x, name)

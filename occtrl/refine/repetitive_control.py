@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import InputError
+from .ilc import square_gain
 
 
 class RepetitiveController:
@@ -42,17 +43,10 @@ class RepetitiveController:
         if not 0.0 < forgetting <= 1.0:
             raise InputError(f"forgetting factor must be in (0, 1], got {forgetting}")
         self.N, self.m, self.kf, self.shift = int(period), int(n_inputs), float(forgetting), int(shift)
-        self.L, self.Ld = (self._gain(g, name) for g, name in ((gain, "gain"), (gain_d, "gain_d")))
+        self.L, self.Ld = square_gain(gain, self.m, "gain"), square_gain(gain_d, self.m, "gain_d")
         self._e_prev = np.zeros(self.m)
         self.memory = np.zeros((self.N, self.m))  # u over the last period, by phase
         self.t = 0
-
-    def _gain(self, g: float | np.ndarray, name: str) -> np.ndarray:
-        G = np.asarray(g, dtype=float)
-        G = G * np.eye(self.m) if G.ndim == 0 else G
-        if G.shape != (self.m, self.m):
-            raise InputError(f"{name}: expected a scalar or ({self.m}, {self.m}), got {G.shape}")
-        return G
 
     def command(self) -> np.ndarray:
         """Feedforward command for the current step (m,)."""
