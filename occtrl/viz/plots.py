@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
+from matplotlib.patches import FancyArrowPatch, Polygon  # noqa: E402
 
 
 def ellipse_points(mean: np.ndarray, cov: np.ndarray, n_std: float = 1.0, n_points: int = 64) -> np.ndarray:
@@ -70,6 +70,129 @@ def plot_matrix(ax: Any, M: Any, title: str | None = None) -> None:
         ax.set_title(title, fontsize=9)
 
 
+def state_colors(K: int) -> np.ndarray:
+    """One distinct RGBA color per state, shape (K, 4) (the same state, the same color in
+    every panel)."""
+    cmap = plt.get_cmap("tab10" if K <= 10 else "tab20")
+    return np.array([cmap(k % cmap.N) for k in range(K)])
+
+
+def _positions(d: Any) -> np.ndarray:
+    return np.asarray(d.x if hasattr(d, "x") else d)
+
+
+def plot_hsmm_lqt(
+    ax: Any,
+    demos: Any,
+    model: Any,
+    reproductions: Any = (),
+    dims: tuple[int, int] = (0, 1),
+    n_std: float = 1.0,
+    colors: np.ndarray | None = None,
+    units: str = "mm",
+) -> None:
+    """Fig. 12 (top-left): demonstrations (gray), the model's states as ellipses (a color
+    per state) and reproductions (red) with their starting points.
+
+    Args:
+        ax: matplotlib axes.
+        demos: demonstrations, each (T_m, D) positions or with an ``.x`` attribute (a Demo).
+        model: anything with ``means_`` (K, n) and ``full_covariances_`` or
+            ``full_covariances`` (K, n, n) (an HSMM, HMM or GMM); ``dims`` index into n.
+        reproductions: trajectories (T, >= 2) (e.g. LQT states ``[x, dx]``).
+        n_std: ellipse size in standard deviations.
+        units: axis units of the positions.
+    """
+    covs = getattr(model, "full_covariances_", None)
+    covs = model.full_covariances if covs is None else covs
+    K = len(model.means_)
+    colors = state_colors(K) if colors is None else colors
+    i, j = dims
+    for m, d in enumerate(demos):
+        x = _positions(d)
+        ax.plot(x[:, i], x[:, j], color="0.6", lw=1.2, label="demonstrations" if m == 0 else None)
+    for k in range(K):
+        plot_gaussians(ax, model.means_[k : k + 1], covs[k : k + 1], color=colors[k], alpha=0.45, n_std=n_std, dims=dims)
+    for m, x in enumerate(reproductions):
+        x = np.asarray(x)
+        ax.plot(x[:, i], x[:, j], color="tab:red", lw=1.6, label="reproductions (LQT)" if m == 0 else None)
+        ax.plot(x[0, i], x[0, j], "o", color="tab:red", ms=4)
+    ax.set_xlabel(f"x{i + 1} [{units}]")
+    ax.set_ylabel(f"x{j + 1} [{units}]")
+    ax.set_aspect("equal")
+
+
+def plot_activation(ax: Any, t: np.ndarray, activation: np.ndarray, colors: np.ndarray | None = None) -> None:
+    """State activation timeline (Fig. 12, bottom): ``activation`` (T, K) over ``t`` (T,) in s."""
+    K = activation.shape[1]
+    colors = state_colors(K) if colors is None else colors
+    for k in range(K):
+        ax.fill_between(t, 0.0, activation[:, k], color=colors[k], alpha=0.35, lw=0)
+        ax.plot(t, activation[:, k], color=colors[k], lw=1.3)
+    ax.set_ylim(0.0, 1.05)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(r"activation $h_k$ [-]")
+
+
+def plot_durations(ax: Any, pmf: np.ndarray, dt: float, colors: np.ndarray | None = None) -> None:
+    """State duration distributions: ``pmf`` (K, D_max) over 1 .. D_max steps of ``dt`` s."""
+    K, D = pmf.shape
+    colors = state_colors(K) if colors is None else colors
+    d = np.arange(1, D + 1) * dt
+    for k in range(K):
+        ax.plot(d, pmf[k] / dt, color=colors[k], lw=1.5)
+    ax.set_xlabel("state duration [s]")
+    ax.set_ylabel("probability density [1/s]")
+
+
+def plot_transition_graph(ax: Any, transmat: np.ndarray, colors: np.ndarray | None = None, min_prob: float = 0.02) -> None:
+    """States on a circle, an arrow for each transition of probability >= ``min_prob``
+    (self-transitions omitted: an HSMM's stays are its durations)."""
+    K = transmat.shape[0]
+    colors = state_colors(K) if colors is None else colors
+    a = np.pi / 2 - 2 * np.pi * np.arange(K) / K
+    xy = np.column_stack([np.cos(a), np.sin(a)])
+    for i in range(K):
+        for j in range(K):
+            if i != j and transmat[i, j] >= min_prob:
+                ax.add_patch(FancyArrowPatch(xy[i], xy[j], arrowstyle="-|>", mutation_scale=12, shrinkA=14, shrinkB=14,
+                                             connectionstyle="arc3,rad=0.15", color="0.3", lw=0.6 + 1.4 * transmat[i, j]))
+    for k in range(K):
+        ax.plot(*xy[k], "o", ms=20, color=colors[k], mec="k")
+        ax.text(*xy[k], str(k + 1), ha="center", va="center", fontsize=9, weight="bold")
+    ax.set_xlim(-1.4, 1.4)
+    ax.set_ylim(-1.4, 1.4)
+    ax.set_aspect("equal")
+    ax.axis("off")
+
+
+def plot_stepwise_reference(
+    ax: Any,
+    t: np.ndarray,
+    mean: np.ndarray,
+    std: np.ndarray,
+    states: np.ndarray,
+    colors: np.ndarray | None = None,
+    n_std: float = 1.0,
+) -> None:
+    """Fig. 13: a step-wise reference (black segments) with shaded areas of ``n_std``
+    standard deviations, colored by state.
+
+    Args:
+        t: time (T,) in s; mean, std: (T,) of one dimension; states: (T,) state indices.
+    """
+    states = np.asarray(states)
+    K = int(states.max()) + 1
+    colors = state_colors(K) if colors is None else colors
+    cut = np.flatnonzero(np.diff(states)) + 1
+    dt = t[1] - t[0] if len(t) > 1 else 1.0
+    for a, b in zip(np.r_[0, cut], np.r_[cut, len(t)]):
+        te = np.r_[t[a:b], t[b - 1] + dt]
+        m, s = mean[a], std[a]
+        ax.fill_between(te[[0, -1]], m - n_std * s, m + n_std * s, color=colors[states[a]], alpha=0.35, lw=0)
+        ax.plot(te[[0, -1]], [m, m], color="k", lw=1.5)
+
+
 def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
     """Save and close a figure; returns the path."""
     path = Path(path)
@@ -78,4 +201,17 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
     return path
 
 
-__all__ = ["ellipse_points", "plot_band", "plot_gaussians", "plot_matrix", "plt", "save_figure"]
+__all__ = [
+    "ellipse_points",
+    "plot_activation",
+    "plot_band",
+    "plot_durations",
+    "plot_gaussians",
+    "plot_hsmm_lqt",
+    "plot_matrix",
+    "plot_stepwise_reference",
+    "plot_transition_graph",
+    "plt",
+    "save_figure",
+    "state_colors",
+]
