@@ -247,22 +247,6 @@ def kernel_available() -> bool:
     return _load_kernel() is not None
 
 
-def _ptr(a: np.ndarray) -> int:
-    return a.ctypes.data
-
-
-def _c(a: np.ndarray) -> np.ndarray:
-    """A C-contiguous float64 array (a copy only when needed; never written to)."""
-    return np.ascontiguousarray(a, dtype=np.float64)
-
-
-def _stack(M: np.ndarray, T: int) -> tuple[np.ndarray, int]:
-    """(k, r, c) time-varying stack or (r, c) constant -> contiguous array and a flag."""
-    if M.ndim == 3:
-        return _c(M[: T - 1]), 1
-    return _c(M), 0
-
-
 def riccati(
     A: np.ndarray,
     B: np.ndarray,
@@ -294,19 +278,22 @@ def riccati(
         raise InputError("backend='c': the compiled Riccati kernel is not available (no C compiler?)")
     if lib is None:
         return _riccati_numpy(A, B, Q, q, R)
-    Ac, tvA = _stack(A, T)
-    Bc, tvB = _stack(B, T)
-    Rc, tvR = _stack(R, T)
-    Qc, qc = _c(Q), _c(q)
-    # one buffer for every output and the workspace: fewer allocations and address look-ups
-    sizes = (T * n * n, T * n, (T - 1) * m * n, (T - 1) * m, 2 * n * n + 2 * n * m + m * m + m * (n + 1))
-    buf = np.empty(sum(sizes))
-    offs = np.concatenate(([0], np.cumsum(sizes)[:-1])).tolist()
-    base = buf.ctypes.data
-    o = [base + 8 * off for off in offs]
-    status = lib.occtrl_riccati(
-        T, n, m, _ptr(Ac), tvA, _ptr(Bc), tvB, _ptr(Qc), _ptr(qc), _ptr(Rc), tvR, o[0], o[1], o[2], o[3], o[4]
-    )
+    tvA, tvB, tvR = int(A.ndim == 3), int(B.ndim == 3), int(R.ndim == 3)
+    # inputs packed in one array, outputs and workspace in another: two address look-ups
+    # (each costs about as much as a few steps of the recursion)
+    parts = [A[: T - 1] if tvA else A, B[: T - 1] if tvB else B, Q, q, R[: T - 1] if tvR else R]
+    inp = np.concatenate([np.ravel(a) for a in parts])
+    io = [0]
+    for a in parts:
+        io.append(io[-1] + a.size)
+    offs = [0, T * n * n]
+    offs += [offs[1] + T * n, offs[1] + T * n + (T - 1) * m * n]
+    offs += [offs[3] + (T - 1) * m, offs[3] + (T - 1) * m + 2 * n * n + 2 * n * m + m * m + m * (n + 1)]
+    buf = np.empty(offs[5])
+    ib, ob = inp.ctypes.data, buf.ctypes.data
+    i = [ib + 8 * off for off in io[:5]]
+    o = [ob + 8 * off for off in offs[:5]]
+    status = lib.occtrl_riccati(T, n, m, i[0], tvA, i[1], tvB, i[2], i[3], i[4], tvR, o[0], o[1], o[2], o[3], o[4])
     P = buf[offs[0] : offs[1]].reshape(T, n, n)
     p = buf[offs[1] : offs[2]].reshape(T, n)
     K = buf[offs[2] : offs[3]].reshape(T - 1, m, n)
@@ -383,11 +370,15 @@ def rollout(
             u[t] = k[t] - K[t] @ x[t]
             x[t + 1] = At @ x[t] + Bt @ u[t]
         return x, u
-    Ac, tvA = _stack(A, T)
-    Bc, tvB = _stack(B, T)
-    Kc, kc = _c(K), _c(k)
+    tvA, tvB = int(A.ndim == 3), int(B.ndim == 3)
+    parts = [A[: T - 1] if tvA else A, B[: T - 1] if tvB else B, K, k]
+    inp = np.concatenate([np.ravel(a) for a in parts])
+    io = [0]
+    for a in parts:
+        io.append(io[-1] + a.size)
     buf = np.empty(T * n + (T - 1) * m)
     buf[:n] = x0
-    base = buf.ctypes.data
-    lib.occtrl_rollout(T, n, m, _ptr(Ac), tvA, _ptr(Bc), tvB, _ptr(Kc), _ptr(kc), base, base + 8 * T * n)
+    ib, ob = inp.ctypes.data, buf.ctypes.data
+    i = [ib + 8 * off for off in io[:4]]
+    lib.occtrl_rollout(T, n, m, i[0], tvA, i[1], tvB, i[2], i[3], ob, ob + 8 * T * n)
     return buf[: T * n].reshape(T, n), buf[T * n :].reshape(T - 1, m)
