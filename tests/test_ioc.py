@@ -184,3 +184,15 @@ def test_kkt_with_free_steps_via_points():
     res = ioc_kkt(SYSTEM, X, mu=ref)
     assert res.relative_error(Qv, 1e-3).max() < 1e-6
     np.testing.assert_array_equal(res.Q_t[:15], 0.0)
+
+
+def test_kkt_bounds_active_with_zero_weights():
+    # free velocities (true weight 0) and noise: the unconstrained fit goes negative, the
+    # bounded least squares (a QP) keeps Q >= 0 and stays close
+    Qz = np.stack([np.diag([10.0, 1.0, 0.0, 0.0]), np.diag([1.0, 20.0, 0.0, 0.0])])
+    ref, X = make_demos(Qz)
+    noisy = X + 1e-5 * np.random.default_rng(2).normal(size=X.shape)
+    res = ioc_kkt(SYSTEM, noisy, mu=ref)
+    assert res.info["status"] == "qp"
+    assert np.all(np.diagonal(res.Q, axis1=1, axis2=2) >= 0)
+    assert q_error(res, Qz).max() < 1e-3

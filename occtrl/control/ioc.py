@@ -355,19 +355,18 @@ def _constrained_lsq(Phi: np.ndarray, c: np.ndarray, rhs: float, lb: np.ndarray)
     lbs = lb / scale
     if np.all(theta_s >= lbs - 1e-9 * np.abs(theta_s).max()):
         return theta_s / scale, "least squares"
-    import proxsuite  # bounds are active: a small convex QP
+    import daqp  # bounds are active: a small convex QP, solved exactly by an active-set method
 
-    H = Ps.T @ Ps
-    bounded = np.isfinite(lbs)
-    C = np.eye(cs.size)[bounded]
-    res = proxsuite.proxqp.dense.solve(
-        H, np.zeros(cs.size), cs[None], np.array([rhs]), C, lbs[bounded], np.full(C.shape[0], 1e20),
-        eps_abs=1e-12, eps_rel=0.0, max_iter=10000,
-    )  # fmt: skip
-    status = str(res.info.status).split(".")[-1]
-    if "SOLVED" not in status:
-        raise SolverError(f"ioc_kkt: the bounded least-squares QP failed ({status})")
-    return np.maximum(res.x, lbs) / scale, "qp"
+    H = np.ascontiguousarray(Ps.T @ Ps)
+    big = 1e30
+    nv = cs.size
+    lower = np.concatenate([np.where(np.isfinite(lbs), lbs, -big), [rhs]])
+    upper = np.concatenate([np.full(nv, big), [rhs]])
+    sense = np.concatenate([np.zeros(nv), [5]]).astype(np.int32)  # 5: equality
+    x, _, flag, _ = daqp.solve(H, np.zeros(nv), np.ascontiguousarray(cs[None]), upper, lower, sense)
+    if flag != 1:
+        raise SolverError(f"ioc_kkt: the bounded least-squares QP failed (DAQP exit flag {flag})")
+    return np.maximum(np.asarray(x), lbs) / scale, "qp"
 
 
 # ---------------------------------------------------------------------------- variability (a)
