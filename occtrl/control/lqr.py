@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from .._validation import finite_array
+from .._validation import as_array, finite_array
 from ..exceptions import InputError, SolverError
 from . import _riccati
 from .lqt import control_weights
@@ -70,6 +70,9 @@ def _check_qr(A: Any, B: Any, Q: Any, R: Any) -> tuple[np.ndarray, ...]:
     Q = 0.5 * (Q + Q.T)
     if np.linalg.eigvalsh(Q).min() < -1e-10 * max(1.0, np.abs(Q).max()):
         raise InputError("Q is not positive semi-definite")
+    R = as_array(R, "R")
+    if R.ndim > 2:
+        raise InputError(f"R: expected a scalar or ({m}, {m}) for an infinite horizon, got {R.shape}")
     return A, B, Q, control_weights(R, m, 2)
 
 
