@@ -59,3 +59,7 @@ class ConvergenceWarning(UserWarning):
 
 class DegenerateDataWarning(UserWarning):
     """The data were degenerate (repeated points, a constant dimension, ...) and a fallback was taken."""
+
+
+class JointLimitWarning(UserWarning):
+    """A configuration was outside the joint limits and was clamped."""

@@ -1,0 +1,56 @@
+"""Centre of mass position."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InputError
+from ..robots.robot import Robot
+from ._targets import as_position
+from .robot_state import RobotState
+from .task import Task
+
+
+class ComTask(Task):
+    """Drive the centre of mass to a target: e = c - c* (m, world axes).
+
+    Without a target, the centre of mass of the first step is held.
+
+    Args:
+        robot: the robot.
+        target: optional (3,) position (m).
+        mask: three 0/1 flags over [x, y, z] (``(1, 1, 0)``: ground projection only).
+        weight, gain: as :class:`Task`.
+    """
+
+    def __init__(self, robot: Robot, target: np.ndarray | None = None, mask: Any = (1, 1, 1),
+                 weight: float | np.ndarray = 1.0, gain: float = 1.0) -> None:
+        super().__init__(weight, gain)
+        m = np.asarray(mask, dtype=bool).reshape(-1)
+        if m.shape != (3,) or not m.any():
+            raise InputError(f"ComTask: mask must be three flags with at least one set; got {mask!r}")
+        self._rows = np.flatnonzero(m)
+        self.target: np.ndarray | None = None
+        if target is not None:
+            self.set_target(target)
+
+    @property
+    def dim(self) -> int:
+        return int(self._rows.size)
+
+    def set_target(self, target: Any) -> None:
+        """New (3,) target position in metres (non-finite raises ``InputError``)."""
+        self.target = as_position(target, self.name)
+
+    def prepare(self, state: RobotState) -> None:
+        if self.target is None:
+            self.target = state.com().copy()
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        self.prepare(state)
+        return (state.com() - self.target)[self._rows]
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        return state.com_jacobian()[self._rows]

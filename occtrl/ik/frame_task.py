@@ -1,0 +1,124 @@
+"""Pose of a frame (6-D), or any subset of its position / orientation coordinates."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import InputError
+from ..robots.robot import Robot
+from ._targets import split_target
+from .robot_state import RobotState
+from .task import Task
+
+_MASKS = {
+    "pose": (1, 1, 1, 1, 1, 1),
+    "position": (1, 1, 1, 0, 0, 0),
+    "orientation": (0, 0, 0, 1, 1, 1),
+}
+
+
+def pose_error_jacobian(
+    p: np.ndarray, R: np.ndarray, J_local: np.ndarray, p_target: np.ndarray, R_target: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Error (6,) and Jacobian (6, nv) of a pose (p, R) with body Jacobian J_local [v; w].
+
+    e = [p - p*, log3(R*^T R)]: position in world axes (m), orientation in the frame's
+    own axes (rad); J = [R J_v, Jlog3(R*^T R) J_w] (d log3 / dt = Jlog3 w_body).
+    """
+    R_err = R_target.T @ R
+    e = np.empty(6)
+    e[:3] = p - p_target
+    e[3:] = pin.log3(R_err)
+    J = np.empty((6, J_local.shape[1]))
+    J[:3] = R @ J_local[:3]
+    J[3:] = pin.Jlog3(R_err) @ J_local[3:]
+    return e, J
+
+
+class FrameTask(Task):
+    """Drive a frame to a target pose; without a target, hold the pose it has at the first step.
+
+    Error ``e = [p - p*, log3(R*^T R)]`` (m, rad), restricted to the rows of ``mask``.
+
+    Args:
+        robot: the robot.
+        frame: common name (``"right_hand"``) or URDF frame name.
+        mask: ``"pose"`` (6-D), ``"position"``, ``"orientation"`` or six 0/1 flags over
+            [x, y, z, rx, ry, rz].
+        weight: scalar, diagonal or full precision over the masked rows (1/m^2, 1/rad^2).
+        gain: fraction of the error removed per step, in (0, 1].
+
+    Raises:
+        UnknownNameError: unknown frame (lists close names).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        frame: str,
+        mask: str | Any = "pose",
+        weight: float | np.ndarray = 1.0,
+        gain: float = 1.0,
+    ) -> None:
+        super().__init__(weight, gain)
+        self.frame = frame
+        self.frame_id = robot.frame_id(frame)
+        flags = _MASKS.get(mask) if isinstance(mask, str) else mask
+        if flags is None:
+            raise InputError(f"{type(self).__name__}: mask {mask!r} is not one of {list(_MASKS)} or six flags")
+        m = np.asarray(flags, dtype=bool).reshape(-1)
+        if m.shape != (6,) or not m.any():
+            raise InputError(f"{type(self).__name__}: mask must have six flags, at least one set; got {flags!r}")
+        self.mask = m
+        self._rows = np.flatnonzero(m)
+        self.name = f"{type(self).__name__}({frame!r})"
+        self.p_target: np.ndarray | None = None
+        self.R_target: np.ndarray | None = None
+
+    @property
+    def dim(self) -> int:
+        return int(self._rows.size)
+
+    def set_target(self, target: Any) -> None:
+        """New target: ``pinocchio.SE3`` / (4, 4) pose, (3,) position (orientation target kept)
+        or (3, 3) rotation (position target kept). Non-finite values raise ``InputError``."""
+        p, R = split_target(target, self.name)
+        if p is not None:
+            self.p_target = p
+        if R is not None:
+            self.R_target = R
+
+    @property
+    def target(self) -> pin.SE3 | None:
+        """Current target pose (None before the first step when none was set)."""
+        if self.p_target is None or self.R_target is None:
+            return None
+        return pin.SE3(self.R_target, self.p_target)
+
+    def prepare(self, state: RobotState) -> None:
+        if self.p_target is None or self.R_target is None:
+            M = state.placement(self.frame_id)
+            if self.p_target is None:
+                self.p_target = M.translation.copy()
+            if self.R_target is None:
+                self.R_target = M.rotation.copy()
+
+    def _full(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        self.prepare(state)
+        M = state.placement(self.frame_id)
+        return pose_error_jacobian(M.translation, M.rotation, state.local_jacobian(self.frame_id), self.p_target, self.R_target)
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        return self._full(state)[0][self._rows]
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        return self._full(state)[1][self._rows]
+
+    def rows(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        # one pass for error and Jacobian (the base would compute the pose twice)
+        e, J = self._full(state)
+        S = self.weight_sqrt
+        return S @ J[self._rows], -self.gain * (S @ e[self._rows])

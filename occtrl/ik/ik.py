@@ -1,0 +1,288 @@
+"""Prioritised whole-body inverse kinematics: one interface, strict / weighted / nullspace."""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import InputError, JointLimitWarning, UnknownNameError
+from ..robots.robot import Robot
+from .daqp_hierarchical import DaqpHierarchical
+from .ik_info import IKInfo
+from .joint_position_limit import JointPositionLimit
+from .joint_velocity_limit import JointVelocityLimit
+from .level_rows import LevelRows
+from .limit import Limit
+from .nullspace import solve_nullspace
+from .qp_backend import make_backend
+from .robot_state import RobotState
+from .strict import solve_strict
+from .task import Task
+from .weighted import solve_weighted
+
+MODES = ("strict", "weighted", "nullspace")
+BACKENDS = ("daqp", "proxsuite", "osqp", "daqp_hqp")
+
+
+def _metric(joint_weight, nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """(M = W^-1, W^1/2) of a joint-space weight given as scalar, (nv,) or (nv, nv)."""
+    W = np.array(1.0 if joint_weight is None else joint_weight, dtype=float)
+    if W.ndim == 0:
+        W = float(W) * np.eye(nv)
+    elif W.shape == (nv,):
+        W = np.diag(W)
+    if W.shape != (nv, nv) or not np.all(np.isfinite(W)):
+        raise InputError(f"IK: joint_weight must be a scalar, ({nv},) or ({nv}, {nv}) finite array")
+    lam, V = np.linalg.eigh(0.5 * (W + W.T))
+    if lam.min() <= 0:
+        raise InputError("IK: joint_weight must be positive definite")
+    return (V / lam) @ V.T, (V * np.sqrt(lam)) @ V.T
+
+
+class IK:
+    """Velocity-level prioritised IK on the configuration manifold of a Pinocchio robot.
+
+    Each step linearises every task at q (one kinematics pass), solves for the tangent
+    displacement dq = v dt, and returns ``q_next = integrate(q, dq)`` (free-flyer included).
+
+    Modes:
+        ``"strict"``: lexicographic hierarchy of any depth, equalities and inequalities at any
+            level; a lower level never changes what a higher level achieved (cascade of QPs,
+            :func:`solve_strict`, or DAQP's native hierarchical QP with ``backend="daqp_hqp"``).
+        ``"weighted"``: one QP, level k weighted by ``level_weights[k]`` (Fig. 16).
+        ``"nullspace"``: analytic projections (eq. 71-73), equality-only levels; with
+            ``priorities`` the projectors become generalized projectors whose entries in [0, 1]
+            move a level continuously from strict priority (1) to none (0).
+    Joint limits (position and velocity by default) are hard in every mode.
+
+    Args:
+        robot: the robot.
+        levels: list of levels, highest priority first, each a list of tasks; a
+            :class:`Limit` may be put in any level (limits are hard everywhere anyway).
+        mode: ``"strict"``, ``"weighted"`` or ``"nullspace"``.
+        backend: QP solver, ``"daqp"`` (default), ``"proxsuite"``, ``"osqp"``, or
+            ``"daqp_hqp"`` (strict mode only: DAQP's hierarchical QP in one call).
+        damping: Tikhonov weight on ||dq||^2 (units [error]^2 / [tangent]^2): keeps steps
+            bounded at singular configurations.
+        limits: hard limits; default joint-position and joint-velocity limits of the URDF.
+        level_weights: weighted mode: weight of each level (default 1e4, 1e2, 1, ...).
+        joint_weight: joint-space weight W^q (scalar, (nv,) or (nv, nv)) of Fig. 16: the
+            damping uses the metric W^q^-1, the nullspace mode dq = W^1/2 y.
+        priorities: nullspace mode: (L, L) array, [k, j] (j < k) the priority in [0, 1] of
+            level j over level k (default 1: strict).
+
+    Raises:
+        InputError, UnknownNameError: bad levels, mode or backend.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        levels: Sequence[Sequence[Task | Limit]],
+        mode: str = "strict",
+        backend: str = "daqp",
+        damping: float = 1e-6,
+        limits: Sequence[Limit] | None = None,
+        level_weights: Sequence[float] | None = None,
+        joint_weight: float | np.ndarray | None = None,
+        priorities: np.ndarray | None = None,
+    ) -> None:
+        if mode not in MODES:
+            raise UnknownNameError("IK mode", mode, MODES)
+        if backend not in BACKENDS:
+            raise UnknownNameError("IK backend", backend, BACKENDS)
+        if backend == "daqp_hqp" and mode != "strict":
+            raise InputError("IK: backend 'daqp_hqp' is DAQP's hierarchical QP: it needs mode='strict'")
+        if isinstance(levels, Task) or not levels:
+            raise InputError("IK: levels must be a non-empty list of lists of tasks")
+        self.robot = robot
+        self.mode = mode
+        self.backend = backend
+        if not damping >= 0:
+            raise InputError(f"IK: damping must be >= 0, got {damping}")
+        self.damping = float(damping)
+        found_limits: list[Limit] = []
+        self.levels: list[list[Task]] = []
+        for k, level in enumerate(levels):
+            if isinstance(level, (Task, Limit)):
+                level = [level]
+            tasks = []
+            for t in level:
+                if isinstance(t, Limit):
+                    found_limits.append(t)
+                elif isinstance(t, Task):
+                    tasks.append(t)
+                else:
+                    raise InputError(f"IK: level {k} holds {type(t).__name__}, not a Task or Limit")
+            if mode == "nullspace" and any(not t.equality for t in tasks):
+                bad = next(t for t in tasks if not t.equality)
+                raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} (use mode='strict')")
+            self.levels.append(tasks)
+        if limits is None:
+            limits = found_limits or [JointPositionLimit(robot), JointVelocityLimit(robot)]
+        else:
+            limits = [*limits, *found_limits]
+        self.limits = list(limits)
+        self._position_limit = JointPositionLimit(robot)
+        L = len(self.levels)
+        if level_weights is None:
+            level_weights = [10.0 ** (2 * (L - 1 - k)) for k in range(L)]
+        if len(level_weights) != L or any(not w > 0 for w in level_weights):
+            raise InputError(f"IK: level_weights needs {L} positive values, got {level_weights}")
+        self.level_weights = [float(w) for w in level_weights]
+        self._metric, self._weight_sqrt = _metric(joint_weight, robot.nv)
+        self.priorities = None if priorities is None else self._check_priorities(priorities, L)
+        self.state = RobotState(robot)
+        self._backends = [make_backend(backend) for _ in range(L)] if backend != "daqp_hqp" else []
+        self._weighted_backend = make_backend(backend) if mode == "weighted" else None
+        self._hqp = DaqpHierarchical() if backend == "daqp_hqp" else None
+        self._buffers: list = []
+        self._level_rows: list[LevelRows] = []
+
+    @staticmethod
+    def _check_priorities(priorities: np.ndarray, L: int) -> np.ndarray:
+        P = np.array(priorities, dtype=float)
+        if P.shape != (L, L) or not np.all(np.isfinite(P)) or (P < 0).any() or (P > 1).any():
+            raise InputError(f"IK: priorities must be an ({L}, {L}) array with entries in [0, 1]")
+        return P
+
+    def set_priority(self, higher: int, lower: int, alpha: float) -> None:
+        """Priority in [0, 1] of level ``higher`` over level ``lower`` (nullspace mode):
+        1 strict, 0 none; change it during motion to reorder a hierarchy without a jump."""
+        if self.mode != "nullspace":
+            raise InputError("IK.set_priority: continuous priorities need mode='nullspace'")
+        if not 0 <= higher < lower < len(self.levels):
+            raise InputError(f"IK.set_priority: need 0 <= higher < lower < {len(self.levels)}, got {higher}, {lower}")
+        if not 0.0 <= alpha <= 1.0:
+            raise InputError(f"IK.set_priority: alpha must be in [0, 1], got {alpha}")
+        if self.priorities is None:
+            self.priorities = np.ones((len(self.levels),) * 2)
+        self.priorities[lower, higher] = alpha
+
+    # ------------------------------------------------------------------ step
+    def _check_q(self, q: np.ndarray) -> tuple[np.ndarray, bool]:
+        robot = self.robot
+        q = np.array(q, dtype=float)  # copy: never touch the caller's array
+        if q.shape != (robot.nq,):
+            raise InputError(f"IK.step: q must have shape ({robot.nq},), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InputError(f"IK.step: q has non-finite entries at indices {np.flatnonzero(~np.isfinite(q)).tolist()}")
+        if robot.floating_base:
+            nrm = np.linalg.norm(q[3:7])
+            if nrm < 1e-9:
+                raise InputError("IK.step: free-flyer quaternion q[3:7] is zero")
+            q[3:7] /= nrm
+        clamped = False
+        if not robot.within_limits(q):
+            bad = np.flatnonzero((q < robot.lower) | (q > robot.upper)).tolist()
+            idx_q = list(robot.model.idx_qs)
+            names = [robot.model.names[idx_q.index(i)] for i in bad[:5] if i in idx_q]
+            warnings.warn(f"IK.step: configuration outside the joint limits at q indices {bad[:10]} "
+                          f"(joints {names}); clamped", JointLimitWarning, stacklevel=3)
+            q = robot.clamp(q)
+            clamped = True
+        return q, clamped
+
+    def _rows(self) -> tuple[list[LevelRows], list[list[float]]]:
+        """Linearise every task into its level's preallocated rows (reallocated on size change)."""
+        nv = self.robot.nv
+        errors = []
+        for k, tasks in enumerate(self.levels):
+            parts = [(t, *t.rows(self.state)) for t in tasks]
+            me = sum(a.shape[0] for t, a, _ in parts if t.equality)
+            mi = sum(a.shape[0] for t, a, _ in parts if not t.equality)
+            lv = self._level_rows[k] if k < len(self._level_rows) else None
+            if lv is None or lv.n_eq != me or lv.n_in != mi:
+                lv = LevelRows(np.zeros((me, nv)), np.zeros(me), np.zeros((mi, nv)), np.zeros(mi))
+                if k < len(self._level_rows):
+                    self._level_rows[k] = lv
+                else:
+                    self._level_rows.append(lv)
+            re = ri = 0
+            errs = []
+            for t, a, b in parts:
+                m = a.shape[0]
+                if t.equality:
+                    lv.A[re : re + m] = a
+                    lv.b[re : re + m] = b
+                    re += m
+                    errs.append(math.sqrt(b @ b) / t.gain)
+                else:
+                    lv.G[ri : ri + m] = a
+                    lv.h[ri : ri + m] = b
+                    ri += m
+                    errs.append(max(0.0, float(-b.min(initial=0.0))) / t.gain)  # worst violation
+            errors.append(errs)
+        return self._level_rows, errors
+
+    def _bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        nv = self.robot.nv
+        lo, hi = np.full(nv, -np.inf), np.full(nv, np.inf)
+        for lim in self.limits:
+            a, b = lim.compute_bounds(self.state, dt)
+            np.maximum(lo, a, out=lo)
+            np.minimum(hi, b, out=hi)
+        return lo, hi
+
+    def solve_velocity(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, IKInfo]:
+        """Joint velocity v (nv,) for a step of ``dt`` seconds from ``q``, and the report."""
+        q_next, info = self.step(q, dt)
+        return info.dq / dt, info
+
+    def step(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, IKInfo]:
+        """One IK step from ``q`` (nq,) over ``dt`` seconds: ``(q_next (nq,), info)``.
+
+        Raises:
+            InputError: wrong shape or non-finite q, dt <= 0.
+        Warns:
+            JointLimitWarning: q outside the limits (it is clamped first).
+        """
+        t0 = time.perf_counter()
+        if not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
+            raise InputError(f"IK.step: dt must be a positive number of seconds, got {dt!r}")
+        q, clamped = self._check_q(q)
+        self.state.update(q)
+        rows, errors = self._rows()
+        lo, hi = self._bounds(dt)
+        t1 = time.perf_counter()
+        relaxed = [False] * len(rows)
+        residuals = None
+        if self.mode == "strict":
+            if self._hqp is not None:
+                dq = self._hqp.solve(rows, lo, hi)
+                ok = self._hqp.ok
+            else:
+                dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
+                                                          buffers=self._buffers)
+        elif self.mode == "weighted":
+            dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping, self._metric)
+        else:
+            dq, _ = solve_nullspace(rows, lo, hi, self.damping, self._weight_sqrt, self.priorities)
+            ok = True
+        t2 = time.perf_counter()
+        if not np.isfinite(dq).all():  # solvers guard against this; never integrate NaN
+            dq, ok = np.zeros_like(dq), False
+        info_dq = dq.copy()
+        # solver tolerances (1e-9) must not push a joint past its limit
+        np.clip(dq, lo, hi, out=dq)
+        q_next = pin.integrate(self.robot.model, q, dq)
+        pl = self._position_limit
+        q_next[pl.idx_q] = np.clip(q_next[pl.idx_q], pl.q_lower, pl.q_upper)
+        tol = 1e-9
+        active = np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist()
+        if residuals is None or not np.all(dq == info_dq):
+            residuals = [lv.residual(dq) for lv in rows]
+        active_in = [np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist() for lv in rows]
+        if self.mode != "strict" or self._hqp is not None:
+            relaxed = [bool(np.any(lv.G @ dq > lv.h + 1e-7)) for lv in rows]
+        info = IKInfo(residuals, errors, relaxed, active, active_in, t2 - t1, time.perf_counter() - t0, ok, dq, clamped)
+        return q_next, info
+
+    def __repr__(self) -> str:
+        sizes = [len(lv) for lv in self.levels]
+        return f"IK({self.robot.name!r}, mode={self.mode!r}, backend={self.backend!r}, tasks per level {sizes})"

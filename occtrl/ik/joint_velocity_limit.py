@@ -1,0 +1,32 @@
+"""Joint-velocity limits as bounds on the displacement of one step."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import InputError
+from ..robots.robot import Robot
+from .limit import Limit
+from .robot_state import RobotState
+
+
+class JointVelocityLimit(Limit):
+    """``|dq| <= v_max dt`` per joint (``robot.velocity_limit``, rad/s or m/s).
+
+    Args:
+        robot: the robot.
+        velocity_limit: override (nv,) in rad/s (``inf`` = unbounded); default the URDF's.
+        scale: multiplies the limits (e.g. 0.5 for a cautious motion).
+    """
+
+    def __init__(self, robot: Robot, velocity_limit: np.ndarray | None = None, scale: float = 1.0) -> None:
+        v = robot.velocity_limit if velocity_limit is None else np.array(velocity_limit, dtype=float)
+        if v.shape != (robot.nv,):
+            raise InputError(f"JointVelocityLimit: velocity_limit must have shape ({robot.nv},), got {v.shape}")
+        if (v <= 0).any() or np.isnan(v).any():
+            raise InputError("JointVelocityLimit: velocity limits must be > 0")
+        self.velocity_limit = scale * v
+
+    def compute_bounds(self, state: RobotState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        d = self.velocity_limit * dt
+        return -d, d.copy()

@@ -1,0 +1,51 @@
+"""Joint posture (regularisation towards a reference configuration)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import InputError
+from ..robots.robot import Robot
+from .robot_state import RobotState
+from .task import Task
+
+
+class PostureTask(Task):
+    """Drive the joints (not the free-flyer) to a reference configuration.
+
+    e = difference(q*, q) restricted to the actuated joints (rad); J = [0 | I].
+
+    Args:
+        robot: the robot.
+        target: reference configuration (nq,), default ``robot.q0``.
+        weight, gain: as :class:`Task` (weight (dim,) per joint, dim = nv - 6 for a
+            free-flyer robot).
+    """
+
+    def __init__(self, robot: Robot, target: np.ndarray | None = None, weight: float | np.ndarray = 1.0,
+                 gain: float = 1.0) -> None:
+        super().__init__(weight, gain)
+        self.model = robot.model
+        self._start = 6 if robot.floating_base else 0
+        self._J = np.eye(robot.nv)[self._start:]
+        self.set_target(robot.q0 if target is None else target)
+
+    @property
+    def dim(self) -> int:
+        return self.model.nv - self._start
+
+    def set_target(self, target: np.ndarray) -> None:
+        """New reference configuration (nq,)."""
+        q = np.array(target, dtype=float)
+        if q.shape != (self.model.nq,):
+            raise InputError(f"PostureTask: target must have shape ({self.model.nq},), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InputError("PostureTask: target has non-finite entries")
+        self.target = q
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        return pin.difference(self.model, self.target, state.q)[self._start:]
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        return self._J

@@ -1,0 +1,125 @@
+"""Abstract base of IK tasks: an error e(q) and its Jacobian J(q) = de/dq."""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+from ..exceptions import InputError
+from .robot_state import RobotState
+
+
+def weight_sqrt(weight: float | np.ndarray, dim: int, name: str) -> np.ndarray:
+    """Square-root factor S (dim, dim) with S^T S = W of a task weight.
+
+    Args:
+        weight: scalar, diagonal (dim,) or full symmetric positive semi-definite
+            precision (dim, dim) (e.g. a ``Reference``'s Q_t: minimal intervention, zero
+            where the task is free). Units: 1 / [error]^2.
+        dim: task dimension.
+        name: task name for error messages.
+    """
+    w = np.array(weight, dtype=float)
+    if not np.all(np.isfinite(w)):
+        raise InputError(f"{name}: weight has non-finite entries")
+    if w.ndim == 0:
+        if w < 0:
+            raise InputError(f"{name}: weight {float(w)} < 0")
+        return np.sqrt(float(w)) * np.eye(dim)
+    if w.shape == (dim,):
+        if (w < 0).any():
+            raise InputError(f"{name}: diagonal weight has negative entries")
+        return np.diag(np.sqrt(w))
+    if w.shape == (dim, dim):
+        if not np.allclose(w, w.T, atol=1e-10 * max(1.0, np.abs(w).max())):
+            raise InputError(f"{name}: full weight matrix is not symmetric")
+        lam, V = np.linalg.eigh(w)
+        if lam.min() < -1e-9 * max(1.0, lam.max()):
+            raise InputError(f"{name}: weight matrix is not positive semi-definite (eigenvalue {lam.min():.3g})")
+        return np.sqrt(np.clip(lam, 0.0, None))[:, None] * V.T
+    raise InputError(f"{name}: weight must be a scalar, ({dim},) or ({dim}, {dim}); got shape {w.shape}")
+
+
+class Task(abc.ABC):
+    """A kinematic task: drive e(q) to zero (equality) or keep e(q) <= 0 (inequality).
+
+    At velocity level with the displacement ``dq = v dt`` in the tangent space (nv,),
+    an equality task asks ``J dq = -gain * e`` (linearisation of eq. 72) and an
+    inequality task asks ``J dq <= -gain * e``. Within one level the equality rows are
+    weighted by ``weight`` (task-space weight W^x of Fig. 16, bottom).
+
+    Args:
+        weight: scalar, diagonal (dim,) or full precision matrix (dim, dim), units
+            1 / [error]^2 (see :func:`weight_sqrt`).
+        gain: fraction of the error removed per step, in (0, 1].
+
+    Attributes:
+        equality: True for equality tasks, False for inequalities.
+        name: label used in messages and ``info``.
+    """
+
+    equality: bool = True
+
+    def __init__(self, weight: float | np.ndarray = 1.0, gain: float = 1.0) -> None:
+        if not 0.0 < float(gain) <= 1.0:
+            raise InputError(f"{type(self).__name__}: gain must be in (0, 1], got {gain}")
+        self.gain = float(gain)
+        self.name = type(self).__name__
+        self._weight: float | np.ndarray = weight
+        self._sqrt: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ interface
+    @property
+    @abc.abstractmethod
+    def dim(self) -> int:
+        """Number of rows of the error."""
+
+    @abc.abstractmethod
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        """Task error e(q) (dim,) at ``state.q``."""
+
+    @abc.abstractmethod
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        """Jacobian de/dq (dim, nv) at ``state.q``, w.r.t. the tangent displacement."""
+
+    def prepare(self, state: RobotState) -> None:  # noqa: B027 (optional hook)
+        """Called once per step before the error: tasks without a target capture one here."""
+
+    # ------------------------------------------------------------------ weights
+    @property
+    def weight(self) -> float | np.ndarray:
+        """The weight as given (scalar, (dim,) or (dim, dim))."""
+        return self._weight
+
+    @weight.setter
+    def weight(self, value: float | np.ndarray) -> None:
+        self.set_weight(value)
+
+    def set_weight(self, value: float | np.ndarray) -> None:
+        """Set the weight (scalar, (dim,) or full (dim, dim) precision, e.g. ``ref.Q[t]``)."""
+        self._sqrt = weight_sqrt(value, self.dim, self.name)
+        self._weight = value
+
+    @property
+    def weight_sqrt(self) -> np.ndarray:
+        """S (dim, dim) with S^T S = weight."""
+        if self._sqrt is None or self._sqrt.shape[0] != self.dim:
+            self._sqrt = weight_sqrt(self._weight, self.dim, self.name)
+        return self._sqrt
+
+    # ------------------------------------------------------------------ rows
+    def rows(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, b)`` of the linearised task: ``A dq = b`` (equality, rows weighted by S)
+        or ``A dq <= b`` (inequality, unweighted)."""
+        self.prepare(state)
+        e = self.compute_error(state)
+        J = self.compute_jacobian(state)
+        if self.equality:
+            S = self.weight_sqrt
+            return S @ J, -self.gain * (S @ e)
+        return J, -self.gain * e
+
+    def __repr__(self) -> str:
+        kind = "equality" if self.equality else "inequality"
+        return f"{self.name}(dim={self.dim}, {kind}, gain={self.gain})"
