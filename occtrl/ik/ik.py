@@ -86,7 +86,7 @@ class IK:
         levels: Sequence[Sequence[Task | Limit]],
         mode: str = "strict",
         backend: str = "daqp",
-        damping: float = 1e-6,
+        damping: float = 1e-5,
         limits: Sequence[Limit] | None = None,
         level_weights: Sequence[float] | None = None,
         joint_weight: float | np.ndarray | None = None,

@@ -21,6 +21,10 @@ class ProxsuiteBackend(QPBackend):
         s.eps_rel = 0.0
         s.verbose = False
         s.max_iter = 10000
+        # pinned higher-level rows + active bounds make these problems degenerate: the
+        # default infeasibility test (1e-4) fires on feasible ones
+        s.eps_primal_inf = 1e-14
+        s.eps_dual_inf = 1e-14
         self._lo = np.full(mi, -BIG)
         self._qp.init(H=H, g=g, A=A if me else None, b=b if me else None, C=C if mi else None,
                       l=self._lo if mi else None, u=u if mi else None, l_box=lb, u_box=ub)
@@ -40,5 +44,6 @@ class ProxsuiteBackend(QPBackend):
             self._warm = True
         r = self._qp.results
         self.iterations = int(r.info.iter)
+        self.status = r.info.status
         self.ok = r.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         return np.array(r.x)

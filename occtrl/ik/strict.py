@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .level_rows import LevelRows
-from .qp_backend import QPBackend
+from .qp_backend import QPBackend, make_backend
 
 
 class _Buffers:
@@ -39,6 +39,38 @@ class _Buffers:
         self.u = np.zeros(m_hi + mi)
         self.lb = np.full(n, -np.inf)
         self.ub = np.full(n, np.inf)
+
+
+def _solve_frozen(buf: _Buffers, nv: int, dq_prev: np.ndarray, backend: QPBackend, tol: float = 1e-9) -> np.ndarray | None:
+    """Level QP again with the bounds active at the previous level frozen and the higher
+    levels' equality rows reduced to full row rank.
+
+    An active-set solver fails when the higher levels' pinned rows and the active bounds
+    outnumber the joints (a level that was infeasible because of the limits): the frozen
+    joints keep what the higher levels achieved, and the row combinations that only involve
+    frozen joints hold by construction, so strictness is kept.
+    """
+    n = buf.H.shape[0]
+    at = np.flatnonzero((dq_prev <= buf.lb[:nv] + tol) | (dq_prev >= buf.ub[:nv] - tol))
+    keep = np.setdiff1d(np.arange(n), at)
+    xB = dq_prev[at]
+    H = buf.H[np.ix_(keep, keep)]
+    g = buf.g[keep] + buf.H[np.ix_(keep, at)] @ xB
+    A = buf.A[:, keep]
+    b = buf.b - buf.A[:, at] @ xB
+    if A.shape[0]:
+        U, sv, _ = np.linalg.svd(A, full_matrices=False)
+        r = int(np.sum(sv > 1e-9 * max(1.0, sv.max(initial=0.0))))
+        A, b = U[:, :r].T @ A, U[:, :r].T @ b
+    C = buf.C[:, keep]
+    u = buf.u - buf.C[:, at] @ xB
+    z = backend.solve(H, g, A, b, C, u, buf.lb[keep], buf.ub[keep])
+    if not (backend.ok and np.isfinite(z).all()):
+        return None
+    x = np.zeros(n)
+    x[keep] = z
+    x[at] = xB
+    return x
 
 
 def solve_strict(
@@ -105,12 +137,16 @@ def solve_strict(
         buf.lb[:nv] = lower
         buf.ub[:nv] = upper
         x = backends[k].solve(buf.H, buf.g, buf.A, buf.b, buf.C, buf.u, buf.lb, buf.ub)
-        good = backends[k].ok and bool(np.isfinite(x).all())
-        ok &= good
-        if not good:  # never pass NaN down: keep what the higher levels achieved
-            x = np.concatenate([dq, np.zeros(mi)])
-        dq = x[:nv]
-        w = np.maximum(x[nv:], 0.0)
+        if not (backends[k].ok and np.isfinite(x).all()):
+            # degenerate level (too many pinned rows + active bounds): frozen retry
+            x = _solve_frozen(buf, nv, dq, make_backend(backends[k].name)) if k else None
+            if x is None:  # never pass NaN down: keep what the higher levels achieved
+                ok = False
+                x = np.concatenate([dq, np.zeros(mi)])
+        # pin the next levels to a point exactly within the bounds (solver tolerance may
+        # leave it 1e-9 outside, which ALM/ADMM solvers then report as infeasible)
+        dq = np.clip(x[:nv], lower, upper)
+        w = np.maximum(lv.G @ dq - lv.h, 0.0)
         residuals.append(lv.residual(dq))
         relaxed.append(bool(w.max(initial=0.0) > slack_tol))
         me += lv.n_eq
