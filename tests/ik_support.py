@@ -40,3 +40,21 @@ def fd_jacobian(task, robot, q: np.ndarray, h: float = 1e-6) -> tuple[np.ndarray
         em = np.array(task.compute_error(st))
         Jfd[:, i] = (ep - em) / (2 * h)
     return J, Jfd
+
+
+def lexicographic_reference(As, bs, n):
+    """Exact lexicographic least squares without bounds (nested nullspace bases, SVD),
+    minimum-norm at the end: the reference for equality-only hierarchies."""
+    import scipy.linalg as sl
+
+    x = np.zeros(n)
+    Z = np.eye(n)
+    for A, b in zip(As, bs):
+        if Z.shape[1] == 0:
+            break
+        M = A @ Z
+        z = np.linalg.lstsq(M, b - A @ x, rcond=1e-12)[0]
+        x = x + Z @ z
+        N = sl.null_space(M, rcond=1e-12)
+        Z = Z @ N
+    return x

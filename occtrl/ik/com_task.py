@@ -22,12 +22,12 @@ class ComTask(Task):
         robot: the robot.
         target: optional (3,) position (m).
         mask: three 0/1 flags over [x, y, z] (``(1, 1, 0)``: ground projection only).
-        weight, gain: as :class:`Task`.
+        weight, gain, lm_damping: as :class:`Task`.
     """
 
     def __init__(self, robot: Robot, target: np.ndarray | None = None, mask: Any = (1, 1, 1),
-                 weight: float | np.ndarray = 1.0, gain: float = 1.0) -> None:
-        super().__init__(weight, gain)
+                 weight: float | np.ndarray = 1.0, gain: float = 1.0, lm_damping: float = 0.0) -> None:
+        super().__init__(weight, gain, lm_damping)
         m = np.asarray(mask, dtype=bool).reshape(-1)
         if m.shape != (3,) or not m.any():
             raise InputError(f"ComTask: mask must be three flags with at least one set; got {mask!r}")

@@ -23,8 +23,9 @@ class DaqpBackend(QPBackend):
         self._M = None
         self._model = daqp.Model()
         M, bu, bl = self._data(A, b, C, u, lb, ub)
-        self._model.setup(H, g, M, bu, bl, self._sense)
         self._model.settings = {"primal_tol": self.eps, "iter_limit": 2000}
+        flag, _ = self._model.setup(H, g, M, bu, bl, self._sense)
+        self._set_up = flag >= 0  # fails on e.g. dependent, inconsistent equalities
 
     def _data(self, A, b, C, u, lb, ub):
         n, me, mi = lb.shape[0], A.shape[0], C.shape[0]
@@ -49,6 +50,10 @@ class DaqpBackend(QPBackend):
         self._model.update(H=H, f=g, A=M if M.shape[0] else None, bupper=bu, blower=bl)
 
     def _solve(self) -> np.ndarray:
+        if not self._set_up:
+            self._shape = None  # set up again next time
+            self.ok = False
+            return np.full(self._sense.shape[0] - self._M.shape[0], np.nan)
         x, _, flag, info = self._model.solve()
         self.iterations = int(info["iterations"])
         self.ok = flag >= 1

@@ -50,6 +50,8 @@ class FrameTask(Task):
             [x, y, z, rx, ry, rz].
         weight: scalar, diagonal or full precision over the masked rows (1/m^2, 1/rad^2).
         gain: fraction of the error removed per step, in (0, 1].
+        lm_damping: Levenberg-Marquardt damping (see :class:`Task`); 1.0 keeps a hand that
+            chases a target out of reach from chattering at the workspace boundary.
 
     Raises:
         UnknownNameError: unknown frame (lists close names).
@@ -62,8 +64,9 @@ class FrameTask(Task):
         mask: str | Any = "pose",
         weight: float | np.ndarray = 1.0,
         gain: float = 1.0,
+        lm_damping: float = 0.0,
     ) -> None:
-        super().__init__(weight, gain)
+        super().__init__(weight, gain, lm_damping)
         self.frame = frame
         self.frame_id = robot.frame_id(frame)
         flags = _MASKS.get(mask) if isinstance(mask, str) else mask

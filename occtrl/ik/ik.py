@@ -75,6 +75,10 @@ class IK:
             damping uses the metric W^q^-1, the nullspace mode dq = W^1/2 y.
         priorities: nullspace mode: (L, L) array, [k, j] (j < k) the priority in [0, 1] of
             level j over level k (default 1: strict).
+        correct_top_level: after a step larger than 1e-3 (rad or m), project the configuration
+            back onto the level-0 equality tasks by Gauss-Newton (at most two iterations,
+            within the position limits): the linearised step keeps them to first order only,
+            and a 0.1 rad step would move a held foot by millimetres.
 
     Raises:
         InputError, UnknownNameError: bad levels, mode or backend.
@@ -91,6 +95,7 @@ class IK:
         level_weights: Sequence[float] | None = None,
         joint_weight: float | np.ndarray | None = None,
         priorities: np.ndarray | None = None,
+        correct_top_level: bool = True,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
@@ -142,6 +147,8 @@ class IK:
         self._weighted_backend = make_backend(backend) if mode == "weighted" else None
         self._hqp = DaqpHierarchical() if backend == "daqp_hqp" else None
         self._buffers: list = []
+        self.correct_top_level = bool(correct_top_level)
+        self._projector = make_backend("daqp")
         self._level_rows: list[LevelRows] = []
 
     @staticmethod
@@ -205,18 +212,22 @@ class IK:
                     self._level_rows.append(lv)
             re = ri = 0
             errs = []
+            lm = 0.0
             for t, a, b in parts:
                 m = a.shape[0]
                 if t.equality:
                     lv.A[re : re + m] = a
                     lv.b[re : re + m] = b
                     re += m
-                    errs.append(math.sqrt(b @ b) / t.gain)
+                    e2 = (b @ b) / (t.gain * t.gain)
+                    errs.append(math.sqrt(e2))
+                    lm += t.lm_damping * e2
                 else:
                     lv.G[ri : ri + m] = a
                     lv.h[ri : ri + m] = b
                     ri += m
                     errs.append(max(0.0, float(-b.min(initial=0.0))) / t.gain)  # worst violation
+            lv.damping = lm
             errors.append(errs)
         return self._level_rows, errors
 
@@ -228,6 +239,30 @@ class IK:
             np.maximum(lo, a, out=lo)
             np.minimum(hi, b, out=hi)
         return lo, hi
+
+    def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
+        """Gauss-Newton projection of q onto the level-0 equality tasks (second-order drift):
+        ``min ||J dq + e||^2 + 1e-10 ||dq||^2`` within the position limits, up to 3 times."""
+        tasks = [t for t in self.levels[0] if t.equality]
+        if not tasks:
+            return q
+        pl = self._position_limit
+        nv = self.robot.nv
+        E = np.zeros((0, nv))
+        for _ in range(3):
+            self.state.update(q)
+            e = np.concatenate([t.compute_error(self.state) for t in tasks])
+            if np.abs(e).max() < tol:
+                break
+            J = np.vstack([t.compute_jacobian(self.state) for t in tasks])
+            lo, hi = pl.compute_bounds(self.state, 1.0)
+            H = J.T @ J
+            H[np.diag_indices(nv)] += 1e-10
+            dqc = self._projector.solve(H, J.T @ e, E, np.zeros(0), E, np.zeros(0), lo, hi)
+            if not (self._projector.ok and np.isfinite(dqc).all()):
+                break
+            q = pin.integrate(self.robot.model, q, np.clip(dqc, lo, hi))
+        return q
 
     def solve_velocity(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, IKInfo]:
         """Joint velocity v (nv,) for a step of ``dt`` seconds from ``q``, and the report."""
@@ -273,6 +308,8 @@ class IK:
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
         q_next[pl.idx_q] = np.clip(q_next[pl.idx_q], pl.q_lower, pl.q_upper)
+        if self.correct_top_level and np.abs(dq).max() > 1e-3:
+            q_next = self._project_top_level(q_next)
         tol = 1e-9
         active = np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist()
         if residuals is None or not np.all(dq == info_dq):

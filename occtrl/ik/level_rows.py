@@ -16,12 +16,14 @@ class LevelRows:
         b: (me,) right-hand sides (-gain S e).
         G: (mi, nv) inequality rows.
         h: (mi,) right-hand sides.
+        damping: extra Tikhonov weight of this level (Levenberg-Marquardt terms of its tasks).
     """
 
     A: np.ndarray
     b: np.ndarray
     G: np.ndarray
     h: np.ndarray
+    damping: float = 0.0
 
     @property
     def n_eq(self) -> int:

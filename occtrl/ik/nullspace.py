@@ -106,7 +106,7 @@ def solve_nullspace(
             else:
                 P = generalized_projector(Js, [priorities[k, j] for j in ids]) if Js else np.eye(nv)
             M = Jt @ P
-            pinv, row_basis = damped_pinv_svd(M, damping)
+            pinv, row_basis = damped_pinv_svd(M, damping + lv.damping)
             dq += Wf @ (P @ (pinv @ (lv.b - lv.A @ dq)))
             if priorities is None:
                 N = N - row_basis.T @ row_basis  # rows of M lie in range(N): exact projector update

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import os
 import sys
 
@@ -10,6 +11,8 @@ import osqp
 import scipy.sparse as sp
 
 from .qp_backend import BIG, QPBackend
+
+_LIBC = ctypes.CDLL(None)
 
 
 class OsqpBackend(QPBackend):
@@ -58,8 +61,9 @@ class OsqpBackend(QPBackend):
         devnull = os.open(os.devnull, os.O_WRONLY)
         try:
             os.dup2(devnull, 1)
-            r = self._solver.solve()
+            r = self._solver.solve(raise_error=False)
         finally:
+            _LIBC.fflush(None)  # C's stdout buffer, before fd 1 is restored
             os.dup2(saved, 1)
             os.close(saved)
             os.close(devnull)

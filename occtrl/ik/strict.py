@@ -118,7 +118,7 @@ def solve_strict(
         if buf is None or buf.key != (nv, me, m_hi, mi):
             buf = buffers[k] = _Buffers(nv, me, m_hi, mi)
         np.matmul(lv.A.T, lv.A, out=buf.H[:nv, :nv])
-        buf.H[:nv, :nv] += Hq
+        buf.H[:nv, :nv] += Hq if lv.damping == 0.0 else (damping + lv.damping) * metric
         np.matmul(lv.A.T, lv.b, out=buf.g[:nv])
         np.negative(buf.g[:nv], out=buf.g[:nv])
         if prev is not None:  # higher levels' rows: those of level k-1 plus level k-1 itself

@@ -53,6 +53,10 @@ class Task(abc.ABC):
         weight: scalar, diagonal (dim,) or full precision matrix (dim, dim), units
             1 / [error]^2 (see :func:`weight_sqrt`).
         gain: fraction of the error removed per step, in (0, 1].
+        lm_damping: Levenberg-Marquardt damping: the task adds ``lm_damping * ||S e||^2`` to
+            its level's Tikhonov weight (Sugihara 2011, "Solvability-unconcerned inverse
+            kinematics by the Levenberg-Marquardt method", IEEE T-RO 27(5)): large steps towards
+            targets out of reach are damped, small errors are not.
 
     Attributes:
         equality: True for equality tasks, False for inequalities.
@@ -61,10 +65,13 @@ class Task(abc.ABC):
 
     equality: bool = True
 
-    def __init__(self, weight: float | np.ndarray = 1.0, gain: float = 1.0) -> None:
+    def __init__(self, weight: float | np.ndarray = 1.0, gain: float = 1.0, lm_damping: float = 0.0) -> None:
         if not 0.0 < float(gain) <= 1.0:
             raise InputError(f"{type(self).__name__}: gain must be in (0, 1], got {gain}")
+        if not float(lm_damping) >= 0.0:
+            raise InputError(f"{type(self).__name__}: lm_damping must be >= 0, got {lm_damping}")
         self.gain = float(gain)
+        self.lm_damping = float(lm_damping)
         self.name = type(self).__name__
         self._weight: float | np.ndarray = weight
         self._sqrt: np.ndarray | None = None

@@ -40,7 +40,7 @@ def solve_weighted(
     u = np.zeros(mi)
     r = 0
     for w, lv in zip(level_weights, levels):
-        H[:nv, :nv] += w * (lv.A.T @ lv.A)
+        H[:nv, :nv] += w * (lv.A.T @ lv.A + lv.damping * metric)
         g[:nv] -= w * (lv.A.T @ lv.b)
         m = lv.n_in
         C[r : r + m, :nv] = lv.G
