@@ -77,6 +77,7 @@ class FrameTask(Task):
             raise InputError(f"{type(self).__name__}: mask must have six flags, at least one set; got {flags!r}")
         self.mask = m
         self._rows = np.flatnonzero(m)
+        self._position_only = not m[3:].any()
         self.name = f"{type(self).__name__}({frame!r})"
         self.p_target: np.ndarray | None = None
         self.R_target: np.ndarray | None = None
@@ -121,7 +122,16 @@ class FrameTask(Task):
         return self._full(state)[1][self._rows]
 
     def rows(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
-        # one pass for error and Jacobian (the base would compute the pose twice)
-        e, J = self._full(state)
+        # one pass for error and Jacobian; the orientation part only when it is asked for
+        if self._position_only and type(self)._full is FrameTask._full:
+            self.prepare(state)
+            M = state.placement(self.frame_id)
+            e = (M.translation - self.p_target)[self._rows]
+            J = (M.rotation @ state.local_jacobian(self.frame_id)[:3])[self._rows]
+        else:
+            e, J = self._full(state)
+            e, J = e[self._rows], J[self._rows]
+        if self._unit_weight:
+            return J, -self.gain * e
         S = self.weight_sqrt
-        return S @ J[self._rows], -self.gain * (S @ e[self._rows])
+        return S @ J, -self.gain * (S @ e)

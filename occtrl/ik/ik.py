@@ -21,7 +21,7 @@ from .limit import Limit
 from .nullspace import solve_nullspace
 from .qp_backend import make_backend
 from .robot_state import RobotState
-from .strict import solve_strict
+from .strict import solve_strict, solve_strict_unconstrained
 from .task import Task
 from .weighted import solve_weighted
 
@@ -79,6 +79,9 @@ class IK:
             back onto the level-0 equality tasks by Gauss-Newton (at most two iterations,
             within the position limits): the linearised step keeps them to first order only,
             and a 0.1 rad step would move a held foot by millimetres.
+        fast_path: strict mode: first solve the levels in closed form without bounds and
+            inequalities (:func:`solve_strict_unconstrained`); when that answer violates
+            nothing it is the exact strict answer and the QPs are skipped.
 
     Raises:
         InputError, UnknownNameError: bad levels, mode or backend.
@@ -96,6 +99,7 @@ class IK:
         joint_weight: float | np.ndarray | None = None,
         priorities: np.ndarray | None = None,
         correct_top_level: bool = True,
+        fast_path: bool = False,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
@@ -149,6 +153,9 @@ class IK:
         self._buffers: list = []
         self.correct_top_level = bool(correct_top_level)
         self._projector = make_backend("daqp")
+        self.fast_path = bool(fast_path)
+        self._floating_base = robot.floating_base
+        self.fast_steps = 0  # steps answered by the closed form (diagnostics)
         self._level_rows: list[LevelRows] = []
 
     @staticmethod
@@ -179,11 +186,12 @@ class IK:
             raise InputError(f"IK.step: q must have shape ({robot.nq},), got {q.shape}")
         if not np.all(np.isfinite(q)):
             raise InputError(f"IK.step: q has non-finite entries at indices {np.flatnonzero(~np.isfinite(q)).tolist()}")
-        if robot.floating_base:
+        if self._floating_base:
             nrm = np.linalg.norm(q[3:7])
             if nrm < 1e-9:
                 raise InputError("IK.step: free-flyer quaternion q[3:7] is zero")
-            q[3:7] /= nrm
+            if abs(nrm - 1.0) > 1e-9:  # keep q bit-identical otherwise (kinematics cache)
+                q[3:7] /= nrm
         clamped = False
         if not robot.within_limits(q):
             bad = np.flatnonzero((q < robot.lower) | (q > robot.upper)).tolist()
@@ -242,7 +250,8 @@ class IK:
 
     def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
         """Gauss-Newton projection of q onto the level-0 equality tasks (second-order drift):
-        ``min ||J dq + e||^2 + 1e-10 ||dq||^2`` within the position limits, up to 3 times."""
+        ``min ||S (J dq + e)||^2 + 1e-10 ||dq||^2`` within the position limits, up to 3 times.
+        The kinematics of the last check are those the next step starts from (cached)."""
         tasks = [t for t in self.levels[0] if t.equality]
         if not tasks:
             return q
@@ -251,17 +260,23 @@ class IK:
         E = np.zeros((0, nv))
         for _ in range(3):
             self.state.update(q)
-            e = np.concatenate([t.compute_error(self.state) for t in tasks])
+            rows = [t.rows(self.state) for t in tasks]
+            J = np.vstack([a for a, _ in rows])
+            e = -np.concatenate([b / t.gain for t, (_, b) in zip(tasks, rows)])  # S e
             if np.abs(e).max() < tol:
                 break
-            J = np.vstack([t.compute_jacobian(self.state) for t in tasks])
             lo, hi = pl.compute_bounds(self.state, 1.0)
-            H = J.T @ J
-            H[np.diag_indices(nv)] += 1e-10
-            dqc = self._projector.solve(H, J.T @ e, E, np.zeros(0), E, np.zeros(0), lo, hi)
-            if not (self._projector.ok and np.isfinite(dqc).all()):
-                break
+            # minimum-norm correction first; the bounded QP only when it would leave the limits
+            dqc = -J.T @ np.linalg.solve(J @ J.T + 1e-10 * np.eye(J.shape[0]), e)
+            if np.any(dqc < lo) or np.any(dqc > hi):
+                H = J.T @ J
+                H[np.diag_indices(nv)] += 1e-10
+                dqc = self._projector.solve(H, J.T @ e, E, np.zeros(0), E, np.zeros(0), lo, hi)
+                if not (self._projector.ok and np.isfinite(dqc).all()):
+                    break
             q = pin.integrate(self.robot.model, q, np.clip(dqc, lo, hi))
+            if np.abs(e).max() < 1e-5:  # Gauss-Newton is quadratic: now ~1e-10, no re-check
+                break
         return q
 
     def solve_velocity(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, IKInfo]:
@@ -292,8 +307,14 @@ class IK:
                 dq = self._hqp.solve(rows, lo, hi)
                 ok = self._hqp.ok
             else:
-                dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
-                                                          buffers=self._buffers)
+                fast = solve_strict_unconstrained(rows, lo, hi, self.damping, self._metric) if self.fast_path else None
+                if fast is not None:
+                    dq, residuals = fast
+                    ok = True
+                    self.fast_steps += 1
+                else:
+                    dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
+                                                              buffers=self._buffers)
         elif self.mode == "weighted":
             dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping, self._metric)
         else:

@@ -35,7 +35,9 @@ class RobotState:
         self.step = 0  # number of updates so far
 
     def update(self, q: np.ndarray) -> None:
-        """Recompute kinematics at ``q`` (nq,)."""
+        """Recompute kinematics at ``q`` (nq,) (nothing to do when q is the current one)."""
+        if self.step and q.shape == self.q.shape and np.array_equal(q, self.q):
+            return
         self.q = q
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)

@@ -153,3 +153,46 @@ def solve_strict(
         m_hi += mi
         prev = buf
     return dq, residuals, relaxed, ok
+
+
+def solve_strict_unconstrained(
+    levels: Sequence[LevelRows],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    damping: float,
+    metric: np.ndarray,
+    tol: float = 1e-9,
+    rank_tol: float = 1e-9,
+) -> tuple[np.ndarray, list[float]] | None:
+    """The strict cascade's answer when no bound or inequality is active, or None.
+
+    Solves the same damped level problems as :func:`solve_strict` without the bounds and
+    inequality rows, by nested nullspace bases (dq = dq_{k-1} + Z_k z, Z_k an orthonormal
+    basis of the nullspace of the higher levels' rows, eq. 71): level k minimises
+    ``||A_k dq - b_k||^2 + mu_k ||dq||^2_M`` over z in closed form. If the result satisfies
+    every bound and inequality it is also the constrained lexicographic optimum (the
+    optimum of a relaxation that is feasible), so the QPs can be skipped; otherwise None.
+    """
+    nv = lower.shape[0]
+    dq = np.zeros(nv)
+    Z = np.eye(nv)
+    residuals = []
+    for lv in levels:
+        if lv.n_eq and Z.shape[1]:
+            M = lv.A @ Z
+            r = lv.b - lv.A @ dq
+            mu = damping + lv.damping
+            ZM = Z.T @ metric
+            K = M.T @ M + mu * (ZM @ Z)
+            z = np.linalg.solve(K, M.T @ r - mu * (ZM @ dq))
+            dq = dq + Z @ z
+            _, s, Vt = np.linalg.svd(M, full_matrices=True)
+            rank = int(np.sum(s > rank_tol * max(1.0, s.max(initial=0.0))))
+            Z = Z @ Vt[rank:].T
+        residuals.append(lv.residual(dq))
+    if np.any(dq < lower - tol) or np.any(dq > upper + tol):
+        return None
+    for lv in levels:
+        if lv.n_in and np.any(lv.G @ dq > lv.h + tol):
+            return None
+    return dq, residuals

@@ -109,6 +109,12 @@ class Task(abc.ABC):
         self._weight = value
 
     @property
+    def _unit_weight(self) -> bool:
+        """Weight 1 (the rows need no scaling)."""
+        w = self._weight
+        return isinstance(w, (int, float)) and float(w) == 1.0
+
+    @property
     def weight_sqrt(self) -> np.ndarray:
         """S (dim, dim) with S^T S = weight."""
         if self._sqrt is None or self._sqrt.shape[0] != self.dim:
@@ -123,6 +129,8 @@ class Task(abc.ABC):
         e = self.compute_error(state)
         J = self.compute_jacobian(state)
         if self.equality:
+            if self._unit_weight:
+                return J, -self.gain * e
             S = self.weight_sqrt
             return S @ J, -self.gain * (S @ e)
         return J, -self.gain * e
