@@ -7,6 +7,8 @@ import numpy as np
 
 from .qp_backend import BIG, QPBackend
 
+_INF = 1e30
+
 
 class DaqpBackend(QPBackend):
     """DAQP with simple bounds first, then ``A`` (equalities, sense 5) and ``C``.
@@ -23,7 +25,9 @@ class DaqpBackend(QPBackend):
         self._M = None
         self._model = daqp.Model()
         M, bu, bl = self._data(A, b, C, u, lb, ub)
-        self._model.settings = {"primal_tol": self.eps, "iter_limit": 2000}
+        # eq_reduction: eliminate the equalities first; the dual active set otherwise fails
+        # ("infeasible") on pinned rows + active bounds that leave (almost) no freedom
+        self._model.settings = {"primal_tol": self.eps, "iter_limit": 2000, "eq_reduction": 1}
         flag, _ = self._model.setup(H, g, M, bu, bl, self._sense)
         self._set_up = flag >= 0  # fails on e.g. dependent, inconsistent equalities
 
@@ -33,7 +37,7 @@ class DaqpBackend(QPBackend):
             self._M = np.zeros((me + mi, n))
             self._bu = np.zeros(n + me + mi)
             self._bl = np.zeros(n + me + mi)
-            self._bl[n + me :] = -BIG
+            self._bl[n + me :] = -_INF
         M, bu, bl = self._M, self._bu, self._bl
         M[:me] = A
         M[me:] = C
@@ -42,6 +46,9 @@ class DaqpBackend(QPBackend):
         bu[n + me :] = u
         bl[:n] = lb
         bl[n : n + me] = b
+        # DAQP's infinity is 1e30: 1e20 would be a real (and badly scaled) bound
+        bu[bu >= BIG] = _INF
+        bl[bl <= -BIG] = -_INF
         return M, bu, bl
 
     def _update(self, H, g, A, b, C, u, lb, ub) -> None:
@@ -55,6 +62,7 @@ class DaqpBackend(QPBackend):
             self.ok = False
             return np.full(self._sense.shape[0] - self._M.shape[0], np.nan)
         x, _, flag, info = self._model.solve()
+        self._last_flag = flag
         self.iterations = int(info["iterations"])
         self.ok = flag >= 1
         return np.array(x)

@@ -75,13 +75,16 @@ class IK:
             damping uses the metric W^q^-1, the nullspace mode dq = W^1/2 y.
         priorities: nullspace mode: (L, L) array, [k, j] (j < k) the priority in [0, 1] of
             level j over level k (default 1: strict).
-        correct_top_level: after a step larger than 1e-3 (rad or m), project the configuration
-            back onto the level-0 equality tasks by Gauss-Newton (at most two iterations,
-            within the position limits): the linearised step keeps them to first order only,
-            and a 0.1 rad step would move a held foot by millimetres.
+        correct_top_level: when a step moves a level-0 frame by more than 5e-7 m (or rad)
+            at second order (its classical acceleration at v = dq, one forward pass), project the configuration back onto them by Gauss-Newton (within the position
+            limits): the linearised step keeps them to first order only, and a 0.1 rad step
+            of a leg would move a held foot by millimetres.
         fast_path: strict mode: first solve the levels in closed form without bounds and
             inequalities (:func:`solve_strict_unconstrained`); when that answer violates
             nothing it is the exact strict answer and the QPs are skipped.
+        pin_feasible: strict mode: first try one QP, the last level's, with every higher
+            level pinned to zero residual; when it is feasible it is the strict answer (each
+            higher level achieves its best), else the cascade runs level by level.
 
     Raises:
         InputError, UnknownNameError: bad levels, mode or backend.
@@ -93,13 +96,14 @@ class IK:
         levels: Sequence[Sequence[Task | Limit]],
         mode: str = "strict",
         backend: str = "daqp",
-        damping: float = 1e-5,
+        damping: float = 1e-6,
         limits: Sequence[Limit] | None = None,
         level_weights: Sequence[float] | None = None,
         joint_weight: float | np.ndarray | None = None,
         priorities: np.ndarray | None = None,
         correct_top_level: bool = True,
         fast_path: bool = False,
+        pin_feasible: bool = True,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
@@ -151,10 +155,13 @@ class IK:
         self._weighted_backend = make_backend(backend) if mode == "weighted" else None
         self._hqp = DaqpHierarchical() if backend == "daqp_hqp" else None
         self._buffers: list = []
+        self._pinned = (make_backend(backend), []) if (mode == "strict" and backend != "daqp_hqp" and pin_feasible) else None
         self.correct_top_level = bool(correct_top_level)
         self._projector = make_backend("daqp")
         self.fast_path = bool(fast_path)
         self._floating_base = robot.floating_base
+        self._drift_data = robot.model.createData()
+        self._zero_v = np.zeros(robot.nv)
         self.fast_steps = 0  # steps answered by the closed form (diagnostics)
         self._level_rows: list[LevelRows] = []
 
@@ -248,6 +255,29 @@ class IK:
             np.minimum(hi, b, out=hi)
         return lo, hi
 
+    def _drift_estimate(self, top: LevelRows, q: np.ndarray, dq: np.ndarray) -> float:
+        """Second-order motion (m, rad) of the level-0 frames over the step q -> q + dq.
+
+        p(q + dq) = p(q) + J dq + 1/2 a(q, v=dq, a=0) + ...: the classical acceleration of
+        each frame at velocity dq (one forward pass). Level-0 tasks that are not frames fall
+        back to a bound, |dq|^2 times a 1 m lever.
+        """
+        if top.n_eq == 0:
+            return 0.0
+        model, data = self.robot.model, self._drift_data
+        pin.forwardKinematics(model, data, q, dq, self._zero_v)
+        out = 0.0
+        for t in self.levels[0]:
+            if not t.equality:
+                continue
+            fid = getattr(t, "frame_id", None)
+            if fid is None or hasattr(t, "reference_id"):
+                out = max(out, float(dq @ dq))
+                continue
+            a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            out = max(out, 0.5 * float(np.linalg.norm(a.linear)), 0.5 * float(np.linalg.norm(a.angular)))
+        return out
+
     def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
         """Gauss-Newton projection of q onto the level-0 equality tasks (second-order drift):
         ``min ||S (J dq + e)||^2 + 1e-10 ||dq||^2`` within the position limits, up to 3 times.
@@ -314,7 +344,7 @@ class IK:
                     self.fast_steps += 1
                 else:
                     dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
-                                                              buffers=self._buffers)
+                                                              buffers=self._buffers, pinned=self._pinned)
         elif self.mode == "weighted":
             dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping, self._metric)
         else:
@@ -329,7 +359,7 @@ class IK:
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
         q_next[pl.idx_q] = np.clip(q_next[pl.idx_q], pl.q_lower, pl.q_upper)
-        if self.correct_top_level and np.abs(dq).max() > 1e-3:
+        if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > 5e-7:
             q_next = self._project_top_level(q_next)
         tol = 1e-9
         active = np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist()

@@ -73,6 +73,58 @@ def _solve_frozen(buf: _Buffers, nv: int, dq_prev: np.ndarray, backend: QPBacken
     return x
 
 
+def _solve_pinned(
+    levels: Sequence[LevelRows],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    backend: QPBackend,
+    damping: float,
+    metric: np.ndarray,
+    buffers: list,
+) -> np.ndarray | None:
+    """The last level's QP with every higher level's rows as hard constraints
+    (``A_i dq = b_i``, ``G_i dq <= h_i``), or None when that is infeasible.
+
+    When it is feasible every higher level reaches residual 0, the best it could, so this
+    single QP is the strict answer (one solve instead of one per level).
+    """
+    nv = lower.shape[0]
+    hi_levels, last = levels[:-1], levels[-1]
+    me = sum(lv.n_eq for lv in hi_levels)
+    m_hi = sum(lv.n_in for lv in hi_levels)
+    mi = last.n_in
+    buf = buffers[0] if buffers else None
+    if buf is None or buf.key != (nv, me, m_hi, mi):
+        buf = _Buffers(nv, me, m_hi, mi)
+        buffers[:] = [buf]
+    np.matmul(last.A.T, last.A, out=buf.H[:nv, :nv])
+    buf.H[:nv, :nv] += (damping + last.damping) * metric
+    np.matmul(last.A.T, last.b, out=buf.g[:nv])
+    np.negative(buf.g[:nv], out=buf.g[:nv])
+    re = ri = 0
+    for lv in hi_levels:
+        buf.A[re : re + lv.n_eq, :nv] = lv.A
+        buf.b[re : re + lv.n_eq] = lv.b
+        re += lv.n_eq
+        buf.C[ri : ri + lv.n_in, :nv] = lv.G
+        buf.u[ri : ri + lv.n_in] = lv.h
+        ri += lv.n_in
+    buf.C[m_hi:, :nv] = last.G
+    buf.u[m_hi:] = last.h
+    buf.lb[:nv] = lower
+    buf.ub[:nv] = upper
+    x = backend.solve(buf.H, buf.g, buf.A, buf.b, buf.C, buf.u, buf.lb, buf.ub)
+    if not (backend.ok and np.isfinite(x).all()):
+        return None
+    dq = np.clip(x[:nv], lower, upper)
+    # the pins must hold: a backend's "solved" within its tolerance, checked here
+    if re and np.abs(buf.A[:, :nv] @ dq - buf.b).max() > 1e-7:
+        return None
+    if m_hi and (buf.C[:m_hi, :nv] @ dq - buf.u[:m_hi]).max() > 1e-7:
+        return None
+    return dq
+
+
 def solve_strict(
     levels: Sequence[LevelRows],
     lower: np.ndarray,
@@ -82,6 +134,7 @@ def solve_strict(
     metric: np.ndarray,
     slack_tol: float = 1e-7,
     buffers: list | None = None,
+    pinned: tuple[QPBackend, list] | None = None,
 ) -> tuple[np.ndarray, list[float], list[bool], bool]:
     """Solve a strict hierarchy.
 
@@ -96,6 +149,9 @@ def solve_strict(
             joint-space weight W^q of Fig. 16).
         slack_tol: an inequality slack above this marks the level as relaxed.
         buffers: a list kept by the caller between steps (preallocated arrays per level).
+        pinned: optional (backend, buffer list) for a first try with every higher level pinned
+            to residual 0 in the last level's QP (:func:`_solve_pinned`): one QP per step while
+            the higher levels are feasible, the cascade otherwise.
 
     Returns:
         dq (nv,), residual of each level, relaxed flag of each level, solver ok.
@@ -103,6 +159,11 @@ def solve_strict(
     nv = lower.shape[0]
     if buffers is None:
         buffers = []
+    if pinned is not None and len(levels) > 1:
+        dq = _solve_pinned(levels, lower, upper, pinned[0], damping, metric, pinned[1])
+        if dq is not None:
+            w = [np.maximum(lv.G @ dq - lv.h, 0.0) for lv in levels]
+            return dq, [lv.residual(dq) for lv in levels], [bool(v.max(initial=0.0) > slack_tol) for v in w], True
     while len(buffers) < len(levels):
         buffers.append(None)
     dq = np.zeros(nv)
@@ -132,6 +193,11 @@ def solve_strict(
             buf.b[pme:] = lp.A @ dq
             buf.C[pmh:m_hi, :nv] = lp.G
             buf.u[pmh:m_hi] = lp.h + w
+            # all pinned rows at the latest answer: exactly consistent (each level moves the
+            # earlier pins by its solver tolerance only, and active-set solvers reject pins
+            # that are inconsistent by 1e-10 when bounds are active)
+            np.matmul(buf.A[:, :nv], dq, out=buf.b)
+            np.maximum(buf.u[:m_hi], buf.C[:m_hi, :nv] @ dq, out=buf.u[:m_hi])
         buf.C[m_hi:, :nv] = lv.G
         buf.u[m_hi:] = lv.h
         buf.lb[:nv] = lower
