@@ -31,7 +31,7 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, n_states: int = 8
         n = int(rng.uniform(0.45, 0.8) * T)
         a = int(rng.integers(0, T - n + 1))
         pieces.append(d.x[a : a + n])
-    models = {C: TrajectoryGMM(n_states, n_derivatives=C, dt=dt, init="kmeans++", random_state=seed, reg=1e-4).fit(pieces) for C in (1, 3)}
+    models = {C: TrajectoryGMM(n_states, n_derivatives=C, dt=dt, init="kmeans++", random_state=seed, reg=1e-4, max_iter=300).fit(pieces) for C in (1, 3)}
     m3 = models[3]
     full = demos[0].x
     states = m3.states_from_demo(full)
