@@ -28,7 +28,8 @@ CHROMIUM = Path("/usr/bin/chromium")
 
 def commands(html: str) -> list[dict]:
     """Decode the drawing commands meshcat inlines as base64 msgpack data URLs."""
-    blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', html)
+    blobs = re.findall(r'occtrl_b64\("([A-Za-z0-9+/=]+)"\)', html)
+    assert "fetch(" not in html.split("MeshCat.Viewer(", 1)[1]  # decoded in order, no loads
     return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
 
 
@@ -174,7 +175,7 @@ def test_screenshot_in_headless_chromium_shows_the_robot(talos, tmp_path) -> Non
     with open(tmp_path / "chromium.log", "wb") as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         try:
-            proc.wait(timeout=180)
+            proc.wait(timeout=120)
         finally:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(proc.pid, signal.SIGKILL)
