@@ -2,7 +2,8 @@
 
 A zero-mean Gaussian process with kernel ``k`` (:mod:`occtrl.models.kernels`) and
 observation noise ``Theta^GP`` (eq. 21) is conditioned on data ``{x_t^I, x_t^O}``; the
-posterior at new inputs is Gaussian (eq. 23) with the mean and covariance of eq. (24).
+posterior at new inputs is Gaussian, with the mean and covariance given after eq. (23)
+(the joint of eq. 22 conditioned as in eq. 14; the RBF kernel of eq. 24 is one choice of k).
 Hyperparameters (the kernel's and the noise) maximize the log marginal likelihood, in log
 space, with analytic gradients, by L-BFGS-B from the initial values and ``n_restarts``
 random starts. Several outputs ``Y`` (N, O) share the hyperparameters and are independent
@@ -389,7 +390,7 @@ class GPR(Model):
     def predict(
         self, Xs: Any, return_std: bool = False, return_cov: bool = False
     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-        """Posterior mean and optionally standard deviation or covariance (eq. 23-24).
+        """Posterior mean and optionally standard deviation or covariance (eq. 23).
 
         Args:
             Xs: new inputs, shape (Ns, D) or (Ns,).
@@ -405,13 +406,13 @@ class GPR(Model):
             raise InputError("predict: ask for return_std or return_cov, not both")
         Xs = self._inputs(Xs, "Xs")
         Ks = self.kernel_(Xs, self.X_train_)  # K(x*, x) (Ns, N)
-        mean = Ks @ self.alpha_  # eq. (24), zero prior mean
+        mean = Ks @ self.alpha_  # mu* of eq. (23), zero prior mean
         mean = mean[:, 0] if self._y_1d else mean
         if not (return_std or return_cov):
             return mean
         V = solve_triangular(self.L_, Ks.T, lower=True, check_finite=False)  # L^-1 K(x, x*)
         if return_cov:
-            cov = self.kernel_(Xs) - V.T @ V  # eq. (24)
+            cov = self.kernel_(Xs) - V.T @ V  # Sigma* of eq. (23)
             return mean, 0.5 * (cov + cov.T)
         var = self.kernel_.diag(Xs) - np.einsum("ij,ij->j", V, V)
         return mean, np.sqrt(np.maximum(var, 0.0))  # rounding can leave -1e-16
