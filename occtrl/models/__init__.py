@@ -1,12 +1,15 @@
 """Models fitted on demonstrations; each emits a :class:`~occtrl.reference.Reference`."""
 
 from ..reference import Reference
+from . import kernels
 from .basis import BasisFunctions, BernsteinBasis, FourierBasis, PeriodicRadialBasis, RadialBasis
 from .dmp import DMP, DMPRollout
 from .frames import Frames, product_of_frames
 from .gmm import GMM
 from .gmr import ConditionalMixture, gmr
+from .gpr import GPR
 from .init import kbins, kmeans_plus_plus
+from .kernels import RBF, Constant, Kernel, Periodic, White
 from .least_squares import LeastSquares, parameter_covariance, polynomial_features, weighted_least_squares
 from .lwr import LWR
 from .periodic_dmp import PeriodicDMP, estimate_period
@@ -16,33 +19,40 @@ from .trajectory_gaussian import TrajectoryGaussian
 from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
 
 __all__ = [
-    "Reference",
-    "GMM",
-    "ConditionalMixture",
-    "gmr",
-    "kbins",
-    "kmeans_plus_plus",
-    "Frames",
-    "product_of_frames",
-    "TPGMM",
-    "TrajectoryGaussian",
-    "TrajectoryGMM",
-    "dynamic_features",
-    "dynamic_operator",
-    "trajectory_from_states",
     "BasisFunctions",
     "BernsteinBasis",
-    "FourierBasis",
-    "PeriodicRadialBasis",
-    "RadialBasis",
-    "LeastSquares",
-    "weighted_least_squares",
-    "parameter_covariance",
-    "polynomial_features",
-    "LWR",
+    "ConditionalMixture",
+    "Constant",
     "DMP",
     "DMPRollout",
-    "PeriodicDMP",
+    "dynamic_features",
+    "dynamic_operator",
     "estimate_period",
+    "FourierBasis",
+    "Frames",
+    "GMM",
+    "gmr",
+    "GPR",
+    "kbins",
+    "Kernel",
+    "kernels",
+    "kmeans_plus_plus",
+    "LeastSquares",
+    "LWR",
+    "parameter_covariance",
+    "Periodic",
+    "PeriodicDMP",
+    "PeriodicRadialBasis",
+    "polynomial_features",
+    "product_of_frames",
     "ProMP",
+    "RadialBasis",
+    "RBF",
+    "Reference",
+    "TPGMM",
+    "trajectory_from_states",
+    "TrajectoryGaussian",
+    "TrajectoryGMM",
+    "weighted_least_squares",
+    "White",
 ]
