@@ -23,7 +23,6 @@ import statistics  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-import pinocchio as pin  # noqa: E402
 
 import occtrl as oc  # noqa: E402
 from occtrl.ik import IK, ComTask, FrameTask, JointPositionLimit, JointVelocityLimit, PostureTask  # noqa: E402

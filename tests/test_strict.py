@@ -70,3 +70,26 @@ def test_inequalities_and_bounds_against_slsqp():
         assert res[k] ** 2 >= fun - 1e-5
     assert np.all(dq >= lb - 1e-12) and np.all(dq <= ub + 1e-12)
     assert relaxed[1]
+
+
+def test_closed_form_and_pinned_routes_match_the_cascade():
+    from occtrl.ik.strict import solve_strict_unconstrained
+
+    rng = np.random.default_rng(12)
+    n = 10
+    levels = _levels(rng, n, [(3, 2), (3, 0), (6, 0)])
+    for lv in levels:
+        lv.b *= 0.01  # small steps: no bound active
+        lv.h = np.abs(lv.h) + 1.0  # inequalities inactive
+    lb, ub = -np.ones(n), np.ones(n)
+    cascade, res, _, ok = solve_strict(levels, lb, ub, [make_backend("daqp") for _ in levels], 1e-9, np.eye(n))
+    fast = solve_strict_unconstrained(levels, lb, ub, 1e-9, np.eye(n))
+    assert ok and fast is not None
+    np.testing.assert_allclose(fast[0], cascade, atol=1e-8)
+    pinned, res_p, _, ok_p = solve_strict(levels, lb, ub, [make_backend("daqp") for _ in levels], 1e-9, np.eye(n),
+                                          pinned=(make_backend("daqp"), []))
+    assert ok_p
+    np.testing.assert_allclose(res_p[:2], 0.0, atol=1e-9)  # feasible higher levels: residual 0
+    np.testing.assert_allclose(pinned, cascade, atol=1e-6)  # = cascade up to its damping
+    # an active bound: the closed form declines
+    assert solve_strict_unconstrained(levels, -1e-4 * np.ones(n), 1e-4 * np.ones(n), 1e-9, np.eye(n)) is None

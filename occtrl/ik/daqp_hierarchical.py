@@ -21,9 +21,12 @@ class DaqpHierarchical:
     freezes it. The joint bounds are the simple bounds of level 0: feasible from any
     configuration within the limits, hence hard at every level.
 
-    Measured here (tests/test_ik.py): agrees with the cascade of QPs to about 1e-6 on
-    feasible hierarchies; on an infeasible level DAQP's frozen slacks are approximate, so the
-    cascade (``backend="proxsuite" | "osqp" | "daqp"``) is the exact route.
+    Measured (tests/test_daqp_hierarchical.py, tests/test_ik.py): agrees with the exact
+    lexicographic answer to 1e-5 on random feasible hierarchies and with the cascade to 1e-3
+    on a Talos step; on an infeasible level DAQP freezes approximate slacks (a level-1
+    residual 1 % above the optimum on a random 10-variable problem), so the cascade
+    (``backend="daqp" | "proxsuite" | "osqp"``) is the exact route. No warm start: the
+    Python ``daqp.Model`` cannot be set up without a Hessian.
     """
 
     name = "daqp_hqp"

@@ -52,8 +52,10 @@ class IK:
 
     Modes:
         ``"strict"``: lexicographic hierarchy of any depth, equalities and inequalities at any
-            level; a lower level never changes what a higher level achieved (cascade of QPs,
-            :func:`solve_strict`, or DAQP's native hierarchical QP with ``backend="daqp_hqp"``).
+            level; a lower level never changes what a higher level achieved. Each step first
+            tries one QP with every higher level pinned to zero residual (exact whenever they
+            are feasible), else runs the cascade of one QP per level (:func:`solve_strict`),
+            or DAQP's native hierarchical QP with ``backend="daqp_hqp"``.
         ``"weighted"``: one QP, level k weighted by ``level_weights[k]`` (Fig. 16).
         ``"nullspace"``: analytic projections (eq. 71-73), equality-only levels; with
             ``priorities`` the projectors become generalized projectors whose entries in [0, 1]
@@ -75,10 +77,13 @@ class IK:
             damping uses the metric W^q^-1, the nullspace mode dq = W^1/2 y.
         priorities: nullspace mode: (L, L) array, [k, j] (j < k) the priority in [0, 1] of
             level j over level k (default 1: strict).
-        correct_top_level: when a step moves a level-0 frame by more than 5e-7 m (or rad)
-            at second order (its classical acceleration at v = dq, one forward pass), project the configuration back onto them by Gauss-Newton (within the position
+        correct_top_level: when a step moves a level-0 frame by more than ``top_level_tol``
+            (m or rad) at second order (its classical acceleration at v = dq, one forward
+            pass), project the configuration back onto them by Gauss-Newton (within the position
             limits): the linearised step keeps them to first order only, and a 0.1 rad step
             of a leg would move a held foot by millimetres.
+        top_level_tol: see ``correct_top_level`` (default 1e-6: held feet move less than
+            about a micrometre per step).
         fast_path: strict mode: first solve the levels in closed form without bounds and
             inequalities (:func:`solve_strict_unconstrained`); when that answer violates
             nothing it is the exact strict answer and the QPs are skipped.
@@ -102,6 +107,7 @@ class IK:
         joint_weight: float | np.ndarray | None = None,
         priorities: np.ndarray | None = None,
         correct_top_level: bool = True,
+        top_level_tol: float = 1e-6,
         fast_path: bool = False,
         pin_feasible: bool = True,
     ) -> None:
@@ -157,6 +163,7 @@ class IK:
         self._buffers: list = []
         self._pinned = (make_backend(backend), []) if (mode == "strict" and backend != "daqp_hqp" and pin_feasible) else None
         self.correct_top_level = bool(correct_top_level)
+        self.top_level_tol = float(top_level_tol)
         self._projector = make_backend("daqp")
         self.fast_path = bool(fast_path)
         self._floating_base = robot.floating_base
@@ -359,7 +366,7 @@ class IK:
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
         q_next[pl.idx_q] = np.clip(q_next[pl.idx_q], pl.q_lower, pl.q_upper)
-        if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > 5e-7:
+        if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > self.top_level_tol:
             q_next = self._project_top_level(q_next)
         tol = 1e-9
         active = np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist()
