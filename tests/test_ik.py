@@ -134,8 +134,7 @@ def test_never_leaves_joint_limits(robot):
     q = robot.q0.copy()
     center = robot.frame_placement(q, "right_hand").translation
     for k in range(1000):
-        if k % 5 == 0:  # a new random target every 5 steps: 200 targets, many out of reach
-            hand.set_target(center + rng.uniform(-1.0, 1.0, 3))
+        hand.set_target(center + rng.uniform(-1.0, 1.0, 3))  # 1000 random targets, many out of reach
         q, info = ik.step(q, 0.05)
         assert robot.within_limits(q), f"step {k} left the limits"
         assert np.all(np.isfinite(q))

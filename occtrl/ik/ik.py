@@ -201,7 +201,7 @@ class IK:
         if not np.all(np.isfinite(q)):
             raise InputError(f"IK.step: q has non-finite entries at indices {np.flatnonzero(~np.isfinite(q)).tolist()}")
         if self._floating_base:
-            nrm = np.linalg.norm(q[3:7])
+            nrm = math.sqrt(q[3:7] @ q[3:7])
             if nrm < 1e-9:
                 raise InputError("IK.step: free-flyer quaternion q[3:7] is zero")
             if abs(nrm - 1.0) > 1e-9:  # keep q bit-identical otherwise (kinematics cache)
@@ -281,8 +281,8 @@ class IK:
             if fid is None or hasattr(t, "reference_id"):
                 out = max(out, float(dq @ dq))
                 continue
-            a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            out = max(out, 0.5 * float(np.linalg.norm(a.linear)), 0.5 * float(np.linalg.norm(a.angular)))
+            a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+            out = max(out, 0.5 * math.sqrt(max(a[:3] @ a[:3], a[3:] @ a[3:])))
         return out
 
     def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
