@@ -77,8 +77,8 @@ class IK:
             damping uses the metric W^q^-1, the nullspace mode dq = W^1/2 y.
         priorities: nullspace mode: (L, L) array, [k, j] (j < k) the priority in [0, 1] of
             level j over level k (default 1: strict).
-        correct_top_level: when a step moves a level-0 frame by more than ``top_level_tol``
-            (m or rad) at second order (its classical acceleration at v = dq, one forward
+        correct_top_level: when a step moves a point 10 cm from a level-0 frame by more
+            than ``top_level_tol`` (m) at second order (its classical acceleration at v = dq, one forward
             pass), project the configuration back onto them by Gauss-Newton (within the position
             limits): the linearised step keeps them to first order only, and a 0.1 rad step
             of a leg would move a held foot by millimetres.
@@ -263,7 +263,8 @@ class IK:
         return lo, hi
 
     def _drift_estimate(self, top: LevelRows, q: np.ndarray, dq: np.ndarray) -> float:
-        """Second-order motion (m, rad) of the level-0 frames over the step q -> q + dq.
+        """Second-order motion (m) of the level-0 frames over the step q -> q + dq, at a point
+        10 cm from each frame (linear part + 0.1 m times the angular part).
 
         p(q + dq) = p(q) + J dq + 1/2 a(q, v=dq, a=0) + ...: the classical acceleration of
         each frame at velocity dq (one forward pass). Level-0 tasks that are not frames fall
@@ -282,7 +283,8 @@ class IK:
                 out = max(out, float(dq @ dq))
                 continue
             a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
-            out = max(out, 0.5 * math.sqrt(max(a[:3] @ a[:3], a[3:] @ a[3:])))
+            # motion of a point 10 cm from the frame (a sole corner): linear + 0.1 m x angular
+            out = max(out, 0.5 * (math.sqrt(a[:3] @ a[:3]) + 0.1 * math.sqrt(a[3:] @ a[3:])))
         return out
 
     def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
