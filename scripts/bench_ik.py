@@ -38,7 +38,8 @@ def circle(p0: np.ndarray, k: int, steps: int, phase: float) -> np.ndarray:
     return p0 + RADIUS * np.array([0.0, phase * np.sin(w), np.cos(w) - 1.0])
 
 
-def run_ours(robot, steps: int, backend: str, mode: str = "strict", **options) -> tuple[list[float], float, float, float]:
+def run_ours(robot, steps: int, backend: str, mode: str = "strict",
+             **options) -> tuple[list[float], float, float, float]:
     feet = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot")]
     hands = [FrameTask(robot, "left_hand", mask="position"), FrameTask(robot, "right_hand", mask="position")]
     com = ComTask(robot, mask=(1, 1, 0))  # ground projection: the robot may crouch
@@ -62,7 +63,8 @@ def run_ours(robot, steps: int, backend: str, mode: str = "strict", **options) -
             feet_step = max(feet_step, max(np.linalg.norm(robot.frame_placement(q, f).translation
                                                           - robot.frame_placement(q_prev, f).translation)
                                            for f in ("left_foot", "right_foot")))
-    err = max(np.linalg.norm(robot.frame_placement(q, n).translation - p) for n, p in zip(("left_hand", "right_hand"), targets))
+    err = max(np.linalg.norm(robot.frame_placement(q, n).translation - p)
+              for n, p in zip(("left_hand", "right_hand"), targets))
     drift = np.linalg.norm(robot.frame_placement(q, "left_foot").translation - foot0)
     return times, err, max(drift, feet_step), info.solve_time
 

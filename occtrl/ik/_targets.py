@@ -44,4 +44,5 @@ def split_target(value: Any, name: str) -> tuple[np.ndarray | None, np.ndarray |
         return as_position(value, name), None
     if shape == (3, 3):
         return None, as_rotation(value, name)
-    raise InputError(f"{name}: target must be a pinocchio.SE3, a (4, 4) pose, a (3,) position or a (3, 3) rotation; got shape {shape}")
+    raise InputError(f"{name}: target must be a pinocchio.SE3, a (4, 4) pose, a (3,) position "
+                     f"or a (3, 3) rotation; got shape {shape}")

@@ -113,7 +113,8 @@ class FrameTask(Task):
     def _full(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         self.prepare(state)
         M = state.placement(self.frame_id)
-        return pose_error_jacobian(M.translation, M.rotation, state.local_jacobian(self.frame_id), self.p_target, self.R_target)
+        J = state.local_jacobian(self.frame_id)
+        return pose_error_jacobian(M.translation, M.rotation, J, self.p_target, self.R_target)
 
     def compute_error(self, state: RobotState) -> np.ndarray:
         return self._full(state)[0][self._rows]

@@ -140,7 +140,8 @@ class IK:
                     raise InputError(f"IK: level {k} holds {type(t).__name__}, not a Task or Limit")
             if mode == "nullspace" and any(not t.equality for t in tasks):
                 bad = next(t for t in tasks if not t.equality)
-                raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} (use mode='strict')")
+                raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} "
+                                 "(use mode='strict')")
             self.levels.append(tasks)
         if limits is None:
             limits = found_limits or [JointPositionLimit(robot), JointVelocityLimit(robot)]
@@ -161,7 +162,8 @@ class IK:
         self._weighted_backend = make_backend(backend) if mode == "weighted" else None
         self._hqp = DaqpHierarchical() if backend == "daqp_hqp" else None
         self._buffers: list = []
-        self._pinned = (make_backend(backend), []) if (mode == "strict" and backend != "daqp_hqp" and pin_feasible) else None
+        use_pins = mode == "strict" and backend != "daqp_hqp" and pin_feasible
+        self._pinned = (make_backend(backend), []) if use_pins else None
         self.correct_top_level = bool(correct_top_level)
         self.top_level_tol = float(top_level_tol)
         self._projector = make_backend("daqp")
@@ -355,7 +357,8 @@ class IK:
                     dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
                                                               buffers=self._buffers, pinned=self._pinned)
         elif self.mode == "weighted":
-            dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping, self._metric)
+            dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping,
+                                    self._metric)
         else:
             dq, _ = solve_nullspace(rows, lo, hi, self.damping, self._weight_sqrt, self.priorities)
             ok = True

@@ -39,7 +39,8 @@ class OsqpBackend(QPBackend):
         M = sp.csc_matrix((self._values(A, C), rows, indptr), shape=(m + n, n))
         l, uu = self._bounds(b, u, lb, ub)
         self._solver = osqp.OSQP()
-        self._solver.setup(P, g, M, l, uu, eps_abs=self.eps, eps_rel=self.eps, polishing=True, verbose=False, eps_prim_inf=1e-14, eps_dual_inf=1e-14,
+        self._solver.setup(P, g, M, l, uu, eps_abs=self.eps, eps_rel=self.eps, polishing=True, verbose=False,
+                           eps_prim_inf=1e-14, eps_dual_inf=1e-14,
                            max_iter=4000, warm_starting=True)
 
     def _values(self, A, C) -> np.ndarray:

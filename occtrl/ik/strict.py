@@ -41,7 +41,9 @@ class _Buffers:
         self.ub = np.full(n, np.inf)
 
 
-def _solve_frozen(buf: _Buffers, nv: int, dq_prev: np.ndarray, backend: QPBackend, tol: float = 1e-9) -> np.ndarray | None:
+def _solve_frozen(
+    buf: _Buffers, nv: int, dq_prev: np.ndarray, backend: QPBackend, tol: float = 1e-9
+) -> np.ndarray | None:
     """Level QP again with the bounds active at the previous level frozen and the higher
     levels' equality rows reduced to full row rank.
 

@@ -61,7 +61,8 @@ class SupportPolygonTask(Task):
             raise InputError(f"SupportPolygonTask: foot_size must be positive, got {foot_size}")
         if margin < 0 or 2 * margin >= min(length, width):
             raise InputError(f"SupportPolygonTask: margin {margin} m must be >= 0 and leave a polygon")
-        self._corners = 0.5 * np.array([[length, width, 0], [length, -width, 0], [-length, width, 0], [-length, -width, 0]])
+        self._corners = 0.5 * np.array(
+            [[length, width, 0], [length, -width, 0], [-length, width, 0], [-length, -width, 0]])
         self.margin = float(margin)
         self.set_contacts(contacts)
 
