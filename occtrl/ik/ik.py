@@ -52,8 +52,10 @@ class IK:
 
     Modes:
         ``"strict"``: lexicographic hierarchy of any depth, equalities and inequalities at any
-            level; a lower level never changes what a higher level achieved (cascade of QPs,
-            :func:`solve_strict`, or DAQP's native hierarchical QP with ``backend="daqp_hqp"``).
+            level; a lower level never changes what a higher level achieved. Each step first
+            tries one QP with every higher level pinned to zero residual (exact whenever they
+            are feasible), else runs the cascade of one QP per level (:func:`solve_strict`),
+            or DAQP's native hierarchical QP with ``backend="daqp_hqp"``.
         ``"weighted"``: one QP, level k weighted by ``level_weights[k]`` (Fig. 16).
         ``"nullspace"``: analytic projections (eq. 71-73), equality-only levels; with
             ``priorities`` the projectors become generalized projectors whose entries in [0, 1]
@@ -75,10 +77,13 @@ class IK:
             damping uses the metric W^q^-1, the nullspace mode dq = W^1/2 y.
         priorities: nullspace mode: (L, L) array, [k, j] (j < k) the priority in [0, 1] of
             level j over level k (default 1: strict).
-        correct_top_level: when a step moves a level-0 frame by more than 5e-7 m (or rad)
-            at second order (its classical acceleration at v = dq, one forward pass), project the configuration back onto them by Gauss-Newton (within the position
+        correct_top_level: when a step moves a point 10 cm from a level-0 frame by more
+            than ``top_level_tol`` (m) at second order (its classical acceleration at v = dq, one forward
+            pass), project the configuration back onto them by Gauss-Newton (within the position
             limits): the linearised step keeps them to first order only, and a 0.1 rad step
             of a leg would move a held foot by millimetres.
+        top_level_tol: see ``correct_top_level`` (default 1e-6: held feet move less than
+            about a micrometre per step).
         fast_path: strict mode: first solve the levels in closed form without bounds and
             inequalities (:func:`solve_strict_unconstrained`); when that answer violates
             nothing it is the exact strict answer and the QPs are skipped.
@@ -102,6 +107,7 @@ class IK:
         joint_weight: float | np.ndarray | None = None,
         priorities: np.ndarray | None = None,
         correct_top_level: bool = True,
+        top_level_tol: float = 1e-6,
         fast_path: bool = False,
         pin_feasible: bool = True,
     ) -> None:
@@ -134,7 +140,8 @@ class IK:
                     raise InputError(f"IK: level {k} holds {type(t).__name__}, not a Task or Limit")
             if mode == "nullspace" and any(not t.equality for t in tasks):
                 bad = next(t for t in tasks if not t.equality)
-                raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} (use mode='strict')")
+                raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} "
+                                 "(use mode='strict')")
             self.levels.append(tasks)
         if limits is None:
             limits = found_limits or [JointPositionLimit(robot), JointVelocityLimit(robot)]
@@ -155,8 +162,10 @@ class IK:
         self._weighted_backend = make_backend(backend) if mode == "weighted" else None
         self._hqp = DaqpHierarchical() if backend == "daqp_hqp" else None
         self._buffers: list = []
-        self._pinned = (make_backend(backend), []) if (mode == "strict" and backend != "daqp_hqp" and pin_feasible) else None
+        use_pins = mode == "strict" and backend != "daqp_hqp" and pin_feasible
+        self._pinned = (make_backend(backend), []) if use_pins else None
         self.correct_top_level = bool(correct_top_level)
+        self.top_level_tol = float(top_level_tol)
         self._projector = make_backend("daqp")
         self.fast_path = bool(fast_path)
         self._floating_base = robot.floating_base
@@ -194,7 +203,7 @@ class IK:
         if not np.all(np.isfinite(q)):
             raise InputError(f"IK.step: q has non-finite entries at indices {np.flatnonzero(~np.isfinite(q)).tolist()}")
         if self._floating_base:
-            nrm = np.linalg.norm(q[3:7])
+            nrm = math.sqrt(q[3:7] @ q[3:7])
             if nrm < 1e-9:
                 raise InputError("IK.step: free-flyer quaternion q[3:7] is zero")
             if abs(nrm - 1.0) > 1e-9:  # keep q bit-identical otherwise (kinematics cache)
@@ -256,7 +265,8 @@ class IK:
         return lo, hi
 
     def _drift_estimate(self, top: LevelRows, q: np.ndarray, dq: np.ndarray) -> float:
-        """Second-order motion (m, rad) of the level-0 frames over the step q -> q + dq.
+        """Second-order motion (m) of the level-0 frames over the step q -> q + dq, at a point
+        10 cm from each frame (linear part + 0.1 m times the angular part).
 
         p(q + dq) = p(q) + J dq + 1/2 a(q, v=dq, a=0) + ...: the classical acceleration of
         each frame at velocity dq (one forward pass). Level-0 tasks that are not frames fall
@@ -274,8 +284,9 @@ class IK:
             if fid is None or hasattr(t, "reference_id"):
                 out = max(out, float(dq @ dq))
                 continue
-            a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            out = max(out, 0.5 * float(np.linalg.norm(a.linear)), 0.5 * float(np.linalg.norm(a.angular)))
+            a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+            # motion of a point 10 cm from the frame (a sole corner): linear + 0.1 m x angular
+            out = max(out, 0.5 * (math.sqrt(a[:3] @ a[:3]) + 0.1 * math.sqrt(a[3:] @ a[3:])))
         return out
 
     def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
@@ -346,7 +357,8 @@ class IK:
                     dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
                                                               buffers=self._buffers, pinned=self._pinned)
         elif self.mode == "weighted":
-            dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping, self._metric)
+            dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping,
+                                    self._metric)
         else:
             dq, _ = solve_nullspace(rows, lo, hi, self.damping, self._weight_sqrt, self.priorities)
             ok = True
@@ -359,7 +371,7 @@ class IK:
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
         q_next[pl.idx_q] = np.clip(q_next[pl.idx_q], pl.q_lower, pl.q_upper)
-        if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > 5e-7:
+        if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > self.top_level_tol:
             q_next = self._project_top_level(q_next)
         tol = 1e-9
         active = np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist()
