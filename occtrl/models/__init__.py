@@ -4,24 +4,28 @@ from ..reference import Reference
 from .frames import Frames, product_of_frames
 from .gmm import GMM
 from .gmr import ConditionalMixture, gmr
+from .hmm import HMM
+from .hsmm import HSMM
 from .init import kbins, kmeans_plus_plus
 from .tpgmm import TPGMM
 from .trajectory_gaussian import TrajectoryGaussian
 from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
 
 __all__ = [
-    "Reference",
-    "GMM",
     "ConditionalMixture",
+    "Frames",
+    "GMM",
+    "HMM",
+    "HSMM",
+    "Reference",
+    "TPGMM",
+    "TrajectoryGMM",
+    "TrajectoryGaussian",
+    "dynamic_features",
+    "dynamic_operator",
     "gmr",
     "kbins",
     "kmeans_plus_plus",
-    "Frames",
     "product_of_frames",
-    "TPGMM",
-    "TrajectoryGaussian",
-    "TrajectoryGMM",
-    "dynamic_features",
-    "dynamic_operator",
     "trajectory_from_states",
 ]
