@@ -12,7 +12,6 @@ from occtrl.viz.plots import plt, save_figure
 
 NAME = "lasa_demos"
 DESCRIPTION = "LASA handwriting demos with velocities by finite differences (figure with arrows)"
-DEFAULT = True
 OPTIONS = {"shape": str, "n_demos": int}
 
 

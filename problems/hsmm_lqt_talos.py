@@ -1,0 +1,220 @@
+"""The main job: LASA Snake -> HSMM -> Reference -> recursive LQT -> Talos right hand by strict IK.
+
+Stages:
+    1. demonstrations: LASA Snake, 5 demos, time-normalised, features [x, dx] (mm, mm/s);
+    2. model: HSMM, 7 states, lognormal durations, explicit-duration EM;
+    3. Reference: step-wise targets and full precisions of the most likely state sequence;
+    4. controller: recursive LQT on a 2-D double integrator, from the demos' mean start and
+       from perturbed starts (Fig. 12);
+    5. IK: the planned path, scaled and placed in a vertical plane in front of Talos, tracked
+       by the right hand with the strict hierarchy
+       [feet held + CoM over the support polygon] > [right hand] > [posture],
+       from ``half_sitting``;
+    6. viewer: a self-contained Meshcat HTML animation, figures and an index.html.
+"""
+
+from __future__ import annotations
+
+import html
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import occtrl as oc
+from occtrl.progress import stage
+from occtrl.viz.hsmm_figures import plot_activation, plot_states_and_reproductions, plot_stepwise_reference
+from occtrl.viz.plots import plt, save_figure
+
+NAME = "hsmm_lqt_talos"
+DESCRIPTION = "LASA Snake -> HSMM -> LQT -> Talos right hand by strict prioritized IK (the main job)"
+DEFAULT = True
+OPTIONS = {"n_states": int, "T": int, "n_demos": int, "approach_steps": int, "html": bool, "seed": int, "R": float}
+
+#: Side length of the square the handwriting is scaled into, in metres.
+PATH_SIZE = 0.30
+
+
+def _demo_errors(repro: np.ndarray, demos: list[np.ndarray]) -> tuple[float, float]:
+    """RMS distance (mm) of a reproduction to the mean time-normalised demo, and its mean
+    RMS distance to the individual demos."""
+    mean_demo = np.mean([d[:, :2] for d in demos], axis=0)
+    rms = lambda a: float(np.sqrt(np.mean(np.sum((repro[:, :2] - a) ** 2, axis=1))))  # noqa: E731
+    return rms(mean_demo), float(np.mean([rms(d[:, :2]) for d in demos]))
+
+
+def to_workspace(path_mm: np.ndarray, centre: np.ndarray, scale: float) -> np.ndarray:
+    """Map 2-D handwriting (mm) into the vertical plane x = centre[0] in front of the robot:
+    x1 -> -y (towards the robot's right), x2 -> +z; (T, 2) -> (T, 3) in metres."""
+    p = np.empty((len(path_mm), 3))
+    p[:, 0] = centre[0]
+    p[:, 1] = centre[1] - scale * path_mm[:, 0]
+    p[:, 2] = centre[2] + scale * path_mm[:, 1]
+    return p
+
+
+def run(
+    out_dir: Path,
+    n_states: int = 7,
+    T: int = 200,
+    n_demos: int = 5,
+    approach_steps: int = 50,
+    html: bool = True,
+    seed: int = 0,
+    R: float = 1e-3,
+) -> dict[str, Any]:
+    times: dict[str, float] = {}
+    rng = np.random.default_rng(seed)
+
+    # 1-2. demonstrations and HSMM
+    t0 = time.perf_counter()
+    stage("1/6 demonstrations: LASA Snake, [x, dx]")
+    demos = oc.data.lasa("Snake")[:n_demos].resample(T)
+    X = demos.features(order=1)
+    dt = float(np.mean([d.duration for d in demos])) / (T - 1)
+    times["demos_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    stage(f"2/6 HSMM: {n_states} states, lognormal durations, explicit-duration EM")
+    hsmm = oc.models.HSMM(n_states=n_states, duration="lognormal", random_state=seed).fit(X)
+    times["hsmm_fit_s"] = time.perf_counter() - t0
+
+    # 3-4. Reference and LQT
+    t0 = time.perf_counter()
+    stage("3/6 Reference from the HSMM state sequence; 4/6 recursive LQT")
+    ref = hsmm.reference(T=T, dt=dt)
+    system = oc.control.Integrator(dim=2, order=2, dt=dt)
+    x0 = np.mean([x[0] for x in X], axis=0)
+    sol = oc.control.lqt(system, ref, R=R, x0=x0, method="recursive")
+    extent = np.ptp(np.vstack([x[:, :2] for x in X]), axis=0)
+    starts = [x0 + np.concatenate([rng.normal(scale=0.08 * extent), np.zeros(2)]) for _ in range(5)]
+    repros = [sol.rollout(s)[0] for s in starts]
+    times["reference_lqt_s"] = time.perf_counter() - t0
+    repro_err_mean, repro_err_demos = _demo_errors(sol.x, X)
+    activation = hsmm.activation(T)
+
+    # 5. IK on Talos
+    t0 = time.perf_counter()
+    stage("5/6 strict IK on Talos: [feet + CoM polygon] > [right hand] > [posture]")
+    robot = oc.robots.load("talos")
+    q = robot.q0.copy()
+    hand_start = robot.frame_placement(q, "right_hand").translation.copy()
+    scale = PATH_SIZE / float(np.max(extent))
+    centre = np.array([hand_start[0] + 0.25, hand_start[1] + 0.05, hand_start[2] + 0.30])
+    plan = to_workspace(sol.x[:, :2] - sol.x[-1, :2], centre, scale)  # the target (origin) at centre
+    a = np.linspace(0.0, 1.0, approach_steps)
+    a = a**3 * (10 - 15 * a + 6 * a**2)  # min-jerk approach to the start of the plan
+    approach = hand_start + (plan[0] - hand_start) * a[:, None]
+    targets = np.vstack([approach, plan])
+    feet_tasks = [oc.ik.FrameTask(robot, "left_foot"), oc.ik.FrameTask(robot, "right_foot")]
+    hand = oc.ik.FrameTask(robot, "right_hand", mask="position")
+    ik = oc.ik.IK(robot, levels=[feet_tasks + [oc.ik.SupportPolygonTask(robot)], [hand], [oc.ik.PostureTask(robot)]], mode="strict")
+    feet0 = [robot.frame_placement(q, f) for f in ("left_foot", "right_foot")]
+    qs, hand_path, step_times, margins, violation = [q.copy()], [], [], [], 0.0
+    lo, hi = robot.lower[7:], robot.upper[7:]
+    # joints that rest at a limit in half_sitting (the grippers) are left out of the margin
+    free = np.minimum(q[7:] - lo, hi - q[7:]) > 1e-9
+    for k in range(len(targets)):
+        hand.set_target(targets[k])
+        q, info = ik.step(q, dt)
+        qs.append(q.copy())
+        step_times.append(info.step_time)
+        hand_path.append(robot.frame_placement(q, "right_hand").translation.copy())
+        gap = np.minimum(q[7:] - lo, hi - q[7:])
+        margins.append(float(gap[free].min()))
+        violation = max(violation, float(-gap.min()))
+    hand_path = np.array(hand_path)
+    qs = np.array(qs)
+    track = np.linalg.norm(hand_path[approach_steps:] - plan, axis=1)
+    drift = max(
+        float(np.max(np.abs(pin_log6(feet0[i].inverse() * robot.frame_placement(q, f)))))
+        for i, f in enumerate(("left_foot", "right_foot"))
+    )
+    com = robot.com(q)
+    times["ik_s"] = time.perf_counter() - t0
+
+    # 6. figures, Meshcat HTML, index
+    t0 = time.perf_counter()
+    stage("6/6 figures, Meshcat HTML animation, index.html")
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    plot_states_and_reproductions(ax, X, hsmm.means_[:, :2], hsmm.covariances_[:, :2, :2], [sol.x, *repros])
+    ax.set_title(f"LASA Snake: {n_demos} demos, HSMM ({n_states} states), LQT from 5 perturbed starts")
+    save_figure(fig, out_dir / "hsmm_lqt.png")
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    plot_activation(axes[0], activation, dt)
+    axes[0].set_title("HSMM state activation (forward variable, no observation)")
+    axes[0].legend(fontsize=7, ncol=4)
+    for dim in (0, 1):
+        plot_stepwise_reference(axes[dim + 1], ref, dim, [sol.x, *repros], [x[:, :2] for x in X])
+    axes[1].set_title("step-wise reference ± 1 sd (precision) and LQT reproductions")
+    save_figure(fig, out_dir / "activation.png")
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    axes[0].plot(plan[:, 1], plan[:, 2], "k--", lw=1.5, label="LQT plan")
+    axes[0].plot(hand_path[:, 1], hand_path[:, 2], color="tab:red", lw=1.0, label="right hand (IK)")
+    axes[0].plot(*hand_start[1:], "ko", ms=4, label="hand at half_sitting")
+    axes[0].set_xlabel("y [m]")
+    axes[0].set_ylabel("z [m]")
+    axes[0].set_aspect("equal")
+    axes[0].invert_xaxis()  # seen from the front of the robot
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(f"hand path in the plane x = {centre[0]:.2f} m (front view)")
+    axes[1].semilogy(np.arange(len(track)) * dt, np.maximum(1e3 * track, 1e-9), color="tab:red")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_ylabel("hand tracking error [mm]")
+    axes[1].set_title(f"RMS {1e3 * np.sqrt(np.mean(track**2)):.3g} mm, feet drift {drift:.2g} m")
+    axes[1].grid(alpha=0.3, which="both")
+    save_figure(fig, out_dir / "hand_path.png")
+
+    html_file = None
+    if html:
+        with oc.viz.MeshcatViewer(robot) as viewer:
+            viewer.draw_path("plan", plan)
+            html_file = viewer.save_html(out_dir / "talos.html", qs, dt=dt, com=True, targets={"hand_target": np.vstack([targets[:1], targets])})
+    np.savez(out_dir / "trajectory.npz", q=qs, plan=plan, hand=hand_path, lqt_x=sol.x, mu=ref.mu, Q=ref.Q, states=ref.states)
+    times["output_s"] = time.perf_counter() - t0
+
+    metrics = {
+        "reproduction_rms_to_mean_demo_mm": repro_err_mean,
+        "reproduction_rms_to_demos_mm": repro_err_demos,
+        "hand_tracking_rms_mm": 1e3 * float(np.sqrt(np.mean(track**2))),
+        "hand_tracking_max_mm": 1e3 * float(track.max()),
+        "feet_drift_m": drift,
+        "joint_limit_margin_rad": float(min(margins)),
+        "joint_limit_violation_rad": violation,
+        "joint_limits_ok": bool(violation <= 1e-9),
+        "com_xy_m": com[:2].tolist(),
+        "ik_step_median_ms": 1e3 * float(np.median(step_times)),
+        "hsmm_log_likelihood": float(hsmm.score(X)),
+        "hsmm_durations_steps": hsmm.expected_durations_.tolist(),
+        "times_s": times,
+    }
+    _write_index(out_dir, metrics, html_file is not None)
+    return metrics
+
+
+def pin_log6(M: Any) -> np.ndarray:
+    """Pose error of an SE3 as a 6-vector (m, rad)."""
+    import pinocchio as pin
+
+    return np.asarray(pin.log6(M).vector)
+
+
+def _write_index(out_dir: Path, metrics: dict[str, Any], with_html: bool) -> None:
+    rows = "".join(
+        f"<tr><td>{html.escape(k)}</td><td>{html.escape(f'{v:.4g}' if isinstance(v, float) else str(v))}</td></tr>"
+        for k, v in metrics.items()
+        if not isinstance(v, dict)
+    )
+    rows += "".join(f"<tr><td>time: {html.escape(k)}</td><td>{v:.2f}</td></tr>" for k, v in metrics["times_s"].items())
+    viewer = '<h2>Talos (Meshcat, offline)</h2><iframe src="talos.html" width="900" height="600"></iframe>' if with_html else ""
+    page = f"""<!doctype html><html><head><meta charset="utf-8"><title>occtrl: {NAME}</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:auto}} img{{max-width:100%}} td{{padding:2px 12px}}</style></head>
+<body><h1>LASA Snake &rarr; HSMM &rarr; LQT &rarr; Talos strict IK</h1>
+<h2>Demonstrations, HSMM states and LQT reproductions (Fig. 12)</h2><img src="hsmm_lqt.png">
+<h2>State activation and step-wise reference (Fig. 13)</h2><img src="activation.png">
+<h2>Right-hand path against the plan</h2><img src="hand_path.png">
+{viewer}
+<h2>Metrics</h2><table>{rows}</table></body></html>"""
+    (out_dir / "index.html").write_text(page, encoding="utf-8")
