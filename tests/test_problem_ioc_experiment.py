@@ -1,0 +1,9 @@
+from occtrl import problems
+
+
+def test_ioc_recovers_weights_on_noiseless_demos_and_degrades_with_noise(tmp_path):
+    m = problems.get("ioc_experiment").run(tmp_path, n_demos=5, T=30, bilevel=True)
+    assert m["kkt/noise_0/max_rel_error"] < 0.05
+    assert m["bilevel/noise_0/max_rel_error"] < 0.05
+    assert m["bilevel/noise_0.002/max_rel_error"] < 0.5  # graceful: still informative
+    assert (tmp_path / "ioc.png").exists() and (tmp_path / "ioc_table.md").read_text().count("|") > 20
