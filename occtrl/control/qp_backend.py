@@ -125,7 +125,9 @@ class OSQPBackend(QPBackend):
             y[: self.nc] = 0.0 if lam_c0 is None else lam_c0
             y[self.nc :] = 0.0 if lam_w0 is None else lam_w0[self._bounded]
             self._osqp.warm_start(x=w0, y=y)
-        res = self._osqp.solve()
+        else:  # a cold start: OSQP would otherwise reuse its last iterate
+            self._osqp.warm_start(x=np.zeros(self.nw), y=np.zeros(self._A.shape[0]))
+        res = self._osqp.solve(raise_error=False)
         raw = str(res.info.status)
         s = raw.lower()
         if s == "solved":
@@ -196,6 +198,7 @@ class ProxQPBackend(QPBackend):
         s.eps_abs = self.options.pop("eps_abs", 1e-8)
         s.eps_rel = self.options.pop("eps_rel", 0.0)
         s.verbose = False
+        s.max_iter = self.options.pop("max_iter", 10000)
         for k, v in self.options.items():
             setattr(s, k, v)
         self._Cd = self.C.toarray()
@@ -213,10 +216,10 @@ class ProxQPBackend(QPBackend):
         else:
             self._qp.update(H=P, g=q, l=lc, u=uc)
         if w0 is not None:
-            # only the rows' multipliers can be given (not the box ones)
-            z = None if (lam_c0 is None or self.nc == 0) else np.asarray(lam_c0, float)
+            # primal guess only: shifted multipliers of the rows made ProxQP stall or report
+            # infeasibility on always-feasible soft problems (proxsuite 0.8)
             self._qp.settings.initial_guess = self._proxqp.InitialGuess.WARM_START
-            self._qp.solve(np.asarray(w0, float), None, z)
+            self._qp.solve(np.asarray(w0, float), None, None)
         else:
             self._qp.settings.initial_guess = self._proxqp.InitialGuess.NO_INITIAL_GUESS
             self._qp.solve()
