@@ -81,6 +81,24 @@ def test_unconstrained_equals_dense_kkt(system, solver, condensed):
         np.testing.assert_allclose(u, u_ref[0], atol=1e-6 * scale)
 
 
+@pytest.mark.parametrize("solver,condensed", [("osqp", False), ("daqp", True)])
+def test_unconstrained_equals_lqt(system, solver, condensed):
+    """Without active constraints the MPC plan is the LQT solution over the same window."""
+    T = 20
+    ref = random_reference(60, 4, seed=5, scale=0.2)
+    R = np.array([[2e-2, 5e-3], [5e-3, 1e-2]])
+    mpc = MPC(system, T, R, u_min=-50, u_max=50, solver=solver, condensed=condensed)  # inactive bounds
+    x = np.array([0.1, -0.1, 0.0, 0.2])
+    for t in (0, 13, 40):
+        mpc.solve(x, ref, t)
+        sol = oc.control.lqt(system, ref[t : t + T], R, x, method="recursive")
+        scale = max(1.0, np.abs(sol.u).max())
+        assert np.abs(sol.u).max() < 50  # the bounds really are inactive
+        np.testing.assert_allclose(mpc.plan_u, sol.u, atol=1e-6 * scale)
+        np.testing.assert_allclose(mpc.plan_x, sol.x, atol=1e-6 * scale)
+        x = mpc.plan_x[1]
+
+
 def test_condensed_hessian_matches_lifted_product(system):
     """The backward recursion gives 2 (S_u' Q_s S_u + R_s) (eq. 49) and the gradient."""
     T, R = 9, 0.3

@@ -41,6 +41,7 @@ from .._validation import as_array, finite_array
 from ..exceptions import InputError, SolverError
 from ..reference import Reference
 from .linear_constraint import LinearConstraint, soft_weights
+from .lqt import control_weights
 from .qp_backend import QPBackend, QPResult, backend_class
 from .system import LinearSystem
 
@@ -56,28 +57,6 @@ def _bounds(value: Any, size: int, name: str, default: float) -> np.ndarray:
     if np.isnan(arr).any():
         raise InputError(f"{name}: NaN entry")
     return arr
-
-
-def _weight_matrix(R: Any, m: int) -> np.ndarray:
-    """Control weight as an (m, m) symmetric positive-definite matrix."""
-    R = as_array(R, "R")
-    if R.ndim == 0:
-        R = float(R) * np.eye(m)
-    elif R.ndim == 1:
-        if R.shape != (m,):
-            raise InputError(f"R: expected a scalar, ({m},) or ({m}, {m}), got {R.shape}")
-        R = np.diag(R)
-    if R.shape != (m, m):
-        raise InputError(f"R: expected a scalar, ({m},) or ({m}, {m}), got {R.shape}")
-    if not np.isfinite(R).all():
-        raise InputError("R: non-finite entry")
-    if np.abs(R - R.T).max() > 1e-10 * max(1.0, np.abs(R).max()):
-        raise InputError("R: not symmetric")
-    try:
-        np.linalg.cholesky(0.5 * (R + R.T))
-    except np.linalg.LinAlgError:
-        raise InputError(f"R: not positive definite (eigenvalues {np.linalg.eigvalsh(R)})") from None
-    return 0.5 * (R + R.T)
 
 
 class _QPStructure:
@@ -189,9 +168,9 @@ class _QPStructure:
         for k in range(1, T):
             e = xs[k] - mu[:, k]
             J += ca.dot(e, ca.mtimes(Qs[k], e))
-        Rd = ca.DM(R)
+        Rk = [ca.DM(R[k] if R.ndim == 3 else R) for k in range(N)]
         for k in range(N):
-            J += ca.dot(U[:, k], ca.mtimes(Rd, U[:, k]))
+            J += ca.dot(U[:, k], ca.mtimes(Rk[k], U[:, k]))
         for s_lin, s_quad in zip(slack_cost_lin, slack_cost_quad):
             J += s_lin + s_quad
         zero_w = ca.DM.zeros(self.nw)
@@ -262,7 +241,6 @@ class _QPStructure:
                 term = ca.mtimes(Qs[t], G)
                 Z = term if Z is None else term + ca.mtimes(At, Z)
                 blocks[t - 1][k] = ca.mtimes(Bt, Z)
-        Rd = ca.DM(R)
         rows = []
         for j in range(N):
             row = []
@@ -270,7 +248,7 @@ class _QPStructure:
                 if j > k:
                     row.append(2 * blocks[j][k])
                 elif j == k:
-                    row.append(2 * (blocks[j][k] + Rd))
+                    row.append(2 * (blocks[j][k] + ca.DM(R[j] if R.ndim == 3 else R)))
                 else:
                     row.append(2 * blocks[k][j].T)
             rows.append(ca.horzcat(*row))
@@ -325,8 +303,8 @@ class MPC:
         system: time-invariant :class:`~occtrl.control.system.LinearSystem` (n states, m commands).
         horizon: window length T in steps (T states including the measured one, T-1
             commands); the same T as ``lqt`` on ``reference[t:t+T]``.
-        R: control weight: scalar, (m,) diagonal or (m, m) positive definite, in cost per
-            squared command unit.
+        R: control weight: scalar, (m, m), or per window step (T-1, m, m); positive
+            definite, in cost per squared command unit (as in ``lqt``).
         u_min, u_max: command bounds, scalar or (m,) (``±inf`` for none); hard.
         x_min, x_max: state bounds on the predicted states, scalar or (n,); ``±inf``
             entries are dropped (e.g. bound only the velocities of a double integrator).
@@ -385,7 +363,7 @@ class MPC:
             raise InputError(f"on_failure must be 'raise' or 'previous', got {on_failure!r}")
         n, m = system.n, system.m
         self.system, self.horizon = system, int(horizon)
-        self.R = _weight_matrix(R, m)
+        self.R = control_weights(R, m, int(horizon))  # (m, m) or per window step (T-1, m, m)
         self.u_min = _bounds(u_min, m, "u_min", -np.inf)
         self.u_max = _bounds(u_max, m, "u_max", np.inf)
         bad = np.flatnonzero(self.u_min > self.u_max)
