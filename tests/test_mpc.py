@@ -107,8 +107,10 @@ def test_condensed_hessian_matches_lifted_product(system):
     x0 = np.array([1.0, 2.0, -1.0, 0.5])
     qp = mpc.qp_matrices(x0, ref, 0)
     Sx, Su, Qs, Rs, mu = dense_problem(system, ref, 0, T, R, x0)
-    np.testing.assert_allclose(qp["P"], 2 * (Su.T @ Qs @ Su + Rs), rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(qp["q"], 2 * Su.T @ Qs @ (Sx @ x0 - mu), rtol=1e-10, atol=1e-12)
+    D = np.diag(1.0 / np.tile(qp["u_scale"], T - 1))  # the QP's variables are v = u_scale * u
+    P = D @ (2 * (Su.T @ Qs @ Su + Rs)) @ D
+    np.testing.assert_allclose(qp["P"], P, rtol=1e-12, atol=1e-12 * np.abs(P).max())
+    np.testing.assert_allclose(qp["q"], D @ (2 * Su.T @ Qs @ (Sx @ x0 - mu)), rtol=1e-10, atol=1e-12)
 
 
 def bvls_solution(system, ref, t, T, R, x0, lo, hi):

@@ -6,9 +6,39 @@ from .linear_constraint import LinearConstraint
 from .lqr import LQRSolution, finite_horizon_lqr, lqr, lqr_continuous, solve_care, solve_dare
 from .lqt import LQTSolution, augmented_precision, lifted, lqt
 from .mpc import MPC
+from .simulation import (
+    ActuatorLimits,
+    Controller,
+    Delay,
+    LQTController,
+    MassScale,
+    MeasurementNoise,
+    MPCController,
+    Plant,
+    PlantEffect,
+    ProcessNoise,
+    Push,
+    SimulationLog,
+    metrics,
+    simulate,
+)
 from .system import Integrator, LinearSystem
 
 __all__ = [
+    "ActuatorLimits",
+    "Controller",
+    "Delay",
+    "LQTController",
+    "MPCController",
+    "MassScale",
+    "MeasurementNoise",
+    "Plant",
+    "PlantEffect",
+    "ProcessNoise",
+    "Push",
+    "SimulationLog",
+    "metrics",
+    "simulate",
     "IOCResult",
     "Integrator",
     "LQRSolution",

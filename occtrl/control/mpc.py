@@ -81,6 +81,15 @@ class _QPStructure:
         n, m = B.shape
         N = T - 1
         self.n, self.m, self.T, self.N = n, m, T, N
+        # The QP variables are scaled commands v = c * u with c the column norms of B (for a
+        # double integrator with dt = 0.01, c = 0.01): without it the sparse form is so badly
+        # conditioned that OSQP hits its iteration limit on plain velocity-limited tracking.
+        c = np.linalg.norm(B, axis=0)
+        c = np.where(c > 0, c, 1.0)
+        self.u_scale = c
+        B = B / c
+        R = R / np.multiply.outer(c, c)  # (m, m) or per step (T-1, m, m)
+        u_min, u_max = u_min * c, u_max * c
         As, Bs = ca.sparsify(ca.DM(A)), ca.sparsify(ca.DM(B))
         x0 = ca.SX.sym("x0", n)
         mu = ca.SX.sym("mu", n, T)  # column k = target of window step k
@@ -123,7 +132,7 @@ class _QPStructure:
         for c in constraints:
             steps = range(1, N + 1) if c.H is None else range(N)
             G = None if c.G is None else ca.sparsify(ca.DM(c.G))
-            Hc = None if c.H is None else ca.sparsify(ca.DM(c.H))
+            Hc = None if c.H is None else ca.sparsify(ca.DM(c.H / self.u_scale))
             has_up, has_lo = np.isfinite(c.upper), np.isfinite(c.lower)
             if not (has_up | has_lo).any():
                 continue
@@ -332,7 +341,8 @@ class MPC:
         iterations: solver iterations of the last solve.
         solve_time: wall time of the last :meth:`solve` in seconds (parameters, QP, plan).
         qp_time: wall time in the QP solver alone, seconds.
-        violation: largest violation of a hard constraint by the plan (solver tolerance).
+        violation: largest violation of a hard constraint by the QP solution (solver
+            tolerance); the returned plan is then clipped to ``u_min/u_max``.
         slack: largest slack used by a soft constraint in the plan (0 when all hold).
     """
 
@@ -434,12 +444,15 @@ class MPC:
         return self._qp.function
 
     def qp_matrices(self, x: np.ndarray, reference: Reference, t: int = 0) -> dict[str, np.ndarray]:
-        """The QP of step ``t`` as dense arrays ``P, q, C, lc, uc, lw, uw`` (for checks)."""
+        """The QP of step ``t`` as dense arrays ``P, q, C, lc, uc, lw, uw`` (for checks).
+
+        The command variables are scaled, ``v = u_scale * u`` (key ``u_scale``, (m,)).
+        """
         self._set_parameters(x, reference, t)
         self._eval()
         P = self._backend.dense_P(self._Px.copy())
         return dict(
-            P=P, q=self._q.copy(), C=self._qp.C.toarray(), lc=self._qp.lc0 - self._off, uc=self._qp.uc0 - self._off, lw=self._qp.lw.copy(), uw=self._qp.uw.copy()
+            P=P, q=self._q.copy(), C=self._qp.C.toarray(), lc=self._qp.lc0 - self._off, uc=self._qp.uc0 - self._off, lw=self._qp.lw.copy(), uw=self._qp.uw.copy(), u_scale=self._qp.u_scale.copy()
         )
 
     # ------------------------------------------------------------------ solve
@@ -506,7 +519,10 @@ class MPC:
         self._last = res
         w = res.w
         N, m, n = qp.N, self.system.m, self.system.n
-        self.plan_u = w[: qp.nu].reshape(N, m).copy()
+        self.plan_u = w[: qp.nu].reshape(N, m) / qp.u_scale
+        # the command bounds are simple: project the plan onto them (a move within the
+        # solver tolerance, reported in ``violation``), so hard actuator limits hold exactly
+        np.clip(self.plan_u, self.u_min, self.u_max, out=self.plan_u)
         if qp.x_slice is None:
             self.plan_x = self._rollout(np.asarray(x, float), self.plan_u)
         else:
@@ -514,6 +530,7 @@ class MPC:
         cw = qp.C @ w
         hard_rows = np.maximum(np.maximum(cw - uc, lc - cw), 0.0)
         hard_w = np.maximum(np.maximum(w - qp.uw, qp.lw - w), 0.0)
+        hard_w[: qp.nu] /= np.tile(qp.u_scale, N)  # in command units
         self.violation = float(max(hard_rows.max(initial=0.0), hard_w.max(initial=0.0)))
         self.slack = float(max((w[s].max(initial=0.0) for _, s in qp._slack_slices), default=0.0))
         self.solve_time = time.perf_counter() - t0
