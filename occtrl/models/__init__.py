@@ -16,8 +16,8 @@ from .least_squares import LeastSquares, parameter_covariance, polynomial_featur
 from .lwr import LWR
 from .periodic_dmp import PeriodicDMP, estimate_period
 from .promp import ProMP
-from .tphsmm import TPHSMM
 from .tpgmm import TPGMM
+from .tphsmm import TPHSMM
 from .trajectory_gaussian import TrajectoryGaussian
 from .trajectory_gmm import TrajectoryGMM, dynamic_features, dynamic_operator, trajectory_from_states
 
@@ -35,9 +35,9 @@ __all__ = [
     "Frames",
     "GMM",
     "gmr",
+    "GPR",
     "HMM",
     "HSMM",
-    "GPR",
     "kbins",
     "Kernel",
     "kernels",
