@@ -24,8 +24,7 @@ import numpy as np
 
 import occtrl as oc
 from occtrl.progress import stage
-from occtrl.viz.hsmm_figures import plot_activation, plot_states_and_reproductions, plot_stepwise_reference
-from occtrl.viz.plots import plt, save_figure
+from occtrl.viz.plots import plot_activation, plot_hsmm_lqt, plot_stepwise_reference, plt, save_figure
 
 NAME = "hsmm_lqt_talos"
 DESCRIPTION = "LASA Snake -> HSMM -> LQT -> Talos right hand by strict prioritized IK (the main job)"
@@ -137,16 +136,26 @@ def run(
     t0 = time.perf_counter()
     stage("6/6 figures, Meshcat HTML animation, index.html")
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
-    plot_states_and_reproductions(ax, X, hsmm.means_[:, :2], hsmm.covariances_[:, :2, :2], [sol.x, *repros])
+    plot_hsmm_lqt(ax, [x[:, :2] for x in X], hsmm, [sol.x, *repros])
     ax.set_title(f"LASA Snake: {n_demos} demos, HSMM ({n_states} states), LQT from 5 perturbed starts")
     save_figure(fig, out_dir / "hsmm_lqt.png")
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    plot_activation(axes[0], activation, dt)
+    t_ref = np.arange(T) * dt
+    plot_activation(axes[0], t_ref, activation)
     axes[0].set_title("HSMM state activation (forward variable, no observation)")
-    axes[0].legend(fontsize=7, ncol=4)
+    sd = np.sqrt(ref.covariances()[:, :2, :2].diagonal(axis1=1, axis2=2))
     for dim in (0, 1):
-        plot_stepwise_reference(axes[dim + 1], ref, dim, [sol.x, *repros], [x[:, :2] for x in X])
+        ax = axes[dim + 1]
+        for x in X:
+            ax.plot(t_ref, x[:, dim], color="0.6", lw=0.8)
+        plot_stepwise_reference(ax, t_ref, ref.mu[:, dim], sd[:, dim], ref.states)
+        for r in (sol.x, *repros):
+            ax.plot(t_ref, r[:, dim], color="tab:red", lw=1.1)
+        ax.set_ylabel(f"x{dim + 1} [mm]")
+    for ax in axes[:2]:  # shared time axis: label it once, at the bottom
+        ax.set_xlabel("")
+    axes[2].set_xlabel("time [s]")
     axes[1].set_title("step-wise reference ± 1 sd (precision) and LQT reproductions")
     save_figure(fig, out_dir / "activation.png")
 
