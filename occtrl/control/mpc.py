@@ -77,6 +77,7 @@ class _QPStructure:
         u_max: np.ndarray,
         constraints: list[LinearConstraint],
         condensed: bool,
+        dense_P: bool = False,
     ) -> None:
         n, m = B.shape
         N = T - 1
@@ -203,7 +204,11 @@ class _QPStructure:
         self.lc0 = np.concatenate(lbs) if lbs else np.zeros(0)
         self.uc0 = np.concatenate(ubs) if ubs else np.zeros(0)
         self.P_pattern = _pattern_to_scipy(Pu.sparsity())
-        self.function = ca.Function("mpc_qp", [p], [Pu.nz[:], ca.densify(q), ca.densify(offset)], ["p"], ["P", "q", "offset"])
+        # dense solvers get the full matrix written in place (column-major = row-major for a
+        # symmetric matrix), sparse ones the upper-triangle values in CSC order
+        Pout = ca.densify(ca.SX(P)) if dense_P else Pu.nz[:]
+        self.dense_P = dense_P
+        self.function = ca.Function("mpc_qp", [p], [Pout, ca.densify(q), ca.densify(offset)], ["p"], ["P", "q", "offset"])
         self.nP = Pu.nnz()
 
         # ---- simple bounds on w: u box, slacks >= 0
@@ -397,19 +402,33 @@ class MPC:
         self.solver = solver
         self.warm_start = bool(warm_start)
         self.on_failure = on_failure
-        self._qp = _QPStructure(np.asarray(system.A), np.asarray(system.B), self.horizon, self.R, self.u_min, self.u_max, cons, self.condensed)
+        self._qp = _QPStructure(
+            np.asarray(system.A), np.asarray(system.B), self.horizon, self.R, self.u_min, self.u_max, cons, self.condensed, dense_P=cls.dense
+        )
         from .qp_backend import make_backend
 
         self._backend: QPBackend = make_backend(solver, self._qp.P_pattern, self._qp.C, self._qp.lw, self._qp.uw, solver_options)
         # parameter and result buffers, reused by every solve (CasADi evaluates in place)
         qp = self._qp
         self._p = np.zeros(qp.np)
-        self._Px = np.zeros(qp.nP)
+        self._Px = np.zeros((qp.nw, qp.nw)) if qp.dense_P else np.zeros(qp.nP)
         self._q = np.zeros(qp.nw)
         self._off = np.zeros(qp.nc)
+        if qp.x_slice is None:  # condensed: predicted states by eq. (48), x = S^x x0 + S^u u
+            A, B = np.asarray(system.A), np.asarray(system.B)
+            Sx = np.empty((self.horizon, n, n))
+            Sx[0] = np.eye(n)
+            for k in range(1, self.horizon):
+                Sx[k] = A @ Sx[k - 1]
+            Su = np.zeros((self.horizon, n, qp.N, m))
+            for k in range(1, self.horizon):
+                for j in range(k):
+                    Su[k, :, j] = Sx[k - 1 - j] @ B
+            self._Sx = Sx.reshape(self.horizon * n, n)
+            self._Su = Su.reshape(self.horizon * n, qp.N * m)
         self._buf, self._eval = qp.function.buffer()
         self._buf.set_arg(0, memoryview(self._p))
-        self._buf.set_res(0, memoryview(self._Px))
+        self._buf.set_res(0, memoryview(self._Px.reshape(-1)))
         self._buf.set_res(1, memoryview(self._q))
         self._buf.set_res(2, memoryview(self._off))
         self.reset()
@@ -450,7 +469,7 @@ class MPC:
         """
         self._set_parameters(x, reference, t)
         self._eval()
-        P = self._backend.dense_P(self._Px.copy())
+        P = self._Px.copy() if self._qp.dense_P else self._backend.dense_P(self._Px.copy())
         return dict(
             P=P, q=self._q.copy(), C=self._qp.C.toarray(), lc=self._qp.lc0 - self._off, uc=self._qp.uc0 - self._off, lw=self._qp.lw.copy(), uw=self._qp.uw.copy(), u_scale=self._qp.u_scale.copy()
         )
@@ -524,7 +543,7 @@ class MPC:
         # solver tolerance, reported in ``violation``), so hard actuator limits hold exactly
         np.clip(self.plan_u, self.u_min, self.u_max, out=self.plan_u)
         if qp.x_slice is None:
-            self.plan_x = self._rollout(np.asarray(x, float), self.plan_u)
+            self.plan_x = (self._Sx @ np.asarray(x, float) + self._Su @ self.plan_u.ravel()).reshape(self.horizon, n)
         else:
             self.plan_x = np.vstack([np.asarray(x, float)[None], w[qp.x_slice].reshape(N, n)])
         cw = qp.C @ w
@@ -535,14 +554,6 @@ class MPC:
         self.slack = float(max((w[s].max(initial=0.0) for _, s in qp._slack_slices), default=0.0))
         self.solve_time = time.perf_counter() - t0
         return self.plan_u[0].copy()
-
-    def _rollout(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
-        A, B = np.asarray(self.system.A), np.asarray(self.system.B)
-        xs = np.empty((u.shape[0] + 1, self.system.n))
-        xs[0] = x0
-        for k in range(u.shape[0]):
-            xs[k + 1] = A @ xs[k] + B @ u[k]
-        return xs
 
     def _fallback(self) -> np.ndarray:
         """Next command of the last good plan (shifted), or zero (clipped to the bounds)."""

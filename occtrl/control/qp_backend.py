@@ -3,7 +3,8 @@
 Each backend solves ``min 1/2 w' P w + q' w  s.t.  lc <= C w <= uc,  lw <= w <= uw`` where
 the sparsity of ``P``, the matrix ``C`` and the simple bounds ``lw, uw`` are fixed when the
 backend is built (the MPC's horizon shape) and ``P``'s values, ``q``, ``lc``, ``uc`` change
-per solve. ``P`` arrives as the values of its upper triangle in compressed-column order.
+per solve. ``P`` arrives as the values of its upper triangle in compressed-column order,
+or, for the dense backends (``dense = True``), as the full (nw, nw) matrix.
 
 Backends: ``osqp`` (OSQP, sparse ADMM), ``daqp`` (DAQP, dense dual active set), ``proxqp``
 (proxsuite's dense ProxQP) called directly, and ``conic:<plugin>`` for any CasADi ``conic``
@@ -76,7 +77,9 @@ class QPBackend(ABC):
         self._pr, self._pc = self._pr[order], self._pc[order]
 
     def dense_P(self, Px: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Dense symmetric (nw, nw) Hessian from upper-triangle values."""
+        """Dense symmetric (nw, nw) Hessian from upper-triangle values (or as given if full)."""
+        if Px.ndim == 2:
+            return Px
         P = np.zeros((self.nw, self.nw)) if out is None else out
         P[self._pr, self._pc] = Px
         P[self._pc, self._pr] = Px

@@ -1,0 +1,160 @@
+"""Benchmark: one MPC step, horizon 50, 2-D double integrator (dt = 0.01), full 4x4
+time-varying precisions, |u| <= 1 with about a third of the bounds active, warm-started,
+CasADi construction outside the loop.
+
+All backends replay the same closed-loop states (recorded with DAQP), so every row solves
+the same sequence of QPs. The peer is OSQP called directly on the sparse QP assembled with
+numpy/scipy by hand (no CasADi), warm-started by OSQP itself, in the same run.
+
+    PYTHONPATH=$PWD python scripts/bench_mpc.py [--steps 150] [--horizon 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
+
+import numpy as np  # noqa: E402
+import osqp  # noqa: E402
+import scipy.sparse as sp  # noqa: E402
+
+import occtrl as oc  # noqa: E402
+from occtrl.control import MPC, Integrator  # noqa: E402
+
+
+def make_reference(T: int, seed: int = 0, omega: float = 1.1) -> oc.Reference:
+    """A figure-eight (``omega`` rad/s, peak accelerations 0.48 and 0.73) with full 4x4
+    precisions varying smoothly in time (position-velocity couplings included)."""
+    rng = np.random.default_rng(seed)
+    s = omega * 0.01 * np.arange(T)
+    mu = np.zeros((T, 4))
+    mu[:, 0], mu[:, 1] = 0.4 * np.sin(s), 0.15 * np.sin(2 * s)
+    mu[:, 2], mu[:, 3] = np.gradient(mu[:, 0], 0.01), np.gradient(mu[:, 1], 0.01)
+    L0, L1 = rng.standard_normal((2, 4, 4)) * np.array([1.0, 1.0, 0.1, 0.1])[:, None]
+    L = L0[None] + np.sin(3 * s)[:, None, None] * L1[None]
+    Q = 50.0 * (L @ np.swapaxes(L, 1, 2) + np.diag([1.0, 1.0, 0.01, 0.01]))
+    return oc.Reference(mu, Q, dt=0.01)
+
+
+class DirectOSQP:
+    """The peer: the sparse MPC QP built by hand with scipy, solved by OSQP directly."""
+
+    def __init__(self, system, T: int, R: float, u_max: float) -> None:
+        A, B = np.asarray(system.A), np.asarray(system.B)
+        n, m = B.shape
+        N = T - 1
+        self.n, self.m, self.N, self.T = n, m, N, T
+        nu, nx = N * m, N * n
+        # variables [u_0..u_{N-1}, x_1..x_N]; rows: dynamics (N n), u box (N m)
+        Ax = sp.kron(sp.eye(N), -sp.eye(n)) + sp.kron(sp.eye(N, k=-1), A)
+        Au = sp.kron(sp.eye(N), B)
+        Aeq = sp.hstack([Au, Ax])
+        Ain = sp.hstack([sp.eye(nu), sp.csc_matrix((nu, nx))])
+        self.Acon = sp.vstack([Aeq, Ain], format="csc")
+        self.l = np.concatenate([np.zeros(nx), -u_max * np.ones(nu)])
+        self.u = np.concatenate([np.zeros(nx), u_max * np.ones(nu)])
+        self.A = A
+        blocks = [2 * R * sp.eye(nu)] + [sp.csc_matrix(np.ones((n, n))) for _ in range(N)]
+        P = sp.triu(sp.block_diag(blocks), format="csc")
+        P.sort_indices()
+        self.P = P
+        self.nu = nu
+        # where the values of each Q_k's upper triangle land in P.data
+        iu = np.triu_indices(n)
+        self.q_rows, self.q_cols = iu
+        coo = P.tocoo()
+        pos = {(r, c): i for i, (r, c) in enumerate(zip(coo.row, coo.col))}
+        # tocoo of a csc keeps data order
+        self.idx = np.array([[pos[(nu + k * n + r, nu + k * n + c)] for r, c in zip(*iu)] for k in range(N)])
+        self.Px = P.data.copy()
+        self.solver = osqp.OSQP()
+        self.solver.setup(P=P, q=np.zeros(P.shape[0]), A=self.Acon, l=self.l, u=self.u, verbose=False,
+                          eps_abs=1e-6, eps_rel=1e-6, polishing=True, warm_starting=True)  # fmt: skip
+        self.q = np.zeros(P.shape[0])
+
+    def solve(self, x0, mu, Q) -> np.ndarray:
+        n, N, nu = self.n, self.N, self.nu
+        Qk = Q[1:]
+        self.Px[self.idx] = 2 * Qk[:, self.q_rows, self.q_cols]
+        self.q[nu:] = -2 * np.einsum("kij,kj->ki", Qk, mu[1:]).ravel()
+        self.l[:n] = self.u[:n] = -self.A @ x0
+        self.solver.update(Px=self.Px, q=self.q, l=self.l, u=self.u)
+        res = self.solver.solve(raise_error=False)
+        return res.x[: self.m]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--horizon", type=int, default=50)
+    args = ap.parse_args()
+    T, steps, R, umax = args.horizon, args.steps, 1e-3, 1.0
+    system = Integrator(dim=2, order=2, dt=0.01)
+    ref = make_reference(steps + T + 10)
+
+    # closed loop once (DAQP) to record the states every backend replays
+    rec = MPC(system, T, R, u_min=-umax, u_max=umax, solver="daqp")
+    xs = np.zeros((steps, 4))
+    x = np.array([0.0, 0.0, 0.0, 0.0])
+    active = []
+    for t in range(steps):
+        xs[t] = x
+        u = rec.solve(x, ref, t)
+        active.append(np.mean(np.abs(np.abs(rec.plan_u) - umax) < 1e-6))
+        x = system.A @ x + system.B @ u
+    U_ref = None
+
+    # peer: direct OSQP on a hand-built sparse QP
+    peer = DirectOSQP(system, T, R, umax)
+    idx = [np.minimum(np.arange(t, t + T), ref.T - 1) for t in range(steps)]
+    peer_times = []
+    peer_u = np.zeros((steps, 2))
+    for rep in range(2):  # second pass timed (first warms caches)
+        peer = DirectOSQP(system, T, R, umax)
+        peer_times = []
+        for t in range(steps):
+            t0 = time.perf_counter()
+            peer_u[t] = peer.solve(xs[t], ref.mu[idx[t]], ref.Q[idx[t]])
+            peer_times.append(time.perf_counter() - t0)
+    peer_med = float(np.median(peer_times))
+
+    cases = [
+        ("daqp", True), ("daqp", False), ("osqp", False), ("osqp", True),
+        ("proxqp", True), ("proxqp", False), ("conic:qpoases", True), ("conic:osqp", False),
+    ]  # fmt: skip
+    rows = []
+    for solver, condensed in cases:
+        t0 = time.perf_counter()
+        mpc = MPC(system, T, R, u_min=-umax, u_max=umax, solver=solver, condensed=condensed)
+        build = time.perf_counter() - t0
+        times, qp_times, its, err = [], [], [], 0.0
+        for rep in range(2):
+            mpc.reset()
+            times, qp_times, its = [], [], []
+            U = np.zeros((steps, 2))
+            for t in range(steps):
+                U[t] = mpc.solve(xs[t], ref, t)
+                times.append(mpc.solve_time)
+                qp_times.append(mpc.qp_time)
+                its.append(mpc.iterations)
+        if U_ref is None:
+            U_ref = U
+        err = float(np.abs(U - U_ref).max())
+        form = "condensed" if condensed else "sparse"
+        rows.append((f"{solver} {form} (MPC.solve)", float(np.median(times)), peer_med,
+                     f"QP only {1e3 * np.median(qp_times):.3f} ms, max {1e3 * np.max(times):.2f} ms, "
+                     f"iters {np.median(its):.0f}, |u - daqp| {err:.1e}, build {build:.2f} s"))  # fmt: skip
+    _bench.table(rows, f"MPC step, horizon {T}, 2-D double integrator, full 4x4 time-varying Q, |u| <= {umax}; "
+                       f"median over {steps} warm-started steps; peer = direct OSQP on a scipy-built sparse QP")  # fmt: skip
+    print(f"bounds active in the plans: {100 * np.mean(active):.0f}% (mean over steps)")
+    print(f"peer median {1e3 * peer_med:.3f} ms, max {1e3 * np.max(peer_times):.2f} ms, "
+          f"|u_peer - u_daqp| {np.abs(peer_u - U_ref).max():.1e} (unscaled commands: worse conditioned)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
