@@ -250,6 +250,23 @@ def test_warm_start_reduces_iterations(system, solver, factor):
     np.testing.assert_allclose(totals[True][1], totals[False][1], atol=1e-4)
 
 
+def test_integrator_limits_hold_in_the_plan():
+    """Velocity (state) and acceleration (command) limits of a 3-D double integrator."""
+    sys_ = Integrator(dim=3, order=2, dt=0.05)
+    lim = oc.control.integrator_limits(sys_, velocity=[0.3, 0.2, 0.1], acceleration=1.0)
+    np.testing.assert_array_equal(lim["x_max"], [np.inf] * 3 + [0.3, 0.2, 0.1])
+    np.testing.assert_array_equal(lim["u_min"], [-1.0] * 3)
+    ref = oc.Reference(np.tile([1.0, -1.0, 0.5, 0, 0, 0], (30, 1)), np.diag([1.0, 1, 1, 0, 0, 0]))
+    mpc = MPC(sys_, 30, 1e-3, solver="daqp", **lim)
+    mpc.solve(np.zeros(6), ref, 0)
+    v = mpc.plan_x[:, 3:]
+    assert (np.abs(v) <= np.array([0.3, 0.2, 0.1]) + 1e-7).all()
+    assert np.isclose(np.abs(v).max(axis=0), [0.3, 0.2, 0.1], atol=1e-6).all()  # all reached
+    assert np.abs(mpc.plan_u).max() <= 1.0 + 1e-9
+    with pytest.raises(InputError, match="jerk"):
+        oc.control.integrator_limits(sys_, jerk=1.0)
+
+
 def test_bad_input(system):
     ref = oc.Reference(np.zeros((10, 4)), np.eye(4))
     with pytest.raises(InputError, match="positive definite"):

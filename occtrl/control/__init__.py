@@ -5,7 +5,7 @@ from .ioc import IOCResult, demo_controls, ioc_bilevel, ioc_kkt, ioc_variability
 from .linear_constraint import LinearConstraint
 from .lqr import LQRSolution, finite_horizon_lqr, lqr, lqr_continuous, solve_care, solve_dare
 from .lqt import LQTSolution, augmented_precision, lifted, lqt
-from .mpc import MPC
+from .mpc import MPC, integrator_limits
 from .simulation import (
     ActuatorLimits,
     Controller,
@@ -50,6 +50,7 @@ __all__ = [
     "augmented_precision",
     "demo_controls",
     "finite_horizon_lqr",
+    "integrator_limits",
     "ioc_bilevel",
     "ioc_kkt",
     "ioc_variability",

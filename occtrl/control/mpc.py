@@ -43,7 +43,7 @@ from ..reference import Reference
 from .linear_constraint import LinearConstraint, soft_weights
 from .lqt import control_weights
 from .qp_backend import QPBackend, QPResult, backend_class
-from .system import LinearSystem
+from .system import Integrator, LinearSystem
 
 
 def _bounds(value: Any, size: int, name: str, default: float) -> np.ndarray:
@@ -57,6 +57,43 @@ def _bounds(value: Any, size: int, name: str, default: float) -> np.ndarray:
     if np.isnan(arr).any():
         raise InputError(f"{name}: NaN entry")
     return arr
+
+
+_DERIVATIVES = ("position", "velocity", "acceleration", "jerk", "snap")
+
+
+def integrator_limits(system: Integrator, **limits: float | np.ndarray) -> dict[str, np.ndarray]:
+    """Symmetric limits on the derivatives of a multi-integrator as MPC bounds.
+
+    ``MPC(sys, 50, R, **integrator_limits(sys, velocity=0.5, acceleration=2.0))`` bounds
+    ``|dx| <= 0.5`` through the state and ``|ddx| <= 2`` through the command of a double
+    integrator (for a triple integrator the acceleration is a state and the jerk the command).
+
+    Args:
+        system: an :class:`~occtrl.control.system.Integrator` of order r and dimension D.
+        **limits: ``position``, ``velocity``, ``acceleration``, ``jerk``, ``snap``: a
+            bound (> 0) as a scalar or per dimension (D,), in units of the derivative.
+
+    Returns:
+        ``x_min, x_max`` (n,) and ``u_min, u_max`` (D,), ``±inf`` where not limited.
+    """
+    if not isinstance(system, Integrator):
+        raise InputError(f"integrator_limits: expected an Integrator, got {type(system).__name__}")
+    D, r = system.dim, system.order
+    x_max = np.full(system.n, np.inf)
+    u_max = np.full(D, np.inf)
+    for name, value in limits.items():
+        if name not in _DERIVATIVES[: r + 1]:
+            raise InputError(f"integrator_limits: {name!r} is not a derivative of an order-{r} integrator; use one of {list(_DERIVATIVES[: r + 1])}")
+        v = np.broadcast_to(np.asarray(value, float), (D,))
+        if not (v > 0).all():
+            raise InputError(f"integrator_limits: {name} must be positive, got {value}")
+        i = _DERIVATIVES.index(name)
+        if i < r:
+            x_max[i * D : (i + 1) * D] = v
+        else:
+            u_max[:] = v
+    return {"x_min": -x_max, "x_max": x_max, "u_min": -u_max, "u_max": u_max}
 
 
 class _QPStructure:
