@@ -10,7 +10,7 @@ import occtrl as oc
 from occtrl.control import MPC, Integrator, LinearConstraint
 from occtrl.exceptions import InputError, SolverError, UnknownNameError
 
-SOLVERS = [("osqp", False), ("osqp", True), ("daqp", True), ("daqp", False), ("proxqp", True), ("conic:qpoases", True)]
+SOLVERS = [("osqp", False), ("osqp", True), ("daqp", True), ("daqp", False), ("proxqp", True), ("conic:qpoases", True), ("hpipm", False)]
 
 
 def lifted(A, B, T):
@@ -158,7 +158,7 @@ def test_general_constraints_match_slsqp(system):
     plane = LinearConstraint(G=np.array([[1.0, 1.0, 0.0, 0.0]]), upper=0.15, name="workspace")
     mixed = LinearConstraint(G=np.array([[0.0, 0.0, 1.0, 0.0]]), H=np.array([[0.1, 0.0]]), upper=0.35, lower=-0.35, name="next velocity")
     results = []
-    for solver, condensed in (("osqp", False), ("daqp", True), ("proxqp", True)):
+    for solver, condensed in (("osqp", False), ("daqp", True), ("proxqp", True), ("hpipm", False)):
         mpc = MPC(system, T, R, u_min=-2, u_max=2, constraints=[vel, plane, mixed], solver=solver, condensed=condensed)
         mpc.solve(x0, ref, 0)
         assert mpc.status == "solved"
@@ -277,6 +277,10 @@ def test_bad_input(system):
         MPC(system, 10, 1.0, solver="osq")
     with pytest.raises(InputError, match="horizon"):
         MPC(system, 1, 1.0)
+    with pytest.raises(InputError, match="sparse form"):
+        MPC(system, 10, 1.0, solver="hpipm", condensed=True)
+    with pytest.raises(InputError, match="sparse form"):
+        MPC(system, 10, 1.0, x_max=[1.0, 1.0, 1.0, 1.0], soft=1.0, solver="hpipm")
     mpc = MPC(system, 10, 1.0)
     with pytest.raises(InputError, match="embed"):
         mpc.solve(np.zeros(4), oc.Reference(np.zeros((10, 2)), np.eye(2)), 0)

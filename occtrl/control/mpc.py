@@ -153,6 +153,7 @@ class _QPStructure:
         lbs: list[np.ndarray] = []
         ubs: list[np.ndarray] = []
         row_tags: list[tuple[int, int, int]] = []  # (group, step, size)
+        row_stage: list[tuple[int, int, int]] = []  # (stage k, 0 dynamics | 1 inequality, size)
         slack_cost_lin: list[ca.SX] = []
         slack_cost_quad: list[ca.SX] = []
         slacks: list[ca.SX] = []
@@ -164,6 +165,7 @@ class _QPStructure:
                 lbs.append(np.zeros(n))
                 ubs.append(np.zeros(n))
                 row_tags.append((group, k, n))
+                row_stage.append((k, 0, n))
             group += 1
         self.groups: list[str] = []
         self._soft_groups: list[tuple[str, int]] = []
@@ -196,6 +198,7 @@ class _QPStructure:
                     lbs.append(c.lower[keep])
                     ubs.append(c.upper[keep])
                     row_tags.append((group, j, int(keep.sum())))
+                    row_stage.append((k, 1, int(keep.sum())))
                 else:
                     s = slacks[-1][:, j]
                     iu, il = np.flatnonzero(has_up).tolist(), np.flatnonzero(has_lo).tolist()
@@ -203,12 +206,24 @@ class _QPStructure:
                     lbs.append(np.concatenate([np.full(len(iu), -np.inf), c.lower[il]]))
                     ubs.append(np.concatenate([c.upper[iu], np.full(len(il), np.inf)]))
                     row_tags.append((group, j, len(iu) + len(il)))
+                    row_stage.append((k, 1, len(iu) + len(il)))
             self.groups.append(c.name)
             group += 1
 
         w = ca.vertcat(*[ca.vec(b) for b, _, _ in var_blocks])
         self.nw = w.numel()
         self.nu = N * m
+        # stage structure of the sparse form (for OCP solvers such as HPIPM): variable
+        # u_k -> (k, 1), x_k -> (k, 0); rows as recorded; slacks have no stage
+        self.structure = None
+        if not condensed and not slacks:
+            vkey = np.concatenate([np.repeat(2 * np.arange(N) + 1, m), np.repeat(2 * np.arange(1, N + 1), n)])
+            rkey = np.concatenate([np.full(size, 2 * k + kind) for k, kind, size in row_stage]) if row_stage else np.zeros(0, int)
+            ng = np.zeros(N + 1, int)
+            for k, kind, size in row_stage:
+                if kind == 1:
+                    ng[k] += size
+            self.structure = dict(N=N, nx=[0] + [n] * N, nu=[m] * N, ng=ng.tolist(), var_key=vkey, row_key=rkey, n_dyn=N * n)
 
         # ---- cost (eq. 47): tracking + control + slack penalties
         J = 0
@@ -364,9 +379,9 @@ class MPC:
         soft: slack weights for the state bounds ``x_min/x_max`` (None: hard); a quadratic
             weight or ``(linear, quadratic)``, see
             :func:`~occtrl.control.linear_constraint.soft_weights`.
-        solver: ``"osqp"``, ``"daqp"``, ``"proxqp"`` (called directly) or
-            ``"conic:<plugin>"`` / a plugin name (``"qpoases"``, ``"highs"``) through CasADi's
-            ``conic``.
+        solver: ``"osqp"``, ``"daqp"``, ``"proxqp"`` (called directly), ``"hpipm"``
+            (sparse form, hard constraints only) or ``"conic:<plugin>"`` / a plugin name
+            (``"qpoases"``, ``"highs"``) through CasADi's ``conic``.
         condensed: True (eliminate the states), False (sparse, states as variables), or
             None to pick per solver (condensed for dense solvers, sparse for OSQP).
         warm_start: start each solve from the previous plan shifted by one step.
@@ -444,7 +459,9 @@ class MPC:
         )
         from .qp_backend import make_backend
 
-        self._backend: QPBackend = make_backend(solver, self._qp.P_pattern, self._qp.C, self._qp.lw, self._qp.uw, solver_options)
+        self._backend: QPBackend = make_backend(
+            solver, self._qp.P_pattern, self._qp.C, self._qp.lw, self._qp.uw, solver_options, structure=self._qp.structure
+        )
         # parameter and result buffers, reused by every solve (CasADi evaluates in place)
         qp = self._qp
         self._p = np.zeros(qp.np)

@@ -7,8 +7,9 @@ per solve. ``P`` arrives as the values of its upper triangle in compressed-colum
 or, for the dense backends (``dense = True``), as the full (nw, nw) matrix.
 
 Backends: ``osqp`` (OSQP, sparse ADMM), ``daqp`` (DAQP, dense dual active set), ``proxqp``
-(proxsuite's dense ProxQP) called directly, and ``conic:<plugin>`` for any CasADi ``conic``
-plugin (``qpoases``, ``hpipm`` ...). They share the dual sign convention of CasADi: a
+(proxsuite's dense ProxQP) called directly, ``hpipm`` (HPIPM's Riccati interior point via
+CasADi ``conic``, on the stage-ordered sparse form) and ``conic:<plugin>`` for other CasADi
+``conic`` plugins (``qpoases``, ``highs`` ...). They share the dual sign convention of CasADi: a
 positive multiplier means the upper bound is active.
 """
 
@@ -315,7 +316,62 @@ class ConicBackend(QPBackend):
         )
 
 
-_DIRECT = {"osqp": OSQPBackend, "daqp": DAQPBackend, "proxqp": ProxQPBackend}
+class HPIPMBackend(ConicBackend):
+    """HPIPM (Riccati-based interior point for OCP-structured QPs) through CasADi ``conic``.
+
+    Needs the sparse form without slacks: the variables and rows are permuted into HPIPM's
+    stage order ``[u0, x1, u1, ..., x_N]`` / ``[gap0, ineq0, gap1, ineq1, ...]`` with the
+    dynamics rows written ``A x_k + B u_k - x_{k+1} = 0`` (the measured ``x0`` enters the
+    first gap's bound, so stage 0 has no state: ``nx[0] = 0``).
+    """
+
+    def __init__(self, P_pattern, C, lw, uw, options, structure=None) -> None:
+        if structure is None:
+            raise InputError("solver 'hpipm' needs the sparse form (condensed=False) and hard constraints (no soft=)")
+        vp = np.argsort(structure["var_key"], kind="stable")  # new order -> old index
+        rp = np.argsort(structure["row_key"], kind="stable")
+        sign = np.ones(C.shape[0])
+        sign[: structure["n_dyn"]] = -1.0  # x_{k+1} - A x_k - B u_k  ->  A x_k + B u_k - x_{k+1}
+        self._vp, self._rp, self._sign = vp, rp, sign[rp]
+        self._vinv = np.argsort(vp)
+        self._rinv = np.argsort(rp)
+        Pp = sp.csc_matrix(P_pattern)
+        Pfull = (Pp + sp.triu(Pp, 1).T).tocsc()[vp][:, vp]
+        Pperm = sp.triu(Pfull, format="csc")
+        Pperm.sort_indices()
+        Cp = (sp.diags(sign) @ sp.csc_matrix(C)).tocsr()[rp].tocsc()[:, vp]
+        opts = {"N": structure["N"], "nx": structure["nx"], "nu": structure["nu"] + [0], "ng": structure["ng"], "inf": 1e6}
+        # CasADi hands HPIPM every bound, infinite ones replaced by ``inf``: with its default
+        # 1e8 the interior point stalls at tolerances below 1e-7 (measured); 1e6 state/command
+        # units still means "unbounded" for task-space motion and converges to 1e-9.
+        tol = 1e-9  # HPIPM residual tolerances (stationarity, equality, inequality, complementarity)
+        opts["hpipm"] = {"iter_max": 1000, "res_g_max": tol, "res_b_max": tol, "res_d_max": tol, "res_m_max": tol, "warm_start": 1}
+        opts.update(options)
+        # map of the original upper-triangle values onto the permuted upper triangle
+        Po = sp.csc_matrix(P_pattern)
+        Po.sort_indices()
+        tag = Po.copy()
+        tag.data = np.arange(1, Po.nnz + 1, dtype=float)
+        tag_full = (tag + sp.triu(tag, 1).T).tocsc()[vp][:, vp]
+        tag_up = sp.triu(tag_full, format="csc")
+        tag_up.sort_indices()
+        self._pmap = tag_up.data.astype(int) - 1
+        super().__init__(Pperm, Cp, lw[vp], uw[vp], opts, plugin="hpipm")
+
+    def solve(self, Px, q, lc, uc, w0=None, lam_w0=None, lam_c0=None) -> QPResult:
+        s = self._sign
+        lo, up = lc[self._rp] * s, uc[self._rp] * s
+        lo, up = np.where(s > 0, lo, up), np.where(s > 0, up, lo)  # a flipped row swaps its bounds
+        res = super().solve(
+            Px[self._pmap], q[self._vp], lo, up,
+            None if w0 is None else w0[self._vp],
+            None if lam_w0 is None else lam_w0[self._vp],
+            None if lam_c0 is None else lam_c0[self._rp] * s,
+        )  # fmt: skip
+        return QPResult(res.w[self._vinv], res.lam_w[self._vinv], (res.lam_c * s)[self._rinv], res.status, res.raw_status, res.iterations)
+
+
+_DIRECT = {"osqp": OSQPBackend, "daqp": DAQPBackend, "proxqp": ProxQPBackend, "hpipm": HPIPMBackend}
 #: CasADi conic plugins that load with casadi 3.8.2 here (DESIGN.md); hpipm needs OCP
 #: structure options and fatrop/superscs are not QP solvers for this use.
 CONIC_PLUGINS = ("osqp", "proxqp", "qpoases", "qrqp", "highs", "daqp")
@@ -336,9 +392,12 @@ def backend_class(name: str) -> tuple[type[QPBackend], dict[str, Any]]:
     raise UnknownNameError("QP solver", name, solver_names())
 
 
-def make_backend(name: str, P_pattern, C, lw, uw, options: dict[str, Any] | None = None) -> QPBackend:
-    """Build the backend ``name`` (see :func:`solver_names`) for a fixed QP structure."""
+def make_backend(name: str, P_pattern, C, lw, uw, options: dict[str, Any] | None = None, structure: dict | None = None) -> QPBackend:
+    """Build the backend ``name`` (see :func:`solver_names`) for a fixed QP structure
+    (``structure``: the stage layout of the sparse form, used by ``hpipm``)."""
     cls, extra = backend_class(name)
+    if cls is HPIPMBackend:
+        extra = {"structure": structure}
     try:
         return cls(P_pattern, C, lw, uw, dict(options or {}), **extra)
     except (TypeError, AttributeError) as exc:  # unknown settings land here
