@@ -126,7 +126,7 @@ def main() -> None:
 
     cases = [
         ("daqp", True), ("daqp", False), ("osqp", False), ("osqp", True),
-        ("proxqp", True), ("proxqp", False), ("conic:qpoases", True), ("conic:osqp", False),
+        ("proxqp", True), ("proxqp", False), ("hpipm", False), ("conic:qpoases", True), ("conic:osqp", False),
     ]  # fmt: skip
     rows = []
     for solver, condensed in cases:
@@ -174,7 +174,7 @@ def two_hands(T: int, steps: int = 40) -> None:
     lim = oc.control.integrator_limits(system, velocity=0.3, acceleration=1.0)
     results = {}
     for solver, condensed, opts in (("osqp", False, {}), ("osqp", False, {"eps_abs": 1e-4, "eps_rel": 1e-4, "polishing": False}),
-                                    ("daqp", True, {}), ("proxqp", True, {})):  # fmt: skip
+                                    ("daqp", True, {}), ("proxqp", True, {}), ("hpipm", False, {})):  # fmt: skip
         t0 = time.perf_counter()
         mpc = MPC(system, T, 1e-3, solver=solver, condensed=condensed, solver_options=opts, **lim)
         build = time.perf_counter() - t0

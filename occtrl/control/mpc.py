@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from .._validation import as_array, finite_array
+from .._validation import as_array
 from ..exceptions import InputError, SolverError
 from ..reference import Reference
 from .linear_constraint import LinearConstraint, soft_weights
