@@ -154,23 +154,26 @@ def main() -> None:
                        f"median over {steps} warm-started steps; peer = direct OSQP on a scipy-built sparse QP")  # fmt: skip
     print(f"bounds active in the plans: {100 * np.mean(active):.0f}% (mean over steps)")
     if not args.skip_hands:
-        two_hands(args.horizon)
+        two_hands(args.horizon, dim=6)
+        two_hands(args.horizon, dim=3)
     print(f"peer median {1e3 * peer_med:.3f} ms, max {1e3 * np.max(peer_times):.2f} ms, "
           f"|u_peer - u_daqp| {np.abs(peer_u - U_ref).max():.1e} (unscaled commands: worse conditioned)")  # fmt: skip
 
 
-def two_hands(T: int, steps: int = 40) -> None:
-    """Two hands in task space: 6-D double integrator (n = 12, m = 6), full 12x12 precision,
-    |v| <= 0.3 and |a| <= 1, replanning every step. Reference row: our OSQP sparse."""
-    system = Integrator(dim=6, order=2, dt=0.01)
+def two_hands(T: int, steps: int = 40, dim: int = 6) -> None:
+    """Hands in task space: a ``dim``-D double integrator (6: both hands in one QP, 3: one
+    hand), full precision, |v| <= 0.3 and |a| <= 1, replanning every step. Reference row:
+    our OSQP sparse."""
+    system = Integrator(dim=dim, order=2, dt=0.01)
+    n = 2 * dim
     rng = np.random.default_rng(1)
     Tr = steps + T + 10
     s = 1.1 * 0.01 * np.arange(Tr)
-    mu = np.zeros((Tr, 12))
-    mu[:, :6] = 0.3 * np.sin(s[:, None] + np.arange(6))
-    mu[:, 6:] = np.gradient(mu[:, :6], 0.01, axis=0)
-    L = rng.standard_normal((12, 12)) * np.r_[np.ones(6), 0.1 * np.ones(6)][:, None]
-    ref = oc.Reference(mu, 50 * (L @ L.T + np.diag(np.r_[np.ones(6), 0.01 * np.ones(6)])))
+    mu = np.zeros((Tr, n))
+    mu[:, :dim] = 0.3 * np.sin(s[:, None] + np.arange(dim))
+    mu[:, dim:] = np.gradient(mu[:, :dim], 0.01, axis=0)
+    L = rng.standard_normal((n, n)) * np.r_[np.ones(dim), 0.1 * np.ones(dim)][:, None]
+    ref = oc.Reference(mu, 50 * (L @ L.T + np.diag(np.r_[np.ones(dim), 0.01 * np.ones(dim)])))
     lim = oc.control.integrator_limits(system, velocity=0.3, acceleration=1.0)
     results = {}
     for solver, condensed, opts in (("osqp", False, {}), ("osqp", False, {"eps_abs": 1e-4, "eps_rel": 1e-4, "polishing": False}),
@@ -178,7 +181,7 @@ def two_hands(T: int, steps: int = 40) -> None:
         t0 = time.perf_counter()
         mpc = MPC(system, T, 1e-3, solver=solver, condensed=condensed, solver_options=opts, **lim)
         build = time.perf_counter() - t0
-        x = np.zeros(12)
+        x = np.zeros(n)
         times, its = [], []
         for t in range(steps):
             u = mpc.solve(x, ref, t)
@@ -190,7 +193,7 @@ def two_hands(T: int, steps: int = 40) -> None:
     base = results["osqp sparse"][0]
     rows = [(k, v[0], base, f"max {1e3 * v[1]:.1f} ms, iters {v[2]:.0f}, build {v[3]:.1f} s, {v[4]} variables, {v[5]} rows")
             for k, v in results.items()]  # fmt: skip
-    _bench.table(rows, f"Two hands: 6-D double integrator, horizon {T}, full 12x12 Q, |v| <= 0.3, |a| <= 1; "
+    _bench.table(rows, f"Hands: {dim}-D double integrator, horizon {T}, full {n}x{n} Q, |v| <= 0.3, |a| <= 1; "
                        f"median over {steps} closed-loop steps; peer column = our osqp sparse")  # fmt: skip
 
 
