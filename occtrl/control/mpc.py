@@ -24,7 +24,10 @@ hands the numbers to the chosen solver. Two forms:
   for active-set solvers (DAQP) and dense ProxQP.
 - ``condensed=False``: states stay variables with the dynamics as equality rows,
   ``w = [u, x_1..x_{T-1}, slacks]``; the Hessian is block-diagonal with the precisions as
-  its entries. Sparse QP: best for OSQP.
+  its entries. Sparse QP: best for OSQP; HPIPM gets the same QP permuted into stage order.
+
+The commands are scaled inside the QP (``v = |B_j| u_j`` per column of B) so that the
+sparse form stays well conditioned at small ``dt``; plans and bounds are in command units.
 """
 
 from __future__ import annotations
