@@ -10,7 +10,7 @@ import occtrl as oc
 from occtrl.control import MPC, Integrator, LinearConstraint
 from occtrl.exceptions import InputError, SolverError, UnknownNameError
 
-SOLVERS = [("osqp", False), ("osqp", True), ("daqp", True), ("daqp", False), ("proxqp", True), ("conic:qpoases", True)]
+SOLVERS = [("osqp", False), ("osqp", True), ("daqp", True), ("daqp", False), ("proxqp", True), ("conic:qpoases", True), ("hpipm", False)]
 
 
 def lifted(A, B, T):
@@ -158,7 +158,7 @@ def test_general_constraints_match_slsqp(system):
     plane = LinearConstraint(G=np.array([[1.0, 1.0, 0.0, 0.0]]), upper=0.15, name="workspace")
     mixed = LinearConstraint(G=np.array([[0.0, 0.0, 1.0, 0.0]]), H=np.array([[0.1, 0.0]]), upper=0.35, lower=-0.35, name="next velocity")
     results = []
-    for solver, condensed in (("osqp", False), ("daqp", True), ("proxqp", True)):
+    for solver, condensed in (("osqp", False), ("daqp", True), ("proxqp", True), ("hpipm", False)):
         mpc = MPC(system, T, R, u_min=-2, u_max=2, constraints=[vel, plane, mixed], solver=solver, condensed=condensed)
         mpc.solve(x0, ref, 0)
         assert mpc.status == "solved"
@@ -250,6 +250,23 @@ def test_warm_start_reduces_iterations(system, solver, factor):
     np.testing.assert_allclose(totals[True][1], totals[False][1], atol=1e-4)
 
 
+def test_integrator_limits_hold_in_the_plan():
+    """Velocity (state) and acceleration (command) limits of a 3-D double integrator."""
+    sys_ = Integrator(dim=3, order=2, dt=0.05)
+    lim = oc.control.integrator_limits(sys_, velocity=[0.3, 0.2, 0.1], acceleration=1.0)
+    np.testing.assert_array_equal(lim["x_max"], [np.inf] * 3 + [0.3, 0.2, 0.1])
+    np.testing.assert_array_equal(lim["u_min"], [-1.0] * 3)
+    ref = oc.Reference(np.tile([1.0, -1.0, 0.5, 0, 0, 0], (30, 1)), np.diag([1.0, 1, 1, 0, 0, 0]))
+    mpc = MPC(sys_, 30, 1e-3, solver="daqp", **lim)
+    mpc.solve(np.zeros(6), ref, 0)
+    v = mpc.plan_x[:, 3:]
+    assert (np.abs(v) <= np.array([0.3, 0.2, 0.1]) + 1e-7).all()
+    assert np.isclose(np.abs(v).max(axis=0), [0.3, 0.2, 0.1], atol=1e-6).all()  # all reached
+    assert np.abs(mpc.plan_u).max() <= 1.0 + 1e-9
+    with pytest.raises(InputError, match="jerk"):
+        oc.control.integrator_limits(sys_, jerk=1.0)
+
+
 def test_bad_input(system):
     ref = oc.Reference(np.zeros((10, 4)), np.eye(4))
     with pytest.raises(InputError, match="positive definite"):
@@ -260,6 +277,10 @@ def test_bad_input(system):
         MPC(system, 10, 1.0, solver="osq")
     with pytest.raises(InputError, match="horizon"):
         MPC(system, 1, 1.0)
+    with pytest.raises(InputError, match="sparse form"):
+        MPC(system, 10, 1.0, solver="hpipm", condensed=True)
+    with pytest.raises(InputError, match="sparse form"):
+        MPC(system, 10, 1.0, x_max=[1.0, 1.0, 1.0, 1.0], soft=1.0, solver="hpipm")
     mpc = MPC(system, 10, 1.0)
     with pytest.raises(InputError, match="embed"):
         mpc.solve(np.zeros(4), oc.Reference(np.zeros((10, 2)), np.eye(2)), 0)

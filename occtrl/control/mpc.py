@@ -24,7 +24,10 @@ hands the numbers to the chosen solver. Two forms:
   for active-set solvers (DAQP) and dense ProxQP.
 - ``condensed=False``: states stay variables with the dynamics as equality rows,
   ``w = [u, x_1..x_{T-1}, slacks]``; the Hessian is block-diagonal with the precisions as
-  its entries. Sparse QP: best for OSQP.
+  its entries. Sparse QP: best for OSQP; HPIPM gets the same QP permuted into stage order.
+
+The commands are scaled inside the QP (``v = |B_j| u_j`` per column of B) so that the
+sparse form stays well conditioned at small ``dt``; plans and bounds are in command units.
 """
 
 from __future__ import annotations
@@ -37,13 +40,13 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from .._validation import as_array, finite_array
+from .._validation import as_array
 from ..exceptions import InputError, SolverError
 from ..reference import Reference
 from .linear_constraint import LinearConstraint, soft_weights
 from .lqt import control_weights
 from .qp_backend import QPBackend, QPResult, backend_class
-from .system import LinearSystem
+from .system import Integrator, LinearSystem
 
 
 def _bounds(value: Any, size: int, name: str, default: float) -> np.ndarray:
@@ -57,6 +60,43 @@ def _bounds(value: Any, size: int, name: str, default: float) -> np.ndarray:
     if np.isnan(arr).any():
         raise InputError(f"{name}: NaN entry")
     return arr
+
+
+_DERIVATIVES = ("position", "velocity", "acceleration", "jerk", "snap")
+
+
+def integrator_limits(system: Integrator, **limits: float | np.ndarray) -> dict[str, np.ndarray]:
+    """Symmetric limits on the derivatives of a multi-integrator as MPC bounds.
+
+    ``MPC(sys, 50, R, **integrator_limits(sys, velocity=0.5, acceleration=2.0))`` bounds
+    ``|dx| <= 0.5`` through the state and ``|ddx| <= 2`` through the command of a double
+    integrator (for a triple integrator the acceleration is a state and the jerk the command).
+
+    Args:
+        system: an :class:`~occtrl.control.system.Integrator` of order r and dimension D.
+        **limits: ``position``, ``velocity``, ``acceleration``, ``jerk``, ``snap``: a
+            bound (> 0) as a scalar or per dimension (D,), in units of the derivative.
+
+    Returns:
+        ``x_min, x_max`` (n,) and ``u_min, u_max`` (D,), ``±inf`` where not limited.
+    """
+    if not isinstance(system, Integrator):
+        raise InputError(f"integrator_limits: expected an Integrator, got {type(system).__name__}")
+    D, r = system.dim, system.order
+    x_max = np.full(system.n, np.inf)
+    u_max = np.full(D, np.inf)
+    for name, value in limits.items():
+        if name not in _DERIVATIVES[: r + 1]:
+            raise InputError(f"integrator_limits: {name!r} is not a derivative of an order-{r} integrator; use one of {list(_DERIVATIVES[: r + 1])}")
+        v = np.broadcast_to(np.asarray(value, float), (D,))
+        if not (v > 0).all():
+            raise InputError(f"integrator_limits: {name} must be positive, got {value}")
+        i = _DERIVATIVES.index(name)
+        if i < r:
+            x_max[i * D : (i + 1) * D] = v
+        else:
+            u_max[:] = v
+    return {"x_min": -x_max, "x_max": x_max, "u_min": -u_max, "u_max": u_max}
 
 
 class _QPStructure:
@@ -77,6 +117,7 @@ class _QPStructure:
         u_max: np.ndarray,
         constraints: list[LinearConstraint],
         condensed: bool,
+        dense_P: bool = False,
     ) -> None:
         n, m = B.shape
         N = T - 1
@@ -115,6 +156,7 @@ class _QPStructure:
         lbs: list[np.ndarray] = []
         ubs: list[np.ndarray] = []
         row_tags: list[tuple[int, int, int]] = []  # (group, step, size)
+        row_stage: list[tuple[int, int, int]] = []  # (stage k, 0 dynamics | 1 inequality, size)
         slack_cost_lin: list[ca.SX] = []
         slack_cost_quad: list[ca.SX] = []
         slacks: list[ca.SX] = []
@@ -126,6 +168,7 @@ class _QPStructure:
                 lbs.append(np.zeros(n))
                 ubs.append(np.zeros(n))
                 row_tags.append((group, k, n))
+                row_stage.append((k, 0, n))
             group += 1
         self.groups: list[str] = []
         self._soft_groups: list[tuple[str, int]] = []
@@ -158,6 +201,7 @@ class _QPStructure:
                     lbs.append(c.lower[keep])
                     ubs.append(c.upper[keep])
                     row_tags.append((group, j, int(keep.sum())))
+                    row_stage.append((k, 1, int(keep.sum())))
                 else:
                     s = slacks[-1][:, j]
                     iu, il = np.flatnonzero(has_up).tolist(), np.flatnonzero(has_lo).tolist()
@@ -165,12 +209,24 @@ class _QPStructure:
                     lbs.append(np.concatenate([np.full(len(iu), -np.inf), c.lower[il]]))
                     ubs.append(np.concatenate([c.upper[iu], np.full(len(il), np.inf)]))
                     row_tags.append((group, j, len(iu) + len(il)))
+                    row_stage.append((k, 1, len(iu) + len(il)))
             self.groups.append(c.name)
             group += 1
 
         w = ca.vertcat(*[ca.vec(b) for b, _, _ in var_blocks])
         self.nw = w.numel()
         self.nu = N * m
+        # stage structure of the sparse form (for OCP solvers such as HPIPM): variable
+        # u_k -> (k, 1), x_k -> (k, 0); rows as recorded; slacks have no stage
+        self.structure = None
+        if not condensed and not slacks:
+            vkey = np.concatenate([np.repeat(2 * np.arange(N) + 1, m), np.repeat(2 * np.arange(1, N + 1), n)])
+            rkey = np.concatenate([np.full(size, 2 * k + kind) for k, kind, size in row_stage]) if row_stage else np.zeros(0, int)
+            ng = np.zeros(N + 1, int)
+            for k, kind, size in row_stage:
+                if kind == 1:
+                    ng[k] += size
+            self.structure = dict(N=N, nx=[0] + [n] * N, nu=[m] * N, ng=ng.tolist(), var_key=vkey, row_key=rkey, n_dyn=N * n)
 
         # ---- cost (eq. 47): tracking + control + slack penalties
         J = 0
@@ -203,7 +259,11 @@ class _QPStructure:
         self.lc0 = np.concatenate(lbs) if lbs else np.zeros(0)
         self.uc0 = np.concatenate(ubs) if ubs else np.zeros(0)
         self.P_pattern = _pattern_to_scipy(Pu.sparsity())
-        self.function = ca.Function("mpc_qp", [p], [Pu.nz[:], ca.densify(q), ca.densify(offset)], ["p"], ["P", "q", "offset"])
+        # dense solvers get the full matrix written in place (column-major = row-major for a
+        # symmetric matrix), sparse ones the upper-triangle values in CSC order
+        Pout = ca.densify(ca.SX(P)) if dense_P else Pu.nz[:]
+        self.dense_P = dense_P
+        self.function = ca.Function("mpc_qp", [p], [Pout, ca.densify(q), ca.densify(offset)], ["p"], ["P", "q", "offset"])
         self.nP = Pu.nnz()
 
         # ---- simple bounds on w: u box, slacks >= 0
@@ -322,9 +382,9 @@ class MPC:
         soft: slack weights for the state bounds ``x_min/x_max`` (None: hard); a quadratic
             weight or ``(linear, quadratic)``, see
             :func:`~occtrl.control.linear_constraint.soft_weights`.
-        solver: ``"osqp"``, ``"daqp"``, ``"proxqp"`` (called directly) or
-            ``"conic:<plugin>"`` / a plugin name (``"qpoases"``, ``"highs"``) through CasADi's
-            ``conic``.
+        solver: ``"osqp"``, ``"daqp"``, ``"proxqp"`` (called directly), ``"hpipm"``
+            (sparse form, hard constraints only) or ``"conic:<plugin>"`` / a plugin name
+            (``"qpoases"``, ``"highs"``) through CasADi's ``conic``.
         condensed: True (eliminate the states), False (sparse, states as variables), or
             None to pick per solver (condensed for dense solvers, sparse for OSQP).
         warm_start: start each solve from the previous plan shifted by one step.
@@ -397,19 +457,35 @@ class MPC:
         self.solver = solver
         self.warm_start = bool(warm_start)
         self.on_failure = on_failure
-        self._qp = _QPStructure(np.asarray(system.A), np.asarray(system.B), self.horizon, self.R, self.u_min, self.u_max, cons, self.condensed)
+        self._qp = _QPStructure(
+            np.asarray(system.A), np.asarray(system.B), self.horizon, self.R, self.u_min, self.u_max, cons, self.condensed, dense_P=cls.dense
+        )
         from .qp_backend import make_backend
 
-        self._backend: QPBackend = make_backend(solver, self._qp.P_pattern, self._qp.C, self._qp.lw, self._qp.uw, solver_options)
+        self._backend: QPBackend = make_backend(
+            solver, self._qp.P_pattern, self._qp.C, self._qp.lw, self._qp.uw, solver_options, structure=self._qp.structure
+        )
         # parameter and result buffers, reused by every solve (CasADi evaluates in place)
         qp = self._qp
         self._p = np.zeros(qp.np)
-        self._Px = np.zeros(qp.nP)
+        self._Px = np.zeros((qp.nw, qp.nw)) if qp.dense_P else np.zeros(qp.nP)
         self._q = np.zeros(qp.nw)
         self._off = np.zeros(qp.nc)
+        if qp.x_slice is None:  # condensed: predicted states by eq. (48), x = S^x x0 + S^u u
+            A, B = np.asarray(system.A), np.asarray(system.B)
+            Sx = np.empty((self.horizon, n, n))
+            Sx[0] = np.eye(n)
+            for k in range(1, self.horizon):
+                Sx[k] = A @ Sx[k - 1]
+            Su = np.zeros((self.horizon, n, qp.N, m))
+            for k in range(1, self.horizon):
+                for j in range(k):
+                    Su[k, :, j] = Sx[k - 1 - j] @ B
+            self._Sx = Sx.reshape(self.horizon * n, n)
+            self._Su = Su.reshape(self.horizon * n, qp.N * m)
         self._buf, self._eval = qp.function.buffer()
         self._buf.set_arg(0, memoryview(self._p))
-        self._buf.set_res(0, memoryview(self._Px))
+        self._buf.set_res(0, memoryview(self._Px.reshape(-1)))
         self._buf.set_res(1, memoryview(self._q))
         self._buf.set_res(2, memoryview(self._off))
         self.reset()
@@ -450,7 +526,7 @@ class MPC:
         """
         self._set_parameters(x, reference, t)
         self._eval()
-        P = self._backend.dense_P(self._Px.copy())
+        P = self._Px.copy() if self._qp.dense_P else self._backend.dense_P(self._Px.copy())
         return dict(
             P=P, q=self._q.copy(), C=self._qp.C.toarray(), lc=self._qp.lc0 - self._off, uc=self._qp.uc0 - self._off, lw=self._qp.lw.copy(), uw=self._qp.uw.copy(), u_scale=self._qp.u_scale.copy()
         )
@@ -524,7 +600,7 @@ class MPC:
         # solver tolerance, reported in ``violation``), so hard actuator limits hold exactly
         np.clip(self.plan_u, self.u_min, self.u_max, out=self.plan_u)
         if qp.x_slice is None:
-            self.plan_x = self._rollout(np.asarray(x, float), self.plan_u)
+            self.plan_x = (self._Sx @ np.asarray(x, float) + self._Su @ self.plan_u.ravel()).reshape(self.horizon, n)
         else:
             self.plan_x = np.vstack([np.asarray(x, float)[None], w[qp.x_slice].reshape(N, n)])
         cw = qp.C @ w
@@ -535,14 +611,6 @@ class MPC:
         self.slack = float(max((w[s].max(initial=0.0) for _, s in qp._slack_slices), default=0.0))
         self.solve_time = time.perf_counter() - t0
         return self.plan_u[0].copy()
-
-    def _rollout(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
-        A, B = np.asarray(self.system.A), np.asarray(self.system.B)
-        xs = np.empty((u.shape[0] + 1, self.system.n))
-        xs[0] = x0
-        for k in range(u.shape[0]):
-            xs[k + 1] = A @ xs[k] + B @ u[k]
-        return xs
 
     def _fallback(self) -> np.ndarray:
         """Next command of the last good plan (shifted), or zero (clipped to the bounds)."""
