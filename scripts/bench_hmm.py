@@ -58,7 +58,7 @@ def main() -> None:
             return HSMM(K, duration="lognormal", max_iter=n_iter, tol=0.0).fit(seqs)
 
     h = hsmm()
-    t_hsmm = _bench.timeit(hsmm, repeat=max(1, args.repeat // 2))
+    t_hsmm = _bench.timeit(hsmm, repeat=1, warmup=0)
     _bench.table(
         [
             (f"HMM EM K={K} full, {n_iter} it (vs hmmlearn)", t_ours, t_peer, f"log-lik {ll_ours:.6f} vs {ll_peer:.6f} (rel {rel:.1e})"),

@@ -56,43 +56,50 @@ def _scan(v0: np.ndarray, E: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.
     Epad[:, :n] = E
     Eb = np.ascontiguousarray(np.moveaxis(Epad.reshape(C, nb, L, K), 2, 0))  # (L, C, nb, K)
     R = C * nb // nG  # rows per matrix group
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # (1) block products, rows renormalized; S holds their log-scales
+    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
+        # (1) block products, rows renormalized at every step (norms kept in r)
         cur = B[:, None] * Eb[0].reshape(nG, R, 1, K)  # (G, R, K, K)
-        S = np.zeros((nG, R, K))
+        r = np.empty((L, nG, R, K))
         for j in range(L):
             if j:
                 cur = (cur.reshape(nG, R * K, K) @ B).reshape(nG, R, K, K)
                 cur *= Eb[j].reshape(nG, R, 1, K)
-            r = np.einsum("grij->gri", cur)
-            S += np.log(r)
-            r[r == 0] = 1.0
-            cur /= r[..., None]
+            np.maximum(np.einsum("grij->gri", cur), _TINY, out=r[j])  # a zero row stays zero
+            cur /= r[j][..., None]
         P = cur.reshape(C, nb, K, K)
-        S = S.reshape(C, nb, K)
-        # (2) chain the blocks: exact normalized vector at every block start
+        S = np.log(r).sum(0).reshape(C, nb, K)  # row log-scales of the block products
+        # (2) chain the blocks: rows weighted by exp(S - max S), exact normalized vector at
+        # every block start; the log-norms are summed afterwards
+        Smax = S.max(-1)
+        Q = np.exp(S - Smax[..., None])[..., None] * P  # (C, nb, K, K)
         starts = np.empty((nb, C, K))
-        logs = np.empty((nb, C))
-        v = v0
+        norms = np.empty((nb, C))
+        v = v0[:, None, :]
         for b in range(nb):
-            starts[b] = v
-            w = np.log(v) + S[:, b]
-            wmax = w.max(1)
-            wmax[~np.isfinite(wmax)] = 0.0
-            u = (np.exp(w - wmax[:, None])[:, None, :] @ P[:, b])[:, 0]
-            s = u.sum(1)
-            logs[b] = wmax + np.log(s)
-            s[s == 0] = 1.0
-            v = u / s[:, None]
+            starts[b] = v[:, 0]
+            v = v @ Q[:, b]
+            np.maximum(v.sum(-1)[:, 0], _TINY, out=norms[b])
+            v /= norms[b][:, None, None]
+        if not (norms > _TINY).all():  # a start vector met only underflowed rows: redo in logs
+            v = v0
+            for b in range(nb):
+                starts[b] = v
+                w = np.log(v) + S[:, b]
+                wmax = w.max(1)
+                wmax[~np.isfinite(wmax)] = 0.0
+                u = (np.exp(w - wmax[:, None])[:, None, :] @ P[:, b])[:, 0]
+                sb = u.sum(1)
+                norms[b] = np.exp(np.log(np.maximum(sb, _TINY)) + wmax - Smax[:, b])
+                v = u / np.maximum(sb, _TINY)[:, None]
+        logs = np.log(norms) + Smax.T
     # (3) the scaled recursion inside all blocks at once
     out = np.empty((L, C, nb, K))
     v = np.moveaxis(starts, 0, 1).reshape(nG, R, K)
     for j in range(L):
-        v = (v @ B) * Eb[j].reshape(nG, R, K)
-        s = v.sum(-1, keepdims=True)
-        s[s == 0] = 1.0
-        v /= s
-        out[j] = v.reshape(C, nb, K)
+        v = v @ B
+        v *= Eb[j].reshape(nG, R, K)
+        s = np.maximum(v.sum(-1, keepdims=True), _TINY)
+        v = np.divide(v, s, out=out[j].reshape(nG, R, K))
     out = np.moveaxis(out, 0, 2).reshape(C, nb * L, K)[:, :n]
     return out, logs.sum(0)
 

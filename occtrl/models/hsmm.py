@@ -32,6 +32,8 @@ from .gaussian import logsumexp
 from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
 
 DURATIONS = ("gaussian", "lognormal")
+#: Duration probabilities below this fraction of a state's most likely duration are set to 0.
+PMF_CUTOFF = 1e-16
 _TINY = np.finfo(float).tiny
 
 
@@ -46,7 +48,8 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
 
     Returns:
         rows summing to one (normalized over the cap in the log domain: no NaN even when the
-        mode lies far outside ``1..D``).
+        mode lies far outside ``1..D``); values below ``PMF_CUTOFF`` times a row's maximum
+        are zero.
     """
     d = np.arange(1, max_duration + 1, dtype=float)
     x = d if kind == "gaussian" else np.log(d)
@@ -54,6 +57,9 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
     if kind == "lognormal":
         logp = logp - x[None]  # density of d, not of log d
     p = np.exp(logp - logsumexp(logp, axis=1)[:, None])
+    # durations below PMF_CUTOFF of a state's most likely one are impossible: exact zeros
+    # let the forward-backward windows span only the support of the pmfs
+    p[p < PMF_CUTOFF * p.max(1, keepdims=True)] = 0.0
     return p / p.sum(1, keepdims=True)
 
 
@@ -64,6 +70,12 @@ def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
     off = np.where(valid, log_b.max(axis=2), 0.0)
     bt = np.where(valid[..., None], np.exp(log_b - off[..., None]), 1.0)
     return np.ascontiguousarray(np.swapaxes(bt, 0, 1)), off, valid
+
+
+def _support(pmf: np.ndarray) -> tuple[int, int]:
+    """Smallest and largest duration (1-based) with non-zero probability in some state."""
+    nz = np.flatnonzero(pmf.any(axis=0))
+    return int(nz[0]) + 1, int(nz[-1]) + 1
 
 
 def segment_forward(
@@ -82,27 +94,30 @@ def segment_forward(
         ``filtered[t] = p(s_t | x_{0:t})`` (T, M, K) and the per-step log normalizers (T, M).
     """
     T, M, K = bt.shape
-    D = pmf.shape[1]
-    PdT = np.ascontiguousarray(pmf.T)[:, None, :]  # (D, 1, K)
-    W = np.zeros((T + D, M, K))
+    lo, hi = _support(pmf)
+    P = np.ascontiguousarray(pmf.T[lo - 1 : hi])[:, None, :]  # (hi - lo + 1, 1, K)
+    W = np.zeros((T + hi, M, K))
     starts = np.empty((T, M, K))
     filt = np.empty((T, M, K))
     log_z = np.empty((T, M))
     st = np.broadcast_to(startprob, (M, K))
+    g = np.zeros((M, K))  # per-state mass of the window after the previous step
     with np.errstate(divide="ignore"):
         for t in range(T):
             if t:
                 st = W[t - 1] @ transmat
             starts[t] = st
-            win = W[t : t + D]
-            q = np.einsum("dmk->mk", win) + st  # p(s_t = k, x_{0:t-1}), scaled
+            # mass of the segments still going on at t: the window's per-state sums are
+            # the previous filtered state, minus the segments that ended at t - 1
+            q = np.maximum(g - W[t - 1], 0.0) if t else np.zeros((M, K))
+            q += st
             q *= bt[t]
             z = q.sum(1)
             z[z == 0] = 1.0
             np.log(z, out=log_z[t])
-            np.divide(q, z[:, None], out=filt[t])
-            win += st * PdT
-            win *= bt[t] / z[:, None]
+            g = filt[t] = q / z[:, None]
+            W[t + lo - 1 : t + hi] += st * P
+            W[t : t + hi] *= bt[t] / z[:, None]
     return W[:T], starts, filt, log_z
 
 
@@ -141,7 +156,8 @@ def segment_forward_backward(
     before = (tgrid < last[None])[..., None]
     live = (tgrid < lengths[None]) & ok[None]  # (T, M)
 
-    PdT = np.ascontiguousarray(pmf.T)  # (D, K)
+    lo, hi = _support(pmf)
+    PdT = np.ascontiguousarray(pmf.T[lo - 1 : hi])  # (hi - lo + 1, K)
     AT = np.ascontiguousarray(transmat.T)
     # the backward pass is scaled by the forward normalizers (Rabiner's choice): products of
     # forward and backward quantities are then posteriors up to O(1) factors, whatever the
@@ -153,21 +169,23 @@ def segment_forward_backward(
     with np.errstate(divide="ignore"):
         logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
         wst = np.exp(logc[..., None] + np.log(starts))  # c_t * starts_t without inf * 0
-    U = np.zeros((T + D, M, K))
+    U = np.zeros((T + hi, M, K))
     Bs = np.empty((T, M, K))
     V = np.empty((T, M, K))
-    R = np.zeros((D, K))
+    R = np.zeros((hi - lo + 1, K))
     v = np.where(is_end[T - 1], 1.0, 0.0) * np.ones((M, K))
     for t in range(T - 1, -1, -1):
         V[t] = v
         U[t] = v
-        win = U[t : t + D]
-        win *= btb[t]
+        U[t : t + hi] *= btb[t]
+        win = U[t + lo - 1 : t + hi]  # segments starting at t with a possible duration
         bs = np.einsum("dmk,dk->mk", win, PdT)
         Bs[t] = bs
         R += np.einsum("dmk,mk->dk", win, wst[t])
         if t:
             v = np.where(is_end[t - 1], 1.0, np.where(before[t - 1], bs @ AT, 0.0))
+    R = np.vstack([np.zeros((lo - 1, K)), R, np.zeros((D - hi, K))])
+    PdT = np.ascontiguousarray(pmf.T)
     dur = (PdT * R).T
     logY_next = np.vstack([logY[1:], np.zeros((1, M))])
     with np.errstate(divide="ignore"):
