@@ -41,6 +41,20 @@ def timeit(fn: Callable[[], Any], repeat: int = 7, number: int = 1, warmup: int 
     return statistics.median(times)
 
 
+def interleaved(fa: Callable[[], Any], fb: Callable[[], Any], repeat: int = 7, number: int = 1) -> tuple[float, float]:
+    """Median wall times of ``fa`` and ``fb`` measured alternately (after one warm-up call
+    each), so that load changes on a shared machine hit both alike."""
+    fa(), fb()
+    ta, tb = [], []
+    for _ in range(repeat):
+        for f, acc in ((fa, ta), (fb, tb)):
+            t0 = time.perf_counter()
+            for _ in range(number):
+                f()
+            acc.append((time.perf_counter() - t0) / number)
+    return statistics.median(ta), statistics.median(tb)
+
+
 def table(rows: list[tuple[str, float, float, str]], title: str) -> None:
     """Print ``case | ours | peer | ratio | note`` with times in ms."""
     print(f"\n{title}")

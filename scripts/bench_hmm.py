@@ -49,8 +49,7 @@ def main() -> None:
     a, b = ours(), peer()
     ll_ours, ll_peer = a.score(seqs), b.score(X, lengths)
     rel = abs(ll_ours - ll_peer) / abs(ll_peer)
-    t_ours = _bench.timeit(ours, repeat=args.repeat)
-    t_peer = _bench.timeit(peer, repeat=args.repeat)
+    t_ours, t_peer = _bench.interleaved(ours, peer, repeat=args.repeat)
 
     def hsmm() -> HSMM:
         with warnings.catch_warnings():

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
+from ..reference import Reference
 from .gaussian import logsumexp
 from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
 
@@ -49,7 +50,7 @@ def _scan(v0: np.ndarray, E: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.
     nG = B.shape[0]
     if n == 0:
         return np.zeros((C, 0, K)), np.zeros(C)
-    L = max(1, int(np.sqrt(n)))
+    L = max(1, int(np.sqrt(0.5 * n)))  # calls: ~10 L in-block steps + ~4 n / L chain steps
     nb = -(-n // L)
     # step-major layout: step j of block b of chain c is Eb[j, c, b]
     Epad = np.ones((C, nb * L, K))
@@ -238,8 +239,11 @@ class HMM(MarkovModel):
             A[np.diag_indices(K)] = np.where(n_off[:, 0] > 0, stay, 1.0)
         if (pi < 0).any() or (A < 0).any():
             raise InputError("init: startprob and transmat must be non-negative")
-        self.startprob_ = pi * smask / (pi * smask).sum()
+        pi = pi * smask
         A = A * mask
+        if pi.sum() <= 0 or (A.sum(1) <= 0).any():
+            raise InputError(f"init: startprob/transmat leave no allowed transition for the {self.topology} topology")
+        self.startprob_ = pi / pi.sum()
         self.transmat_ = A / A.sum(1, keepdims=True)
         self.state_weights_ = np.full(K, 1.0 / K)
 
@@ -360,7 +364,9 @@ class HMM(MarkovModel):
             states[t] = min(int(np.searchsorted(row, u[t] * row[-1])), self.n_states - 1)
         return self._sample_emissions(states, rng), states
 
-    def reference(self, T: int | None = None, states: np.ndarray | None = None, method: str = "activation", dt: float | None = None):  # noqa: ANN201
+    def reference(
+        self, T: int | None = None, states: np.ndarray | None = None, method: str = "activation", dt: float | None = None
+    ) -> Reference:
         """Step-wise :class:`~occtrl.reference.Reference` (targets mu_s, precisions Sigma_s^-1).
 
         Args:
