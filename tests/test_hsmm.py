@@ -173,6 +173,11 @@ def test_reference_of_generated_states():
     np.testing.assert_array_equal(s1, s2)
     mean, cov = true.regress(np.array([[0.0], [8.0]]), [0], [1], priors=true.activation(1)[0] + 1.0)
     assert mean.shape == (2, 1) and cov.shape == (2, 1, 1)
+    # time-driven GMR with activation weights (Fig. 12): a fully active state gives its own
+    # conditional, the per-query weights are used row by row
+    h = np.eye(3)[[0, 2]]
+    mean, _ = true.regress(np.array([[0.0], [8.0]]), [0], [1], priors=h)
+    np.testing.assert_allclose(mean[:, 0], true.means_[[0, 2], 1], atol=1e-12)
 
 
 def test_duration_pmf_normalized_without_nan():

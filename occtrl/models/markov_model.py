@@ -305,18 +305,20 @@ class MarkovModel(Model):
         Args:
             x_in: queries, shape (N, I) (see :func:`occtrl.models.gmr.gmr`).
             in_dims, out_dims: disjoint dimension indices (changeable at every call).
-            priors: state weights (K,); default ``state_weights_`` (average occupancy).
-                Pass e.g. a row of :meth:`HSMM.activation` for time-driven weights.
+            priors: state weights (K,), or one row per query (N, K); default
+                ``state_weights_`` (average occupancy). Pass e.g. :meth:`HSMM.activation`
+                rows for time-driven weights (Fig. 12).
             multimodal: also return the conditional mixture.
 
         Returns:
             mean (N, O), covariance (N, O, O) [, ConditionalMixture].
         """
         self._check_fitted()
-        w = self.state_weights_ if priors is None else as_array(priors, "priors", ndim=1)
-        if w.shape != (self.n_states,) or (w < 0).any() or w.sum() <= 0:
-            raise InputError(f"priors: expected {self.n_states} non-negative weights, got {w}")
-        return gmr(w / w.sum(), self.means_, self.full_covariances_, x_in, in_dims, out_dims, multimodal)
+        w = self.state_weights_ if priors is None else as_array(priors, "priors")
+        if w.ndim not in (1, 2) or w.shape[-1] != self.n_states or (w < 0).any() or (w.sum(-1) <= 0).any():
+            raise InputError(f"priors: expected (K,) or (N, K) non-negative weights with K={self.n_states}, got shape {w.shape}")
+        w = w / w.sum(-1, keepdims=True)
+        return gmr(w, self.means_, self.full_covariances_, x_in, in_dims, out_dims, multimodal)
 
     # ------------------------------------------------------------------ references
     def reference_from_states(self, states: np.ndarray, dt: float | None = None) -> Reference:
