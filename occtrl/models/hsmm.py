@@ -273,7 +273,7 @@ class HSMM(MarkovModel):
         super()._set_state(state)
 
     def _size(self) -> str:
-        return f"K={self.n_states}, D={self.n_features_}, max_duration={self.max_duration_}"
+        return f"K={self.n_states}, D={self.n_features_}, max_duration={self.max_duration_}" if self._fitted else ""
 
     # ------------------------------------------------------------------ structure
     def _segment_mask(self) -> np.ndarray:

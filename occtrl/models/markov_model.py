@@ -20,7 +20,7 @@ import numpy as np
 
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
-from ..progress import Progress
+from ..progress import Progress, stage
 from ..reference import Reference
 from .base import Model
 from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, precision_cholesky, to_full
@@ -143,7 +143,7 @@ class MarkovModel(Model):
         self._update_emissions()
 
     def _size(self) -> str:
-        return f"K={self.n_states}, D={self.n_features_}"
+        return f"K={self.n_states}, D={self.n_features_}" if self._fitted else ""
 
     # ------------------------------------------------------------------ emissions
     @property
@@ -285,6 +285,11 @@ class MarkovModel(Model):
             self._m_step(seqs, X, stats)
         self.log_likelihood_history_ = history
         self.n_iter_ = len(history) - 1
+        stage(
+            f"{type(self).__name__}.fit: {self.n_iter_} iterations, log-likelihood {history[-1]:.6g}"
+            + (" (converged)" if self.converged_ else ""),
+            enabled=self.verbose,
+        )
         # GMR priors: average occupancy under the final parameters (stats = (gamma, ..., lengths))
         gamma, lengths = stats[0], stats[-1]
         g = gamma[np.arange(gamma.shape[1])[None] < lengths[:, None]].sum(0)

@@ -79,6 +79,8 @@ class TPHSMM(HSMM):
         return int(self.means_.shape[2])
 
     def _size(self) -> str:
+        if not self._fitted:
+            return ""
         return f"K={self.n_states}, P={self.n_frames_}, D={self.n_features_}, max_duration={self.max_duration_}"
 
     def _frame_cov(self, cov: np.ndarray, j: int) -> np.ndarray:
