@@ -243,3 +243,16 @@ def test_same_random_state_identical():
     np.testing.assert_array_equal(a.means_, b.means_)
     np.testing.assert_array_equal(a.log_likelihood_history_, b.log_likelihood_history_)
     np.testing.assert_array_equal(a.sample(40)[0], b.sample(40)[0])
+
+
+def test_left_right_start_far_from_state_zero_is_exact():
+    """The first sample is 100 sigma from state 0, where a left-right chain must start: the
+    scaled emissions underflow and the log-domain fallback gives the exact value."""
+    rng = np.random.default_rng(0)
+    x = np.r_[rng.normal(10, 0.1, (30, 1)), rng.normal(0, 0.1, (30, 1))]
+    init = {"means": np.array([[0.0], [10.0]]), "covariances": np.array([0.01, 0.01]), "startprob": [1, 0], "transmat": [[0.9, 0.1], [0, 1]]}
+    m = HMM(2, covariance_type="spherical", topology="left-right", init=init, max_iter=0).fit([x[::-1]])
+    h = GaussianHMM(2, covariance_type="spherical", init_params="", implementation="log")
+    h.startprob_, h.transmat_, h.means_, h.covars_ = m.startprob_, m.transmat_, m.means_, m.covariances_
+    np.testing.assert_allclose(m.score([x, x[::-1]]), h.score(np.vstack([x, x[::-1]]), [60, 60]), rtol=1e-10)
+    np.testing.assert_allclose(m.predict_proba(x), h.predict_proba(x), atol=1e-10)

@@ -238,3 +238,14 @@ def test_lasa_pipeline_path():
     # the step-wise reference visits the states in order and ends near the demos' end
     end = np.mean([d.x[-1] for d in demos], axis=0)
     assert np.linalg.norm(ref.mu[-1, :2] - end) < 0.1 * np.ptp(demos.stacked(), axis=0).max()
+
+
+def test_start_far_from_first_state_stays_finite():
+    # a left-right chain must start in state 0, but the data start 100 sigma away from it:
+    # the emission floor keeps the sequence possible (finite score, EM runs)
+    true = _known_hsmm()
+    X, _ = true.sample(90, random_state=0)
+    X = X[::-1].copy()
+    assert np.isfinite(true.score([X]))
+    fit = HSMM(3, max_duration=80, max_iter=5).fit([X, true.sample(90, random_state=1)[0]])
+    assert np.isfinite(fit.log_likelihood_history_).all()

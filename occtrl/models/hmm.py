@@ -135,7 +135,8 @@ def forward_backward(
         E = np.concatenate([bt[:, 1:], bt[:, -2::-1]])  # forward steps, then reversed time
         v, lf = _scan(np.concatenate([a0, bl]), E, np.stack([transmat, transmat.T]))
     alpha = np.concatenate([a0[:, None], v[:M]], axis=1)
-    log_lik = np.log(s0) + lf[:M] + off.sum(1)
+    with np.errstate(divide="ignore"):
+        log_lik = np.log(s0) + lf[:M] + off.sum(1)
     # beta'_t for t = 0..T-1, then beta'_T = 1 so that beta_{T-1} = A 1 = 1
     bprime = np.concatenate([v[M:, ::-1], bl[:, None], np.ones((M, 1, K))], axis=1)
     beta = bprime[:, 1:] @ transmat.T  # beta_t = A beta'_{t+1}
@@ -146,7 +147,40 @@ def forward_backward(
     # xi_t(i, j) ~ alpha_t(i) a_ij beta'_{t+1}(j), normalized by z_t = alpha_t . beta_t
     w = np.where(valid[:, 1:, None], alpha[:, :-1] / np.maximum(z[:, :-1], _TINY), 0.0)
     xi_sum = transmat * (w.reshape(-1, K).T @ bprime[:, 1:T].reshape(-1, K))
+    # the scaled emissions exp(log b - max_k log b) underflow for states more than ~745 nats
+    # below the best one; when the chain has to go through such a state (e.g. a left-right
+    # model whose first sample is far from state 0) the scaled pass collapses: redo those
+    # sequences exactly in the log domain
+    bad = ~np.isfinite(log_lik) | ((z[..., 0] <= _TINY) & valid).any(1)
+    for m in np.flatnonzero(bad):
+        n = int(lengths[m])
+        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :n], startprob, transmat)
+        xi_sum += xi_m - transmat * (w[m, : n - 1].T @ bprime[m, 1:n])
+        log_lik[m], gamma[m, :n], alpha[m, :n] = ll_m, g_m, a_m
     return log_lik, gamma, xi_sum, alpha
+
+
+def _forward_backward_log(
+    log_b: np.ndarray, startprob: np.ndarray, transmat: np.ndarray
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """Log-domain forward-backward of one sequence (T, K): slow and exact, the fallback of
+    :func:`forward_backward`. Returns ``(log_lik, gamma, xi_sum, filtered alpha)``."""
+    T, K = log_b.shape
+    with np.errstate(divide="ignore"):
+        lA, lpi = np.log(transmat), np.log(startprob)
+    la = np.empty((T, K))
+    lb = np.zeros((T, K))
+    la[0] = lpi + log_b[0]
+    for t in range(1, T):
+        la[t] = logsumexp(la[t - 1][:, None] + lA, axis=0) + log_b[t]
+    for t in range(T - 2, -1, -1):
+        lb[t] = logsumexp(lA + (log_b[t + 1] + lb[t + 1])[None], axis=1)
+    ll = float(logsumexp(la[-1], axis=0))
+    gamma = np.exp(la + lb - ll)
+    lxi = la[:-1, :, None] + lA[None] + (log_b[1:] + lb[1:])[:, None, :] - ll
+    xi = np.exp(logsumexp(lxi, axis=0)) if T > 1 else np.zeros((K, K))
+    alpha = np.exp(la - logsumexp(la, axis=1)[:, None])
+    return ll, gamma, xi, alpha
 
 
 def viterbi(log_b: np.ndarray, log_startprob: np.ndarray, log_transmat: np.ndarray) -> tuple[np.ndarray, float]:

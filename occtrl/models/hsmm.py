@@ -32,6 +32,8 @@ from .gaussian import logsumexp
 from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
 
 DURATIONS = ("gaussian", "lognormal")
+#: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
+EMISSION_FLOOR = 600.0
 #: Duration probabilities below this fraction of a state's most likely duration are set to 0.
 PMF_CUTOFF = 1e-16
 _TINY = np.finfo(float).tiny
@@ -63,12 +65,22 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
     return p / p.sum(1, keepdims=True)
 
 
+def scaled_likelihoods(log_b: np.ndarray) -> np.ndarray:
+    """``exp(log b - max_k log b)`` per step (..., K), floored at ``exp(-EMISSION_FLOOR)``.
+
+    The floor keeps a sequence that must pass through a state hundreds of nats less likely
+    than the best one (e.g. a left-right model whose first sample is far from state 0)
+    from getting zero probability; it changes nothing otherwise.
+    """
+    return np.exp(np.maximum(log_b - log_b.max(axis=-1, keepdims=True), -EMISSION_FLOOR))
+
+
 def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M, T, K) log-likelihoods -> time-major emissions scaled to max 1, offsets, validity."""
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]
     off = np.where(valid, log_b.max(axis=2), 0.0)
-    bt = np.where(valid[..., None], np.exp(log_b - off[..., None]), 1.0)
+    bt = np.where(valid[..., None], scaled_likelihoods(log_b), 1.0)
     return np.ascontiguousarray(np.swapaxes(bt, 0, 1)), off, valid
 
 
@@ -366,8 +378,8 @@ class HSMM(MarkovModel):
         bad = np.flatnonzero(~np.isfinite(ll))
         if bad.size:
             raise InputError(
-                f"HSMM: sequence {bad[0]} has zero probability under the model (with max_duration="
-                f"{self.max_duration_} and the {self.topology} topology it cannot be cut into segments); "
+                f"HSMM: sequence {bad[0]} has zero probability under the model: with max_duration="
+                f"{self.max_duration_} and the {self.topology} topology it cannot be cut into segments; "
                 "increase max_duration"
             )
 
@@ -433,8 +445,7 @@ class HSMM(MarkovModel):
             x = check_sequences([observations], "HSMM.activation(observations)", self.n_features_)[0]
             if len(x) > T:
                 raise InputError(f"observations: {len(x)} samples for a horizon of T={T}")
-            lb = self._log_emissions(x)
-            bt[: len(x), 0] = np.exp(lb - lb.max(1, keepdims=True))
+            bt[: len(x), 0] = scaled_likelihoods(self._log_emissions(x))
         return segment_forward(bt, self.startprob_, self._generation_transmat(), self.duration_pmf_)[2][:, 0]
 
     def forward_step(self, window: np.ndarray | None, x: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -466,8 +477,7 @@ class HSMM(MarkovModel):
             xv = np.asarray(x, dtype=float).reshape(1, -1)
             if xv.shape[1] != self.n_features_ or not np.isfinite(xv).all():
                 raise InputError(f"x: expected a finite ({self.n_features_},) observation, got {np.shape(x)}")
-            lb = self._log_emissions(xv)[0]
-            b = np.exp(lb - lb.max())
+            b = scaled_likelihoods(self._log_emissions(xv)[0])
         q = (W.sum(0) + st) * b
         z = q.sum()
         z = z if z > 0 else 1.0

@@ -22,7 +22,7 @@ from ..exceptions import InputError
 from ..reference import Reference
 from .frames import Frames, product_of_frames
 from .gaussian import estimate_covariances, log_gaussian, precision_cholesky, to_full
-from .hsmm import HSMM, segment_forward_backward
+from .hsmm import HSMM, scaled_likelihoods, segment_forward_backward
 from .init import kbins_labels, kmeans_plus_plus
 from .markov_model import finite_init, pad_sequences
 from .sequences import as_sequences
@@ -203,8 +203,7 @@ class TPHSMM(HSMM):
         if len(Z) > T:
             raise InputError(f"observations: {len(Z)} samples for a horizon of T={T}")
         bt = np.ones((T, 1, self.n_states))
-        lb = self._log_emissions(Z)
-        bt[: len(Z), 0] = np.exp(lb - lb.max(1, keepdims=True))
+        bt[: len(Z), 0] = scaled_likelihoods(self._log_emissions(Z))
         return segment_forward(bt, self.startprob_, self._generation_transmat(), self.duration_pmf_)[2][:, 0]
 
     def forward_step(self, window: np.ndarray | None, x: np.ndarray | None, frames: Frames | None = None) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[override]
@@ -218,8 +217,7 @@ class TPHSMM(HSMM):
         return self._forward_step_local(window, z)
 
     def _forward_step_local(self, window: np.ndarray | None, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lb = self._log_emissions(z[None])[0]
-        b = np.exp(lb - lb.max())
+        b = scaled_likelihoods(self._log_emissions(z[None])[0])
         W, q = super().forward_step(window, None)  # time step without emission...
         # ...then weigh the new segment mass by the emission and renormalize
         W, q = W * b, q * b
