@@ -240,12 +240,12 @@ def test_lasa_pipeline_path():
     assert np.linalg.norm(ref.mu[-1, :2] - end) < 0.1 * np.ptp(demos.stacked(), axis=0).max()
 
 
-def test_start_far_from_first_state_stays_finite():
-    # a left-right chain must start in state 0, but the data start 100 sigma away from it:
-    # the emission floor keeps the sequence possible (finite score, EM runs)
+def test_far_outlier_sample_keeps_the_sequence_possible():
+    # one sample thousands of nats from every state: the scaled likelihood of the current
+    # state would underflow to 0 without the emission floor (no other state is reachable)
     true = _known_hsmm()
-    X, _ = true.sample(90, random_state=0)
-    X = X[::-1].copy()
+    X, states = true.sample(90, random_state=0)
+    X[45] += [0.0, 300.0]
     assert np.isfinite(true.score([X]))
     fit = HSMM(3, max_duration=80, max_iter=5).fit([X, true.sample(90, random_state=1)[0]])
     assert np.isfinite(fit.log_likelihood_history_).all()

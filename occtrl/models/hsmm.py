@@ -379,8 +379,9 @@ class HSMM(MarkovModel):
         if bad.size:
             raise InputError(
                 f"HSMM: sequence {bad[0]} has zero probability under the model: with max_duration="
-                f"{self.max_duration_} and the {self.topology} topology it cannot be cut into segments; "
-                "increase max_duration"
+                f"{self.max_duration_} and the {self.topology} topology it cannot be cut into segments "
+                "(or every segmentation is more than ~700 nats below the best partial ones: a very poor "
+                "initialization); increase max_duration or change init"
             )
 
     def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
