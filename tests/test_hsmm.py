@@ -241,11 +241,13 @@ def test_lasa_pipeline_path():
 
 
 def test_far_outlier_sample_keeps_the_sequence_possible():
-    # one sample thousands of nats from every state: the scaled likelihood of the current
-    # state would underflow to 0 without the emission floor (no other state is reachable)
+    # one sample far out, thousands of nats more likely under state 2 (unreachable at step
+    # 5) than under states 0 and 1: their scaled likelihoods would underflow to 0 (and the
+    # sequence get zero probability) without the emission floor
     true = _known_hsmm()
     X, states = true.sample(90, random_state=0)
-    X[45] += [0.0, 300.0]
+    assert states[5] == 0
+    X[5] = [200.0, -25.0]  # far out along state 2's side: states 0 and 1 underflow
     assert np.isfinite(true.score([X]))
     fit = HSMM(3, max_duration=80, max_iter=5).fit([X, true.sample(90, random_state=1)[0]])
     assert np.isfinite(fit.log_likelihood_history_).all()
