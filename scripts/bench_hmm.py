@@ -57,11 +57,11 @@ def main() -> None:
             return HSMM(K, duration="lognormal", max_iter=n_iter, tol=0.0).fit(seqs)
 
     h = hsmm()
-    t_hsmm = _bench.timeit(hsmm, repeat=1, warmup=0)
+    t_hsmm, t_ours2 = _bench.interleaved(hsmm, ours, repeat=max(1, args.repeat // 2))
     _bench.table(
         [
             (f"HMM EM K={K} full, {n_iter} it (vs hmmlearn)", t_ours, t_peer, f"log-lik {ll_ours:.6f} vs {ll_peer:.6f} (rel {rel:.1e})"),
-            (f"HSMM EM K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_ours, f"max_duration={h.max_duration_}, log-lik {h.log_likelihood_history_[-1]:.2f}"),
+            (f"HSMM EM K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_ours2, f"max_duration={h.max_duration_}, log-lik {h.log_likelihood_history_[-1]:.2f}"),
         ],
         "LASA Snake, 5 demos x 1000 samples, [x, dx] (4-D); BLAS 1 thread",
     )

@@ -28,7 +28,7 @@ import numpy as np
 from ..exceptions import InputError
 from ..reference import Reference
 from .gaussian import logsumexp
-from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
+from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
 
 _TINY = np.finfo(float).tiny
 
@@ -357,7 +357,7 @@ class HMM(MarkovModel):
     def activation(self, T: int) -> np.ndarray:
         """State marginals ``p(s_t)`` without observations (``Pi A^t``), shape (T, K)."""
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         h = np.empty((T, self.n_states))
         h[0] = self.startprob_
         for t in range(1, T):
@@ -374,7 +374,7 @@ class HMM(MarkovModel):
             random_state: seed for "sample" (default: the model's).
         """
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         if method == "activation":
             return np.argmax(self.activation(T), axis=1)
         if method == "viterbi":
@@ -387,7 +387,7 @@ class HMM(MarkovModel):
     def sample(self, T: int, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Draw one sequence: ``(X (T, D), states (T,))``."""
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         rng = np.random.default_rng(self.random_state if random_state is None else random_state)
         states = np.empty(T, dtype=int)
         cdfA = np.cumsum(self.transmat_, axis=1)
@@ -414,8 +414,3 @@ class HMM(MarkovModel):
             states = self.state_sequence(T, method)
         return self.reference_from_states(states, dt)
 
-
-def _check_horizon(T: Any) -> int:
-    if int(T) != T or T < 1:
-        raise InputError(f"T must be a positive integer (steps), got {T!r}")
-    return int(T)

@@ -29,7 +29,7 @@ from scipy.special import ndtr
 from ..exceptions import DegenerateDataWarning, InputError
 from ..reference import Reference
 from .gaussian import logsumexp
-from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
+from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
 
 DURATIONS = ("gaussian", "lognormal")
 #: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
@@ -440,7 +440,7 @@ class HSMM(MarkovModel):
             shape (T, K), rows summing to one.
         """
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         bt = np.ones((T, 1, self.n_states))
         if observations is not None:
             x = check_sequences([observations], "HSMM.activation(observations)", self.n_features_)[0]
@@ -497,7 +497,7 @@ class HSMM(MarkovModel):
             random_state: seed for "sample" (default: the model's).
         """
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         if method == "activation":
             return np.argmax(self.activation(T), axis=1)
         pmf = self.duration_pmf_
@@ -525,7 +525,7 @@ class HSMM(MarkovModel):
     def sample(self, T: int, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Draw one sequence of T steps: ``(X (T, D), states (T,))``."""
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         rng = np.random.default_rng(self.random_state if random_state is None else random_state)
         states = self._sample_states(T, rng)
         return self._sample_emissions(states, rng), states
@@ -543,8 +543,3 @@ class HSMM(MarkovModel):
         """
         return self.reference_from_states(self.state_sequence(T, method, random_state), dt)
 
-
-def _check_horizon(T: Any) -> int:
-    if int(T) != T or T < 1:
-        raise InputError(f"T must be a positive integer (steps), got {T!r}")
-    return int(T)

@@ -363,6 +363,13 @@ class MarkovModel(Model):
         return self.means_[states] + np.einsum("tij,tj->ti", L[states], z)
 
 
+def check_horizon(T: Any) -> int:
+    """A horizon in steps: a positive integer."""
+    if isinstance(T, bool) or int(T) != T or T < 1:
+        raise InputError(f"T must be a positive integer (steps), got {T!r}")
+    return int(T)
+
+
 def finite_init(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
     """A user-given initial parameter: finite and of the expected shape."""
     arr = as_array(value, name)

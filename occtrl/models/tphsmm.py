@@ -22,9 +22,9 @@ from ..exceptions import InputError
 from ..reference import Reference
 from .frames import Frames, product_of_frames
 from .gaussian import estimate_covariances, log_gaussian, precision_cholesky, to_full
-from .hsmm import HSMM, scaled_likelihoods, segment_forward_backward
+from .hsmm import HSMM, scaled_likelihoods, segment_forward, segment_forward_backward
 from .init import kbins_labels, kmeans_plus_plus
-from .markov_model import finite_init, pad_sequences
+from .markov_model import check_horizon, finite_init, pad_sequences
 from .sequences import as_sequences
 
 
@@ -196,10 +196,8 @@ class TPHSMM(HSMM):
         return self._activation_local(T, Z)
 
     def _activation_local(self, T: int, Z: np.ndarray) -> np.ndarray:
-        from .hsmm import _check_horizon, segment_forward
-
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         if len(Z) > T:
             raise InputError(f"observations: {len(Z)} samples for a horizon of T={T}")
         bt = np.ones((T, 1, self.n_states))
