@@ -117,6 +117,11 @@ def test_moving_frames_reference_and_bad_input(tmp_path):
     bad[3][5, 1] = np.nan
     with pytest.raises(InputError, match=r"sequence 3.*sample 5, dimension 1"):
         TPHSMM(4).fit(bad, frames)
+    X, states = tp.sample(60, f, random_state=1)
+    assert X.shape == (60, 2) and np.all(np.diff(states) >= 0)
+    np.testing.assert_array_equal(tp.predict(demos[0], frames[0]), np.argmax(tp.predict_proba(demos[0], frames[0]), 1))
+    np.testing.assert_allclose(tp.score_sequences(demos, frames).sum(), tp.score(demos, frames))
+    np.testing.assert_allclose(tp.reference_from_states(states, frames=f).mu, tp.world(f).means_[states])
     tp.save(tmp_path / "tp.npz")
     tp2 = TPHSMM.load(tmp_path / "tp.npz")
     assert repr(tp2) == repr(tp) and "P=2" in repr(tp2)

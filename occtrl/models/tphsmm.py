@@ -179,6 +179,26 @@ class TPHSMM(HSMM):
         """State posteriors of one complete demonstration, shape (T, K)."""
         return self._posteriors_local(self._stacked([demo], [frames]))[1][0]
 
+    def score_sequences(self, demos: Any, frames: Sequence[Frames]) -> np.ndarray:  # type: ignore[override]
+        """Log-likelihood of each demonstration seen from its frames, shape (M,)."""
+        return self._posteriors_local(self._stacked(demos, frames))[0]
+
+    def predict(self, demo: np.ndarray, frames: Frames) -> np.ndarray:  # type: ignore[override]
+        """Most probable state at each step of one demonstration (posterior argmax), (T,)."""
+        return np.argmax(self.predict_proba(demo, frames), axis=1)
+
+    def sample(self, T: int, frames: Frames | None = None, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[override]
+        """Draw one world-frame sequence for constant ``frames``: ``(X (T, D), states (T,))``."""
+        if frames is None:
+            raise InputError("TPHSMM.sample: give the frames")
+        return self.world(frames).sample(T, self.random_state if random_state is None else random_state)
+
+    def reference_from_states(self, states: np.ndarray, dt: float | None = None, frames: Frames | None = None) -> Reference:  # type: ignore[override]
+        """World-frame step-wise Reference of a given state sequence for constant ``frames``."""
+        if frames is None:
+            raise InputError("TPHSMM.reference_from_states: give the frames")
+        return self.world(frames).reference_from_states(states, dt)
+
     def _posteriors_local(self, Zs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         self._check_fitted()
         log_b, lengths = pad_sequences(Zs, self._log_emissions(np.vstack(Zs)))
