@@ -9,7 +9,7 @@ paths.
 Functional core: :func:`duration_pmf`, :func:`segment_forward` and
 :func:`segment_forward_backward`, batched over sequences and vectorized over states and
 durations; the only Python loop runs over time. The forward keeps, per sequence, a window
-``W[e, k]`` over segment *end* times ``e in [t, t + D)``: the (scaled) probability that a
+``W[k, e]`` over segment *end* times ``e in [t, t + D)``: the (scaled) probability that a
 segment of state k covers step t and ends at e. A new segment starting at t adds
 ``start_t(k) p_k(e - t + 1)``; every step multiplies the window by the emissions and
 renormalizes; ``W[t]`` leaves the window as the mass of segments ending at t, which feeds the
@@ -107,30 +107,39 @@ def segment_forward(
     """
     T, M, K = bt.shape
     lo, hi = _support(pmf)
-    P = np.ascontiguousarray(pmf.T[lo - 1 : hi])[:, None, :]  # (hi - lo + 1, 1, K)
-    W = np.zeros((T + hi, M, K))
+    # state-major layout (K, M, time): window slices are runs of contiguous durations
+    P = np.ascontiguousarray(pmf[:, lo - 1 : hi])[:, None, :]  # (K, 1, hi - lo + 1)
+    btT = np.ascontiguousarray(np.swapaxes(bt, 1, 2))  # (T, K, M)
+    W = np.zeros((K, M, T + hi))
+    tmp = np.empty((K, M, hi - lo + 1))
+    AT = np.ascontiguousarray(transmat.T)
     starts = np.empty((T, M, K))
     filt = np.empty((T, M, K))
     log_z = np.empty((T, M))
-    st = np.broadcast_to(startprob, (M, K))
-    g = np.zeros((M, K))  # per-state mass of the window after the previous step
+    st = np.repeat(np.asarray(startprob, dtype=float)[:, None], M, axis=1)  # (K, M)
+    g = np.zeros((K, M))  # per-state mass of the window after the previous step
     with np.errstate(divide="ignore"):
         for t in range(T):
             if t:
-                st = W[t - 1] @ transmat
-            starts[t] = st
-            # mass of the segments still going on at t: the window's per-state sums are
-            # the previous filtered state, minus the segments that ended at t - 1
-            q = np.maximum(g - W[t - 1], 0.0) if t else np.zeros((M, K))
-            q += st
-            q *= bt[t]
-            z = q.sum(1)
+                F = W[:, :, t - 1]  # segments that ended at t - 1
+                st = AT @ F
+                # mass of the segments still going on at t: the window's per-state sums are
+                # the previous filtered state, minus the segments that ended at t - 1
+                q = np.maximum(g - F, 0.0)
+                q += st
+            else:
+                q = st.copy()
+            starts[t] = st.T
+            q *= btT[t]
+            z = q.sum(0)
             z[z == 0] = 1.0
             np.log(z, out=log_z[t])
-            g = filt[t] = q / z[:, None]
-            W[t + lo - 1 : t + hi] += st * P
-            W[t : t + hi] *= bt[t] / z[:, None]
-    return W[:T], starts, filt, log_z
+            g = q / z
+            filt[t] = g.T
+            np.multiply(st[:, :, None], P, out=tmp)
+            W[:, :, t + lo - 1 : t + hi] += tmp
+            W[:, :, t : t + hi] *= (btT[t] / z)[:, :, None]
+    return np.ascontiguousarray(W[:, :, :T].transpose(2, 1, 0)), starts, filt, log_z
 
 
 def segment_forward_backward(
@@ -170,7 +179,6 @@ def segment_forward_backward(
 
     lo, hi = _support(pmf)
     PdT = np.ascontiguousarray(pmf.T[lo - 1 : hi])  # (hi - lo + 1, K)
-    AT = np.ascontiguousarray(transmat.T)
     # the backward pass is scaled by the forward normalizers (Rabiner's choice): products of
     # forward and backward quantities are then posteriors up to O(1) factors, whatever the
     # spread of the likelihoods or the sharpness of the duration distributions
@@ -181,21 +189,27 @@ def segment_forward_backward(
     with np.errstate(divide="ignore"):
         logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
         wst = np.exp(logc[..., None] + np.log(starts))  # c_t * starts_t without inf * 0
-    U = np.zeros((T + hi, M, K))
+    U = np.zeros((K, M, T + hi))  # state-major, as in the forward pass
+    PK = np.ascontiguousarray(PdT.T)[:, :, None]  # (K, hi - lo + 1, 1)
+    btbT = np.ascontiguousarray(np.swapaxes(btb, 1, 2))[..., None]  # (T, K, M, 1)
+    wstT = np.ascontiguousarray(np.swapaxes(wst, 1, 2))[:, :, None, :]  # (T, K, 1, M)
+    is_endT, beforeT = np.swapaxes(is_end, 1, 2), np.swapaxes(before, 1, 2)  # (T, 1, M)
+    A = np.ascontiguousarray(transmat)
     Bs = np.empty((T, M, K))
     V = np.empty((T, M, K))
-    R = np.zeros((hi - lo + 1, K))
-    v = np.where(is_end[T - 1], 1.0, 0.0) * np.ones((M, K))
+    RK = np.zeros((K, 1, hi - lo + 1))
+    v = np.where(is_endT[T - 1], 1.0, 0.0) * np.ones((K, M))
     for t in range(T - 1, -1, -1):
-        V[t] = v
-        U[t] = v
-        U[t : t + hi] *= btb[t]
-        win = U[t + lo - 1 : t + hi]  # segments starting at t with a possible duration
-        bs = np.einsum("dmk,dk->mk", win, PdT)
-        Bs[t] = bs
-        R += np.einsum("dmk,mk->dk", win, wst[t])
+        V[t] = v.T
+        U[:, :, t] = v
+        U[:, :, t : t + hi] *= btbT[t]
+        win = U[:, :, t + lo - 1 : t + hi]  # segments starting at t with a possible duration
+        bs = np.matmul(win, PK)[..., 0]  # (K, M)
+        Bs[t] = bs.T
+        RK += np.matmul(wstT[t], win)
         if t:
-            v = np.where(is_end[t - 1], 1.0, np.where(before[t - 1], bs @ AT, 0.0))
+            v = np.where(is_endT[t - 1], 1.0, np.where(beforeT[t - 1], A @ bs, 0.0))
+    R = RK[:, 0, :].T
     R = np.vstack([np.zeros((lo - 1, K)), R, np.zeros((D - hi, K))])
     PdT = np.ascontiguousarray(pmf.T)
     dur = (PdT * R).T
