@@ -49,8 +49,7 @@ def main() -> None:
     a, b = ours(), peer()
     ll_ours, ll_peer = a.score(seqs), b.score(X, lengths)
     rel = abs(ll_ours - ll_peer) / abs(ll_peer)
-    t_ours = _bench.timeit(ours, repeat=args.repeat)
-    t_peer = _bench.timeit(peer, repeat=args.repeat)
+    t_ours, t_peer = _bench.interleaved(ours, peer, repeat=args.repeat)
 
     def hsmm() -> HSMM:
         with warnings.catch_warnings():
@@ -58,11 +57,11 @@ def main() -> None:
             return HSMM(K, duration="lognormal", max_iter=n_iter, tol=0.0).fit(seqs)
 
     h = hsmm()
-    t_hsmm = _bench.timeit(hsmm, repeat=max(1, args.repeat // 2))
+    t_hsmm, t_ours2 = _bench.interleaved(hsmm, ours, repeat=max(1, args.repeat // 2))
     _bench.table(
         [
             (f"HMM EM K={K} full, {n_iter} it (vs hmmlearn)", t_ours, t_peer, f"log-lik {ll_ours:.6f} vs {ll_peer:.6f} (rel {rel:.1e})"),
-            (f"HSMM EM K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_ours, f"max_duration={h.max_duration_}, log-lik {h.log_likelihood_history_[-1]:.2f}"),
+            (f"HSMM EM K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_ours2, f"max_duration={h.max_duration_}, log-lik {h.log_likelihood_history_[-1]:.2f}"),
         ],
         "LASA Snake, 5 demos x 1000 samples, [x, dx] (4-D); BLAS 1 thread",
     )

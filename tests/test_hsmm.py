@@ -173,6 +173,11 @@ def test_reference_of_generated_states():
     np.testing.assert_array_equal(s1, s2)
     mean, cov = true.regress(np.array([[0.0], [8.0]]), [0], [1], priors=true.activation(1)[0] + 1.0)
     assert mean.shape == (2, 1) and cov.shape == (2, 1, 1)
+    # time-driven GMR with activation weights (Fig. 12): a fully active state gives its own
+    # conditional, the per-query weights are used row by row
+    h = np.eye(3)[[0, 2]]
+    mean, _ = true.regress(np.array([[0.0], [8.0]]), [0], [1], priors=h)
+    np.testing.assert_allclose(mean[:, 0], true.means_[[0, 2], 1], atol=1e-12)
 
 
 def test_duration_pmf_normalized_without_nan():
@@ -233,3 +238,16 @@ def test_lasa_pipeline_path():
     # the step-wise reference visits the states in order and ends near the demos' end
     end = np.mean([d.x[-1] for d in demos], axis=0)
     assert np.linalg.norm(ref.mu[-1, :2] - end) < 0.1 * np.ptp(demos.stacked(), axis=0).max()
+
+
+def test_far_outlier_sample_keeps_the_sequence_possible():
+    # one sample far out, thousands of nats more likely under state 2 (unreachable at step
+    # 5) than under states 0 and 1: their scaled likelihoods would underflow to 0 (and the
+    # sequence get zero probability) without the emission floor
+    true = _known_hsmm()
+    X, states = true.sample(90, random_state=0)
+    assert states[5] == 0
+    X[5] = [200.0, -25.0]  # far out along state 2's side: states 0 and 1 underflow
+    assert np.isfinite(true.score([X]))
+    fit = HSMM(3, max_duration=80, max_iter=5).fit([X, true.sample(90, random_state=1)[0]])
+    assert np.isfinite(fit.log_likelihood_history_).all()

@@ -26,8 +26,9 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
+from ..reference import Reference
 from .gaussian import logsumexp
-from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
+from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
 
 _TINY = np.finfo(float).tiny
 
@@ -49,50 +50,57 @@ def _scan(v0: np.ndarray, E: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.
     nG = B.shape[0]
     if n == 0:
         return np.zeros((C, 0, K)), np.zeros(C)
-    L = max(1, int(np.sqrt(n)))
+    L = max(1, int(np.sqrt(0.5 * n)))  # calls: ~10 L in-block steps + ~4 n / L chain steps
     nb = -(-n // L)
     # step-major layout: step j of block b of chain c is Eb[j, c, b]
     Epad = np.ones((C, nb * L, K))
     Epad[:, :n] = E
     Eb = np.ascontiguousarray(np.moveaxis(Epad.reshape(C, nb, L, K), 2, 0))  # (L, C, nb, K)
     R = C * nb // nG  # rows per matrix group
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # (1) block products, rows renormalized; S holds their log-scales
+    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
+        # (1) block products, rows renormalized at every step (norms kept in r)
         cur = B[:, None] * Eb[0].reshape(nG, R, 1, K)  # (G, R, K, K)
-        S = np.zeros((nG, R, K))
+        r = np.empty((L, nG, R, K))
         for j in range(L):
             if j:
                 cur = (cur.reshape(nG, R * K, K) @ B).reshape(nG, R, K, K)
                 cur *= Eb[j].reshape(nG, R, 1, K)
-            r = np.einsum("grij->gri", cur)
-            S += np.log(r)
-            r[r == 0] = 1.0
-            cur /= r[..., None]
+            np.maximum(np.einsum("grij->gri", cur), _TINY, out=r[j])  # a zero row stays zero
+            cur /= r[j][..., None]
         P = cur.reshape(C, nb, K, K)
-        S = S.reshape(C, nb, K)
-        # (2) chain the blocks: exact normalized vector at every block start
+        S = np.log(r).sum(0).reshape(C, nb, K)  # row log-scales of the block products
+        # (2) chain the blocks: rows weighted by exp(S - max S), exact normalized vector at
+        # every block start; the log-norms are summed afterwards
+        Smax = S.max(-1)
+        Q = np.exp(S - Smax[..., None])[..., None] * P  # (C, nb, K, K)
         starts = np.empty((nb, C, K))
-        logs = np.empty((nb, C))
-        v = v0
+        norms = np.empty((nb, C))
+        v = v0[:, None, :]
         for b in range(nb):
-            starts[b] = v
-            w = np.log(v) + S[:, b]
-            wmax = w.max(1)
-            wmax[~np.isfinite(wmax)] = 0.0
-            u = (np.exp(w - wmax[:, None])[:, None, :] @ P[:, b])[:, 0]
-            s = u.sum(1)
-            logs[b] = wmax + np.log(s)
-            s[s == 0] = 1.0
-            v = u / s[:, None]
+            starts[b] = v[:, 0]
+            v = v @ Q[:, b]
+            np.maximum(v.sum(-1)[:, 0], _TINY, out=norms[b])
+            v /= norms[b][:, None, None]
+        if not (norms > _TINY).all():  # a start vector met only underflowed rows: redo in logs
+            v = v0
+            for b in range(nb):
+                starts[b] = v
+                w = np.log(v) + S[:, b]
+                wmax = w.max(1)
+                wmax[~np.isfinite(wmax)] = 0.0
+                u = (np.exp(w - wmax[:, None])[:, None, :] @ P[:, b])[:, 0]
+                sb = u.sum(1)
+                norms[b] = np.exp(np.log(np.maximum(sb, _TINY)) + wmax - Smax[:, b])
+                v = u / np.maximum(sb, _TINY)[:, None]
+        logs = np.log(norms) + Smax.T
     # (3) the scaled recursion inside all blocks at once
     out = np.empty((L, C, nb, K))
     v = np.moveaxis(starts, 0, 1).reshape(nG, R, K)
     for j in range(L):
-        v = (v @ B) * Eb[j].reshape(nG, R, K)
-        s = v.sum(-1, keepdims=True)
-        s[s == 0] = 1.0
-        v /= s
-        out[j] = v.reshape(C, nb, K)
+        v = v @ B
+        v *= Eb[j].reshape(nG, R, K)
+        s = np.maximum(v.sum(-1, keepdims=True), _TINY)
+        v = np.divide(v, s, out=out[j].reshape(nG, R, K))
     out = np.moveaxis(out, 0, 2).reshape(C, nb * L, K)[:, :n]
     return out, logs.sum(0)
 
@@ -127,7 +135,8 @@ def forward_backward(
         E = np.concatenate([bt[:, 1:], bt[:, -2::-1]])  # forward steps, then reversed time
         v, lf = _scan(np.concatenate([a0, bl]), E, np.stack([transmat, transmat.T]))
     alpha = np.concatenate([a0[:, None], v[:M]], axis=1)
-    log_lik = np.log(s0) + lf[:M] + off.sum(1)
+    with np.errstate(divide="ignore"):
+        log_lik = np.log(s0) + lf[:M] + off.sum(1)
     # beta'_t for t = 0..T-1, then beta'_T = 1 so that beta_{T-1} = A 1 = 1
     bprime = np.concatenate([v[M:, ::-1], bl[:, None], np.ones((M, 1, K))], axis=1)
     beta = bprime[:, 1:] @ transmat.T  # beta_t = A beta'_{t+1}
@@ -138,7 +147,40 @@ def forward_backward(
     # xi_t(i, j) ~ alpha_t(i) a_ij beta'_{t+1}(j), normalized by z_t = alpha_t . beta_t
     w = np.where(valid[:, 1:, None], alpha[:, :-1] / np.maximum(z[:, :-1], _TINY), 0.0)
     xi_sum = transmat * (w.reshape(-1, K).T @ bprime[:, 1:T].reshape(-1, K))
+    # the scaled emissions exp(log b - max_k log b) underflow for states more than ~745 nats
+    # below the best one; when the chain has to go through such a state (e.g. a left-right
+    # model whose first sample is far from state 0) the scaled pass collapses: redo those
+    # sequences exactly in the log domain
+    bad = ~np.isfinite(log_lik) | ((z[..., 0] <= _TINY) & valid).any(1)
+    for m in np.flatnonzero(bad):
+        n = int(lengths[m])
+        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :n], startprob, transmat)
+        xi_sum += xi_m - transmat * (w[m, : n - 1].T @ bprime[m, 1:n])
+        log_lik[m], gamma[m, :n], alpha[m, :n] = ll_m, g_m, a_m
     return log_lik, gamma, xi_sum, alpha
+
+
+def _forward_backward_log(
+    log_b: np.ndarray, startprob: np.ndarray, transmat: np.ndarray
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """Log-domain forward-backward of one sequence (T, K): slow and exact, the fallback of
+    :func:`forward_backward`. Returns ``(log_lik, gamma, xi_sum, filtered alpha)``."""
+    T, K = log_b.shape
+    with np.errstate(divide="ignore"):
+        lA, lpi = np.log(transmat), np.log(startprob)
+    la = np.empty((T, K))
+    lb = np.zeros((T, K))
+    la[0] = lpi + log_b[0]
+    for t in range(1, T):
+        la[t] = logsumexp(la[t - 1][:, None] + lA, axis=0) + log_b[t]
+    for t in range(T - 2, -1, -1):
+        lb[t] = logsumexp(lA + (log_b[t + 1] + lb[t + 1])[None], axis=1)
+    ll = float(logsumexp(la[-1], axis=0))
+    gamma = np.exp(la + lb - ll)
+    lxi = la[:-1, :, None] + lA[None] + (log_b[1:] + lb[1:])[:, None, :] - ll
+    xi = np.exp(logsumexp(lxi, axis=0)) if T > 1 else np.zeros((K, K))
+    alpha = np.exp(la - logsumexp(la, axis=1)[:, None])
+    return ll, gamma, xi, alpha
 
 
 def viterbi(log_b: np.ndarray, log_startprob: np.ndarray, log_transmat: np.ndarray) -> tuple[np.ndarray, float]:
@@ -231,8 +273,11 @@ class HMM(MarkovModel):
             A[np.diag_indices(K)] = np.where(n_off[:, 0] > 0, stay, 1.0)
         if (pi < 0).any() or (A < 0).any():
             raise InputError("init: startprob and transmat must be non-negative")
-        self.startprob_ = pi * smask / (pi * smask).sum()
+        pi = pi * smask
         A = A * mask
+        if pi.sum() <= 0 or (A.sum(1) <= 0).any():
+            raise InputError(f"init: startprob/transmat leave no allowed transition for the {self.topology} topology")
+        self.startprob_ = pi / pi.sum()
         self.transmat_ = A / A.sum(1, keepdims=True)
         self.state_weights_ = np.full(K, 1.0 / K)
 
@@ -312,7 +357,7 @@ class HMM(MarkovModel):
     def activation(self, T: int) -> np.ndarray:
         """State marginals ``p(s_t)`` without observations (``Pi A^t``), shape (T, K)."""
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         h = np.empty((T, self.n_states))
         h[0] = self.startprob_
         for t in range(1, T):
@@ -329,7 +374,7 @@ class HMM(MarkovModel):
             random_state: seed for "sample" (default: the model's).
         """
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         if method == "activation":
             return np.argmax(self.activation(T), axis=1)
         if method == "viterbi":
@@ -342,7 +387,7 @@ class HMM(MarkovModel):
     def sample(self, T: int, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Draw one sequence: ``(X (T, D), states (T,))``."""
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         rng = np.random.default_rng(self.random_state if random_state is None else random_state)
         states = np.empty(T, dtype=int)
         cdfA = np.cumsum(self.transmat_, axis=1)
@@ -353,7 +398,9 @@ class HMM(MarkovModel):
             states[t] = min(int(np.searchsorted(row, u[t] * row[-1])), self.n_states - 1)
         return self._sample_emissions(states, rng), states
 
-    def reference(self, T: int | None = None, states: np.ndarray | None = None, method: str = "activation", dt: float | None = None):  # noqa: ANN201
+    def reference(
+        self, T: int | None = None, states: np.ndarray | None = None, method: str = "activation", dt: float | None = None
+    ) -> Reference:
         """Step-wise :class:`~occtrl.reference.Reference` (targets mu_s, precisions Sigma_s^-1).
 
         Args:
@@ -367,8 +414,3 @@ class HMM(MarkovModel):
             states = self.state_sequence(T, method)
         return self.reference_from_states(states, dt)
 
-
-def _check_horizon(T: Any) -> int:
-    if int(T) != T or T < 1:
-        raise InputError(f"T must be a positive integer (steps), got {T!r}")
-    return int(T)

@@ -9,7 +9,7 @@ paths.
 Functional core: :func:`duration_pmf`, :func:`segment_forward` and
 :func:`segment_forward_backward`, batched over sequences and vectorized over states and
 durations; the only Python loop runs over time. The forward keeps, per sequence, a window
-``W[e, k]`` over segment *end* times ``e in [t, t + D)``: the (scaled) probability that a
+``W[k, e]`` over segment *end* times ``e in [t, t + D)``: the (scaled) probability that a
 segment of state k covers step t and ends at e. A new segment starting at t adds
 ``start_t(k) p_k(e - t + 1)``; every step multiplies the window by the emissions and
 renormalizes; ``W[t]`` leaves the window as the mass of segments ending at t, which feeds the
@@ -29,9 +29,13 @@ from scipy.special import ndtr
 from ..exceptions import DegenerateDataWarning, InputError
 from ..reference import Reference
 from .gaussian import logsumexp
-from .markov_model import MarkovModel, check_sequences, finite_init, pad_sequences
+from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
 
 DURATIONS = ("gaussian", "lognormal")
+#: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
+EMISSION_FLOOR = 600.0
+#: Duration probabilities below this fraction of a state's most likely duration are set to 0.
+PMF_CUTOFF = 1e-16
 _TINY = np.finfo(float).tiny
 
 
@@ -46,7 +50,8 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
 
     Returns:
         rows summing to one (normalized over the cap in the log domain: no NaN even when the
-        mode lies far outside ``1..D``).
+        mode lies far outside ``1..D``); values below ``PMF_CUTOFF`` times a row's maximum
+        are zero.
     """
     d = np.arange(1, max_duration + 1, dtype=float)
     x = d if kind == "gaussian" else np.log(d)
@@ -54,7 +59,20 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
     if kind == "lognormal":
         logp = logp - x[None]  # density of d, not of log d
     p = np.exp(logp - logsumexp(logp, axis=1)[:, None])
+    # durations below PMF_CUTOFF of a state's most likely one are impossible: exact zeros
+    # let the forward-backward windows span only the support of the pmfs
+    p[p < PMF_CUTOFF * p.max(1, keepdims=True)] = 0.0
     return p / p.sum(1, keepdims=True)
+
+
+def scaled_likelihoods(log_b: np.ndarray) -> np.ndarray:
+    """``exp(log b - max_k log b)`` per step (..., K), floored at ``exp(-EMISSION_FLOOR)``.
+
+    The floor keeps a sequence that must pass through a state hundreds of nats less likely
+    than the best one (e.g. a left-right model whose first sample is far from state 0)
+    from getting zero probability; it changes nothing otherwise.
+    """
+    return np.exp(np.maximum(log_b - log_b.max(axis=-1, keepdims=True), -EMISSION_FLOOR))
 
 
 def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -62,8 +80,14 @@ def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]
     off = np.where(valid, log_b.max(axis=2), 0.0)
-    bt = np.where(valid[..., None], np.exp(log_b - off[..., None]), 1.0)
+    bt = np.where(valid[..., None], scaled_likelihoods(log_b), 1.0)
     return np.ascontiguousarray(np.swapaxes(bt, 0, 1)), off, valid
+
+
+def _support(pmf: np.ndarray) -> tuple[int, int]:
+    """Smallest and largest duration (1-based) with non-zero probability in some state."""
+    nz = np.flatnonzero(pmf.any(axis=0))
+    return int(nz[0]) + 1, int(nz[-1]) + 1
 
 
 def segment_forward(
@@ -82,28 +106,40 @@ def segment_forward(
         ``filtered[t] = p(s_t | x_{0:t})`` (T, M, K) and the per-step log normalizers (T, M).
     """
     T, M, K = bt.shape
-    D = pmf.shape[1]
-    PdT = np.ascontiguousarray(pmf.T)[:, None, :]  # (D, 1, K)
-    W = np.zeros((T + D, M, K))
+    lo, hi = _support(pmf)
+    # state-major layout (K, M, time): window slices are runs of contiguous durations
+    P = np.ascontiguousarray(pmf[:, lo - 1 : hi])[:, None, :]  # (K, 1, hi - lo + 1)
+    btT = np.ascontiguousarray(np.swapaxes(bt, 1, 2))  # (T, K, M)
+    W = np.zeros((K, M, T + hi))
+    tmp = np.empty((K, M, hi - lo + 1))
+    AT = np.ascontiguousarray(transmat.T)
     starts = np.empty((T, M, K))
     filt = np.empty((T, M, K))
     log_z = np.empty((T, M))
-    st = np.broadcast_to(startprob, (M, K))
+    st = np.repeat(np.asarray(startprob, dtype=float)[:, None], M, axis=1)  # (K, M)
+    g = np.zeros((K, M))  # per-state mass of the window after the previous step
     with np.errstate(divide="ignore"):
         for t in range(T):
             if t:
-                st = W[t - 1] @ transmat
-            starts[t] = st
-            win = W[t : t + D]
-            q = np.einsum("dmk->mk", win) + st  # p(s_t = k, x_{0:t-1}), scaled
-            q *= bt[t]
-            z = q.sum(1)
+                F = W[:, :, t - 1]  # segments that ended at t - 1
+                st = AT @ F
+                # mass of the segments still going on at t: the window's per-state sums are
+                # the previous filtered state, minus the segments that ended at t - 1
+                q = np.maximum(g - F, 0.0)
+                q += st
+            else:
+                q = st.copy()
+            starts[t] = st.T
+            q *= btT[t]
+            z = q.sum(0)
             z[z == 0] = 1.0
             np.log(z, out=log_z[t])
-            np.divide(q, z[:, None], out=filt[t])
-            win += st * PdT
-            win *= bt[t] / z[:, None]
-    return W[:T], starts, filt, log_z
+            g = q / z
+            filt[t] = g.T
+            np.multiply(st[:, :, None], P, out=tmp)
+            W[:, :, t + lo - 1 : t + hi] += tmp
+            W[:, :, t : t + hi] *= (btT[t] / z)[:, :, None]
+    return np.ascontiguousarray(W[:, :, :T].transpose(2, 1, 0)), starts, filt, log_z
 
 
 def segment_forward_backward(
@@ -141,8 +177,8 @@ def segment_forward_backward(
     before = (tgrid < last[None])[..., None]
     live = (tgrid < lengths[None]) & ok[None]  # (T, M)
 
-    PdT = np.ascontiguousarray(pmf.T)  # (D, K)
-    AT = np.ascontiguousarray(transmat.T)
+    lo, hi = _support(pmf)
+    PdT = np.ascontiguousarray(pmf.T[lo - 1 : hi])  # (hi - lo + 1, K)
     # the backward pass is scaled by the forward normalizers (Rabiner's choice): products of
     # forward and backward quantities are then posteriors up to O(1) factors, whatever the
     # spread of the likelihoods or the sharpness of the duration distributions
@@ -153,21 +189,29 @@ def segment_forward_backward(
     with np.errstate(divide="ignore"):
         logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
         wst = np.exp(logc[..., None] + np.log(starts))  # c_t * starts_t without inf * 0
-    U = np.zeros((T + D, M, K))
+    U = np.zeros((K, M, T + hi))  # state-major, as in the forward pass
+    PK = np.ascontiguousarray(PdT.T)[:, :, None]  # (K, hi - lo + 1, 1)
+    btbT = np.ascontiguousarray(np.swapaxes(btb, 1, 2))[..., None]  # (T, K, M, 1)
+    wstT = np.ascontiguousarray(np.swapaxes(wst, 1, 2))[:, :, None, :]  # (T, K, 1, M)
+    is_endT, beforeT = np.swapaxes(is_end, 1, 2), np.swapaxes(before, 1, 2)  # (T, 1, M)
+    A = np.ascontiguousarray(transmat)
     Bs = np.empty((T, M, K))
     V = np.empty((T, M, K))
-    R = np.zeros((D, K))
-    v = np.where(is_end[T - 1], 1.0, 0.0) * np.ones((M, K))
+    RK = np.zeros((K, 1, hi - lo + 1))
+    v = np.where(is_endT[T - 1], 1.0, 0.0) * np.ones((K, M))
     for t in range(T - 1, -1, -1):
-        V[t] = v
-        U[t] = v
-        win = U[t : t + D]
-        win *= btb[t]
-        bs = np.einsum("dmk,dk->mk", win, PdT)
-        Bs[t] = bs
-        R += np.einsum("dmk,mk->dk", win, wst[t])
+        V[t] = v.T
+        U[:, :, t] = v
+        U[:, :, t : t + hi] *= btbT[t]
+        win = U[:, :, t + lo - 1 : t + hi]  # segments starting at t with a possible duration
+        bs = np.matmul(win, PK)[..., 0]  # (K, M)
+        Bs[t] = bs.T
+        RK += np.matmul(wstT[t], win)
         if t:
-            v = np.where(is_end[t - 1], 1.0, np.where(before[t - 1], bs @ AT, 0.0))
+            v = np.where(is_endT[t - 1], 1.0, np.where(beforeT[t - 1], A @ bs, 0.0))
+    R = RK[:, 0, :].T
+    R = np.vstack([np.zeros((lo - 1, K)), R, np.zeros((D - hi, K))])
+    PdT = np.ascontiguousarray(pmf.T)
     dur = (PdT * R).T
     logY_next = np.vstack([logY[1:], np.zeros((1, M))])
     with np.errstate(divide="ignore"):
@@ -255,7 +299,7 @@ class HSMM(MarkovModel):
         super()._set_state(state)
 
     def _size(self) -> str:
-        return f"K={self.n_states}, D={self.n_features_}, max_duration={self.max_duration_}"
+        return f"K={self.n_states}, D={self.n_features_}, max_duration={self.max_duration_}" if self._fitted else ""
 
     # ------------------------------------------------------------------ structure
     def _segment_mask(self) -> np.ndarray:
@@ -348,9 +392,10 @@ class HSMM(MarkovModel):
         bad = np.flatnonzero(~np.isfinite(ll))
         if bad.size:
             raise InputError(
-                f"HSMM: sequence {bad[0]} has zero probability under the model (with max_duration="
-                f"{self.max_duration_} and the {self.topology} topology it cannot be cut into segments); "
-                "increase max_duration"
+                f"HSMM: sequence {bad[0]} has zero probability under the model: with max_duration="
+                f"{self.max_duration_} and the {self.topology} topology it cannot be cut into segments "
+                "(or every segmentation is more than ~700 nats below the best partial ones: a very poor "
+                "initialization); increase max_duration or change init"
             )
 
     def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
@@ -409,14 +454,13 @@ class HSMM(MarkovModel):
             shape (T, K), rows summing to one.
         """
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         bt = np.ones((T, 1, self.n_states))
         if observations is not None:
             x = check_sequences([observations], "HSMM.activation(observations)", self.n_features_)[0]
             if len(x) > T:
                 raise InputError(f"observations: {len(x)} samples for a horizon of T={T}")
-            lb = self._log_emissions(x)
-            bt[: len(x), 0] = np.exp(lb - lb.max(1, keepdims=True))
+            bt[: len(x), 0] = scaled_likelihoods(self._log_emissions(x))
         return segment_forward(bt, self.startprob_, self._generation_transmat(), self.duration_pmf_)[2][:, 0]
 
     def forward_step(self, window: np.ndarray | None, x: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -448,8 +492,7 @@ class HSMM(MarkovModel):
             xv = np.asarray(x, dtype=float).reshape(1, -1)
             if xv.shape[1] != self.n_features_ or not np.isfinite(xv).all():
                 raise InputError(f"x: expected a finite ({self.n_features_},) observation, got {np.shape(x)}")
-            lb = self._log_emissions(xv)[0]
-            b = np.exp(lb - lb.max())
+            b = scaled_likelihoods(self._log_emissions(xv)[0])
         q = (W.sum(0) + st) * b
         z = q.sum()
         z = z if z > 0 else 1.0
@@ -468,7 +511,7 @@ class HSMM(MarkovModel):
             random_state: seed for "sample" (default: the model's).
         """
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         if method == "activation":
             return np.argmax(self.activation(T), axis=1)
         pmf = self.duration_pmf_
@@ -496,7 +539,7 @@ class HSMM(MarkovModel):
     def sample(self, T: int, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Draw one sequence of T steps: ``(X (T, D), states (T,))``."""
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         rng = np.random.default_rng(self.random_state if random_state is None else random_state)
         states = self._sample_states(T, rng)
         return self._sample_emissions(states, rng), states
@@ -514,8 +557,3 @@ class HSMM(MarkovModel):
         """
         return self.reference_from_states(self.state_sequence(T, method, random_state), dt)
 
-
-def _check_horizon(T: Any) -> int:
-    if int(T) != T or T < 1:
-        raise InputError(f"T must be a positive integer (steps), got {T!r}")
-    return int(T)

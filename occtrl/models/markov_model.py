@@ -20,7 +20,7 @@ import numpy as np
 
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
-from ..progress import Progress
+from ..progress import Progress, stage
 from ..reference import Reference
 from .base import Model
 from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, precision_cholesky, to_full
@@ -143,7 +143,7 @@ class MarkovModel(Model):
         self._update_emissions()
 
     def _size(self) -> str:
-        return f"K={self.n_states}, D={self.n_features_}"
+        return f"K={self.n_states}, D={self.n_features_}" if self._fitted else ""
 
     # ------------------------------------------------------------------ emissions
     @property
@@ -285,6 +285,11 @@ class MarkovModel(Model):
             self._m_step(seqs, X, stats)
         self.log_likelihood_history_ = history
         self.n_iter_ = len(history) - 1
+        stage(
+            f"{type(self).__name__}.fit: {self.n_iter_} iterations, log-likelihood {history[-1]:.6g}"
+            + (" (converged)" if self.converged_ else ""),
+            enabled=self.verbose,
+        )
         # GMR priors: average occupancy under the final parameters (stats = (gamma, ..., lengths))
         gamma, lengths = stats[0], stats[-1]
         g = gamma[np.arange(gamma.shape[1])[None] < lengths[:, None]].sum(0)
@@ -305,18 +310,20 @@ class MarkovModel(Model):
         Args:
             x_in: queries, shape (N, I) (see :func:`occtrl.models.gmr.gmr`).
             in_dims, out_dims: disjoint dimension indices (changeable at every call).
-            priors: state weights (K,); default ``state_weights_`` (average occupancy).
-                Pass e.g. a row of :meth:`HSMM.activation` for time-driven weights.
+            priors: state weights (K,), or one row per query (N, K); default
+                ``state_weights_`` (average occupancy). Pass e.g. :meth:`HSMM.activation`
+                rows for time-driven weights (Fig. 12).
             multimodal: also return the conditional mixture.
 
         Returns:
             mean (N, O), covariance (N, O, O) [, ConditionalMixture].
         """
         self._check_fitted()
-        w = self.state_weights_ if priors is None else as_array(priors, "priors", ndim=1)
-        if w.shape != (self.n_states,) or (w < 0).any() or w.sum() <= 0:
-            raise InputError(f"priors: expected {self.n_states} non-negative weights, got {w}")
-        return gmr(w / w.sum(), self.means_, self.full_covariances_, x_in, in_dims, out_dims, multimodal)
+        w = self.state_weights_ if priors is None else as_array(priors, "priors")
+        if w.ndim not in (1, 2) or w.shape[-1] != self.n_states or (w < 0).any() or (w.sum(-1) <= 0).any():
+            raise InputError(f"priors: expected (K,) or (N, K) non-negative weights with K={self.n_states}, got shape {w.shape}")
+        w = w / w.sum(-1, keepdims=True)
+        return gmr(w, self.means_, self.full_covariances_, x_in, in_dims, out_dims, multimodal)
 
     # ------------------------------------------------------------------ references
     def reference_from_states(self, states: np.ndarray, dt: float | None = None) -> Reference:
@@ -354,6 +361,13 @@ class MarkovModel(Model):
         L = np.linalg.cholesky(self.full_covariances_)
         z = rng.standard_normal((states.size, self.means_.shape[1]))
         return self.means_[states] + np.einsum("tij,tj->ti", L[states], z)
+
+
+def check_horizon(T: Any) -> int:
+    """A horizon in steps: a positive integer."""
+    if isinstance(T, bool) or int(T) != T or T < 1:
+        raise InputError(f"T must be a positive integer (steps), got {T!r}")
+    return int(T)
 
 
 def finite_init(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:

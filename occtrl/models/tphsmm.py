@@ -22,9 +22,9 @@ from ..exceptions import InputError
 from ..reference import Reference
 from .frames import Frames, product_of_frames
 from .gaussian import estimate_covariances, log_gaussian, precision_cholesky, to_full
-from .hsmm import HSMM, segment_forward_backward
+from .hsmm import HSMM, scaled_likelihoods, segment_forward, segment_forward_backward
 from .init import kbins_labels, kmeans_plus_plus
-from .markov_model import finite_init, pad_sequences
+from .markov_model import check_horizon, finite_init, pad_sequences
 from .sequences import as_sequences
 
 
@@ -79,6 +79,8 @@ class TPHSMM(HSMM):
         return int(self.means_.shape[2])
 
     def _size(self) -> str:
+        if not self._fitted:
+            return ""
         return f"K={self.n_states}, P={self.n_frames_}, D={self.n_features_}, max_duration={self.max_duration_}"
 
     def _frame_cov(self, cov: np.ndarray, j: int) -> np.ndarray:
@@ -177,6 +179,26 @@ class TPHSMM(HSMM):
         """State posteriors of one complete demonstration, shape (T, K)."""
         return self._posteriors_local(self._stacked([demo], [frames]))[1][0]
 
+    def score_sequences(self, demos: Any, frames: Sequence[Frames]) -> np.ndarray:  # type: ignore[override]
+        """Log-likelihood of each demonstration seen from its frames, shape (M,)."""
+        return self._posteriors_local(self._stacked(demos, frames))[0]
+
+    def predict(self, demo: np.ndarray, frames: Frames) -> np.ndarray:  # type: ignore[override]
+        """Most probable state at each step of one demonstration (posterior argmax), (T,)."""
+        return np.argmax(self.predict_proba(demo, frames), axis=1)
+
+    def sample(self, T: int, frames: Frames | None = None, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[override]
+        """Draw one world-frame sequence for constant ``frames``: ``(X (T, D), states (T,))``."""
+        if frames is None:
+            raise InputError("TPHSMM.sample: give the frames")
+        return self.world(frames).sample(T, self.random_state if random_state is None else random_state)
+
+    def reference_from_states(self, states: np.ndarray, dt: float | None = None, frames: Frames | None = None) -> Reference:  # type: ignore[override]
+        """World-frame step-wise Reference of a given state sequence for constant ``frames``."""
+        if frames is None:
+            raise InputError("TPHSMM.reference_from_states: give the frames")
+        return self.world(frames).reference_from_states(states, dt)
+
     def _posteriors_local(self, Zs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         self._check_fitted()
         log_b, lengths = pad_sequences(Zs, self._log_emissions(np.vstack(Zs)))
@@ -194,15 +216,12 @@ class TPHSMM(HSMM):
         return self._activation_local(T, Z)
 
     def _activation_local(self, T: int, Z: np.ndarray) -> np.ndarray:
-        from .hsmm import _check_horizon, segment_forward
-
         self._check_fitted()
-        T = _check_horizon(T)
+        T = check_horizon(T)
         if len(Z) > T:
             raise InputError(f"observations: {len(Z)} samples for a horizon of T={T}")
         bt = np.ones((T, 1, self.n_states))
-        lb = self._log_emissions(Z)
-        bt[: len(Z), 0] = np.exp(lb - lb.max(1, keepdims=True))
+        bt[: len(Z), 0] = scaled_likelihoods(self._log_emissions(Z))
         return segment_forward(bt, self.startprob_, self._generation_transmat(), self.duration_pmf_)[2][:, 0]
 
     def forward_step(self, window: np.ndarray | None, x: np.ndarray | None, frames: Frames | None = None) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[override]
@@ -216,8 +235,7 @@ class TPHSMM(HSMM):
         return self._forward_step_local(window, z)
 
     def _forward_step_local(self, window: np.ndarray | None, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lb = self._log_emissions(z[None])[0]
-        b = np.exp(lb - lb.max())
+        b = scaled_likelihoods(self._log_emissions(z[None])[0])
         W, q = super().forward_step(window, None)  # time step without emission...
         # ...then weigh the new segment mass by the emission and renormalize
         W, q = W * b, q * b
