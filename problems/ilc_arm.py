@@ -67,6 +67,7 @@ def run(out_dir: Path, trials: int = 10, periods: int = 10) -> dict[str, Any]:
     axes[2].set_title("repetitive control (no resets, periodic disturbance)")
     for ax in axes:
         ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
     save_figure(fig, out_dir / "ilc.png")
     np.savez(out_dir / "ilc.npz", rms=np.array(rms), rc_rms=rc_rms, u=ilc.u)
     return {

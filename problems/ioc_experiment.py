@@ -122,5 +122,6 @@ def run(out_dir: Path, n_demos: int = 8, T: int = 60, bilevel: bool = True, seed
     axes[2].set_ylabel("x2 [m]")
     axes[2].set_title(f"demos (noise {noisy:g}, grey) and LQT with recovered weights (red)")
     axes[2].set_aspect("equal", adjustable="datalim")
+    fig.tight_layout()
     save_figure(fig, out_dir / "ioc.png")
     return metrics

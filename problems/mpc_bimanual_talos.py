@@ -190,6 +190,7 @@ def run(
     axes[2].set_xlabel("time [s]")
     axes[2].set_title(f"MPC solve: median {1e3 * np.median(solve_times):.2f} ms, max {1e3 * np.max(solve_times):.2f} ms")
     axes[2].legend(fontsize=8)
+    fig.tight_layout()
     save_figure(fig, out_dir / "mpc_bimanual.png")
     if html:
         with oc.viz.MeshcatViewer(robot) as viewer:
