@@ -1,0 +1,112 @@
+import numpy as np
+import pytest
+
+from occtrl.exceptions import InputError
+from occtrl.ik import LevelRows, solve_nullspace
+from occtrl.refine.priority_recognition import recognize_priorities
+
+DAMP = 1e-8
+
+
+def _chain_candidates(T=40, seed=0):
+    """Kinematic-chain-like Jacobians on 8 joints: A on joints 0-3, B on 2-4, C on 4-6
+    (3 rows each, so B conflicts with A and C with B), distractor D on all joints."""
+    rng = np.random.default_rng(seed)
+    cols = [range(0, 4), range(2, 5), range(4, 7), range(0, 8)]
+    dims = [3, 3, 3, 2]
+    A, b = [], []
+    for c, m in zip(cols, dims):
+        J = np.zeros((T, m, 8))
+        base = rng.standard_normal((m, len(c)))
+        drift = rng.standard_normal((m, len(c)))
+        J[:, :, list(c)] = base + np.sin(np.linspace(0, 3, T))[:, None, None] * 0.3 * drift
+        A.append(J)
+        b.append(rng.standard_normal((T, m)))
+    return A, b
+
+
+def _demonstrate(A, b, order, damping=DAMP):
+    T, _, n = A[0].shape
+    dq = np.empty((T, n))
+    for t in range(T):
+        lv = [LevelRows(A[k][t], b[k][t], np.zeros((0, n)), np.zeros(0)) for k in order]
+        dq[t], _ = solve_nullspace(lv, np.full(n, -np.inf), np.full(n, np.inf), damping, np.eye(n))
+    return dq
+
+
+@pytest.mark.parametrize("order", [[0, 1, 2], [2, 1, 0]])
+def test_recovers_true_order_and_rejects_distractor(order):
+    A, b = _chain_candidates()
+    dq = _demonstrate(A, b, order)
+    r = recognize_priorities(dq, A, b, damping=DAMP, names=list("ABCD"))
+    assert r.order == order
+    assert r.rejected == [3] and r.stopped == "residual"
+    assert r.residual[-1] < 1e-12 and max(r.mismatch) < 1e-12
+    # the conflicts make every level identifiable: the runner-up is far off
+    assert min(r.runner_up) > 1e-3
+    # residual energy falls level after level
+    assert np.all(np.diff(r.residual) < 0)
+
+
+def test_tasks_that_never_conflict_show_a_tie():
+    # B first takes joints 2-4: A (0-3) and C (4-6) are then left on disjoint joints and
+    # never conflict, so their order cannot be told from motion; the report shows the tie
+    A, b = _chain_candidates()
+    dq = _demonstrate(A, b, [1, 0, 2])
+    r = recognize_priorities(dq, A, b, damping=DAMP)
+    assert r.order[0] == 1 and sorted(r.order[1:]) == [0, 2] and r.rejected == [3]
+    assert r.runner_up[0] > 1e-3 and r.runner_up[1] < 1e-12
+
+
+def test_noisy_motion_still_recovered():
+    A, b = _chain_candidates(T=60, seed=1)
+    dq = _demonstrate(A, b, [0, 1, 2])
+    rng = np.random.default_rng(3)
+    noisy = dq + 0.02 * np.sqrt(np.mean(dq**2)) * rng.standard_normal(dq.shape)
+    r = recognize_priorities(noisy, A, b, damping=DAMP, residual_tol=5e-3, mismatch_tol=0.05)
+    assert r.order == [0, 1, 2] and 3 in r.rejected
+
+
+def test_distractor_alone_explains_nothing():
+    A, b = _chain_candidates()
+    dq = _demonstrate(A, b, [0, 1, 2])
+    r = recognize_priorities(dq, A[3:], b[3:], damping=DAMP)
+    assert r.order == [] and r.stopped == "mismatch" and r.rejected == [0]
+
+
+def test_known_top_level_is_cancelled_first():
+    A, b = _chain_candidates()
+    dq = _demonstrate(A, b, [1, 0, 2])
+    r = recognize_priorities(dq, A, b, damping=DAMP, known=[1])
+    assert r.order == [0, 2] and r.residual[-1] < 1e-12
+
+
+def test_undamped_matches_closed_form_two_levels():
+    # a demonstration from the textbook two-level formula with numpy's exact pinv (eq. 73):
+    # dq = J1^+ b1 + (J2 N1)^+ (b2 - J2 J1^+ b1), N1 = I - J1^+ J1
+    A, b = _chain_candidates(T=8)
+    dq = np.empty((8, 8))
+    for t in range(8):
+        J1, J2 = A[1][t], A[0][t]
+        p1 = np.linalg.pinv(J1)
+        N1 = np.eye(8) - p1 @ J1
+        dq[t] = p1 @ b[1][t] + np.linalg.pinv(J2 @ N1) @ (b[0][t] - J2 @ p1 @ b[1][t])
+    r = recognize_priorities(dq, A, b, damping=0.0, mismatch_tol=1e-6)
+    assert r.order == [1, 0] and r.stopped == "residual"
+    assert max(r.mismatch) < 1e-20 and r.runner_up[0] > 1e-3
+
+
+def test_bad_input_and_no_copy():
+    A, b = _chain_candidates(T=5)
+    dq = _demonstrate(A, b, [0, 1, 2])
+    keep = dq.copy()
+    recognize_priorities(dq, A, b, damping=DAMP)
+    np.testing.assert_array_equal(dq, keep)
+    with pytest.raises(InputError, match="candidate 1"):
+        recognize_priorities(dq, [A[0], A[1][:, :, :3]], [b[0], b[1]])
+    with pytest.raises(InputError, match="no motion"):
+        recognize_priorities(np.zeros_like(dq), A, b)
+    bad = dq.copy()
+    bad[2, 1] = np.nan
+    with pytest.raises(InputError):
+        recognize_priorities(bad, A, b)
