@@ -269,6 +269,7 @@ class DMP(Model):
         disturbance: Callable[[int, np.ndarray], np.ndarray] | None = None,
         phase_stop_gain: float = 0.0,
         full: bool = False,
+        coupling: np.ndarray | None = None,
     ) -> np.ndarray | DMPRollout:
         """Integrate the DMP (exact discretization of eq. 11).
 
@@ -290,6 +291,10 @@ class DMP(Model):
                 ``1 + gain |x_actual - x_k|^2`` (phase stopping). Sequential path.
             phase_stop_gain: gain in 1/units^2.
             full: return a :class:`DMPRollout` (t, x, dx, s) instead of the positions.
+            coupling: optional coupling term c (T, D) added to the transformation system,
+                ``tau^2 x'' = kp (g - x) - kv tau x' + a f(s) + c(t)`` (units of x: an
+                acceleration times tau^2), e.g. learned by ILC (:class:`~occtrl.refine.ILCDMP`,
+                Gams et al. [25]). Piecewise linear between samples, like the forcing term.
 
         Returns:
             positions (T, D) (or (B, T, D) for a batch of weights), or a ``DMPRollout``.
@@ -313,11 +318,19 @@ class DMP(Model):
         else:
             v0 = _vec(start_velocity, D, "start_velocity") * tau
         h = duration / (T - 1) / tau  # step in normalized time
+        if coupling is not None:
+            coupling = as_array(coupling, "coupling")
+            if coupling.ndim == 1 and D == 1:
+                coupling = coupling[:, None]
+            if coupling.shape != (T, D):
+                raise InputError(f"coupling: expected shape ({T}, {D}), got {coupling.shape}")
+            check_finite(coupling, "coupling")
         t = np.linspace(0.0, duration, T)
         if disturbance is not None and phase_stop_gain > 0:
             if weights is not None and np.ndim(weights) == 2:
                 raise InputError("phase stopping rolls out one parameter vector at a time")
-            return self._rollout_phase_stop(t, h, tau, x0, v0, g, a, weights, disturbance, float(phase_stop_gain), full)
+            return self._rollout_phase_stop(t, h, tau, x0, v0, g, a, weights, disturbance, float(phase_stop_gain), full,
+                                            coupling)
         if self.forcing == "gmr" and weights is None:
             s = self.phase(t, tau)
             F = None
@@ -330,6 +343,8 @@ class DMP(Model):
             B = F.shape[0]
             f = Psi @ np.moveaxis(F, 0, 1).reshape(self.n_basis, B * D)  # (T, B * D)
             u = np.tile(self.stiffness * g, B) + np.tile(a, B) * f
+            if coupling is not None:
+                u = u + np.tile(coupling, (1, B))
             x, v = _sd_rollout(self.stiffness, self.damping, h, u, np.tile(x0, B), np.tile(v0, B))
             x = np.moveaxis(x.reshape(T, B, D), 1, 0)
             v = np.moveaxis(v.reshape(T, B, D), 1, 0)
@@ -337,12 +352,14 @@ class DMP(Model):
             if F is not None:
                 f = Psi @ F
             u = self.stiffness * g + a * f
+            if coupling is not None:
+                u = u + coupling
             x, v = _sd_rollout(self.stiffness, self.damping, h, u, x0, v0)
         if full:
             return DMPRollout(t, x, v / tau, s)
         return x
 
-    def _rollout_phase_stop(self, t, h, tau, x0, v0, g, a, weights, disturbance, gain, full):  # type: ignore[no-untyped-def]
+    def _rollout_phase_stop(self, t, h, tau, x0, v0, g, a, weights, disturbance, gain, full, coupling=None):  # type: ignore[no-untyped-def]
         T, D = t.size, self.D_
         kp, kv = self.stiffness, self.damping
         F = None if self.forcing == "gmr" else self._weights_matrix(weights)
@@ -351,6 +368,8 @@ class DMP(Model):
 
         c_k = self.basis.centers[:, 0]
         w_k = self.basis.widths[:, 0]
+
+        cpl = np.zeros((T, D)) if coupling is None else coupling
 
         def u_of(sk: float) -> np.ndarray:
             if F is None:
@@ -361,14 +380,14 @@ class DMP(Model):
                 f = (sk / phi.sum()) * (phi @ F)
             return kp * g + a * f
 
-        uk = u_of(1.0)
+        uk = u_of(1.0) + cpl[0]
         for k in range(T - 1):  # the phase depends on the state: sequential
             err = np.asarray(disturbance(k, x[k].copy()), dtype=float) - x[k]
             c = 1.0 + gain * float(err @ err)
             slow[k] = c
             he = h / c  # tau_eff = c tau: the whole system runs slower
             s[k + 1] = s[k] * np.exp(-self.alpha * he)
-            un = u_of(s[k + 1])
+            un = u_of(s[k + 1]) + cpl[k + 1]
             Ad, B0, B1 = discretize(kp, kv, float(he))
             x[k + 1] = Ad[0, 0] * x[k] + Ad[0, 1] * v[k] + B0[0] * uk + B1[0] * un
             v[k + 1] = Ad[1, 0] * x[k] + Ad[1, 1] * v[k] + B0[1] * uk + B1[1] * un

@@ -49,4 +49,41 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
     return path
 
 
-__all__ = ["ellipse_points", "plot_gaussians", "plt", "save_figure"]
+
+
+
+def plot_ilc_dmp(t: np.ndarray, nominal: np.ndarray, paths: list[np.ndarray], rms: list[float],
+                 coupling: np.ndarray) -> Any:
+    """Figure of an ILC-modulated DMP: 2-D paths of the trials against the demonstrated one,
+    RMS error per trial, learned coupling term over time.
+
+    Args:
+        t: time (T,) s; nominal: demonstrated path (T, 2); paths: executed path per trial
+            (T, 2) each; rms: RMS error per trial (same units as the paths); coupling (T, D).
+    """
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    ax = axes[0]
+    ax.plot(*nominal.T, "k--", lw=2, label="demonstrated")
+    n = len(paths)
+    for i in sorted({0, 1, n // 3, n - 1}):
+        ax.plot(*paths[i].T, color=plt.cm.viridis(i / max(n - 1, 1)), label=f"trial {i}")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_aspect("equal", "datalim")
+    ax.legend(fontsize=8)
+    ax.set_title("executed paths under an unknown repeating force")
+    ax = axes[1]
+    ax.semilogy(range(n), rms, "o-")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("RMS error")
+    ax.set_title(f"{rms[0] / rms[-1]:.1f}x lower after {n - 1} trials")
+    ax.grid(alpha=0.3, which="both")
+    ax = axes[2]
+    for d in range(coupling.shape[1]):
+        ax.plot(t, coupling[:, d], label=f"c_{d}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("coupling term c(t) [x units]")
+    ax.set_title("learned DMP coupling")
+    ax.legend(fontsize=8)
+    return fig
+__all__ = ["ellipse_points", "plot_gaussians", "plot_ilc_dmp", "plt", "save_figure"]
