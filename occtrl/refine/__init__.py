@@ -4,17 +4,20 @@ interface, rollouts in parallel on executors, and the dmpbbo via-point benchmark
 from .cem import CEM
 from .cmaes import CMAES
 from .covariance_update import CovarianceUpdate, floor_eigenvalues
+from .ilc_dmp import ILCDMP
 from .mixture_search import MixtureSearch
 from .optimizer import Optimizer
 from .pi2 import PI2
 from .pibb import PIBB
 from .power import PoWER
+from .priority_recognition import PriorityRecognition, recognize_priorities, task_rows_along
+from .priority_weights import ConflictingTasksCost, PriorityProfile
 from .runner import OptimizationResult, RolloutError, optimize
 from .viapoint_task import ViapointTask
 from .weights import cem_weights, cost_to_go, pibb_weights, power_weights, time_weights
 
 __all__ = [
-    "CEM", "CMAES", "CovarianceUpdate", "MixtureSearch", "OptimizationResult", "Optimizer", "PI2", "PIBB",
-    "PoWER", "RolloutError", "ViapointTask", "cem_weights", "cost_to_go", "floor_eigenvalues", "optimize",
-    "pibb_weights", "power_weights", "time_weights",
+    "CEM", "CMAES", "ConflictingTasksCost", "CovarianceUpdate", "ILCDMP", "MixtureSearch", "OptimizationResult", "Optimizer", "PI2", "PIBB",
+    "PoWER", "PriorityProfile", "PriorityRecognition", "RolloutError", "ViapointTask", "cem_weights", "cost_to_go", "floor_eigenvalues", "optimize",
+    "pibb_weights", "power_weights", "recognize_priorities", "task_rows_along", "time_weights",
 ]

@@ -86,4 +86,83 @@ def plot_ilc_dmp(t: np.ndarray, nominal: np.ndarray, paths: list[np.ndarray], rm
     ax.set_title("learned DMP coupling")
     ax.legend(fontsize=8)
     return fig
-__all__ = ["ellipse_points", "plot_gaussians", "plot_ilc_dmp", "plt", "save_figure"]
+
+
+
+def plot_priority_weights(learned: dict, constants: dict, ideal: np.ndarray, rollouts: Any, cost_of_mean: Any,
+                          weights_a: np.ndarray, weights_b: np.ndarray) -> Any:
+    """Figure of a learned priority profile: alpha(t) against the ideal switch, task errors
+    over time (learned vs constant priorities), learning curve.
+
+    Args:
+        learned: rollout dict with ``alpha``, ``e_a``, ``e_b`` (T,); constants: label -> such a
+            dict; ideal: ideal priority (T,); rollouts, cost_of_mean: the learning curve;
+            weights_a, weights_b: (T,) when each task's error is scored.
+    """
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    T = ideal.size
+    k = np.arange(T)
+    ax = axes[0]
+    ax.step(k, ideal, "k--", where="mid", label="ideal switch")
+    ax.plot(k, learned["alpha"], "tab:red", lw=2, label="learned alpha(t)")
+    ax.fill_between(k, 0, 1, where=weights_a > 0, color="tab:blue", alpha=0.15, label="A scored")
+    ax.fill_between(k, 0, 1, where=weights_b > 0, color="tab:green", alpha=0.15, label="B scored")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("step")
+    ax.set_ylabel("priority of A over B")
+    ax.legend(fontsize=8)
+    ax.set_title("priority profile")
+    ax = axes[1]
+    ax.semilogy(k, learned["e_a"], "tab:blue", lw=2, label="A, learned")
+    ax.semilogy(k, learned["e_b"], "tab:green", lw=2, label="B, learned")
+    for (name, r), ls in zip(constants.items(), (":", "-.", "--")):
+        ax.semilogy(k, r["e_a"], "tab:blue", ls=ls, lw=1, label=f"A, {name}")
+        ax.semilogy(k, r["e_b"], "tab:green", ls=ls, lw=1, label=f"B, {name}")
+    ax.set_xlabel("step")
+    ax.set_ylabel("task error [m]")
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("task errors")
+    ax = axes[2]
+    ax.semilogy(rollouts, cost_of_mean, "o-")
+    ax.set_xlabel("rollouts")
+    ax.set_ylabel("cost of the mean")
+    ax.set_title("CMA-ES learning curve")
+    for a in axes[1:]:
+        a.grid(alpha=0.3, which="both")
+    return fig
+__all__ = ["ellipse_points", "plot_gaussians", "plot_ilc_dmp", "plot_priority_recognition", "plot_priority_weights", "plt", "save_figure"]
+
+
+def plot_priority_recognition(names: list[str], true_order: list[int], results: dict, known: list[int] = ()) -> Any:
+    """True and recovered hierarchies side by side, and the residual after each level.
+
+    Args:
+        names: candidate names; true_order: true levels (candidate indices), highest first;
+        results: label (e.g. noise level) -> :class:`~occtrl.refine.PriorityRecognition`;
+        known: candidates given as known top levels.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
+    ax = axes[0]
+    cols = [("true", true_order, None)] + [(f"recovered\n(noise {k:g})", list(known) + r.order, r) for k, r in results.items()]
+    for j, (label, order, r) in enumerate(cols):
+        for lvl, k in enumerate(order):
+            color = "tab:gray" if k in known else plt.cm.tab10(k % 10)
+            ax.add_patch(plt.Rectangle((j - 0.4, -lvl - 0.4), 0.8, 0.8, color=color, alpha=0.6))
+            ax.text(j, -lvl, names[k], ha="center", va="center", fontsize=8)
+        if r is not None:
+            rej = ", ".join(names[k] for k in r.rejected) or "-"
+            ax.text(j, -len(order) - 0.2, f"rejected:\n{rej}", ha="center", va="top", fontsize=7, color="tab:red")
+    ax.set_xticks(range(len(cols)), [c[0] for c in cols], fontsize=8)
+    ax.set_yticks([-i for i in range(len(names))], [f"level {i}" for i in range(len(names))], fontsize=8)
+    ax.set_xlim(-0.6, len(cols) - 0.4)
+    ax.set_ylim(-len(names) - 0.6, 0.6)
+    ax.set_title("task hierarchy: true and recovered")
+    ax = axes[1]
+    for k, r in results.items():
+        ax.semilogy(range(len(r.residual)), np.maximum(r.residual, 1e-32), "o-", label=f"noise {k:g}")
+    ax.set_xlabel("recognized levels (after the known ones)")
+    ax.set_ylabel("unexplained motion energy")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("residual after cancelling each level")
+    return fig

@@ -1,0 +1,88 @@
+"""Recognizing a task hierarchy from Talos joint motion (section 4.4, ref. [29]).
+
+Demonstrations: nullspace IK on Talos (feet held on top), true hierarchy right hand >
+left hand > CoM with moving targets (the hands pulled beyond reach so tasks conflict);
+candidates: feet (known top level), right hand, left hand, CoM and a distractor (head
+orientation with its own moving target). Recognition by nullspace residuals, on the exact
+motion and with joint-velocity noise. The demonstrator runs without joint limits
+(saturation would break the exact hierarchy); the metrics report whether it left them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from occtrl.ik import IK, ComTask, FrameTask
+from occtrl.refine.priority_recognition import recognize_priorities, task_rows_along
+from occtrl.robots import load
+from occtrl.viz.plots import plot_priority_recognition, save_figure
+
+NAME = "priority_recognition"
+DESCRIPTION = "Recover a Talos task hierarchy (hands, CoM) plus a distractor from joint motion by nullspace residuals"
+OPTIONS = {"n_steps": int, "seed": int}
+NAMES = ["feet", "right hand", "left hand", "CoM", "head orientation"]
+TRUE = [1, 2, 3]
+
+
+def demonstrate(n_steps: int = 100, dt: float = 0.02) -> dict[str, Any]:
+    robot = load("talos")
+    q0 = robot.q0.copy()
+    g = 0.3
+    feet = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot")]
+    rh = FrameTask(robot, "right_hand", mask="position", gain=g)
+    lh = FrameTask(robot, "left_hand", mask="position", gain=g)
+    com = ComTask(robot, gain=g)
+    head = FrameTask(robot, "head", mask="orientation", gain=g)
+    s = np.linspace(0.0, 1.0, n_steps)
+    p_rh = robot.frame_placement(q0, "right_hand").translation
+    p_lh = robot.frame_placement(q0, "left_hand").translation
+    R_head = robot.frame_placement(q0, "head").rotation
+    targets = {
+        "rh": p_rh + np.outer(np.sin(np.pi * s), [0.6, -0.6, 0.1]),  # beyond reach at mid-motion
+        "lh": p_lh + np.outer(np.sin(np.pi * s) ** 2, [0.6, 0.6, -0.1]),
+        "com": robot.com(q0) + np.outer(np.sin(2 * np.pi * s), [0.04, 0.03, -0.02]),
+        "head": [R_head @ pin.exp3(np.array([0.0, 0.3 * np.sin(np.pi * x), 0.4 * x])) for x in s],
+    }
+    ik = IK(robot, levels=[feet, [rh], [lh], [com]], mode="nullspace", correct_top_level=False, limits=[])
+    q, qs, dqs, out = q0, [], [], 0
+    for t in range(n_steps):
+        rh.set_target(targets["rh"][t])
+        lh.set_target(targets["lh"][t])
+        com.set_target(targets["com"][t])
+        qs.append(q.copy())
+        out += int(not robot.within_limits(q))
+        q, info = ik.step(q, dt)
+        dqs.append(info.dq.copy())
+    qs, dqs = np.array(qs), np.array(dqs)
+    cand = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot"), rh, lh, com, head]
+    A, b = task_rows_along(robot, cand, qs, [None, None, targets["rh"], targets["lh"], targets["com"], targets["head"]])
+    A = [np.concatenate(A[:2], axis=1), *A[2:]]  # the feet are one level
+    b = [np.concatenate(b[:2], axis=1), *b[2:]]
+    return {"dq": dqs, "A": A, "b": b, "damping": ik.damping, "steps_outside_limits": out}
+
+
+def run(out_dir: Path, n_steps: int = 100, seed: int = 0) -> dict[str, Any]:
+    d = demonstrate(n_steps)
+    rng = np.random.default_rng(seed)
+    scale = np.sqrt(np.mean(d["dq"] ** 2))
+    results, metrics = {}, {}
+    for noise in (0.0, 0.01, 0.05):
+        dq = d["dq"] + noise * scale * rng.standard_normal(d["dq"].shape)
+        r = recognize_priorities(dq, d["A"], d["b"], names=NAMES, damping=d["damping"], known=[0],
+                                 residual_tol=1e-2, mismatch_tol=0.05)
+        results[noise] = r
+        key = f"noise{noise:g}"
+        metrics[f"{key}_order_correct"] = r.order == TRUE
+        metrics[f"{key}_distractor_rejected"] = 4 in r.rejected
+        metrics[f"{key}_final_residual"] = r.residual[-1]
+        metrics[f"{key}_mismatch"] = r.mismatch
+        metrics[f"{key}_runner_up"] = r.runner_up
+    fig = plot_priority_recognition(NAMES, [0, *TRUE], results, known=[0])
+    save_figure(fig, out_dir / "priority_recognition.png")
+    metrics["steps_outside_limits"] = d["steps_outside_limits"]
+    metrics["residual_threshold"] = 1e-2
+    metrics["mismatch_threshold"] = 0.05
+    return metrics
