@@ -21,7 +21,7 @@ from .limit import Limit
 from .nullspace import solve_nullspace
 from .qp_backend import make_backend
 from .robot_state import RobotState
-from .strict import solve_strict
+from .strict import solve_strict, solve_strict_unconstrained
 from .task import Task
 from .weighted import solve_weighted
 
@@ -52,8 +52,10 @@ class IK:
 
     Modes:
         ``"strict"``: lexicographic hierarchy of any depth, equalities and inequalities at any
-            level; a lower level never changes what a higher level achieved (cascade of QPs,
-            :func:`solve_strict`, or DAQP's native hierarchical QP with ``backend="daqp_hqp"``).
+            level; a lower level never changes what a higher level achieved. Each step first
+            tries one QP with every higher level pinned to zero residual (exact whenever they
+            are feasible), else runs the cascade of one QP per level (:func:`solve_strict`),
+            or DAQP's native hierarchical QP with ``backend="daqp_hqp"``.
         ``"weighted"``: one QP, level k weighted by ``level_weights[k]`` (Fig. 16).
         ``"nullspace"``: analytic projections (eq. 71-73), equality-only levels; with
             ``priorities`` the projectors become generalized projectors whose entries in [0, 1]
@@ -75,10 +77,19 @@ class IK:
             damping uses the metric W^q^-1, the nullspace mode dq = W^1/2 y.
         priorities: nullspace mode: (L, L) array, [k, j] (j < k) the priority in [0, 1] of
             level j over level k (default 1: strict).
-        correct_top_level: after a step larger than 1e-3 (rad or m), project the configuration
-            back onto the level-0 equality tasks by Gauss-Newton (at most two iterations,
-            within the position limits): the linearised step keeps them to first order only,
-            and a 0.1 rad step would move a held foot by millimetres.
+        correct_top_level: when a step moves a point 10 cm from a level-0 frame by more
+            than ``top_level_tol`` (m) at second order (its classical acceleration at v = dq, one forward
+            pass), project the configuration back onto them by Gauss-Newton (within the position
+            limits): the linearised step keeps them to first order only, and a 0.1 rad step
+            of a leg would move a held foot by millimetres.
+        top_level_tol: see ``correct_top_level`` (default 1e-6: held feet move less than
+            about a micrometre per step).
+        fast_path: strict mode: first solve the levels in closed form without bounds and
+            inequalities (:func:`solve_strict_unconstrained`); when that answer violates
+            nothing it is the exact strict answer and the QPs are skipped.
+        pin_feasible: strict mode: first try one QP, the last level's, with every higher
+            level pinned to zero residual; when it is feasible it is the strict answer (each
+            higher level achieves its best), else the cascade runs level by level.
 
     Raises:
         InputError, UnknownNameError: bad levels, mode or backend.
@@ -90,12 +101,15 @@ class IK:
         levels: Sequence[Sequence[Task | Limit]],
         mode: str = "strict",
         backend: str = "daqp",
-        damping: float = 1e-5,
+        damping: float = 1e-6,
         limits: Sequence[Limit] | None = None,
         level_weights: Sequence[float] | None = None,
         joint_weight: float | np.ndarray | None = None,
         priorities: np.ndarray | None = None,
         correct_top_level: bool = True,
+        top_level_tol: float = 1e-6,
+        fast_path: bool = False,
+        pin_feasible: bool = True,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
@@ -147,8 +161,15 @@ class IK:
         self._weighted_backend = make_backend(backend) if mode == "weighted" else None
         self._hqp = DaqpHierarchical() if backend == "daqp_hqp" else None
         self._buffers: list = []
+        self._pinned = (make_backend(backend), []) if (mode == "strict" and backend != "daqp_hqp" and pin_feasible) else None
         self.correct_top_level = bool(correct_top_level)
+        self.top_level_tol = float(top_level_tol)
         self._projector = make_backend("daqp")
+        self.fast_path = bool(fast_path)
+        self._floating_base = robot.floating_base
+        self._drift_data = robot.model.createData()
+        self._zero_v = np.zeros(robot.nv)
+        self.fast_steps = 0  # steps answered by the closed form (diagnostics)
         self._level_rows: list[LevelRows] = []
 
     @staticmethod
@@ -179,11 +200,12 @@ class IK:
             raise InputError(f"IK.step: q must have shape ({robot.nq},), got {q.shape}")
         if not np.all(np.isfinite(q)):
             raise InputError(f"IK.step: q has non-finite entries at indices {np.flatnonzero(~np.isfinite(q)).tolist()}")
-        if robot.floating_base:
-            nrm = np.linalg.norm(q[3:7])
+        if self._floating_base:
+            nrm = math.sqrt(q[3:7] @ q[3:7])
             if nrm < 1e-9:
                 raise InputError("IK.step: free-flyer quaternion q[3:7] is zero")
-            q[3:7] /= nrm
+            if abs(nrm - 1.0) > 1e-9:  # keep q bit-identical otherwise (kinematics cache)
+                q[3:7] /= nrm
         clamped = False
         if not robot.within_limits(q):
             bad = np.flatnonzero((q < robot.lower) | (q > robot.upper)).tolist()
@@ -240,9 +262,35 @@ class IK:
             np.minimum(hi, b, out=hi)
         return lo, hi
 
+    def _drift_estimate(self, top: LevelRows, q: np.ndarray, dq: np.ndarray) -> float:
+        """Second-order motion (m) of the level-0 frames over the step q -> q + dq, at a point
+        10 cm from each frame (linear part + 0.1 m times the angular part).
+
+        p(q + dq) = p(q) + J dq + 1/2 a(q, v=dq, a=0) + ...: the classical acceleration of
+        each frame at velocity dq (one forward pass). Level-0 tasks that are not frames fall
+        back to a bound, |dq|^2 times a 1 m lever.
+        """
+        if top.n_eq == 0:
+            return 0.0
+        model, data = self.robot.model, self._drift_data
+        pin.forwardKinematics(model, data, q, dq, self._zero_v)
+        out = 0.0
+        for t in self.levels[0]:
+            if not t.equality:
+                continue
+            fid = getattr(t, "frame_id", None)
+            if fid is None or hasattr(t, "reference_id"):
+                out = max(out, float(dq @ dq))
+                continue
+            a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+            # motion of a point 10 cm from the frame (a sole corner): linear + 0.1 m x angular
+            out = max(out, 0.5 * (math.sqrt(a[:3] @ a[:3]) + 0.1 * math.sqrt(a[3:] @ a[3:])))
+        return out
+
     def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
         """Gauss-Newton projection of q onto the level-0 equality tasks (second-order drift):
-        ``min ||J dq + e||^2 + 1e-10 ||dq||^2`` within the position limits, up to 3 times."""
+        ``min ||S (J dq + e)||^2 + 1e-10 ||dq||^2`` within the position limits, up to 3 times.
+        The kinematics of the last check are those the next step starts from (cached)."""
         tasks = [t for t in self.levels[0] if t.equality]
         if not tasks:
             return q
@@ -251,17 +299,23 @@ class IK:
         E = np.zeros((0, nv))
         for _ in range(3):
             self.state.update(q)
-            e = np.concatenate([t.compute_error(self.state) for t in tasks])
+            rows = [t.rows(self.state) for t in tasks]
+            J = np.vstack([a for a, _ in rows])
+            e = -np.concatenate([b / t.gain for t, (_, b) in zip(tasks, rows)])  # S e
             if np.abs(e).max() < tol:
                 break
-            J = np.vstack([t.compute_jacobian(self.state) for t in tasks])
             lo, hi = pl.compute_bounds(self.state, 1.0)
-            H = J.T @ J
-            H[np.diag_indices(nv)] += 1e-10
-            dqc = self._projector.solve(H, J.T @ e, E, np.zeros(0), E, np.zeros(0), lo, hi)
-            if not (self._projector.ok and np.isfinite(dqc).all()):
-                break
+            # minimum-norm correction first; the bounded QP only when it would leave the limits
+            dqc = -J.T @ np.linalg.solve(J @ J.T + 1e-10 * np.eye(J.shape[0]), e)
+            if np.any(dqc < lo) or np.any(dqc > hi):
+                H = J.T @ J
+                H[np.diag_indices(nv)] += 1e-10
+                dqc = self._projector.solve(H, J.T @ e, E, np.zeros(0), E, np.zeros(0), lo, hi)
+                if not (self._projector.ok and np.isfinite(dqc).all()):
+                    break
             q = pin.integrate(self.robot.model, q, np.clip(dqc, lo, hi))
+            if np.abs(e).max() < 1e-5:  # Gauss-Newton is quadratic: now ~1e-10, no re-check
+                break
         return q
 
     def solve_velocity(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, IKInfo]:
@@ -292,8 +346,14 @@ class IK:
                 dq = self._hqp.solve(rows, lo, hi)
                 ok = self._hqp.ok
             else:
-                dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
-                                                          buffers=self._buffers)
+                fast = solve_strict_unconstrained(rows, lo, hi, self.damping, self._metric) if self.fast_path else None
+                if fast is not None:
+                    dq, residuals = fast
+                    ok = True
+                    self.fast_steps += 1
+                else:
+                    dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
+                                                              buffers=self._buffers, pinned=self._pinned)
         elif self.mode == "weighted":
             dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping, self._metric)
         else:
@@ -308,7 +368,7 @@ class IK:
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
         q_next[pl.idx_q] = np.clip(q_next[pl.idx_q], pl.q_lower, pl.q_upper)
-        if self.correct_top_level and np.abs(dq).max() > 1e-3:
+        if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > self.top_level_tol:
             q_next = self._project_top_level(q_next)
         tol = 1e-9
         active = np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist()
