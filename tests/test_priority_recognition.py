@@ -44,6 +44,7 @@ def test_recovers_true_order_and_rejects_distractor(order):
     assert r.residual[-1] < 1e-12 and max(r.mismatch) < 1e-12
     # the conflicts make every level identifiable: the runner-up is far off
     assert min(r.runner_up) > 1e-3
+    assert r.tied == [[], [], []] and r.consistent_with(order) and not r.consistent_with(order[::-1])
     # residual energy falls level after level
     assert np.all(np.diff(r.residual) < 0)
 
@@ -56,6 +57,9 @@ def test_tasks_that_never_conflict_show_a_tie():
     r = recognize_priorities(dq, A, b, damping=DAMP)
     assert r.order[0] == 1 and sorted(r.order[1:]) == [0, 2] and r.rejected == [3]
     assert r.runner_up[0] > 1e-3 and r.runner_up[1] < 1e-12
+    assert r.tied == [[], [2 if r.order[1] == 0 else 0], []]
+    assert r.consistent_with([1, 0, 2]) and r.consistent_with([1, 2, 0])
+    assert not r.consistent_with([0, 1, 2]) and not r.consistent_with([1, 0])
 
 
 def test_noisy_motion_still_recovered():

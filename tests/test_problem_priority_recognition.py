@@ -5,10 +5,12 @@ from occtrl import problems
 
 def test_priority_recognition_recovers_talos_hierarchy(tmp_path):
     m = problems.get("priority_recognition").run(tmp_path, n_steps=100)
-    assert m["noise0_order_correct"] and m["noise0_distractor_rejected"]
+    for key in ("noise0", "noise0.01", "noise0.05"):
+        assert m[f"{key}_consistent"] and m[f"{key}_distractors_rejected"]
+        assert m[f"{key}_order"][-1] == "posture"  # in conflict with all above: ordered for sure
     assert m["noise0_final_residual"] < 1e-12 and max(m["noise0_mismatch"]) < 1e-12
-    assert m["noise0.01_order_correct"] and m["noise0.01_distractor_rejected"]
+    assert m["noise0_ties"][0] == ["CoM"]  # hand and CoM are both achieved: the motion cannot order them
     assert m["noise0.01_final_residual"] < m["residual_threshold"]
     assert m["steps_outside_limits"] == 0
-    assert json.loads((tmp_path / "metrics.json").read_text())["noise0_order_correct"] is True
+    assert json.loads((tmp_path / "metrics.json").read_text())["noise0_consistent"] is True
     assert (tmp_path / "priority_recognition.png").stat().st_size > 10_000

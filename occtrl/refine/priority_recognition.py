@@ -23,8 +23,13 @@ a task further down that conflicts with it, nor for a task that is not in the hi
 best candidate is selected, its effect cancelled by projecting the residual into its
 nullspace, and the search repeats until the residual is null.
 
-Tasks that never conflict cannot be ordered from motion alone (both orders produce the same
-motion); the report gives each level's mismatch and the runner-up's, so such ties show.
+Tasks that never conflict cannot be ordered from motion alone: a task whose commanded
+velocity is fully achieved scores zero at every level above its own, and both orders of two
+compatible tasks produce the same motion. The report lists, per level, the candidates tied with
+the selected one (mismatch within ``tie_tol``), and :meth:`PriorityRecognition.consistent_with`
+checks a hierarchy against the recognised order up to these ties. On a humanoid most pairs of
+3-D tasks are compatible (30-odd joints): only conflicting tasks (a full-rank posture at the
+bottom, targets that cannot all be met) are ordered by the motion.
 """
 
 from __future__ import annotations
@@ -53,6 +58,8 @@ class PriorityRecognition:
             ``sum_t ||r_t||^2 / sum_t ||dq_t||^2``; ``residual[0]`` is before any level (1).
         scores: per level, the mismatch of every candidate (nan: already selected or
             explaining less than ``min_explained``), shape (levels, K).
+        tied: per level, the other candidates whose mismatch is within ``tie_tol`` of the
+            selected one's: the motion does not tell them apart at that level.
         rejected: candidates not in the recognised hierarchy.
         stopped: why the search ended: ``"residual"`` (null residual), ``"mismatch"`` (no
             candidate explains the residual) or ``"candidates"`` (none left).
@@ -64,8 +71,22 @@ class PriorityRecognition:
     runner_up: list[float]
     residual: list[float]
     scores: np.ndarray
+    tied: list[list[int]] = field(default_factory=list)
     rejected: list[int] = field(default_factory=list)
     stopped: str = ""
+
+    def consistent_with(self, hierarchy: Sequence[int]) -> bool:
+        """Whether ``hierarchy`` (candidate indices, highest first) has the recognised tasks
+        and, up to the reported ties, their order: every pair the two orders rank differently
+        was tied at the level where the recognition picked the first of the pair."""
+        if sorted(hierarchy) != sorted(self.order):
+            return False
+        rank = {k: i for i, k in enumerate(hierarchy)}
+        for i, a in enumerate(self.order):
+            for bb in self.order[i + 1 :]:
+                if rank[bb] < rank[a] and bb not in self.tied[i]:
+                    return False
+        return True
 
 
 def _check_rows(dq: np.ndarray, A: Sequence[np.ndarray], b: Sequence[np.ndarray]) -> tuple[np.ndarray, list, list]:
@@ -100,6 +121,7 @@ def recognize_priorities(
     mismatch_tol: float = 0.05,
     min_explained: float = 1e-4,
     known: Sequence[int] = (),
+    tie_tol: float = 1e-9,
 ) -> PriorityRecognition:
     """Recover the priority order of candidate tasks from joint motion (nullspace residuals).
 
@@ -118,6 +140,9 @@ def recognize_priorities(
             it says nothing about the hierarchy).
         known: candidates known to be at the top, in this order (e.g. the feet contacts):
             they are cancelled first without being scored.
+        tie_tol: candidates whose mismatch energy is within this of the best one's are
+            reported as tied (set it to the noise floor of the measured motion, about
+            ``noise_fraction^2 * m / nv`` for a relative joint-velocity noise).
 
     Returns:
         :class:`PriorityRecognition`.
@@ -167,7 +192,7 @@ def recognize_priorities(
         cancel(pred, bases)
     res = dq - explained
     residual = [float(np.sum(res * res)) / energy]
-    order, mism, runner, score_rows = [], [], [], []
+    order, mism, runner, score_rows, tied = [], [], [], [], []
     stopped = "candidates"
     while remaining:
         if residual[-1] <= residual_tol:
@@ -195,6 +220,7 @@ def recognize_priorities(
         order.append(best)
         mism.append(float(scores[best]))
         runner.append(float(scores[ranked[1]]) if len(ranked) > 1 else np.inf)
+        tied.append([k for k in ranked[1:] if scores[k] <= scores[best] + tie_tol])
         remaining.remove(best)
         res = dq - explained
         residual.append(float(np.sum(res * res)) / energy)
@@ -208,6 +234,7 @@ def recognize_priorities(
         runner_up=runner,
         residual=residual,
         scores=np.array(score_rows).reshape(-1, K),
+        tied=tied,
         rejected=[k for k in range(K) if k not in order and k not in known],
         stopped=stopped,
     )

@@ -149,8 +149,12 @@ def plot_priority_recognition(names: list[str], true_order: list[int], results: 
             color = "tab:gray" if k in known else plt.cm.tab10(k % 10)
             ax.add_patch(plt.Rectangle((j - 0.4, -lvl - 0.4), 0.8, 0.8, color=color, alpha=0.6))
             ax.text(j, -lvl, names[k], ha="center", va="center", fontsize=8)
+            lk = lvl - len(known)
+            if r is not None and 0 <= lk < len(r.tied) and r.tied[lk]:
+                ax.text(j, -lvl - 0.3, "tied: " + ", ".join(names[t] for t in r.tied[lk]), ha="center",
+                        va="center", fontsize=6, style="italic")
         if r is not None:
-            rej = ", ".join(names[k] for k in r.rejected) or "-"
+            rej = "\n".join(names[k] for k in r.rejected) or "-"
             ax.text(j, -len(order) - 0.2, f"rejected:\n{rej}", ha="center", va="top", fontsize=7, color="tab:red")
     ax.set_xticks(range(len(cols)), [c[0] for c in cols], fontsize=8)
     ax.set_yticks([-i for i in range(len(names))], [f"level {i}" for i in range(len(names))], fontsize=8)
@@ -161,6 +165,7 @@ def plot_priority_recognition(names: list[str], true_order: list[int], results: 
     for k, r in results.items():
         ax.semilogy(range(len(r.residual)), np.maximum(r.residual, 1e-32), "o-", label=f"noise {k:g}")
     ax.set_xlabel("recognized levels (after the known ones)")
+    ax.set_xticks(range(max(len(r.residual) for r in results.values())))
     ax.set_ylabel("unexplained motion energy")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
