@@ -1,7 +1,8 @@
 """Learning a time-varying soft priority between two conflicting tasks with CMA-ES
-(section 4.4, ref. [66]) on a planar 3-link arm: the tool must reach A by mid-motion,
-the wrist must reach B (inconsistent with A) by the end, so the best priority of A over B
-switches from 1 to 0 at mid-motion."""
+(section 4.4, ref. [66]). Planar 3-link arm (default): the tool must reach A by mid-motion,
+the wrist must reach B (inconsistent with A) by the end. Talos (``-o robot=talos``, feet held
+on top): the right hand must be at A by mid-motion and at B at the end. In both the best
+priority of A over B switches from 1 to 0 at mid-motion."""
 
 from __future__ import annotations
 
@@ -13,30 +14,45 @@ import numpy as np
 from occtrl.ik import IK, FrameTask
 from occtrl.refine import CMAES, optimize
 from occtrl.refine.priority_weights import ConflictingTasksCost, PriorityProfile
-from occtrl.robots import planar_arm
+from occtrl.exceptions import UnknownNameError
+from occtrl.robots import load, planar_arm
 from occtrl.viz.plots import plot_priority_weights, save_figure
 
 NAME = "priority_weights"
 DESCRIPTION = "CMA-ES learns an RBF priority profile alpha(t) between two conflicting tasks (planar 3-link arm)"
-OPTIONS = {"updates": int, "n_steps": int, "seed": int}
+OPTIONS = {"updates": int, "n_steps": int, "seed": int, "robot": str}
 
 
-def make_cost(n_steps: int = 50, n_basis: int = 6) -> ConflictingTasksCost:
-    robot = planar_arm(3)
-    a = FrameTask(robot, "tool", mask=(1, 1, 0, 0, 0, 0), gain=0.3)   # tool (x, y)
-    b = FrameTask(robot, "link3", mask=(1, 1, 0, 0, 0, 0), gain=0.3)  # wrist (x, y)
-    a.set_target(np.array([0.9, 0.6, 0.0]))
-    b.set_target(np.array([0.2, 0.8, 0.0]))  # 0.73 m from A's target: links are 0.5 m, they conflict
-    ik = IK(robot, levels=[[a], [b]], mode="nullspace", correct_top_level=False)
+def make_cost(n_steps: int = 50, n_basis: int = 6, robot: str = "planar") -> ConflictingTasksCost:
+    if robot == "planar":
+        arm = planar_arm(3)
+        a = FrameTask(arm, "tool", mask=(1, 1, 0, 0, 0, 0), gain=0.3)   # tool (x, y)
+        b = FrameTask(arm, "link3", mask=(1, 1, 0, 0, 0, 0), gain=0.3)  # wrist (x, y)
+        a.set_target(np.array([0.9, 0.6, 0.0]))
+        b.set_target(np.array([0.2, 0.8, 0.0]))  # 0.73 m from A's target: links are 0.5 m, they conflict
+        ik = IK(arm, levels=[[a], [b]], mode="nullspace", correct_top_level=False)
+        q0 = np.array([0.3, 0.6, 0.6])
+    elif robot == "talos":
+        tal = load("talos")
+        q0 = tal.q0.copy()
+        p = tal.frame_placement(q0, "right_hand").translation
+        feet = [FrameTask(tal, "left_foot"), FrameTask(tal, "right_foot")]
+        a = FrameTask(tal, "right_hand", mask="position", gain=0.3)
+        b = FrameTask(tal, "right_hand", mask="position", gain=0.3)  # the same hand, another place
+        a.set_target(p + np.array([0.3, -0.2, 0.2]))
+        b.set_target(p + np.array([0.25, 0.25, -0.1]))
+        ik = IK(tal, levels=[feet, [a], [b]], mode="nullspace")
+    else:
+        raise UnknownNameError("robot", robot, ["planar", "talos"])
     t1 = n_steps // 2
     wa, wb = np.zeros(n_steps), np.zeros(n_steps)
     wa[t1 - 3 : t1 + 1] = 1.0  # A reached around mid-motion (1/m^2)
     wb[-4:] = 1.0  # B reached at the end
-    return ConflictingTasksCost(ik, a, b, None, None, wa, wb, np.array([0.3, 0.6, 0.6]), 0.05, PriorityProfile(n_basis, n_steps))
+    return ConflictingTasksCost(ik, a, b, None, None, wa, wb, q0, 0.05, PriorityProfile(n_basis, n_steps))
 
 
-def run(out_dir: Path, updates: int = 20, n_steps: int = 50, seed: int = 0) -> dict[str, Any]:
-    cost = make_cost(n_steps)
+def run(out_dir: Path, updates: int = 20, n_steps: int = 50, seed: int = 0, robot: str = "planar") -> dict[str, Any]:
+    cost = make_cost(n_steps, robot=robot)
     K = cost.profile.n_basis
     opt = CMAES(np.zeros(K), 9.0, n_samples=10, random_state=seed)
     res = optimize(opt, cost, updates, executor="serial", progress=False)
@@ -47,6 +63,7 @@ def run(out_dir: Path, updates: int = 20, n_steps: int = 50, seed: int = 0) -> d
     t1 = n_steps // 2
     ideal = (np.arange(n_steps) <= t1).astype(float)
     fig = plot_priority_weights(learned, consts, ideal, res.rollouts, res.cost_of_mean, cost.wa, cost.wb)
+    fig.suptitle(f"soft priority of task A over task B learned by CMA-ES ({cost.ik.robot.name})", y=1.02)
     save_figure(fig, out_dir / "priority_weights.png")
     np.savez(out_dir / "priority_weights.npz", alpha=learned["alpha"], theta=opt.mean, cost=np.array(res.cost_of_mean))
     a = learned["alpha"]
@@ -60,4 +77,5 @@ def run(out_dir: Path, updates: int = 20, n_steps: int = 50, seed: int = 0) -> d
         "alpha_mean_after_switch": float(a[t1 + 8 :].mean()),
         "alpha_min_after_switch": float(a[t1:].min()),
         "rollouts": int(res.rollouts[-1]),
+        "robot": robot,
     }

@@ -42,6 +42,9 @@ import numpy as np
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
 from ..ik.nullspace import damped_pinv_svd
+from ..ik.robot_state import RobotState
+from ..ik.task import Task
+from ..robots.robot import Robot
 
 
 @dataclass
@@ -240,7 +243,9 @@ def recognize_priorities(
     )
 
 
-def task_rows_along(robot, tasks, qs: np.ndarray, targets: Sequence[np.ndarray | None] | None = None):  # type: ignore[no-untyped-def]
+def task_rows_along(
+    robot: Robot, tasks: Sequence[Task], qs: np.ndarray, targets: Sequence[Sequence | None] | None = None
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Linearised rows of IK tasks along a recorded motion, for :func:`recognize_priorities`.
 
     Args:
@@ -254,8 +259,6 @@ def task_rows_along(robot, tasks, qs: np.ndarray, targets: Sequence[np.ndarray |
     Returns:
         ``(A, b)``: lists with per task (T, m_k, nv) and (T, m_k).
     """
-    from ..ik.robot_state import RobotState  # ik knows robots; refine uses ik, not the reverse
-
     qs = as_array(qs, "qs", ndim=2)
     check_finite(qs, "qs")
     T = qs.shape[0]

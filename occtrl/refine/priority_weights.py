@@ -20,6 +20,9 @@ import numpy as np
 
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
+from ..ik.ik import IK
+from ..ik.robot_state import RobotState
+from ..ik.task import Task
 from ..models.basis import RadialBasis, widths_from_overlap
 
 
@@ -79,7 +82,7 @@ class ConflictingTasksCost:
         profile: the :class:`PriorityProfile` (T steps).
     """
 
-    def __init__(self, ik, task_a, task_b, targets_a: Sequence | None, targets_b: Sequence | None,  # type: ignore[no-untyped-def]
+    def __init__(self, ik: IK, task_a: Task, task_b: Task, targets_a: Sequence | None, targets_b: Sequence | None,
                  weights_a: np.ndarray, weights_b: np.ndarray, q0: np.ndarray, dt: float,
                  profile: PriorityProfile) -> None:
         if ik.mode != "nullspace":
@@ -107,8 +110,6 @@ class ConflictingTasksCost:
         """Roll out the profile: ``alpha`` (T,), errors ``e_a``, ``e_b`` (T,) (norms after each
         step, task units), configurations ``q`` (T + 1, nq)."""
         alpha = self.profile(theta)
-        from ..ik.robot_state import RobotState
-
         state = RobotState(self.ik.robot)
         q = self.q0.copy()
         qs, ea, eb = [q.copy()], np.empty(self.T), np.empty(self.T)
