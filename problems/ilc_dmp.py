@@ -1,6 +1,11 @@
-"""ILC-modulated DMP (section 4.3, ref. [25]): a 2-D point mass tracking a DMP is pushed by
-an unknown repeating force; a coupling term in the DMP, learned by ILC from the tracking
-error of each trial, makes the executed path the demonstrated one."""
+"""ILC-modulated DMP (section 4.3, ref. [25]) on a 2-D point mass tracking a DMP.
+
+1. Disturbance: an unknown repeating force pushes the mass; the coupling term, learned by ILC
+   from the position error of each trial, makes the executed path the demonstrated one.
+2. Wall (Gams et al.'s force coupling): a stiff wall at y = 0.3 m stops the demonstrated
+   motion; over the demo's contact phase the coupling is learned from the contact-force
+   error (desired: press with 2 N), so the primitive bends along the wall instead of pushing
+   into it."""
 
 from __future__ import annotations
 
@@ -11,10 +16,10 @@ import numpy as np
 
 from occtrl.models import DMP
 from occtrl.refine.ilc_dmp import ILCDMP
-from occtrl.viz.plots import plot_ilc_dmp, save_figure
+from occtrl.viz.plots import plot_ilc_dmp, plot_ilc_dmp_wall, save_figure
 
 NAME = "ilc_dmp"
-DESCRIPTION = "ILC-modulated DMP: a coupling term learned by ILC cancels an unknown repeating force on a 2-D point mass"
+DESCRIPTION = "ILC-modulated DMP on a 2-D point mass: coupling learned from position error (unknown force) and from contact-force error (wall)"
 OPTIONS = {"trials": int, "n_steps": int}
 
 TAU = 1.0
@@ -47,6 +52,48 @@ def track(xd: np.ndarray, vd: np.ndarray, dt: float, kp: float = 200.0, kd: floa
     return y
 
 
+WALL_Y = 0.3  # m
+WALL_FORCE = -2.0  # desired contact force on the mass along y (N): press lightly
+
+
+def track_wall(xd: np.ndarray, vd: np.ndarray, dt: float, kp: float = 200.0, kd: float = 20.0,
+               stiffness: float = 5000.0, damping: float = 50.0) -> tuple[np.ndarray, np.ndarray]:
+    """Executed positions (T, 2) and wall force on y (T,) (N) of a 1 kg point mass under PD
+    tracking, with a spring-damper wall (N/m, N s/m) above ``WALL_Y``."""
+    T = xd.shape[0]
+    y = np.empty_like(xd)
+    f = np.zeros(T)
+    y[0], v = xd[0], vd[0].copy()
+    for k in range(T - 1):
+        f[k] = -stiffness * (y[k, 1] - WALL_Y) - damping * v[1] if y[k, 1] > WALL_Y else 0.0
+        a = kp * (xd[k] - y[k]) + kd * (vd[k] - v) + np.array([0.0, f[k]])
+        v = v + dt * a
+        y[k + 1] = y[k] + dt * v
+    f[-1] = f[-2]
+    return y, f
+
+
+def run_wall(trials: int, n_steps: int) -> dict[str, Any]:
+    """Force-coupled ILC-DMP against the wall: per trial the commanded and executed paths,
+    the wall force, and the RMS force error over the demo's contact phase."""
+    t, x = demo(n_steps)
+    dt = TAU / (n_steps - 1)
+    model = ILCDMP(DMP(n_basis=30).fit([(t, x)]), n_steps, gain_p=0.5, gain_d=3.0, shift=max(1, round(0.02 / dt)))
+    contact = model.nominal().x[:, 1] > WALL_Y  # where the demonstration goes through the wall
+    out: dict[str, list] = {"commanded": [], "executed": [], "force": [], "rms": []}
+    for _ in range(trials + 1):
+        r = model.rollout()
+        y, f = track_wall(r.x, r.dx, dt)
+        ef = np.where(contact, f - WALL_FORCE, 0.0)
+        out["commanded"].append(r.x)
+        out["executed"].append(y)
+        out["force"].append(f)
+        out["rms"].append(float(np.sqrt(np.mean(ef[contact] ** 2))))
+        model.update(np.column_stack([np.zeros(n_steps), ef]))  # N of error -> coupling on y
+    out["t"], out["contact"], out["nominal"] = t, contact, model.nominal().x
+    return out
+
+
 def run(out_dir: Path, trials: int = 10, n_steps: int = 200) -> dict[str, Any]:
     t, x = demo(n_steps)
     dmp = DMP(n_basis=30).fit([(t, x)])
@@ -66,7 +113,16 @@ def run(out_dir: Path, trials: int = 10, n_steps: int = 200) -> dict[str, Any]:
     fig = plot_ilc_dmp(t, nominal, paths, rms, model.coupling)
     save_figure(fig, out_dir / "ilc_dmp.png")
     np.savez(out_dir / "ilc_dmp.npz", rms=np.array(rms), coupling=model.coupling, nominal=nominal, paths=np.array(paths))
+    wall = run_wall(trials, n_steps)
+    fig = plot_ilc_dmp_wall(wall["t"], wall["nominal"], wall["commanded"], wall["executed"], wall["force"],
+                            wall["rms"], WALL_Y, WALL_FORCE, wall["contact"])
+    save_figure(fig, out_dir / "ilc_dmp_wall.png")
+    wr = wall["rms"]
     return {
+        "wall_force_rms_first_N": wr[0],
+        "wall_force_rms_last_N": wr[-1],
+        "wall_reduction": wr[0] / wr[-1],
+        "wall_monotone": bool(np.all(np.diff(wr) < 0)),
         "rms_first_mm": 1e3 * rms[0],
         "rms_last_mm": 1e3 * rms[-1],
         "reduction": rms[0] / rms[-1],

@@ -130,44 +130,46 @@ def plot_priority_weights(learned: dict, constants: dict, ideal: np.ndarray, rol
     for a in axes[1:]:
         a.grid(alpha=0.3, which="both")
     return fig
-__all__ = ["ellipse_points", "plot_gaussians", "plot_ilc_dmp", "plot_priority_recognition", "plot_priority_weights", "plt", "save_figure"]
-
-
-def plot_priority_recognition(names: list[str], true_order: list[int], results: dict, known: list[int] = ()) -> Any:
-    """True and recovered hierarchies side by side, and the residual after each level.
+def plot_ilc_dmp_wall(t: np.ndarray, nominal: np.ndarray, commanded: list[np.ndarray], executed: list[np.ndarray],
+                      force: list[np.ndarray], rms: list[float], wall_y: float, wall_force: float,
+                      contact: np.ndarray) -> Any:
+    """Figure of a force-coupled ILC-DMP against a wall: commanded and executed paths of the
+    first and last trials, wall force over time against the desired one, RMS force error.
 
     Args:
-        names: candidate names; true_order: true levels (candidate indices), highest first;
-        results: label (e.g. noise level) -> :class:`~occtrl.refine.PriorityRecognition`;
-        known: candidates given as known top levels.
+        t: time (T,) s; nominal: demonstrated path (T, 2); commanded, executed: per trial (T, 2);
+        force: wall force per trial (T,) N; rms: RMS force error per trial (N); wall_y: wall
+        height; wall_force: desired force (N); contact: (T,) mask of the contact phase.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     ax = axes[0]
-    cols = [("true", true_order, None)] + [(f"recovered\n(noise {k:g})", list(known) + r.order, r) for k, r in results.items()]
-    for j, (label, order, r) in enumerate(cols):
-        for lvl, k in enumerate(order):
-            color = "tab:gray" if k in known else plt.cm.tab10(k % 10)
-            ax.add_patch(plt.Rectangle((j - 0.4, -lvl - 0.4), 0.8, 0.8, color=color, alpha=0.6))
-            ax.text(j, -lvl, names[k], ha="center", va="center", fontsize=8)
-            lk = lvl - len(known)
-            if r is not None and 0 <= lk < len(r.tied) and r.tied[lk]:
-                ax.text(j, -lvl - 0.3, "tied: " + ", ".join(names[t] for t in r.tied[lk]), ha="center",
-                        va="center", fontsize=6, style="italic")
-        if r is not None:
-            rej = "\n".join(names[k] for k in r.rejected) or "-"
-            ax.text(j, -len(order) - 0.2, f"rejected:\n{rej}", ha="center", va="top", fontsize=7, color="tab:red")
-    ax.set_xticks(range(len(cols)), [c[0] for c in cols], fontsize=8)
-    ax.set_yticks([-i for i in range(len(names))], [f"level {i}" for i in range(len(names))], fontsize=8)
-    ax.set_xlim(-0.6, len(cols) - 0.4)
-    ax.set_ylim(-len(names) - 0.6, 0.6)
-    ax.set_title("task hierarchy: true and recovered")
+    ax.plot(*nominal.T, "k--", lw=1.5, label="demonstrated (= trial 0 command)")
+    ax.axhline(wall_y, color="tab:brown", lw=3, alpha=0.6, label="wall")
+    n = len(commanded)
+    ax.plot(*executed[0].T, color="tab:blue", label="executed, trial 0")
+    ax.plot(*commanded[-1].T, color="tab:red", ls=":", label=f"commanded, trial {n - 1}")
+    ax.plot(*executed[-1].T, color="tab:red", label=f"executed, trial {n - 1}")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7)
+    ax.set_title("the primitive bends along the wall")
     ax = axes[1]
-    for k, r in results.items():
-        ax.semilogy(range(len(r.residual)), np.maximum(r.residual, 1e-32), "o-", label=f"noise {k:g}")
-    ax.set_xlabel("recognized levels (after the known ones)")
-    ax.set_xticks(range(max(len(r.residual) for r in results.values())))
-    ax.set_ylabel("unexplained motion energy")
+    ax.axhline(wall_force, color="k", ls="--", lw=1, label="desired")
+    for i in sorted({0, 1, n - 1}):
+        ax.plot(t, force[i], color=plt.cm.viridis(i / max(n - 1, 1)), label=f"trial {i}")
+    ax.fill_between(t, ax.get_ylim()[0], 0, where=contact, color="tab:gray", alpha=0.1, label="contact phase")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("wall force on y [N]")
+    ax.legend(fontsize=7)
+    ax.set_title("contact force")
+    ax = axes[2]
+    ax.semilogy(range(n), rms, "o-")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("RMS force error [N]")
+    ax.set_title(f"{rms[0] / rms[-1]:.1f}x lower after {n - 1} trials")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    ax.set_title("residual after cancelling each level")
     return fig
+
+
+__all__ = ["ellipse_points", "plot_gaussians", "plot_ilc_dmp", "plot_ilc_dmp_wall", "plot_priority_recognition",
+           "plot_priority_weights", "plt", "save_figure"]
