@@ -171,5 +171,45 @@ def plot_ilc_dmp_wall(t: np.ndarray, nominal: np.ndarray, commanded: list[np.nda
     return fig
 
 
+def plot_priority_recognition(names: list[str], true_order: list[int], results: dict, known: list[int] = ()) -> Any:
+    """True and recovered hierarchies side by side, and the residual after each level.
+
+    Args:
+        names: candidate names; true_order: true levels (candidate indices), highest first;
+        results: label (e.g. noise level) -> :class:`~occtrl.refine.PriorityRecognition`;
+        known: candidates given as known top levels.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
+    ax = axes[0]
+    cols = [("true", true_order, None)] + [(f"recovered\n(noise {k:g})", list(known) + r.order, r) for k, r in results.items()]
+    for j, (label, order, r) in enumerate(cols):
+        for lvl, k in enumerate(order):
+            color = "tab:gray" if k in known else plt.cm.tab10(k % 10)
+            ax.add_patch(plt.Rectangle((j - 0.4, -lvl - 0.4), 0.8, 0.8, color=color, alpha=0.6))
+            ax.text(j, -lvl, names[k], ha="center", va="center", fontsize=8)
+            lk = lvl - len(known)
+            if r is not None and 0 <= lk < len(r.tied) and r.tied[lk]:
+                ax.text(j, -lvl - 0.3, "tied: " + ", ".join(names[t] for t in r.tied[lk]), ha="center",
+                        va="center", fontsize=6, style="italic")
+        if r is not None:
+            rej = "\n".join(names[k] for k in r.rejected) or "-"
+            ax.text(j, -len(order) - 0.2, f"rejected:\n{rej}", ha="center", va="top", fontsize=7, color="tab:red")
+    ax.set_xticks(range(len(cols)), [c[0] for c in cols], fontsize=8)
+    ax.set_yticks([-i for i in range(len(names))], [f"level {i}" for i in range(len(names))], fontsize=8)
+    ax.set_xlim(-0.6, len(cols) - 0.4)
+    ax.set_ylim(-len(names) - 0.6, 0.6)
+    ax.set_title("task hierarchy: true and recovered")
+    ax = axes[1]
+    for k, r in results.items():
+        ax.semilogy(range(len(r.residual)), np.maximum(r.residual, 1e-32), "o-", label=f"noise {k:g}")
+    ax.set_xlabel("recognized levels (after the known ones)")
+    ax.set_xticks(range(max(len(r.residual) for r in results.values())))
+    ax.set_ylabel("unexplained motion energy")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("residual after cancelling each level")
+    return fig
+
+
 __all__ = ["ellipse_points", "plot_gaussians", "plot_ilc_dmp", "plot_ilc_dmp_wall", "plot_priority_recognition",
            "plot_priority_weights", "plt", "save_figure"]
