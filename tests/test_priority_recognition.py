@@ -114,3 +114,31 @@ def test_bad_input_and_no_copy():
     bad[2, 1] = np.nan
     with pytest.raises(InputError):
         recognize_priorities(bad, A, b)
+
+
+def test_task_rows_along_matches_finite_differences():
+    from occtrl.ik import FrameTask
+    from occtrl.ik.robot_state import RobotState
+    from occtrl.refine.priority_recognition import task_rows_along
+    from occtrl.robots import planar_arm
+
+    robot = planar_arm(3)
+    task = FrameTask(robot, "tool", mask=(1, 1, 0, 0, 0, 0), gain=0.5, weight=4.0)
+    qs = np.array([[0.1, 0.4, -0.3], [0.5, -0.2, 0.9]])
+    targets = np.array([[0.8, 0.3, 0.0], [0.2, 0.9, 0.0]])
+    A, b = task_rows_along(robot, [task], qs, [targets])
+    assert A[0].shape == (2, 2, 3) and b[0].shape == (2, 2)
+    st = RobotState(robot)
+    for t in range(2):
+        task.set_target(targets[t])
+        st.update(qs[t])
+        e0 = task.compute_error(st)
+        np.testing.assert_allclose(b[0][t], -0.5 * 2.0 * e0, atol=1e-12)  # -gain S e, S = sqrt(4)
+        for j in range(3):
+            dq = np.zeros(3)
+            dq[j] = 1e-6
+            st.update(qs[t] + dq)
+            fd = (task.compute_error(st) - e0) / 1e-6
+            np.testing.assert_allclose(A[0][t][:, j], 2.0 * fd, atol=1e-5)
+    with pytest.raises(InputError, match="targets"):
+        task_rows_along(robot, [task], qs, [targets[:1]])
