@@ -57,3 +57,14 @@ def test_saturation_keeps_bounds():
     A, b = levels[0].A, levels[0].b
     best = np.linalg.lstsq(A[:, free], b - A[:, sat] @ dq[sat], rcond=None)[0]
     np.testing.assert_allclose(A @ dq - b, A[:, free] @ best + A[:, sat] @ dq[sat] - b, atol=1e-6)
+
+
+def test_undamped_pinv_ignores_round_off_directions():
+    # a rank-deficient matrix: the third singular value is round-off
+    rng = np.random.default_rng(3)
+    U, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    V, _ = np.linalg.qr(rng.normal(size=(5, 5)))
+    M = (U * np.array([2.0, 0.5, 1e-17])) @ V[:3]
+    pinv, basis = damped_pinv_svd(M, 0.0)
+    np.testing.assert_allclose(pinv, np.linalg.pinv(M, rcond=1e-9), atol=1e-10)
+    assert basis.shape[0] == 2

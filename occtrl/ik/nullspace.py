@@ -12,10 +12,16 @@ from .level_rows import LevelRows
 
 def damped_pinv_svd(M: np.ndarray, damping: float, rank_tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """Damped pseudo-inverse ``M^T (M M^T + damping I)^-1`` (n, m) and an orthonormal basis
-    (r, n) of the row space of ``M`` (m, n) (singular values above ``rank_tol``), from one SVD."""
+    (r, n) of the row space of ``M`` (m, n) (singular values above ``rank_tol``), from one SVD.
+
+    Without damping, directions with singular values below ``rank_tol`` (relative) are
+    dropped from the inverse: round-off singular values (1e-16) of an exhausted nullspace
+    would otherwise be inverted and break the higher levels."""
     U, s, Vt = np.linalg.svd(M, full_matrices=False)
-    pinv = (Vt.T * (s / (s * s + damping))) @ U.T
-    return pinv, Vt[s > rank_tol * max(1.0, s.max(initial=0.0))]
+    keep = s > rank_tol * max(1.0, s.max(initial=0.0))
+    inv = s / (s * s + damping) if damping > 0 else np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
+    pinv = (Vt.T * inv) @ U.T
+    return pinv, Vt[keep]
 
 
 def generalized_projector(rows: Sequence[np.ndarray], alphas: Sequence[float], tol: float = 1e-9) -> np.ndarray:
