@@ -1,0 +1,303 @@
+"""Diffeomorphic dynamical system (chapter section 3.8, Fig. 4 last column; Perrin &
+Schlehuber-Caissier 2016, "Fast diffeomorphic matching to learn globally asymptotically
+stable nonlinear dynamical systems").
+
+A smooth diffeomorphism ``Phi`` is built as a composition of locally weighted translations
+
+    psi_j(z) = z + exp(-rho_j^2 |z - c_j|^2) v_j,
+
+chosen greedily so that ``Phi`` maps the straight line from the demonstration's start to the
+target onto the demonstration. Each ``psi_j`` is a diffeomorphism when
+``rho_j |v_j| < sqrt(e / 2)`` (its Jacobian ``I + v_j grad k_j^T`` has determinant
+``1 + grad k_j . v_j >= 1 - rho_j |v_j| sqrt(2/e) > 0``), so ``Phi`` is one too. The line is an
+orbit of the canonical system ``zdot = -z``; the learned system is its pull-back
+
+    xdot = J_Phi(z) zdot(z),    z = Phi^{-1}(x - x*),
+
+globally asymptotically stable with Lyapunov function ``V(x) = |Phi^{-1}(x - x*)|^2``.
+
+Two extensions of the canonical system keep ``V`` decreasing:
+
+- a speed profile ``zdot = -sigma(|z|) z`` with ``sigma > 0`` learned from the demos' speeds
+  (log-RBF regression in ``|z|``), so that the reproduction also matches the velocities;
+- the chapter's modulation of how strongly perturbed states come back to the demonstration:
+  ``zdot = -sigma z - lambda (I - u u^T) z`` pulls states towards the line (direction ``u``)
+  that ``Phi`` maps onto the demonstration, with the return gain ``lambda >= 0`` in 1/s
+  (``lambda = 0``: perturbed states follow their own straight orbit, the original method).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..data import Demo, Demos
+from ..exceptions import InputError
+from .policy import Policy, Rollout
+from .training_data import training_data
+
+_SQRT_E_2 = float(np.sqrt(np.e / 2.0))  # invertibility bound on rho |v|
+
+
+def _kernel(z: np.ndarray, c: np.ndarray, rho: float) -> np.ndarray:
+    return np.exp(-(rho**2) * ((z - c) ** 2).sum(-1))
+
+
+class DiffeomorphicDS(Policy):
+    """Diffeomorphic matching of the canonical system ``zdot = -z`` onto the demonstrations.
+
+    Args:
+        n_iter: number of local translations (at most; fewer when the match is reached).
+        beta: fraction of the worst residual corrected by each translation, in (0, 1].
+        n_points: samples of the mean demonstration that are matched.
+        safety: ``rho |v| <= safety * sqrt(e/2)``, in (0, 1): margin on invertibility.
+        speed: ``"profile"`` (learned sigma(|z|)) or ``"constant"`` (one fitted rate).
+        return_gain: ``lambda`` in 1/s, how strongly perturbed states return to the
+            demonstration (0 = the original radial canonical system).
+        n_speed_basis: RBFs of the log speed profile.
+        tol: stop adding translations when the largest residual is below ``tol`` times the
+            bounding-box diagonal.
+    """
+
+    has_energy = True
+
+    def __init__(
+        self,
+        n_iter: int = 150,
+        beta: float = 0.5,
+        n_points: int = 100,
+        safety: float = 0.9,
+        speed: str = "profile",
+        return_gain: float = 0.0,
+        n_speed_basis: int = 12,
+        tol: float = 1e-4,
+    ) -> None:
+        if not 0 < beta <= 1:
+            raise InputError(f"beta must be in (0, 1], got {beta}")
+        if not 0 < safety < 1:
+            raise InputError(f"safety must be in (0, 1), got {safety}")
+        if speed not in ("profile", "constant"):
+            raise InputError(f"speed must be 'profile' or 'constant', got {speed!r}")
+        if return_gain < 0:
+            raise InputError(f"return_gain must be >= 0 (1/s), got {return_gain}")
+        self.n_iter, self.beta, self.n_points, self.safety = int(n_iter), float(beta), int(n_points), float(safety)
+        self.speed, self.return_gain, self.n_speed_basis, self.tol = speed, float(return_gain), int(n_speed_basis), float(tol)
+
+    def _config(self) -> dict[str, Any]:
+        return dict(n_iter=self.n_iter, beta=self.beta, n_points=self.n_points, safety=self.safety, speed=self.speed,
+                    return_gain=self.return_gain, n_speed_basis=self.n_speed_basis, tol=self.tol)
+
+    def _state(self) -> dict[str, np.ndarray]:
+        return dict(attractor=self.attractor, centers=self.centers_, vectors=self.vectors_, rhos=self.rhos_,
+                    direction=self.direction_, speed_w=self.speed_w_, speed_c=self.speed_c_, speed_h=np.array(self.speed_h_),
+                    reference=self.reference_)
+
+    def _set_state(self, s: dict[str, np.ndarray]) -> None:
+        self.attractor, self.centers_, self.vectors_, self.rhos_ = s["attractor"], s["centers"], s["vectors"], s["rhos"]
+        self.direction_, self.speed_w_, self.speed_c_ = s["direction"], s["speed_w"], s["speed_c"]
+        self.speed_h_, self.reference_ = float(s["speed_h"]), s["reference"]
+
+    # -- the diffeomorphism
+    def forward(self, z: np.ndarray, jacobian: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """``Phi(z)`` for points relative to the target, shape (N, D) [and ``J_Phi`` (N, D, D)]."""
+        y = np.array(z, dtype=float)
+        J = np.broadcast_to(np.eye(y.shape[1]), (y.shape[0], y.shape[1], y.shape[1])).copy() if jacobian else None
+        for c, v, rho in zip(self.centers_, self.vectors_, self.rhos_):
+            k = _kernel(y, c, rho)
+            if jacobian:
+                grad = (-2.0 * rho**2 * k)[:, None] * (y - c)  # (N, D)
+                Jj = np.eye(y.shape[1])[None] + v[None, :, None] * grad[:, None, :]
+                J = Jj @ J
+            y = y + k[:, None] * v
+        return (y, J) if jacobian else y
+
+    def inverse(self, y: np.ndarray, iters: int = 50) -> np.ndarray:
+        """``Phi^{-1}(y)`` for points relative to the target, shape (N, D).
+
+        Each translation is inverted along its direction: ``z = y - t v`` with ``t`` the
+        unique root in [0, 1] of ``t = k(y - t v)`` (monotone since ``rho |v| < sqrt(e/2)``),
+        by safeguarded Newton steps.
+        """
+        z = np.array(y, dtype=float)
+        for c, v, rho in zip(self.centers_[::-1], self.vectors_[::-1], self.rhos_[::-1]):
+            d = z - c
+            t = _kernel(z, c, rho)
+            for _ in range(iters):
+                r = d - t[:, None] * v
+                k = np.exp(-(rho**2) * (r**2).sum(-1))
+                g = t - k
+                dg = 1.0 - k * 2.0 * rho**2 * (r @ v)
+                step = g / dg
+                t = np.clip(t - step, 0.0, 1.0)
+                if np.abs(step).max() < 1e-14:
+                    break
+            z = d - t[:, None] * v + c
+        return z
+
+    # -- canonical system in z
+    def _sigma(self, r: np.ndarray) -> np.ndarray:
+        phi = np.exp(-0.5 * ((r[:, None] - self.speed_c_[None]) / self.speed_h_) ** 2)
+        return np.exp(self.speed_w_[0] + phi @ self.speed_w_[1:])
+
+    def _zdot(self, z: np.ndarray) -> np.ndarray:
+        zd = -self._sigma(np.linalg.norm(z, axis=1))[:, None] * z
+        if self.return_gain > 0:
+            u = self.direction_
+            zd -= self.return_gain * (z - np.outer(z @ u, u))
+        return zd
+
+    # -- fit
+    def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> DiffeomorphicDS:
+        """Match the line from start to target onto the mean of the demonstrations.
+
+        Args:
+            demos: demonstrations ending at a common target (see :func:`training_data`).
+            target: attractor (D,), default the mean end point.
+            shift: translate demos that do not end at the target (with a warning).
+        """
+        data = training_data(demos, target, shift=shift)
+        tgt = data.target
+        demos = [demos] if isinstance(demos, Demo) else list(demos)
+        # mean demonstration, time-normalised, relative to the target
+        Y = np.mean([d.resample(self.n_points).x - (d.x[-1] - tgt if shift else 0.0) for d in demos], axis=0) - tgt
+        Y[-1] = 0.0
+        seg = np.linalg.norm(np.diff(Y, axis=0), axis=1)
+        s = np.r_[0.0, np.cumsum(seg)] / max(seg.sum(), 1e-300)
+        if np.linalg.norm(Y[0]) < 1e-9 * data.scale:
+            raise InputError("DiffeomorphicDS: the mean demonstration starts at the target")
+        X = Y[0][None] * (1.0 - s)[:, None]  # the line, with the demo's arc-length spacing
+        scale = data.scale
+        centers, vectors, rhos = [], [], []
+        for _ in range(self.n_iter):
+            err = Y - X
+            nrm = np.linalg.norm(err, axis=1)
+            m = int(np.argmax(nrm))
+            if nrm[m] < self.tol * scale:
+                break
+            c, v = X[m].copy(), self.beta * err[m]
+            rho_max = self.safety * _SQRT_E_2 / np.linalg.norm(v)
+            cand = rho_max * np.logspace(np.log10(min(1.0, 0.05 / (scale * rho_max))), 0.0, 40)
+            k = np.exp(-(cand[:, None] ** 2) * ((X - c) ** 2).sum(-1)[None])  # (R, P)
+            loss = ((Y[None] - X[None] - k[:, :, None] * v) ** 2).sum((1, 2))
+            r = int(np.argmin(loss))
+            X = X + k[r][:, None] * v
+            centers.append(c), vectors.append(v), rhos.append(float(cand[r]))
+        self.attractor = tgt
+        self.centers_ = np.array(centers).reshape(-1, data.D)
+        self.vectors_ = np.array(vectors).reshape(-1, data.D)
+        self.rhos_ = np.array(rhos)
+        # keep the target fixed: Phi(0) = 0 by one last, very local translation
+        p0 = self.forward(np.zeros((1, data.D)))[0]
+        if np.linalg.norm(p0) > 1e-12 * scale:
+            v = -p0
+            self.centers_ = np.vstack([self.centers_, p0])
+            self.vectors_ = np.vstack([self.vectors_, v])
+            self.rhos_ = np.r_[self.rhos_, self.safety * _SQRT_E_2 / np.linalg.norm(v)]
+        self.direction_ = Y[0] / np.linalg.norm(Y[0])
+        self.reference_ = Y + tgt
+        self._fit_speed(data)
+        self._mark_fitted()
+        return self
+
+    def _fit_speed(self, data: Any) -> None:
+        """Radial rate sigma(|z|) > 0 in 1/s fitted on the demos' velocities.
+
+        With ``a_n = J_Phi(z_n) z_n`` the model's velocity is ``-sigma a_n``; on bins of
+        ``r = |z|`` the least-squares rate is ``sum -a.xdot / sum a.a`` (floored at 5 % of
+        the median rate so that the system never stalls), then ``log sigma`` is smoothed by
+        ridge regression on Gaussian RBFs of ``r``.
+        """
+        x = data.x - data.target
+        keep = np.linalg.norm(x, axis=1) > 1e-3 * data.scale
+        z = self.inverse(x[keep])
+        _, J = self.forward(z, jacobian=True)
+        a = np.einsum("nij,nj->ni", J, z)
+        num, den = -(a * data.xdot[keep]).sum(1), (a * a).sum(1)
+        r = np.linalg.norm(z, axis=1)
+        r0 = float(np.linalg.norm(self.reference_[0] - data.target))
+        rmax = 1.05 * max(r0, float(r.max()))
+        if self.speed == "constant":
+            self.speed_c_, self.speed_h_ = np.zeros(0), 1.0
+            self.speed_w_ = np.array([np.log(max(num.sum() / den.sum(), 1e-6))])
+            return
+        B = self.n_speed_basis
+        edges = np.linspace(0.0, rmax, 3 * B + 1)
+        idx = np.clip(np.digitize(r, edges) - 1, 0, 3 * B - 1)
+        nb = np.bincount(idx, num, 3 * B)
+        db = np.bincount(idx, den, 3 * B)
+        ok = db > 0
+        rate = np.where(ok, nb / np.where(ok, db, 1.0), np.nan)
+        med = float(np.nanmedian(rate[rate > 0])) if np.any(rate > 0) else 1.0
+        rate = np.maximum(np.where(ok, rate, med), 0.05 * med)
+        rc = 0.5 * (edges[1:] + edges[:-1])
+        self.speed_c_ = np.linspace(0.0, rmax, B)
+        self.speed_h_ = float(self.speed_c_[1] - self.speed_c_[0]) if B > 1 else rmax
+        phi = np.exp(-0.5 * ((rc[:, None] - self.speed_c_[None]) / self.speed_h_) ** 2)
+        wgt = np.sqrt(np.bincount(idx, minlength=3 * B) + 1.0)
+        w0 = float(np.log(med))
+        A = phi * wgt[:, None]
+        w = np.linalg.solve(A.T @ A + 1e-1 * np.eye(B), A.T @ ((np.log(rate) - w0) * wgt))
+        self.speed_w_ = np.r_[w0, w]
+
+    # -- policy
+    def _velocity(self, x: np.ndarray) -> np.ndarray:
+        z = self.inverse(x - self.attractor)
+        _, J = self.forward(z, jacobian=True)
+        return np.einsum("nij,nj->ni", J, self._zdot(z))
+
+    def _energy(self, x: np.ndarray) -> np.ndarray:
+        z = self.inverse(x - self.attractor)
+        return (z**2).sum(1)
+
+    def jacobian_determinant(self, z: np.ndarray) -> np.ndarray:
+        """``det J_Phi(z)`` at points relative to the target (N, D) -> (N,)."""
+        self._check_fitted()
+        return np.linalg.det(self.forward(np.asarray(z, float), jacobian=True)[1])
+
+    def _integrate(self, x: np.ndarray, dt: float, T: int, tol: float, stop: bool, method: str) -> Rollout:
+        """Integrate in z (one inverse at the start, no inverse per step), map with Phi."""
+        N0, D = x.shape
+        z = self.inverse(x - self.attractor)
+        xs = np.empty((T + 1, N0, D))
+        xs[0] = x
+        dist = np.linalg.norm(x - self.attractor, axis=1)
+        done = dist < tol
+        steps = np.where(done, 0, T)
+        s, chunk = 0, 50
+        while s < T:
+            n = min(chunk, T - s)
+            zs = np.empty((n, N0, D))
+            for i in range(n):
+                if method == "euler":
+                    z = z + dt * self._zdot(z)
+                else:
+                    k1 = self._zdot(z)
+                    k2 = self._zdot(z + 0.5 * dt * k1)
+                    k3 = self._zdot(z + 0.5 * dt * k2)
+                    k4 = self._zdot(z + dt * k3)
+                    z = z + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+                zs[i] = z
+            xc = self.forward(zs.reshape(-1, D)).reshape(n, N0, D) + self.attractor
+            d = np.linalg.norm(xc - self.attractor, axis=2)  # (n, N0)
+            inside = d < tol
+            for i in range(n):  # freeze the starts that have converged (cheap: n x N0 flags)
+                if stop:
+                    xc[i, done] = xs[s + i, done] if i == 0 else xc[i - 1, done]
+                new = inside[i] & ~done
+                steps[new] = s + i + 1
+                done |= new
+            xs[s + 1 : s + n + 1] = xc
+            s += n
+            if stop and done.all():
+                last = int(steps.max())
+                xs = xs[: last + 1]
+                break
+        else:
+            xs = xs[: s + 1]
+        S = xs.shape[0] - 1
+        steps = np.minimum(steps, S)
+        final = np.linalg.norm(xs[-1] - self.attractor, axis=1)
+        converged = done.copy() if stop else final < tol
+        return Rollout(dt * np.arange(S + 1), xs, converged, steps, final)

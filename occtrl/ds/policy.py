@@ -1,0 +1,164 @@
+"""Time-invariant policies ``xdot = f(x)`` (chapter section 3.8): the common interface.
+
+A :class:`Policy` is an autonomous dynamical system fitted on demonstrations that all end
+at one attractor ``x*``. Every method of this subpackage (GMR-DS, SEDS, CLF-DM, the
+diffeomorphic DS) implements :meth:`Policy._velocity`; the base class validates inputs,
+integrates many starts at once and stops when they have all converged.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validation import as_array, check_finite
+from ..exceptions import InputError
+from ..models.base import Model
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Trajectories of a policy from N0 starts, integrated together.
+
+    Attributes:
+        t: time stamps in s, shape (S,), ``t[0] = 0``.
+        x: states, shape (S, N0, D); a start that has converged keeps its last state.
+        converged: start reached the ``tol`` ball around the attractor, shape (N0,).
+        steps: index of the first sample inside the ball (``S - 1`` when it never did), (N0,).
+        final_distance: distance to the attractor at the end in the state's unit, (N0,).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    converged: np.ndarray
+    steps: np.ndarray
+    final_distance: np.ndarray
+
+    def path(self, i: int) -> np.ndarray:
+        """Trajectory of start ``i`` up to its convergence, shape (steps[i] + 1, D)."""
+        return self.x[: self.steps[i] + 1, i]
+
+
+class Policy(Model):
+    """An autonomous dynamical system ``xdot = f(x)`` with a single attractor.
+
+    Subclasses implement ``fit(demos)`` (which sets ``self.attractor`` and calls
+    ``_mark_fitted``), ``_velocity(x)`` and, when the method has a Lyapunov function,
+    ``_energy(x)`` with ``has_energy = True``.
+    """
+
+    has_energy: bool = False
+    attractor: np.ndarray
+
+    @abstractmethod
+    def _velocity(self, x: np.ndarray) -> np.ndarray:
+        """``f(x)`` for validated finite states (N, D) -> (N, D)."""
+
+    def _energy(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - overridden where defined
+        raise NotImplementedError
+
+    @property
+    def D(self) -> int:
+        """Dimension of the state."""
+        self._check_fitted()
+        return int(self.attractor.shape[0])
+
+    def _states(self, x: Any, name: str = "x") -> tuple[np.ndarray, bool]:
+        self._check_fitted()
+        arr = as_array(x, name)
+        single = arr.ndim == 1
+        if single:
+            arr = arr[None]
+        if arr.ndim != 2 or arr.shape[1] != self.D:
+            raise InputError(f"{name}: expected (N, {self.D}) or ({self.D},), got shape {np.shape(x)}")
+        check_finite(arr, name)
+        return arr, single
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        """Velocity command at states ``x`` (N, D) or (D,), in state units per second."""
+        arr, single = self._states(x)
+        v = self._velocity(arr)
+        return v[0] if single else v
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return self.f(x)
+
+    def energy(self, x: np.ndarray) -> np.ndarray:
+        """Lyapunov (energy) function ``V(x) >= 0``, zero only at the attractor, shape (N,).
+
+        Raises:
+            NotImplementedError: the method has no Lyapunov function (GMR-DS).
+        """
+        if not self.has_energy:
+            raise NotImplementedError(f"{type(self).__name__} has no Lyapunov function")
+        arr, single = self._states(x)
+        e = self._energy(arr)
+        return e[0] if single else e
+
+    def rollout(
+        self,
+        x0: np.ndarray,
+        dt: float,
+        T: int,
+        tol: float = 1.0,
+        stop: bool = True,
+        method: str = "euler",
+    ) -> Rollout:
+        """Integrate ``xdot = f(x)`` from many starts at once.
+
+        Args:
+            x0: starts, shape (N0, D) or (D,).
+            dt: time step in s.
+            T: maximum number of steps.
+            tol: radius of the convergence ball around the attractor (state units, e.g. mm).
+            stop: stop when every start is inside the ball (converged starts are frozen).
+            method: ``"euler"`` (explicit, as in the SEDS reference code) or ``"rk4"``.
+
+        Returns:
+            A :class:`Rollout` with up to ``T + 1`` samples.
+        """
+        x, _ = self._states(x0, "x0")
+        if not dt > 0:
+            raise InputError(f"rollout: dt must be > 0, got {dt}")
+        if int(T) != T or T < 1:
+            raise InputError(f"rollout: T must be an integer >= 1, got {T}")
+        if method not in ("euler", "rk4"):
+            raise InputError(f"rollout: method must be 'euler' or 'rk4', got {method!r}")
+        return self._integrate(x, float(dt), int(T), float(tol), stop, method)
+
+    def _step(self, x: np.ndarray, dt: float, method: str) -> np.ndarray:
+        if method == "euler":
+            return x + dt * self._velocity(x)
+        k1 = self._velocity(x)
+        k2 = self._velocity(x + 0.5 * dt * k1)
+        k3 = self._velocity(x + 0.5 * dt * k2)
+        k4 = self._velocity(x + dt * k3)
+        return x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def _integrate(self, x: np.ndarray, dt: float, T: int, tol: float, stop: bool, method: str) -> Rollout:
+        N0 = x.shape[0]
+        xs = np.empty((T + 1, N0, x.shape[1]))
+        xs[0] = x
+        dist = np.linalg.norm(x - self.attractor, axis=1)
+        done = dist < tol
+        steps = np.where(done, 0, T)
+        s = 0
+        for s in range(1, T + 1):
+            active = ~done if stop else np.ones(N0, bool)
+            xs[s] = xs[s - 1]
+            if active.any():
+                xs[s, active] = self._step(xs[s - 1, active], dt, method)
+            dist = np.linalg.norm(xs[s] - self.attractor, axis=1)
+            new = (dist < tol) & ~done
+            steps[new] = s
+            done |= new
+            if stop and done.all():
+                break
+        xs = xs[: s + 1]
+        steps = np.minimum(steps, s)
+        final = np.linalg.norm(xs[-1] - self.attractor, axis=1)
+        converged = done.copy() if stop else final < tol  # without stop: inside the ball at the end
+        return Rollout(dt * np.arange(s + 1), xs, converged, steps, final)

@@ -1,0 +1,130 @@
+"""Training data of an autonomous DS: positions and velocities of demos that share a target.
+
+Every method of :mod:`occtrl.ds` is fitted on pairs ``(x_n, xdot_n)`` stacked over the
+demonstrations, all ending at one attractor ``x*``. This module is the one place where that
+assumption is checked (demos ending apart, a target outside the data, non-finite values).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import as_array, check_finite
+from ..data import Demo, Demos
+from ..exceptions import DegenerateDataWarning, InputError
+
+
+@dataclass(frozen=True)
+class TrainingData:
+    """Stacked training pairs.
+
+    Attributes:
+        x: positions, shape (N, D).
+        xdot: velocities, shape (N, D) (per second).
+        target: the attractor ``x*``, shape (D,).
+        trajectories: per-demo positions (subsampled), list of (T_m, D).
+        velocities: per-demo velocities (subsampled), list of (T_m, D).
+        dt: mean time step of the (not subsampled) demos in s.
+    """
+
+    x: np.ndarray
+    xdot: np.ndarray
+    target: np.ndarray
+    trajectories: list[np.ndarray]
+    velocities: list[np.ndarray]
+    dt: float
+
+    @property
+    def D(self) -> int:
+        return int(self.x.shape[1])
+
+    @property
+    def scale(self) -> float:
+        """Diagonal of the bounding box of the positions (with the target), in state units."""
+        pts = np.vstack([self.x, self.target[None]])
+        return float(np.linalg.norm(pts.max(0) - pts.min(0)))
+
+
+def training_data(
+    demos: Demos | Sequence[Demo],
+    target: np.ndarray | None = None,
+    subsample: int = 1,
+    shift: bool = False,
+    end_tol: float = 0.01,
+) -> TrainingData:
+    """Stack positions and velocities of demos that end at a common target.
+
+    Args:
+        demos: demonstrations (given velocities are used when present, finite differences
+            otherwise).
+        target: the attractor, shape (D,); default: mean of the demos' end points.
+        subsample: keep every ``subsample``-th sample (the last one always kept).
+        shift: translate each demo so that it ends exactly at the target, instead of raising
+            when the ends are apart (a :class:`DegenerateDataWarning` says by how much).
+        end_tol: tolerance on the distance of an end point to the target, as a fraction of
+            the bounding-box diagonal of the data.
+
+    Raises:
+        InputError: no demos, non-finite values (naming demo and sample), a demo that does
+            not end at the target (naming the demo and the distance, offering ``shift=True``),
+            or a target outside the bounding box of the data.
+    """
+    if isinstance(demos, Demo):
+        demos = [demos]
+    demos = list(demos)
+    if not demos:
+        raise InputError("training_data: no demonstration given")
+    if int(subsample) != subsample or subsample < 1:
+        raise InputError(f"training_data: subsample must be an integer >= 1, got {subsample}")
+    xs, vs, dts = [], [], []
+    for i, d in enumerate(demos):
+        if not isinstance(d, Demo):
+            raise InputError(f"demo {i}: expected an occtrl.data.Demo, got {type(d).__name__}")
+        x, v = d.derivative(0), d.derivative(1)
+        check_finite(x, f"demo {i} positions")
+        check_finite(v, f"demo {i} velocities")
+        xs.append(x)
+        vs.append(v)
+        dts.append(d.duration / (d.T - 1))
+    D = xs[0].shape[1]
+    if any(x.shape[1] != D for x in xs):
+        raise InputError(f"training_data: demos of different dimensions {[x.shape[1] for x in xs]}")
+    allx = np.vstack(xs)
+    lo, hi = allx.min(0), allx.max(0)
+    diag = float(np.linalg.norm(hi - lo)) or 1.0
+    ends = np.array([x[-1] for x in xs])
+    if target is None:
+        tgt = ends.mean(0)
+    else:
+        tgt = as_array(target, "target", ndim=1)
+        if tgt.shape != (D,):
+            raise InputError(f"target: expected shape ({D},), got {tgt.shape}")
+        check_finite(tgt, "target")
+        margin = end_tol * diag
+        if (tgt < lo - margin).any() or (tgt > hi + margin).any():
+            k = int(np.argmax(np.maximum(lo - margin - tgt, tgt - hi - margin)))
+            raise InputError(
+                f"target {tgt.tolist()} is outside the bounding box of the data "
+                f"[{lo.tolist()}, {hi.tolist()}] (dimension {k})"
+            )
+    gaps = np.linalg.norm(ends - tgt, axis=1)
+    worst = int(np.argmax(gaps))
+    if gaps[worst] > end_tol * diag:
+        msg = (
+            f"demos do not end at a common target: demo {worst} ends {gaps[worst]:.4g} away from "
+            f"{tgt.tolist()} (tolerance {end_tol * diag:.4g} = {end_tol:g} x bbox diagonal; "
+            f"distances {np.round(gaps, 4).tolist()})"
+        )
+        if not shift:
+            raise InputError(msg + "; pass shift=True to translate each demo onto the target")
+        warnings.warn(msg + "; each demo was translated to end at the target", DegenerateDataWarning, stacklevel=2)
+    if shift:
+        xs = [x - (x[-1] - tgt) for x in xs]
+    keep = [np.unique(np.r_[np.arange(0, x.shape[0], subsample), x.shape[0] - 1]) for x in xs]
+    xs = [x[k] for x, k in zip(xs, keep)]
+    vs = [v[k] for v, k in zip(vs, keep)]
+    return TrainingData(np.vstack(xs), np.vstack(vs), tgt, xs, vs, float(np.mean(dts)))
