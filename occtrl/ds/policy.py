@@ -106,6 +106,7 @@ class Policy(Model):
         tol: float = 1.0,
         stop: bool = True,
         method: str = "euler",
+        max_substeps: int = 16,
     ) -> Rollout:
         """Integrate ``xdot = f(x)`` from many starts at once.
 
@@ -116,6 +117,10 @@ class Policy(Model):
             tol: radius of the convergence ball around the attractor (state units, e.g. mm).
             stop: stop when every start is inside the ball (converged starts are frozen).
             method: ``"euler"`` (explicit, as in the SEDS reference code) or ``"rk4"``.
+            max_substeps: for a policy with a Lyapunov function, a step that does not
+                decrease ``V`` is redone as 2, 4, ... up to ``max_substeps`` sub-steps of the
+                same total duration (1 = plain fixed-step integration). Stiff corrections
+                (CLF-DM near the target) otherwise zig-zag across a level set.
 
         Returns:
             A :class:`Rollout` with up to ``T + 1`` samples.
@@ -127,9 +132,30 @@ class Policy(Model):
             raise InputError(f"rollout: T must be an integer >= 1, got {T}")
         if method not in ("euler", "rk4"):
             raise InputError(f"rollout: method must be 'euler' or 'rk4', got {method!r}")
+        if int(max_substeps) != max_substeps or max_substeps < 1:
+            raise InputError(f"rollout: max_substeps must be an integer >= 1, got {max_substeps}")
+        self._max_substeps = int(max_substeps)
         return self._integrate(x, float(dt), int(T), float(tol), stop, method)
 
     def _step(self, x: np.ndarray, dt: float, method: str) -> np.ndarray:
+        x1 = self._plain_step(x, dt, method)
+        n_max = getattr(self, "_max_substeps", 1)
+        if not self.has_energy or n_max <= 1:
+            return x1
+        e0 = self._energy(x)
+        bad = self._energy(x1) >= e0
+        n = 2
+        while bad.any() and n <= n_max:
+            idx = np.flatnonzero(bad)
+            y = x[idx]
+            for _ in range(n):
+                y = self._plain_step(y, dt / n, method)
+            x1[idx] = y
+            bad[idx] = self._energy(y) >= e0[idx]
+            n *= 2
+        return x1
+
+    def _plain_step(self, x: np.ndarray, dt: float, method: str) -> np.ndarray:
         if method == "euler":
             return x + dt * self._velocity(x)
         k1 = self._velocity(x)

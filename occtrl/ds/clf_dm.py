@@ -1,0 +1,128 @@
+"""CLF-DM: control-Lyapunov-function-based dynamic movements (chapter section 3.8, Fig. 4
+fourth column; Khansari-Zadeh & Billard 2014).
+
+Three steps, as in the chapter:
+
+1. learn a Lyapunov function ``V`` from the demonstrations (:class:`~occtrl.ds.lyapunov.WSAQF`,
+   a constrained optimization solved by IPOPT);
+2. regress the (unstable) motion ``xdot = f_hat(x)`` by GMR on ``[x, xdot]`` (eq. 45);
+3. at run time, correct ``f_hat`` by the smallest ``u`` such that ``Vdot <= -rho(|x - x*|)``:
+
+       min_u |u|^2  s.t.  grad V^T (f_hat + u) <= -rho,
+
+   whose solution is closed form: ``u = -max(0, grad V^T f_hat + rho) grad V / |grad V|^2``,
+   with ``rho(r) = rho0 (1 - exp(-kappa0 r))``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..data import Demo, Demos
+from ..exceptions import InputError
+from .gmr_ds import LinearMixture, fit_joint_gmm
+from .lyapunov import WSAQF
+from .policy import Policy
+from .training_data import training_data
+
+
+class CLFDM(Policy):
+    """GMR corrected online by a learned control Lyapunov function.
+
+    Args:
+        n_components: K of the GMR.
+        n_asym: L, asymmetric terms of the Lyapunov function.
+        rho_margin: ``rho0`` as a fraction of the median speed of the demonstrations.
+        kappa0: ``rho`` saturates over ``1 / kappa0`` of the data's RMS distance to the target.
+        w: reward of descending directions in the Lyapunov objective.
+        reg: covariance regularization of the GMM, in squared data units.
+        subsample: keep every ``subsample``-th sample of each demo.
+        random_state: seed of the GMM.
+        max_iter: IPOPT iterations of the Lyapunov learning.
+        trace_max: bound on the traces of the asymmetric terms' matrices (normalized units).
+        lyapunov_subsample: further subsampling of the training points for the Lyapunov
+            learning (its cost is linear in the points).
+    """
+
+    has_energy = True
+
+    def __init__(
+        self,
+        n_components: int = 5,
+        n_asym: int = 3,
+        rho_margin: float = 0.1,
+        kappa0: float = 10.0,
+        w: float = 1e-4,
+        reg: float = 1e-3,
+        subsample: int = 5,
+        random_state: int | None = 0,
+        max_iter: int = 300,
+        trace_max: float = 5.0,
+        lyapunov_subsample: int = 4,
+    ) -> None:
+        if rho_margin <= 0 or kappa0 <= 0:
+            raise InputError(f"rho_margin and kappa0 must be > 0, got {rho_margin}, {kappa0}")
+        self.n_components, self.n_asym, self.rho_margin, self.kappa0 = int(n_components), int(n_asym), float(rho_margin), float(kappa0)
+        self.w, self.reg, self.subsample, self.random_state, self.max_iter = float(w), float(reg), int(subsample), random_state, int(max_iter)
+        self.trace_max, self.lyapunov_subsample = float(trace_max), int(lyapunov_subsample)
+
+    def _config(self) -> dict[str, Any]:
+        return dict(n_components=self.n_components, n_asym=self.n_asym, rho_margin=self.rho_margin, kappa0=self.kappa0,
+                    w=self.w, reg=self.reg, subsample=self.subsample, random_state=self.random_state, max_iter=self.max_iter,
+                    trace_max=self.trace_max, lyapunov_subsample=self.lyapunov_subsample)
+
+    def _state(self) -> dict[str, np.ndarray]:
+        m = self.mixture_
+        return dict(attractor=self.attractor, priors=m.priors, means=m.means, covariances=m.covariances, A=m.A, b=m.b,
+                    P=self.lyapunov_.P, mu=self.lyapunov_.mu, scale=np.array(self.scale_), rho0=np.array(self.rho0_))
+
+    def _set_state(self, s: dict[str, np.ndarray]) -> None:
+        self.attractor = s["attractor"]
+        self.mixture_ = LinearMixture(s["priors"], s["means"], s["covariances"], s["A"], s["b"])
+        self.lyapunov_ = WSAQF(s["P"], s["mu"])
+        self.scale_, self.rho0_ = float(s["scale"]), float(s["rho0"])
+
+    def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> CLFDM:
+        """Learn V (normalized coordinates), then the GMR (see :func:`training_data`)."""
+        data = training_data(demos, target, subsample=self.subsample, shift=shift)
+        tgt = data.target
+        self.scale_ = float(np.sqrt(np.mean((data.x - tgt) ** 2)))
+        xn = (data.x - tgt) / self.scale_
+        q = self.lyapunov_subsample
+        self.lyapunov_ = WSAQF.fit(xn[::q], data.xdot[::q] / self.scale_, self.n_asym, self.w, max_iter=self.max_iter,
+                                   trace_max=self.trace_max)
+        gmm = fit_joint_gmm(data, self.n_components, self.reg, self.random_state)
+        self.mixture_ = LinearMixture.from_joint(gmm.weights_, gmm.means_, gmm.full_covariances)
+        self.attractor = tgt
+        speeds = np.linalg.norm(data.xdot, axis=1)
+        self.rho0_ = self.rho_margin * float(np.median(speeds))
+        self._mark_fitted()
+        return self
+
+    def rho(self, x: np.ndarray) -> np.ndarray:
+        """Minimal speed ``rho_v(|x - x*|)`` along ``-grad V`` (velocity units), shape (N,)."""
+        r = np.linalg.norm(np.asarray(x, float) - self.attractor, axis=-1) / self.scale_
+        return self.rho0_ * (1.0 - np.exp(-self.kappa0 * r))
+
+    def unstable_velocity(self, x: np.ndarray) -> np.ndarray:
+        """The GMR estimate ``f_hat(x)`` before correction, (N, D)."""
+        arr, _ = self._states(x)
+        return self.mixture_(arr)
+
+    def _velocity(self, x: np.ndarray) -> np.ndarray:
+        f = self.mixture_(x)
+        _, g = self.lyapunov_.value_and_gradient((x - self.attractor) / self.scale_)
+        g = g / self.scale_  # gradient in data units
+        gg = (g * g).sum(1)
+        viol = np.einsum("nd,nd->n", g, f) + self.rho(x) * np.sqrt(gg)
+        at_target = gg <= 1e-300
+        coef = np.where(at_target, 0.0, np.maximum(viol, 0.0) / np.where(at_target, 1.0, gg))
+        out = f - coef[:, None] * g
+        out[at_target] = 0.0  # x = x*: the equilibrium
+        return out
+
+    def _energy(self, x: np.ndarray) -> np.ndarray:
+        return self.lyapunov_.value_and_gradient((x - self.attractor) / self.scale_)[0]

@@ -1,0 +1,265 @@
+"""SEDS: stable estimator of dynamical systems (chapter section 3.8; Khansari-Zadeh &
+Billard 2011), formulated in CasADi and solved by IPOPT.
+
+The GMM on ``[x, xdot]`` is reparametrized so that the chapter's stability constraints hold
+for every value of the decision variables (no constraint is left to the solver):
+
+- ``A_k = -(B_k B_k^T + eps I) + (S_k - S_k^T)`` with ``B_k`` lower triangular and ``S_k``
+  strictly lower triangular: ``A_k + A_k^T = -2 (B_k B_k^T + eps I)`` is negative definite
+  with eigenvalues at most ``-2 eps``;
+- ``b_k = -A_k x*`` (one attractor for all components), i.e. ``mu_k^xdot = A_k (mu_k^x - x*)``;
+- covariances through upper Cholesky factors of their precisions with log-diagonals,
+  priors through a softmax.
+
+With these, the joint density of component k factors as
+``N(x | mu_k, S_k^x) N(xdot | A_k (x - x*), S_k^{xdot|x})`` and eq. 45 gives
+``f(x) = sum_k h_k(x) A_k (x - x*)``, globally asymptotically stable at ``x*`` (Lyapunov
+function ``V = |x - x*|^2``: ``Vdot = sum_k h_k (x - x*)^T (A_k + A_k^T) (x - x*) < 0``).
+Both objectives of the original method are available: the log-likelihood of the joint
+``[x, xdot]`` data and the mean squared velocity error. The optimization is warm-started
+from an EM fit, projected onto the stable set.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..data import Demo, Demos
+from ..exceptions import ConvergenceWarning, InputError
+from .gmr_ds import LinearMixture, fit_joint_gmm
+from .policy import Policy
+from .training_data import training_data
+
+OBJECTIVES = ("mse", "likelihood")
+
+
+def _tri_indices(D: int, strict: bool = False, upper: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    i, j = np.tril_indices(D, -1 if strict else 0)
+    return (j, i) if upper else (i, j)
+
+
+def _unpack_tri(p: Any, D: int, strict: bool, upper: bool, log_diag: bool) -> Any:
+    """Symbolic triangular matrix from its entries (diagonal as log when ``log_diag``)."""
+    M = ca.MX.zeros(D, D) if isinstance(p, ca.MX) else ca.SX.zeros(D, D)
+    rows, cols = _tri_indices(D, strict, upper)
+    for n, (r, c) in enumerate(zip(rows, cols)):
+        M[int(r), int(c)] = ca.exp(p[n]) if (log_diag and r == c) else p[n]
+    return M
+
+
+def _pack_tri(M: np.ndarray, strict: bool, upper: bool, log_diag: bool) -> np.ndarray:
+    rows, cols = _tri_indices(M.shape[0], strict, upper)
+    v = M[rows, cols].astype(float)
+    if log_diag:
+        v[rows == cols] = np.log(v[rows == cols])
+    return v
+
+
+class SEDS(Policy):
+    """Stable GMR dynamical system, optimized by IPOPT under the SEDS constraints.
+
+    Args:
+        n_components: K.
+        objective: ``"mse"`` (velocity error, the more accurate) or ``"likelihood"``.
+        eps: stability margin in 1/s: eigenvalues of ``A_k + A_k^T`` are ``<= -2 eps``.
+        reg: covariance regularization of the EM warm start, in squared data units.
+        subsample: keep every ``subsample``-th sample of each demo.
+        max_iter: IPOPT iterations.
+        hessian: ``"limited-memory"`` (L-BFGS) or ``"exact"``.
+        random_state: seed of the warm-start GMM.
+        log_var_bounds: bounds of the log-diagonals of the precision Cholesky factors in
+            normalized units (keeps variances away from 0 and infinity).
+    """
+
+    has_energy = True
+
+    def __init__(
+        self,
+        n_components: int = 8,
+        objective: str = "mse",
+        eps: float = 1e-3,
+        reg: float = 1e-3,
+        subsample: int = 5,
+        max_iter: int = 300,
+        hessian: str = "limited-memory",
+        random_state: int | None = 0,
+        log_var_bounds: float = 8.0,
+    ) -> None:
+        if objective not in OBJECTIVES:
+            raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        if not eps > 0:
+            raise InputError(f"eps must be > 0 (1/s), got {eps}")
+        if hessian not in ("limited-memory", "exact"):
+            raise InputError(f"hessian must be 'limited-memory' or 'exact', got {hessian!r}")
+        self.n_components, self.objective, self.eps, self.reg = int(n_components), objective, float(eps), float(reg)
+        self.subsample, self.max_iter, self.hessian, self.random_state = int(subsample), int(max_iter), hessian, random_state
+        self.log_var_bounds = float(log_var_bounds)
+
+    def _config(self) -> dict[str, Any]:
+        return dict(n_components=self.n_components, objective=self.objective, eps=self.eps, reg=self.reg,
+                    subsample=self.subsample, max_iter=self.max_iter, hessian=self.hessian,
+                    random_state=self.random_state, log_var_bounds=self.log_var_bounds)
+
+    def _state(self) -> dict[str, np.ndarray]:
+        m = self.mixture_
+        return dict(attractor=self.attractor, priors=m.priors, means=m.means, covariances=m.covariances, A=m.A,
+                    cond_cov=self.cond_cov_)
+
+    def _set_state(self, s: dict[str, np.ndarray]) -> None:
+        self.attractor, self.cond_cov_ = s["attractor"], s["cond_cov"]
+        self.mixture_ = LinearMixture(s["priors"], s["means"], s["covariances"], s["A"], -s["A"] @ s["attractor"])
+
+    # -- parameter layout: per component [logit, mu (D), Wx (D(D+1)/2), B (D(D+1)/2), S (D(D-1)/2), Wc (D(D+1)/2)]
+    def _sizes(self, D: int) -> list[int]:
+        t = D * (D + 1) // 2
+        return [1, D, t, t, D * (D - 1) // 2, t]
+
+    def _unpack(self, p: Any, D: int) -> list[tuple[Any, ...]]:
+        sizes = self._sizes(D)
+        n = sum(sizes)
+        comps = []
+        for k in range(self.n_components):
+            q = p[k * n : (k + 1) * n]
+            off = np.cumsum([0, *sizes])
+            part = [q[int(off[i]) : int(off[i + 1])] for i in range(len(sizes))]
+            Wx = _unpack_tri(part[2], D, strict=False, upper=True, log_diag=True)
+            B = _unpack_tri(part[3], D, strict=False, upper=False, log_diag=False)
+            S = _unpack_tri(part[4], D, strict=True, upper=False, log_diag=False) if D > 1 else ca.DM.zeros(1, 1)
+            A = -(B @ B.T + self.eps * ca.DM.eye(D)) + (S - S.T)
+            Wc = _unpack_tri(part[5], D, strict=False, upper=True, log_diag=True)
+            comps.append((part[0], part[1], Wx, part[2], A, Wc, part[5]))
+        return comps
+
+    def _initial_guess(self, priors: np.ndarray, means: np.ndarray, covs: np.ndarray, D: int) -> np.ndarray:
+        """Project an EM fit (normalized units) onto the stable set and pack it."""
+        lin = LinearMixture.from_joint(priors, means, covs)
+        out = []
+        for k in range(self.n_components):
+            A = lin.A[k]
+            sym, skew = 0.5 * (A + A.T), 0.5 * (A - A.T)
+            lam, U = np.linalg.eigh(sym)
+            lam = np.minimum(lam, -max(2.0 * self.eps, 0.05 * np.abs(lam).max(initial=0.0), 1e-2))
+            Bm = np.linalg.cholesky(-(U * lam) @ U.T - self.eps * np.eye(D))
+            Wx = np.linalg.cholesky(np.linalg.inv(lin.covariances[k])).T
+            Svv = covs[k, D:, D:] - covs[k, D:, :D] @ np.linalg.solve(covs[k, :D, :D], covs[k, :D, D:])
+            Wc = np.linalg.cholesky(np.linalg.inv(0.5 * (Svv + Svv.T))).T
+            out.append(np.r_[np.log(priors[k]), means[k, :D], _pack_tri(Wx, False, True, True), _pack_tri(Bm, False, False, False),
+                             _pack_tri(skew, True, False, False), _pack_tri(Wc, False, True, True)])
+        return np.concatenate(out)
+
+    def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> SEDS:
+        """Warm start by EM, then IPOPT on the chosen objective (see :func:`training_data`
+        for the input checks). A solver failure warns (:class:`ConvergenceWarning`) and keeps
+        the last iterate, which satisfies the constraints by construction."""
+        data = training_data(demos, target, subsample=self.subsample, shift=shift)
+        D, K, tgt = data.D, self.n_components, data.target
+        s = float(np.sqrt(np.mean((data.x - tgt) ** 2)))  # one isotropic scale keeps A's sign structure
+        xn, vn = (data.x - tgt) / s, data.xdot / s  # normalized positions, velocities in 1/s
+        norm = type(data)(xn, vn, np.zeros(D), [(x - tgt) / s for x in data.trajectories], [v / s for v in data.velocities], data.dt)
+        gmm = fit_joint_gmm(norm, K, self.reg / s**2, self.random_state)
+        p0 = self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances, D)
+        # -- symbolic problem: one data point in SX, mapped over the N points (compact graph)
+        N = xn.shape[0]
+        ps, xs, vs = ca.SX.sym("p", p0.size), ca.SX.sym("x", D), ca.SX.sym("v", D)
+        comps = self._unpack(ps, D)
+        logits = ca.vertcat(*[c[0] for c in comps])
+        mlog = ca.mmax(logits)
+        logpri = logits - (mlog + ca.log(ca.sum1(ca.exp(logits - mlog))))
+        diag = np.flatnonzero(np.equal(*_tri_indices(D, upper=True)))
+        lx, lj = [], []
+        for k, (_, mu, Wx, wx, A, Wc, wc) in enumerate(comps):
+            zx = Wx @ (xs - mu)
+            lxk = logpri[k] + sum(wx[int(i)] for i in diag) - 0.5 * ca.sumsqr(zx) - 0.5 * D * np.log(2 * np.pi)
+            lx.append(lxk)
+            if self.objective == "likelihood":
+                zc = Wc @ (vs - A @ xs)
+                lj.append(lxk + sum(wc[int(i)] for i in diag) - 0.5 * ca.sumsqr(zc) - 0.5 * D * np.log(2 * np.pi))
+        lx_v = ca.vertcat(*lx)
+        if self.objective == "likelihood":
+            lj_v = ca.vertcat(*lj)
+            m = ca.mmax(lj_v)
+            point = -(m + ca.log(ca.sum1(ca.exp(lj_v - m))))  # eq. 45's joint density, log-sum-exp
+        else:
+            m = ca.mmax(lx_v)
+            h = ca.exp(lx_v - m)
+            h = h / ca.sum1(h)
+            f = sum(h[k] * (c[4] @ xs) for k, c in enumerate(comps))  # eq. 45 with b_k = -A_k x*
+            point = ca.sumsqr(f - vs)
+        per_point = ca.Function("point", [ps, xs, vs], [point])
+        p = ca.MX.sym("p", p0.size)
+        J = ca.sum2(per_point.map(N, "serial")(p, ca.DM(xn.T), ca.DM(vn.T))) / N
+        # bounds on the log-diagonals (and mean inside a box of the data)
+        lb, ub = np.full(p0.size, -np.inf), np.full(p0.size, np.inf)
+        sizes = self._sizes(D)
+        n = sum(sizes)
+        off = np.cumsum([0, *sizes])
+        r_up, c_up = _tri_indices(D, upper=True)
+        for k in range(K):
+            for part in (2, 5):
+                for i in np.flatnonzero(r_up == c_up):
+                    lb[k * n + off[part] + i], ub[k * n + off[part] + i] = -self.log_var_bounds, self.log_var_bounds
+        p0 = np.clip(p0, lb + 1e-9, ub - 1e-9)
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": self.max_iter,
+                "ipopt.tol": 1e-8, "ipopt.hessian_approximation": self.hessian, }
+        solver = ca.nlpsol("seds", "ipopt", {"x": p, "f": J}, opts)
+        sol = solver(x0=p0, lbx=lb, ubx=ub)
+        stats = solver.stats()
+        self.solver_status_ = str(stats.get("return_status", ""))
+        self.n_solver_iter_ = int(stats.get("iter_count", -1))
+        popt = np.asarray(sol["x"]).ravel()
+        if not np.all(np.isfinite(popt)):
+            warnings.warn(f"SEDS: IPOPT returned non-finite parameters ({self.solver_status_}); keeping the warm start",
+                          ConvergenceWarning, stacklevel=2)
+            popt = p0
+        elif not stats.get("success", False) and self.solver_status_ != "Maximum_Iterations_Exceeded":
+            warnings.warn(f"SEDS: IPOPT stopped with {self.solver_status_}; keeping its last iterate (stable by construction)",
+                          ConvergenceWarning, stacklevel=2)
+        self.objective_ = float(ca.Function("J", [p], [J])(popt))
+        self.objective_init_ = float(ca.Function("J", [p], [J])(p0))
+        self._from_params(popt, D, s, tgt)
+        self._mark_fitted()
+        return self
+
+    def _from_params(self, popt: np.ndarray, D: int, s: float, tgt: np.ndarray) -> None:
+        """Numeric parameters back in data units."""
+        evalf = lambda e: np.asarray(ca.Function("e", [self._psym], [e])(popt))  # noqa: E731
+        self._psym = ca.SX.sym("p", popt.size)
+        comps = self._unpack(self._psym, D)
+        logits = np.array([evalf(c[0]).item() for c in comps])
+        pri = np.exp(logits - logits.max())
+        pri /= pri.sum()
+        mus, covs, As, ccs = [], [], [], []
+        for _, mu, Wx, _, A, Wc, _ in comps:
+            W = evalf(Wx)
+            covs.append(s**2 * np.linalg.inv(W.T @ W))
+            mus.append(tgt + s * evalf(mu).ravel())
+            As.append(evalf(A))
+            Wcn = evalf(Wc)
+            ccs.append(s**2 * np.linalg.inv(Wcn.T @ Wcn))
+        A = np.array(As)
+        self.attractor = tgt
+        self.cond_cov_ = np.array(ccs)
+        self.mixture_ = LinearMixture(pri, np.array(mus), np.array(covs), A, -np.einsum("kij,j->ki", A, tgt))
+        del self._psym
+
+    @property
+    def A(self) -> np.ndarray:
+        """The stable linear systems ``A_k`` (K, D, D), in 1/s."""
+        self._check_fitted()
+        return self.mixture_.A
+
+    def joint_gmm(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The fitted GMM on ``[x, xdot]``: priors (K,), means (K, 2D), covariances (K, 2D, 2D)."""
+        self._check_fitted()
+        return self.mixture_.joint(self.cond_cov_)
+
+    def _velocity(self, x: np.ndarray) -> np.ndarray:
+        return self.mixture_(x)
+
+    def _energy(self, x: np.ndarray) -> np.ndarray:
+        return ((x - self.attractor) ** 2).sum(1)  # the quadratic Lyapunov function of SEDS
