@@ -23,7 +23,6 @@ import numpy as np
 from ..data import Demo, Demos
 from ..exceptions import InputError
 from ..models import GMM
-from ..models.gaussian import logsumexp
 from .policy import Policy
 from .training_data import TrainingData, training_data
 
@@ -64,23 +63,34 @@ class LinearMixture:
         return self.priors.copy(), np.hstack([self.means, mv]), np.concatenate([top, bot], axis=1)
 
     def __post_init__(self) -> None:
+        # log N(x | mu_k, S_k) = c_k - (x^T P_k x - 2 x^T P_k mu_k + mu_k^T P_k mu_k) / 2 as two
+        # matrix products over all (n, k) at once: the integration loop calls this every step
+        K, D = self.means.shape
         L = np.linalg.cholesky(self.covariances)
-        object.__setattr__(self, "_W", np.linalg.inv(L))  # whitening: |W (x - mu)|^2
+        Linv = np.linalg.inv(L)
+        P = np.swapaxes(Linv, 1, 2) @ Linv  # precisions
+        Pm = np.einsum("kij,kj->ki", P, self.means)
         logdet = 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(1)
         with np.errstate(divide="ignore"):
-            object.__setattr__(self, "_c", np.log(self.priors) - 0.5 * logdet)
+            c = np.log(self.priors) - 0.5 * logdet - 0.5 * np.einsum("ki,ki->k", self.means, Pm)
+        object.__setattr__(self, "_P", P.reshape(K, D * D).T.copy())  # (D^2, K)
+        object.__setattr__(self, "_Pm", Pm.T.copy())  # (D, K)
+        object.__setattr__(self, "_c", c)
+        object.__setattr__(self, "_At", np.swapaxes(self.A, 1, 2).transpose(1, 0, 2).reshape(D, K * D).copy())
 
     def weights(self, x: np.ndarray) -> np.ndarray:
         """Activations ``h_k(x)``, shape (N, K); rows sum to one (log-domain)."""
-        diff = x[:, None, :] - self.means[None]  # (N, K, D)
-        z = np.einsum("kij,nkj->nki", self._W, diff)
-        logp = self._c[None] - 0.5 * (z**2).sum(-1)
-        return np.exp(logp - logsumexp(logp, axis=1)[:, None])
+        xx = (x[:, :, None] * x[:, None, :]).reshape(x.shape[0], -1)
+        logp = self._c[None] - 0.5 * (xx @ self._P) + x @ self._Pm
+        logp -= logp.max(axis=1, keepdims=True)
+        h = np.exp(logp)
+        return h / h.sum(axis=1, keepdims=True)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        K, D = self.means.shape
         h = self.weights(x)
-        v = np.einsum("kij,nj->nki", self.A, x) + self.b[None]
-        return np.einsum("nk,nki->ni", h, v)
+        v = (x @ self._At).reshape(x.shape[0], K, D) + self.b[None]  # A_k x + b_k
+        return (h[:, :, None] * v).sum(1)
 
 
 def fit_joint_gmm(

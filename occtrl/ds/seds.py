@@ -22,6 +22,7 @@ from an EM fit, projected onto the stable set.
 
 from __future__ import annotations
 
+import shutil
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -36,6 +37,9 @@ from .policy import Policy
 from .training_data import training_data
 
 OBJECTIVES = ("mse", "likelihood")
+
+#: IPOPT solvers by problem structure (data are a parameter): built, and JIT-compiled, once per process.
+_SOLVERS: dict[tuple[Any, ...], tuple[Any, Any, np.ndarray, np.ndarray]] = {}
 
 
 def _tri_indices(D: int, strict: bool = False, upper: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -74,6 +78,8 @@ class SEDS(Policy):
         random_state: seed of the warm-start GMM.
         log_var_bounds: bounds of the log-diagonals of the precision Cholesky factors in
             normalized units (keeps variances away from 0 and infinity).
+        jit: compile the NLP to C (CasADi ``jit``, about 4x faster iterations, compiled
+            once per process and problem size); ``"auto"`` when a C compiler is on PATH.
     """
 
     has_energy = True
@@ -84,11 +90,12 @@ class SEDS(Policy):
         objective: str = "mse",
         eps: float = 1e-3,
         reg: float = 1e-3,
-        subsample: int = 5,
+        subsample: int = 10,
         max_iter: int = 300,
         hessian: str = "limited-memory",
         random_state: int | None = 0,
         log_var_bounds: float = 8.0,
+        jit: bool | str = "auto",
     ) -> None:
         if objective not in OBJECTIVES:
             raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
@@ -99,11 +106,12 @@ class SEDS(Policy):
         self.n_components, self.objective, self.eps, self.reg = int(n_components), objective, float(eps), float(reg)
         self.subsample, self.max_iter, self.hessian, self.random_state = int(subsample), int(max_iter), hessian, random_state
         self.log_var_bounds = float(log_var_bounds)
+        self.jit = jit
 
     def _config(self) -> dict[str, Any]:
         return dict(n_components=self.n_components, objective=self.objective, eps=self.eps, reg=self.reg,
                     subsample=self.subsample, max_iter=self.max_iter, hessian=self.hessian,
-                    random_state=self.random_state, log_var_bounds=self.log_var_bounds)
+                    random_state=self.random_state, log_var_bounds=self.log_var_bounds, jit=self.jit)
 
     def _state(self) -> dict[str, np.ndarray]:
         m = self.mixture_
@@ -152,20 +160,23 @@ class SEDS(Policy):
                              _pack_tri(skew, True, False, False), _pack_tri(Wc, False, True, True)])
         return np.concatenate(out)
 
-    def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> SEDS:
-        """Warm start by EM, then IPOPT on the chosen objective (see :func:`training_data`
-        for the input checks). A solver failure warns (:class:`ConvergenceWarning`) and keeps
-        the last iterate, which satisfies the constraints by construction."""
-        data = training_data(demos, target, subsample=self.subsample, shift=shift)
-        D, K, tgt = data.D, self.n_components, data.target
-        s = float(np.sqrt(np.mean((data.x - tgt) ** 2)))  # one isotropic scale keeps A's sign structure
-        xn, vn = (data.x - tgt) / s, data.xdot / s  # normalized positions, velocities in 1/s
-        norm = type(data)(xn, vn, np.zeros(D), [(x - tgt) / s for x in data.trajectories], [v / s for v in data.velocities], data.dt)
-        gmm = fit_joint_gmm(norm, K, self.reg / s**2, self.random_state)
-        p0 = self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances, D)
-        # -- symbolic problem: one data point in SX, mapped over the N points (compact graph)
-        N = xn.shape[0]
-        ps, xs, vs = ca.SX.sym("p", p0.size), ca.SX.sym("x", D), ca.SX.sym("v", D)
+    def _solver(self, D: int, N: int) -> tuple[Any, Any, np.ndarray, np.ndarray]:
+        key = (D, N, self.n_components, self.objective, self.eps, self.max_iter, self.hessian, self.log_var_bounds, self._use_jit())
+        if key not in _SOLVERS:
+            _SOLVERS[key] = self._build_solver(D, N, key[-1])
+        return _SOLVERS[key]
+
+    def _use_jit(self) -> bool:
+        if self.jit == "auto":
+            return shutil.which("cc") is not None or shutil.which("gcc") is not None
+        return bool(self.jit)
+
+    def _build_solver(self, D: int, N: int, jit: bool) -> tuple[Any, Any, np.ndarray, np.ndarray]:
+        """The NLP with the data as parameter (so one solver serves every data set of N
+        points): one data point in SX, mapped over the N points (a compact graph)."""
+        K = self.n_components
+        n_p = K * sum(self._sizes(D))
+        ps, xs, vs = ca.SX.sym("p", n_p), ca.SX.sym("x", D), ca.SX.sym("v", D)
         comps = self._unpack(ps, D)
         logits = ca.vertcat(*[c[0] for c in comps])
         mlog = ca.mmax(logits)
@@ -183,7 +194,7 @@ class SEDS(Policy):
         if self.objective == "likelihood":
             lj_v = ca.vertcat(*lj)
             m = ca.mmax(lj_v)
-            point = -(m + ca.log(ca.sum1(ca.exp(lj_v - m))))  # eq. 45's joint density, log-sum-exp
+            point = -(m + ca.log(ca.sum1(ca.exp(lj_v - m))))  # joint density, log-sum-exp
         else:
             m = ca.mmax(lx_v)
             h = ca.exp(lx_v - m)
@@ -191,23 +202,47 @@ class SEDS(Policy):
             f = sum(h[k] * (c[4] @ xs) for k, c in enumerate(comps))  # eq. 45 with b_k = -A_k x*
             point = ca.sumsqr(f - vs)
         per_point = ca.Function("point", [ps, xs, vs], [point])
-        p = ca.MX.sym("p", p0.size)
-        J = ca.sum2(per_point.map(N, "serial")(p, ca.DM(xn.T), ca.DM(vn.T))) / N
-        # bounds on the log-diagonals (and mean inside a box of the data)
-        lb, ub = np.full(p0.size, -np.inf), np.full(p0.size, np.inf)
+        p = ca.MX.sym("p", n_p)
+        data = ca.MX.sym("data", 2 * D * N)
+        XV = ca.reshape(data, 2 * D, N)
+        J = ca.sum2(per_point.map(N, "serial")(p, XV[:D, :], XV[D:, :])) / N
+        lb, ub = np.full(n_p, -np.inf), np.full(n_p, np.inf)
         sizes = self._sizes(D)
         n = sum(sizes)
         off = np.cumsum([0, *sizes])
-        r_up, c_up = _tri_indices(D, upper=True)
         for k in range(K):
-            for part in (2, 5):
-                for i in np.flatnonzero(r_up == c_up):
+            for part in (2, 5):  # log-diagonals of the precision factors
+                for i in diag:
                     lb[k * n + off[part] + i], ub[k * n + off[part] + i] = -self.log_var_bounds, self.log_var_bounds
+        opts: dict[str, Any] = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": self.max_iter,
+                                "ipopt.tol": 1e-8, "ipopt.hessian_approximation": self.hessian}
+        nlp = {"x": p, "p": data, "f": J}
+        Jf = ca.Function("J", [p, data], [J])
+        if jit:
+            try:
+                solver = ca.nlpsol("seds", "ipopt", nlp, {**opts, "jit": True, "compiler": "shell",
+                                                           "jit_options": {"flags": ["-O2"], "verbose": False}})
+                return solver, Jf, lb, ub
+            except Exception as exc:  # no working compiler: interpreted evaluation
+                warnings.warn(f"SEDS: JIT compilation failed ({exc}); using the interpreted NLP", ConvergenceWarning, stacklevel=3)
+        return ca.nlpsol("seds", "ipopt", nlp, opts), Jf, lb, ub
+
+    def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> SEDS:
+        """Warm start by EM, then IPOPT on the chosen objective (see :func:`training_data`
+        for the input checks). A solver failure warns (:class:`ConvergenceWarning`) and keeps
+        the last iterate, which satisfies the constraints by construction."""
+        data = training_data(demos, target, subsample=self.subsample, shift=shift)
+        D, K, tgt = data.D, self.n_components, data.target
+        s = float(np.sqrt(np.mean((data.x - tgt) ** 2)))  # one isotropic scale keeps A's sign structure
+        xn, vn = (data.x - tgt) / s, data.xdot / s  # normalized positions, velocities in 1/s
+        norm = type(data)(xn, vn, np.zeros(D), [(x - tgt) / s for x in data.trajectories], [v / s for v in data.velocities], data.dt)
+        gmm = fit_joint_gmm(norm, K, self.reg / s**2, self.random_state)
+        p0 = self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances, D)
+        N = xn.shape[0]
+        solver, Jf, lb, ub = self._solver(D, N)
         p0 = np.clip(p0, lb + 1e-9, ub - 1e-9)
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": self.max_iter,
-                "ipopt.tol": 1e-8, "ipopt.hessian_approximation": self.hessian, }
-        solver = ca.nlpsol("seds", "ipopt", {"x": p, "f": J}, opts)
-        sol = solver(x0=p0, lbx=lb, ubx=ub)
+        data_p = np.vstack([xn.T, vn.T]).ravel(order="F")  # column-major (2D, N)
+        sol = solver(x0=p0, lbx=lb, ubx=ub, p=data_p)
         stats = solver.stats()
         self.solver_status_ = str(stats.get("return_status", ""))
         self.n_solver_iter_ = int(stats.get("iter_count", -1))
@@ -219,8 +254,8 @@ class SEDS(Policy):
         elif not stats.get("success", False) and self.solver_status_ != "Maximum_Iterations_Exceeded":
             warnings.warn(f"SEDS: IPOPT stopped with {self.solver_status_}; keeping its last iterate (stable by construction)",
                           ConvergenceWarning, stacklevel=2)
-        self.objective_ = float(ca.Function("J", [p], [J])(popt))
-        self.objective_init_ = float(ca.Function("J", [p], [J])(p0))
+        self.objective_ = float(Jf(popt, data_p))
+        self.objective_init_ = float(Jf(p0, data_p))
         self._from_params(popt, D, s, tgt)
         self._mark_fitted()
         return self

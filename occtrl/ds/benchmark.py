@@ -1,0 +1,221 @@
+"""The LASA benchmark of autonomous dynamical systems, as a sweep on any
+``concurrent.futures.Executor`` (a process pool by default; ``dask.distributed``'s
+``client.get_executor()`` to spread it over machines).
+
+Protocol (per shape): demos 1-4 train, demos 5-7 test.
+
+- velocity RMSE (mean over points of ``sqrt(mean over dimensions of squared error)``) and
+  cosine error on every sample of the test demos;
+- DTW and swept error area between each test demo and the reproduction from its start,
+  integrated with the demo's time step for as many steps as the demo has samples;
+- convergence: the fraction of rollouts ending within ``tol`` (1 mm) of the target, from 12
+  starts offset 1-2 % of the bounding-box diagonal from the 7 demo starts and 36 starts at
+  5-6.25 %, integrated for ``horizon`` times the demos' length;
+- fit time (wall clock of ``fit`` in the worker).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import time
+import warnings
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..data import lasa, lasa_names, multi_model_names
+from ..exceptions import InputError
+from ..progress import Progress
+from .clf_dm import CLFDM
+from .diffeomorphic import DiffeomorphicDS
+from .gmr_ds import GMRDS
+from .metrics import cosine_error, dtw, perturbed_starts, swept_error_area, velocity_rmse
+from .policy import Policy
+from .seds import SEDS
+
+#: name -> (class, default keyword arguments, label in tables)
+METHODS: dict[str, tuple[type[Policy], dict[str, Any], str]] = {
+    "gmr_ds": (GMRDS, {"n_components": 8}, "GMR-DS"),
+    "seds": (SEDS, {"n_components": 8, "objective": "mse"}, "SEDS"),
+    "seds_ll": (SEDS, {"n_components": 8, "objective": "likelihood"}, "SEDS-lik"),
+    "clf_dm": (CLFDM, {"n_components": 5}, "CLF-DM"),
+    "diffeo": (DiffeomorphicDS, {}, "Diffeo"),
+}
+DEFAULT_METHODS = ("gmr_ds", "seds", "clf_dm", "diffeo")
+METRICS = ("rmse", "cos", "dtw", "sea", "conv", "conv_demo", "fit_s")
+
+
+def single_pattern_names() -> list[str]:
+    """The 26 single-pattern LASA shapes."""
+    multi = set(multi_model_names())
+    return [n for n in lasa_names() if n not in multi]
+
+
+def make_policy(method: str, params: dict[str, Any] | None = None) -> Policy:
+    """A fresh, unfitted policy of ``method`` with its benchmark defaults updated by ``params``."""
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; choose from {sorted(METHODS)}")
+    cls, kw, _ = METHODS[method]
+    return cls(**{**kw, **(params or {})})
+
+
+def evaluate(
+    shape: str,
+    method: str,
+    params: dict[str, Any] | None = None,
+    n_train: int = 4,
+    horizon: float = 5.0,
+    tol: float = 1.0,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Fit one method on one shape and compute the benchmark's metrics (one sweep task).
+
+    Args:
+        shape: LASA shape name.
+        method: a key of :data:`METHODS`.
+        params: keyword arguments overriding the method's defaults.
+        n_train: the first ``n_train`` demos train, the next 3 test.
+        horizon: convergence rollouts last ``horizon`` times the demos' number of samples.
+        tol: convergence radius in mm.
+        seed: seed of the perturbed starts.
+
+    Returns:
+        ``{"shape", "method", "rmse", "cos", "dtw", "sea", "conv", "conv_demo", "fit_s",
+        "n_starts", "warnings"}`` (DTW and SEA are means over the test demos).
+    """
+    demos = lasa(shape)
+    train, test = demos[:n_train], demos[n_train : n_train + 3]
+    policy = make_policy(method, params)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        t0 = time.perf_counter()
+        policy.fit(train)
+        fit_s = time.perf_counter() - t0
+    X = np.vstack([d.x for d in test])
+    V = np.vstack([d.derivative(1) for d in test])
+    F = policy.f(X)
+    dtws, seas = [], []
+    for d in test:
+        dt = d.duration / (d.T - 1)
+        run = policy.rollout(d.x[0], dt, d.T - 1, tol=tol, stop=False)
+        rep = run.x[:, 0]
+        dtws.append(dtw(rep, d.x))
+        seas.append(swept_error_area(rep, d.x))
+    allx = np.vstack([d.x for d in demos])
+    diag = float(np.linalg.norm(allx.max(0) - allx.min(0)))
+    starts = np.array([d.x[0] for d in demos])
+    x0 = np.vstack([
+        perturbed_starts(starts, 12, 0.01, 0.02, diag, seed),
+        perturbed_starts(starts, 36, 0.05, 0.0625, diag, seed + 1),
+        starts,
+    ])
+    dt = float(np.mean([d.duration / (d.T - 1) for d in demos]))
+    T = int(horizon * demos[0].T)
+    run = policy.rollout(x0, dt, T, tol=tol)
+    conv = run.final_distance < tol
+    return {
+        "shape": shape,
+        "method": method,
+        "rmse": velocity_rmse(F, V),
+        "cos": cosine_error(F, V),
+        "dtw": float(np.mean(dtws)),
+        "sea": float(np.mean(seas)),
+        "conv": float(conv[:48].mean()),
+        "conv_demo": float(conv[48:].mean()),
+        "n_conv": int(conv[:48].sum()),
+        "n_starts": 48,
+        "fit_s": fit_s,
+        "warnings": sorted({f"{w.category.__name__}: {str(w.message)[:120]}" for w in caught}),
+    }
+
+
+def _evaluate_task(args: tuple[str, str, dict[str, Any] | None, dict[str, Any]]) -> dict[str, Any]:
+    shape, method, params, kw = args
+    try:
+        return evaluate(shape, method, params, **kw)
+    except Exception as exc:  # a failing shape is reported, not fatal for the sweep
+        return {"shape": shape, "method": method, "error": f"{type(exc).__name__}: {exc}"}
+
+
+def run_benchmark(
+    shapes: Sequence[str] | None = None,
+    methods: Iterable[str] = DEFAULT_METHODS,
+    params: dict[str, dict[str, Any]] | None = None,
+    executor: cf.Executor | None = None,
+    max_workers: int = 2,
+    progress: bool = True,
+    **kw: Any,
+) -> list[dict[str, Any]]:
+    """Run :func:`evaluate` for every (shape, method) on an executor.
+
+    Args:
+        shapes: LASA shapes (default: the 26 single-pattern ones and the 4 multi-model ones).
+        methods: keys of :data:`METHODS`.
+        params: per-method keyword overrides, e.g. ``{"seds": {"n_components": 6}}``.
+        executor: any ``concurrent.futures.Executor`` (e.g. ``client.get_executor()``); by
+            default a ``ProcessPoolExecutor(max_workers)`` created and shut down here.
+        max_workers: size of the default process pool.
+        progress: progress bar on stderr.
+        **kw: passed to :func:`evaluate` (``horizon``, ``tol``, ``seed``, ``n_train``).
+
+    Returns:
+        One result dict per task, in (shape, method) order.
+    """
+    shapes = list(shapes) if shapes is not None else single_pattern_names() + multi_model_names()
+    methods = list(methods)
+    for m in methods:
+        if m not in METHODS:
+            raise InputError(f"unknown method {m!r}; choose from {sorted(METHODS)}")
+    tasks = [(s, m, (params or {}).get(m), kw) for s in shapes for m in methods]
+    own = executor is None
+    ex = cf.ProcessPoolExecutor(max_workers=max_workers) if own else executor
+    try:
+        futures = {ex.submit(_evaluate_task, t): i for i, t in enumerate(tasks)}
+        results: list[dict[str, Any] | None] = [None] * len(tasks)
+        bar = Progress(cf.as_completed(futures), "LASA DS benchmark", total=len(tasks), enabled=progress)
+        for fut in bar:
+            r = fut.result()
+            results[futures[fut]] = r
+            bar.info = f"{r['shape']} {r['method']}"
+    finally:
+        if own:
+            ex.shutdown()
+    return [r for r in results if r is not None]
+
+
+def format_tables(results: list[dict[str, Any]], methods: Sequence[str] | None = None) -> str:
+    """Per-metric tables (rows: shapes and their mean; columns: methods), single-pattern
+    shapes and multi-model shapes apart."""
+    methods = list(methods) if methods is not None else list(dict.fromkeys(r["method"] for r in results))
+    by = {(r["shape"], r["method"]): r for r in results}
+    multi = set(multi_model_names())
+    groups = [("26 single-pattern shapes", [s for s in dict.fromkeys(r["shape"] for r in results) if s not in multi]),
+              ("multi-model shapes (reported apart)", [s for s in dict.fromkeys(r["shape"] for r in results) if s in multi])]
+    titles = {"rmse": "velocity RMSE [mm/s] (test)", "cos": "cosine error (test)", "dtw": "DTW [mm] (test, mean of 3)",
+              "sea": "swept error area [mm^2] (test, mean of 3)", "conv": "convergence: fraction of 48 perturbed starts within 1 mm",
+              "conv_demo": "convergence from the 7 demo starts", "fit_s": "fit time [s]"}
+    fmt = {"rmse": "{:9.2f}", "cos": "{:9.3f}", "dtw": "{:9.0f}", "sea": "{:9.0f}", "conv": "{:9.3f}", "conv_demo": "{:9.3f}", "fit_s": "{:9.2f}"}
+    out = []
+    for gname, shapes in groups:
+        if not shapes:
+            continue
+        for key in METRICS:
+            out.append(f"\n{titles[key]} -- {gname}")
+            out.append(f"{'shape':18s}" + "".join(f"{METHODS[m][2]:>10s}" for m in methods))
+            cols: dict[str, list[float]] = {m: [] for m in methods}
+            for s in shapes:
+                row = f"{s:18s}"
+                for m in methods:
+                    r = by.get((s, m))
+                    if r is None or "error" in r:
+                        row += f"{'err':>10s}"
+                    else:
+                        row += " " + fmt[key].format(r[key])
+                        cols[m].append(r[key])
+                out.append(row)
+            out.append(f"{'mean':18s}" + "".join(" " + fmt[key].format(np.mean(cols[m])) if cols[m] else f"{'-':>10s}" for m in methods))
+    errors = [r for r in results if "error" in r]
+    for r in errors:
+        out.append(f"ERROR {r['shape']} {r['method']}: {r['error']}")
+    return "\n".join(out)
