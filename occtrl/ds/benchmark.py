@@ -36,10 +36,10 @@ from .seds import SEDS
 
 #: name -> (class, default keyword arguments, label in tables)
 METHODS: dict[str, tuple[type[Policy], dict[str, Any], str]] = {
-    "gmr_ds": (GMRDS, {"n_components": 8}, "GMR-DS"),
+    "gmr_ds": (GMRDS, {"n_components": 8, "reg": 1.0}, "GMR-DS"),
     "seds": (SEDS, {"n_components": 8, "objective": "mse"}, "SEDS"),
     "seds_ll": (SEDS, {"n_components": 8, "objective": "likelihood"}, "SEDS-lik"),
-    "clf_dm": (CLFDM, {"n_components": 5}, "CLF-DM"),
+    "clf_dm": (CLFDM, {"n_components": 8, "reg": 10.0}, "CLF-DM"),
     "diffeo": (DiffeomorphicDS, {}, "Diffeo"),
 }
 DEFAULT_METHODS = ("gmr_ds", "seds", "clf_dm", "diffeo")

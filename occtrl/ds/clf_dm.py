@@ -38,7 +38,9 @@ class CLFDM(Policy):
         rho_margin: ``rho0`` as a fraction of the median speed of the demonstrations.
         kappa0: ``rho`` saturates over ``1 / kappa0`` of the data's RMS distance to the target.
         w: reward of descending directions in the Lyapunov objective.
-        reg: covariance regularization of the GMM, in squared data units.
+        reg: covariance regularization of the GMM, in squared data units (10 mm^2 on LASA:
+            wider components give smoother GMR far from the data, which the correction
+            cannot repair, for a small loss of accuracy on it).
         subsample: keep every ``subsample``-th sample of each demo.
         random_state: seed of the GMM.
         max_iter: IPOPT iterations of the Lyapunov learning.
@@ -56,7 +58,7 @@ class CLFDM(Policy):
         rho_margin: float = 0.1,
         kappa0: float = 10.0,
         w: float = 1e-4,
-        reg: float = 1e-3,
+        reg: float = 10.0,
         subsample: int = 5,
         random_state: int | None = 0,
         max_iter: int = 300,

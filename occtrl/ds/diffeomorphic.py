@@ -92,12 +92,13 @@ class DiffeomorphicDS(Policy):
     def _state(self) -> dict[str, np.ndarray]:
         return dict(attractor=self.attractor, centers=self.centers_, vectors=self.vectors_, rhos=self.rhos_,
                     direction=self.direction_, speed_w=self.speed_w_, speed_c=self.speed_c_, speed_h=np.array(self.speed_h_),
-                    reference=self.reference_)
+                    reference=self.reference_, speed_log_range=self.speed_log_range_)
 
     def _set_state(self, s: dict[str, np.ndarray]) -> None:
         self.attractor, self.centers_, self.vectors_, self.rhos_ = s["attractor"], s["centers"], s["vectors"], s["rhos"]
         self.direction_, self.speed_w_, self.speed_c_ = s["direction"], s["speed_w"], s["speed_c"]
         self.speed_h_, self.reference_ = float(s["speed_h"]), s["reference"]
+        self.speed_log_range_ = s["speed_log_range"]
 
     # -- the diffeomorphism
     def forward(self, z: np.ndarray, jacobian: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
@@ -139,7 +140,8 @@ class DiffeomorphicDS(Policy):
     # -- canonical system in z
     def _sigma(self, r: np.ndarray) -> np.ndarray:
         phi = np.exp(-0.5 * ((r[:, None] - self.speed_c_[None]) / self.speed_h_) ** 2)
-        return np.exp(self.speed_w_[0] + phi @ self.speed_w_[1:])
+        log_s = self.speed_w_[0] + phi @ self.speed_w_[1:]
+        return np.exp(np.clip(log_s, self.speed_log_range_[0], self.speed_log_range_[1]))
 
     def _zdot(self, z: np.ndarray) -> np.ndarray:
         zd = -self._sigma(np.linalg.norm(z, axis=1))[:, None] * z
@@ -205,9 +207,10 @@ class DiffeomorphicDS(Policy):
         """Radial rate sigma(|z|) > 0 in 1/s fitted on the demos' velocities.
 
         With ``a_n = J_Phi(z_n) z_n`` the model's velocity is ``-sigma a_n``; on bins of
-        ``r = |z|`` the least-squares rate is ``sum -a.xdot / sum a.a`` (floored at 5 % of
-        the median rate so that the system never stalls), then ``log sigma`` is smoothed by
-        ridge regression on Gaussian RBFs of ``r``.
+        ``r = |z|`` the least-squares rate is ``sum -a.xdot / sum a.a``, then ``log sigma`` is
+        smoothed by ridge regression on Gaussian RBFs of ``r`` and kept within
+        [10 %, 300 %] of the median bin rate, so the system never stalls (the smoother
+        alone can dip far below the data between bins).
         """
         x = data.x - data.target
         keep = np.linalg.norm(x, axis=1) > 1e-3 * data.scale
@@ -221,6 +224,7 @@ class DiffeomorphicDS(Policy):
         if self.speed == "constant":
             self.speed_c_, self.speed_h_ = np.zeros(0), 1.0
             self.speed_w_ = np.array([np.log(max(num.sum() / den.sum(), 1e-6))])
+            self.speed_log_range_ = np.array([-np.inf, np.inf])
             return
         B = self.n_speed_basis
         edges = np.linspace(0.0, rmax, 3 * B + 1)
@@ -230,7 +234,8 @@ class DiffeomorphicDS(Policy):
         ok = db > 0
         rate = np.where(ok, nb / np.where(ok, db, 1.0), np.nan)
         med = float(np.nanmedian(rate[rate > 0])) if np.any(rate > 0) else 1.0
-        rate = np.maximum(np.where(ok, rate, med), 0.05 * med)
+        rate = np.clip(np.where(ok, rate, med), 0.1 * med, 3.0 * med)
+        self.speed_log_range_ = np.log([0.1 * med, 3.0 * med])
         rc = 0.5 * (edges[1:] + edges[:-1])
         self.speed_c_ = np.linspace(0.0, rmax, B)
         self.speed_h_ = float(self.speed_c_[1] - self.speed_c_[0]) if B > 1 else rmax

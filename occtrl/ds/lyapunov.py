@@ -143,7 +143,15 @@ class WSAQF:
         Pf = ca.Function("P", [ps], Ps)
         P = np.array([np.asarray(m) for m in Pf(popt)]) if L else np.asarray(Pf(popt))[None]
         mu = popt[t * (L + 1) :].reshape(L, D)
+        # an iterate stopped by max_iter may violate the (normalization) constraints slightly:
+        # project back onto them (any positive definite P^l still gives a valid V)
+        tr = np.trace(P, axis1=1, axis2=2)
+        violation = float(max(abs(tr[0] - 1.0), *(np.maximum(tr[1:] - trace_max, 0.0)), 0.0))
+        P[0] /= tr[0]
+        if L:
+            P[1:] *= np.minimum(1.0, trace_max / tr[1:])[:, None, None]
         out = cls(P, mu)
+        out.constraint_violation_ = violation
         out.objective_ = float(ca.Function("J", [p], [J])(popt))
         out.objective_init_ = float(ca.Function("J", [p], [J])(p0))
         out.status_ = status

@@ -77,7 +77,9 @@ class SEDS(Policy):
         hessian: ``"limited-memory"`` (L-BFGS) or ``"exact"``.
         random_state: seed of the warm-start GMM.
         log_var_bounds: bounds of the log-diagonals of the precision Cholesky factors in
-            normalized units (keeps variances away from 0 and infinity).
+            normalized units: standard deviations stay within [e^-b, e^b] times the RMS
+            distance of the data to the target (the likelihood objective otherwise turns a
+            component into an infinitely wide "explain-away" term).
         jit: compile the NLP to C (CasADi ``jit``, about 4x faster iterations, compiled
             once per process and problem size); ``"auto"`` when a C compiler is on PATH.
     """
@@ -94,7 +96,7 @@ class SEDS(Policy):
         max_iter: int = 300,
         hessian: str = "limited-memory",
         random_state: int | None = 0,
-        log_var_bounds: float = 8.0,
+        log_var_bounds: float = 4.0,
         jit: bool | str = "auto",
     ) -> None:
         if objective not in OBJECTIVES:

@@ -1,0 +1,91 @@
+import numpy as np
+import pytest
+
+from occtrl.ds.policy import Policy
+from occtrl.exceptions import InputError, NotFittedError
+
+
+class Linear(Policy):
+    """xdot = -a (x - x*) with V = |x - x*|^2 (closed-form flows)."""
+
+    has_energy = True
+
+    def __init__(self, a=1.0, target=(0.0, 0.0)):
+        self.a = a
+        self.attractor = np.asarray(target, float)
+        self._mark_fitted()
+
+    def _config(self):
+        return {"a": self.a}
+
+    def _velocity(self, x):
+        return -self.a * (x - self.attractor)
+
+    def _energy(self, x):
+        return ((x - self.attractor) ** 2).sum(1)
+
+
+def test_euler_rollout_matches_closed_form_and_stops_per_start():
+    p = Linear(a=2.0, target=(1.0, -1.0))
+    x0 = np.array([[11.0, -1.0], [1.0, 4.0], [1.5, -1.0]])
+    dt, tol = 0.01, 1e-2
+    run = p.rollout(x0, dt, 5000, tol=tol)
+    # Euler: x_s - x* = (1 - a dt)^s (x0 - x*); first s with |.| < tol
+    d0 = np.linalg.norm(x0 - p.attractor, axis=1)
+    expected = np.ceil(np.log(tol / d0) / np.log(1 - 2.0 * dt)).astype(int)
+    assert np.array_equal(run.steps, expected)
+    assert run.converged.all()
+    assert run.x.shape == (expected.max() + 1, 3, 2)
+    s = expected[2]
+    np.testing.assert_allclose(run.x[s, 2], p.attractor + (1 - 2.0 * dt) ** s * (x0[2] - p.attractor), rtol=1e-12)
+    np.testing.assert_allclose(run.x[-1, 2], run.x[s, 2])  # frozen after convergence
+    np.testing.assert_allclose(run.path(1)[-1], run.x[expected[1], 1])
+
+
+def test_rk4_rollout_matches_exponential():
+    p = Linear(a=1.0)
+    run = p.rollout(np.array([3.0, 4.0]), 0.05, 40, tol=0.0, method="rk4")
+    np.testing.assert_allclose(run.x[-1, 0], np.array([3.0, 4.0]) * np.exp(-2.0), rtol=1e-6)
+    assert not run.converged[0] and run.final_distance[0] == pytest.approx(5 * np.exp(-2.0), rel=1e-6)
+
+
+def test_energy_substeps_fix_a_stiff_step():
+    # a dt = 2.5: plain Euler multiplies by -1.5 each step and diverges
+    p = Linear(a=25.0)
+    x0 = np.array([[1.0, 0.0]])
+    plain = p.rollout(x0, 0.1, 20, tol=1e-6, max_substeps=1)
+    sub = p.rollout(x0, 0.1, 20, tol=1e-6, max_substeps=16)
+    assert plain.final_distance[0] > 1e3
+    assert sub.converged[0]
+    e = (sub.x[:, 0] ** 2).sum(1)
+    assert (np.diff(e) <= 0).all()
+
+
+def test_bad_input_and_caller_arrays_untouched():
+    p = Linear()
+    x = np.array([[1.0, 2.0]])
+    before = x.copy()
+    p.rollout(x, 0.1, 3)
+    p.f(x)
+    np.testing.assert_array_equal(x, before)
+    with pytest.raises(InputError, match=r"expected \(N, 2\)"):
+        p.f(np.zeros((3, 3)))
+    with pytest.raises(InputError, match="non-finite.*sample 1"):
+        p.f(np.array([[0.0, 0.0], [np.nan, 1.0]]))
+    with pytest.raises(InputError, match="dt"):
+        p.rollout(x, 0.0, 3)
+    with pytest.raises(InputError, match="method"):
+        p.rollout(x, 0.1, 3, method="heun")
+    assert p.f(np.array([1.0, 1.0])).shape == (2,)
+
+
+def test_unfitted_policy_raises():
+    class Empty(Policy):
+        def _config(self):
+            return {}
+
+        def _velocity(self, x):
+            return x
+
+    with pytest.raises(NotFittedError):
+        Empty().f(np.zeros(2))

@@ -1,0 +1,62 @@
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
+
+import occtrl as oc
+from occtrl.ds import SEDS, training_data
+
+FAST = dict(n_components=3, subsample=25, max_iter=60, jit=False)
+
+
+@pytest.fixture(scope="module", params=["Angle", "Sine"])
+def fitted(request):
+    d = oc.data.lasa(request.param)
+    return d, SEDS(**FAST).fit(d[:4])
+
+
+def test_stability_constraints_hold_at_the_optimum(fitted):
+    d, m = fitted
+    for A in m.A:
+        assert np.linalg.eigvalsh(A + A.T).max() <= -2 * m.eps * (1 - 1e-9)
+    np.testing.assert_allclose(m.mixture_.b, -np.einsum("kij,j->ki", m.A, m.attractor), atol=1e-12)
+    np.testing.assert_allclose(m.f(m.attractor), 0.0, atol=1e-12)
+    # V = |x - x*|^2 decreases along f on a grid around the data
+    allx = np.vstack([x.x for x in d])
+    g = np.stack(np.meshgrid(*[np.linspace(a - 20, b + 20, 40) for a, b in zip(allx.min(0), allx.max(0))]), -1).reshape(-1, 2)
+    g = g[np.linalg.norm(g - m.attractor, axis=1) > 1e-6]
+    vdot = 2 * np.einsum("nd,nd->n", g - m.attractor, m.f(g))
+    assert (vdot < 0).all()
+
+
+def test_objective_improves_on_the_warm_start_and_is_the_velocity_mse(fitted):
+    d, m = fitted
+    assert m.objective_ < m.objective_init_
+    data = training_data(d[:4], subsample=FAST["subsample"])
+    s2 = np.mean((data.x - data.target) ** 2)
+    mse = np.mean(((m.f(data.x) - data.xdot) ** 2).sum(1)) / s2  # normalized units, recomputed
+    assert m.objective_ == pytest.approx(mse, rel=1e-8)
+
+
+def test_rollouts_from_random_starts_in_a_box_converge(fitted):
+    d, m = fitted
+    allx = np.vstack([x.x for x in d])
+    lo, hi = allx.min(0), allx.max(0)
+    rng = np.random.default_rng(0)
+    x0 = rng.uniform(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), size=(20, 2))
+    run = m.rollout(x0, 0.01, 20000, tol=1.0)
+    assert run.converged.all()
+
+
+def test_likelihood_objective_is_the_joint_log_likelihood():
+    d = oc.data.lasa("Sine")
+    m = SEDS(objective="likelihood", **FAST).fit(d[:4])
+    assert m.objective_ < m.objective_init_
+    data = training_data(d[:4], subsample=FAST["subsample"])
+    pri, mu, cov = m.joint_gmm()
+    Z = np.hstack([data.x, data.xdot])
+    dens = sum(p * multivariate_normal(mu[k], cov[k]).pdf(Z) for k, p in enumerate(pri))
+    s = np.sqrt(np.mean((data.x - data.target) ** 2))
+    # the objective is in normalized units: log p_data = log p_norm - 2 D log s
+    assert np.mean(np.log(dens)) == pytest.approx(-m.objective_ - 4 * np.log(s), rel=1e-7)
+    for A in m.A:
+        assert np.linalg.eigvalsh(A + A.T).max() < 0

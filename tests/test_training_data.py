@@ -1,0 +1,70 @@
+import warnings
+
+import numpy as np
+import pytest
+
+import occtrl as oc
+from occtrl.data import Demo, Demos
+from occtrl.ds import GMRDS, training_data
+from occtrl.exceptions import DegenerateDataWarning, InputError
+
+
+def _demos(ends):
+    t = np.linspace(0, 1, 50)
+    out = []
+    for i, e in enumerate(ends):
+        x = np.column_stack([np.cos(t * 2) * (1 - t) * 10, (1 - t) * (5 + i)]) + np.asarray(e) * t[:, None]
+        out.append(Demo(t, x, index=i))
+    return Demos(out)
+
+
+def test_stacks_lasa_with_given_velocities_and_subsampling():
+    d = oc.data.lasa("Angle")[:2]
+    data = training_data(d, subsample=10)
+    assert data.x.shape == (2 * 101, 2) and data.xdot.shape == (2 * 101, 2)
+    np.testing.assert_allclose(data.xdot[:100], d[0].derivative(1)[::10])
+    np.testing.assert_allclose(data.target, [0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(data.trajectories[1][-1], d[1].x[-1])
+
+
+def test_demos_not_ending_together_say_by_how_much_and_offer_shift():
+    d = _demos([(0, 0), (0, 0), (3.0, 4.0)])
+    with pytest.raises(InputError, match=r"demo 2 ends .* away.*shift=True"):
+        training_data(d)
+    with pytest.warns(DegenerateDataWarning, match="translated"):
+        data = training_data(d, shift=True)
+    for x in data.trajectories:
+        np.testing.assert_allclose(x[-1], data.target, atol=1e-12)
+    with pytest.warns(DegenerateDataWarning):
+        model = GMRDS(n_components=2, subsample=1).fit(d, shift=True)
+    np.testing.assert_allclose(model.attractor, data.target)
+
+
+def test_target_outside_the_data_is_an_error():
+    d = _demos([(0, 0), (0, 0)])
+    with pytest.raises(InputError, match="outside the bounding box"):
+        training_data(d, target=np.array([100.0, 0.0]))
+    with pytest.raises(InputError, match="shape"):
+        training_data(d, target=np.zeros(3))
+    with pytest.raises(InputError, match="non-finite"):
+        training_data(d, target=np.array([np.nan, 0.0]))
+
+
+def test_nan_in_demo_is_named():
+    t = np.linspace(0, 1, 10)
+    x = np.zeros((10, 2))
+    x[4, 1] = np.nan
+    with pytest.raises(InputError, match="sample 4"):
+        Demo(t, x, index=3)
+    with pytest.raises(InputError, match="expected an occtrl.data.Demo"):
+        training_data([np.zeros((5, 2))])
+
+
+def test_input_demos_not_modified():
+    d = _demos([(0, 0), (0, 0), (3.0, 4.0)])
+    before = [x.x.copy() for x in d]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        training_data(d, shift=True)
+    for x, b in zip(d, before):
+        np.testing.assert_array_equal(x.x, b)
