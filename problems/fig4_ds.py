@@ -1,11 +1,15 @@
-"""Chapter Fig. 4 (autonomous-DS columns): Snake, first 5 demos; SEDS + GMR (K = 8),
-CLF-DM + GMR (K = 5) and the diffeomorphic DS, each as a flow field with energy level sets
-and the reproduction at four time steps (rows).
+"""Chapter Fig. 4: Snake, first 5 demos, the reproduction (red) and the flow field at four
+time steps (rows) of DMP (K = 12), LQT + HSMM (K = 7), SEDS + GMR (K = 8), CLF-DM + GMR
+(K = 5) and the diffeomorphic DS.
 
-The DMP (K = 12) and LQT + HSMM (K = 7) columns of the figure have time-varying flow
-fields; they are drawn when ``occtrl.models.DMP`` / ``occtrl.models.HSMM`` and
-``occtrl.control.lqt`` are available (``dmp=True`` / ``hsmm=True``), see the metrics'
-``panels`` entry.
+The first two columns have time-varying fields: for the DMP, the acceleration towards the
+moving attractor point ``y_t = g + a f(s_t) / kp`` (isotropic, energy ``|x - y_t|^2``); for
+LQT + HSMM, the acceleration ``k_t - K_t [x; v_t]`` of the LQT feedback policy tracking
+the HSMM's step-wise reference (full gains, energy ``(x - mu_t)^T Q_t (x - mu_t)``). The
+last three are autonomous: one field, drawn with the reproduction up to each time step.
+The DMP and LQT + HSMM columns are drawn when ``occtrl.models.DMP`` and
+``occtrl.models.HSMM`` / ``occtrl.control.lqt`` are installed (the metrics list what was
+omitted).
 """
 
 from __future__ import annotations
@@ -24,7 +28,47 @@ from occtrl.viz.plots import save_figure
 
 NAME = "fig4_ds"
 DESCRIPTION = "Chapter Fig. 4: Snake flow fields of SEDS+GMR, CLF-DM+GMR and the diffeomorphic DS at four time steps"
-OPTIONS = {"shape": str, "n_demos": int, "grid": int, "seds_k": int, "clf_k": int}
+OPTIONS = {"shape": str, "n_demos": int, "grid": int, "seds_k": int, "clf_k": int, "dmp_k": int, "hsmm_k": int}
+FRACS = (0.25, 0.5, 0.75, 1.0)
+
+
+def _dmp_panel(demos: Any, K: int, pts: np.ndarray) -> dict[str, Any] | None:
+    DMP = getattr(oc.models, "DMP", None)
+    if DMP is None:
+        return None
+    dmp = DMP(n_basis=K).fit(demos)
+    r = dmp.rollout(full=True)
+    a = dmp.goal_ - dmp.start_ if dmp.scaling == "amplitude" else np.ones_like(dmp.goal_)
+    fields = []
+    for fr in FRACS:
+        i = int(fr * (len(r.t) - 1))
+        y = dmp.goal_ + a * dmp.forcing_term(np.array([r.s[i]]))[0] / dmp.stiffness  # moving attractor point
+        acc = (dmp.stiffness * (y - pts) - dmp.damping * dmp.tau_ * r.dx[i]) / dmp.tau_**2
+        fields.append((acc, ((pts - y) ** 2).sum(1), i))
+    return {"fields": fields, "path": r.x}
+
+
+def _hsmm_lqt_panel(demos: Any, K: int, pts: np.ndarray, every: int = 5) -> dict[str, Any] | None:
+    HSMM = getattr(oc.models, "HSMM", None)
+    lqt = getattr(oc.control, "lqt", None)
+    if HSMM is None or lqt is None:
+        return None
+    seqs = [d.x[::every] for d in demos]
+    hsmm = HSMM(n_states=K, random_state=0).fit(seqs)
+    dt = every * float(np.mean([d.duration / (d.T - 1) for d in demos]))
+    T = int(np.mean([len(q) for q in seqs]))
+    ref = hsmm.reference(T, dt=dt)
+    system = oc.control.Integrator(dim=2, order=2, dt=dt)
+    x0 = np.r_[np.mean([q[0] for q in seqs], axis=0), 0.0, 0.0]
+    sol = lqt(system, ref.embed(4, system.position_dims()), R=1e-6, x0=x0)
+    fields = []
+    for fr in FRACS:
+        i = min(int(fr * (T - 1)), T - 2)
+        states = np.column_stack([pts, np.repeat(sol.x[i, 2:][None], len(pts), 0)])
+        acc = sol.k[i][None] - states @ sol.K[i].T  # u = k_t - K_t x
+        diff = pts - ref.mu[i, :2]
+        fields.append((acc, np.einsum("ni,ij,nj->n", diff, ref.Q[i, :2, :2], diff), i))
+    return {"fields": fields, "path": sol.x[:, :2]}
 
 
 def _panel_rows(policy: Any, demos: Any, gx: np.ndarray, gy: np.ndarray, pts: np.ndarray) -> dict[str, Any]:
@@ -37,7 +81,8 @@ def _panel_rows(policy: Any, demos: Any, gx: np.ndarray, gy: np.ndarray, pts: np
     return {"vel": vel, "energy": energy, "path": run.path(0), "steps": int(run.steps[0]), "converged": bool(run.converged[0])}
 
 
-def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, grid: int = 70, seds_k: int = 8, clf_k: int = 5) -> dict[str, Any]:
+def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, grid: int = 70, seds_k: int = 8, clf_k: int = 5,
+        dmp_k: int = 12, hsmm_k: int = 7) -> dict[str, Any]:
     demos = oc.data.lasa(shape)[:n_demos]
     allx = np.vstack([d.x for d in demos])
     gx, gy, pts = grid_2d(allx.min(0), allx.max(0), grid, margin=0.12)
@@ -46,7 +91,18 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, grid: int = 70, s
         f"CLF-DM+GMR (K={clf_k})": CLFDM(n_components=clf_k),
         "Diffeomorphism": DiffeomorphicDS(),
     }
-    panels, metrics = {}, {}
+    panels, metrics, omitted = {}, {}, []
+    for name, make in ((f"DMP (K={dmp_k})", lambda: _dmp_panel(demos, dmp_k, pts)),
+                       (f"LQT+HSMM (K={hsmm_k})", lambda: _hsmm_lqt_panel(demos, hsmm_k, pts))):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t0 = time.perf_counter()
+            p = make()
+        if p is None:
+            omitted.append(name)
+            continue
+        panels[name] = p
+        metrics[name] = {"fit_s": time.perf_counter() - t0, "final_distance_mm": float(np.linalg.norm(p["path"][-1] - demos[0].x[-1]))}
     for name, pol in methods.items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -58,16 +114,19 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, grid: int = 70, s
         mean_demo = np.mean([d.resample(200).x for d in demos], axis=0)
         metrics[name] = {"fit_s": fit_s, "converged": p["converged"],
                          "dtw_to_mean_demo_per_sample_mm": dtw(p["path"][:: max(1, len(p["path"]) // 200)], mean_demo) / 200}
-    fracs = (0.25, 0.5, 0.75, 1.0)
+    fracs = FRACS
     fig, axs = plt.subplots(len(fracs), len(panels), figsize=(4.2 * len(panels), 4.0 * len(fracs)), squeeze=False)
     for j, (name, p) in enumerate(panels.items()):
         path = p["path"]
         for i, fr in enumerate(fracs):
             ax = axs[i, j]
-            plot_flow_field(ax, gx, gy, p["vel"], p["energy"])
+            if "fields" in p:  # time-varying field (DMP, LQT + HSMM) at this step
+                vel, energy, n = p["fields"][i]
+            else:
+                vel, energy, n = p["vel"], p["energy"], max(1, int(fr * (len(path) - 1)))
+            plot_flow_field(ax, gx, gy, vel, energy)
             for d in demos:
                 ax.plot(d.x[:, 0], d.x[:, 1], color="0.6", lw=1.0)
-            n = max(1, int(fr * (len(path) - 1)))
             ax.plot(path[: n + 1, 0], path[: n + 1, 1], "r", lw=2.0)
             ax.plot(path[n, 0], path[n, 1], "ro", ms=5)
             ax.set_xticks([])
@@ -76,9 +135,8 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, grid: int = 70, s
                 ax.set_title(name, fontsize=10)
             if j == 0:
                 ax.set_ylabel(f"t = {fr:.2f} T")
-    fig.suptitle(f"LASA {shape}, first {n_demos} demos: autonomous flow fields (colour: log speed; white: energy levels)")
+    fig.suptitle(f"LASA {shape}, first {n_demos} demos: flow fields (colour: log speed; white: energy levels)")
     fig.tight_layout()
     save_figure(fig, out_dir / "fig4_ds.png")
     np.savez(out_dir / "fig4_ds.npz", gx=gx, gy=gy, **{f"path_{k}": p["path"] for k, p in enumerate(panels.values())})
-    return {"shape": shape, "n_demos": n_demos, "panels": list(panels), "methods": metrics,
-            "omitted": ["DMP (K=12)", "LQT+HSMM (K=7)"]}
+    return {"shape": shape, "n_demos": n_demos, "panels": list(panels), "methods": metrics, "omitted": omitted}
