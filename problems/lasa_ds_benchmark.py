@@ -53,7 +53,7 @@ def run(
     shapes: str = "Angle,CShape,GShape,Sine,Snake",
     methods: str = ",".join(DEFAULT_METHODS),
     workers: int = 2,
-    horizon: float = 5.0,
+    horizon: float = 30.0,
     figure_shapes: str = "Snake,Angle",
     progress: bool = True,
 ) -> dict[str, Any]:

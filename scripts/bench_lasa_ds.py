@@ -63,7 +63,7 @@ def main() -> None:
     ap.add_argument("--methods", default=",".join(DEFAULT_METHODS), help=f"comma-separated, from {sorted(METHODS)}")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--dask", action="store_true", help="run on a dask.distributed LocalCluster's executor")
-    ap.add_argument("--horizon", type=float, default=5.0, help="convergence rollouts: multiples of the demo length")
+    ap.add_argument("--horizon", type=float, default=30.0, help="convergence rollouts: multiples of the demo length")
     ap.add_argument("--json", default="", help="write all results to this file")
     args = ap.parse_args()
     shapes = [s for s in args.shapes.split(",") if s] or single_pattern_names() + multi_model_names()

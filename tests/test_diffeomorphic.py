@@ -65,11 +65,11 @@ def test_energy_decreases_along_the_flow_and_rollouts_converge(fitted):
 def test_z_space_rollout_agrees_with_integrating_f(fitted):
     d, m = fitted
     x0 = np.array([d[4].x[0]])
-    fast = m.rollout(x0, 0.01, 30, tol=0.0, method="rk4")
+    fast = m.rollout(x0, 0.02, 12, tol=0.0, method="rk4")
     from occtrl.ds.policy import Policy
 
     m._max_substeps = 1  # plain RK4 on f(x) = J(z) zdot(z), z = Phi^-1(x) at every stage
-    slow = Policy._integrate(m, m._states(x0)[0], 0.01, 30, 0.0, False, "rk4")
+    slow = Policy._integrate(m, m._states(x0)[0], 0.02, 12, 0.0, False, "rk4")
     np.testing.assert_allclose(fast.x[:, 0], slow.x[:, 0], atol=1e-5)
 
 

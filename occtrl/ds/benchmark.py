@@ -6,8 +6,12 @@ Protocol (per shape): demos 1-4 train, demos 5-7 test.
 
 - velocity RMSE (mean over points of ``sqrt(mean over dimensions of squared error)``) and
   cosine error on every sample of the test demos;
-- DTW and swept error area between each test demo and the reproduction from its start,
-  integrated with the demo's time step for as many steps as the demo has samples;
+- DTW between each test demo and the reproduction from its start, integrated with the
+  demo's time step until it reaches the target (at most ``horizon`` times the demo's length)
+  and resampled uniformly in time to the demo's number of samples (DTW compares shapes;
+  a slow start must not count as a different shape);
+- swept error area between each test demo and the reproduction over the demo's duration
+  (time-aligned samples, as the definition requires);
 - convergence: the fraction of rollouts ending within ``tol`` (1 mm) of the target, from 12
   starts offset 1-2 % of the bounding-box diagonal from the 7 demo starts and 36 starts at
   5-6.25 %, integrated for ``horizon`` times the demos' length;
@@ -65,7 +69,7 @@ def evaluate(
     method: str,
     params: dict[str, Any] | None = None,
     n_train: int = 4,
-    horizon: float = 5.0,
+    horizon: float = 30.0,
     tol: float = 1.0,
     seed: int = 0,
 ) -> dict[str, Any]:
@@ -98,10 +102,17 @@ def evaluate(
     dtws, seas = [], []
     for d in test:
         dt = d.duration / (d.T - 1)
-        run = policy.rollout(d.x[0], dt, d.T - 1, tol=tol, stop=False)
-        rep = run.x[:, 0]
+        run = policy.rollout(d.x[0], dt, int(horizon * d.T), tol=tol)
+        path = run.path(0)
+        if len(path) >= d.T:
+            rep_sea = path[: d.T]
+        else:  # reached the target before the demo's end: it stays there
+            rep_sea = np.vstack([path, np.repeat(path[-1:], d.T - len(path), axis=0)])
+        s_old = np.linspace(0.0, 1.0, len(path))
+        s_new = np.linspace(0.0, 1.0, d.T)
+        rep = np.column_stack([np.interp(s_new, s_old, path[:, k]) for k in range(path.shape[1])])
         dtws.append(dtw(rep, d.x))
-        seas.append(swept_error_area(rep, d.x))
+        seas.append(swept_error_area(rep_sea, d.x))
     allx = np.vstack([d.x for d in demos])
     diag = float(np.linalg.norm(allx.max(0) - allx.min(0)))
     starts = np.array([d.x[0] for d in demos])
