@@ -27,7 +27,7 @@ from occtrl.viz.flow import grid_2d, plot_flow_field, plt
 from occtrl.viz.plots import save_figure
 
 NAME = "fig4_ds"
-DESCRIPTION = "Chapter Fig. 4: Snake flow fields of SEDS+GMR, CLF-DM+GMR and the diffeomorphic DS at four time steps"
+DESCRIPTION = "Chapter Fig. 4: Snake flow fields of DMP, LQT+HSMM, SEDS+GMR, CLF-DM+GMR, diffeomorphism at four time steps"
 OPTIONS = {"shape": str, "n_demos": int, "grid": int, "seds_k": int, "clf_k": int, "dmp_k": int, "hsmm_k": int}
 FRACS = (0.25, 0.5, 0.75, 1.0)
 
