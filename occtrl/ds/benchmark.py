@@ -9,7 +9,9 @@ Protocol (per shape): demos 1-4 train, demos 5-7 test.
 - DTW between each test demo and the reproduction from its start, integrated with the
   demo's time step until it reaches the target (at most ``horizon`` times the demo's length)
   and resampled uniformly in time to the demo's number of samples (DTW compares shapes;
-  a slow start must not count as a different shape);
+  a slow start must not count as a different shape); a reproduction that diverges (an
+  unstable GMR-DS) is cut where it leaves the ball of 10 bounding-box diagonals around the
+  target;
 - swept error area between each test demo and the reproduction over the demo's duration
   (time-aligned samples, as the definition requires);
 - convergence: the fraction of rollouts ending within ``tol`` (1 mm) of the target, from 12
@@ -100,10 +102,15 @@ def evaluate(
     V = np.vstack([d.derivative(1) for d in test])
     F = policy.f(X)
     dtws, seas = [], []
+    allx = np.vstack([d.x for d in demos])
+    diag = float(np.linalg.norm(allx.max(0) - allx.min(0)))
     for d in test:
         dt = d.duration / (d.T - 1)
         run = policy.rollout(d.x[0], dt, int(horizon * d.T), tol=tol)
         path = run.path(0)
+        far = np.flatnonzero(np.linalg.norm(path - policy.attractor, axis=1) > 10.0 * diag)
+        if far.size:
+            path = path[: max(int(far[0]), 2)]
         if len(path) >= d.T:
             rep_sea = path[: d.T]
         else:  # reached the target before the demo's end: it stays there
@@ -113,8 +120,6 @@ def evaluate(
         rep = np.column_stack([np.interp(s_new, s_old, path[:, k]) for k in range(path.shape[1])])
         dtws.append(dtw(rep, d.x))
         seas.append(swept_error_area(rep_sea, d.x))
-    allx = np.vstack([d.x for d in demos])
-    diag = float(np.linalg.norm(allx.max(0) - allx.min(0)))
     starts = np.array([d.x[0] for d in demos])
     x0 = np.vstack([
         perturbed_starts(starts, 12, 0.01, 0.02, diag, seed),
