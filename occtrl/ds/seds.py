@@ -22,7 +22,11 @@ from an EM fit, projected onto the stable set.
 
 from __future__ import annotations
 
+import atexit
+import os
 import shutil
+import tempfile
+import threading
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -40,6 +44,20 @@ OBJECTIVES = ("mse", "likelihood")
 
 #: IPOPT solvers by problem structure (data are a parameter): built, and JIT-compiled, once per process.
 _SOLVERS: dict[tuple[Any, ...], tuple[Any, Any, np.ndarray, np.ndarray]] = {}
+
+
+def _jit_dir() -> str:
+    """A private temporary folder of this process for CasADi's generated C code and shared
+    objects; removed at exit."""
+    global _JIT_DIR
+    if _JIT_DIR is None:
+        _JIT_DIR = tempfile.mkdtemp(prefix="occtrl_seds_jit_")
+        atexit.register(shutil.rmtree, _JIT_DIR, True)
+    return _JIT_DIR
+
+
+_JIT_DIR: str | None = None
+_JIT_LOCK = threading.Lock()
 
 
 def _tri_indices(D: int, strict: bool = False, upper: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -222,8 +240,17 @@ class SEDS(Policy):
         Jf = ca.Function("J", [p, data], [J])
         if jit:
             try:
-                solver = ca.nlpsol("seds", "ipopt", nlp, {**opts, "jit": True, "compiler": "shell",
-                                                           "jit_options": {"flags": ["-O2"], "verbose": False}})
+                # CasADi writes the generated C file to the working directory: compile inside a
+                # private folder of this process (removed at exit), under a lock
+                with _JIT_LOCK:
+                    cwd = os.getcwd()
+                    os.chdir(_jit_dir())
+                    try:
+                        solver = ca.nlpsol("seds", "ipopt", nlp, {**opts, "jit": True, "compiler": "shell", "jit_cleanup": False,
+                                                                   "jit_name": "occtrl_seds",
+                                                                   "jit_options": {"flags": ["-O2"], "verbose": False, "cleanup": False}})
+                    finally:
+                        os.chdir(cwd)
                 return solver, Jf, lb, ub
             except Exception as exc:  # no working compiler: interpreted evaluation
                 warnings.warn(f"SEDS: JIT compilation failed ({exc}); using the interpreted NLP", ConvergenceWarning, stacklevel=3)
