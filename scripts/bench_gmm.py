@@ -13,16 +13,15 @@ Run: ``PYTHONPATH=. python scripts/bench_gmm.py``.
 
 from __future__ import annotations
 
-import statistics
 import sys
 import time
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402  (pins BLAS threads before numpy loads)
+from _bench import interleaved  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -30,18 +29,6 @@ import occtrl as oc  # noqa: E402
 from occtrl.models import GMM  # noqa: E402
 
 
-def interleaved(fa: Callable[[], Any], fb: Callable[[], Any], repeat: int, number: int = 1) -> tuple[float, float]:
-    """Median times of ``fa`` and ``fb`` measured alternately, so that load changes on a
-    shared machine hit both alike."""
-    fa(), fb()
-    ta, tb = [], []
-    for _ in range(repeat):
-        for f, acc in ((fa, ta), (fb, tb)):
-            t0 = time.perf_counter()
-            for _ in range(number):
-                f()
-            acc.append((time.perf_counter() - t0) / number)
-    return statistics.median(ta), statistics.median(tb)
 
 
 def main() -> None:

@@ -28,6 +28,8 @@ GALLERY = {
     "ilc_arm": "ilc.png",
     "viapoint_rl": "learning_curves_1d.png",
     "lasa_demos": "demos.png",
+    "lasa_ds_benchmark": "flow_Snake.png",
+    "fig4_ds": "fig4_ds.png",
 }
 START, END = "<!-- gallery:start -->", "<!-- gallery:end -->"
 
