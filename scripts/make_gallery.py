@@ -34,6 +34,17 @@ GALLERY = {
 START, END = "<!-- gallery:start -->", "<!-- gallery:end -->"
 
 
+def _copy_scaled(src: Path, dst: Path, width: int = 1400) -> None:
+    """Copy a figure, scaled down to ``width`` pixels when wider (keeps the repo small)."""
+    from PIL import Image  # matplotlib depends on pillow
+
+    im = Image.open(src)
+    if im.width <= width:
+        shutil.copy(src, dst)
+        return
+    im.convert("RGB").resize((width, int(im.height * width / im.width)), Image.LANCZOS).save(dst, optimize=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", help="problem names (default: all)")
@@ -52,7 +63,7 @@ def main() -> None:
         pngs = sorted(out.glob("*.png"))
         pick = out / GALLERY[name] if name in GALLERY else (pngs[0] if pngs else None)
         if pick is not None and pick.exists():
-            shutil.copy(pick, gallery / f"{name}.png")
+            _copy_scaled(pick, gallery / f"{name}.png")
         print(f"[gallery] {name} done in {time.perf_counter() - t0:.1f} s", flush=True)
     rows = []
     for name, prob in probs.items():
