@@ -15,6 +15,7 @@ import numpy as np
 
 from .._validation import as_array
 from ..exceptions import InputError
+from .sequences import as_sequences
 from .gaussian import gaussian_product
 
 #: A frame's A is rejected as singular when its condition number exceeds this.
@@ -199,3 +200,29 @@ def product_of_frames(
     Q_w = np.swapaxes(Ainv, -1, -2) @ Q_local @ Ainv
     mean, cov, _ = gaussian_product(mu_w, Q_w)
     return mean, cov
+
+
+def local_sequences(demos: Any, frames: Sequence[Frames], who: str) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The world-frame demonstrations (T_m, D) and each seen from its frames (T_m, P, D)
+    (shared by TP-GMM and TP-HSMM; ``who`` names the model in messages).
+
+    Raises:
+        InputError: a count, shape or step mismatch between demos and frames (named).
+    """
+    seqs = as_sequences(demos, name=f"{who} demos")
+    if isinstance(frames, Frames) or len(frames) != len(seqs):
+        n = 1 if isinstance(frames, Frames) else len(frames)
+        raise InputError(f"{who}: {len(seqs)} demos but {n} Frames (give one Frames per demo)")
+    P, D = frames[0].P, frames[0].D
+    out = []
+    for m, (x, f) in enumerate(zip(seqs, frames)):
+        if not isinstance(f, Frames):
+            raise InputError(f"{who}: frames of demo {m} must be a Frames, got {type(f).__name__}")
+        if (f.P, f.D) != (P, D):
+            raise InputError(f"{who}: demo {m} has P={f.P}, D={f.D} frames; demo 0 has P={P}, D={D}")
+        if x.shape[1] != D:
+            raise InputError(f"{who}: demo {m} has D={x.shape[1]} but its frames have D={D}")
+        if not f.constant and f.T != x.shape[0]:
+            raise InputError(f"{who}: demo {m} has {x.shape[0]} samples but {f.T} steps of frames")
+        out.append(f.to_local(x))
+    return seqs, out

@@ -23,12 +23,11 @@ from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError
 from ..progress import Progress, stage
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
-from .frames import Frames, product_of_frames
+from .frames import Frames, local_sequences, product_of_frames
 from .gaussian import check_covariance_type, gaussian_product, estimate_covariances, log_gaussian, precision_cholesky, to_full
 from .gmm import EMPTY_MASS, GMM, INIT_METHODS
 from .gmr import gmr
 from .init import as_rng, kbins_labels, kmeans_plus_plus
-from .sequences import as_sequences
 
 
 class TPGMM(Model):
@@ -165,23 +164,8 @@ class TPGMM(Model):
 
     # ------------------------------------------------------------------ fit
     def _local_data(self, demos: Any, frames: Sequence[Frames]) -> tuple[np.ndarray, list[int], np.ndarray]:
-        seqs = as_sequences(demos, name="demos")
-        if isinstance(frames, Frames) or len(frames) != len(seqs):
-            n = 1 if isinstance(frames, Frames) else len(frames)
-            raise InputError(f"TPGMM: {len(seqs)} demos but {n} Frames (give one Frames per demo)")
-        P, D = frames[0].P, frames[0].D
-        Z = []
-        for m, (x, f) in enumerate(zip(seqs, frames)):
-            if not isinstance(f, Frames):
-                raise InputError(f"TPGMM: frames of demo {m} must be a Frames, got {type(f).__name__}")
-            if (f.P, f.D) != (P, D):
-                raise InputError(f"TPGMM: demo {m} has P={f.P}, D={f.D} frames; demo 0 has P={P}, D={D}")
-            if x.shape[1] != D:
-                raise InputError(f"TPGMM: demo {m} has D={x.shape[1]} but its frames have D={D}")
-            if not f.constant and f.T != x.shape[0]:
-                raise InputError(f"TPGMM: demo {m} has {x.shape[0]} samples but {f.T} steps of frames")
-            Z.append(f.to_local(x))
-        return np.concatenate(Z), [s.shape[0] for s in seqs], np.vstack(seqs)
+        seqs, local = local_sequences(demos, frames, "TPGMM")
+        return np.concatenate(local), [s.shape[0] for s in seqs], np.vstack(seqs)
 
     def fit(self, demos: Any, frames: Sequence[Frames]) -> TPGMM:
         """Fit by EM on the frame-local data.

@@ -20,37 +20,11 @@ import numpy as np
 
 from ..exceptions import InputError
 from ..reference import Reference
-from .frames import Frames, product_of_frames
+from .frames import Frames, local_sequences, product_of_frames
 from .gaussian import estimate_covariances, log_gaussian, precision_cholesky, to_full
 from .hsmm import HSMM, scaled_likelihoods, segment_forward, segment_forward_backward
 from .init import kbins_labels, kmeans_plus_plus
 from .markov_model import check_horizon, finite_init, pad_sequences
-from .sequences import as_sequences
-
-
-def local_sequences(demos: Any, frames: Sequence[Frames], who: str = "TPHSMM") -> list[np.ndarray]:
-    """Each demonstration seen from its frames: list of (T_m, P, D) arrays.
-
-    Raises:
-        InputError: a count, shape or step mismatch between demos and frames (named).
-    """
-    seqs = as_sequences(demos, name=f"{who} demos")
-    if isinstance(frames, Frames) or len(frames) != len(seqs):
-        n = 1 if isinstance(frames, Frames) else len(frames)
-        raise InputError(f"{who}: {len(seqs)} demos but {n} Frames (give one Frames per demo)")
-    P, D = frames[0].P, frames[0].D
-    out = []
-    for m, (x, f) in enumerate(zip(seqs, frames)):
-        if not isinstance(f, Frames):
-            raise InputError(f"{who}: frames of demo {m} must be a Frames, got {type(f).__name__}")
-        if (f.P, f.D) != (P, D):
-            raise InputError(f"{who}: demo {m} has P={f.P}, D={f.D} frames; demo 0 has P={P}, D={D}")
-        if x.shape[1] != D:
-            raise InputError(f"{who}: demo {m} has D={x.shape[1]} but its frames have D={D}")
-        if not f.constant and f.T != x.shape[0]:
-            raise InputError(f"{who}: demo {m} has {x.shape[0]} samples but {f.T} steps of frames")
-        out.append(f.to_local(x))
-    return out
 
 
 class TPHSMM(HSMM):
@@ -149,7 +123,7 @@ class TPHSMM(HSMM):
 
     # ------------------------------------------------------------------ fit / inference
     def _stacked(self, demos: Any, frames: Sequence[Frames]) -> list[np.ndarray]:
-        Zs = local_sequences(demos, frames)
+        _, Zs = local_sequences(demos, frames, "TPHSMM")
         if self._fitted and Zs[0].shape[1:] != self.means_.shape[1:]:
             raise InputError(
                 f"TPHSMM: data seen from P={Zs[0].shape[1]} frames with D={Zs[0].shape[2]}, but the model "
@@ -165,7 +139,7 @@ class TPHSMM(HSMM):
             demos: list of world-frame demonstrations (T_m, D).
             frames: one :class:`Frames` per demonstration (constant or with T_m steps).
         """
-        Zs = local_sequences(demos, frames)  # validated before the model is touched
+        _, Zs = local_sequences(demos, frames, "TPHSMM")  # validated before the model is touched
         self._PD = Zs[0].shape[1:]
         self._fit([z.reshape(z.shape[0], -1) for z in Zs])
         self._warn_cap()
