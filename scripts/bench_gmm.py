@@ -14,10 +14,8 @@ Run: ``PYTHONPATH=. python scripts/bench_gmm.py``.
 from __future__ import annotations
 
 import sys
-import time
 import warnings
 from pathlib import Path
-from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402  (pins BLAS threads before numpy loads)

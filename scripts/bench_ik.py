@@ -119,7 +119,7 @@ def main() -> None:
     robot = oc.robots.load("talos")
     t_pink, e_pink, d_pink = run_pink(robot, args.steps)
     peer = statistics.median(t_pink)
-    rows, notes = [], []
+    rows = []
     cases = [
         ("strict 3 levels, daqp", "daqp", "strict", {}),
         ("strict, daqp, cascade only (no pinning)", "daqp", "strict", {"pin_feasible": False}),

@@ -78,7 +78,7 @@ class DirectOSQP:
         self.q = np.zeros(P.shape[0])
 
     def solve(self, x0, mu, Q) -> np.ndarray:
-        n, N, nu = self.n, self.N, self.nu
+        n, nu = self.n, self.nu
         Qk = Q[1:]
         self.Px[self.idx] = 2 * Qk[:, self.q_rows, self.q_cols]
         self.q[nu:] = -2 * np.einsum("kij,kj->ki", Qk, mu[1:]).ravel()

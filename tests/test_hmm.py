@@ -9,7 +9,7 @@ from hmmlearn.hmm import GaussianHMM
 from occtrl.exceptions import InputError, NotFittedError
 from occtrl.models import HMM, Reference
 from occtrl.models.gaussian import logsumexp
-from occtrl.models.hmm import forward_backward, viterbi
+from occtrl.models.hmm import forward_backward
 
 TYPES = ["full", "diag", "spherical", "tied"]
 

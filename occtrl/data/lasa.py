@@ -11,7 +11,6 @@ import functools
 import importlib.util
 from pathlib import Path
 
-import numpy as np
 import scipy.io
 
 from ..exceptions import DataFileError, UnknownNameError

@@ -163,7 +163,7 @@ class ProMP(Model):
         return Phi @ self.mean_weights
 
     def _cov_blocks(self, Phi: np.ndarray, cov_w: np.ndarray, dims: list[tuple[int, int]]) -> dict[tuple[int, int], np.ndarray]:
-        K, D = self.n_basis, self.D_
+        D = self.D_
         out = {}
         for d, e in dims:
             C = cov_w[d::D, e::D]  # (K, K) block of weights of dims d and e
