@@ -129,12 +129,17 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, grid: int = 70, s
                 ax.plot(d.x[:, 0], d.x[:, 1], color="0.6", lw=1.0)
             ax.plot(path[: n + 1, 0], path[: n + 1, 1], "r", lw=2.0)
             ax.plot(path[n, 0], path[n, 1], "ro", ms=5)
-            ax.set_xticks([])
-            ax.set_yticks([])
+            ax.tick_params(labelsize=7)
+            if i < len(fracs) - 1:
+                ax.set_xticklabels([])
+            else:
+                ax.set_xlabel("x1 [mm]", fontsize=8)
+            if j > 0:
+                ax.set_yticklabels([])
+            else:
+                ax.set_ylabel(f"t = {fr:.2f} T\nx2 [mm]", fontsize=8)
             if i == 0:
                 ax.set_title(name, fontsize=10)
-            if j == 0:
-                ax.set_ylabel(f"t = {fr:.2f} T")
     fig.suptitle(f"LASA {shape}, first {n_demos} demos: flow fields (colour: log speed; white: energy levels)")
     fig.tight_layout()
     save_figure(fig, out_dir / "fig4_ds.png")
