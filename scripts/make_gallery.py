@@ -49,12 +49,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", help="problem names (default: all)")
     ap.add_argument("--out", default=str(ROOT / "results" / "gallery"))
+    ap.add_argument("--readme-only", action="store_true", help="only rewrite the README section")
     args = ap.parse_args()
     gallery = ROOT / "docs" / "gallery"
     gallery.mkdir(parents=True, exist_ok=True)
     probs = problems.discover()
     for name, prob in probs.items():
-        if args.only and name not in args.only:
+        if args.readme_only or (args.only and name not in args.only):
             continue
         out = Path(args.out) / name
         t0 = time.perf_counter()
@@ -66,7 +67,7 @@ def main() -> None:
             _copy_scaled(pick, gallery / f"{name}.png")
         print(f"[gallery] {name} done in {time.perf_counter() - t0:.1f} s", flush=True)
     rows = []
-    for name, prob in probs.items():
+    for name, prob in sorted(probs.items(), key=lambda kv: (not kv[1].default, kv[0])):  # the main job first
         img = gallery / f"{name}.png"
         if img.exists():
             rows.append(f"### `{name}`\n\n{prob.description}  \n`occtrl run {name}`\n\n![{name}](docs/gallery/{name}.png)\n")
