@@ -182,6 +182,19 @@ class Reference:
             Q[t] = prec * np.eye(n) if prec.ndim == 0 else prec
         return cls(mu, Q, dt=dt)
 
+    @classmethod
+    def _unchecked(cls, mu: np.ndarray, Q: np.ndarray, cov: np.ndarray | None, states: np.ndarray | None, dt: float | None) -> Reference:
+        """A Reference from parts of one that was already validated (slices): skips the
+        symmetry and eigenvalue checks, which dominate the cost of a time window."""
+        ref = object.__new__(cls)
+        for name, val in (("mu", mu), ("Q", Q), ("cov", cov), ("states", states)):
+            if val is not None:
+                val = np.array(val, copy=True)
+                val.setflags(write=False)
+            object.__setattr__(ref, name, val)
+        object.__setattr__(ref, "dt", dt)
+        return ref
+
     # ------------------------------------------------------------------ views
     @property
     def T(self) -> int:
@@ -204,7 +217,7 @@ class Reference:
         """Slice in time: ``ref[10:50]`` or ``ref[[0, 5, 9]]``."""
         if isinstance(index, (int, np.integer)):
             index = slice(int(index), int(index) + 1 if index != -1 else None)
-        return Reference(
+        return Reference._unchecked(
             self.mu[index],
             self.Q[index],
             None if self.cov is None else self.cov[index],

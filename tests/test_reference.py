@@ -68,3 +68,13 @@ def test_immutable_and_inputs_untouched(tmp_path):
     back = Reference.load(tmp_path / "r.npz")
     np.testing.assert_array_equal(back.Q, ref.Q)
     assert back.dt == 0.1 and back.states.tolist() == [0, 0, 1]
+
+
+def test_time_window_is_a_read_only_copy_without_revalidation_cost():
+    rng = np.random.default_rng(5)
+    ref = Reference.from_covariances(rng.normal(size=(30, 2)), random_spd(rng, 30, 2), states=np.arange(30) // 10, dt=0.1)
+    w = ref[5:15]
+    np.testing.assert_array_equal(w.Q, ref.Q[5:15])
+    np.testing.assert_array_equal(w.cov, ref.cov[5:15])
+    assert w.states.tolist() == ref.states[5:15].tolist() and w.dt == 0.1
+    assert not w.Q.flags.writeable and not np.shares_memory(w.Q, ref.Q)
