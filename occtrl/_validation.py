@@ -60,3 +60,12 @@ def check_dims(dims: Any, n: int, name: str) -> np.ndarray:
     if len(set(idx.tolist())) != idx.size:  # (np.unique is slow on the usual few indices)
         raise InputError(f"{name}: repeated indices {idx.tolist()}")
     return idx.astype(int)
+
+
+def finite_vector(value: Any, size: int, name: str) -> np.ndarray:
+    """A copy of ``value`` as a finite flat vector of ``size`` entries."""
+    arr = as_array(value, name).ravel()
+    if arr.size != size:
+        raise InputError(f"{name}: expected {size} values, got shape {np.shape(value)}")
+    check_finite(arr, name)
+    return arr

@@ -171,6 +171,16 @@ def _targets(mu: Any, T: int, n: int) -> np.ndarray | None:
     return mu
 
 
+def _prepare(system: LinearSystem, X: Any, mu: Any, segments: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Demos (M, T, n), segment labels (T,) (from ``mu.states`` when ``mu`` is a Reference
+    and none are given) and targets (T, n) or None, checked against the system."""
+    X = _demos(X, system.n)
+    T, n = X.shape[1:]
+    if segments is None and isinstance(mu, Reference) and mu.states is not None:
+        segments = mu.states
+    return X, _segments(segments, T), _targets(mu, T, n)
+
+
 def demo_controls(system: LinearSystem, X: np.ndarray) -> tuple[np.ndarray, float]:
     """Controls that explain state demonstrations, ``u_t = B_t^+ (x_{t+1} - A_t x_t)``.
 
@@ -273,14 +283,10 @@ def ioc_kkt(
     """
     if not isinstance(system, LinearSystem):
         raise InputError(f"system: expected an occtrl LinearSystem, got {type(system).__name__}")
-    X = _demos(X, system.n)
+    X, seg, mu_arr = _prepare(system, X, mu, segments)
     M, T, n = X.shape
     m = system.m
-    if segments is None and isinstance(mu, Reference) and mu.states is not None:
-        segments = mu.states
-    seg = _segments(segments, T)
     S = int(seg.max()) + 1
-    mu_arr = _targets(mu, T, n)
     if U is None:
         U, dyn_res = demo_controls(system, X)
     else:
@@ -493,14 +499,10 @@ def ioc_bilevel(
         raise InputError(f"system: expected an occtrl LinearSystem, got {type(system).__name__}")
     if formulation not in ("full-space", "condensed"):
         raise InputError(f"formulation must be 'full-space' or 'condensed', got {formulation!r}")
-    X = _demos(X, system.n)
+    X, seg, mu_arr = _prepare(system, X, mu, segments)
     M, T, n = X.shape
     m = system.m
-    if segments is None and isinstance(mu, Reference) and mu.states is not None:
-        segments = mu.states
-    seg = _segments(segments, T)
     S = int(seg.max()) + 1
-    mu_arr = _targets(mu, T, n)
     if mu_arr is None:
         raise InputError("ioc_bilevel: the targets mu are required (estimate them with ioc_kkt(mu=None))")
     Rm = control_weights(1.0 if R is None else R, m, T)

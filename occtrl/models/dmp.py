@@ -29,7 +29,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_finite, finite_vector as _vec
 from ..exceptions import InputError
 from ..reference import Reference
 from .base import Model
@@ -516,10 +516,3 @@ class DMP(Model):
     def _size(self) -> str:
         return f"D={self.D_}, tau={self.tau_:.3g} s"
 
-
-def _vec(v: Any, D: int, name: str) -> np.ndarray:
-    arr = as_array(v, name).ravel()
-    if arr.size != D:
-        raise InputError(f"{name}: expected {D} values, got shape {np.shape(v)}")
-    check_finite(arr, name)
-    return arr

@@ -44,6 +44,39 @@ def _hard_resp(labels: np.ndarray, K: int) -> np.ndarray:
     return resp
 
 
+
+def set_em_settings(
+    model: Any,
+    n_components: int,
+    covariance_type: str,
+    reg: float,
+    init: Any,
+    max_iter: int,
+    tol: float,
+    random_state: Any,
+    verbose: bool,
+) -> None:
+    """Validate and store the EM settings shared by :class:`GMM` and :class:`TPGMM`."""
+    if int(n_components) < 1:
+        raise InputError(f"n_components must be >= 1, got {n_components}")
+    if not (np.isfinite(reg) and reg >= 0):
+        raise InputError(f"reg must be finite and >= 0 (squared data units), got {reg}")
+    if int(max_iter) < 0:
+        raise InputError(f"max_iter must be >= 0, got {max_iter}")
+    if not tol >= 0:
+        raise InputError(f"tol must be >= 0, got {tol}")
+    if isinstance(init, str) and init not in INIT_METHODS:
+        raise InputError(f"init must be one of {INIT_METHODS} or given parameters, got {init!r}")
+    model.n_components = int(n_components)
+    model.covariance_type = check_covariance_type(covariance_type)
+    model.reg = float(reg)
+    model.init = init
+    model.max_iter = int(max_iter)
+    model.tol = float(tol)
+    model.random_state = random_state
+    model.verbose = bool(verbose)
+
+
 class GMM(Model):
     """Gaussian mixture model ``p(x) = sum_k pi_k N(x | mu_k, Sigma_k)`` fitted by EM.
 
@@ -92,24 +125,7 @@ class GMM(Model):
         random_state: int | np.random.Generator | None = None,
         verbose: bool = False,
     ) -> None:
-        if int(n_components) < 1:
-            raise InputError(f"n_components must be >= 1, got {n_components}")
-        if not (np.isfinite(reg) and reg >= 0):
-            raise InputError(f"reg must be finite and >= 0 (squared data units), got {reg}")
-        if int(max_iter) < 0:
-            raise InputError(f"max_iter must be >= 0, got {max_iter}")
-        if not tol >= 0:
-            raise InputError(f"tol must be >= 0, got {tol}")
-        if isinstance(init, str) and init not in INIT_METHODS:
-            raise InputError(f"init must be one of {INIT_METHODS} or given parameters, got {init!r}")
-        self.n_components = int(n_components)
-        self.covariance_type = check_covariance_type(covariance_type)
-        self.reg = float(reg)
-        self.init = init
-        self.max_iter = int(max_iter)
-        self.tol = float(tol)
-        self.random_state = random_state
-        self.verbose = bool(verbose)
+        set_em_settings(self, n_components, covariance_type, reg, init, max_iter, tol, random_state, verbose)
 
     # ------------------------------------------------------------------ construction
     @classmethod

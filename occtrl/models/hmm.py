@@ -227,20 +227,6 @@ class HMM(MarkovModel):
         verbose: show an EM progress bar.
     """
 
-    def __init__(
-        self,
-        n_states: int,
-        covariance_type: str = "full",
-        topology: str = "ergodic",
-        reg: float = 1e-6,
-        init: str | dict[str, Any] = "kbins",
-        max_iter: int = 100,
-        tol: float = 1e-6,
-        random_state: int | None = None,
-        verbose: bool = False,
-    ) -> None:
-        super().__init__(n_states, covariance_type, topology, reg, init, max_iter, tol, random_state, verbose)
-
     # ------------------------------------------------------------------ EM
     def fit(self, sequences: Any) -> HMM:
         """Baum-Welch EM on a list of sequences of shape (T_m, D) (different T_m allowed).

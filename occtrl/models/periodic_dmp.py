@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_finite, finite_vector as _vec
 from ..exceptions import InputError
 from ..reference import Reference
 from .base import Model
@@ -209,10 +209,3 @@ class PeriodicDMP(Model):
     def _size(self) -> str:
         return f"D={self.D_}, period={self.period_:.4g} s"
 
-
-def _vec(v: Any, D: int, name: str) -> np.ndarray:
-    arr = as_array(v, name).ravel()
-    if arr.size != D:
-        raise InputError(f"{name}: expected {D} values, got shape {np.shape(v)}")
-    check_finite(arr, name)
-    return arr

@@ -24,8 +24,8 @@ from ..progress import Progress, stage
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
 from .frames import Frames, local_sequences, product_of_frames
-from .gaussian import check_covariance_type, gaussian_product, estimate_covariances, log_gaussian, precision_cholesky, to_full
-from .gmm import EMPTY_MASS, GMM, INIT_METHODS
+from .gaussian import gaussian_product, estimate_covariances, log_gaussian, precision_cholesky, to_full
+from .gmm import EMPTY_MASS, GMM, set_em_settings
 from .gmr import gmr
 from .init import as_rng, kbins_labels, kmeans_plus_plus
 
@@ -66,20 +66,7 @@ class TPGMM(Model):
         random_state: int | np.random.Generator | None = None,
         verbose: bool = False,
     ) -> None:
-        if int(n_components) < 1:
-            raise InputError(f"n_components must be >= 1, got {n_components}")
-        if not (np.isfinite(reg) and reg >= 0):
-            raise InputError(f"reg must be finite and >= 0 (squared data units), got {reg}")
-        if isinstance(init, str) and init not in INIT_METHODS:
-            raise InputError(f"init must be one of {INIT_METHODS} or given parameters, got {init!r}")
-        self.n_components = int(n_components)
-        self.covariance_type = check_covariance_type(covariance_type)
-        self.reg = float(reg)
-        self.init = init
-        self.max_iter = int(max_iter)
-        self.tol = float(tol)
-        self.random_state = random_state
-        self.verbose = bool(verbose)
+        set_em_settings(self, n_components, covariance_type, reg, init, max_iter, tol, random_state, verbose)
 
     # ------------------------------------------------------------------ frame blocks
     def _frame_cov(self, cov: np.ndarray, j: int) -> np.ndarray:
