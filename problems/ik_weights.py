@@ -86,7 +86,8 @@ def run(out_dir: Path, steps: int = 150, gain: float = 0.05) -> dict[str, Any]:
         err_right = max(err_right, float(np.max(np.abs(first - closed)) / np.max(np.abs(closed))))
         joint_runs.append((label, qs))
     travel = [np.abs(qs[-1] - qs[0]) for _, qs in joint_runs]
-    out["tool_error_joint_weights_mm"] = [1e3 * float(np.linalg.norm(robot.frame_placement(qs[-1], "tool").translation[:2] - target[:2])) for _, qs in joint_runs]
+    out["tool_error_joint_weights_mm"] = [
+        1e3 * float(np.linalg.norm(robot.frame_placement(qs[-1], "tool").translation[:2] - target[:2])) for _, qs in joint_runs]
     out["joint1_travel_ratio"] = float(travel[1][0] / travel[0][0])  # base joint weighted down
     out["joint3_travel_ratio"] = float(travel[2][2] / travel[0][2])  # wrist weighted down
     out["right_pinv_rel_error"] = err_right
@@ -154,9 +155,11 @@ def run(out_dir: Path, steps: int = 150, gain: float = 0.05) -> dict[str, Any]:
         if c == 0:
             ax.legend(fontsize=8, loc="lower right")
             row2 = ax
-    fig.text(0.5, row1.get_position().y1 + 0.045, r"joint-space weights: $\dot q = W^q J^T (J W^q J^T)^{-1} \dot x$ (one reaching task; a small weight keeps a joint still)",
+    fig.text(0.5, row1.get_position().y1 + 0.045, r"joint-space weights: $\dot q = W^q J^T (J W^q J^T)^{-1} \dot x$ "
+             r"(one reaching task; a small weight keeps a joint still)",
              ha="center", fontsize=11)
-    fig.text(0.5, row2.get_position().y1 + 0.045, r"task-space weights: $\dot q = (J^T W^x J)^{-1} J^T W^x \dot x$ (tool and joint-3 targets in conflict: soft priorities)",
+    fig.text(0.5, row2.get_position().y1 + 0.045, r"task-space weights: $\dot q = (J^T W^x J)^{-1} J^T W^x \dot x$ "
+             r"(tool and joint-3 targets in conflict: soft priorities)",
              ha="center", fontsize=11)
     save_figure(fig, out_dir / "ik_weights.png")
     return out

@@ -165,7 +165,7 @@ def run(
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
     for h, (name, c) in enumerate((("left", "tab:blue"), ("right", "tab:red"))):
         axes[0].plot(hand_log[:, 3 * h + 1], hand_log[:, 3 * h], color=c, label=f"{name} hand")
-        for g, pose, style in ((grasp_points(*pose_a), "before", "x"), (grasp_points(*pose_b), "after", "o")):
+        for g, _pose, style in ((grasp_points(*pose_a), "before", "x"), (grasp_points(*pose_b), "after", "o")):
             axes[0].plot(g[3 * h + 1], g[3 * h], style, color=c, ms=9, mfc="none")
     for d in demos:
         axes[0].plot(d[:, 2], d[:, 1], color="0.8", lw=0.6, zorder=0)

@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from occtrl.exceptions import UnknownNameError
 from occtrl.ik import IK, FrameTask
 from occtrl.refine import CMAES, optimize
 from occtrl.refine.priority_weights import ConflictingTasksCost, PriorityProfile
-from occtrl.exceptions import UnknownNameError
 from occtrl.robots import load, planar_arm
 from occtrl.viz.plots import plot_priority_weights, save_figure
 

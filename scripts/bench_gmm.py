@@ -19,14 +19,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402  (pins BLAS threads before numpy loads)
-from _bench import interleaved  # noqa: E402
-
 import numpy as np  # noqa: E402
+from _bench import interleaved  # noqa: E402
 
 import occtrl as oc  # noqa: E402
 from occtrl.models import GMM  # noqa: E402
-
-
 
 
 def main() -> None:

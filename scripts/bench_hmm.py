@@ -14,10 +14,9 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import _bench  # noqa: E402  (pins BLAS threads before numpy)
-
 import warnings  # noqa: E402
 
+import _bench  # noqa: E402  (pins BLAS threads before numpy)
 import numpy as np  # noqa: E402
 from hmmlearn.hmm import GaussianHMM  # noqa: E402
 
@@ -61,7 +60,8 @@ def main() -> None:
     _bench.table(
         [
             (f"HMM EM K={K} full, {n_iter} it (vs hmmlearn)", t_ours, t_peer, f"log-lik {ll_ours:.6f} vs {ll_peer:.6f} (rel {rel:.1e})"),
-            (f"HSMM EM K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_ours2, f"max_duration={h.max_duration_}, log-lik {h.log_likelihood_history_[-1]:.2f}"),
+            (f"HSMM EM K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_ours2, f"max_duration={h.max_duration_}, "
+             f"log-lik {h.log_likelihood_history_[-1]:.2f}"),
         ],
         "LASA Snake, 5 demos x 1000 samples, [x, dx] (4-D); BLAS 1 thread",
     )

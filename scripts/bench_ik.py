@@ -16,12 +16,11 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
-
 import argparse  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
+import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
 import numpy as np  # noqa: E402
 
 import occtrl as oc  # noqa: E402

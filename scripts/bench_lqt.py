@@ -25,8 +25,12 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from occtrl.control import Integrator, Reference, lqt  # noqa: E402
-from occtrl.control import _riccati  # noqa: E402
+from occtrl.control import (  # noqa: E402
+    Integrator,
+    Reference,
+    _riccati,  # noqa: E402
+    lqt,
+)
 
 
 def problem(T: int, seed: int = 0) -> tuple[Integrator, Reference, np.ndarray, np.ndarray]:

@@ -18,7 +18,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
-
 import numpy as np  # noqa: E402
 import osqp  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
@@ -115,7 +114,7 @@ def main() -> None:
     idx = [np.minimum(np.arange(t, t + T), ref.T - 1) for t in range(steps)]
     peer_times = []
     peer_u = np.zeros((steps, 2))
-    for rep in range(2):  # second pass timed (first warms caches)
+    for _rep in range(2):  # second pass timed (first warms caches)
         peer = DirectOSQP(system, T, R, umax)
         peer_times = []
         for t in range(steps):
@@ -134,7 +133,7 @@ def main() -> None:
         mpc = MPC(system, T, R, u_min=-umax, u_max=umax, solver=solver, condensed=condensed)
         build = time.perf_counter() - t0
         times, qp_times, its, err = [], [], [], 0.0
-        for rep in range(2):
+        for _rep in range(2):
             mpc.reset()
             times, qp_times, its = [], [], []
             U = np.zeros((steps, 2))

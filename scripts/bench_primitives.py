@@ -20,7 +20,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402  (pins BLAS threads before numpy)
-
 import numpy as np  # noqa: E402
 
 import occtrl as oc  # noqa: E402

@@ -15,7 +15,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402,F401  (pins BLAS threads)
-
 import numpy as np  # noqa: E402
 
 from occtrl.refine import ViapointTask  # noqa: E402

@@ -246,4 +246,4 @@ def test_gmr_save_load_and_no_weights(tmp_path, gmr_dmp):
     m = DMP.load(tmp_path / "g.npz")
     np.testing.assert_allclose(m.rollout(T=200), gmr_dmp.rollout(T=200), atol=1e-10)
     with pytest.raises(InputError, match="no basis weights"):
-        gmr_dmp.weights
+        _ = gmr_dmp.weights

@@ -2,8 +2,7 @@ import numpy as np
 import pytest
 
 import occtrl as oc
-from occtrl.control import Integrator, LinearSystem, Reference, augmented_precision, lifted, lqt
-from occtrl.control import _riccati
+from occtrl.control import Integrator, LinearSystem, Reference, _riccati, augmented_precision, lifted, lqt
 from occtrl.exceptions import InputError
 
 METHODS = ("recursive", "batch", "augmented")
@@ -244,9 +243,9 @@ def test_bad_inputs(double_integrator):
     with pytest.raises(InputError, match="step 5"):
         lqt(double_integrator, Reference(np.zeros((20, 4)), Q), R=1.0, x0=x0)
     with pytest.raises(InputError, match="batch"):
-        lqt(double_integrator, ref, R=1.0, x0=x0).cov_u
+        _ = lqt(double_integrator, ref, R=1.0, x0=x0).cov_u
     with pytest.raises(InputError, match="open loop"):
-        lqt(double_integrator, ref, R=1.0, x0=x0, method="batch").feedforward
+        _ = lqt(double_integrator, ref, R=1.0, x0=x0, method="batch").feedforward
 
 
 def test_public_entry_point():

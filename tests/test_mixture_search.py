@@ -1,6 +1,6 @@
 import numpy as np
 
-from occtrl.refine import CovarianceUpdate, MixtureSearch, PIBB, optimize
+from occtrl.refine import PIBB, CovarianceUpdate, MixtureSearch, optimize
 
 A, B = np.array([3.0, 0.0]), np.array([-3.0, 0.0])
 

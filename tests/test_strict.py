@@ -40,7 +40,8 @@ def _slsqp_level(levels, k, prev, n, lb, ub):
         if lv.n_eq:
             cons.append({"type": "eq", "fun": lambda x, lv=lv, t=lv.A @ x_i: lv.A @ x - t})
         if lv.n_in:
-            cons.append({"type": "ineq", "fun": lambda x, lv=lv, t=np.maximum(lv.G @ x_i, lv.h): t - lv.G @ x})
+            slack = np.maximum(lv.G @ x_i, lv.h)
+            cons.append({"type": "ineq", "fun": lambda x, lv=lv, t=slack: t - lv.G @ x})
     lv = levels[k]
 
     def f(x):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from occtrl.exceptions import InputError
-from occtrl.models import GMM, Frames, Reference, TPGMM, product_of_frames
+from occtrl.models import GMM, TPGMM, Frames, Reference, product_of_frames
 from occtrl.models.gaussian import gaussian_product
 
 # EM runs are short on purpose: not reaching tol is expected

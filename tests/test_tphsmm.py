@@ -32,7 +32,7 @@ def _random_demo(rng):
 def _dataset(M=8):
     rng = np.random.default_rng(0)
     demos, frames = [], []
-    for m in range(M):
+    for _m in range(M):
         x, f = _random_demo(rng)
         demos.append(x + 0.002 * rng.standard_normal(x.shape))
         frames.append(f)

@@ -68,7 +68,7 @@ def test_retrieval_equals_dense_weighted_least_squares(C, border):
 
 
 def test_C1_gives_stepwise_state_means():
-    K, D, T = 3, 2, 30
+    K, D, _T = 3, 2, 30
     means, covs = _random_states(K, D, 1)
     states = np.repeat([2, 0, 1], 10)
     x, blocks = trajectory_from_states(means, covs, states, 0.1, 1, scale=3.0)
@@ -77,7 +77,7 @@ def test_C1_gives_stepwise_state_means():
 
 
 def test_C3_is_continuous_where_C1_jumps():
-    D, T, dt = 1, 60, 0.01
+    D, _T, dt = 1, 60, 0.01
     # two states at 0 and 10 with zero-mean derivatives; the sequence switches at step 30
     for C in (1, 3):
         means = np.zeros((2, D * C))

@@ -528,7 +528,8 @@ class MPC:
         self._eval()
         P = self._Px.copy() if self._qp.dense_P else self._backend.dense_P(self._Px.copy())
         return dict(
-            P=P, q=self._q.copy(), C=self._qp.C.toarray(), lc=self._qp.lc0 - self._off, uc=self._qp.uc0 - self._off, lw=self._qp.lw.copy(), uw=self._qp.uw.copy(), u_scale=self._qp.u_scale.copy()
+            P=P, q=self._q.copy(), C=self._qp.C.toarray(), lc=self._qp.lc0 - self._off, uc=self._qp.uc0 - self._off,
+            lw=self._qp.lw.copy(), uw=self._qp.uw.copy(), u_scale=self._qp.u_scale.copy()
         )
 
     # ------------------------------------------------------------------ solve

@@ -38,7 +38,7 @@ from .system import LinearSystem
 # ---------------------------------------------------------------------------- plant
 
 
-class PlantEffect(ABC):
+class PlantEffect:
     """One way the real plant differs from the nominal model. Override any hook."""
 
     def reset(self, n: int, m: int) -> None:
@@ -188,7 +188,7 @@ class Controller(ABC):
     status: str = "solved"
     iterations: int = 0
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 (an optional hook: most controllers keep no state)
         """Forget internal state before a run."""
 
     @abstractmethod

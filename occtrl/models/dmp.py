@@ -29,15 +29,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._validation import as_array, check_finite, finite_vector as _vec
+from .._validation import as_array, check_finite
+from .._validation import finite_vector as _vec
 from ..exceptions import InputError
 from ..reference import Reference
+from ._trajectories import as_demos
 from .base import Model
 from .basis import RadialBasis, widths_from_overlap
 from .least_squares import _check_ridge, weighted_least_squares
 from .lwr import LWR
-from .spring_damper import discretize, rollout as _sd_rollout
-from ._trajectories import as_demos
+from .spring_damper import discretize
+from .spring_damper import rollout as _sd_rollout
 
 Scaling = Literal["amplitude", "none"]
 

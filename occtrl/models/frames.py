@@ -15,8 +15,8 @@ import numpy as np
 
 from .._validation import as_array
 from ..exceptions import InputError
-from .sequences import as_sequences
 from .gaussian import gaussian_product
+from .sequences import as_sequences
 
 #: A frame's A is rejected as singular when its condition number exceeds this.
 MAX_CONDITION = 1e12

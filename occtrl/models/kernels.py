@@ -31,7 +31,7 @@ import abc
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 from scipy.spatial.distance import cdist, pdist, squareform
@@ -41,7 +41,7 @@ from ..exceptions import InputError
 #: Default bounds of a hyperparameter (in its own units; log space uses their logs).
 DEFAULT_BOUNDS = (1e-5, 1e5)
 
-Bounds = Union[tuple[float, float], str]
+Bounds = tuple[float, float] | str
 
 
 @dataclass(frozen=True)

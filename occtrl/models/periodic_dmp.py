@@ -19,15 +19,16 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_finite, finite_vector as _vec
+from .._validation import as_array, check_finite
+from .._validation import finite_vector as _vec
 from ..exceptions import InputError
 from ..reference import Reference
+from ._trajectories import as_demos
 from .base import Model
 from .basis import PeriodicRadialBasis
 from .least_squares import _check_ridge, weighted_least_squares
 from .lwr import LWR
 from .spring_damper import rollout as _sd_rollout
-from ._trajectories import as_demos
 
 
 def estimate_period(t: np.ndarray, x: np.ndarray) -> float:

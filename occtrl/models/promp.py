@@ -24,9 +24,9 @@ from scipy.linalg import cho_factor, cho_solve
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
+from ._trajectories import as_demos
 from .base import Model
 from .basis import RadialBasis
-from ._trajectories import as_demos
 
 
 class ProMP(Model):

@@ -24,7 +24,7 @@ from ..progress import Progress, stage
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
 from .frames import Frames, local_sequences, product_of_frames
-from .gaussian import gaussian_product, estimate_covariances, log_gaussian, precision_cholesky, to_full
+from .gaussian import estimate_covariances, gaussian_product, log_gaussian, precision_cholesky, to_full
 from .gmm import EMPTY_MASS, GMM, set_em_settings
 from .gmr import gmr
 from .init import as_rng, kbins_labels, kmeans_plus_plus

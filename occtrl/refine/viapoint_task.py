@@ -138,7 +138,8 @@ class ViapointTask:
         a, b0 = Ay[row], by[row]
         # epigraph of max(0, |a θ + b - 3| - r): s >= ±(a θ + b - 3) - r, s >= 0
         cons = [
-            {"type": "ineq", "fun": lambda x, sg=sg: x[-1] - (sg * (a @ x[:-1] + b0 - 3.0) - self.viapoint_radius), "jac": lambda x, sg=sg: np.append(-sg * a, 1.0)}
+            {"type": "ineq", "fun": lambda x, sg=sg: x[-1] - (sg * (a @ x[:-1] + b0 - 3.0) - self.viapoint_radius),
+             "jac": lambda x, sg=sg: np.append(-sg * a, 1.0)}
             for sg in (1.0, -1.0)
         ] + [{"type": "ineq", "fun": lambda x: x[-1], "jac": lambda x: np.append(np.zeros(P), 1.0)}]
         best = scipy.optimize.minimize(

@@ -398,7 +398,7 @@ def plot_priority_recognition(names: list[str], true_order: list[int], results: 
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
     ax = axes[0]
     cols = [("true", true_order, None)] + [(f"recovered\n(noise {k:g})", list(known) + r.order, r) for k, r in results.items()]
-    for j, (label, order, r) in enumerate(cols):
+    for j, (_label, order, r) in enumerate(cols):
         for lvl, k in enumerate(order):
             color = "tab:gray" if k in known else plt.cm.tab10(k % 10)
             ax.add_patch(plt.Rectangle((j - 0.4, -lvl - 0.4), 0.8, 0.8, color=color, alpha=0.6))
