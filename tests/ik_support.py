@@ -58,3 +58,62 @@ def lexicographic_reference(As, bs, n):
         N = sl.null_space(M, rcond=1e-12)
         Z = Z @ N
     return x
+
+
+def level_cost(lv, x):
+    """1/2 ||A x - b||^2 + 1/2 ||max(G x - h, 0)||^2: what a level minimises."""
+    r = lv.A @ x - lv.b
+    v = np.maximum(lv.G @ x - lv.h, 0.0)
+    return 0.5 * (r @ r + v @ v)
+
+
+def lexicographic_gaps(levels, hard, x, tol=1e-12, starts=3, seed=0, feasible_tol=1e-12):
+    """Independent check that ``x`` is a lexicographic optimum, on the FINAL solution only.
+
+    For each level i, SLSQP (scipy, another algorithm) minimises level i's cost over the hard
+    constraints and ``cost_j(x') <= cost_j(x) (1 + tol)`` for every higher level j, from x and
+    random starts. Returns, per level, ``cost_i(x) - best`` (> 0: some point keeps every
+    higher level as good and does better at level i: x is not lexicographically optimal).
+    A lower level that breaks a higher one shows at that higher level.
+    """
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(seed)
+    n = x.shape[0]
+    bounds = [(a if np.isfinite(a) else None, b if np.isfinite(b) else None) for a, b in zip(hard.lb, hard.ub)]
+    cons = []
+    if hard.n_eq:
+        cons.append({"type": "eq", "fun": lambda y: hard.A @ y - hard.b, "jac": lambda y: hard.A})
+    for i in range(hard.n_in):
+        c = hard.C[i]
+        if np.isfinite(hard.u[i]):
+            cons.append({"type": "ineq", "fun": lambda y, c=c, u=hard.u[i]: u - c @ y, "jac": lambda y, c=c: -c[None]})
+        if np.isfinite(hard.l[i]):
+            cons.append({"type": "ineq", "fun": lambda y, c=c, l=hard.l[i]: c @ y - l, "jac": lambda y, c=c: c[None]})
+    gaps = []
+    for lv in levels:
+        def grad(y, lv=lv):
+            return lv.A.T @ (lv.A @ y - lv.b) + lv.G.T @ np.maximum(lv.G @ y - lv.h, 0.0)
+
+        best = level_cost(lv, x)
+        for s in range(starts):
+            y0 = x if s == 0 else x + 0.1 * rng.standard_normal(n)
+            if bounds:
+                y0 = np.clip(y0, hard.lb, hard.ub)
+            sol = minimize(lambda y, lv=lv: level_cost(lv, y), y0, jac=grad, bounds=bounds, constraints=cons,
+                           method="SLSQP", options={"ftol": 1e-15, "maxiter": 1000})
+            y = sol.x
+            feasible = hard.violation(y) < 1e-8 and all(np.min(np.atleast_1d(c["fun"](y)), initial=0) > -1e-8 for c in cons if c["type"] == "ineq")
+            if feasible and level_cost(lv, y) < best:
+                best = level_cost(lv, y)
+        gaps.append(level_cost(lv, x) - best)
+        cj = level_cost(lv, x)
+        if cj <= feasible_tol:  # a satisfied level: its rows exactly (a cost bound would leave sqrt(tol) to exploit)
+            if lv.n_eq:
+                cons = cons + [{"type": "eq", "fun": lambda y, lv=lv: lv.A @ y - lv.b, "jac": lambda y, lv=lv: lv.A}]
+            if lv.n_in:
+                cons = cons + [{"type": "ineq", "fun": lambda y, lv=lv: lv.h - lv.G @ y, "jac": lambda y, lv=lv: -lv.G}]
+        else:
+            cons = cons + [{"type": "ineq", "fun": lambda y, lv=lv, cj=cj + tol * (1 + cj): cj - level_cost(lv, y),
+                            "jac": lambda y, lv=lv: -(lv.A.T @ (lv.A @ y - lv.b) + lv.G.T @ np.maximum(lv.G @ y - lv.h, 0.0))[None]}]
+    return np.array(gaps)

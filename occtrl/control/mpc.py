@@ -42,10 +42,11 @@ import scipy.sparse as sp
 
 from .._validation import as_array
 from ..exceptions import InputError, SolverError
+from ..qp import QPProblem, QPResult, QPSolver, make_solver, solver_class
+from ..qp.problem import dense_from_upper
 from ..reference import Reference
 from .linear_constraint import LinearConstraint, soft_weights
 from .lqt import control_weights
-from .qp_backend import QPBackend, QPResult, backend_class
 from .system import Integrator, LinearSystem
 
 
@@ -452,7 +453,7 @@ class MPC:
             c.check(n, m)
             cons.append(c)
         self.constraints = cons
-        cls, _ = backend_class(solver)  # raises UnknownNameError with close names
+        cls = solver_class(solver)  # raises UnknownNameError with close names
         self.condensed = bool(cls.dense) if condensed is None else bool(condensed)
         self.solver = solver
         self.warm_start = bool(warm_start)
@@ -460,11 +461,11 @@ class MPC:
         self._qp = _QPStructure(
             np.asarray(system.A), np.asarray(system.B), self.horizon, self.R, self.u_min, self.u_max, cons, self.condensed, dense_P=cls.dense
         )
-        from .qp_backend import make_backend
-
-        self._backend: QPBackend = make_backend(
-            solver, self._qp.P_pattern, self._qp.C, self._qp.lw, self._qp.uw, solver_options, structure=self._qp.structure
-        )
+        qp = self._qp
+        extra = {} if qp.structure is None else {"structure": qp.structure}
+        problem = QPProblem(qp.P_pattern, np.zeros(qp.nw), C=qp.C, l=qp.lc0, u=qp.uc0, lb=qp.lw, ub=qp.uw)  # values set per solve
+        # no implicit warm start: the MPC passes its shifted plan (or nothing: a cold start)
+        self._backend: QPSolver = make_solver(solver, problem, warm_start=False, options=solver_options, **extra)
         # parameter and result buffers, reused by every solve (CasADi evaluates in place)
         qp = self._qp
         self._p = np.zeros(qp.np)
@@ -526,7 +527,7 @@ class MPC:
         """
         self._set_parameters(x, reference, t)
         self._eval()
-        P = self._Px.copy() if self._qp.dense_P else self._backend.dense_P(self._Px.copy())
+        P = self._Px.copy() if self._qp.dense_P else dense_from_upper(self._qp.P_pattern, self._Px)
         return dict(
             P=P, q=self._q.copy(), C=self._qp.C.toarray(), lc=self._qp.lc0 - self._off, uc=self._qp.uc0 - self._off,
             lw=self._qp.lw.copy(), uw=self._qp.uw.copy(), u_scale=self._qp.u_scale.copy()
@@ -577,14 +578,18 @@ class MPC:
         uc = qp.uc0 - self._off
         w0 = lam_w0 = lam_c0 = None
         if self.warm_start and self._last is not None:
-            w0 = self._last.w[qp.shift_w]
-            lam_w0 = self._last.lam_w[qp.shift_w]
-            lam_c0 = self._last.lam_c[qp.shift_c]
+            w0 = self._last.x[qp.shift_w]
+            lam_w0 = self._last.z_box[qp.shift_w]
+            lam_c0 = self._last.z[qp.shift_c]
         t1 = time.perf_counter()
-        res = self._backend.solve(self._Px, self._q, lc, uc, w0, lam_w0, lam_c0)
+        if qp.dense_P:
+            self._backend.update(P=self._Px, q=self._q, l=lc, u=uc)
+        else:
+            self._backend.update(Px=self._Px, q=self._q, l=lc, u=uc)
+        res = self._backend.solve(w0, None, lam_c0, lam_w0)
         self.qp_time = time.perf_counter() - t1
         self.status, self.solver_status, self.iterations = res.status, res.raw_status, res.iterations
-        ok = res.status in ("solved", "inaccurate") and np.isfinite(res.w).all()
+        ok = res.status in ("solved", "inaccurate") and np.isfinite(res.x).all()
         if not ok:
             msg = f"MPC step t={t}: QP {res.status} (solver {self.solver}: {res.raw_status})"
             if self.on_failure == "raise":
@@ -594,7 +599,7 @@ class MPC:
             self.solve_time = time.perf_counter() - t0
             return u
         self._last = res
-        w = res.w
+        w = res.x
         N, m, n = qp.N, self.system.m, self.system.n
         self.plan_u = w[: qp.nu].reshape(N, m) / qp.u_scale
         # the command bounds are simple: project the plan onto them (a move within the

@@ -1,0 +1,1 @@
+"""The QP backends, one class per solver (names as qpsolvers spells them)."""

@@ -1,0 +1,130 @@
+"""Strict hierarchies (occtrl.qp.hierarchy), checked on the FINAL solution against every
+higher level: nested-nullspace reference (equalities), SLSQP certificate (inequalities, bounds,
+hard rows), and the certificate shown to catch a lower level that breaks a higher one."""
+
+import numpy as np
+import pytest
+from ik_support import level_cost, lexicographic_gaps, lexicographic_reference
+
+from occtrl.qp import HardConstraints, HierarchyWorkspace, LevelRows, solve_hierarchy, solve_hierarchy_daqp
+from occtrl.qp.hierarchy import solve_hierarchy_closed_form
+
+
+def random_levels(rng, n, sizes, h_shift=1.0):
+    return [LevelRows(rng.standard_normal((me, n)), rng.standard_normal(me), rng.standard_normal((mi, n)),
+                      rng.standard_normal(mi) + h_shift) for me, mi in sizes]  # fmt: skip
+
+
+@pytest.mark.parametrize("solver", ["daqp", "proxqp", "osqp"])
+@pytest.mark.parametrize("pinned_first", [True, False])
+def test_equality_hierarchy_matches_nested_nullspace_reference(solver, pinned_first):
+    rng = np.random.default_rng(10)
+    n = 10
+    levels = random_levels(rng, n, [(4, 0), (8, 0), (5, 0)])  # level 1 infeasible in part: 4 + 8 > 10
+    res = solve_hierarchy(levels, HardConstraints(n), HierarchyWorkspace(solver, pinned_first=pinned_first), damping=1e-12)
+    ref = lexicographic_reference([lv.A for lv in levels], [lv.b for lv in levels], n)
+    assert res.ok and res.route == "cascade"  # the pinned route declines: level 1 is infeasible
+    tol = 1e-5 if solver == "osqp" else 1e-7  # OSQP's ADMM tolerance is 1e-6
+    for lv in levels[:2]:  # the FINAL x, level by level (the last level is free up to damping)
+        assert abs(lv.residual(res.x) - lv.residual(ref)) < 10 * tol
+    np.testing.assert_allclose(levels[0].A @ res.x, levels[0].b, atol=tol)
+
+
+def hard_rows(rng, n):
+    """Hard equalities, two-sided rows and bounds that x = 0 satisfies (feasible)."""
+    return HardConstraints(n, A=rng.standard_normal((1, n)), b=np.zeros(1), C=rng.standard_normal((2, n)),
+                           l=-0.2 * np.ones(2), u=0.3 * np.ones(2), lb=-0.5 * np.ones(n), ub=0.5 * np.ones(n))  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("solver", ["daqp", "proxqp"])
+def test_final_solution_is_lexicographic_under_hard_constraints(seed, solver):
+    """Equalities and inequalities at every level, level 1 infeasible with level 0; hard
+    equalities, two-sided rows and bounds: no point keeps a higher level as good and does
+    better at a lower one (SLSQP certificate on the final x), and the hard rows hold."""
+    rng = np.random.default_rng(seed)
+    n = 7
+    levels = random_levels(rng, n, [(1, 3), (2, 2), (3, 1)])
+    levels[1].h -= 3.0  # level 1's inequalities conflict with level 0's: relaxed
+    hard = hard_rows(rng, n)
+    options = {"eps_abs": 1e-11} if solver == "proxqp" else {}  # a lower level amplifies a higher one's tolerance
+    res = solve_hierarchy(levels, hard, HierarchyWorkspace(solver, options=options), damping=1e-12)
+    assert res.ok and hard.violation(res.x) < 1e-7
+    gaps = lexicographic_gaps(levels, hard, res.x)
+    # bar: the certificate may exploit a higher level's solver tolerance (1e-10 in cost) times
+    # the sensitivity of the lower level's cost to it (up to ~1e4 on these random problems)
+    assert np.all(gaps < 1e-5), gaps
+    assert res.relaxed[1]
+
+
+def test_certificate_catches_a_lower_level_breaking_a_higher_one():
+    """The oracle can fail: the last level solved alone (hierarchy ignored), or the cascade's
+    answer moved along the last level's descent direction, breaks a higher level and is caught."""
+    rng = np.random.default_rng(3)
+    n = 7
+    levels = random_levels(rng, n, [(1, 3), (2, 2), (3, 1)])
+    hard = hard_rows(rng, n)
+    res = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp"), damping=1e-12)
+    alone = solve_hierarchy(levels[-1:], hard, HierarchyWorkspace("daqp"), damping=1e-12).x
+    assert lexicographic_gaps(levels, hard, alone)[:2].max() > 1e-4
+    last = levels[-1]
+    step = -(last.A.T @ (last.A @ res.x - last.b))
+    worse = res.x + 1e-2 * step / np.linalg.norm(step)
+    if hard.violation(worse) < 1e-9:
+        assert level_cost(last, worse) < level_cost(last, res.x)  # better for the last level ...
+        assert lexicographic_gaps(levels, hard, worse)[:2].max() > 1e-8  # ... at a higher level's expense
+
+
+def test_pinned_route_equals_cascade_when_higher_levels_are_feasible():
+    rng = np.random.default_rng(12)
+    n = 10
+    levels = random_levels(rng, n, [(3, 2), (3, 0), (6, 0)])
+    for lv in levels:
+        lv.b *= 0.01  # small steps: no bound active
+        lv.h = np.abs(lv.h) + 1.0  # inequalities inactive
+    hard = HardConstraints.bounds(-np.ones(n), np.ones(n))
+    cascade = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=False), damping=1e-9)
+    pinned = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp"), damping=1e-9)
+    closed = solve_hierarchy_closed_form(levels, hard, damping=1e-9)
+    assert pinned.route == "pinned" and cascade.route == "cascade" and closed.route == "closed_form"
+    np.testing.assert_allclose(closed.x, cascade.x, atol=1e-8)
+    np.testing.assert_allclose(pinned.residuals[:2], 0.0, atol=1e-9)  # feasible higher levels: residual 0
+    np.testing.assert_allclose(pinned.x, cascade.x, atol=1e-6)  # = cascade up to its damping
+    # an active bound: the closed form declines
+    assert solve_hierarchy_closed_form(levels, HardConstraints.bounds(-1e-4 * np.ones(n), 1e-4 * np.ones(n)), 1e-9) is None
+
+
+def test_closed_form_with_hard_equalities_matches_cascade():
+    rng = np.random.default_rng(13)
+    n = 9
+    levels = random_levels(rng, n, [(2, 0), (3, 0), (6, 0)])
+    hard = HardConstraints(n, A=rng.standard_normal((2, n)), b=0.01 * rng.standard_normal(2))
+    closed = solve_hierarchy_closed_form(levels, hard, damping=1e-10)
+    cascade = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=False), damping=1e-10)
+    np.testing.assert_allclose(hard.A @ closed.x, hard.b, atol=1e-10)
+    np.testing.assert_allclose(closed.x, cascade.x, atol=1e-7)
+
+
+def test_infeasible_hard_constraints_are_reported_not_nan():
+    n = 3
+    hard = HardConstraints(n, C=np.array([[1.0, 1.0, 0]]), l=np.ones(1), ub=0.4 * np.ones(n))  # x0 + x1 >= 1, x <= 0.4
+    levels = [LevelRows(np.eye(n), np.ones(n), np.zeros((0, n)), np.zeros(0))]
+    res = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp"))
+    assert res.status == "infeasible" and not res.ok and np.all(np.isfinite(res.x))
+
+
+def test_daqp_native_hierarchy_matches_reference_and_keeps_hard_rows():
+    rng = np.random.default_rng(18)
+    n = 10
+    As = [rng.standard_normal((m, n)) for m in (4, 3, 2)]
+    bs = [rng.standard_normal(m) for m in (4, 3, 2)]
+    levels = [LevelRows(A, b, np.zeros((0, n)), np.zeros(0)) for A, b in zip(As, bs)]
+    res = solve_hierarchy_daqp(levels, HardConstraints(n))
+    np.testing.assert_allclose(res.x, lexicographic_reference(As, bs, n), atol=1e-5)
+    lb, ub = -0.1 * np.ones(n), 0.1 * np.ones(n)
+    hard = HardConstraints(n, A=rng.standard_normal((1, n)), b=np.zeros(1), lb=lb, ub=ub)
+    res = solve_hierarchy_daqp(levels, hard)
+    assert res.ok and hard.violation(res.x) < 1e-8
+    exact = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp"), damping=1e-12)
+    # level 0 is infeasible within the bounds: DAQP freezes an approximate slack (documented)
+    assert exact.residuals[0] - 1e-9 <= res.residuals[0] <= 1.01 * exact.residuals[0]
