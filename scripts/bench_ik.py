@@ -3,7 +3,7 @@
 Talos (nq 39, free-flyer), both hands on 10 cm circles (y-z plane, one turn), both feet
 held, CoM ground projection held, posture (weight 1e-2);
 500 steps of dt = 10 ms. Ours: ``IK(mode="strict")`` with three levels
-(feet + joint limits > hands + CoM > posture), per backend; pink: ``solve_ik`` with daqp on
+(feet + joint limits > hands + CoM > posture), per solver; pink: ``solve_ik`` with daqp on
 the same tasks as weighted costs, joint position and velocity limits. Times are medians
 of the per-step wall time (kinematics + solve + integration), same run, BLAS on one thread.
 
@@ -37,14 +37,14 @@ def circle(p0: np.ndarray, k: int, steps: int, phase: float) -> np.ndarray:
     return p0 + RADIUS * np.array([0.0, phase * np.sin(w), np.cos(w) - 1.0])
 
 
-def run_ours(robot, steps: int, backend: str, mode: str = "strict",
+def run_ours(robot, steps: int, solver: str, mode: str = "strict",
              **options) -> tuple[list[float], float, float, float]:
     feet = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot")]
     hands = [FrameTask(robot, "left_hand", mask="position"), FrameTask(robot, "right_hand", mask="position")]
     com = ComTask(robot, mask=(1, 1, 0))  # ground projection: the robot may crouch
     posture = PostureTask(robot, weight=POSTURE_WEIGHT)
     limits = [JointPositionLimit(robot), JointVelocityLimit(robot)]
-    ik = IK(robot, levels=[feet + limits, hands + [com], [posture]], mode=mode, backend=backend, **options)
+    ik = IK(robot, levels=[feet + limits, hands + [com], [posture]], mode=mode, solver=solver, **options)
     q = robot.q0.copy()
     starts = [robot.frame_placement(q, n).translation.copy() for n in ("left_hand", "right_hand")]
     foot0 = robot.frame_placement(q, "left_foot").translation.copy()
@@ -123,13 +123,13 @@ def main() -> None:
         ("strict 3 levels, daqp", "daqp", "strict", {}),
         ("strict, daqp, cascade only (no pinning)", "daqp", "strict", {"pin_feasible": False}),
         ("strict, daqp, no top-level projection", "daqp", "strict", {"correct_top_level": False}),
-        ("strict 3 levels, daqp_hqp (DAQP hierarchical)", "daqp_hqp", "strict", {}),
-        ("strict 3 levels, proxsuite", "proxsuite", "strict", {}),
+        ("strict 3 levels, DAQP hierarchical", "daqp", "strict", {"hierarchy": "daqp"}),
+        ("strict 3 levels, proxqp", "proxqp", "strict", {}),
         ("strict 3 levels, osqp", "osqp", "strict", {}),
         ("weighted (one QP, like pink), daqp", "daqp", "weighted", {}),
     ]
-    for label, backend, mode, options in cases:
-        t, e, d, _ = run_ours(robot, args.steps, backend, mode, **options)
+    for label, solver, mode, options in cases:
+        t, e, d, _ = run_ours(robot, args.steps, solver, mode, **options)
         rows.append((label, statistics.median(t), peer, f"hand err {1e3 * e:.4f} mm, foot/step {d:.1e} m"))
     t_pink2, _, _ = run_pink(robot, args.steps)  # pink again: load drift on a shared machine
     _bench.table(rows, f"Talos whole-body IK, {args.steps} steps, median step (peer: pink solve_ik + daqp, weighted)")

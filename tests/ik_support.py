@@ -117,3 +117,19 @@ def lexicographic_gaps(levels, hard, x, tol=1e-12, starts=3, seed=0, feasible_to
             cons = cons + [{"type": "ineq", "fun": lambda y, lv=lv, cj=cj + tol * (1 + cj): cj - level_cost(lv, y),
                             "jac": lambda y, lv=lv: -(lv.A.T @ (lv.A @ y - lv.b) + lv.G.T @ np.maximum(lv.G @ y - lv.h, 0.0))[None]}]
     return np.array(gaps)
+
+
+def fd_drift(task, robot, q: np.ndarray, v: np.ndarray, h: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """(analytic J'v, central differences of J(q(t)) v along q(t) = q (+) t v) at q, v.
+
+    Along q(t) = integrate(q, t v) the tangent velocity is constant (a = 0), so
+    d/dt (J(q(t)) v) at t = 0 is the drift J'v."""
+    st = RobotState(robot)
+    st.update(q, v)
+    task.prepare(st)
+    drift = np.array(task.compute_drift(st))
+    jv = []
+    for s in (h, -h):
+        st.update(pin.integrate(robot.model, q, s * v))
+        jv.append(np.array(task.compute_jacobian(st)) @ v)
+    return drift, (jv[0] - jv[1]) / (2 * h)

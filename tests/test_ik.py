@@ -1,4 +1,4 @@
-"""Whole-body IK on Talos: strict priorities, limits, modes and backends agreeing, bad input."""
+"""Whole-body IK on Talos: strict priorities, limits, modes and solvers agreeing, bad input."""
 
 import warnings
 
@@ -116,10 +116,10 @@ def test_lower_levels_do_not_change_higher_residuals(robot):
         [feet, [hand], [com], [posture]],
         [feet, [hand], [posture], [com]],
     ]
-    for backend in ("daqp", "proxsuite"):
+    for solver in ("daqp", "proxqp"):
         res = []
         for levels in stacks:
-            ik = IK(robot, levels=levels, mode="strict", backend=backend)
+            ik = IK(robot, levels=levels, mode="strict", solver=solver)
             _, info = ik.step(q, 0.05)
             res.append(info.residuals[:2])
         res = np.array(res)
@@ -153,7 +153,7 @@ def test_nullspace_and_strict_agree_without_active_limits(robot):
     for mode in ("strict", "nullspace"):
         ik = IK(robot, levels=levels, mode=mode, damping=1e-10, limits=limits)
         _, info = ik.step(q, 0.01)
-        assert info.active_bounds == []
+        assert info.active_bounds == ()
         dqs[mode] = info.dq
     np.testing.assert_allclose(dqs["nullspace"], dqs["strict"], atol=1e-6)
 
@@ -185,21 +185,21 @@ def test_continuous_priority_has_no_velocity_jump(robot):
     assert jump_ramp < 0.1 * np.linalg.norm(ramp, axis=1).max()
 
 
-def test_backends_and_daqp_hierarchical_agree(robot):
+def test_solvers_and_daqp_hierarchical_agree(robot):
     q = robot.q0.copy()
     dqs = {}
-    for backend in ("daqp", "proxsuite", "osqp", "daqp_hqp"):
+    for solver, hierarchy in (("daqp", "cascade"), ("proxqp", "cascade"), ("osqp", "cascade"), ("daqp", "daqp")):
         feet, hand = feet_and_hand(robot)
         hand.set_target(robot.frame_placement(q, "right_hand").translation + np.array([0.05, -0.03, 0.02]))
         poly = SupportPolygonTask(robot)
         ik = IK(robot, levels=[feet + [poly], [hand, ComTask(robot, mask=(1, 1, 0))], [PostureTask(robot)]],
-                mode="strict", backend=backend, damping=1e-8)
+                mode="strict", solver=solver, hierarchy=hierarchy, damping=1e-8)
         _, info = ik.step(q, 0.01)
         assert info.ok
-        dqs[backend] = info.dq
-    for b in ("proxsuite", "osqp"):
+        dqs[solver if hierarchy == "cascade" else "daqp_hierarchical"] = info.dq
+    for b in ("proxqp", "osqp"):
         np.testing.assert_allclose(dqs[b], dqs["daqp"], atol=1e-5)
-    np.testing.assert_allclose(dqs["daqp_hqp"], dqs["daqp"], atol=1e-3)  # implicit damping 1e-8 of DAQP's HQP
+    np.testing.assert_allclose(dqs["daqp_hierarchical"], dqs["daqp"], atol=1e-3)  # implicit damping 1e-8 of DAQP's HQP
 
 
 def test_weighted_mode_tracks_and_respects_limits(robot):
@@ -247,7 +247,7 @@ def test_infeasible_level_is_relaxed_not_nan(robot):
     ik = IK(robot, levels=[feet, contradict, [hand]], mode="strict")
     q, info = ik.step(robot.q0, 0.01)
     assert np.all(np.isfinite(q)) and info.ok
-    assert info.relaxed == [False, True, False]
+    assert info.relaxed == (False, True, False)
     assert info.residuals[0] < 1e-8
     # relaxed in least squares: the two violations are balanced
     st = RobotState(robot)
@@ -265,7 +265,7 @@ def test_bad_input(robot):
     with pytest.raises(UnknownNameError):
         IK(robot, levels=[feet], mode="fastest")
     with pytest.raises(UnknownNameError):
-        IK(robot, levels=[feet], backend="gurobi")
+        IK(robot, levels=[feet], solver="gurobi")
     with pytest.raises(InputError, match="equality"):
         IK(robot, levels=[[SupportPolygonTask(robot)]], mode="nullspace")
     ik = IK(robot, levels=[feet, [hand]])

@@ -195,3 +195,43 @@ def test_bad_input():
     with pytest.raises(InputError, match="shape"):
         s.update(q=np.zeros(3))
     assert solver_class("daqp").dense and not solver_class("osqp").dense
+
+
+def test_no_import_cycle_in_the_package():
+    """The static import graph of occtrl (``from ... import`` anywhere in a module) has no
+    cycle: the two backend layers had one (ik/qp_backend <-> ik/*_backend)."""
+    import ast
+    from pathlib import Path
+
+    import occtrl
+
+    root = Path(occtrl.__file__).parent
+    mods = {}
+    for p in root.rglob("*.py"):
+        parts = ("occtrl",) + p.relative_to(root).with_suffix("").parts
+        mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = p
+    graph = {}
+    for m, p in mods.items():
+        pkg = m if p.name == "__init__.py" else m.rsplit(".", 1)[0]
+        deps = set()
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1]) if node.level else ""
+                target = (base + "." + node.module if base else node.module) if node.module else base
+                for a in node.names:
+                    full = f"{target}.{a.name}"
+                    deps.add(full if full in mods else target)
+        graph[m] = {d for d in deps if d in mods and d != m}
+    state: dict[str, int] = {}
+
+    def visit(m, path):
+        state[m] = 1
+        for d in graph[m]:
+            assert state.get(d) != 1, f"import cycle: {' -> '.join(path + [d])}"
+            if d not in state:
+                visit(d, path + [d])
+        state[m] = 2
+
+    for m in graph:
+        if m not in state:
+            visit(m, [m])

@@ -1,96 +1,61 @@
-"""Strict cascade: against an exact lexicographic reference and SLSQP with inequalities."""
+"""The IK's strict mode, checked on the FINAL step against every higher level (issue 16):
+Talos steps certified by SLSQP on the linearised levels, and a cascade whose pins are
+dropped (a planted bug) caught by the same oracle."""
 
 import numpy as np
 import pytest
-from ik_support import lexicographic_reference
-from scipy.optimize import minimize
+from ik_support import lexicographic_gaps
 
-from occtrl.ik import LevelRows, make_backend, solve_strict
-
-
-def _levels(rng, n, sizes):
-    out = []
-    for me, mi in sizes:
-        out.append(LevelRows(rng.standard_normal((me, n)), rng.standard_normal(me),
-                             rng.standard_normal((mi, n)), rng.standard_normal(mi) + 1.0))
-    return out
+import occtrl as oc
+from occtrl.ik import IK, ComTask, FrameTask, PostureTask, SupportPolygonTask, solve_strict
+from occtrl.qp import HardConstraints, HierarchyWorkspace
 
 
-@pytest.mark.parametrize("backend", ["daqp", "proxsuite", "osqp"])
-def test_equality_hierarchy_matches_exact_reference(backend):
-    rng = np.random.default_rng(10)
-    n = 10
-    levels = _levels(rng, n, [(4, 0), (8, 0), (5, 0)])  # level 1 infeasible in part: 4 + 8 > 10
-    inf = np.full(n, np.inf)
-    dq, res, relaxed, ok = solve_strict(levels, -inf, inf, [make_backend(backend) for _ in levels], 1e-12, np.eye(n))
-    ref = lexicographic_reference([lv.A for lv in levels], [lv.b for lv in levels], n)
-    assert ok and not any(relaxed)
-    ref_res = [lv.residual(ref) for lv in levels]
-    tol = 1e-5 if backend == "osqp" else 1e-7  # OSQP's ADMM tolerance is 1e-6
-    np.testing.assert_allclose(res[:2], ref_res[:2], atol=10 * tol)
-    assert res[0] < tol
+@pytest.fixture(scope="module")
+def robot():
+    return oc.robots.load("talos")
 
 
-def _slsqp_level(levels, k, prev, n, lb, ub):
-    """Level k by SLSQP: min ||A_k x - b_k||^2 + ||max(G_k x - h_k, 0)||^2 keeping the higher
-    levels' achieved values (independent reference)."""
-    cons = []
-    for i in range(k):
-        lv, x_i = levels[i], prev[i]
-        if lv.n_eq:
-            cons.append({"type": "eq", "fun": lambda x, lv=lv, t=lv.A @ x_i: lv.A @ x - t})
-        if lv.n_in:
-            slack = np.maximum(lv.G @ x_i, lv.h)
-            cons.append({"type": "ineq", "fun": lambda x, lv=lv, t=slack: t - lv.G @ x})
-    lv = levels[k]
-
-    def f(x):
-        r = lv.A @ x - lv.b
-        v = np.maximum(lv.G @ x - lv.h, 0)
-        return r @ r + v @ v
-
-    x0 = prev[k - 1] if k else np.zeros(n)
-    sol = minimize(f, x0, constraints=cons, bounds=list(zip(lb, ub)), method="SLSQP",
-                   options={"ftol": 1e-14, "maxiter": 500})
-    return sol.x, sol.fun
+def talos_step(robot, offset, seed):
+    """One strict IK step of the main job's hierarchy (feet + support polygon > hand + CoM >
+    posture) towards a hand target ``offset`` away, from a perturbed stance; returns the IK
+    (its workspace holds the linearised rows and bounds of the step) and the step's info."""
+    rng = np.random.default_rng(seed)
+    feet = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot")]
+    hand = FrameTask(robot, "right_hand", mask="position")
+    levels = [feet + [SupportPolygonTask(robot)], [hand, ComTask(robot, mask=(1, 1, 0))], [PostureTask(robot)]]
+    ik = IK(robot, levels=levels, mode="strict", damping=1e-12, correct_top_level=False)
+    q = robot.q0.copy()
+    q[7:] += 0.05 * rng.uniform(-1, 1, robot.nv - 6)
+    q = robot.clamp(q)
+    hand.set_target(robot.frame_placement(q, "right_hand").translation + np.asarray(offset))
+    _, info = ik.step(q, 0.01)
+    return ik, info
 
 
-def test_inequalities_and_bounds_against_slsqp():
-    rng = np.random.default_rng(11)
-    n = 6
-    levels = _levels(rng, n, [(0, 3), (2, 2), (3, 0)])
-    levels[1].h -= 3.0  # level 1's inequalities infeasible with level 0: relaxed
-    lb, ub = -0.5 * np.ones(n), 0.5 * np.ones(n)
-    dq, res, relaxed, ok = solve_strict(levels, lb, ub, [make_backend("daqp") for _ in levels], 1e-12, np.eye(n))
-    assert ok
-    prev = []
-    for k in range(3):
-        x, fun = _slsqp_level(levels, k, prev, n, lb, ub)
-        prev.append(x)
-        assert res[k] ** 2 <= fun + 1e-6  # the cascade is at least as good as SLSQP, level by level
-        assert res[k] ** 2 >= fun - 1e-5
-    assert np.all(dq >= lb - 1e-12) and np.all(dq <= ub + 1e-12)
-    assert relaxed[1]
+@pytest.mark.parametrize("offset,seed", [((0.02, -0.01, 0.01), 0), ((0.6, -0.4, 0.3), 1), ((0.05, 0.05, -0.05), 2)])
+def test_talos_step_is_lexicographic_on_the_final_solution(robot, offset, seed):
+    """Reachable and unreachable hand targets (the second level infeasible in one step, the
+    velocity limits active): no dq keeps the feet and polygon as well and does better for
+    the hand + CoM, and none keeps both and does better for the posture."""
+    ik, info = talos_step(robot, offset, seed)
+    ws = ik.workspace
+    hard = HardConstraints.bounds(ws.hard.lb.copy(), ws.hard.ub.copy())
+    gaps = lexicographic_gaps(ws.rows, hard, np.array(info.dq), starts=1)
+    # bar in each level's cost (1/2 squared error, m^2 and rad^2): SLSQP exploits the higher
+    # levels' cost slack (1e-12 relative) by up to 1e-7 here; a dropped pin costs 1e-3 to 1e-1
+    assert np.all(gaps < 1e-6), gaps
+    assert info.residuals[0] < 1e-9  # the feet are held (feasible top level)
 
 
-def test_closed_form_and_pinned_routes_match_the_cascade():
-    from occtrl.ik.strict import solve_strict_unconstrained
-
-    rng = np.random.default_rng(12)
-    n = 10
-    levels = _levels(rng, n, [(3, 2), (3, 0), (6, 0)])
-    for lv in levels:
-        lv.b *= 0.01  # small steps: no bound active
-        lv.h = np.abs(lv.h) + 1.0  # inequalities inactive
-    lb, ub = -np.ones(n), np.ones(n)
-    cascade, res, _, ok = solve_strict(levels, lb, ub, [make_backend("daqp") for _ in levels], 1e-9, np.eye(n))
-    fast = solve_strict_unconstrained(levels, lb, ub, 1e-9, np.eye(n))
-    assert ok and fast is not None
-    np.testing.assert_allclose(fast[0], cascade, atol=1e-8)
-    pinned, res_p, _, ok_p = solve_strict(levels, lb, ub, [make_backend("daqp") for _ in levels], 1e-9, np.eye(n),
-                                          pinned=(make_backend("daqp"), []))
-    assert ok_p
-    np.testing.assert_allclose(res_p[:2], 0.0, atol=1e-9)  # feasible higher levels: residual 0
-    np.testing.assert_allclose(pinned, cascade, atol=1e-6)  # = cascade up to its damping
-    # an active bound: the closed form declines
-    assert solve_strict_unconstrained(levels, -1e-4 * np.ones(n), 1e-4 * np.ones(n), 1e-9, np.eye(n)) is None
+def test_dropped_pins_are_caught(robot):
+    """A cascade that forgets the higher levels' pins (level k solved with the bounds only)
+    breaks level 0: the final-solution oracle flags it, level by level residuals would not."""
+    ik, info = talos_step(robot, (0.3, -0.2, 0.2), 3)
+    ws = ik.workspace
+    hard = HardConstraints.bounds(ws.hard.lb.copy(), ws.hard.ub.copy())
+    # the planted bug: every level solved alone; its last answer kept
+    broken = solve_strict(ws.rows[-1:], hard, HierarchyWorkspace("daqp"), 1e-12, np.eye(robot.nv)).x
+    gaps = lexicographic_gaps(ws.rows, hard, np.array(broken), starts=1)
+    assert max(gaps[0], gaps[1]) > 1e-4
+    assert np.all(lexicographic_gaps(ws.rows, hard, np.array(info.dq), starts=1) < 1e-6)

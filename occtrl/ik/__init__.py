@@ -1,7 +1,10 @@
 """Prioritized whole-body inverse kinematics on Pinocchio models (chapter section 4.4).
 
-Tasks give an error e(q) and its Jacobian; limits give hard bounds; :class:`IK` solves a
-hierarchy of levels (strict, weighted or by nullspace projection, eq. 71-73)::
+Laid out by role, as pink: :mod:`~occtrl.ik.tasks` (an error e(q), its Jacobian and its
+drift J'v, one class per file), :mod:`~occtrl.ik.limits` (hard bounds on dq),
+:mod:`~occtrl.ik.solvers` (strict, weighted, nullspace projection: plain functions; the
+strict hierarchy runs on :mod:`occtrl.qp`), and :class:`IK`, the problem, with its
+:class:`IKWorkspace` and per-step :class:`IKInfo`::
 
     feet = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot")]   # held where they are
     hand = FrameTask(robot, "right_hand", mask="position"); hand.set_target(p)
@@ -9,45 +12,44 @@ hierarchy of levels (strict, weighted or by nullspace projection, eq. 71-73)::
     q, info = ik.step(q, dt)
 """
 
-from .com_task import ComTask
-from .contact_task import ContactTask
-from .daqp_hierarchical import DaqpHierarchical
-from .frame_orientation_task import FrameOrientationTask
-from .frame_position_task import FramePositionTask
-from .frame_task import FrameTask
-from .ik import BACKENDS, IK, MODES
+from ..qp.level_rows import LevelRows
+from .ik import IK, MODES, SOLVERS
 from .ik_info import IKInfo
-from .joint_position_limit import JointPositionLimit
-from .joint_velocity_limit import JointVelocityLimit
-from .level_rows import LevelRows
-from .limit import Limit
-from .nullspace import damped_pinv_svd, generalized_projector, solve_nullspace
-from .posture_task import PostureTask
-from .qp_backend import QPBackend, make_backend
-from .relative_frame_task import RelativeFrameTask
+from .ik_workspace import IKWorkspace
+from .limits import JointPositionLimit, JointVelocityLimit, Limit
 from .robot_state import RobotState
-from .strict import solve_strict
-from .support_polygon_task import SupportPolygonTask, convex_hull_2d
-from .task import Task, weight_sqrt
-from .weighted import solve_weighted
+from .solvers import HIERARCHIES, damped_pinv_svd, generalized_projector, solve_nullspace, solve_strict, solve_weighted
+from .tasks import (
+    ComTask,
+    ContactTask,
+    FrameOrientationTask,
+    FramePositionTask,
+    FrameTask,
+    PostureTask,
+    RelativeFrameTask,
+    SupportPolygonTask,
+    Task,
+    convex_hull_2d,
+    weight_sqrt,
+)
 
 __all__ = [
-    "BACKENDS",
+    "HIERARCHIES",
     "IK",
     "MODES",
+    "SOLVERS",
     "ComTask",
     "ContactTask",
-    "DaqpHierarchical",
     "FrameOrientationTask",
     "FramePositionTask",
     "FrameTask",
     "IKInfo",
+    "IKWorkspace",
     "JointPositionLimit",
     "JointVelocityLimit",
     "LevelRows",
     "Limit",
     "PostureTask",
-    "QPBackend",
     "RelativeFrameTask",
     "RobotState",
     "SupportPolygonTask",
@@ -55,7 +57,6 @@ __all__ = [
     "convex_hull_2d",
     "damped_pinv_svd",
     "generalized_projector",
-    "make_backend",
     "solve_nullspace",
     "solve_strict",
     "solve_weighted",

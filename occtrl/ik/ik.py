@@ -1,4 +1,10 @@
-"""Prioritised whole-body inverse kinematics: one interface, strict / weighted / nullspace."""
+"""Prioritised whole-body inverse kinematics: one interface, strict / weighted / nullspace.
+
+The IK is a problem (constants: robot, levels of tasks, limits, mode, solver, weights, built
+once), a workspace (:class:`~occtrl.ik.ik_workspace.IKWorkspace`: kinematics, preallocated
+rows and bounds, persistent QP solvers) and a result (:class:`~occtrl.ik.ik_info.IKInfo`,
+immutable) per step.
+"""
 
 from __future__ import annotations
 
@@ -11,22 +17,18 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InputError, JointLimitWarning, UnknownNameError
+from ..qp import QPProblem, make_solver
+from ..qp.level_rows import LevelRows
 from ..robots.robot import Robot
-from .daqp_hierarchical import DaqpHierarchical
 from .ik_info import IKInfo
-from .joint_position_limit import JointPositionLimit
-from .joint_velocity_limit import JointVelocityLimit
-from .level_rows import LevelRows
-from .limit import Limit
-from .nullspace import solve_nullspace
-from .qp_backend import make_backend
-from .robot_state import RobotState
-from .strict import solve_strict, solve_strict_unconstrained
-from .task import Task
-from .weighted import solve_weighted
+from .ik_workspace import IKWorkspace
+from .limits import JointPositionLimit, JointVelocityLimit, Limit
+from .solvers import HIERARCHIES, solve_nullspace, solve_strict, solve_weighted
+from .tasks import Task
 
 MODES = ("strict", "weighted", "nullspace")
-BACKENDS = ("daqp", "proxsuite", "osqp", "daqp_hqp")
+#: QP solvers the IK's strict and weighted modes run on (dense problems; names of occtrl.qp)
+SOLVERS = ("daqp", "proxqp", "osqp", "qpoases", "highs")
 
 
 def _metric(joint_weight, nv: int) -> tuple[np.ndarray, np.ndarray]:
@@ -44,6 +46,30 @@ def _metric(joint_weight, nv: int) -> tuple[np.ndarray, np.ndarray]:
     return (V / lam) @ V.T, (V * np.sqrt(lam)) @ V.T
 
 
+def _split_levels(levels, mode: str) -> tuple[list[list[Task]], list[Limit]]:
+    """Tasks per level and the limits found among them (checked)."""
+    if isinstance(levels, Task) or not levels:
+        raise InputError("IK: levels must be a non-empty list of lists of tasks")
+    found: list[Limit] = []
+    out: list[list[Task]] = []
+    for k, level in enumerate(levels):
+        if isinstance(level, (Task, Limit)):
+            level = [level]
+        tasks = []
+        for t in level:
+            if isinstance(t, Limit):
+                found.append(t)
+            elif isinstance(t, Task):
+                tasks.append(t)
+            else:
+                raise InputError(f"IK: level {k} holds {type(t).__name__}, not a Task or Limit")
+        if mode == "nullspace" and any(not t.equality for t in tasks):
+            bad = next(t for t in tasks if not t.equality)
+            raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} (use mode='strict')")
+        out.append(tasks)
+    return out, found
+
+
 class IK:
     """Velocity-level prioritised IK on the configuration manifold of a Pinocchio robot.
 
@@ -52,10 +78,10 @@ class IK:
 
     Modes:
         ``"strict"``: lexicographic hierarchy of any depth, equalities and inequalities at any
-            level; a lower level never changes what a higher level achieved. Each step first
-            tries one QP with every higher level pinned to zero residual (exact whenever they
-            are feasible), else runs the cascade of one QP per level (:func:`solve_strict`),
-            or DAQP's native hierarchical QP with ``backend="daqp_hqp"``.
+            level; a lower level never changes what a higher level achieved
+            (:func:`occtrl.qp.solve_hierarchy`: one QP with every higher level pinned to zero
+            residual when they are feasible, else the cascade of one QP per level), or DAQP's
+            native hierarchical QP with ``hierarchy="daqp"``.
         ``"weighted"``: one QP, level k weighted by ``level_weights[k]`` (Fig. 16).
         ``"nullspace"``: analytic projections (eq. 71-73), equality-only levels; with
             ``priorities`` the projectors become generalized projectors whose entries in [0, 1]
@@ -67,8 +93,10 @@ class IK:
         levels: list of levels, highest priority first, each a list of tasks; a
             :class:`Limit` may be put in any level (limits are hard everywhere anyway).
         mode: ``"strict"``, ``"weighted"`` or ``"nullspace"``.
-        backend: QP solver, ``"daqp"`` (default), ``"proxsuite"``, ``"osqp"``, or
-            ``"daqp_hqp"`` (strict mode only: DAQP's hierarchical QP in one call).
+        solver: QP solver of the strict and weighted modes (:data:`SOLVERS`, names of
+            :mod:`occtrl.qp`): ``"daqp"`` (default), ``"proxqp"``, ``"osqp"`` ...
+        hierarchy: strict mode: ``"cascade"`` (exact, on ``solver``) or ``"daqp"`` (DAQP's
+            hierarchical QP in one call, implicit damping 1e-8).
         damping: Tikhonov weight on ||dq||^2 (units [error]^2 / [tangent]^2): keeps steps
             bounded at singular configurations.
         limits: hard limits; default joint-position and joint-velocity limits of the URDF.
@@ -85,14 +113,14 @@ class IK:
         top_level_tol: see ``correct_top_level`` (default 1e-6: held feet move less than
             about a micrometre per step).
         fast_path: strict mode: first solve the levels in closed form without bounds and
-            inequalities (:func:`solve_strict_unconstrained`); when that answer violates
-            nothing it is the exact strict answer and the QPs are skipped.
+            inequalities; when that answer violates nothing it is the exact strict answer and
+            the QPs are skipped.
         pin_feasible: strict mode: first try one QP, the last level's, with every higher
             level pinned to zero residual; when it is feasible it is the strict answer (each
             higher level achieves its best), else the cascade runs level by level.
 
     Raises:
-        InputError, UnknownNameError: bad levels, mode or backend.
+        InputError, UnknownNameError: bad levels, mode, solver or hierarchy.
     """
 
     def __init__(
@@ -100,7 +128,7 @@ class IK:
         robot: Robot,
         levels: Sequence[Sequence[Task | Limit]],
         mode: str = "strict",
-        backend: str = "daqp",
+        solver: str = "daqp",
         damping: float = 1e-6,
         limits: Sequence[Limit] | None = None,
         level_weights: Sequence[float] | None = None,
@@ -110,44 +138,23 @@ class IK:
         top_level_tol: float = 1e-6,
         fast_path: bool = False,
         pin_feasible: bool = True,
+        hierarchy: str = "cascade",
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
-        if backend not in BACKENDS:
-            raise UnknownNameError("IK backend", backend, BACKENDS)
-        if backend == "daqp_hqp" and mode != "strict":
-            raise InputError("IK: backend 'daqp_hqp' is DAQP's hierarchical QP: it needs mode='strict'")
-        if isinstance(levels, Task) or not levels:
-            raise InputError("IK: levels must be a non-empty list of lists of tasks")
-        self.robot = robot
-        self.mode = mode
-        self.backend = backend
+        if solver not in SOLVERS:
+            raise UnknownNameError("IK solver", solver, SOLVERS)
+        if hierarchy not in HIERARCHIES:
+            raise UnknownNameError("IK hierarchy", hierarchy, HIERARCHIES)
+        if hierarchy == "daqp" and mode != "strict":
+            raise InputError("IK: hierarchy='daqp' is DAQP's hierarchical QP: it needs mode='strict'")
         if not damping >= 0:
             raise InputError(f"IK: damping must be >= 0, got {damping}")
+        self.robot = robot
+        self.mode, self.solver, self.hierarchy = mode, solver, hierarchy
         self.damping = float(damping)
-        found_limits: list[Limit] = []
-        self.levels: list[list[Task]] = []
-        for k, level in enumerate(levels):
-            if isinstance(level, (Task, Limit)):
-                level = [level]
-            tasks = []
-            for t in level:
-                if isinstance(t, Limit):
-                    found_limits.append(t)
-                elif isinstance(t, Task):
-                    tasks.append(t)
-                else:
-                    raise InputError(f"IK: level {k} holds {type(t).__name__}, not a Task or Limit")
-            if mode == "nullspace" and any(not t.equality for t in tasks):
-                bad = next(t for t in tasks if not t.equality)
-                raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} "
-                                 "(use mode='strict')")
-            self.levels.append(tasks)
-        if limits is None:
-            limits = found_limits or [JointPositionLimit(robot), JointVelocityLimit(robot)]
-        else:
-            limits = [*limits, *found_limits]
-        self.limits = list(limits)
+        self.levels, found_limits = _split_levels(levels, mode)
+        self.limits = list(found_limits or [JointPositionLimit(robot), JointVelocityLimit(robot)]) if limits is None else [*limits, *found_limits]
         self._position_limit = JointPositionLimit(robot)
         L = len(self.levels)
         if level_weights is None:
@@ -157,22 +164,17 @@ class IK:
         self.level_weights = [float(w) for w in level_weights]
         self._metric, self._weight_sqrt = _metric(joint_weight, robot.nv)
         self.priorities = None if priorities is None else self._check_priorities(priorities, L)
-        self.state = RobotState(robot)
-        self._backends = [make_backend(backend) for _ in range(L)] if backend != "daqp_hqp" else []
-        self._weighted_backend = make_backend(backend) if mode == "weighted" else None
-        self._hqp = DaqpHierarchical() if backend == "daqp_hqp" else None
-        self._buffers: list = []
-        use_pins = mode == "strict" and backend != "daqp_hqp" and pin_feasible
-        self._pinned = (make_backend(backend), []) if use_pins else None
         self.correct_top_level = bool(correct_top_level)
         self.top_level_tol = float(top_level_tol)
-        self._projector = make_backend("daqp")
         self.fast_path = bool(fast_path)
-        self._floating_base = robot.floating_base
-        self._drift_data = robot.model.createData()
-        self._zero_v = np.zeros(robot.nv)
         self.fast_steps = 0  # steps answered by the closed form (diagnostics)
-        self._level_rows: list[LevelRows] = []
+        self._floating_base = robot.floating_base
+        self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible))
+
+    @property
+    def state(self):
+        """The kinematics of the last step (:class:`~occtrl.ik.RobotState`)."""
+        return self.workspace.state
 
     @staticmethod
     def _check_priorities(priorities: np.ndarray, L: int) -> np.ndarray:
@@ -214,26 +216,20 @@ class IK:
             idx_q = list(robot.model.idx_qs)
             names = [robot.model.names[idx_q.index(i)] for i in bad[:5] if i in idx_q]
             warnings.warn(f"IK.step: configuration outside the joint limits at q indices {bad[:10]} "
-                          f"(joints {names}); clamped", JointLimitWarning, stacklevel=3)
+                          f"(joints {names}); clamped", JointLimitWarning, stacklevel=3)  # fmt: skip
             q = robot.clamp(q)
             clamped = True
         return q, clamped
 
-    def _rows(self) -> tuple[list[LevelRows], list[list[float]]]:
+    def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
         """Linearise every task into its level's preallocated rows (reallocated on size change)."""
-        nv = self.robot.nv
+        ws = self.workspace
         errors = []
         for k, tasks in enumerate(self.levels):
-            parts = [(t, *t.rows(self.state)) for t in tasks]
+            parts = [(t, *t.rows(ws.state)) for t in tasks]
             me = sum(a.shape[0] for t, a, _ in parts if t.equality)
             mi = sum(a.shape[0] for t, a, _ in parts if not t.equality)
-            lv = self._level_rows[k] if k < len(self._level_rows) else None
-            if lv is None or lv.n_eq != me or lv.n_in != mi:
-                lv = LevelRows(np.zeros((me, nv)), np.zeros(me), np.zeros((mi, nv)), np.zeros(mi))
-                if k < len(self._level_rows):
-                    self._level_rows[k] = lv
-                else:
-                    self._level_rows.append(lv)
+            lv = ws.level_rows(k, me, mi)
             re = ri = 0
             errs = []
             lm = 0.0
@@ -252,14 +248,17 @@ class IK:
                     ri += m
                     errs.append(max(0.0, float(-b.min(initial=0.0))) / t.gain)  # worst violation
             lv.damping = lm
-            errors.append(errs)
-        return self._level_rows, errors
+            errors.append(tuple(errs))
+        return ws.rows, tuple(errors)
 
     def _bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        nv = self.robot.nv
-        lo, hi = np.full(nv, -np.inf), np.full(nv, np.inf)
+        """The joint limits of this step as bounds on dq, written into the workspace."""
+        hard = self.workspace.hard
+        lo, hi = hard.lb, hard.ub
+        lo.fill(-np.inf)
+        hi.fill(np.inf)
         for lim in self.limits:
-            a, b = lim.compute_bounds(self.state, dt)
+            a, b = lim.compute_bounds(self.workspace.state, dt)
             np.maximum(lo, a, out=lo)
             np.minimum(hi, b, out=hi)
         return lo, hi
@@ -274,8 +273,9 @@ class IK:
         """
         if top.n_eq == 0:
             return 0.0
-        model, data = self.robot.model, self._drift_data
-        pin.forwardKinematics(model, data, q, dq, self._zero_v)
+        ws = self.workspace
+        model, data = self.robot.model, ws.drift_data
+        pin.forwardKinematics(model, data, q, dq, ws.zero_v)
         out = 0.0
         for t in self.levels[0]:
             if not t.equality:
@@ -296,25 +296,29 @@ class IK:
         tasks = [t for t in self.levels[0] if t.equality]
         if not tasks:
             return q
-        pl = self._position_limit
-        nv = self.robot.nv
-        E = np.zeros((0, nv))
+        ws, pl, nv = self.workspace, self._position_limit, self.robot.nv
         for _ in range(3):
-            self.state.update(q)
-            rows = [t.rows(self.state) for t in tasks]
+            ws.state.update(q)
+            rows = [t.rows(ws.state) for t in tasks]
             J = np.vstack([a for a, _ in rows])
             e = -np.concatenate([b / t.gain for t, (_, b) in zip(tasks, rows)])  # S e
             if np.abs(e).max() < tol:
                 break
-            lo, hi = pl.compute_bounds(self.state, 1.0)
+            lo, hi = pl.compute_bounds(ws.state, 1.0)
             # minimum-norm correction first; the bounded QP only when it would leave the limits
             dqc = -J.T @ np.linalg.solve(J @ J.T + 1e-10 * np.eye(J.shape[0]), e)
             if np.any(dqc < lo) or np.any(dqc > hi):
                 H = J.T @ J
                 H[np.diag_indices(nv)] += 1e-10
-                dqc = self._projector.solve(H, J.T @ e, E, np.zeros(0), E, np.zeros(0), lo, hi)
-                if not (self._projector.ok and np.isfinite(dqc).all()):
+                problem = QPProblem(H, J.T @ e, lb=lo, ub=hi)
+                if ws.projector is None:
+                    ws.projector = make_solver("daqp", problem, options={"primal_tol": 1e-9})
+                else:
+                    ws.projector.update(P=H, q=J.T @ e, lb=lo, ub=hi)
+                res = ws.projector.solve()
+                if not res.usable:
                     break
+                dqc = res.x
             q = pin.integrate(self.robot.model, q, np.clip(dqc, lo, hi))
             if np.abs(e).max() < 1e-5:  # Gauss-Newton is quadratic: now ~1e-10, no re-check
                 break
@@ -324,6 +328,19 @@ class IK:
         """Joint velocity v (nv,) for a step of ``dt`` seconds from ``q``, and the report."""
         q_next, info = self.step(q, dt)
         return info.dq / dt, info
+
+    def _solve(self, rows: list[LevelRows], lo: np.ndarray, hi: np.ndarray):
+        """dq, per-level residuals (or None), relaxed flags (or None), ok, route."""
+        ws = self.workspace
+        if self.mode == "strict":
+            res = solve_strict(rows, ws.hard, ws.qps, self.damping, self._metric, self.hierarchy, self.fast_path)
+            self.fast_steps += res.route == "closed_form"
+            return np.array(res.x), list(res.residuals), list(res.relaxed), res.ok, res.route
+        if self.mode == "weighted":
+            dq, ok = solve_weighted(rows, self.level_weights, ws.hard, ws.qps, self.damping, self._metric)
+            return dq, None, None, ok, "weighted"
+        dq, _ = solve_nullspace(rows, lo, hi, self.damping, self._weight_sqrt, self.priorities)
+        return dq, None, None, True, "nullspace"
 
     def step(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, IKInfo]:
         """One IK step from ``q`` (nq,) over ``dt`` seconds: ``(q_next (nq,), info)``.
@@ -337,31 +354,11 @@ class IK:
         if not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
             raise InputError(f"IK.step: dt must be a positive number of seconds, got {dt!r}")
         q, clamped = self._check_q(q)
-        self.state.update(q)
+        self.workspace.state.update(q)
         rows, errors = self._rows()
         lo, hi = self._bounds(dt)
         t1 = time.perf_counter()
-        relaxed = [False] * len(rows)
-        residuals = None
-        if self.mode == "strict":
-            if self._hqp is not None:
-                dq = self._hqp.solve(rows, lo, hi)
-                ok = self._hqp.ok
-            else:
-                fast = solve_strict_unconstrained(rows, lo, hi, self.damping, self._metric) if self.fast_path else None
-                if fast is not None:
-                    dq, residuals = fast
-                    ok = True
-                    self.fast_steps += 1
-                else:
-                    dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
-                                                              buffers=self._buffers, pinned=self._pinned)
-        elif self.mode == "weighted":
-            dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping,
-                                    self._metric)
-        else:
-            dq, _ = solve_nullspace(rows, lo, hi, self.damping, self._weight_sqrt, self.priorities)
-            ok = True
+        dq, residuals, relaxed, ok, route = self._solve(rows, lo, hi)
         t2 = time.perf_counter()
         if not np.isfinite(dq).all():  # solvers guard against this; never integrate NaN
             dq, ok = np.zeros_like(dq), False
@@ -374,15 +371,17 @@ class IK:
         if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > self.top_level_tol:
             q_next = self._project_top_level(q_next)
         tol = 1e-9
-        active = np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist()
+        active = tuple(np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist())
         if residuals is None or not np.all(dq == info_dq):
             residuals = [lv.residual(dq) for lv in rows]
-        active_in = [np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist() for lv in rows]
-        if self.mode != "strict" or self._hqp is not None:
+        active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) for lv in rows)
+        if relaxed is None or route == "daqp_hierarchical":
             relaxed = [bool(np.any(lv.G @ dq > lv.h + 1e-7)) for lv in rows]
-        info = IKInfo(residuals, errors, relaxed, active, active_in, t2 - t1, time.perf_counter() - t0, ok, dq, clamped)
+        dq.flags.writeable = False
+        info = IKInfo(tuple(residuals), errors, tuple(relaxed), active, active_in, t2 - t1, time.perf_counter() - t0, ok, dq,
+                      clamped, route)  # fmt: skip
         return q_next, info
 
     def __repr__(self) -> str:
         sizes = [len(lv) for lv in self.levels]
-        return f"IK({self.robot.name!r}, mode={self.mode!r}, backend={self.backend!r}, tasks per level {sizes})"
+        return f"IK({self.robot.name!r}, mode={self.mode!r}, solver={self.solver!r}, tasks per level {sizes})"

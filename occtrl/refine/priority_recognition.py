@@ -41,9 +41,9 @@ import numpy as np
 
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
-from ..ik.nullspace import damped_pinv_svd
 from ..ik.robot_state import RobotState
-from ..ik.task import Task
+from ..ik.solvers.nullspace import damped_pinv_svd
+from ..ik.tasks.task import Task
 from ..robots.robot import Robot
 
 

@@ -22,7 +22,7 @@ from .._validation import as_array, check_finite
 from ..exceptions import InputError
 from ..ik.ik import IK
 from ..ik.robot_state import RobotState
-from ..ik.task import Task
+from ..ik.tasks.task import Task
 from ..models.basis import RadialBasis, widths_from_overlap
 
 

@@ -6,7 +6,7 @@ import abc
 
 import numpy as np
 
-from .robot_state import RobotState
+from ..robot_state import RobotState
 
 
 class Limit(abc.ABC):

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .level_rows import LevelRows
+from ...qp.level_rows import LevelRows
 
 
 def damped_pinv_svd(M: np.ndarray, damping: float, rank_tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robots.robot import Robot
+from ...robots.robot import Robot
 from .frame_task import FrameTask
 
 

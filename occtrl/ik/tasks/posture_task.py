@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InputError
-from ..robots.robot import Robot
-from .robot_state import RobotState
+from ...exceptions import InputError
+from ...robots.robot import Robot
+from ..robot_state import RobotState
 from .task import Task
 
 
@@ -49,3 +49,7 @@ class PostureTask(Task):
 
     def compute_jacobian(self, state: RobotState) -> np.ndarray:
         return self._J
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        """Zero: the error is linear in the joint coordinates."""
+        return np.zeros(self.dim)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import InputError
-from ..robots.robot import Robot
+from ...exceptions import InputError
+from ...robots.robot import Robot
+from ..robot_state import RobotState
 from .limit import Limit
-from .robot_state import RobotState
 
 
 class JointVelocityLimit(Limit):

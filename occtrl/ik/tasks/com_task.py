@@ -6,10 +6,10 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import InputError
-from ..robots.robot import Robot
+from ...exceptions import InputError
+from ...robots.robot import Robot
+from ..robot_state import RobotState
 from ._targets import as_position
-from .robot_state import RobotState
 from .task import Task
 
 
@@ -54,3 +54,6 @@ class ComTask(Task):
 
     def compute_jacobian(self, state: RobotState) -> np.ndarray:
         return state.com_jacobian()[self._rows]
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        return state.com_drift()[self._rows]

@@ -5,10 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
-from ..robots.robot import Robot
-from .frame_task import FrameTask, pose_error_jacobian
-from .robot_state import RobotState
+from ...robots.robot import Robot
+from ..robot_state import RobotState
+from .frame_task import FrameTask, pose_drift, pose_error_jacobian
 
 
 class RelativeFrameTask(FrameTask):
@@ -49,3 +50,15 @@ class RelativeFrameTask(FrameTask):
         M = self._relative(state)
         J = state.local_jacobian(self.frame_id) - M.inverse().action @ state.local_jacobian(self.reference_id)
         return pose_error_jacobian(M.translation, M.rotation, J, self.p_target, self.R_target)
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        """Relative twist ``V = V_f - Ad(T^-1) V_r``; its derivative at zero joint acceleration
+        is ``a_f - Ad(T^-1) a_r + V x (Ad(T^-1) V_r)`` (d/dt Ad(T^-1) = -ad(V) Ad(T^-1))."""
+        self.prepare(state)
+        M = self._relative(state)
+        Minv = M.inverse()
+        Vr = Minv.act(pin.Motion(state.frame_velocity(self.reference_id)))
+        V = pin.Motion(state.frame_velocity(self.frame_id)) - Vr
+        a = pin.Motion(state.frame_bias_acceleration(self.frame_id)) - Minv.act(pin.Motion(state.frame_bias_acceleration(self.reference_id)))
+        a = a + V.cross(Vr)
+        return pose_drift(M.rotation, self.R_target, V.vector, a.vector)[self._rows]

@@ -1,4 +1,4 @@
-"""Abstract base of IK tasks: an error e(q) and its Jacobian J(q) = de/dq."""
+"""Abstract base of tasks: an error e(q), its Jacobian J(q) = de/dq and the drift J'(q, v) v."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import abc
 
 import numpy as np
 
-from ..exceptions import InputError
-from .robot_state import RobotState
+from ...exceptions import InputError
+from ..robot_state import RobotState
 
 
 def weight_sqrt(weight: float | np.ndarray, dim: int, name: str) -> np.ndarray:
@@ -92,6 +92,17 @@ class Task(abc.ABC):
 
     def prepare(self, state: RobotState) -> None:  # noqa: B027 (optional hook)
         """Called once per step before the error: tasks without a target capture one here."""
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        """Drift term ``J'(q, v) v`` (dim,): the task acceleration at zero joint acceleration,
+        so that ``e'' = J a + J' v`` (a = dv/dt in the tangent space), at ``state.q, state.v``
+        (``state.update(q, v)``). What an acceleration-level (inverse-dynamics) task needs
+        besides :meth:`compute_error` and :meth:`compute_jacobian`.
+
+        Raises:
+            NotImplementedError: a task that does not define it.
+        """
+        raise NotImplementedError(f"{self.name}: no drift term J'v; implement compute_drift to use it at acceleration level")
 
     # ------------------------------------------------------------------ weights
     @property

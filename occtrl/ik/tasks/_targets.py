@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InputError
+from ...exceptions import InputError
 
 
 def as_position(value: Any, name: str) -> np.ndarray:

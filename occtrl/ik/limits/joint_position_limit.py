@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robots.robot import Robot
+from ...robots.robot import Robot
+from ..robot_state import RobotState
 from .limit import Limit
-from .robot_state import RobotState
 
 
 class JointPositionLimit(Limit):

@@ -6,9 +6,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..exceptions import InputError
-from ..robots.robot import Robot
-from .robot_state import RobotState
+from ...exceptions import InputError
+from ...robots.robot import Robot
+from ..robot_state import RobotState
 from .task import Task
 
 
@@ -106,6 +106,10 @@ class SupportPolygonTask(Task):
     def compute_jacobian(self, state: RobotState) -> np.ndarray:
         self.prepare(state)
         return self.normals @ state.com_jacobian()[:2]
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        self.prepare(state)
+        return self.normals @ state.com_drift()[:2]
 
     def inside(self, com: np.ndarray, tol: float = 0.0) -> bool:
         """True when the ground projection of ``com`` (3,) keeps the margin (within ``tol`` m)."""

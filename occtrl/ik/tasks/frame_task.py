@@ -7,10 +7,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InputError
-from ..robots.robot import Robot
+from ...exceptions import InputError
+from ...robots.robot import Robot
+from ..robot_state import RobotState
 from ._targets import split_target
-from .robot_state import RobotState
 from .task import Task
 
 _MASKS = {
@@ -36,6 +36,36 @@ def pose_error_jacobian(
     J[:3] = R @ J_local[:3]
     J[3:] = pin.Jlog3(R_err) @ J_local[3:]
     return e, J
+
+
+def jlog3_rate(R_err: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``(d/dt Jlog3(R_err)) w`` (3,) while R_err turns at body rate w (rad/s).
+
+    Pinocchio's ``Hlog3(R, w) w`` for rotations above 3 mrad; below, where it loses its
+    digits (and is NaN at the identity: a held pose), the series of
+    ``Jlog3 = I + [t]/2 + [t]^2/12 + O(t^3)`` with ``dt/dt = Jlog3 w`` (error < 4e-10 |w|^2,
+    measured against finite differences).
+    """
+    th = pin.log3(R_err)
+    if th @ th >= 9e-6:
+        return pin.Hlog3(R_err, w) @ w
+    td = pin.Jlog3(R_err) @ w
+    return 0.5 * np.cross(td, w) + (np.cross(td, np.cross(th, w)) + np.cross(th, np.cross(td, w))) / 12.0
+
+
+def pose_drift(R: np.ndarray, R_target: np.ndarray, V: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Drift (6,) of the pose error of :func:`pose_error_jacobian` for a frame with body twist
+    ``V`` = [v; w] and body spatial acceleration ``a`` = [dv; dw] at zero joint acceleration.
+
+    Position (world axes): the classical acceleration ``R (dv + w x v)``. Orientation:
+    ``d/dt (Jlog3(R_err) w) = Jlog3 dw + (d Jlog3 / dt) w`` (:func:`jlog3_rate`).
+    """
+    R_err = R_target.T @ R
+    v, w = V[:3], V[3:]
+    out = np.empty(6)
+    out[:3] = R @ (a[:3] + np.cross(w, v))
+    out[3:] = pin.Jlog3(R_err) @ a[3:] + jlog3_rate(R_err, w)
+    return out
 
 
 class FrameTask(Task):
@@ -121,6 +151,12 @@ class FrameTask(Task):
 
     def compute_jacobian(self, state: RobotState) -> np.ndarray:
         return self._full(state)[1][self._rows]
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        self.prepare(state)
+        M = state.placement(self.frame_id)
+        V, a = state.frame_velocity(self.frame_id), state.frame_bias_acceleration(self.frame_id)
+        return pose_drift(M.rotation, self.R_target, V, a)[self._rows]
 
     def rows(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         # one pass for error and Jacobian; the orientation part only when it is asked for
