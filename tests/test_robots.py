@@ -1,5 +1,3 @@
-import time
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -12,11 +10,18 @@ EXPECTED = {"talos": (39, 38), "g1": (36, 35), "icub": (36, 35), "romeo": (62, 6
 
 @pytest.mark.parametrize("name", list(EXPECTED))
 def test_load_sizes_frames_reference_pose(name):
-    oc.robots.registry._load_model.cache_clear()
-    t0 = time.perf_counter()
+    oc.robots.registry._load_model.cache_clear()  # (load time: scripts/bench_robots.py)
     r = oc.robots.load(name)
-    assert time.perf_counter() - t0 < 2.0  # kinematic model from URDF + SRDF, uncached
     assert (r.nq, r.nv) == EXPECTED[name]
+    # the model is the URDF's, as Pinocchio builds it directly from the file
+    spec = oc.robots.SPECS[name]
+    direct = pin.buildModelFromUrdf(str(r.urdf), *([pin.JointModelFreeFlyer()] if spec.floating_base else []))
+    assert list(r.model.names) == list(direct.names)
+    for a, b in zip(r.model.inertias, direct.inertias):
+        np.testing.assert_array_equal(a.toDynamicParameters(), b.toDynamicParameters())
+    for a, b in zip(r.model.jointPlacements, direct.jointPlacements):
+        np.testing.assert_array_equal(a.homogeneous, b.homogeneous)
+    np.testing.assert_array_equal(r.model.effortLimit, direct.effortLimit)
     assert r.floating_base == (name != "panda")
     for common in r.frames:
         fid = r.frame_id(common)

@@ -91,7 +91,11 @@ def _fallback_meshes(spec: mujoco.MjSpec, robot, urdf: Path) -> None:
     if not todo:
         return
     verts: dict[tuple[str, tuple[float, ...]], np.ndarray] = {}
-    for obj in robot.collision_model.geometryObjects:
+    try:
+        objects = robot.collision_model.geometryObjects
+    except (ValueError, RuntimeError) as exc:  # Pinocchio's loader: "Mesh ... could not be found."
+        raise DataFileError(f"{urdf}: mesh {todo[0].file} can be read neither by MuJoCo nor by Pinocchio ({exc})") from None
+    for obj in objects:
         geometry = obj.geometry
         points = getattr(geometry, "vertices", None) or getattr(geometry, "points", None)  # BVH mesh, convex
         if points is not None and obj.meshPath:
