@@ -26,11 +26,12 @@ def test_box_at_rest_carries_its_weight():
     m, d = resting_box()
     ground, box = m.geom("ground").id, m.geom("box").id
     bottom = d.xpos[1] - np.array([0.0, 0.0, 0.02])
-    W = sole_wrenches(m, d, {box: 0}, bottom[None], ground)[0]
+    sole_of_geom = np.array([-1, 0]) if box == 1 else np.array([0, -1])
+    W = sole_wrenches(m, d, sole_of_geom, bottom[None], ground)[0]
     mg = 2.0 * 9.81
     np.testing.assert_allclose(W[:3], [0.0, 0.0, mg], atol=1e-6 * mg)
     np.testing.assert_allclose(W[3:], 0.0, atol=1e-6)  # about the bottom-face centre: no moment
     offset = np.array([0.05, 0.02, 0.0])  # about another point: r x f
-    W2 = sole_wrenches(m, d, {box: 0}, (bottom + offset)[None], ground)[0]
+    W2 = sole_wrenches(m, d, sole_of_geom, (bottom + offset)[None], ground)[0]
     np.testing.assert_allclose(W2[3:], np.cross(-offset, W[:3]), atol=1e-6)
-    assert sole_wrenches(m, d, {}, bottom[None], ground) == pytest.approx(np.zeros((1, 6)))
+    assert sole_wrenches(m, d, np.array([-1, -1]), bottom[None], ground) == pytest.approx(np.zeros((1, 6)))

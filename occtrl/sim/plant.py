@@ -17,7 +17,7 @@ _INTEGRATORS = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
 }
-_DIVERGED = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL)
+_DIVERGED = np.array([mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL], dtype=int)
 
 
 class MujocoPlant:
@@ -67,9 +67,13 @@ class MujocoPlant:
         self.dt = float(dt)
         self.fall_detector = fall or FallDetector()
         self.soles = tuple(s.name for s in pm.soles)
-        self._sole_of_geom = {g: i for i, s in enumerate(pm.soles) for g in s.geoms}
-        self._sole_geoms = frozenset(self._sole_of_geom)
-        self._sole_frames = [pm.body_of_frame(s.frame) for s in pm.soles]
+        self._sole_of_geom = np.full(self.model.ngeom, -1, dtype=int)
+        for i, s in enumerate(pm.soles):
+            self._sole_of_geom[list(s.geoms)] = i
+        self._is_sole = self._sole_of_geom >= 0
+        frames = [pm.body_of_frame(s.frame) for s in pm.soles]
+        self._sole_bodies = np.array([b for b, _ in frames], dtype=int)
+        self._sole_offsets = np.array([X.translation for _, X in frames])
         self._ground = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, GROUND)
         self._base = int(self.model.jnt_bodyid[0])
         effort = np.array(self.robot.model.effortLimit[6:], dtype=float)
@@ -178,16 +182,16 @@ class MujocoPlant:
         d.ctrl[:] = self.tau[self._actuated]
         self._apply_pushes()
         self._pre[0][:], self._pre[1][:] = d.qpos, d.qvel
-        warnings = [d.warning[w].number for w in _DIVERGED]
+        warnings = d.warning.number[_DIVERGED]
         mujoco.mj_step(self.model, d)
-        if [d.warning[w].number for w in _DIVERGED] != warnings or not np.isfinite(d.qpos).all():
+        if (d.warning.number[_DIVERGED] != warnings).any() or not np.isfinite(d.qpos).all():
             d.qpos[:], d.qvel[:] = self._pre
             mujoco.mj_forward(self.model, d)
             self._fell(f"simulation diverged at t = {self.t:.3f} s")
             return
         self.step_index += 1
         if self.fall_reason is None:
-            reason = self.fall_detector.check(self.model, d, float(d.qpos[self.map.base_qpos + 2]), self.standing_height, self._sole_geoms, self._ground)
+            reason = self.fall_detector.check(self.model, d, float(d.qpos[self.map.base_qpos + 2]), self.standing_height, self._is_sole, self._ground)
             if reason is not None:
                 self._fell(reason)
 
@@ -204,7 +208,8 @@ class MujocoPlant:
         """Ground wrench on each sole during the last step (n_soles, 6): force (N), then
         torque (N·m) about the sole frame's origin, world frame."""
         d = self.data
-        origins = np.array([d.xpos[b] + d.xmat[b].reshape(3, 3) @ X.translation for b, X in self._sole_frames])
+        R = d.xmat[self._sole_bodies].reshape(-1, 3, 3)
+        origins = d.xpos[self._sole_bodies] + np.einsum("kij,kj->ki", R, self._sole_offsets)
         return sole_wrenches(self.model, d, self._sole_of_geom, origins, self._ground)
 
     def __repr__(self) -> str:

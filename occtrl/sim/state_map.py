@@ -24,18 +24,6 @@ import numpy as np
 from ..exceptions import InputError
 
 
-def _quat_to_matrix(wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a (normalized here) quaternion w, x, y, z."""
-    w, x, y, z = wxyz / np.linalg.norm(wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 class StateMap:
     """Maps configurations, velocities, accelerations, forces and mass matrices between a
     MuJoCo model and the Pinocchio model of the same robot (matched by joint name).
@@ -91,8 +79,12 @@ class StateMap:
         return out
 
     def base_rotation(self, qpos: np.ndarray) -> np.ndarray:
-        """World rotation of the base (3, 3) from MuJoCo ``qpos``."""
-        return _quat_to_matrix(np.asarray(qpos[self.base_qpos + 3 : self.base_qpos + 7], dtype=float))
+        """World rotation of the base (3, 3) from MuJoCo ``qpos`` (quaternion normalized)."""
+        quat = np.array(qpos[self.base_qpos + 3 : self.base_qpos + 7], dtype=float)
+        mujoco.mju_normalize4(quat)
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, quat)
+        return R.reshape(3, 3)
 
     # ------------------------------------------------------------------ velocities, forces
     def v_from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
