@@ -3,6 +3,7 @@ its PyPI wheel: the URDF, SRDF and meshes are read from its ``share`` folder).""
 
 from __future__ import annotations
 
+import os
 import site
 import sys
 from dataclasses import dataclass, field
@@ -139,7 +140,14 @@ SPECS: dict[str, RobotSpec] = {
 
 @lru_cache(maxsize=1)
 def robots_dir() -> Path:
-    """``.../share/example-robot-data/robots`` of the installed example-robot-data package."""
+    """``.../share/example-robot-data/robots`` of the installed example-robot-data package,
+    or the folder named by the environment variable ``OCCTRL_ROBOTS_DIR`` (so that a peer
+    run in another environment reads the very files this one does)."""
+    override = os.environ.get("OCCTRL_ROBOTS_DIR")
+    if override:
+        if not Path(override).is_dir():
+            raise DataFileError(f"OCCTRL_ROBOTS_DIR={override}: not a folder")
+        return Path(override)
     candidates = [*site.getsitepackages(), site.getusersitepackages(), *sys.path]
     for base in candidates:
         p = Path(base) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"

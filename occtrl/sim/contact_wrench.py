@@ -5,7 +5,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-
 #: Levi-Civita symbol: ``(a × b)_i = ε_ijk a_j b_k``, one einsum for k rows (np.cross costs ~10 µs a call).
 _EPS = np.zeros((3, 3, 3))
 _EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
