@@ -7,7 +7,9 @@ the robot standing under the same joint PD + static torques: ours is ``MujocoPla
 ``sole_wrenches`` every step, driven by ``StandingPD``; the peer is a bare loop on the same
 compiled model, the same PD written on MuJoCo's ``qpos``/``qvel`` and ``mujoco.mj_step``.
 Then the whole loop ``run(plant, StandingPD)`` (realtime factor = simulated s / wall s).
-Medians of interleaved repeats, BLAS on one thread.
+Medians of interleaved repeats, BLAS on one thread. Last, the largest disagreement of
+the MuJoCo <-> Pinocchio map with Pinocchio (joint frames, CoM, mass matrix, kinetic
+energy, bias forces) over random states of every humanoid that loads.
 
 Run: ``PYTHONPATH=$PWD python scripts/bench_sim.py [--steps 2000] [--repeat 5]``
 """
@@ -23,8 +25,11 @@ import statistics  # noqa: E402
 
 import _bench  # noqa: E402  (pins BLAS threads before numpy)
 import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
 
-from occtrl.sim import MujocoPlant, StandingPD, run  # noqa: E402
+import occtrl as oc  # noqa: E402
+from occtrl.sim import MujocoPlant, StandingPD, build_plant_model, run  # noqa: E402
 
 CASES = {"box": {"contact": "box"}, "mesh": {"contact": "mesh"}, "box+self": {"contact": "box", "self_collision": True}}
 
@@ -69,6 +74,47 @@ def main() -> None:
     print("\nwhole loop run(plant, StandingPD) — realtime factor (simulated s / wall s), median")
     for case, r, fell in rates:
         print(f"  {case:10s} {r:6.2f}{'  (fell!)' if fell else ''}")
+    print_mapping()
+
+
+def mapping_errors(name: str, n: int = 20, seed: int = 0) -> dict[str, float]:
+    """Largest |MuJoCo mapped - Pinocchio| over ``n`` random states (relative for the energy)."""
+    pm = build_plant_model(oc.robots.load(name))
+    m, robot, sm = pm.model, pm.robot, pm.state_map
+    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    d, data = mujoco.MjData(m), robot.model.createData()
+    rng = np.random.default_rng(seed)
+    lo, hi = np.where(np.isfinite(robot.lower), robot.lower, -1.0), np.where(np.isfinite(robot.upper), robot.upper, 1.0)
+    err = dict.fromkeys(("frames", "com", "mass matrix", "kinetic energy (rel)", "bias force"), 0.0)
+    for _ in range(n):
+        q, v = pin.randomConfiguration(robot.model, lo, hi), rng.normal(size=robot.nv)
+        d.qpos[:] = sm.q_to_mujoco(q)
+        d.qvel[:] = sm.v_to_mujoco(d.qpos, v)
+        mujoco.mj_forward(m, d)
+        pin.forwardKinematics(robot.model, data, q)
+        for j in range(1, robot.model.njoints):
+            b = m.jnt_bodyid[0 if j == 1 else m.joint(robot.model.names[j]).id]
+            err["frames"] = max(err["frames"], np.abs(d.xpos[b] - data.oMi[j].translation).max(), np.abs(d.xmat[b].reshape(3, 3) - data.oMi[j].rotation).max())
+        err["com"] = max(err["com"], np.abs(d.subtree_com[m.jnt_bodyid[0]] - pin.centerOfMass(robot.model, data, q)).max())
+        M_mj = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M_mj)
+        M = pin.crba(robot.model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        err["mass matrix"] = max(err["mass matrix"], np.abs(sm.mass_matrix_from_mujoco(d.qpos, M_mj) - M).max())
+        err["kinetic energy (rel)"] = max(err["kinetic energy (rel)"], abs(d.energy[1] - 0.5 * v @ M @ v) / (0.5 * v @ M @ v))
+        a0 = np.zeros(robot.nv)
+        a0[:3] = sm.velocity_derivative_term(d.qpos, d.qvel)
+        err["bias force"] = max(err["bias force"], np.abs(sm.force_from_mujoco(d.qpos, d.qfrc_bias) - pin.rnea(robot.model, data, q, v, a0)).max())
+    return err
+
+
+def print_mapping() -> None:
+    print("\nMuJoCo <-> Pinocchio map, largest error over 20 random states (m, rad, kg m², N·m)")
+    names = ("talos", "g1", "icub", "romeo")
+    errs = {n: mapping_errors(n) for n in names}
+    print(f"{'':22s}" + "".join(f"{n:>10s}" for n in names))
+    for key in errs[names[0]]:
+        print(f"{key:22s}" + "".join(f"{errs[n][key]:10.1e}" for n in names))
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from occtrl.sim import sole_wrenches
+from occtrl.sim import ground_pairs, sole_wrenches
 
 
 def resting_box(mass=2.0, half=(0.1, 0.05, 0.02)):
@@ -26,12 +26,16 @@ def test_box_at_rest_carries_its_weight():
     m, d = resting_box()
     ground, box = m.geom("ground").id, m.geom("box").id
     bottom = d.xpos[1] - np.array([0.0, 0.0, 0.02])
-    sole_of_geom = np.array([-1, 0]) if box == 1 else np.array([0, -1])
-    W = sole_wrenches(m, d, sole_of_geom, bottom[None], ground)[0]
+    pairs = ground_pairs(m.ngeom, ground, np.array([-1, 0]) if box == 1 else np.array([0, -1]))
+    W = sole_wrenches(m, d, pairs, bottom[None])[0]
     mg = 2.0 * 9.81
     np.testing.assert_allclose(W[:3], [0.0, 0.0, mg], atol=1e-6 * mg)
     np.testing.assert_allclose(W[3:], 0.0, atol=1e-6)  # about the bottom-face centre: no moment
     offset = np.array([0.05, 0.02, 0.0])  # about another point: r x f
-    W2 = sole_wrenches(m, d, sole_of_geom, (bottom + offset)[None], ground)[0]
+    W2 = sole_wrenches(m, d, pairs, (bottom + offset)[None])[0]
     np.testing.assert_allclose(W2[3:], np.cross(-offset, W[:3]), atol=1e-6)
-    assert sole_wrenches(m, d, np.array([-1, -1]), bottom[None], ground) == pytest.approx(np.zeros((1, 6)))
+    assert sole_wrenches(m, d, ground_pairs(m.ngeom, ground, np.array([-1, -1])), bottom[None]) == pytest.approx(np.zeros((1, 6)))
+    # the sign: the same contact seen with the box as geom1 gives the same force on the box
+    flipped = ground_pairs(m.ngeom, ground, np.array([-1, 0]))
+    flipped[1][:] = -flipped[1]
+    np.testing.assert_allclose(sole_wrenches(m, d, flipped, bottom[None])[0, :3], -W[:3])

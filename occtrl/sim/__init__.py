@@ -20,7 +20,7 @@ Example::
     trajectory.save("trajectory.npz")
 """
 
-from .contact_wrench import sole_wrenches
+from .contact_wrench import ground_pairs, sole_wrenches
 from .fall_detector import FallDetector
 from .plant import MujocoPlant
 from .plant_model import PlantModel, build_plant_model
@@ -44,6 +44,7 @@ __all__ = [
     "StateMap",
     "Trajectory",
     "build_plant_model",
+    "ground_pairs",
     "run",
     "sole_wrenches",
     "static_torques",

@@ -5,26 +5,31 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-#: Levi-Civita symbol: ``(a × b)_i = ε_ijk a_j b_k``, one einsum for k rows (np.cross costs ~10 µs a call).
-_EPS = np.zeros((3, 3, 3))
-_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
-_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
+_EDGES = np.arange(4)  # a dimension-3 pyramidal contact has 4 edge forces in efc_force
 
 
-def ground_contacts(d: mujoco.MjData, ground: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Contacts of the last step that involve the ground.
+def ground_pairs(ngeom: int, ground: int, sole_of_geom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lookup tables over geom pairs ``(geom1, geom2)`` of a contact with the ground.
+
+    Args:
+        ngeom: number of geoms of the model.
+        ground: the ground's geom id.
+        sole_of_geom: (ngeom,) sole index of each geom, -1 for geoms of no sole.
 
     Returns:
-        contact indices (k,), the other geom of each (k,), and the sign (k,) that turns
-        MuJoCo's contact force (on ``geom2``) into the force on that other geom.
+        sole (ngeom, ngeom): the sole index of a (ground, sole geom) pair, -1 otherwise;
+        sign (ngeom, ngeom): +1 where the sole geom is ``geom2`` (MuJoCo's contact force
+        acts on ``geom2``), -1 where it is ``geom1``.
     """
-    geom = d.contact.geom  # (ncon, 2)
-    on1, on2 = geom[:, 0] == ground, geom[:, 1] == ground
-    idx = np.flatnonzero(on1 | on2)
-    return idx, np.where(on1[idx], geom[idx, 1], geom[idx, 0]), np.where(on1[idx], 1.0, -1.0)
+    sole = np.full((ngeom, ngeom), -1, dtype=int)
+    sign = np.zeros((ngeom, ngeom))
+    sole[ground, :], sole[:, ground] = sole_of_geom, sole_of_geom
+    sole[ground, ground] = -1
+    sign[ground, :], sign[:, ground] = 1.0, -1.0
+    return sole, sign
 
 
-def sole_wrenches(m: mujoco.MjModel, d: mujoco.MjData, sole_of_geom: np.ndarray, origins: np.ndarray, ground: int) -> np.ndarray:
+def sole_wrenches(m: mujoco.MjModel, d: mujoco.MjData, pairs: tuple[np.ndarray, np.ndarray], origins: np.ndarray) -> np.ndarray:
     """Wrench the ground exerts on each sole, from the contacts of the last step.
 
     MuJoCo's contact frame has the normal as its first row, pointing from ``geom1`` to
@@ -34,41 +39,47 @@ def sole_wrenches(m: mujoco.MjModel, d: mujoco.MjData, sole_of_geom: np.ndarray,
 
     Args:
         m, d: MuJoCo model and data.
-        sole_of_geom: (ngeom,) sole index of each geom, -1 for geoms of no sole.
+        pairs: the tables of :func:`ground_pairs`.
         origins: sole frame origins (n_soles, 3) in the world, metres.
-        ground: the ground's geom id.
 
     Returns:
         (n_soles, 6): force (N) then torque about the sole frame's origin (N·m), world frame.
     """
     out = np.zeros((len(origins), 6))
-    idx, other, sign = ground_contacts(d, ground)
-    sole = sole_of_geom[other]
-    keep = sole >= 0
-    idx, sole, sign = idx[keep], sole[keep], sign[keep]
+    if d.ncon == 0:
+        return out
+    geom = d.contact.geom
+    sole = pairs[0][geom[:, 0], geom[:, 1]]
+    idx = np.flatnonzero(sole >= 0)
     if idx.size == 0:
         return out
+    sole, sign = sole[idx], pairs[1][geom[idx, 0], geom[idx, 1]]
     local = _contact_forces(m, d, idx)
     frame = d.contact.frame[idx].reshape(-1, 3, 3)
-    f = sign[:, None] * np.einsum("kji,kj->ki", frame, local[:, :3])  # frameᵀ f_local
-    t = np.einsum("ijk,nj,nk->ni", _EPS, d.contact.pos[idx] - origins[sole], f)
+    wrench = np.empty((idx.size, 6))
+    f = wrench[:, :3] = sign[:, None] * np.einsum("kji,kj->ki", frame, local[:, :3])  # frameᵀ f_local
+    r = d.contact.pos[idx] - origins[sole]
+    t = wrench[:, 3:]
+    t[:, 0] = r[:, 1] * f[:, 2] - r[:, 2] * f[:, 1]  # r × f, by columns (np.cross costs ~10 µs a call)
+    t[:, 1] = r[:, 2] * f[:, 0] - r[:, 0] * f[:, 2]
+    t[:, 2] = r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]
     if local.shape[1] > 3:
         t += sign[:, None] * np.einsum("kji,kj->ki", frame, local[:, 3:])
-    for s in range(len(origins)):
-        rows = sole == s
-        out[s, :3], out[s, 3:] = f[rows].sum(axis=0), t[rows].sum(axis=0)
-    return out
+    return (sole == np.arange(len(origins))[:, None]) @ wrench  # sum per sole
 
 
 def _contact_forces(m: mujoco.MjModel, d: mujoco.MjData, idx: np.ndarray) -> np.ndarray:
     """Contact-frame forces of contacts ``idx``: (k, 3) for pyramidal cones of dimension 3,
     decoded from ``efc_force`` as ``mj_contactForce`` does (normal = sum of the four edge
     forces, tangent j = (edge 2j - edge 2j+1) μ_j), else (k, 6) from ``mj_contactForce``."""
-    dim = d.contact.dim[idx]
-    if m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL and (dim == 3).all():
-        edges = d.efc_force[d.contact.efc_address[idx][:, None] + np.arange(4)]
-        mu = d.contact.friction[idx, :2]
-        return np.stack([edges.sum(axis=1), (edges[:, 0] - edges[:, 1]) * mu[:, 0], (edges[:, 2] - edges[:, 3]) * mu[:, 1]], axis=1)
+    if m.opt.cone == 0 and (d.contact.dim[idx] == 3).all():  # mjCONE_PYRAMIDAL
+        edges = d.efc_force[d.contact.efc_address[idx][:, None] + _EDGES]
+        mu = d.contact.friction[idx]
+        out = np.empty((idx.size, 3))
+        out[:, 0] = edges.sum(axis=1)
+        out[:, 1] = (edges[:, 0] - edges[:, 1]) * mu[:, 0]
+        out[:, 2] = (edges[:, 2] - edges[:, 3]) * mu[:, 1]
+        return out
     local = np.empty((idx.size, 6))
     for r, i in enumerate(idx):
         mujoco.mj_contactForce(m, d, int(i), local[r])

@@ -28,15 +28,15 @@ class FallDetector:
         if not (0.0 < self.height_ratio < 1.0):
             raise InputError(f"FallDetector height_ratio: expected a fraction in (0, 1), got {self.height_ratio!r}")
 
-    def check(self, m: mujoco.MjModel, d: mujoco.MjData, base_height: float, standing_height: float, is_sole: np.ndarray, ground: int) -> str | None:
+    def check(self, m: mujoco.MjModel, d: mujoco.MjData, base_height: float, standing_height: float, forbidden: np.ndarray) -> str | None:
         """Why the robot has fallen, or None.
 
         Args:
             m, d: MuJoCo model and data (contacts of the last step).
             base_height: current base height, metres.
             standing_height: base height in the standing pose, metres.
-            is_sole: (ngeom,) True for the geoms allowed to touch the ground.
-            ground: the ground's geom id.
+            forbidden: (ngeom, ngeom) True for the geom pairs whose contact is a fall
+                (the ground and any robot geom but the soles').
         """
         if not np.isfinite(base_height):
             return "non-finite state"
@@ -44,8 +44,9 @@ class FallDetector:
             return f"base at {base_height:.3f} m, below {self.height_ratio:g} x {standing_height:.3f} m"
         if self.other_contacts and d.ncon:
             geom = d.contact.geom  # (ncon, 2)
-            bad = (geom == ground).any(axis=1) & ~(is_sole[geom] | (geom == ground)).all(axis=1)
+            bad = forbidden[geom[:, 0], geom[:, 1]]
             if bad.any():
-                g = geom[np.argmax(bad)]
-                return f"{m.body(m.geom_bodyid[g[0] if g[1] == ground else g[1]]).name} touches the ground"
+                a, b = geom[np.argmax(bad)]
+                g = b if m.geom_bodyid[a] == 0 else a  # the one that is not the ground's (world body)
+                return f"{m.body(m.geom_bodyid[g]).name} touches the ground"
         return None

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..exceptions import InputError
 from ..robots import Robot, load
-from .contact_wrench import sole_wrenches
+from .contact_wrench import ground_pairs, sole_wrenches
 from .fall_detector import FallDetector
 from .plant_model import GROUND, build_plant_model
 from .push import Push
@@ -67,14 +67,17 @@ class MujocoPlant:
         self.dt = float(dt)
         self.fall_detector = fall or FallDetector()
         self.soles = tuple(s.name for s in pm.soles)
-        self._sole_of_geom = np.full(self.model.ngeom, -1, dtype=int)
+        sole_of_geom = np.full(self.model.ngeom, -1, dtype=int)
         for i, s in enumerate(pm.soles):
-            self._sole_of_geom[list(s.geoms)] = i
-        self._is_sole = self._sole_of_geom >= 0
+            sole_of_geom[list(s.geoms)] = i
         frames = [pm.body_of_frame(s.frame) for s in pm.soles]
         self._sole_bodies = np.array([b for b, _ in frames], dtype=int)
         self._sole_offsets = np.array([X.translation for _, X in frames])
-        self._ground = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, GROUND)
+        ground = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, GROUND)
+        self._pairs = ground_pairs(self.model.ngeom, ground, sole_of_geom)
+        self._forbidden = np.zeros((self.model.ngeom,) * 2, dtype=bool)  # ground and a robot geom but a sole's
+        self._forbidden[ground, :] = self._forbidden[:, ground] = sole_of_geom < 0
+        self._forbidden[ground, ground] = False
         self._base = int(self.model.jnt_bodyid[0])
         effort = np.array(self.robot.model.effortLimit[6:], dtype=float)
         effort[~(effort > 0)] = 0.0
@@ -191,7 +194,7 @@ class MujocoPlant:
             return
         self.step_index += 1
         if self.fall_reason is None:
-            reason = self.fall_detector.check(self.model, d, float(d.qpos[self.map.base_qpos + 2]), self.standing_height, self._is_sole, self._ground)
+            reason = self.fall_detector.check(self.model, d, float(d.qpos[self.map.base_qpos + 2]), self.standing_height, self._forbidden)
             if reason is not None:
                 self._fell(reason)
 
@@ -210,7 +213,7 @@ class MujocoPlant:
         d = self.data
         R = d.xmat[self._sole_bodies].reshape(-1, 3, 3)
         origins = d.xpos[self._sole_bodies] + np.einsum("kij,kj->ki", R, self._sole_offsets)
-        return sole_wrenches(self.model, d, self._sole_of_geom, origins, self._ground)
+        return sole_wrenches(self.model, d, self._pairs, origins)
 
     def __repr__(self) -> str:
         pm = self.plant_model
