@@ -22,6 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import argparse  # noqa: E402
 import statistics  # noqa: E402
+import time  # noqa: E402
 
 import _bench  # noqa: E402  (pins BLAS threads before numpy)
 import mujoco  # noqa: E402
@@ -40,7 +41,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--robot", default="talos")
     args = parser.parse_args()
-    rows, rates = [], []
+    rows, rates, peers = [], [], {}
     for case, kw in CASES.items():
         plant = MujocoPlant(args.robot, **kw)
         ctrl = StandingPD(plant.robot)
@@ -70,7 +71,19 @@ def main() -> None:
             tr = run(plant, ctrl, args.steps * plant.dt)
             rtf.append(tr.realtime_factor)
         rates.append((case, statistics.median(rtf), tr.fell))
+        peers[case] = peer
     _bench.table(rows, f"MuJoCo plant, {args.robot} standing, dt 1 ms (peer: bare mj_step on the same model)")
+    # the contact models against each other, round-robin so that load changes hit all alike
+    times: dict[str, list[float]] = {case: [] for case in peers}
+    for _ in range(args.repeat):
+        for case, fn in peers.items():
+            t0 = time.perf_counter()
+            fn()
+            times[case].append((time.perf_counter() - t0) / args.steps)
+    base = statistics.median(times["box"])
+    print("\nbare mj_step, contact models round-robin: steps/s (relative to box)")
+    for case, ts in times.items():
+        print(f"  {case:10s} {1.0 / statistics.median(ts):8.0f}  ({base / statistics.median(ts):.2f})")
     print("\nwhole loop run(plant, StandingPD) — realtime factor (simulated s / wall s), median")
     for case, r, fell in rates:
         print(f"  {case:10s} {r:6.2f}{'  (fell!)' if fell else ''}")

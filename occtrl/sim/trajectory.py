@@ -33,6 +33,7 @@ class Trajectory:
         fall_time: time of the fall in seconds, NaN if none.
         fall_reason: why it fell, ``""`` if it did not.
         realtime_factor: simulated seconds per wall-clock second of the run (controller included).
+        extra: more named arrays saved with it (a controller's diagnostics, one row per step).
     """
 
     t: np.ndarray
