@@ -142,14 +142,11 @@ def _inertia_matrix(body: mujoco.MjsBody) -> np.ndarray:
     F = np.array(body.fullinertia, dtype=float)
     if not np.isnan(F[0]):
         return np.array([[F[0], F[3], F[4]], [F[3], F[1], F[5]], [F[4], F[5], F[2]]])
-    w, x, y, z = np.asarray(body.iquat, dtype=float) / np.linalg.norm(body.iquat)
-    R = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    quat = np.array(body.iquat, dtype=float)
+    mujoco.mju_normalize4(quat)
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, quat)
+    R = R.reshape(3, 3)
     return R @ np.diag(np.asarray(body.inertia, dtype=float)) @ R.T
 
 

@@ -68,7 +68,8 @@ class PushProtocol:
         return Push(self.frame, float(impulse) * np.asarray(self.direction, dtype=float), self.duration, self.settle)
 
     def trial(self, plant: MujocoPlant, controller: Controller, impulse: float, record_every: int = 10) -> Trajectory:
-        """Run one trial on ``plant`` (reset first) with ``controller``."""
+        """Run one trial on ``plant`` (reset first) with ``controller`` (give each trial a
+        fresh one: a warm start or an integrator state is the caller's to reset)."""
         plant.reset()
         return run(plant, controller, self.horizon, [self.push(impulse)], record_every=record_every)
 
