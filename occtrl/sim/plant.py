@@ -95,7 +95,8 @@ class MujocoPlant:
         v = np.zeros(self.robot.nv) if v is None else self._vector(v, self.robot.nv, "v")
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = self.map.q_to_mujoco(q)
-        self.data.qpos[3:7] /= np.linalg.norm(self.data.qpos[3:7])
+        quat = slice(self.map.base_qpos + 3, self.map.base_qpos + 7)
+        self.data.qpos[quat] /= np.linalg.norm(self.data.qpos[quat])
         self.data.qvel[:] = self.map.v_to_mujoco(self.data.qpos, v)
         mujoco.mj_forward(self.model, self.data)
         self.step_index = 0

@@ -46,7 +46,9 @@ from occtrl.sim import MujocoPlant, PushProtocol  # noqa: E402
 
 DT, N = 0.01, 100
 MU = 0.7
-W_STATE, W_CONTROL, W_COM, W_CONE = 1e-1, 1e-3, 1e3, 1e1
+#: cost weights (Crocoddyl's Talos examples' structure); BASE_ROT weighs the base orientation
+#: in the posture residual (joints 0.01, velocities 10)
+WEIGHTS = {"state": 1e-1, "control": 1e-3, "com": 1e3, "cone": 1e1, "base_rot": 10.0}
 
 
 def build_problem(plant: MujocoPlant, x0: np.ndarray) -> crocoddyl.ShootingProblem:
@@ -73,15 +75,15 @@ def build_problem(plant: MujocoPlant, x0: np.ndarray) -> crocoddyl.ShootingProbl
                 cone = crocoddyl.WrenchCone(np.eye(3), MU, box, 4, True)
                 act = crocoddyl.ActivationModelQuadraticBarrier(crocoddyl.ActivationBounds(cone.lb, cone.ub))
                 residual = crocoddyl.ResidualModelContactWrenchCone(state, fid, cone, nu, True)
-                costs.addCost(f"{sole.name}_cone", crocoddyl.CostModelResidual(state, act, residual), W_CONE)
-        weights = np.concatenate([np.zeros(3), 10.0 * np.ones(3), 0.01 * np.ones(model.nv - 6), 10.0 * np.ones(model.nv)])
+                costs.addCost(f"{sole.name}_cone", crocoddyl.CostModelResidual(state, act, residual), WEIGHTS["cone"])
+        weights = np.concatenate([np.zeros(3), WEIGHTS["base_rot"] * np.ones(3), 0.01 * np.ones(model.nv - 6), 10.0 * np.ones(model.nv)])
         posture = crocoddyl.CostModelResidual(
             state, crocoddyl.ActivationModelWeightedQuad(weights**2), crocoddyl.ResidualModelState(state, x0, nu)
         )
-        costs.addCost("posture", posture, W_STATE * (10.0 if terminal else 1.0))
-        costs.addCost("com", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelCoMPosition(state, com0, nu)), W_COM)
+        costs.addCost("posture", posture, WEIGHTS["state"] * (10.0 if terminal else 1.0))
+        costs.addCost("com", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelCoMPosition(state, com0, nu)), WEIGHTS["com"])
         if not terminal:
-            costs.addCost("control", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)), W_CONTROL)
+            costs.addCost("control", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)), WEIGHTS["control"])
         return crocoddyl.DifferentialActionModelContactFwdDynamics(state, actuation, contacts, costs, 0.0, True)
 
     running = crocoddyl.IntegratedActionModelEuler(differential(False), DT)
@@ -138,7 +140,14 @@ def main() -> None:
     parser.add_argument("--max-impulse", type=float, default=None)
     parser.add_argument("--warm-iterations", type=int, default=20)
     parser.add_argument("--standing-only", action="store_true", help="one unpushed trial: the step time only")
+    parser.add_argument("--impulses", type=float, nargs="*", help="run these trials only (N·s), no search")
+    parser.add_argument("--weight", action="append", default=[], metavar="NAME=VALUE", help=f"cost weight override, of {sorted(WEIGHTS)}")
     args = parser.parse_args()
+    for item in args.weight:
+        name, _, value = item.partition("=")
+        if name not in WEIGHTS:
+            raise SystemExit(f"crocoddyl_balance: unknown weight {name!r} (of {sorted(WEIGHTS)})")
+        WEIGHTS[name] = float(value)
     base = PushProtocol()
     overrides = {k: v for k, v in (("step", args.step), ("resolution", args.resolution), ("max_impulse", args.max_impulse)) if v is not None}
     protocol = PushProtocol(**{**base.__dict__, **overrides})
@@ -157,8 +166,8 @@ def main() -> None:
         sys.stderr.flush()
         return not tr.fell
 
-    if args.standing_only:
-        trials = [(0.0, recovers(0.0))]
+    if args.standing_only or args.impulses:
+        trials = [(J, recovers(J)) for J in (args.impulses or [0.0])]
         best = float("nan")
     else:
         best, trials = protocol.largest_recovered(recovers)
@@ -166,7 +175,7 @@ def main() -> None:
         "peer": "crocoddyl",
         "versions": {"crocoddyl": crocoddyl.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__},
         "robot": args.robot,
-        "problem": {"N": N, "dt_s": DT, "solver": "FDDP", "iterations_per_step": 1, "mu": MU, "contacts": "2 x ContactModel6D"},
+        "problem": {"N": N, "dt_s": DT, "solver": "FDDP", "iterations_per_step": 1, "mu": MU, "contacts": "2 x ContactModel6D", "weights": WEIGHTS},
         "mpc_step_ms_median": 1e3 * statistics.median(times),
         "mpc_step_ms_p90": 1e3 * float(np.percentile(times, 90)),
         "mpc_steps": len(times),
