@@ -1,0 +1,46 @@
+"""What an inverse dynamics keeps between steps: the state, per contact set the step's
+buffers and formulation, the persistent QP solvers."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ..qp.hierarchy import HierarchyWorkspace
+from .dynamics_state import DynamicsState
+from .formulation import Formulation
+from .step_data import StepData
+
+
+@dataclass(eq=False)
+class InverseDynamicsWorkspace:
+    """Preallocated, typed state of one :class:`~occtrl.inverse_dynamics.InverseDynamics`.
+
+    Attributes:
+        state: kinematics and dynamics of the current (q, v) (one Pinocchio pass per step).
+        qps: persistent QP solvers and buffers of the hierarchy.
+        fallback_qps: those of the hierarchy with relaxed hard groups (rarely used).
+        steps: per set of active contacts (a tuple of bools), its (StepData, Formulation),
+            built on first use.
+        contact_poses: per contact, its pose when it was activated (None: taken at the next step).
+        last_tau: the last torques returned (what a failed step returns again).
+        working_set: the closed form's active rows at the last step (its next start).
+    """
+
+    state: DynamicsState
+    qps: HierarchyWorkspace
+    fallback_qps: HierarchyWorkspace
+    contact_poses: list[pin.SE3 | None]
+    last_tau: np.ndarray
+    steps: dict[tuple[bool, ...], tuple[StepData, Formulation]] = field(default_factory=dict)
+    working_set: dict[int, int] = field(default_factory=dict)
+
+    def step(self, active: tuple[bool, ...], build: Callable[[tuple[bool, ...]], tuple[StepData, Formulation]]) -> tuple[StepData, Formulation]:
+        """The buffers and formulation of a contact set (``build`` makes them the first time)."""
+        got = self.steps.get(active)
+        if got is None:
+            got = self.steps[active] = build(active)
+        return got

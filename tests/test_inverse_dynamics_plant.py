@@ -1,0 +1,77 @@
+"""The inverse dynamics on the physical plant (Talos in MuJoCo, occtrl.sim): standing still,
+a hand tracking a moving target with the feet flat, the torques applied as asked."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from occtrl.ik import ComTask, FrameTask, PostureTask
+from occtrl.inverse_dynamics import AccelerationTask, InverseDynamics, SoleContact
+from occtrl.sim import MujocoPlant, run
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return MujocoPlant("talos")
+
+
+def standing_wbc(plant, hand_stiffness=100.0):
+    robot = plant.robot
+    soles = [SoleContact.from_sole(s, friction=0.5) for s in plant.plant_model.soles]
+    com = AccelerationTask(ComTask(robot), stiffness=100.0)
+    torso = AccelerationTask(FrameTask(robot, "torso_2_link", mask="orientation"), stiffness=100.0)
+    hand = AccelerationTask(FrameTask(robot, "right_hand", mask="position"), stiffness=hand_stiffness)
+    posture = AccelerationTask(PostureTask(robot, plant.q0), stiffness=100.0)
+    return InverseDynamics(robot, soles, [[com, torso], [hand], [posture]]), hand
+
+
+class Recorder:
+    """The controller, recording each step's report."""
+
+    def __init__(self, wbc, before=None):
+        self.wbc, self.before, self.infos = wbc, before, []
+
+    def __call__(self, t, x):
+        if self.before is not None:
+            self.before(t)
+        tau = self.wbc(t, x)
+        self.infos.append(self.wbc.info)
+        return tau
+
+
+def feet(plant, q):
+    return [plant.robot.frame_placement(q, s.frame) for s in plant.plant_model.soles]
+
+
+def test_stands_still_two_seconds(plant):
+    """[CoM, torso] > [hand] > [posture] holds Talos still: after the soles settle into
+    MuJoCo's soft contact (the first 0.2 s: ~1 mm), the CoM drifts less than 0.1 mm and the
+    feet less than 10 um over the next 1.8 s; every step's answer satisfies the dynamics,
+    the torques are within the limits and are what the plant applied (no clamping), the
+    contact forces push, and the wrenches the WBC planned are the ones MuJoCo produced."""
+    plant.reset()
+    wbc, _ = standing_wbc(plant)
+    ctrl = Recorder(wbc)
+    tr = run(plant, ctrl, 2.0)
+    assert not tr.fell
+    settled = 200
+    com = [plant.robot.com(q) for q in (tr.q[settled], tr.q[-1])]
+    assert np.linalg.norm(com[1] - com[0]) < 1e-4
+    for M0, M1 in zip(feet(plant, tr.q[settled]), feet(plant, tr.q[-1])):
+        assert np.linalg.norm(M1.translation - M0.translation) < 1e-5
+        assert np.abs(M0.rotation.T @ M1.rotation - np.eye(3)).max() < 1e-4
+    infos = ctrl.infos
+    assert all(i.status == "solved" for i in infos)
+    assert max(i.dynamics_residual for i in infos) < 1e-8
+    tau = np.array([i.tau for i in infos])
+    assert np.all(np.abs(tau) <= wbc.effort_limit + 1e-12)
+    np.testing.assert_array_equal(tr.tau, tau)  # the plant applied exactly what was asked
+    local = np.array([i.local_wrenches for i in infos])
+    assert local[:, :, 2].min() > 0
+    cones = np.array([c.cone for c in wbc.contacts])
+    assert np.einsum("kij,tkj->tki", cones, local).max() < 1e-9
+    planned = np.array([i.wrenches for i in infos])[settled:]
+    measured = tr.contact_forces[settled:]
+    assert np.abs(planned[:, :, :3] - measured[:, :, :3]).max() < 1.0  # N, of ~440 N per foot
+    assert np.abs(planned[:, :, 2].sum(1) - plant.mass * 9.81).max() < 1.0
