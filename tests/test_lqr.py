@@ -41,7 +41,7 @@ def test_lqr_gain_and_stability():
     K = np.linalg.solve(0.1 * np.eye(2) + s.B.T @ P @ s.B, s.B.T @ P @ s.A)
     np.testing.assert_allclose(sol.K, K, rtol=1e-9)
     assert np.abs(sol.eigenvalues).max() < 1 and sol.residual < 1e-10 and not sol.continuous
-    np.testing.assert_allclose(sol(np.ones(4)), -K @ np.ones(4))
+    np.testing.assert_allclose(sol(0, np.ones(4)), -K @ np.ones(4))
 
 
 def test_finite_horizon_gains_converge_to_lqr():
@@ -53,7 +53,8 @@ def test_finite_horizon_gains_converge_to_lqr():
     assert errors[-1] < 1e-8 * np.abs(K_inf).max()
     K, P = finite_horizon_lqr(s, Q, R, 400)
     assert K.shape == (399, 2, 4) and P.shape == (400, 4, 4)
-    np.testing.assert_allclose(P[0], lqr(s, Q, R).P, rtol=1e-8)
+    P_inf = lqr(s, Q, R).P
+    np.testing.assert_allclose(P[0], P_inf, rtol=1e-8, atol=1e-12 * np.abs(P_inf).max())
 
 
 def test_continuous_lqr_is_the_small_dt_limit():
@@ -92,3 +93,20 @@ def test_bad_inputs():
         lqr(LinearSystem(np.ones((3, 2, 2)), np.ones((3, 2, 1))), np.eye(2), 1.0)
     with pytest.raises(InputError, match="method"):
         solve_dare(s.A, s.B, np.eye(2), 1.0, method="newton")
+
+
+def test_dare_checks_stabilizability_residual_and_detectability():
+    """B = 0 with an unstable A has no solution: both methods say which mode (the doubling
+    iterate used to diverge to 1e87 and report residual 0)."""
+    unstable = LinearSystem(np.diag([2.0, 0.5]), np.zeros((2, 1)))
+    for method in ("doubling", "schur"):
+        with pytest.raises(SolverError, match=r"mode 2 .*not stabilizable"):
+            lqr(unstable, np.eye(2), 1.0, method=method)
+    # B = 0 with a stable A is fine: P solves the Lyapunov equation P = Q + A'PA, K = 0
+    A = np.array([[0.5, 0.2], [0.0, -0.3]])
+    sol = lqr(LinearSystem(A, np.zeros((2, 1))), np.eye(2), 1.0)
+    np.testing.assert_allclose(sol.P, scipy.linalg.solve_discrete_lyapunov(A.T, np.eye(2)), rtol=1e-12)
+    assert np.abs(sol.K).max() == 0.0 and sol.residual < 1e-14
+    # a marginal mode that Q does not see: no stabilizing solution, named as such
+    with pytest.raises(SolverError, match="not detectable"):
+        solve_dare(np.diag([1.0, 0.5]), np.array([[1.0], [0.0]]), np.diag([0.0, 1.0]), 1.0)

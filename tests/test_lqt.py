@@ -120,10 +120,10 @@ def test_rollout_from_perturbed_start_is_optimal(double_integrator):
     sol = lqt(double_integrator, ref, R=1e-2, x0=x0)
     x = x1.copy()
     for t in range(49):
-        x = double_integrator.A @ x + double_integrator.B @ sol.control(t, x)
+        x = double_integrator.A @ x + double_integrator.B @ sol(t, x)
     np.testing.assert_allclose(x, fresh.x[-1], rtol=1e-8)
     with pytest.raises(InputError, match="step 49"):
-        sol.control(49, x)
+        sol(49, x)
     # batched starts
     starts = np.stack([x0, x1])
     xs, us = lqt(double_integrator, ref, R=1e-2, x0=x0).rollout(starts)
@@ -175,7 +175,7 @@ def test_lifted_matches_simulation():
 def test_sample_statistics(double_integrator):
     ref = Reference.via_points(30, {10: ([1.0, 0.0], 100.0), -1: ([0.0, 1.0], 100.0)}).embed(4, [0, 1])
     s = lqt(double_integrator, ref, R=1.0, x0=np.zeros(4), method="batch")
-    xs, us = s.sample(4000, rng=0)
+    xs, us = s.sample(4000, random_state=0)
     assert xs.shape == (4000, 30, 4) and us.shape == (4000, 29, 2)
     np.testing.assert_array_equal(xs[:, 0], np.zeros((4000, 4)))
     # sample mean and covariance of the controls match (u_hat, Sigma^u) within Monte Carlo error

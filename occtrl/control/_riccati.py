@@ -1,162 +1,225 @@
 """The time recursions of LQT/LQR: the Riccati backward pass and the affine-policy rollout.
 
 Functional core shared by :func:`occtrl.control.lqt` (recursive and augmented forms) and
-:func:`occtrl.control.finite_horizon_lqr`. The recursion is sequential in time and its
-matrices are tiny (n ~ 4-20), so in numpy each step costs several microseconds of call
-overhead for well under a microsecond of arithmetic. The same loop is therefore also
-written in C (about 100 lines, below), compiled once with the system C compiler into a
-per-user cache directory and called through :mod:`ctypes`; when no compiler is available
-the numpy loop is used and gives the same numbers (the tests compare both).
-
-Conventions (0-based steps, ``t = 0 .. T-1``), value function
-``V_t(x) = x' P_t x - 2 p_t' x + const`` of the cost-to-go
-``sum_{s>=t} (x_s - mu_s)' Q_s (x_s - mu_s) + u_s' R_s u_s``; policy ``u_t = k_t - K_t x_t``::
+:func:`occtrl.control.finite_horizon_lqr`. Conventions (0-based steps, ``t = 0 .. T-1``):
+value function ``V_t(x) = x' P_t x - 2 p_t' x + const`` of the cost-to-go
+``sum_{s>=t} (x_s - mu_s)' Q_s (x_s - mu_s) + u_s' R_s u_s``, policy ``u_t = k_t - K_t x_t``::
 
     H_t = R_t + B_t' P_{t+1} B_t
     K_t = H_t^{-1} B_t' P_{t+1} A_t,     k_t = H_t^{-1} B_t' p_{t+1}          # eq. (56)-(57)
     P_t = Q_t + A_t' P_{t+1} (A_t - B_t K_t)                                    # eq. (53)
     p_t = Q_t mu_t + (A_t - B_t K_t)' p_{t+1}                                   # eq. (54)
 
-from ``P_{T-1} = Q_{T-1}``, ``p_{T-1} = Q_{T-1} mu_{T-1}``. (The chapter writes the linear
-term as ``d_t`` on the tracking error; ``p_t`` is the same information on the state.)
+from ``P_{T-1} = Q_{T-1}``, ``p_{T-1} = Q_{T-1} mu_{T-1}`` (the chapter writes the linear
+term as ``d_t`` on the tracking error; ``p_t`` is the same information on the state).
+
+Square-root information form. Written as above, eq. (53)-(54) subtract large, nearly
+equal terms whenever a stiff step (large ``Q``, small ``R``) precedes free ones: with
+``R = 1e-8`` and via-points of precision ``1e10`` the commands come out wrong by 100s while
+the problem itself is well posed. We therefore carry a factor of the value function,
+``V_t(x) = |S_t x - s_t|^2 + c_t`` (``P_t = S_t' S_t``, ``p_t = S_t' s_t``), and obtain every
+step from two orthogonal (Householder QR) reductions, which never form a difference::
+
+    QR [[R^1/2, 0, 0], [S B, S A, s]] = [[H^1/2, G, g], [0, Z, z]]  ->  K = H^-1/2 G, k = H^-1/2 g
+    QR [[W_t, W_t mu_t], [Z, z]]      = [[S_t, s_t], [0, *]]        with W_t' W_t = Q_t
+
+(``H^1/2' H^1/2 = R + B'PB`` and ``Z'Z = A'PA - A'PB H^-1 B'PA``: eq. (53)-(57) exactly).
+``H`` is positive definite by construction. The rows are sorted by size before each
+reduction (large first), which makes Householder QR accurate row by row on stiff
+problems. Against a 60-digit solution (``R`` from 1e-20, ``Q`` up to 1e14, ``dt = 0.5``)
+the commands are accurate to ~1e-14 relative, where the direct form was off by 10^2..10^3.
+
+The loop is sequential in time and its matrices are tiny (n ~ 4-20): in numpy each step
+costs tens of microseconds of call overhead for well under one of arithmetic, so the same
+loop is also written in C (below), compiled once into a private per-user cache by
+:mod:`._kernel` and called through :mod:`ctypes`. Without a compiler the numpy loop runs
+(one :class:`~occtrl.exceptions.KernelWarning`) and gives the same numbers.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import shutil
-import subprocess
-import sys
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
 from ..exceptions import InputError
+from . import _kernel
 
 _C_SOURCE = r"""
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
-/* Cholesky H = L L' in place (lower triangle), m x m row-major; returns 0 if not PD. */
-static int chol(double *H, int m) {
-    for (int j = 0; j < m; ++j) {
-        double d = H[j * m + j];
-        for (int k = 0; k < j; ++k) d -= H[j * m + k] * H[j * m + k];
-        if (!(d > 0.0)) return 0;
-        d = sqrt(d);
-        H[j * m + j] = d;
-        for (int i = j + 1; i < m; ++i) {
-            double s = H[i * m + j];
-            for (int k = 0; k < j; ++k) s -= H[i * m + k] * H[j * m + k];
-            H[i * m + j] = s / d;
+/* Householder QR, R factor only. M: r x c row-major with leading dimension ld. On return
+   the upper triangle of the first min(r, c) rows holds R (M = Q R); entries below are 0. */
+static void qr_r(double *M, int r, int c, int ld) {
+    const int kmax = r < c ? r : c;
+    for (int k = 0; k < kmax; ++k) {
+        double ss = 0.0;
+        for (int i = k; i < r; ++i) ss += M[i * ld + k] * M[i * ld + k];
+        double norm = sqrt(ss);
+        if (!(norm > 1e-150 && norm < 1e150)) {  /* rescale against under- or overflow */
+            double scale = 0.0;
+            for (int i = k; i < r; ++i) scale = fmax(scale, fabs(M[i * ld + k]));
+            if (scale == 0.0) continue;
+            ss = 0.0;
+            for (int i = k; i < r; ++i) { double a = M[i * ld + k] / scale; ss += a * a; }
+            norm = scale * sqrt(ss);
         }
-    }
-    return 1;
-}
-
-/* Solve (L L') X = X in place, X is m x c row-major. */
-static void chol_solve(const double *L, int m, double *X, int c) {
-    for (int col = 0; col < c; ++col) {
-        for (int i = 0; i < m; ++i) {
-            double s = X[i * c + col];
-            for (int k = 0; k < i; ++k) s -= L[i * m + k] * X[k * c + col];
-            X[i * c + col] = s / L[i * m + i];
+        const double x0 = M[k * ld + k], beta = -copysign(norm, x0);
+        const double tau = (beta - x0) / beta, inv = 1.0 / (x0 - beta);
+        for (int i = k + 1; i < r; ++i) M[i * ld + k] *= inv;   /* v = [1, M[k+1:, k]] */
+        for (int j = k + 1; j < c; ++j) {
+            double w = M[k * ld + j];
+            for (int i = k + 1; i < r; ++i) w += M[i * ld + k] * M[i * ld + j];
+            w *= tau;
+            M[k * ld + j] -= w;
+            for (int i = k + 1; i < r; ++i) M[i * ld + j] -= w * M[i * ld + k];
         }
-        for (int i = m - 1; i >= 0; --i) {
-            double s = X[i * c + col];
-            for (int k = i + 1; k < m; ++k) s -= L[k * m + i] * X[k * c + col];
-            X[i * c + col] = s / L[i * m + i];
-        }
+        M[k * ld + k] = beta;
+        for (int i = k + 1; i < r; ++i) M[i * ld + k] = 0.0;
     }
 }
 
-/* Backward Riccati pass. A: (T-1 or 1, n, n), B: (T-1 or 1, n, m), R: (T-1 or 1, m, m),
-   Q: (T, n, n), q: (T, n) (= Q_t mu_t). Outputs P (T, n, n), p (T, n), K (T-1, m, n),
-   k (T-1, m). work: 2 n n + 2 n m + m m + m (n + 1) doubles.
-   Returns 0, or t + 1 when H_t is not positive definite. */
+/* Rows of M (r x c, leading dimension ld, r <= 128) sorted by decreasing max-abs entry:
+   Householder QR of a row-scaled matrix is accurate row by row only with large rows first
+   (Powell & Reid 1969, Cox & Higham 1998). tmp: r c doubles. */
+static void sort_rows(double *M, int r, int c, int ld, double *tmp) {
+    double size[128];
+    int order[128], sorted = 1;
+    for (int i = 0; i < r; ++i) {
+        double a = 0.0;
+        for (int l = 0; l < c; ++l) a = fmax(a, fabs(M[i * ld + l]));
+        int j = i;
+        for (; j > 0 && size[j - 1] < a; --j) { size[j] = size[j - 1]; order[j] = order[j - 1]; sorted = 0; }
+        size[j] = a;
+        order[j] = i;
+    }
+    if (sorted) return;
+    for (int i = 0; i < r; ++i) memcpy(tmp + i * c, M + order[i] * ld, sizeof(double) * c);
+    for (int i = 0; i < r; ++i) memcpy(M + i * ld, tmp + i * c, sizeof(double) * c);
+}
+
+/* P = S'S, p = S's for an upper-triangular S (n x n, n). */
+static void value(const double *S, const double *s, int n, double *P, double *p) {
+    for (int i = 0; i < n; ++i) {
+        for (int j = i; j < n; ++j) {
+            double a = 0.0;
+            for (int l = 0; l <= i; ++l) a += S[l * n + i] * S[l * n + j];
+            P[i * n + j] = a;
+            P[j * n + i] = a;
+        }
+        double b = 0.0;
+        for (int l = 0; l <= i; ++l) b += S[l * n + i] * s[l];
+        p[i] = b;
+    }
+}
+
+/* W (T, n, n) with W_t' W_t = Q_t for symmetric PSD Q (T, n, n), by Cholesky with symmetric
+   pivoting; it stops where the largest remaining pivot is <= n eps max diag(Q_t) (LAPACK
+   dpstrf's rule) and leaves the rows past that numerical rank zero. work: n n doubles. */
+void occtrl_psd_factor(int T, int n, const double *Q, double *W, double *work) {
+    const int nn = n * n;
+    int piv[64];
+    for (int t = 0; t < T; ++t) {
+        double *L = work, *Wt = W + (size_t)t * nn, dmax = 0.0;
+        memcpy(L, Q + (size_t)t * nn, sizeof(double) * nn);
+        memset(Wt, 0, sizeof(double) * nn);
+        for (int i = 0; i < n; ++i) { piv[i] = i; dmax = fmax(dmax, L[i * n + i]); }
+        const double tol = n * DBL_EPSILON * dmax;
+        int rank = 0;
+        for (int k = 0; k < n; ++k) {
+            int j = k;
+            for (int i = k + 1; i < n; ++i) if (L[i * n + i] > L[j * n + j]) j = i;
+            if (!(L[j * n + j] > tol)) break;
+            if (j != k) {  /* swap rows and columns k, j (the factor's columns < k move with the rows) */
+                for (int c = 0; c < n; ++c) { double a = L[k * n + c]; L[k * n + c] = L[j * n + c]; L[j * n + c] = a; }
+                for (int c = 0; c < n; ++c) { double a = L[c * n + k]; L[c * n + k] = L[c * n + j]; L[c * n + j] = a; }
+                int a = piv[k]; piv[k] = piv[j]; piv[j] = a;
+            }
+            const double d = sqrt(L[k * n + k]);
+            L[k * n + k] = d;
+            for (int i = k + 1; i < n; ++i) L[i * n + k] /= d;
+            for (int i = k + 1; i < n; ++i)
+                for (int c = k + 1; c < n; ++c) L[i * n + c] -= L[i * n + k] * L[c * n + k];
+            rank = k + 1;
+        }
+        for (int c = 0; c < rank; ++c)  /* Q = (Pi L)(Pi L)', W = (Pi L)' */
+            for (int i = c; i < n; ++i) Wt[c * n + piv[i]] = L[i * n + c];
+    }
+}
+
+/* Backward pass in square-root information form (see the Python module docstring).
+   A: (T-1 or 1, n, n), B: (T-1 or 1, n, m), Rh: (T-1 or 1, m, m) upper with R = Rh'Rh,
+   W: (T, n, n) with W'W = Q, w: (T, n) = W mu. Outputs P (T, n, n), p (T, n), K (T-1, m, n),
+   k (T-1, m). work: 2 (m+n)(m+n+1) + 2n(n+1) + n(n+1) doubles (m + n <= 128). affine: the last state is the
+   constant 1 of an augmented system (eq. 58); the constant of V (S[n-1][n-1]) is then
+   dropped after every step: it does not change the policy and, carried, it would mix a
+   large entry into small ones.
+   Returns 0, or t + 1 when R_t + B'P_{t+1}B is numerically singular at step t. */
 int occtrl_riccati(int T, int n, int m,
                    const double *A, int tvA, const double *B, int tvB,
-                   const double *Q, const double *q, const double *R, int tvR,
+                   const double *W, const double *w, const double *Rh, int tvR, int affine,
                    double *P, double *p, double *K, double *k, double *work) {
-    const int nn = n * n, nm = n * m, mm = m * m;
-    double *PB = work, *H = PB + nm, *G = H + mm, *Acl = G + m * (n + 1), *M = Acl + nn;
-    memcpy(P + (size_t)(T - 1) * nn, Q + (size_t)(T - 1) * nn, sizeof(double) * nn);
-    memcpy(p + (size_t)(T - 1) * n, q + (size_t)(T - 1) * n, sizeof(double) * n);
+    const int nn = n * n, nm = n * m, mm = m * m, c1 = m + n + 1, c2 = n + 1;
+    double *M1 = work, *M2 = M1 + (m + n) * c1, *S = M2 + 2 * n * c2, *s = S + nn, *tmp = s + n;
+    /* S_{T-1}: the triangular factor of [W | w] at the last step */
+    for (int i = 0; i < n; ++i) {
+        memcpy(M2 + i * c2, W + (size_t)(T - 1) * nn + i * n, sizeof(double) * n);
+        M2[i * c2 + n] = w[(size_t)(T - 1) * n + i];
+    }
+    sort_rows(M2, n, c2, c2, tmp);
+    qr_r(M2, n, c2, c2);
+    for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < n; ++j) S[i * n + j] = M2[i * c2 + j];
+        s[i] = M2[i * c2 + n];
+    }
+    if (affine) S[nn - 1] = 0.0;
+    value(S, s, n, P + (size_t)(T - 1) * nn, p + (size_t)(T - 1) * n);
     for (int t = T - 2; t >= 0; --t) {
         const double *At = A + (tvA ? (size_t)t * nn : 0), *Bt = B + (tvB ? (size_t)t * nm : 0);
-        const double *Rt = R + (tvR ? (size_t)t * mm : 0);
-        const double *Pn = P + (size_t)(t + 1) * nn, *pn = p + (size_t)(t + 1) * n;
-        double *Pt = P + (size_t)t * nn, *pt = p + (size_t)t * n;
+        const double *Rt = Rh + (tvR ? (size_t)t * mm : 0);
+        const double *Wt = W + (size_t)t * nn, *wt = w + (size_t)t * n;
         double *Kt = K + (size_t)t * nm, *kt = k + (size_t)t * m;
-        /* PB = Pn B */
-        for (int i = 0; i < n; ++i)
-            for (int j = 0; j < m; ++j) {
-                double s = 0.0;
-                for (int l = 0; l < n; ++l) s += Pn[i * n + l] * Bt[l * m + j];
-                PB[i * m + j] = s;
-            }
-        /* H = R + B' PB ; G = [PB' A | B' pn]  (m x (n+1)) */
-        for (int i = 0; i < m; ++i) {
-            for (int j = 0; j < m; ++j) {
-                double s = Rt[i * m + j];
-                for (int l = 0; l < n; ++l) s += Bt[l * m + i] * PB[l * m + j];
-                H[i * m + j] = s;
-            }
-            for (int j = 0; j < n; ++j) {
-                double s = 0.0;
-                for (int l = 0; l < n; ++l) s += PB[l * m + i] * At[l * n + j];
-                G[i * (n + 1) + j] = s;
-            }
-            double s = 0.0;
-            for (int l = 0; l < n; ++l) s += Bt[l * m + i] * pn[l];
-            G[i * (n + 1) + n] = s;
-        }
-        if (!chol(H, m)) return t + 1;
-        chol_solve(H, m, G, n + 1);
-        for (int i = 0; i < m; ++i) {
-            for (int j = 0; j < n; ++j) Kt[i * n + j] = G[i * (n + 1) + j];
-            kt[i] = G[i * (n + 1) + n];
-        }
-        /* Acl = A - B K */
-        for (int i = 0; i < n; ++i)
-            for (int j = 0; j < n; ++j) {
-                double s = At[i * n + j];
-                for (int l = 0; l < m; ++l) s -= Bt[i * m + l] * Kt[l * n + j];
-                Acl[i * n + j] = s;
-            }
-        /* M = Pn Acl ; P = Q + A' M (symmetrized) ; p = q + Acl' pn.
-           Loops ordered i-l-j so that the innermost runs along contiguous rows. */
+        /* M1 = [[Rh, 0, 0], [S B, S A, s]] */
+        for (int i = 0; i < m; ++i)
+            for (int j = 0; j < c1; ++j) M1[i * c1 + j] = j < m ? Rt[i * m + j] : 0.0;
         for (int i = 0; i < n; ++i) {
-            double *Mi = M + i * n;
-            for (int j = 0; j < n; ++j) Mi[j] = 0.0;
-            for (int l = 0; l < n; ++l) {
-                const double a = Pn[i * n + l], *Al = Acl + l * n;
-                for (int j = 0; j < n; ++j) Mi[j] += a * Al[j];
+            double *row = M1 + (m + i) * c1;
+            for (int j = 0; j < m + n; ++j) row[j] = 0.0;
+            for (int l = i; l < n; ++l) {  /* S upper triangular */
+                const double a = S[i * n + l];
+                for (int j = 0; j < m; ++j) row[j] += a * Bt[l * m + j];
+                for (int j = 0; j < n; ++j) row[m + j] += a * At[l * n + j];
+            }
+            row[m + n] = s[i];
+        }
+        sort_rows(M1, m + n, c1, c1, tmp);
+        qr_r(M1, m + n, c1, c1);
+        /* [K_t | k_t] = H^-1/2 [G | g], back substitution on the upper m x m block */
+        for (int i = m - 1; i >= 0; --i) {
+            const double d = M1[i * c1 + i];
+            if (!(fabs(d) > 0.0) || isinf(d)) return t + 1;
+            for (int j = 0; j <= n; ++j) {
+                double a = M1[i * c1 + m + j];
+                for (int l = i + 1; l < m; ++l) a -= M1[i * c1 + l] * (j < n ? Kt[l * n + j] : kt[l]);
+                if (j < n) Kt[i * n + j] = a / d; else kt[i] = a / d;
             }
         }
-        const double *Qt = Q + (size_t)t * nn, *qt = q + (size_t)t * n;
+        /* M2 = [[W_t, w_t], [Z, z]] -> [S_t, s_t] */
         for (int i = 0; i < n; ++i) {
-            double *Pi = Pt + i * n;
-            for (int j = 0; j < n; ++j) Pi[j] = Qt[i * n + j];
-            for (int l = 0; l < n; ++l) {
-                const double a = At[l * n + i], *Ml = M + l * n;
-                for (int j = 0; j < n; ++j) Pi[j] += a * Ml[j];
-            }
+            for (int j = 0; j < n; ++j) M2[i * c2 + j] = Wt[i * n + j];
+            M2[i * c2 + n] = wt[i];
+            for (int j = 0; j <= n; ++j) M2[(n + i) * c2 + j] = M1[(m + i) * c1 + m + j];
         }
-        for (int i = 0; i < n; ++i)
-            for (int j = i + 1; j < n; ++j) {
-                double s = 0.5 * (Pt[i * n + j] + Pt[j * n + i]);
-                Pt[i * n + j] = s;
-                Pt[j * n + i] = s;
-            }
+        sort_rows(M2, 2 * n, c2, c2, tmp);
+        qr_r(M2, 2 * n, c2, c2);
         for (int i = 0; i < n; ++i) {
-            double s = qt[i];
-            for (int l = 0; l < n; ++l) s += Acl[l * n + i] * pn[l];
-            pt[i] = s;
+            for (int j = 0; j < n; ++j) S[i * n + j] = M2[i * c2 + j];
+            s[i] = M2[i * c2 + n];
         }
+        if (affine) S[nn - 1] = 0.0;
+        value(S, s, n, P + (size_t)t * nn, p + (size_t)t * n);
     }
     return 0;
 }
@@ -170,169 +233,207 @@ void occtrl_rollout(int T, int n, int m, const double *A, int tvA, const double 
         const double *Kt = K + (size_t)t * nm, *kt = k + (size_t)t * m, *xt = x + (size_t)t * n;
         double *ut = u + (size_t)t * m, *xn = x + (size_t)(t + 1) * n;
         for (int i = 0; i < m; ++i) {
-            double s = kt[i];
-            for (int j = 0; j < n; ++j) s -= Kt[i * n + j] * xt[j];
-            ut[i] = s;
+            double a = kt[i];
+            for (int j = 0; j < n; ++j) a -= Kt[i * n + j] * xt[j];
+            ut[i] = a;
         }
         for (int i = 0; i < n; ++i) {
-            double s = 0.0;
-            for (int j = 0; j < n; ++j) s += At[i * n + j] * xt[j];
-            for (int j = 0; j < m; ++j) s += Bt[i * m + j] * ut[j];
-            xn[i] = s;
+            double a = 0.0;
+            for (int j = 0; j < n; ++j) a += At[i * n + j] * xt[j];
+            for (int j = 0; j < m; ++j) a += Bt[i * m + j] * ut[j];
+            xn[i] = a;
         }
     }
 }
 """
 
-_CFLAGS = ["-O3", "-shared", "-fPIC"]
-_lib: ctypes.CDLL | None = None
-_lib_tried = False
+_MAX_N = 64  # the C buffers (pivots, row order); larger problems use the numpy code
 
 
-def _cache_dir() -> Path:
-    """``$OCCTRL_CACHE_DIR``, else ``$XDG_CACHE_HOME/occtrl/kernels`` (``~/.cache`` by default)."""
-    if os.environ.get("OCCTRL_CACHE_DIR"):
-        return Path(os.environ["OCCTRL_CACHE_DIR"])
-    try:
-        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    except RuntimeError:  # no home directory
-        root = Path(tempfile.gettempdir())
-    return root / "occtrl" / "kernels"
-
-
-def _load_kernel() -> ctypes.CDLL | None:
-    """Compile (once per source version, cached on disk) and load the C kernel, or None."""
-    global _lib, _lib_tried
-    if _lib_tried:
-        return _lib
-    _lib_tried = True
-    if os.environ.get("OCCTRL_NO_KERNEL"):
-        return None
-    digest = hashlib.sha256((_C_SOURCE + sys.platform + " ".join(_CFLAGS)).encode()).hexdigest()[:16]
-    suffix = ".dll" if sys.platform == "win32" else ".so"
-    try:
-        cache = _cache_dir()
-        cache.mkdir(parents=True, exist_ok=True)
-        lib_path = cache / f"riccati_{digest}{suffix}"
-        if not lib_path.exists():
-            cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-            if cc is None:
-                return None
-            with tempfile.TemporaryDirectory(dir=cache) as tmp:
-                src = Path(tmp) / "riccati.c"
-                src.write_text(_C_SOURCE)
-                out = Path(tmp) / ("riccati" + suffix)
-                subprocess.run(
-                    [cc, *_CFLAGS, "-o", str(out), str(src), "-lm"],
-                    check=True,
-                    capture_output=True,
-                    timeout=60,
-                )
-                os.replace(out, lib_path)  # atomic: concurrent processes may race here
-        lib = ctypes.CDLL(str(lib_path))
-    except (OSError, subprocess.SubprocessError):  # no writable cache, no compiler: numpy loop
-        return None
-    dptr = ctypes.c_void_p  # arrays are passed as raw addresses (a.ctypes.data): cheapest call
-    i = ctypes.c_int
+def _declare(lib: ctypes.CDLL) -> None:
+    dptr, i = ctypes.c_void_p, ctypes.c_int  # arrays go as raw addresses (a.ctypes.data): cheapest call
+    lib.occtrl_psd_factor.restype = None
+    lib.occtrl_psd_factor.argtypes = [i, i, dptr, dptr, dptr]
     lib.occtrl_riccati.restype = ctypes.c_int
-    lib.occtrl_riccati.argtypes = [i, i, i, dptr, i, dptr, i, dptr, dptr, dptr, i, dptr, dptr, dptr, dptr, dptr]
+    lib.occtrl_riccati.argtypes = [i, i, i, dptr, i, dptr, i, dptr, dptr, dptr, i, i, dptr, dptr, dptr, dptr, dptr]
     lib.occtrl_rollout.restype = None
     lib.occtrl_rollout.argtypes = [i, i, i, dptr, i, dptr, i, dptr, dptr, dptr, dptr]
-    _lib = lib
-    return _lib
+
+
+def _self_test(lib: ctypes.CDLL) -> bool:
+    """The library's factor, Riccati pass and rollout against the numpy code on a small,
+    time-varying case with a rank-deficient precision (a wrong or stale build fails)."""
+    rng = np.random.default_rng(12345)
+    T, n, m = 5, 3, 2
+    A = np.eye(n) + 0.3 * rng.standard_normal((T - 1, n, n))
+    B = rng.standard_normal((T - 1, n, m))
+    L = rng.standard_normal((T, n, n))
+    Q = L @ np.swapaxes(L, 1, 2)
+    Q[2] = np.outer(L[2, 0], L[2, 0])  # rank 1
+    Rh = np.triu(rng.standard_normal((m, m))) + 2.0 * np.eye(m)
+    W_c = _psd_factor_c(lib, Q)
+    if not np.allclose(np.swapaxes(W_c, 1, 2) @ W_c, Q, rtol=1e-12, atol=1e-12):
+        return False
+    w = np.einsum("tij,tj->ti", W_c, rng.standard_normal((T, n)))
+    for affine in (False, True):
+        ref = _riccati_numpy(A, B, W_c, w, Rh, affine)
+        got = _riccati_c(lib, A, B, W_c, w, Rh, affine)
+        if not all(np.allclose(a, b, rtol=1e-10, atol=1e-10) for a, b in zip(got, ref)):
+            return False
+    x0 = rng.standard_normal(n)
+    return all(np.allclose(a, b, rtol=1e-12, atol=1e-12) for a, b in zip(_rollout_c(lib, A, B, ref[2], ref[3], x0), _rollout_numpy(A, B, ref[2], ref[3], x0)))
+
+
+def _lib() -> ctypes.CDLL | None:
+    return _kernel.load("riccati", _C_SOURCE, _declare, _self_test)
 
 
 def kernel_available() -> bool:
     """True when the compiled Riccati kernel is in use (else the numpy loop)."""
-    return _load_kernel() is not None
+    return _lib() is not None
 
 
+def _pick(backend: str) -> ctypes.CDLL | None:
+    if backend not in ("auto", "c", "numpy"):
+        raise InputError(f"backend must be 'auto', 'c' or 'numpy', got {backend!r}")
+    lib = None if backend == "numpy" else _lib()
+    if backend == "c" and lib is None:
+        raise InputError("backend='c': the compiled Riccati kernel is not available (see the KernelWarning)")
+    return lib
+
+
+# ---------------------------------------------------------------------------- factors
+def psd_factor(Q: np.ndarray, backend: str = "auto") -> np.ndarray:
+    """``W`` with ``W_t' W_t = Q_t`` for symmetric PSD ``Q`` (T, n, n) (rank-deficient allowed).
+
+    C: pivoted Cholesky (rows past the numerical rank are zero); numpy: Cholesky when every
+    ``Q_t`` is positive definite, else the eigen-decomposition. Both give the same ``W'W``
+    and drop what is below ``n eps max(diag or eigenvalues)`` (rounding level).
+    """
+    lib = _pick(backend)
+    if lib is not None and Q.shape[-1] <= _MAX_N:
+        return _psd_factor_c(lib, Q)
+    try:
+        return np.swapaxes(np.linalg.cholesky(Q), -1, -2)
+    except np.linalg.LinAlgError:
+        lam, V = np.linalg.eigh(Q)
+        tol = Q.shape[-1] * np.finfo(float).eps * lam.max(axis=-1, keepdims=True)  # as the C rule
+        return np.sqrt(np.where(lam > tol, lam, 0.0))[..., :, None] * np.swapaxes(V, -1, -2)
+
+
+def control_factor(R: np.ndarray) -> np.ndarray:
+    """Upper-triangular ``R^1/2`` with ``R = R^1/2' R^1/2`` for PD ``R`` (m, m) or (T-1, m, m)."""
+    return np.ascontiguousarray(np.swapaxes(np.linalg.cholesky(R), -1, -2))
+
+
+def _psd_factor_c(lib: ctypes.CDLL, Q: np.ndarray) -> np.ndarray:
+    T, n = Q.shape[0], Q.shape[-1]
+    Qc = np.ascontiguousarray(Q, dtype=float)
+    W = np.empty((T, n, n))
+    work = np.empty(n * n)
+    lib.occtrl_psd_factor(T, n, Qc.ctypes.data, W.ctypes.data, work.ctypes.data)
+    return W
+
+
+# ---------------------------------------------------------------------------- backward pass
 def riccati(
-    A: np.ndarray,
-    B: np.ndarray,
-    Q: np.ndarray,
-    q: np.ndarray,
-    R: np.ndarray,
-    backend: str = "auto",
+    A: np.ndarray, B: np.ndarray, W: np.ndarray, w: np.ndarray, Rh: np.ndarray, backend: str = "auto", affine: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Backward Riccati pass of the tracking problem (eq. 53-57).
+    """Backward Riccati pass of the tracking problem (eq. 53-57), square-root information form.
 
     Args:
         A: (n, n) or (T-1, n, n).
         B: (n, m) or (T-1, n, m).
-        Q: state precisions (T, n, n), symmetric PSD.
-        q: linear terms ``Q_t mu_t`` (T, n).
-        R: control weights (m, m) or (T-1, m, m), positive definite.
+        W: precision factors (T, n, n), ``W_t' W_t = Q_t`` (:func:`psd_factor`).
+        w: ``W_t mu_t`` (T, n).
+        Rh: control weight factors (m, m) or (T-1, m, m), upper triangular with
+            ``R_t = Rh_t' Rh_t`` (:func:`control_factor`).
         backend: ``"auto"`` (C kernel when available), ``"c"`` or ``"numpy"``.
+        affine: the last state is the constant 1 of an augmented system (eq. 58): the
+            constant of the value function (``P[:, -1, -1]``'s share that no state
+            explains) is dropped at every step; it does not change the policy.
 
     Returns:
         ``P`` (T, n, n), ``p`` (T, n), ``K`` (T-1, m, n), ``k`` (T-1, m).
 
     Raises:
-        InputError: if ``R_t + B' P_{t+1} B`` is not positive definite at some step.
+        InputError: if ``R_t + B' P_{t+1} B`` is numerically singular at some step (only
+            when ``R`` itself is, relative to ``B'PB``, singular to working precision).
     """
-    T, n = q.shape
+    lib = _pick(backend)
+    if lib is None or W.shape[-1] > _MAX_N or W.shape[-1] + B.shape[-1] > 2 * _MAX_N:
+        return _riccati_numpy(A, B, W, w, Rh, affine)
+    return _riccati_c(lib, A, B, W, w, Rh, affine)
+
+
+def _riccati_c(lib, A, B, W, w, Rh, affine=False):
+    T, n = w.shape
     m = B.shape[-1]
-    lib = _load_kernel() if backend in ("auto", "c") else None
-    if backend == "c" and lib is None:
-        raise InputError("backend='c': the compiled Riccati kernel is not available (no C compiler?)")
-    if lib is None:
-        return _riccati_numpy(A, B, Q, q, R)
-    tvA, tvB, tvR = int(A.ndim == 3), int(B.ndim == 3), int(R.ndim == 3)
+    tvA, tvB, tvR = int(A.ndim == 3), int(B.ndim == 3), int(Rh.ndim == 3)
     # inputs packed in one array, outputs and workspace in another: two address look-ups
     # (each costs about as much as a few steps of the recursion)
-    parts = [A[: T - 1] if tvA else A, B[: T - 1] if tvB else B, Q, q, R[: T - 1] if tvR else R]
+    parts = [A[: T - 1] if tvA else A, B[: T - 1] if tvB else B, W, w, Rh[: T - 1] if tvR else Rh]
     inp = np.concatenate([np.ravel(a) for a in parts])
-    io = [0]
-    for a in parts:
-        io.append(io[-1] + a.size)
-    offs = [0, T * n * n]
-    offs += [offs[1] + T * n, offs[1] + T * n + (T - 1) * m * n]
-    offs += [offs[3] + (T - 1) * m, offs[3] + (T - 1) * m + 2 * n * n + 2 * n * m + m * m + m * (n + 1)]
-    buf = np.empty(offs[5])
+    io = np.cumsum([0] + [a.size for a in parts])
+    sizes = [T * n * n, T * n, (T - 1) * m * n, (T - 1) * m, 2 * (m + n) * (m + n + 1) + 4 * n * (n + 1) + n * (n + 1)]
+    offs = np.cumsum([0, *sizes])
+    buf = np.empty(offs[-1])
     ib, ob = inp.ctypes.data, buf.ctypes.data
-    i = [ib + 8 * off for off in io[:5]]
-    o = [ob + 8 * off for off in offs[:5]]
-    status = lib.occtrl_riccati(T, n, m, i[0], tvA, i[1], tvB, i[2], i[3], i[4], tvR, o[0], o[1], o[2], o[3], o[4])
-    P = buf[offs[0] : offs[1]].reshape(T, n, n)
-    p = buf[offs[1] : offs[2]].reshape(T, n)
-    K = buf[offs[2] : offs[3]].reshape(T - 1, m, n)
-    k = buf[offs[3] : offs[4]].reshape(T - 1, m)
+    i = [ib + 8 * int(off) for off in io[:5]]
+    o = [ob + 8 * int(off) for off in offs[:5]]
+    status = lib.occtrl_riccati(T, n, m, i[0], tvA, i[1], tvB, i[2], i[3], i[4], tvR, int(affine), o[0], o[1], o[2], o[3], o[4])
     if status:
-        raise InputError(f"Riccati pass: R + B' P B is not positive definite at step {status - 1}")
-    return P, p, K, k
+        raise InputError(f"Riccati pass: R + B' P B is numerically singular at step {status - 1}")
+    return (
+        buf[offs[0] : offs[1]].reshape(T, n, n),
+        buf[offs[1] : offs[2]].reshape(T, n),
+        buf[offs[2] : offs[3]].reshape(T - 1, m, n),
+        buf[offs[3] : offs[4]].reshape(T - 1, m),
+    )
 
 
-def _riccati_numpy(
-    A: np.ndarray, B: np.ndarray, Q: np.ndarray, q: np.ndarray, R: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    T, n = q.shape
+def _large_rows_first(M: np.ndarray) -> np.ndarray:
+    """Rows by decreasing max-abs entry (as ``sort_rows`` in C): row-wise accurate QR."""
+    return M[np.argsort(-np.abs(M).max(axis=1), kind="stable")]
+
+
+def _riccati_numpy(A, B, W, w, Rh, affine=False):
+    T, n = w.shape
     m = B.shape[-1]
-    P = np.empty((T, n, n))
-    p = np.empty((T, n))
+    S = np.empty((T, n, n))
+    s = np.empty((T, n))
     K = np.empty((T - 1, m, n))
     k = np.empty((T - 1, m))
-    P[-1], p[-1] = Q[-1], q[-1]
-    tvA, tvB, tvR = A.ndim == 3, B.ndim == 3, R.ndim == 3
+    U = np.linalg.qr(_large_rows_first(np.column_stack([W[-1], w[-1]])), mode="r")
+    S[-1], s[-1] = U[:n, :n], U[:n, n]
+    if affine:
+        S[-1, -1, -1] = 0.0
+    M1 = np.zeros((m + n, m + n + 1))
+    M2 = np.empty((2 * n, n + 1))
     for t in range(T - 2, -1, -1):
-        At = A[t] if tvA else A
-        Bt = B[t] if tvB else B
-        Rt = R[t] if tvR else R
-        PB = P[t + 1] @ Bt
-        H = Rt + Bt.T @ PB
-        try:
-            L = np.linalg.cholesky(H)
-        except np.linalg.LinAlgError:
-            raise InputError(f"Riccati pass: R + B' P B is not positive definite at step {t}") from None
-        G = np.linalg.solve(L.T, np.linalg.solve(L, np.column_stack((PB.T @ At, Bt.T @ p[t + 1]))))
+        At = A[t] if A.ndim == 3 else A
+        Bt = B[t] if B.ndim == 3 else B
+        M1[:m, :m] = Rh[t] if Rh.ndim == 3 else Rh
+        M1[m:, :m] = S[t + 1] @ Bt
+        M1[m:, m : m + n] = S[t + 1] @ At
+        M1[m:, -1] = s[t + 1]
+        U = np.linalg.qr(_large_rows_first(M1), mode="r")
+        d = np.abs(np.diag(U[:m, :m]))
+        if not (np.isfinite(d).all() and (d > 0).all()):
+            raise InputError(f"Riccati pass: R + B' P B is numerically singular at step {t}")
+        G = np.linalg.solve(U[:m, :m], U[:m, m:])  # triangular in effect; m is small
         K[t], k[t] = G[:, :n], G[:, n]
-        Acl = At - Bt @ K[t]
-        Pt = Q[t] + At.T @ (P[t + 1] @ Acl)
-        P[t] = 0.5 * (Pt + Pt.T)
-        p[t] = q[t] + Acl.T @ p[t + 1]
-    return P, p, K, k
+        M2[:n, :n], M2[:n, n] = W[t], w[t]
+        M2[n:] = U[m:, m:]
+        U2 = np.linalg.qr(_large_rows_first(M2), mode="r")
+        S[t], s[t] = U2[:n, :n], U2[:n, n]
+        if affine:
+            S[t, -1, -1] = 0.0
+    St = np.swapaxes(S, 1, 2)
+    return St @ S, np.einsum("tji,tj->ti", S, s), K, k
 
 
+# ---------------------------------------------------------------------------- forward pass
 def rollout(
     A: np.ndarray, B: np.ndarray, K: np.ndarray, k: np.ndarray, x0: np.ndarray, backend: str = "auto"
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -346,39 +447,38 @@ def rollout(
     Returns:
         ``x`` (T, n) and ``u`` (T-1, m), or (N, T, n) and (N, T-1, m) for a batch.
     """
+    if x0.ndim == 2:  # many starts: vectorize over them, loop over time
+        return _rollout_numpy(A, B, K, k, x0)
+    lib = _pick(backend)
+    if lib is None:
+        return _rollout_numpy(A, B, K, k, x0)
+    return _rollout_c(lib, A, B, K, k, x0)
+
+
+def _rollout_numpy(A, B, K, k, x0):
     T = K.shape[0] + 1
     m, n = K.shape[1:]
-    if x0.ndim == 2:  # many starts: vectorize over them, loop over time
-        N = x0.shape[0]
-        x = np.empty((N, T, n))
-        u = np.empty((N, T - 1, m))
-        x[:, 0] = x0
-        for t in range(T - 1):
-            At = A[t] if A.ndim == 3 else A
-            Bt = B[t] if B.ndim == 3 else B
-            u[:, t] = k[t] - x[:, t] @ K[t].T
-            x[:, t + 1] = x[:, t] @ At.T + u[:, t] @ Bt.T
-        return x, u
-    lib = _load_kernel() if backend in ("auto", "c") else None
-    if lib is None:
-        x = np.empty((T, n))
-        u = np.empty((T - 1, m))
-        x[0] = x0
-        for t in range(T - 1):
-            At = A[t] if A.ndim == 3 else A
-            Bt = B[t] if B.ndim == 3 else B
-            u[t] = k[t] - K[t] @ x[t]
-            x[t + 1] = At @ x[t] + Bt @ u[t]
-        return x, u
+    x = np.empty((*x0.shape[:-1], T, n))
+    u = np.empty((*x0.shape[:-1], T - 1, m))
+    x[..., 0, :] = x0
+    for t in range(T - 1):
+        At = A[t] if A.ndim == 3 else A
+        Bt = B[t] if B.ndim == 3 else B
+        u[..., t, :] = k[t] - x[..., t, :] @ K[t].T
+        x[..., t + 1, :] = x[..., t, :] @ At.T + u[..., t, :] @ Bt.T
+    return x, u
+
+
+def _rollout_c(lib, A, B, K, k, x0):
+    T = K.shape[0] + 1
+    m, n = K.shape[1:]
     tvA, tvB = int(A.ndim == 3), int(B.ndim == 3)
     parts = [A[: T - 1] if tvA else A, B[: T - 1] if tvB else B, K, k]
     inp = np.concatenate([np.ravel(a) for a in parts])
-    io = [0]
-    for a in parts:
-        io.append(io[-1] + a.size)
+    io = np.cumsum([0] + [a.size for a in parts])
     buf = np.empty(T * n + (T - 1) * m)
     buf[:n] = x0
     ib, ob = inp.ctypes.data, buf.ctypes.data
-    i = [ib + 8 * off for off in io[:4]]
+    i = [ib + 8 * int(off) for off in io[:4]]
     lib.occtrl_rollout(T, n, m, i[0], tvA, i[1], tvB, i[2], i[3], ob, ob + 8 * T * n)
     return buf[: T * n].reshape(T, n), buf[T * n :].reshape(T - 1, m)

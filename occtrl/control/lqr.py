@@ -28,12 +28,12 @@ from .._validation import as_array, finite_array
 from ..exceptions import InputError, SolverError
 from . import _riccati
 from .lqt import control_weights
-from .system import LinearSystem
+from .system import LinearSystem, compact_matrices
 
 
 @dataclass(frozen=True)
 class LQRSolution:
-    """An LQR controller ``u = -K x``.
+    """An LQR controller ``u = -K x``, called as every controller: ``u = sol(t, x)``.
 
     Attributes:
         K: gain (m, n).
@@ -50,8 +50,12 @@ class LQRSolution:
     continuous: bool
     residual: float
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """Control ``-K x`` for a state (n,) or states (N, n)."""
+    def __post_init__(self) -> None:
+        for a in (self.K, self.P, self.eigenvalues):
+            a.setflags(write=False)
+
+    def __call__(self, t: int, x: np.ndarray) -> np.ndarray:
+        """Control ``-K x`` for a state (n,) or states (N, n); ``t`` is ignored (time-invariant)."""
         return -np.asarray(x, float) @ self.K.T
 
 
@@ -77,9 +81,40 @@ def _check_qr(A: Any, B: Any, Q: Any, R: Any) -> tuple[np.ndarray, ...]:
 
 
 def _dare_residual(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P: np.ndarray) -> float:
+    """Largest entry of the DARE residual relative to the largest of its terms (a backward
+    error: 1e-16 is exact; a divergent iterate does not look converged relative to itself)."""
     PB = P @ B
-    res = Q + A.T @ P @ A - A.T @ PB @ np.linalg.solve(R + B.T @ PB, PB.T @ A) - P
-    return float(np.abs(res).max() / max(1.0, np.abs(P).max()))
+    APA = A.T @ P @ A
+    corr = A.T @ PB @ np.linalg.solve(R + B.T @ PB, PB.T @ A)
+    res = Q + APA - corr - P
+    scale = max(np.abs(Q).max(), np.abs(APA).max(), np.abs(corr).max(), np.abs(P).max(), np.finfo(float).tiny)
+    return float(np.abs(res).max() / scale)
+
+
+def _dare_failure_hint(A: np.ndarray, B: np.ndarray, Q: np.ndarray) -> str:
+    """Which condition fails, by the PBH test on the modes that matter."""
+    n = A.shape[0]
+    for lam in np.linalg.eigvals(A):
+        M = A - lam * np.eye(n)
+        scale = max(1.0, np.abs(A).max())
+        if abs(lam) >= 1 - 1e-9 and np.linalg.svd(np.hstack([M, B]), compute_uv=False)[-1] < 1e-10 * scale:
+            return f"the mode {lam:.4g} (|lambda| >= 1) of A is not reachable through B: (A, B) is not stabilizable"
+        if abs(abs(lam) - 1) < 1e-9 and np.linalg.svd(np.vstack([M, Q]), compute_uv=False)[-1] < 1e-10 * scale:
+            return f"the mode {lam:.4g} on the unit circle is not seen by Q: (A, Q) is not detectable"
+    return "no stabilizing solution found (is (A, B) stabilizable and (A, Q) detectable?)"
+
+
+def _check_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P: np.ndarray, method: str) -> tuple[np.ndarray, float]:
+    """Gain and residual of a DARE solution; raises unless it solves the DARE and stabilizes."""
+    if not np.isfinite(P).all():
+        raise SolverError(f"solve_dare ({method}): {_dare_failure_hint(A, B, Q)}")
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    rho = float(np.abs(np.linalg.eigvals(A - B @ K)).max())
+    res = _dare_residual(A, B, Q, R, P)
+    if not rho < 1.0 or res > 1e-8:
+        what = f"closed-loop spectral radius {rho:.6g}, relative residual {res:.1e}"
+        raise SolverError(f"solve_dare ({method}): {_dare_failure_hint(A, B, Q)} ({what})")
+    return K, res
 
 
 def solve_dare(
@@ -98,8 +133,9 @@ def solve_dare(
         P (n, n), symmetric PSD.
 
     Raises:
-        SolverError: when no stabilizing solution is found ((A, B) not stabilizable or
-            (A, Q) not detectable on the unit circle).
+        SolverError: unless ``P`` is finite, solves the DARE (relative residual <= 1e-8)
+            and stabilizes (closed-loop spectral radius < 1); the message names the mode
+            that is not stabilizable or not detectable (PBH test).
     """
     A, B, Q, R = _check_qr(A, B, Q, R)
     n = A.shape[0]
@@ -140,10 +176,7 @@ def solve_dare(
         P = 0.5 * (P + P.T)
     else:
         raise InputError(f"method must be 'doubling' or 'schur', got {method!r}")
-    if not np.isfinite(P).all() or _dare_residual(A, B, Q, R, P) > 1e-8:
-        raise SolverError(
-            f"solve_dare ({method}): no stabilizing solution (is (A, B) stabilizable and (A, Q) detectable?)"
-        )
+    _check_dare(A, B, Q, R, P, method)
     return P
 
 
@@ -187,8 +220,8 @@ def lqr(system: LinearSystem, Q: Any, R: Any, method: str = "doubling") -> LQRSo
     A, B = system.A, system.B
     P = solve_dare(A, B, Q, R, method=method)
     _, _, Qm, Rm = _check_qr(A, B, Q, R)
-    K = np.linalg.solve(Rm + B.T @ P @ B, B.T @ P @ A)
-    return LQRSolution(K, P, np.linalg.eigvals(A - B @ K), False, _dare_residual(A, B, Qm, Rm, P))
+    K, res = _check_dare(A, B, Qm, Rm, P, method)
+    return LQRSolution(K, P, np.linalg.eigvals(A - B @ K), False, res)
 
 
 def lqr_continuous(A: Any, B: Any, Q: Any, R: Any) -> LQRSolution:
@@ -223,7 +256,6 @@ def finite_horizon_lqr(
     if Qf is not None:
         Qs[-1] = _check_qr(np.eye(n), np.zeros((n, m)), Qf, 1.0)[2]
     Rw = control_weights(R, m, T)
-    A = system.matrices(T)[0] if system.time_varying else system.A
-    B = system.matrices(T)[1] if system.time_varying else system.B
-    P, _, K, _ = _riccati.riccati(A, B, Qs, np.zeros((T, n)), Rw)
+    A, B = compact_matrices(system, T)
+    P, _, K, _ = _riccati.riccati(A, B, _riccati.psd_factor(Qs), np.zeros((T, n)), _riccati.control_factor(Rw))
     return K, P

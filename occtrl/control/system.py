@@ -133,6 +133,12 @@ class LinearSystem:
         return f"{type(self).__name__}(n={self.n}, m={self.m}, dt={self.dt}{tv})"
 
 
+def compact_matrices(system: LinearSystem, T: int) -> tuple[np.ndarray, np.ndarray]:
+    """``A`` (n, n) and ``B`` (n, m) of a time-invariant system (no broadcast copies), else
+    the stacks (T-1, n, n) and (T-1, n, m) for a horizon of T steps."""
+    return system.matrices(T) if system.time_varying else (system.A, system.B)
+
+
 class Integrator(LinearSystem):
     """D-dimensional multi-integrator of order ``order``, exactly discretized.
 
