@@ -137,9 +137,10 @@ def run(
             q = pin.integrate(robot.model, q, dv)
         meas = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
         x = np.concatenate([meas, x[6:]])  # measured positions, velocities from the last plan
-        u = mpc.solve(x, ref, t=k)
-        solve_times.append(mpc.solve_time)
-        nxt = mpc.plan_x[1]
+        res = mpc.solve(k, x, ref)
+        u = res.u
+        solve_times.append(res.solve_time)
+        nxt = res.plan_x[1]
         for h, task in enumerate(hands):
             task.set_target(nxt[3 * h : 3 * h + 3])
         q, info = ik.step(q, DT)
@@ -207,5 +208,5 @@ def run(
         "replan_max_ms": 1e3 * float(np.max(solve_times)),
         "recovery_after_push_s": recovery,
         "tpgmm_fit_s": fit_time,
-        "mpc_status_last": mpc.status,
+        "mpc_status_last": res.status,
     }

@@ -104,9 +104,9 @@ def main() -> None:
     active = []
     for t in range(steps):
         xs[t] = x
-        u = rec.solve(x, ref, t)
-        active.append(np.mean(np.abs(np.abs(rec.plan_u) - umax) < 1e-6))
-        x = system.A @ x + system.B @ u
+        res = rec.solve(t, x, ref)
+        active.append(np.mean(np.abs(np.abs(res.plan_u) - umax) < 1e-6))
+        x = system.A @ x + system.B @ res.u
     U_ref = None
 
     # peer: direct OSQP on a hand-built sparse QP
@@ -138,10 +138,11 @@ def main() -> None:
             times, qp_times, its = [], [], []
             U = np.zeros((steps, 2))
             for t in range(steps):
-                U[t] = mpc.solve(xs[t], ref, t)
-                times.append(mpc.solve_time)
-                qp_times.append(mpc.qp_time)
-                its.append(mpc.iterations)
+                res = mpc.solve(t, xs[t], ref)
+                U[t] = res.u
+                times.append(res.solve_time)
+                qp_times.append(res.qp_time)
+                its.append(res.iterations)
         if U_ref is None:
             U_ref = U
         err = float(np.abs(U - U_ref).max())
@@ -183,10 +184,10 @@ def two_hands(T: int, steps: int = 40, dim: int = 6) -> None:
         x = np.zeros(n)
         times, its = [], []
         for t in range(steps):
-            u = mpc.solve(x, ref, t)
-            times.append(mpc.solve_time)
-            its.append(mpc.iterations)
-            x = system.A @ x + system.B @ u
+            res = mpc.solve(t, x, ref)
+            times.append(res.solve_time)
+            its.append(res.iterations)
+            x = system.A @ x + system.B @ res.u
         label = f"{solver} {'condensed' if condensed else 'sparse'}" + (" eps 1e-4" if opts else "")
         results[label] = (float(np.median(times)), float(np.max(times)), float(np.median(its)), build, mpc.n_variables, mpc.n_rows)
     base = results["osqp sparse"][0]

@@ -72,13 +72,13 @@ def test_unconstrained_equals_dense_kkt(system, solver, condensed):
     mpc = MPC(system, T, R, solver=solver, condensed=condensed)
     x0 = np.array([0.05, -0.02, 0.1, 0.0])
     for t in (0, 7, 25):  # 25: the window runs past the reference end (padded)
-        u = mpc.solve(x0, ref, t)
+        res = mpc.solve(t, x0, ref)
         u_ref, x_ref = kkt_solution(system, ref, t, T, R, x0)
         scale = max(1.0, np.abs(u_ref).max())
-        assert mpc.status == "solved"
-        np.testing.assert_allclose(mpc.plan_u, u_ref, atol=1e-6 * scale)
-        np.testing.assert_allclose(mpc.plan_x, x_ref, atol=1e-6 * scale)
-        np.testing.assert_allclose(u, u_ref[0], atol=1e-6 * scale)
+        assert res.status == "solved" and res.ok and res.t == t
+        np.testing.assert_allclose(res.plan_u, u_ref, atol=1e-6 * scale)
+        np.testing.assert_allclose(res.plan_x, x_ref, atol=1e-6 * scale)
+        np.testing.assert_allclose(res.u, u_ref[0], atol=1e-6 * scale)
 
 
 @pytest.mark.parametrize("solver,condensed", [("osqp", False), ("daqp", True)])
@@ -90,13 +90,13 @@ def test_unconstrained_equals_lqt(system, solver, condensed):
     mpc = MPC(system, T, R, u_min=-50, u_max=50, solver=solver, condensed=condensed)  # inactive bounds
     x = np.array([0.1, -0.1, 0.0, 0.2])
     for t in (0, 13, 40):
-        mpc.solve(x, ref, t)
+        res = mpc.solve(t, x, ref)
         sol = oc.control.lqt(system, ref[t : t + T], R, x, method="recursive")
         scale = max(1.0, np.abs(sol.u).max())
         assert np.abs(sol.u).max() < 50  # the bounds really are inactive
-        np.testing.assert_allclose(mpc.plan_u, sol.u, atol=1e-6 * scale)
-        np.testing.assert_allclose(mpc.plan_x, sol.x, atol=1e-6 * scale)
-        x = mpc.plan_x[1]
+        np.testing.assert_allclose(res.plan_u, sol.u, atol=1e-6 * scale)
+        np.testing.assert_allclose(res.plan_x, sol.x, atol=1e-6 * scale)
+        x = res.plan_x[1]
 
 
 def test_condensed_hessian_matches_lifted_product(system):
@@ -105,12 +105,13 @@ def test_condensed_hessian_matches_lifted_product(system):
     ref = random_reference(T, 4, seed=2)
     mpc = MPC(system, T, R, solver="daqp", condensed=True)
     x0 = np.array([1.0, 2.0, -1.0, 0.5])
-    qp = mpc.qp_matrices(x0, ref, 0)
     Sx, Su, Qs, Rs, mu = dense_problem(system, ref, 0, T, R, x0)
-    D = np.diag(1.0 / np.tile(qp["u_scale"], T - 1))  # the QP's variables are v = u_scale * u
-    P = D @ (2 * (Su.T @ Qs @ Su + Rs)) @ D
-    np.testing.assert_allclose(qp["P"], P, rtol=1e-12, atol=1e-12 * np.abs(P).max())
-    np.testing.assert_allclose(qp["q"], D @ (2 * Su.T @ Qs @ (Sx @ x0 - mu)), rtol=1e-10, atol=1e-12)
+    for definition in (False, True):  # the numpy update and the symbolic definition
+        qp = mpc.qp_matrices(0, x0, ref, definition=definition)
+        D = np.diag(1.0 / np.tile(qp["u_scale"], T - 1))  # the QP's variables are v = u_scale * u
+        P = D @ (2 * (Su.T @ Qs @ Su + Rs)) @ D
+        np.testing.assert_allclose(qp["P"], P, rtol=1e-12, atol=1e-12 * np.abs(P).max())
+        np.testing.assert_allclose(qp["q"], D @ (2 * Su.T @ Qs @ (Sx @ x0 - mu)), rtol=1e-10, atol=1e-12)
 
 
 def bvls_solution(system, ref, t, T, R, x0, lo, hi):
@@ -138,15 +139,15 @@ def test_box_constraints_match_bvls(system, solver, condensed):
     lo, hi = np.array([-1.0, -0.5]), np.array([1.0, 0.8])
     mpc = MPC(system, T, R, u_min=lo, u_max=hi, solver=solver, condensed=condensed)
     x0 = np.array([0.5, -0.5, 0.0, 0.3])
-    u = mpc.solve(x0, ref, 3)
+    res = mpc.solve(3, x0, ref)
     u_ref = bvls_solution(system, ref, 3, T, R, x0, lo, hi)
     active = (np.abs(u_ref - lo) < 1e-9) | (np.abs(u_ref - hi) < 1e-9)
     assert 0.1 < active.mean() < 0.9  # the test means something: some bounds active, not all
-    np.testing.assert_allclose(mpc.plan_u, u_ref, atol=1e-5)
+    np.testing.assert_allclose(res.plan_u, u_ref, atol=1e-5)
     tol = 1e-6
-    assert (mpc.plan_u >= lo - tol).all() and (mpc.plan_u <= hi + tol).all()
-    assert (u >= lo - tol).all() and (u <= hi + tol).all()
-    assert mpc.violation <= tol
+    assert (res.plan_u >= lo - tol).all() and (res.plan_u <= hi + tol).all()
+    assert (res.u >= lo - tol).all() and (res.u <= hi + tol).all()
+    assert res.violation <= tol
 
 
 def test_general_constraints_match_slsqp(system):
@@ -160,9 +161,9 @@ def test_general_constraints_match_slsqp(system):
     results = []
     for solver, condensed in (("osqp", False), ("daqp", True), ("proxqp", True), ("hpipm", False)):
         mpc = MPC(system, T, R, u_min=-2, u_max=2, constraints=[vel, plane, mixed], solver=solver, condensed=condensed)
-        mpc.solve(x0, ref, 0)
-        assert mpc.status == "solved"
-        results.append(mpc.plan_u)
+        res = mpc.solve(0, x0, ref)
+        assert res.status == "solved"
+        results.append(res.plan_u)
     Sx, Su, Qs, Rs, mu = dense_problem(system, ref, 0, T, R, x0)
     Hm = Su.T @ Qs @ Su + Rs
     g = Su.T @ Qs @ (Sx @ x0 - mu)
@@ -207,25 +208,25 @@ def test_infeasible_hard_reports_status_and_soft_keeps_running(system):
     ref = oc.Reference(np.zeros((T, 4)), np.eye(4))
     x0 = np.array([0.0, 0.0, 1.0, 0.0])
     hard = MPC(system, T, 1e-2, u_min=-1, u_max=1, x_min=[-np.inf, -np.inf, -0.2, -0.2], x_max=[np.inf, np.inf, 0.2, 0.2], solver="daqp")
-    with pytest.raises(SolverError, match="infeasible"):
-        hard.solve(x0, ref, 0)
-    assert hard.status == "infeasible"
+    with pytest.raises(SolverError, match="infeasible") as err:
+        hard.solve(0, x0, ref)
+    assert err.value.result.status == "infeasible" and not err.value.result.ok
     kept = MPC(system, T, 1e-2, u_min=-1, u_max=1, x_min=[-np.inf, -np.inf, -0.2, -0.2], x_max=[np.inf, np.inf, 0.2, 0.2], solver="daqp", on_failure="previous")
-    u = kept.solve(x0, ref, 0)
-    assert kept.status == "infeasible" and np.all(np.abs(u) <= 1)
+    res = kept.solve(0, x0, ref)
+    assert res.status == "infeasible" and np.all(np.abs(res.u) <= 1) and res.plan_u is None
     for solver in ("daqp", "osqp", "proxqp"):
         soft = MPC(system, T, 1e-2, u_min=-1, u_max=1, x_min=[-np.inf, -np.inf, -0.2, -0.2], x_max=[np.inf, np.inf, 0.2, 0.2], soft=(1e3, 1e3), solver=solver)
         x = x0.copy()
         for t in range(15):
-            u = soft.solve(x, ref, t)
-            assert soft.status == "solved"
-            x = system.A @ x + system.B @ u
-        assert soft.slack < 1e-6  # once back within the limit the slack is zero (exact penalty)
+            res = soft.solve(t, x, ref)
+            assert res.status == "solved"
+            x = system.A @ x + system.B @ res.u
+        assert res.slack < 1e-6  # once back within the limit the slack is zero (exact penalty)
         np.testing.assert_allclose(np.abs(x[2:]).max() <= 0.2 + 1e-6, True)
     first = MPC(system, T, 1e-2, u_min=-1, u_max=1, x_min=[-np.inf, -np.inf, -0.2, -0.2], x_max=[np.inf, np.inf, 0.2, 0.2], soft=1e3, solver="daqp")
-    first.solve(x0, ref, 0)
-    assert first.slack > 0.1  # the violated limit is relaxed, not silently kept
-    np.testing.assert_allclose(first.plan_u[0], [-1.0, 0.0], atol=1e-6)  # full braking
+    res = first.solve(0, x0, ref)
+    assert res.slack > 0.1  # the violated limit is relaxed, not silently kept
+    np.testing.assert_allclose(res.plan_u[0], [-1.0, 0.0], atol=1e-6)  # full braking
 
 
 @pytest.mark.parametrize("solver,factor", [("osqp", 0.9), ("daqp", 0.8)])
@@ -242,9 +243,9 @@ def test_warm_start_reduces_iterations(system, solver, factor):
         x = np.zeros(4)
         its = 0
         for t in range(40):
-            u = mpc.solve(x, ref, t)
-            its += mpc.iterations
-            x = system.A @ x + system.B @ u
+            res = mpc.solve(t, x, ref)
+            its += res.iterations
+            x = system.A @ x + system.B @ res.u
         totals[warm] = (its, x)
     assert totals[True][0] < factor * totals[False][0]
     np.testing.assert_allclose(totals[True][1], totals[False][1], atol=1e-4)
@@ -258,11 +259,11 @@ def test_integrator_limits_hold_in_the_plan():
     np.testing.assert_array_equal(lim["u_min"], [-1.0] * 3)
     ref = oc.Reference(np.tile([1.0, -1.0, 0.5, 0, 0, 0], (30, 1)), np.diag([1.0, 1, 1, 0, 0, 0]))
     mpc = MPC(sys_, 30, 1e-3, solver="daqp", **lim)
-    mpc.solve(np.zeros(6), ref, 0)
-    v = mpc.plan_x[:, 3:]
+    res = mpc.solve(0, np.zeros(6), ref)
+    v = res.plan_x[:, 3:]
     assert (np.abs(v) <= np.array([0.3, 0.2, 0.1]) + 1e-7).all()
     assert np.isclose(np.abs(v).max(axis=0), [0.3, 0.2, 0.1], atol=1e-6).all()  # all reached
-    assert np.abs(mpc.plan_u).max() <= 1.0 + 1e-9
+    assert np.abs(res.plan_u).max() <= 1.0 + 1e-9
     with pytest.raises(InputError, match="jerk"):
         oc.control.integrator_limits(sys_, jerk=1.0)
 
@@ -273,6 +274,14 @@ def test_bad_input(system):
         MPC(system, 10, np.diag([1.0, -1.0]))
     with pytest.raises(InputError, match="u_min > u_max"):
         MPC(system, 10, 1.0, u_min=1, u_max=-1)
+    # bounds that admit no command: rejected, not solved into an infinite command (issue 15 item 9)
+    for kw, msg in ((dict(u_min=np.inf), r"u_min: entry 0 is inf"), (dict(u_max=[1.0, -np.inf]), r"u_max: entry 1 is -inf"),
+                    (dict(u_min=[0.0, np.nan]), "u_min: entry 1 is NaN"), (dict(x_max=-np.inf), "x_max: entry 0"),
+                    (dict(x_min=[0.0, 0.0, np.inf, 0.0]), "x_min: entry 2")):  # fmt: skip
+        with pytest.raises(InputError, match=msg):
+            MPC(system, 10, 1.0, **kw)
+    with pytest.raises(InputError, match="no value satisfies"):
+        LinearConstraint(G=np.eye(4), lower=np.inf)
     with pytest.raises(UnknownNameError, match="osqp"):
         MPC(system, 10, 1.0, solver="osq")
     with pytest.raises(InputError, match="horizon"):
@@ -283,11 +292,15 @@ def test_bad_input(system):
         MPC(system, 10, 1.0, x_max=[1.0, 1.0, 1.0, 1.0], soft=1.0, solver="hpipm")
     mpc = MPC(system, 10, 1.0)
     with pytest.raises(InputError, match="embed"):
-        mpc.solve(np.zeros(4), oc.Reference(np.zeros((10, 2)), np.eye(2)), 0)
+        mpc.solve(0, np.zeros(4), oc.Reference(np.zeros((10, 2)), np.eye(2)))
     with pytest.raises(InputError, match="non-finite"):
-        mpc.solve(np.array([0.0, np.nan, 0.0, 0.0]), ref, 0)
+        mpc.solve(0, np.array([0.0, np.nan, 0.0, 0.0]), ref)
     with pytest.raises(InputError, match="shape"):
-        mpc.solve(np.zeros(3), ref, 0)
+        mpc.solve(0, np.zeros(3), ref)
+    with pytest.raises(InputError, match="step index"):
+        mpc.solve(np.zeros(4), ref, 0)  # the old argument order (x, ref, t)
+    with pytest.raises(InputError, match="step index"):
+        mpc.solve(-1, np.zeros(4), ref)
     with pytest.raises(InputError, match="columns"):
         MPC(system, 10, 1.0, constraints=[LinearConstraint(G=np.eye(3), upper=1.0)])
 
@@ -298,8 +311,12 @@ def test_does_not_modify_inputs(system):
     mu = np.ones((10, 4))
     ref = oc.Reference(mu, np.eye(4))
     mpc = MPC(system, 8, 1e-2, u_min=-0.1, u_max=0.1)
-    mpc.solve(x, ref, 0)
+    res = mpc.solve(0, x, ref)
     np.testing.assert_array_equal(x, x_copy)
+    with pytest.raises(ValueError):
+        res.plan_u[0, 0] = 1.0  # a result is immutable
+    with pytest.raises(AttributeError):
+        res.status = "solved"
     np.testing.assert_array_equal(mu, np.ones((10, 4)))
 
 
@@ -308,6 +325,9 @@ def test_public_call_from_design(system):
     sys_ = oc.control.Integrator(dim=2, order=2, dt=0.01)
     ref = oc.Reference.via_points(100, {50: ([0.5, 0.2, 0, 0], np.diag([1, 1, 0, 0])), -1: ([1.0, 0.0, 0, 0], np.eye(4))})
     mpc = oc.control.MPC(sys_, horizon=50, R=1e-3, u_min=-1, u_max=1)
-    u = mpc.solve(np.zeros(4), ref, 0)
-    assert u.shape == (2,) and mpc.plan_x.shape == (50, 4) and mpc.plan_u.shape == (49, 2)
-    assert np.abs(u).max() <= 1 + 1e-6
+    res = mpc.solve(0, np.zeros(4), ref)
+    assert res.u.shape == (2,) and res.plan_x.shape == (50, 4) and res.plan_u.shape == (49, 2)
+    assert np.abs(res.u).max() <= 1 + 1e-6
+    ctrl = oc.control.MPCController(mpc, ref)  # the controller convention: u = ctrl(t, x)
+    np.testing.assert_allclose(ctrl(0, np.zeros(4)), res.u, atol=1e-9)
+    assert ctrl.last.status == "solved"

@@ -48,7 +48,7 @@ class Constant(Controller):
     def __init__(self, u):
         self.u = np.asarray(u, float)
 
-    def __call__(self, x, t):
+    def __call__(self, t, x):
         return self.u + 0.0 * t
 
 
@@ -144,15 +144,31 @@ def test_constrained_mpc_in_the_loop_respects_limits(system, reference):
     assert m["solve_time_max_ms"] >= m["solve_time_median_ms"] > 0
 
 
-def test_figure(tmp_path, system, reference):
+def test_figure_draws_the_optimal_push_response(tmp_path, system, reference):
+    """The figure's curves are the logged run, and the logged response to the push is the
+    optimum from the pushed state: a batch re-solve (banded KKT, a second algorithm) of the
+    rest of the horizon from there gives the same states (Bellman: the LQT policy is
+    optimal from every state)."""
     from occtrl.viz.plots import plot_closed_loop, save_figure
 
     sol = oc.control.lqt(system, reference, 1e-4, np.zeros(4))
-    log = simulate(Plant(system, [Push(50, [0, 0, 0.3, 0])]), LQTController(sol), np.zeros(4), 100)
+    steps, push = reference.T - 1, 50
+    log = simulate(Plant(system, [Push(push, [0, 0, 0.3, 0])]), LQTController(sol), np.zeros(4), steps)
+    rest = oc.control.lqt(system, reference[push:], 1e-4, log.x[push], method="batch")
+    np.testing.assert_allclose(log.x[push:], rest.x, atol=1e-9)
+    np.testing.assert_allclose(log.u[push:], rest.u, atol=1e-7)
+    np.testing.assert_allclose(log.x[: push + 1] - [0, 0, 0.3, 0] * (np.arange(push + 1) == push)[:, None], sol.x[: push + 1], atol=1e-12)
     active = np.abs(reference.Q).max(axis=(1, 2)) > 0
-    fig = plot_closed_loop(log.x, log.u, reference.mu, active, dt=0.01, solve_time=log.solve_time, events={"push": 50})
-    path = save_figure(fig, tmp_path / "loop.png")
-    assert path.stat().st_size > 10_000
+    fig = plot_closed_loop(log.x, log.u, reference.mu, active, dt=0.01, solve_time=log.solve_time, events={"push": push})
+    path, pos, cmd, timing = fig.axes
+    np.testing.assert_array_equal(path.lines[1].get_xydata(), log.x[:, :2])  # the closed-loop path
+    np.testing.assert_array_equal(pos.lines[0].get_ydata(), log.x[:, 0])
+    np.testing.assert_allclose(pos.lines[0].get_xdata(), 0.01 * np.arange(steps + 1))
+    for k in range(2):
+        np.testing.assert_array_equal(cmd.lines[k].get_ydata(), log.u[:, k])
+    np.testing.assert_allclose(timing.lines[0].get_ydata(), 1e3 * log.solve_time)
+    assert any(np.allclose(line.get_xdata(), push * 0.01) for line in pos.lines[2:])  # the push is marked
+    assert save_figure(fig, tmp_path / "loop.png").exists()
 
 
 def test_bad_input(system, reference):

@@ -1,19 +1,26 @@
-"""Controllers that track a :class:`~occtrl.reference.Reference` (LQT, LQR, MPC) and inverse optimal control."""
+"""Controllers that track a :class:`~occtrl.reference.Reference` (LQT, LQR, MPC) and inverse optimal control.
+
+Every controller is called the same way, ``u = controller(t, x)`` (step, measured state):
+an :class:`LQTSolution`, an :class:`LQRSolution`, an :class:`LQTController` or an
+:class:`MPCController`. Problem, workspace, result: :func:`lqt` returns an immutable
+:class:`LQTSolution`; an :class:`MPC` is built once (QP structure, solver, preallocated
+data) and :meth:`MPC.solve` returns an immutable :class:`MPCResult`.
+"""
 
 from ..reference import Reference
+from .controller import Controller, LQTController, MPCController
 from .ioc import IOCResult, demo_controls, ioc_bilevel, ioc_kkt, ioc_variability, kkt_residual
 from .linear_constraint import LinearConstraint
 from .lqr import LQRSolution, finite_horizon_lqr, lqr, lqr_continuous, solve_care, solve_dare
-from .lqt import LQTSolution, augmented_precision, lifted, lqt
+from .lqt import augmented_precision, lifted, lqt
+from .lqt_solution import LQTSolution
 from .mpc import MPC, integrator_limits
+from .mpc_result import MPCResult
 from .simulation import (
     ActuatorLimits,
-    Controller,
     Delay,
-    LQTController,
     MassScale,
     MeasurementNoise,
-    MPCController,
     Plant,
     PlantEffect,
     ProcessNoise,
@@ -46,6 +53,7 @@ __all__ = [
     "LinearConstraint",
     "LinearSystem",
     "MPC",
+    "MPCResult",
     "Reference",
     "augmented_precision",
     "demo_controls",

@@ -79,6 +79,9 @@ class LinearConstraint:
                 raise InputError(f"{self.name}.{label}: non-finite entry")
         if np.isnan(up).any() or np.isnan(lo).any():
             raise InputError(f"{self.name}: NaN bound")
+        bad = np.flatnonzero((lo == np.inf) | (up == -np.inf))
+        if bad.size:
+            raise InputError(f"{self.name}: row {bad[0]} has lower {lo[bad[0]]}, upper {up[bad[0]]}: no value satisfies it")
         bad = np.flatnonzero(lo > up)
         if bad.size:
             raise InputError(f"{self.name}: row {bad[0]} has lower {lo[bad[0]]} > upper {up[bad[0]]}")

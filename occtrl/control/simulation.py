@@ -11,7 +11,7 @@ so a run is reproducible.
 Example::
 
     plant = Plant(sys, [Delay(1), ActuatorLimits(-1, 1), Push(step=80, dx=[0, 0, 0.5, 0])])
-    log = simulate(plant, MPCController(mpc, ref), x0, steps=200, seed=0)
+    log = simulate(plant, MPCController(mpc, ref), x0, steps=200, seed=0)   # any u = ctrl(t, x)
     m = metrics(log, ref, u_min=-1, u_max=1)      # tracking error, violations, solve times
     plot_closed_loop(log, ref)                    # occtrl.viz.plots
 """
@@ -19,9 +19,8 @@ Example::
 from __future__ import annotations
 
 import time
-from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,8 +30,6 @@ from .._validation import finite_array
 from ..exceptions import InputError
 from ..reference import Reference
 from .linear_constraint import LinearConstraint
-from .lqt import LQTSolution
-from .mpc import MPC
 from .system import LinearSystem
 
 # ---------------------------------------------------------------------------- plant
@@ -179,52 +176,6 @@ class Plant:
         return f"Plant({self.system!r}, effects={[type(e).__name__ for e in self.effects]})"
 
 
-# ---------------------------------------------------------------------------- controllers
-
-
-class Controller(ABC):
-    """Maps the measured state at step ``t`` to a command; records per-step solver data."""
-
-    status: str = "solved"
-    iterations: int = 0
-
-    def reset(self) -> None:  # noqa: B027 (an optional hook: most controllers keep no state)
-        """Forget internal state before a run."""
-
-    @abstractmethod
-    def __call__(self, x: np.ndarray, t: int) -> np.ndarray:
-        """Command (m,) for measured state ``x`` (n,) at step ``t``."""
-
-
-class LQTController(Controller):
-    """The LQT feedback policy ``u_t = k_t - K_t x_t`` (eq. 55) of a recursive or augmented
-    :func:`~occtrl.control.lqt.lqt` solution; past its horizon the last gain is held."""
-
-    def __init__(self, solution: LQTSolution) -> None:
-        if solution.K is None:
-            raise InputError("LQTController: the solution has no gains (use method='recursive' or 'augmented')")
-        self.K, self.k = solution.K, solution.k
-
-    def __call__(self, x, t):
-        i = min(t, len(self.k) - 1)
-        return self.k[i] - self.K[i] @ x
-
-
-class MPCController(Controller):
-    """Replans with an :class:`~occtrl.control.mpc.MPC` at every step."""
-
-    def __init__(self, mpc: MPC, reference: Reference) -> None:
-        self.mpc, self.reference = mpc, reference
-
-    def reset(self):
-        self.mpc.reset()
-
-    def __call__(self, x, t):
-        u = self.mpc.solve(x, self.reference, t)
-        self.status, self.iterations = self.mpc.status, self.mpc.iterations
-        return u
-
-
 # ---------------------------------------------------------------------------- log and run
 
 
@@ -262,12 +213,15 @@ class SimulationLog:
                  status=np.array(self.status, dtype=str), iterations=self.iterations)  # fmt: skip
 
 
-def simulate(plant: Plant | LinearSystem, controller: Controller, x0: np.ndarray, steps: int, seed: int | None = 0) -> SimulationLog:
+def simulate(plant: Plant | LinearSystem, controller: Callable[[int, np.ndarray], np.ndarray], x0: np.ndarray, steps: int,
+             seed: int | None = 0) -> SimulationLog:  # fmt: skip
     """Run the closed loop for ``steps`` steps from ``x0``.
 
     Args:
         plant: a :class:`Plant` (or a bare system: the exact model, no effects).
-        controller: an :class:`LQTController`, :class:`MPCController` or any :class:`Controller`.
+        controller: any controller ``u = controller(t, x)`` (:class:`LQTController`,
+            :class:`MPCController`, an ``LQTSolution``, an ``LQRSolution``, a function);
+            its ``reset()``, ``status`` and ``iterations`` are used when it has them.
         x0: initial true state (n,).
         steps: number of control steps S.
         seed: seed of the generator used by every random effect (reproducible runs).
@@ -283,9 +237,12 @@ def simulate(plant: Plant | LinearSystem, controller: Controller, x0: np.ndarray
         raise InputError(f"x0: expected shape ({n},), got {x0.shape}")
     if int(steps) != steps or steps < 1:
         raise InputError(f"steps must be a positive integer, got {steps}")
+    if not callable(controller):
+        raise InputError(f"controller: expected a callable u = controller(t, x), got {type(controller).__name__}")
     rng = np.random.default_rng(seed)
     plant.reset()
-    controller.reset()
+    if hasattr(controller, "reset"):
+        controller.reset()
     X = np.empty((steps + 1, n))
     Y = np.empty((steps, n))
     U = np.empty((steps, m))
@@ -298,12 +255,12 @@ def simulate(plant: Plant | LinearSystem, controller: Controller, x0: np.ndarray
     for t in range(steps):
         y = plant.measure(x, t, rng)
         t0 = time.perf_counter()
-        u = np.asarray(controller(y, t), float)
+        u = np.asarray(controller(t, y), float)
         times[t] = time.perf_counter() - t0
         if u.shape != (m,):
             raise InputError(f"controller returned shape {u.shape} at step {t}, expected ({m},)")
-        status.append(controller.status)
-        its[t] = controller.iterations
+        status.append(getattr(controller, "status", "solved"))
+        its[t] = getattr(controller, "iterations", 0)
         x, ua = plant.step(x, u, t, rng)
         Y[t], U[t], Ua[t], X[t + 1] = y, u, ua, x
     return SimulationLog(X, Y, U, Ua, times, status, its, plant.system.dt)
@@ -397,10 +354,7 @@ def metrics(
 
 __all__ = [
     "ActuatorLimits",
-    "Controller",
     "Delay",
-    "LQTController",
-    "MPCController",
     "MassScale",
     "MeasurementNoise",
     "Plant",
