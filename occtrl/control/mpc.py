@@ -46,13 +46,13 @@ import numpy as np
 
 from .._validation import as_array
 from ..exceptions import InputError, SolverError
+from ..qp import QPProblem, QPResult, QPSolver, make_solver, solver_class
 from ..reference import Reference
 from .linear_constraint import LinearConstraint, soft_weights
 from .lqt import control_weights
 from .mpc_data import QPData
 from .mpc_qp import MPCQP
 from .mpc_result import MPCResult
-from .qp_backend import QPBackend, QPResult, backend_class, make_backend
 from .system import Integrator, LinearSystem
 
 
@@ -178,12 +178,15 @@ class MPC:
         self.u_min, self.u_max, self.x_min, self.x_max = _box(system, u_min, u_max, x_min, x_max)
         self.soft = soft_weights(soft, "soft")
         self.constraints = _all_constraints(system, self.x_min, self.x_max, self.soft, constraints)
-        cls, _ = backend_class(solver)  # raises UnknownNameError with close names
+        cls = solver_class(solver)  # raises UnknownNameError with close names
         self.condensed = bool(cls.dense) if condensed is None else bool(condensed)
         self.solver, self.warm_start, self.on_failure = solver, bool(warm_start), on_failure
         A, B = np.asarray(system.A), np.asarray(system.B)
         self._qp = qp = MPCQP(A, B, self.horizon, self.R, self.u_min, self.u_max, self.constraints, self.condensed)
-        self._backend: QPBackend = make_backend(solver, qp.P_pattern, qp.C, qp.lw, qp.uw, solver_options, structure=qp.structure)
+        extra = {} if qp.structure is None else {"structure": qp.structure}
+        problem = QPProblem(qp.P_pattern, np.zeros(qp.nw), C=qp.C, l=qp.lc0, u=qp.uc0, lb=qp.lw, ub=qp.uw)  # values set per solve
+        # no implicit warm start: the MPC passes its shifted plan (or nothing: a cold start)
+        self._backend: QPSolver = make_solver(solver, problem, warm_start=False, options=solver_options, **extra)
         # workspace: the QP data (updated in place), row bounds, warm start and last good plan
         self._dense = bool(cls.dense)
         self._data = QPData(qp, system, dense=self._dense)
@@ -272,18 +275,22 @@ class MPC:
         data.update(x, reference, int(t))
         np.subtract(qp.lc0, data.offset, out=self._lc)
         np.subtract(qp.uc0, data.offset, out=self._uc)
-        w0 = lam_w0 = lam_c0 = None
+        w0 = z_box0 = z0 = None
         if self.warm_start and self._last is not None:
-            w0, lam_w0, lam_c0 = self._last.w[qp.shift_w], self._last.lam_w[qp.shift_w], self._last.lam_c[qp.shift_c]
+            w0, z_box0, z0 = self._last.x[qp.shift_w], self._last.z_box[qp.shift_w], self._last.z[qp.shift_c]
         t1 = time.perf_counter()
-        res = self._backend.solve(data.P if self._dense else data.Px, data.q, self._lc, self._uc, w0, lam_w0, lam_c0)
+        if self._dense:
+            self._backend.update(P=data.P, q=data.q, l=self._lc, u=self._uc)
+        else:
+            self._backend.update(Px=data.Px, q=data.q, l=self._lc, u=self._uc)
+        res = self._backend.solve(w0, None, z0, z_box0)
         qp_time = time.perf_counter() - t1
-        if not (res.status in ("solved", "inaccurate") and np.isfinite(res.w).all()):
+        if not res.usable:
             return self._failed(int(t), res, t0, qp_time)
         self._last = res
-        plan_x, plan_u, moved = self._plan_from(x, res.w)
+        plan_x, plan_u, moved = self._plan_from(x, res.x)
         self._plan = (plan_x, plan_u)
-        viol, slack = self._violation(res.w, moved)
+        viol, slack = self._violation(res.x, moved)
         return MPCResult(plan_u[0], plan_x, plan_u, res.status, res.raw_status, res.iterations,
                          time.perf_counter() - t0, qp_time, viol, slack, int(t))  # fmt: skip
 
