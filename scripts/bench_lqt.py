@@ -6,6 +6,10 @@ same process on the same data, labelled as such:
 * peer recursive: the chapter's eq. (53)-(57) as written, a numpy loop with ``np.linalg.inv``;
 * peer batch: eq. (48)-(50) with dense lifted matrices and an explicit dense inverse.
 
+Ours: the recursive and augmented passes in square-root information form (C kernel, two
+Householder reductions per step: more arithmetic than eq. 53 as written, accurate on stiff
+problems where that form is not), the batch as a banded LU with iterative refinement.
+
 Problem: 2-D double integrator (state 4, control 2), dt = 0.01, random full 4 x 4 precisions
 at every step, R = 1e-3 I. Run: ``python scripts/bench_lqt.py``.
 """
@@ -124,13 +128,16 @@ def main() -> None:
     _bench.table(rows, "LQT, 2-D double integrator, full precisions (BLAS 1 thread); median, then min ours / peer")
     rows = []
     for T in (100, 300, 1000, 3000, 10000):  # the dense peer batch only up to T = 300
+        print(f"  T = {T} ...", flush=True)
         system, ref, R, x0 = problem(T)
         rep = 31 if T <= 1000 else 7
-        t, tp, note = measure(run("recursive"), lambda: peer_recursive(system, ref, R, x0), rep, 3)
-        rows.append((f"recursive T={T}", t, tp, f"peer: numpy + inv; {note}"))
+        peer = lambda: peer_recursive(system, ref, R, x0)  # noqa: E731
+        for method in ("recursive", "augmented"):
+            t, tp, note = measure(run(method), peer, rep, 3)
+            rows.append((f"{method} T={T}", t, tp, f"peer: eq. 53-57 numpy + inv; {note}"))
         t, tp, note = measure(run("batch"), (lambda: peer_batch(system, ref, R, x0)) if T <= 300 else None, rep, 3)
         rows.append((f"batch T={T}", t, tp, f"{'peer: dense eq. 50' if T <= 300 else 'no peer: dense O(T^2)'}; {note}"))
-    _bench.table(rows, "Scaling with the horizon T (both of ours are O(T))")
+    _bench.table(rows, "Scaling with the horizon T (all of ours are O(T); medians of repeats, same run)")
 
 
 if __name__ == "__main__":

@@ -229,6 +229,27 @@ def test_infeasible_hard_reports_status_and_soft_keeps_running(system):
     np.testing.assert_allclose(res.plan_u[0], [-1.0, 0.0], atol=1e-6)  # full braking
 
 
+@pytest.mark.parametrize("condensed", [True, False])
+def test_proxqp_on_an_infeasible_qp_stops_and_says_so(system, condensed):
+    """Issue 15 item 8: ProxQP ran 12.8 M iterations (minutes) on this infeasible QP and then
+    reported max_iter. Bounded by the QP layer, the MPC reports the failure (infeasible, or
+    the iteration bound), raises by default and falls back to zero without a plan."""
+    T = 10
+    ref = oc.Reference(np.zeros((T, 4)), np.eye(4))
+    x0 = np.array([5.0, 0.0, 3.0, 0.0])  # 3 m/s with |v| <= 0.2 and |u| <= 1: no way to comply
+    box = dict(u_min=-1, u_max=1, x_min=[-np.inf, -np.inf, -0.2, -0.2], x_max=[np.inf, np.inf, 0.2, 0.2], solver="proxqp", condensed=condensed)
+    with pytest.raises(SolverError, match="infeasible|max_iter") as err:
+        MPC(system, T, 1e-2, **box).solve(0, x0, ref)
+    res = err.value.result
+    assert not res.ok and res.status in ("infeasible", "max_iter")
+    assert 0 < res.iterations <= 1000 * 200  # outer x inner bound of the layer's ProxQP (12.8 M before)
+    kept = MPC(system, T, 1e-2, on_failure="previous", **box).solve(0, x0, ref)
+    assert kept.status == res.status and kept.plan_u is None
+    np.testing.assert_array_equal(kept.u, 0.0)
+    daqp = MPC(system, T, 1e-2, **{**box, "solver": "daqp"}, on_failure="previous").solve(0, x0, ref)
+    assert daqp.status == "infeasible"  # a second solver agrees it is infeasible
+
+
 @pytest.mark.parametrize("solver,factor", [("osqp", 0.9), ("daqp", 0.8)])
 def test_warm_start_reduces_iterations(system, solver, factor):
     """Shifted previous plan as the start: fewer ADMM (OSQP) or active-set (DAQP) iterations."""

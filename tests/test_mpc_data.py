@@ -27,6 +27,8 @@ CONFIGS = {
     "condensed, soft and mixed rows, per-step R": dict(condensed=True, per_step_R=True, constraints=[
         LinearConstraint.state_box(4, [2, 3], -0.4, 0.4, soft=(10.0, 100.0), name="velocity"),
         LinearConstraint(G=np.array([[0.0, 0.0, 1.0, 0.0]]), H=np.array([[0.1, 0.0]]), upper=0.35, lower=-0.35, name="mixed")]),
+    "condensed, hard rows, per-step R": dict(condensed=True, per_step_R=True, constraints=[
+        LinearConstraint(G=np.array([[1.0, 1.0, 0.0, 0.0]]), upper=0.5, name="workspace")]),
     "sparse, soft and mixed rows, per-step R": dict(condensed=False, per_step_R=True, constraints=[
         LinearConstraint.state_box(4, [0], -1.0, 1.0, soft=5.0, name="position"),
         LinearConstraint(H=np.array([[1.0, -1.0]]), upper=0.5, name="command difference")]),

@@ -41,6 +41,7 @@ from __future__ import annotations
 import ctypes
 
 import numpy as np
+import scipy.linalg
 
 from ..exceptions import InputError
 from . import _kernel
@@ -50,54 +51,51 @@ _C_SOURCE = r"""
 #include <math.h>
 #include <string.h>
 
-/* Householder QR, R factor only. M: r x c row-major with leading dimension ld. On return
-   the upper triangle of the first min(r, c) rows holds R (M = Q R); entries below are 0. */
-static void qr_r(double *M, int r, int c, int ld) {
+/* Householder QR, R factor only, of the r x c matrix whose rows are R[0..r-1] (pointers).
+   On return the upper triangle of its first min(r, c) rows holds R (M = Q R); entries
+   below are 0. */
+static void qr_r(double **R, int r, int c) {
     const int kmax = r < c ? r : c;
     for (int k = 0; k < kmax; ++k) {
         double ss = 0.0;
-        for (int i = k; i < r; ++i) ss += M[i * ld + k] * M[i * ld + k];
+        for (int i = k; i < r; ++i) ss += R[i][k] * R[i][k];
         double norm = sqrt(ss);
         if (!(norm > 1e-150 && norm < 1e150)) {  /* rescale against under- or overflow */
             double scale = 0.0;
-            for (int i = k; i < r; ++i) scale = fmax(scale, fabs(M[i * ld + k]));
+            for (int i = k; i < r; ++i) scale = fmax(scale, fabs(R[i][k]));
             if (scale == 0.0) continue;
             ss = 0.0;
-            for (int i = k; i < r; ++i) { double a = M[i * ld + k] / scale; ss += a * a; }
+            for (int i = k; i < r; ++i) { double a = R[i][k] / scale; ss += a * a; }
             norm = scale * sqrt(ss);
         }
-        const double x0 = M[k * ld + k], beta = -copysign(norm, x0);
+        const double x0 = R[k][k], beta = -copysign(norm, x0);
         const double tau = (beta - x0) / beta, inv = 1.0 / (x0 - beta);
-        for (int i = k + 1; i < r; ++i) M[i * ld + k] *= inv;   /* v = [1, M[k+1:, k]] */
+        for (int i = k + 1; i < r; ++i) R[i][k] *= inv;   /* v = [1, R[k+1:][k]] */
         for (int j = k + 1; j < c; ++j) {
-            double w = M[k * ld + j];
-            for (int i = k + 1; i < r; ++i) w += M[i * ld + k] * M[i * ld + j];
+            double w = R[k][j];
+            for (int i = k + 1; i < r; ++i) w += R[i][k] * R[i][j];
             w *= tau;
-            M[k * ld + j] -= w;
-            for (int i = k + 1; i < r; ++i) M[i * ld + j] -= w * M[i * ld + k];
+            R[k][j] -= w;
+            for (int i = k + 1; i < r; ++i) R[i][j] -= w * R[i][k];
         }
-        M[k * ld + k] = beta;
-        for (int i = k + 1; i < r; ++i) M[i * ld + k] = 0.0;
+        R[k][k] = beta;
+        for (int i = k + 1; i < r; ++i) R[i][k] = 0.0;
     }
 }
 
-/* Rows of M (r x c, leading dimension ld, r <= 128) sorted by decreasing max-abs entry:
+/* Row pointers R[0..r-1] (r <= 128, rows of c entries) ordered by decreasing max-abs entry:
    Householder QR of a row-scaled matrix is accurate row by row only with large rows first
-   (Powell & Reid 1969, Cox & Higham 1998). tmp: r c doubles. */
-static void sort_rows(double *M, int r, int c, int ld, double *tmp) {
+   (Powell & Reid 1969, Cox & Higham 1998). Insertion sort: r is small. */
+static void sort_rows(double **R, int r, int c) {
     double size[128];
-    int order[128], sorted = 1;
     for (int i = 0; i < r; ++i) {
-        double a = 0.0;
-        for (int l = 0; l < c; ++l) a = fmax(a, fabs(M[i * ld + l]));
+        double *row = R[i], a = 0.0;
+        for (int l = 0; l < c; ++l) a = fmax(a, fabs(row[l]));
         int j = i;
-        for (; j > 0 && size[j - 1] < a; --j) { size[j] = size[j - 1]; order[j] = order[j - 1]; sorted = 0; }
+        for (; j > 0 && size[j - 1] < a; --j) { size[j] = size[j - 1]; R[j] = R[j - 1]; }
         size[j] = a;
-        order[j] = i;
+        R[j] = row;
     }
-    if (sorted) return;
-    for (int i = 0; i < r; ++i) memcpy(tmp + i * c, M + order[i] * ld, sizeof(double) * c);
-    for (int i = 0; i < r; ++i) memcpy(M + i * ld, tmp + i * c, sizeof(double) * c);
 }
 
 /* P = S'S, p = S's for an upper-triangular S (n x n, n). */
@@ -152,7 +150,7 @@ void occtrl_psd_factor(int T, int n, const double *Q, double *W, double *work) {
 /* Backward pass in square-root information form (see the Python module docstring).
    A: (T-1 or 1, n, n), B: (T-1 or 1, n, m), Rh: (T-1 or 1, m, m) upper with R = Rh'Rh,
    W: (T, n, n) with W'W = Q, w: (T, n) = W mu. Outputs P (T, n, n), p (T, n), K (T-1, m, n),
-   k (T-1, m). work: 2 (m+n)(m+n+1) + 2n(n+1) + n(n+1) doubles (m + n <= 128). affine: the last state is the
+   k (T-1, m). work: (m+n)(m+n+1) + n(n+1) + n(n+1) doubles (m + n <= 128, 2n <= 128). affine: the last state is the
    constant 1 of an augmented system (eq. 58); the constant of V (S[n-1][n-1]) is then
    dropped after every step: it does not change the policy and, carried, it would mix a
    large entry into small ones.
@@ -162,17 +160,19 @@ int occtrl_riccati(int T, int n, int m,
                    const double *W, const double *w, const double *Rh, int tvR, int affine,
                    double *P, double *p, double *K, double *k, double *work) {
     const int nn = n * n, nm = n * m, mm = m * m, c1 = m + n + 1, c2 = n + 1;
-    double *M1 = work, *M2 = M1 + (m + n) * c1, *S = M2 + 2 * n * c2, *s = S + nn, *tmp = s + n;
+    double *M1 = work, *Wb = M1 + (m + n) * c1, *S = Wb + n * c2, *s = S + nn;
+    double *r1[128], *r2[128];
     /* S_{T-1}: the triangular factor of [W | w] at the last step */
     for (int i = 0; i < n; ++i) {
-        memcpy(M2 + i * c2, W + (size_t)(T - 1) * nn + i * n, sizeof(double) * n);
-        M2[i * c2 + n] = w[(size_t)(T - 1) * n + i];
+        memcpy(Wb + i * c2, W + (size_t)(T - 1) * nn + i * n, sizeof(double) * n);
+        Wb[i * c2 + n] = w[(size_t)(T - 1) * n + i];
+        r2[i] = Wb + i * c2;
     }
-    sort_rows(M2, n, c2, c2, tmp);
-    qr_r(M2, n, c2, c2);
+    sort_rows(r2, n, c2);
+    qr_r(r2, n, c2);
     for (int i = 0; i < n; ++i) {
-        for (int j = 0; j < n; ++j) S[i * n + j] = M2[i * c2 + j];
-        s[i] = M2[i * c2 + n];
+        for (int j = 0; j < n; ++j) S[i * n + j] = j < i ? 0.0 : r2[i][j];
+        s[i] = r2[i][n];
     }
     if (affine) S[nn - 1] = 0.0;
     value(S, s, n, P + (size_t)(T - 1) * nn, p + (size_t)(T - 1) * n);
@@ -182,8 +182,11 @@ int occtrl_riccati(int T, int n, int m,
         const double *Wt = W + (size_t)t * nn, *wt = w + (size_t)t * n;
         double *Kt = K + (size_t)t * nm, *kt = k + (size_t)t * m;
         /* M1 = [[Rh, 0, 0], [S B, S A, s]] */
-        for (int i = 0; i < m; ++i)
-            for (int j = 0; j < c1; ++j) M1[i * c1 + j] = j < m ? Rt[i * m + j] : 0.0;
+        for (int i = 0; i < m; ++i) {
+            double *row = M1 + i * c1;
+            for (int j = 0; j < c1; ++j) row[j] = j < m ? Rt[i * m + j] : 0.0;
+            r1[i] = row;
+        }
         for (int i = 0; i < n; ++i) {
             double *row = M1 + (m + i) * c1;
             for (int j = 0; j < m + n; ++j) row[j] = 0.0;
@@ -193,30 +196,32 @@ int occtrl_riccati(int T, int n, int m,
                 for (int j = 0; j < n; ++j) row[m + j] += a * At[l * n + j];
             }
             row[m + n] = s[i];
+            r1[m + i] = row;
         }
-        sort_rows(M1, m + n, c1, c1, tmp);
-        qr_r(M1, m + n, c1, c1);
+        sort_rows(r1, m + n, c1);
+        qr_r(r1, m + n, c1);
         /* [K_t | k_t] = H^-1/2 [G | g], back substitution on the upper m x m block */
         for (int i = m - 1; i >= 0; --i) {
-            const double d = M1[i * c1 + i];
+            const double d = r1[i][i];
             if (!(fabs(d) > 0.0) || isinf(d)) return t + 1;
             for (int j = 0; j <= n; ++j) {
-                double a = M1[i * c1 + m + j];
-                for (int l = i + 1; l < m; ++l) a -= M1[i * c1 + l] * (j < n ? Kt[l * n + j] : kt[l]);
+                double a = r1[i][m + j];
+                for (int l = i + 1; l < m; ++l) a -= r1[i][l] * (j < n ? Kt[l * n + j] : kt[l]);
                 if (j < n) Kt[i * n + j] = a / d; else kt[i] = a / d;
             }
         }
-        /* M2 = [[W_t, w_t], [Z, z]] -> [S_t, s_t] */
+        /* [[W_t, w_t], [Z, z]] -> [S_t, s_t]; the Z rows are read in place from M1 */
         for (int i = 0; i < n; ++i) {
-            for (int j = 0; j < n; ++j) M2[i * c2 + j] = Wt[i * n + j];
-            M2[i * c2 + n] = wt[i];
-            for (int j = 0; j <= n; ++j) M2[(n + i) * c2 + j] = M1[(m + i) * c1 + m + j];
+            memcpy(Wb + i * c2, Wt + i * n, sizeof(double) * n);
+            Wb[i * c2 + n] = wt[i];
+            r2[i] = Wb + i * c2;
+            r2[n + i] = r1[m + i] + m;
         }
-        sort_rows(M2, 2 * n, c2, c2, tmp);
-        qr_r(M2, 2 * n, c2, c2);
+        sort_rows(r2, 2 * n, c2);
+        qr_r(r2, 2 * n, c2);
         for (int i = 0; i < n; ++i) {
-            for (int j = 0; j < n; ++j) S[i * n + j] = M2[i * c2 + j];
-            s[i] = M2[i * c2 + n];
+            for (int j = 0; j < n; ++j) S[i * n + j] = j < i ? 0.0 : r2[i][j];
+            s[i] = r2[i][n];
         }
         if (affine) S[nn - 1] = 0.0;
         value(S, s, n, P + (size_t)t * nn, p + (size_t)t * n);
@@ -375,7 +380,7 @@ def _riccati_c(lib, A, B, W, w, Rh, affine=False):
     parts = [A[: T - 1] if tvA else A, B[: T - 1] if tvB else B, W, w, Rh[: T - 1] if tvR else Rh]
     inp = np.concatenate([np.ravel(a) for a in parts])
     io = np.cumsum([0] + [a.size for a in parts])
-    sizes = [T * n * n, T * n, (T - 1) * m * n, (T - 1) * m, 2 * (m + n) * (m + n + 1) + 4 * n * (n + 1) + n * (n + 1)]
+    sizes = [T * n * n, T * n, (T - 1) * m * n, (T - 1) * m, (m + n) * (m + n + 1) + 2 * n * (n + 1)]
     offs = np.cumsum([0, *sizes])
     buf = np.empty(offs[-1])
     ib, ob = inp.ctypes.data, buf.ctypes.data
@@ -398,14 +403,17 @@ def _large_rows_first(M: np.ndarray) -> np.ndarray:
 
 
 def _riccati_numpy(A, B, W, w, Rh, affine=False):
+    """The same pass with LAPACK's QR (``dgeqrf``) and triangular solve (``dtrtrs``) called
+    directly: ``np.linalg.qr`` costs 10 x the arithmetic on these tiny matrices."""
+    geqrf, trtrs = scipy.linalg.lapack.dgeqrf, scipy.linalg.lapack.dtrtrs
     T, n = w.shape
     m = B.shape[-1]
     S = np.empty((T, n, n))
     s = np.empty((T, n))
     K = np.empty((T - 1, m, n))
     k = np.empty((T - 1, m))
-    U = np.linalg.qr(_large_rows_first(np.column_stack([W[-1], w[-1]])), mode="r")
-    S[-1], s[-1] = U[:n, :n], U[:n, n]
+    U = geqrf(_large_rows_first(np.column_stack([W[-1], w[-1]])))[0]
+    S[-1], s[-1] = np.triu(U[:n, :n]), U[:n, n]
     if affine:
         S[-1, -1, -1] = 0.0
     M1 = np.zeros((m + n, m + n + 1))
@@ -417,16 +425,16 @@ def _riccati_numpy(A, B, W, w, Rh, affine=False):
         M1[m:, :m] = S[t + 1] @ Bt
         M1[m:, m : m + n] = S[t + 1] @ At
         M1[m:, -1] = s[t + 1]
-        U = np.linalg.qr(_large_rows_first(M1), mode="r")
+        U = geqrf(_large_rows_first(M1))[0]
         d = np.abs(np.diag(U[:m, :m]))
         if not (np.isfinite(d).all() and (d > 0).all()):
             raise InputError(f"Riccati pass: R + B' P B is numerically singular at step {t}")
-        G = np.linalg.solve(U[:m, :m], U[:m, m:])  # triangular in effect; m is small
+        G = trtrs(U[:m, :m], U[:m, m:])[0]  # H^-1/2 [G | g] (upper triangle of U read)
         K[t], k[t] = G[:, :n], G[:, n]
         M2[:n, :n], M2[:n, n] = W[t], w[t]
-        M2[n:] = U[m:, m:]
-        U2 = np.linalg.qr(_large_rows_first(M2), mode="r")
-        S[t], s[t] = U2[:n, :n], U2[:n, n]
+        M2[n:] = np.triu(U[m:, m:])
+        U2 = geqrf(_large_rows_first(M2))[0]
+        S[t], s[t] = np.triu(U2[:n, :n]), U2[:n, n]
         if affine:
             S[t, -1, -1] = 0.0
     St = np.swapaxes(S, 1, 2)

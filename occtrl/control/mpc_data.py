@@ -124,9 +124,14 @@ class QPData:
             if self._r_shift is None:
                 new[nu - m :, nu - m :] += self._r_vals[-m * m :].reshape(m, m)
             old, P = self._buffers
-            np.add(old[m:nu, m:nu], new[: nu - m, : nu - m], out=P[: nu - m, : nu - m])  # u_0's terms leave
+            if self.qp.nw == nu:  # P(t+1)[i, j] = P(t)[i+m, j+m] + new: one contiguous pass over the flat buffer
+                L, s = (nu - m) * nu - m, m * (nu + 1)
+                np.add(old.reshape(-1)[s : s + L], new.reshape(-1)[:L], out=P.reshape(-1)[:L])  # u_0's terms leave
+                P[:, nu - m :] = new[:, nu - m :]  # (also overwrites what the flat pass wrapped into them)
+            else:
+                np.add(old[m:nu, m:nu], new[: nu - m, : nu - m], out=P[: nu - m, : nu - m])
+                P[: nu - m, nu - m : nu] = new[: nu - m, nu - m :]
             P[nu - m : nu, :nu] = new[nu - m :]
-            P[: nu - m, nu - m : nu] = new[: nu - m, nu - m :]
             if self._r_shift is not None:
                 P[self._r_rows, self._r_cols] += self._r_shift
             self._buffers.reverse()

@@ -50,6 +50,9 @@ class DaqpSolver(QPSolver):
         settings.update(self.options)
         self._settings = settings
         self._cold = False
+        self._stale = False  # the model holds an older H (see _solve)
+        self._free_idx = np.r_[np.arange(n), n + me + np.arange(mi)]  # bounds and C rows in DAQP's order
+        self._kept = self._sense0.copy()  # the working set of the last solve, as a sense array
         self._fill()
         self._model = daqp.Model()
         self._model.settings = settings
@@ -98,6 +101,22 @@ class DaqpSolver(QPSolver):
         ch = self._changed
         if ch:
             self._fill()
+        if self._ready and ("P" in ch or self._stale):
+            # DAQP 0.11: Model.update(H=...) costs 1.2-2.6 x a whole one-shot daqp.solve of the
+            # same problem (n = 98, bounds only, measured): with a new Hessian, solve one-shot from
+            # the working set the model would have used; the model is refreshed once H stays.
+            if x0 is not None:
+                sense = self._start_sense(np.asarray(x0, float), z0, z_box0)
+            else:
+                sense = self._kept if self.warm_start and not self._cold else self._sense0
+            self._cold = False
+            if "P" in ch:
+                self._stale = True
+                out = daqp.solve(self._P, self._q, self._M, self._bu, self._bl, sense, **self._settings)
+                return self._outcome(*out)
+            self._model.update(H=self._P, f=self._q, A=self._M if self._M.shape[0] else None, bupper=self._bu, blower=self._bl, sense=sense)
+            self._stale = False
+            return self._outcome(*self._model.solve())
         if not self._ready:  # set up again with the current values
             self._model = daqp.Model()
             self._model.settings = self._settings
@@ -108,8 +127,6 @@ class DaqpSolver(QPSolver):
                 return nan, np.zeros(me), np.zeros(self.n_in), np.zeros(n), "failed", f"setup exitflag {flag}", 0
         elif ch or x0 is not None or not self.warm_start or self._cold:
             kw = {}
-            if "P" in ch:
-                kw["H"] = self._P
             if "q" in ch:
                 kw["f"] = self._q
             if ch & {"A", "C"} and self._M.shape[0]:  # an empty A cannot be passed (buffer access)
@@ -123,8 +140,15 @@ class DaqpSolver(QPSolver):
             self._cold = False
             if kw:
                 self._model.update(**kw)
-        x, _, flag, info = self._model.solve()
+        return self._outcome(*self._model.solve())
+
+    def _outcome(self, x, fval, flag, info):
+        n, me = self.n, self.n_eq
         flag = int(flag)
         lam = np.asarray(info["lam"], float)
+        kept, idx = self._sense0.copy(), self._free_idx
+        kept[idx[lam[idx] > 0]] |= _ACTIVE
+        kept[idx[lam[idx] < 0]] |= _ACTIVE | _LOWER
+        self._kept = kept
         status = _FLAGS.get(flag, "failed")
         return np.array(x, float), lam[n : n + me].copy(), lam[n + me :].copy(), lam[:n].copy(), status, f"exitflag {flag}", int(info["iterations"])
