@@ -74,8 +74,11 @@ def test_affine_pass_is_eq_61_on_the_augmented_state(backend):
     np.testing.assert_allclose(Ka, Ka_ref, rtol=1e-9, atol=1e-10)
     np.testing.assert_allclose(Pa[:, :n, :], Pa_ref[:, :n, :], rtol=1e-9, atol=1e-9 * np.abs(Pa_ref).max())
     assert np.abs(pa).max() == 0.0
-    # the dropped constant: a cost-to-go has no x-independent part left beyond what [x;1] explains
-    assert (Pa[:, n, n] <= Pa_ref[:, n, n] + 1e-9).all()
+    # the constant is dropped: V~ = |S11 x + s12|^2 has minimum 0, so P~[n, n] = p' P^-1 p
+    for t in range(T - 2):
+        P, pt = Pa[t, :n, :n], -Pa[t, :n, n]
+        np.testing.assert_allclose(Pa[t, n, n], pt @ np.linalg.solve(P, pt), rtol=1e-8)
+    assert (Pa[:, n, n] < Pa_ref[:, n, n]).all()  # the textbook's carries the cost's constant
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
