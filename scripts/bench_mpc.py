@@ -148,11 +148,12 @@ class BareDAQP:
     """The bare QP solve: ``daqp.solve`` on the matrices the MPC built, nothing else; warm:
     the working set of the previous solution shifted by one step (as the MPC does)."""
 
-    def __init__(self, mpc: MPC) -> None:
-        qp = mpc._qp
-        self.n, self.shift = qp.nw, qp.shift_w
-        self.A = np.zeros((0, qp.nw))
-        self.bu, self.bl = np.clip(qp.uw, -1e30, 1e30), np.clip(qp.lw, -1e30, 1e30)
+    def __init__(self, lw: np.ndarray, uw: np.ndarray, m: int) -> None:
+        nu = lw.size
+        self.n, self.A = nu, np.zeros((0, nu))
+        self.bu, self.bl = np.clip(uw, -1e30, 1e30), np.clip(lw, -1e30, 1e30)
+        step = np.minimum(np.arange(nu // m) + 1, nu // m - 1)  # command k <- k + 1, the last kept
+        self.shift = (step[:, None] * m + np.arange(m)).ravel()
         self.lam = None
 
     def solve(self, P: np.ndarray, q: np.ndarray, warm: bool) -> np.ndarray:
@@ -168,15 +169,13 @@ class BareDAQP:
 
 def own_cost(system, ref, T: int, R: float, umax: float, steps: int, repeats: int) -> dict[str, float]:
     """Median over repeats of the per-step medians: MPC.solve, its QP call, bare DAQP cold and
-    warm on the same QPs (captured from the MPC), interleaved against load changes."""
+    warm on the same QPs (``MPC.qp_matrices``: what the solver gets), interleaved against
+    load changes."""
     mpc = MPC(system, T, R, u_min=-umax, u_max=umax, solver="daqp", condensed=True)
     xs, _ = record(system, ref, T, R, umax, steps)
-    mpc.reset()
-    qps = []
-    for t in range(steps):
-        mpc.solve(t, xs[t], ref)
-        qps.append((mpc._data.P.copy(), mpc._data.q.copy()))
-    bare = BareDAQP(mpc)
+    qps = [mpc.qp_matrices(t, xs[t], ref) for t in range(steps)]
+    bare = BareDAQP(qps[0]["lw"], qps[0]["uw"], system.m)
+    scale = qps[0]["u_scale"]
     out: dict[str, list[float]] = {"solve": [], "qp": [], "cold": [], "warm": []}
     err = 0.0
     for _rep in range(repeats):
@@ -186,11 +185,11 @@ def own_cost(system, ref, T: int, R: float, umax: float, steps: int, repeats: in
         out["qp"].append(float(np.median([r.qp_time for r in res])))
         for mode in ("cold", "warm"):
             bare.lam, times = None, []
-            for t, (P, q) in enumerate(qps):
+            for t, d in enumerate(qps):
                 t0 = time.perf_counter()
-                w = bare.solve(P, q, warm=mode == "warm")
+                w = bare.solve(d["P"], d["q"], warm=mode == "warm")
                 times.append(time.perf_counter() - t0)
-                err = max(err, float(np.abs(w[:2] / mpc._qp.u_scale - res[t].plan_u[0]).max()))
+                err = max(err, float(np.abs(w[: system.m] / scale - res[t].u).max()))
             out[mode].append(float(np.median(times)))
     med = {k: statistics.median(v) for k, v in out.items()}
     med["err"] = err
