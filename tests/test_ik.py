@@ -202,6 +202,28 @@ def test_solvers_and_daqp_hierarchical_agree(robot):
     np.testing.assert_allclose(dqs["daqp_hierarchical"], dqs["daqp"], atol=1e-3)  # implicit damping 1e-8 of DAQP's HQP
 
 
+def test_rows_follow_weight_changes_between_steps(robot):
+    """The step writes unit-weight frame rows inline; a weight set later must reach the rows
+    (the general path), and back: each step's rows equal the task's own ``rows``."""
+    feet, hand = feet_and_hand(robot)
+    posture = PostureTask(robot)
+    ik = IK(robot, levels=[feet, [hand], [posture]], mode="strict")
+    q = robot.q0.copy()
+    hand.set_target(robot.frame_placement(q, "right_hand").translation + np.array([0.05, -0.02, 0.03]))
+    for k, w in enumerate((1.0, 4.0, np.array([1.0, 2.0, 3.0]), 1.0)):
+        hand.weight = w
+        feet[0].weight = 1.0 if k % 2 == 0 else 9.0
+        q, _ = ik.step(q, 0.01)
+        st = ik.workspace.state
+        st.update(q)
+        ik._rows()
+        for lv, tasks in zip(ik.workspace.rows, ik.levels):
+            A = np.vstack([t.rows(st)[0] for t in tasks])
+            b = np.concatenate([t.rows(st)[1] for t in tasks])
+            np.testing.assert_allclose(lv.A, A, atol=1e-12)
+            np.testing.assert_allclose(lv.b, b, atol=1e-12)
+
+
 def test_weighted_mode_tracks_and_respects_limits(robot):
     feet, hand = feet_and_hand(robot)
     ik = IK(robot, levels=[feet, [hand], [PostureTask(robot)]], mode="weighted")

@@ -9,6 +9,7 @@ immutable) per step.
 from __future__ import annotations
 
 import math
+import numbers
 import time
 import warnings
 from collections.abc import Sequence
@@ -21,7 +22,7 @@ from ..qp import QPProblem, make_solver
 from ..qp.level_rows import LevelRows
 from ..robots.robot import Robot
 from .ik_info import IKInfo
-from .ik_workspace import IKWorkspace
+from .ik_workspace import IKWorkspace, slot_kind
 from .limits import JointPositionLimit, JointVelocityLimit, Limit
 from .solvers import HIERARCHIES, solve_nullspace, solve_strict, solve_weighted
 from .tasks import Task
@@ -168,6 +169,7 @@ class IK:
         self.top_level_tol = float(top_level_tol)
         self.fast_path = bool(fast_path)
         self.fast_steps = 0  # steps answered by the closed form (diagnostics)
+        self._continuing = False  # this step starts where the last one ended
         self._floating_base = robot.floating_base
         self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible))
 
@@ -199,10 +201,14 @@ class IK:
     # ------------------------------------------------------------------ step
     def _check_q(self, q: np.ndarray) -> tuple[np.ndarray, bool]:
         robot = self.robot
+        last = self.workspace.ff_q
+        self._continuing = last is not None and np.array_equal(q, last)
+        if self._continuing:  # the configuration our last step returned: checked already
+            return last.copy(), False
         q = np.array(q, dtype=float)  # copy: never touch the caller's array
         if q.shape != (robot.nq,):
             raise InputError(f"IK.step: q must have shape ({robot.nq},), got {q.shape}")
-        if not np.all(np.isfinite(q)):
+        if not math.isfinite(q.sum()):  # one reduction; NaN and inf propagate through the sum
             raise InputError(f"IK.step: q has non-finite entries at indices {np.flatnonzero(~np.isfinite(q)).tolist()}")
         if self._floating_base:
             nrm = math.sqrt(q[3:7] @ q[3:7])
@@ -211,7 +217,7 @@ class IK:
             if abs(nrm - 1.0) > 1e-9:  # keep q bit-identical otherwise (kinematics cache)
                 q[3:7] /= nrm
         clamped = False
-        if not robot.within_limits(q):
+        if (q < robot.lower).any() or (q > robot.upper).any():
             bad = np.flatnonzero((q < robot.lower) | (q > robot.upper)).tolist()
             idx_q = list(robot.model.idx_qs)
             names = [robot.model.names[idx_q.index(i)] for i in bad[:5] if i in idx_q]
@@ -222,32 +228,55 @@ class IK:
         return q, clamped
 
     def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
-        """Linearise every task into its level's preallocated rows (reallocated on size change)."""
+        """Linearise every task into its level's preallocated rows (one slot per task, views
+        of the level's buffers; rebuilt when a task's size changes). Unit-weight frame tasks
+        are written inline: the hot path of a step."""
         ws = self.workspace
+        st = ws.state
+        oMf, model, data = st.data.oMf, st.model, st.data
         errors = []
         for k, tasks in enumerate(self.levels):
-            parts = [(t, *t.rows(ws.state)) for t in tasks]
-            me = sum(a.shape[0] for t, a, _ in parts if t.equality)
-            mi = sum(a.shape[0] for t, a, _ in parts if not t.equality)
-            lv = ws.level_rows(k, me, mi)
-            re = ri = 0
+            plan = ws.plans[k]
+            for t in tasks:
+                t.prepare(st)  # targets captured, hulls rebuilt: the sizes are known after it
+            if plan is None or any(sl.A.shape[0] != sl.task.dim for sl in plan if sl.kind == 0):
+                plan = ws.plan(k, tasks)
             errs = []
             lm = 0.0
-            for t, a, b in parts:
-                m = a.shape[0]
-                if t.equality:
-                    lv.A[re : re + m] = a
-                    lv.b[re : re + m] = b
-                    re += m
-                    e2 = (b @ b) / (t.gain * t.gain)
-                    errs.append(math.sqrt(e2))
-                    lm += t.lm_damping * e2
+            for sl in plan:
+                t = sl.task
+                if sl.version != t.weight_version:
+                    sl.kind, sl.version = slot_kind(t), t.weight_version
+                A, b = sl.A, sl.b
+                if sl.kind == 1:  # b = p* - p, A = world-aligned linear Jacobian (the masked rows)
+                    rows = t._rows
+                    if rows.size == 3:
+                        np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
+                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+                    else:
+                        b[...] = (t._p_target - oMf[t.frame_id].translation)[rows]
+                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[rows]
+                elif sl.kind == 2:  # pose_error_jacobian, in place
+                    M = oMf[t.frame_id]
+                    J = st.local_jacobian(t.frame_id)
+                    np.subtract(t._p_target, M.translation, out=b[:3])
+                    np.matmul(M.rotation, J[:3], out=A[:3])
+                    R_err = t._target_se3().actInv(M).rotation
+                    np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
+                    b[3:] = pin.log3(R_err)
+                    np.negative(b[3:], out=b[3:])
                 else:
-                    lv.G[ri : ri + m] = a
-                    lv.h[ri : ri + m] = b
-                    ri += m
-                    errs.append(max(0.0, float(-b.min(initial=0.0))) / t.gain)  # worst violation
-            lv.damping = lm
+                    t.write_rows(st, A, b)
+                    if not t.equality:
+                        errs.append(max(0.0, -float(b.min(initial=0.0))) / t.gain)  # worst violation
+                        continue
+                if sl.kind and t.gain != 1.0:
+                    b *= t.gain
+                e2 = float(b @ b) / (t.gain * t.gain)
+                errs.append(math.sqrt(e2))
+                if t.lm_damping:
+                    lm += t.lm_damping * e2
+            ws.rows[k].damping = lm
             errors.append(tuple(errs))
         return ws.rows, tuple(errors)
 
@@ -258,36 +287,88 @@ class IK:
         lo.fill(-np.inf)
         hi.fill(np.inf)
         for lim in self.limits:
-            a, b = lim.compute_bounds(self.workspace.state, dt)
-            np.maximum(lo, a, out=lo)
-            np.minimum(hi, b, out=hi)
+            lim.write_bounds(self.workspace.state, dt, lo, hi)
         return lo, hi
 
-    def _drift_estimate(self, top: LevelRows, q: np.ndarray, dq: np.ndarray) -> float:
-        """Second-order motion (m) of the level-0 frames over the step q -> q + dq, at a point
-        10 cm from each frame (linear part + 0.1 m times the angular part).
-
-        p(q + dq) = p(q) + J dq + 1/2 a(q, v=dq, a=0) + ...: the classical acceleration of
-        each frame at velocity dq (one forward pass). Level-0 tasks that are not frames fall
-        back to a bound, |dq|^2 times a 1 m lever.
-        """
-        if top.n_eq == 0:
-            return 0.0
+    def _top_errors(self, e: np.ndarray, start: bool) -> None:
+        """The level-0 equality tasks' errors into ``e`` (their rows' order): at the step's
+        start from the rows themselves where they are unit-weight frame rows (b = -gain e),
+        else (and at the end) from the kinematics of the current state."""
         ws = self.workspace
-        model, data = self.robot.model, ws.drift_data
-        pin.forwardKinematics(model, data, q, dq, ws.zero_v)
-        out = 0.0
-        for t in self.levels[0]:
+        st = ws.state
+        oMf = st.data.oMf
+        if start:
+            sig = tuple((sl.kind, sl.task.gain) for sl in ws.plans[0] if sl.task.equality)
+            if sig != ws.top_signature:  # which rows are plain frame rows, their gains
+                r = 0
+                for sl in ws.plans[0]:
+                    if sl.task.equality:
+                        m = sl.A.shape[0]
+                        ws.top_plain[r : r + m] = sl.kind > 0
+                        ws.top_gains[r : r + m] = sl.task.gain
+                        r += m
+                ws.top_signature, ws.top_gain1 = sig, bool((ws.top_gains == 1.0).all())
+                ws.top_sizes = [(sl.kind, sl.A.shape[0]) for sl in ws.plans[0] if sl.task.equality]
+                ws.top_generic = any(k == 0 for k, _ in sig)
+            if ws.top_gain1:
+                np.negative(ws.rows[0].b, out=e)
+            else:
+                np.divide(ws.rows[0].b, ws.top_gains, out=e)
+                np.negative(e, out=e)
+            if not ws.top_generic:
+                return
+        r = 0
+        for sl in ws.plans[0]:
+            t = sl.task
             if not t.equality:
                 continue
-            fid = getattr(t, "frame_id", None)
-            if fid is None or hasattr(t, "reference_id"):
-                out = max(out, float(dq @ dq))
-                continue
-            a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
-            # motion of a point 10 cm from the frame (a sole corner): linear + 0.1 m x angular
-            out = max(out, 0.5 * (math.sqrt(a[:3] @ a[:3]) + 0.1 * math.sqrt(a[3:] @ a[3:])))
-        return out
+            m = sl.A.shape[0]
+            if sl.kind == 0:
+                e[r : r + m] = t.compute_error(st)
+            elif not start:
+                M = oMf[t.frame_id]
+                if sl.kind == 2:
+                    np.subtract(M.translation, t._p_target, out=e[r : r + 3])
+                    e[r + 3 : r + 6] = pin.log3(t._target_se3().actInv(M).rotation)
+                else:
+                    e[r : r + m] = (M.translation - t._p_target)[t._rows]
+            r += m
+
+    def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows) -> np.ndarray:
+        """Keep the level-0 equality tasks where the step put them, to ``top_level_tol``.
+
+        The step is linearised: e(q (+) dq) = e + J dq + rho, rho the second-order and higher
+        motion (a 0.1 rad leg step moves a held foot by millimetres). The errors are measured
+        at q_next (one kinematics pass, the one the next step starts from); where they miss the
+        step's aim ``(1 - gain) e`` by more than the tolerance at a point 10 cm from a frame
+        (position + 0.1 m x orientation error; task units for other tasks), q_next is
+        projected back by Gauss-Newton. The measured remainder rho of the unit-weight frame
+        tasks is also kept: the next step's rows anticipate it (``J dq = -gain e - rho``), so
+        held frames move at third order and the projection is rarely needed.
+        """
+        ws = self.workspace
+        e0, e1 = ws.e_start, ws.e_next
+        ws.state.update(q_next)
+        self._top_errors(e1, start=False)
+        miss = e1 if ws.top_gain1 else e1 - (1.0 - ws.top_gains) * e0
+        sq = miss * miss
+        worst, r = 0.0, 0
+        for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
+            if kind == 2:
+                w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
+            else:
+                w = math.sqrt(sq[r : r + m].sum())
+            if w > worst:
+                worst = w
+            r += m
+        rho = ws.ff_next  # rho = e1 - e0 - J dq on the unit-weight frame rows (J dq = A dq there)
+        np.subtract(e1, e0, out=rho)
+        rho -= top.A @ dq
+        rho *= ws.top_plain
+        if worst > self.top_level_tol:
+            q_next = self._project_top_level(q_next)
+        ws.ff_q = q_next.copy()
+        return q_next
 
     def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
         """Gauss-Newton projection of q onto the level-0 equality tasks (second-order drift):
@@ -335,7 +416,7 @@ class IK:
         if self.mode == "strict":
             res = solve_strict(rows, ws.hard, ws.qps, self.damping, self._metric, self.hierarchy, self.fast_path)
             self.fast_steps += res.route == "closed_form"
-            return np.array(res.x), list(res.residuals), list(res.relaxed), res.ok, res.route
+            return res.x.copy(), res.residuals, res.relaxed, res.ok, res.route
         if self.mode == "weighted":
             dq, ok = solve_weighted(rows, self.level_weights, ws.hard, ws.qps, self.damping, self._metric)
             return dq, None, None, ok, "weighted"
@@ -351,32 +432,43 @@ class IK:
             JointLimitWarning: q outside the limits (it is clamped first).
         """
         t0 = time.perf_counter()
-        if not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
+        if not (isinstance(dt, numbers.Real) and dt > 0 and math.isfinite(dt)):
             raise InputError(f"IK.step: dt must be a positive number of seconds, got {dt!r}")
         q, clamped = self._check_q(q)
-        self.workspace.state.update(q)
+        ws = self.workspace
+        ws.state.update(q)
         rows, errors = self._rows()
+        top = rows[0]
+        hold = self.correct_top_level and top.n_eq > 0
+        if hold:
+            ws.prepare_top(top.n_eq)
+            self._top_errors(ws.e_start, start=True)
+            # anticipate the remainder measured at the last step, when this step continues it
+            if self._continuing:
+                top.b -= ws.ff_next
         lo, hi = self._bounds(dt)
         t1 = time.perf_counter()
         dq, residuals, relaxed, ok, route = self._solve(rows, lo, hi)
         t2 = time.perf_counter()
-        if not np.isfinite(dq).all():  # solvers guard against this; never integrate NaN
+        if not math.isfinite(dq.sum()):  # solvers guard against this; never integrate NaN
             dq, ok = np.zeros_like(dq), False
-        info_dq = dq.copy()
-        # solver tolerances (1e-9) must not push a joint past its limit
-        np.clip(dq, lo, hi, out=dq)
+        # solver tolerances (1e-9) must not push a joint past its limit (the pinned and
+        # cascade routes return dq clipped already)
+        if route not in ("pinned", "cascade") and ((dq < lo).any() or (dq > hi).any()):
+            np.minimum(np.maximum(dq, lo, out=dq), hi, out=dq)
+            residuals = None
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
-        q_next[pl.idx_q] = np.clip(q_next[pl.idx_q], pl.q_lower, pl.q_upper)
-        if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > self.top_level_tol:
-            q_next = self._project_top_level(q_next)
+        q_next[pl.sel_q] = np.minimum(np.maximum(q_next[pl.sel_q], pl.q_lower), pl.q_upper)
+        if hold:
+            q_next = self._hold_top_level(q_next, dq, top)
+        if residuals is None:
+            residuals = [lv.residual(dq) for lv in rows]
         tol = 1e-9
         active = tuple(np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist())
-        if residuals is None or not np.all(dq == info_dq):
-            residuals = [lv.residual(dq) for lv in rows]
-        active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) for lv in rows)
+        active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
         if relaxed is None or route == "daqp_hierarchical":
-            relaxed = [bool(np.any(lv.G @ dq > lv.h + 1e-7)) for lv in rows]
+            relaxed = [lv.violation(dq) > 1e-7 for lv in rows]
         dq.flags.writeable = False
         info = IKInfo(tuple(residuals), errors, tuple(relaxed), active, active_in, t2 - t1, time.perf_counter() - t0, ok, dq,
                       clamped, route)  # fmt: skip

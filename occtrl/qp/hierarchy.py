@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .equality_box_qp import EqualityBoxQP
 from .hard_constraints import HardConstraints
 from .level_rows import LevelRows
 from .problem import QPProblem
@@ -82,6 +83,8 @@ class _LevelQP:
     lb: np.ndarray
     ub: np.ndarray
     solver: QPSolver | None = None
+    cost_key: tuple | None = None
+    H_version: int = 0
 
     @classmethod
     def allocate(cls, n: int, mi_k: int, me: int, mi: int) -> _LevelQP:
@@ -123,6 +126,8 @@ class HierarchyWorkspace:
     max_iter: int | None = None
     time_limit: float = TIME_LIMIT
     pinned_first: bool = True
+    boxes: dict[tuple, EqualityBoxQP] = field(default_factory=dict, repr=False)
+    box_iterations: int = 0
     _qps: dict[tuple, _LevelQP] = field(default_factory=dict, repr=False)
 
     def make(self, problem: QPProblem, warm_start: bool = True) -> QPSolver:
@@ -138,23 +143,31 @@ class HierarchyWorkspace:
 
 
 def _fill_cost(qp: _LevelQP, lv: LevelRows, n: int, mu: float, metric: np.ndarray) -> None:
-    """``H = A'A + mu M`` and ``g = -A'b`` of a level (x block only)."""
-    np.matmul(lv.A.T, lv.A, out=qp.H[:n, :n])
-    qp.H[:n, :n] += mu * metric
+    """``H = A'A + mu M`` and ``g = -A'b`` of a level (x block only); H is recomputed only
+    when A, mu or M changed (a constant posture level: the same H every step)."""
+    key = (lv.A.tobytes(), mu, id(metric))
+    if key != qp.cost_key:
+        np.matmul(lv.A.T, lv.A, out=qp.H[:n, :n])
+        qp.H[:n, :n] += mu * metric
+        qp.cost_key = key
+        qp.H_version += 1
     np.matmul(lv.A.T, lv.b, out=qp.g[:n])
     np.negative(qp.g[:n], out=qp.g[:n])
 
 
-def _fill_hard(qp: _LevelQP, hard: HardConstraints, n: int) -> None:
+def _fill_hard(qp: _LevelQP, hard: HardConstraints, n: int, bounds: bool = True) -> None:
     """The hard rows first (equalities and two-sided rows), and the bounds of x."""
     me_h, mi_h = hard.n_eq, hard.n_in
-    qp.A[:me_h, :n] = hard.A
-    qp.b[:me_h] = hard.b
-    qp.C[:mi_h, :n] = hard.C
-    qp.l[:mi_h] = hard.l
-    qp.u[:mi_h] = hard.u
-    qp.lb[:n] = hard.lb
-    qp.ub[:n] = hard.ub
+    if me_h:
+        qp.A[:me_h, :n] = hard.A
+        qp.b[:me_h] = hard.b
+    if mi_h:
+        qp.C[:mi_h, :n] = hard.C
+        qp.l[:mi_h] = hard.l
+        qp.u[:mi_h] = hard.u
+    if bounds:
+        qp.lb[:n] = hard.lb
+        qp.ub[:n] = hard.ub
 
 
 def _solve_pinned(levels, hard, n, damping, metric, ws) -> tuple[np.ndarray, int] | None:
@@ -165,28 +178,55 @@ def _solve_pinned(levels, hard, n, damping, metric, ws) -> tuple[np.ndarray, int
     mi = hard.n_in + sum(lv.n_in for lv in hi) + last.n_in
     qp = ws.level(("pinned",), n, last.n_in, me, mi)
     _fill_cost(qp, last, n, damping + last.damping, metric)
-    _fill_hard(qp, hard, n)
+    _fill_hard(qp, hard, n, bounds=False)  # the fast route reads the bounds from ``hard``
     re, ri = hard.n_eq, hard.n_in
     for lv in hi:
-        qp.A[re : re + lv.n_eq, :n] = lv.A
-        qp.b[re : re + lv.n_eq] = lv.b
-        qp.C[ri : ri + lv.n_in, :n] = lv.G
-        qp.u[ri : ri + lv.n_in] = lv.h
-        re += lv.n_eq
-        ri += lv.n_in
-    qp.C[ri:, :n] = last.G
-    qp.u[ri:] = last.h
+        if lv.n_eq:
+            qp.A[re : re + lv.n_eq, :n] = lv.A
+            qp.b[re : re + lv.n_eq] = lv.b
+            re += lv.n_eq
+        if lv.n_in:
+            qp.C[ri : ri + lv.n_in, :n] = lv.G
+            qp.u[ri : ri + lv.n_in] = lv.h
+            ri += lv.n_in
+    if last.n_in:
+        qp.C[ri:, :n] = last.G
+        qp.u[ri:] = last.h
+    x = _box_level(qp, hard, n, ws, ("pinned",))
+    if x is not None:  # exact: the pins hold to 1e-9 by construction
+        return x, ws.box_iterations
+    qp.lb[:n], qp.ub[:n] = hard.lb, hard.ub
     res = qp.solve(ws)
     if not res.usable:
         return None
-    x = np.clip(res.x[:n], hard.lb, hard.ub)
+    x = np.minimum(np.maximum(res.x[:n], hard.lb), hard.ub)
+    iterations = res.iterations
     nh = hard.n_eq
     if re > nh and np.abs(qp.A[nh:, :n] @ x - qp.b[nh:]).max() > PIN_TOL:
         return None
     m_hi = ri - hard.n_in
     if m_hi and (qp.C[hard.n_in : ri, :n] @ x - qp.u[hard.n_in : ri]).max() > PIN_TOL:
         return None
-    return x, res.iterations
+    return x, iterations
+
+
+def _box_level(qp: _LevelQP, hard: HardConstraints, n: int, ws: HierarchyWorkspace, key: tuple) -> np.ndarray | None:
+    """A level's QP by :class:`EqualityBoxQP` (its equalities and the bounds, slacks at zero)
+    when its answer also satisfies every inequality row (hard, pinned, and the level's own,
+    whose slack is then zero): the optimum of a relaxation that is feasible is the optimum."""
+    box = ws.boxes.get(key)
+    if box is None or box.n != n:
+        box = ws.boxes[key] = EqualityBoxQP(n)
+    x = box.solve(qp.H[:n, :n], qp.g[:n], qp.A[:, :n], qp.b, hard.lb, hard.ub, H_key=(id(qp), qp.H_version))
+    ws.box_iterations = box.iterations
+    if x is None:
+        return None
+    np.minimum(np.maximum(x, hard.lb, out=x), hard.ub, out=x)  # within tol: make them exact
+    if qp.C.shape[0]:
+        Cx = qp.C[:, :n] @ x
+        if np.any(Cx > qp.u + 1e-9) or np.any(Cx < qp.l - 1e-9):
+            return None
+    return x
 
 
 def _solve_frozen(qp: _LevelQP, n: int, x_prev: np.ndarray, ws: HierarchyWorkspace, tol: float = 1e-9) -> np.ndarray | None:
@@ -252,11 +292,16 @@ def _cascade(levels, hard, n, damping, metric, ws, slack_tol) -> tuple[np.ndarra
             np.maximum(qp.u[mi_h:m_hi], qp.C[mi_h:m_hi, :n] @ x, out=qp.u[mi_h:m_hi])
         qp.C[m_hi:, :n] = lv.G
         qp.u[m_hi:] = lv.h
-        res = qp.solve(ws)
-        iters += max(res.iterations, 0)
-        sol = res.x if res.usable else None
-        if res.status == "inaccurate" and status == "solved":
-            status = "inaccurate"
+        sol = _box_level(qp, hard, n, ws, ("cascade", k))
+        if sol is not None:
+            iters += ws.box_iterations
+            sol = np.concatenate([sol, np.zeros(lv.n_in)]) if lv.n_in else sol
+        else:
+            res = qp.solve(ws)
+            iters += max(res.iterations, 0)
+            sol = res.x if res.usable else None
+            if res.status == "inaccurate" and status == "solved":
+                status = "inaccurate"
         if sol is None and k:  # degenerate level (pinned rows + active bounds): frozen retry
             sol = _solve_frozen(qp, n, x, ws)
         if sol is None:
@@ -266,7 +311,7 @@ def _cascade(levels, hard, n, damping, metric, ws, slack_tol) -> tuple[np.ndarra
             sol = np.concatenate([x, np.zeros(lv.n_in)])
         # pin the next levels to a point exactly within the bounds (solver tolerance may
         # leave it 1e-9 outside, which ALM/ADMM solvers then report as infeasible)
-        x = np.clip(sol[:n], hard.lb, hard.ub)
+        x = np.minimum(np.maximum(sol[:n], hard.lb), hard.ub)
         w = np.maximum(lv.G @ x - lv.h, 0.0)
         relaxed.append(bool(w.max(initial=0.0) > slack_tol))
         me += lv.n_eq

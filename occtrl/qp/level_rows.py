@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,9 +43,14 @@ class LevelRows:
     def residual(self, x: np.ndarray) -> float:
         """Norm of the equality error and the inequality violation at ``x``."""
         r = self.A @ x - self.b
-        v = np.maximum(self.G @ x - self.h, 0.0)
-        return float(np.sqrt(r @ r + v @ v))
+        s = float(r @ r)
+        if self.G.shape[0]:
+            v = np.maximum(self.G @ x - self.h, 0.0)
+            s += float(v @ v)
+        return math.sqrt(s)
 
     def violation(self, x: np.ndarray) -> float:
         """Largest inequality violation at ``x`` (0 when all hold)."""
-        return float(np.max(self.G @ x - self.h, initial=0.0))
+        if not self.G.shape[0]:
+            return 0.0
+        return max(float(np.max(self.G @ x - self.h)), 0.0)

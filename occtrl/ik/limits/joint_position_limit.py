@@ -32,6 +32,10 @@ class JointPositionLimit(Limit):
         self.q_lower, self.q_upper = lo[keep], hi[keep]
         self.gain = float(gain)
         self.nv = model.nv
+        # views instead of index arrays when the bounded joints are contiguous (most robots)
+        contiguous = self.idx_q.size and np.all(np.diff(self.idx_q) == 1) and np.all(np.diff(self.idx_v) == 1)
+        self.sel_q = slice(int(self.idx_q[0]), int(self.idx_q[-1]) + 1) if contiguous else self.idx_q
+        self.sel_v = slice(int(self.idx_v[0]), int(self.idx_v[-1]) + 1) if contiguous else self.idx_v
 
     def compute_bounds(self, state: RobotState, dt: float) -> tuple[np.ndarray, np.ndarray]:
         lo = np.full(self.nv, -np.inf)
@@ -41,3 +45,13 @@ class JointPositionLimit(Limit):
         lo[self.idx_v] = np.minimum(self.gain * (self.q_lower - q), 0.0)
         hi[self.idx_v] = np.maximum(self.gain * (self.q_upper - q), 0.0)
         return lo, hi
+
+    def write_bounds(self, state: RobotState, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+        q = state.q[self.sel_q]
+        iv = self.sel_v
+        lo, hi = self.q_lower - q, self.q_upper - q
+        if self.gain != 1.0:
+            lo *= self.gain
+            hi *= self.gain
+        lower[iv] = np.maximum(lower[iv], np.minimum(lo, 0.0, out=lo), out=lo)
+        upper[iv] = np.minimum(upper[iv], np.maximum(hi, 0.0, out=hi), out=hi)

@@ -26,7 +26,14 @@ class JointVelocityLimit(Limit):
         if (v <= 0).any() or np.isnan(v).any():
             raise InputError("JointVelocityLimit: velocity limits must be > 0")
         self.velocity_limit = scale * v
+        self._dt, self._d = None, None
 
     def compute_bounds(self, state: RobotState, dt: float) -> tuple[np.ndarray, np.ndarray]:
         d = self.velocity_limit * dt
         return -d, d.copy()
+
+    def write_bounds(self, state: RobotState, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+        if dt != self._dt:  # the bounds of a step depend on dt only
+            self._dt, self._d = dt, self.velocity_limit * dt
+        np.minimum(upper, self._d, out=upper)
+        np.maximum(lower, -self._d, out=lower)

@@ -32,6 +32,8 @@ class ComTask(Task):
         if m.shape != (3,) or not m.any():
             raise InputError(f"ComTask: mask must be three flags with at least one set; got {mask!r}")
         self._rows = np.flatnonzero(m)
+        r = self._rows
+        self._sel = slice(int(r[0]), int(r[-1]) + 1) if np.all(np.diff(r) == 1) else r  # a view when contiguous
         self.target: np.ndarray | None = None
         if target is not None:
             self.set_target(target)
@@ -54,6 +56,16 @@ class ComTask(Task):
 
     def compute_jacobian(self, state: RobotState) -> np.ndarray:
         return state.com_jacobian()[self._rows]
+
+    def write_rows(self, state: RobotState, A: np.ndarray, b: np.ndarray) -> None:
+        if not self._unit_weight:
+            super().write_rows(state, A, b)
+            return
+        sel = self._sel
+        A[...] = state.com_jacobian()[sel]
+        np.subtract(self.target[sel], state.com()[sel], out=b)
+        if self.gain != 1.0:
+            b *= self.gain
 
     def compute_drift(self, state: RobotState) -> np.ndarray:
         return state.com_drift()[self._rows]

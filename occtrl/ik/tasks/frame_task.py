@@ -38,6 +38,11 @@ def pose_error_jacobian(
     return e, J
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` for 3-vectors (pinocchio's skew matrix: numpy's ``cross`` costs 20 times more)."""
+    return pin.skew(a) @ b
+
+
 def jlog3_rate(R_err: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``(d/dt Jlog3(R_err)) w`` (3,) while R_err turns at body rate w (rad/s).
 
@@ -50,7 +55,7 @@ def jlog3_rate(R_err: np.ndarray, w: np.ndarray) -> np.ndarray:
     if th @ th >= 9e-6:
         return pin.Hlog3(R_err, w) @ w
     td = pin.Jlog3(R_err) @ w
-    return 0.5 * np.cross(td, w) + (np.cross(td, np.cross(th, w)) + np.cross(th, np.cross(td, w))) / 12.0
+    return 0.5 * cross(td, w) + (cross(td, cross(th, w)) + cross(th, cross(td, w))) / 12.0
 
 
 def pose_drift(R: np.ndarray, R_target: np.ndarray, V: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -63,7 +68,7 @@ def pose_drift(R: np.ndarray, R_target: np.ndarray, V: np.ndarray, a: np.ndarray
     R_err = R_target.T @ R
     v, w = V[:3], V[3:]
     out = np.empty(6)
-    out[:3] = R @ (a[:3] + np.cross(w, v))
+    out[:3] = R @ (a[:3] + cross(w, v))
     out[3:] = pin.Jlog3(R_err) @ a[3:] + jlog3_rate(R_err, w)
     return out
 
@@ -108,9 +113,36 @@ class FrameTask(Task):
         self.mask = m
         self._rows = np.flatnonzero(m)
         self._position_only = not m[3:].any()
+        self._full_rows = bool(m.all() or self._position_only)  # the rows the fast paths write
         self.name = f"{type(self).__name__}({frame!r})"
-        self.p_target: np.ndarray | None = None
-        self.R_target: np.ndarray | None = None
+        self._p_target: np.ndarray | None = None
+        self._R_target: np.ndarray | None = None
+        self._T_target: pin.SE3 | None = None
+
+    @property
+    def p_target(self) -> np.ndarray | None:
+        """Target position (3,) in metres (None until set or captured)."""
+        return self._p_target
+
+    @p_target.setter
+    def p_target(self, value: np.ndarray | None) -> None:
+        self._p_target, self._T_target = value, None
+
+    @property
+    def R_target(self) -> np.ndarray | None:
+        """Target rotation (3, 3) (None until set or captured)."""
+        return self._R_target
+
+    @R_target.setter
+    def R_target(self, value: np.ndarray | None) -> None:
+        self._R_target, self._T_target = value, None
+
+    def _target_se3(self) -> pin.SE3:
+        """The target as a ``pinocchio.SE3`` (built once per change: SE3 algebra in C++ is
+        cheaper than numpy on 3 x 3 matrices)."""
+        if self._T_target is None:
+            self._T_target = pin.SE3(self._R_target, self._p_target)
+        return self._T_target
 
     @property
     def dim(self) -> int:
@@ -157,6 +189,32 @@ class FrameTask(Task):
         M = state.placement(self.frame_id)
         V, a = state.frame_velocity(self.frame_id), state.frame_bias_acceleration(self.frame_id)
         return pose_drift(M.rotation, self.R_target, V, a)[self._rows]
+
+    def write_rows(self, state: RobotState, A: np.ndarray, b: np.ndarray) -> None:
+        if not self._plain:  # masked rows, weights, subclasses: the general path
+            super().write_rows(state, A, b)
+            return
+        fid = self.frame_id
+        M = state.data.oMf[fid]
+        if self._position_only:  # world-aligned Jacobian: its linear rows are R J_v
+            rows = self._rows
+            A[...] = pin.getFrameJacobian(state.model, state.data, fid, pin.LOCAL_WORLD_ALIGNED)[rows]
+            b[...] = (self._p_target - M.translation)[rows]
+        else:
+            np.subtract(self._p_target, M.translation, out=b[:3])
+            J = state.local_jacobian(fid)
+            np.matmul(M.rotation, J[:3], out=A[:3])
+            R_err = self._target_se3().actInv(M).rotation  # R*' R
+            np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
+            b[3:] = pin.log3(R_err)
+            np.negative(b[3:], out=b[3:])
+        if self.gain != 1.0:
+            b *= self.gain
+
+    @property
+    def _plain(self) -> bool:
+        """Unit weight, position rows (any of x, y, z) or the full pose, FrameTask's own kinematics."""
+        return self._full_rows and self._unit_weight and type(self)._full is FrameTask._full
 
     def rows(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         # one pass for error and Jacobian; the orientation part only when it is asked for

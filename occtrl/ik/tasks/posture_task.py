@@ -29,6 +29,8 @@ class PostureTask(Task):
         self.model = robot.model
         self._start = 6 if robot.floating_base else 0
         self._J = np.eye(robot.nv)[self._start:]
+        self._SJ: np.ndarray | None = None
+        self._SJ_version = -1
         self.set_target(robot.q0 if target is None else target)
 
     @property
@@ -49,6 +51,19 @@ class PostureTask(Task):
 
     def compute_jacobian(self, state: RobotState) -> np.ndarray:
         return self._J
+
+    def write_rows(self, state: RobotState, A: np.ndarray, b: np.ndarray) -> None:
+        # the rows S [0 | I] are constant: rebuilt only when the weight changes
+        if self._SJ is None or self._SJ_version != self.weight_version:
+            self._SJ = self._J if self._unit_weight else self.weight_sqrt @ self._J
+            self._SJ_version = self.weight_version
+        A[...] = self._SJ
+        e = pin.difference(self.model, self.target, state.q)[self._start :]
+        if self._unit_weight:
+            np.multiply(e, -self.gain, out=b)
+        else:
+            np.matmul(self.weight_sqrt, e, out=b)
+            b *= -self.gain
 
     def compute_drift(self, state: RobotState) -> np.ndarray:
         """Zero: the error is linear in the joint coordinates."""

@@ -75,6 +75,7 @@ class Task(abc.ABC):
         self.name = type(self).__name__
         self._weight: float | np.ndarray = weight
         self._sqrt: np.ndarray | None = None
+        self.weight_version = 0  # counts set_weight calls (caches of weighted rows key on it)
 
     # ------------------------------------------------------------------ interface
     @property
@@ -118,6 +119,7 @@ class Task(abc.ABC):
         """Set the weight (scalar, (dim,) or full (dim, dim) precision, e.g. ``ref.Q[t]``)."""
         self._sqrt = weight_sqrt(value, self.dim, self.name)
         self._weight = value
+        self.weight_version += 1
 
     @property
     def _unit_weight(self) -> bool:
@@ -145,6 +147,14 @@ class Task(abc.ABC):
             S = self.weight_sqrt
             return S @ J, -self.gain * (S @ e)
         return J, -self.gain * e
+
+    def write_rows(self, state: RobotState, A: np.ndarray, b: np.ndarray) -> None:
+        """:meth:`rows` written into ``A`` (dim, nv) and ``b`` (dim,), views of a level's
+        preallocated buffers (the IK's hot path; subclasses write without temporaries).
+        :meth:`prepare` has been called for this state."""
+        Ar, br = self.rows(state)
+        A[...] = Ar
+        b[...] = br
 
     def __repr__(self) -> str:
         kind = "equality" if self.equality else "inequality"

@@ -1,0 +1,77 @@
+"""EqualityBoxQP (the pinned route's exact QP) against qpsolvers' ProxQP and DAQP."""
+
+import numpy as np
+import qpsolvers
+
+from occtrl.qp.equality_box_qp import EqualityBoxQP
+
+
+def problem(rng, n=12, m=5, box=0.3):
+    M = rng.standard_normal((n, n))
+    H = M @ M.T + 0.1 * np.eye(n)
+    g = 2 * rng.standard_normal(n)
+    E = rng.standard_normal((m, n))
+    x0 = rng.uniform(-0.5 * box, 0.5 * box, n)
+    return H, g, E, E @ x0, -box * np.ones(n), box * np.ones(n)
+
+
+def reference(H, g, E, f, lb, ub):
+    return qpsolvers.solve_qp(H, g, A=E, b=f, lb=lb, ub=ub, solver="proxqp", eps_abs=1e-12, eps_rel=0)
+
+
+def test_exact_or_declined_and_warm_starts():
+    """Random QPs with active bounds (4 of 12 on average): every answer equals a general
+    solver's; the fast path answers most (the rest go to a general solver), and a warm start
+    from the working set on a nearby problem gives the cold answer."""
+    answered = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        H, g, E, f, lb, ub = problem(rng)
+        box = EqualityBoxQP(len(g))
+        x = box.solve(H, g, E, f, lb, ub)
+        if x is None:
+            continue
+        answered += 1
+        np.testing.assert_allclose(x, reference(H, g, E, f, lb, ub), atol=1e-7)
+        g2 = g + 0.05 * rng.standard_normal(len(g))
+        x2 = box.solve(H, g2, E, f, lb, ub)
+        if x2 is not None:
+            np.testing.assert_allclose(x2, reference(H, g2, E, f, lb, ub), atol=1e-7)
+    assert answered >= 36
+
+
+def test_dependent_consistent_rows_are_solved_inconsistent_ones_declined():
+    rng = np.random.default_rng(7)
+    H, g, E, f, lb, ub = problem(rng)
+    E2 = np.vstack([E, E[0] + E[1]])  # a dependent row ...
+    x = EqualityBoxQP(len(g)).solve(H, g, E2, np.r_[f, f[0] + f[1]], lb, ub)  # ... consistent
+    np.testing.assert_allclose(x, reference(H, g, E, f, lb, ub), atol=1e-7)
+    assert EqualityBoxQP(len(g)).solve(H, g, E2, np.r_[f, f[0] + f[1] + 0.1], lb, ub) is None  # inconsistent
+
+
+def test_infeasible_bounds_and_bad_hessian_are_declined():
+    rng = np.random.default_rng(8)
+    H, g, E, f, lb, ub = problem(rng)
+    assert EqualityBoxQP(len(g)).solve(H, g, E, f + 10.0, lb, ub) is None  # rows out of the box
+    assert EqualityBoxQP(len(g)).solve(-H, g, E, f, lb, ub) is None  # not positive definite
+
+
+def test_ill_conditioned_hessian_is_exact_or_declined():
+    """H = A'A + 1e-12 I with a 4-row A on 10 variables and no rows: H^-1 loses its digits;
+    the stationarity check declines rather than return a wrong answer."""
+    rng = np.random.default_rng(9)
+    A = rng.standard_normal((4, 10))
+    H, g = A.T @ A + 1e-12 * np.eye(10), -A.T @ rng.standard_normal(4)
+    inf = np.full(10, np.inf)
+    x = EqualityBoxQP(10).solve(H, g, np.zeros((0, 10)), np.zeros(0), -inf, inf)
+    if x is not None:
+        np.testing.assert_allclose(H @ x + g, 0.0, atol=1e-7)
+
+
+def test_a_stale_working_set_does_not_stick():
+    rng = np.random.default_rng(10)
+    H, g, E, f, lb, ub = problem(rng)
+    box = EqualityBoxQP(len(g))
+    box.side[:] = 1  # every variable "at its upper bound": inconsistent with the rows
+    x = box.solve(H, g, E, f, lb, ub)
+    np.testing.assert_allclose(x, reference(H, g, E, f, lb, ub), atol=1e-7)
