@@ -1,8 +1,15 @@
-"""Prioritised whole-body inverse kinematics: one interface, strict / weighted / nullspace."""
+"""Prioritised whole-body inverse kinematics: one interface, strict / weighted / nullspace.
+
+The IK is a problem (constants: robot, levels of tasks, limits, mode, solver, weights, built
+once), a workspace (:class:`~occtrl.ik.ik_workspace.IKWorkspace`: kinematics, preallocated
+rows and bounds, persistent QP solvers) and a result (:class:`~occtrl.ik.ik_info.IKInfo`,
+immutable) per step.
+"""
 
 from __future__ import annotations
 
 import math
+import numbers
 import time
 import warnings
 from collections.abc import Sequence
@@ -11,22 +18,18 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InputError, JointLimitWarning, UnknownNameError
+from ..qp import QPProblem, make_solver
+from ..qp.level_rows import LevelRows
 from ..robots.robot import Robot
-from .daqp_hierarchical import DaqpHierarchical
 from .ik_info import IKInfo
-from .joint_position_limit import JointPositionLimit
-from .joint_velocity_limit import JointVelocityLimit
-from .level_rows import LevelRows
-from .limit import Limit
-from .nullspace import solve_nullspace
-from .qp_backend import make_backend
-from .robot_state import RobotState
-from .strict import solve_strict, solve_strict_unconstrained
-from .task import Task
-from .weighted import solve_weighted
+from .ik_workspace import IKWorkspace, slot_kind
+from .limits import JointPositionLimit, JointVelocityLimit, Limit
+from .solvers import HIERARCHIES, solve_nullspace, solve_strict, solve_weighted
+from .tasks import Task
 
 MODES = ("strict", "weighted", "nullspace")
-BACKENDS = ("daqp", "proxsuite", "osqp", "daqp_hqp")
+#: QP solvers the IK's strict and weighted modes run on (dense problems; names of occtrl.qp)
+SOLVERS = ("daqp", "proxqp", "osqp", "qpoases", "highs")
 
 
 def _metric(joint_weight, nv: int) -> tuple[np.ndarray, np.ndarray]:
@@ -44,6 +47,30 @@ def _metric(joint_weight, nv: int) -> tuple[np.ndarray, np.ndarray]:
     return (V / lam) @ V.T, (V * np.sqrt(lam)) @ V.T
 
 
+def _split_levels(levels, mode: str) -> tuple[list[list[Task]], list[Limit]]:
+    """Tasks per level and the limits found among them (checked)."""
+    if isinstance(levels, Task) or not levels:
+        raise InputError("IK: levels must be a non-empty list of lists of tasks")
+    found: list[Limit] = []
+    out: list[list[Task]] = []
+    for k, level in enumerate(levels):
+        if isinstance(level, (Task, Limit)):
+            level = [level]
+        tasks = []
+        for t in level:
+            if isinstance(t, Limit):
+                found.append(t)
+            elif isinstance(t, Task):
+                tasks.append(t)
+            else:
+                raise InputError(f"IK: level {k} holds {type(t).__name__}, not a Task or Limit")
+        if mode == "nullspace" and any(not t.equality for t in tasks):
+            bad = next(t for t in tasks if not t.equality)
+            raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} (use mode='strict')")
+        out.append(tasks)
+    return out, found
+
+
 class IK:
     """Velocity-level prioritised IK on the configuration manifold of a Pinocchio robot.
 
@@ -52,10 +79,10 @@ class IK:
 
     Modes:
         ``"strict"``: lexicographic hierarchy of any depth, equalities and inequalities at any
-            level; a lower level never changes what a higher level achieved. Each step first
-            tries one QP with every higher level pinned to zero residual (exact whenever they
-            are feasible), else runs the cascade of one QP per level (:func:`solve_strict`),
-            or DAQP's native hierarchical QP with ``backend="daqp_hqp"``.
+            level; a lower level never changes what a higher level achieved
+            (:func:`occtrl.qp.solve_hierarchy`: one QP with every higher level pinned to zero
+            residual when they are feasible, else the cascade of one QP per level), or DAQP's
+            native hierarchical QP with ``hierarchy="daqp"``.
         ``"weighted"``: one QP, level k weighted by ``level_weights[k]`` (Fig. 16).
         ``"nullspace"``: analytic projections (eq. 71-73), equality-only levels; with
             ``priorities`` the projectors become generalized projectors whose entries in [0, 1]
@@ -67,8 +94,10 @@ class IK:
         levels: list of levels, highest priority first, each a list of tasks; a
             :class:`Limit` may be put in any level (limits are hard everywhere anyway).
         mode: ``"strict"``, ``"weighted"`` or ``"nullspace"``.
-        backend: QP solver, ``"daqp"`` (default), ``"proxsuite"``, ``"osqp"``, or
-            ``"daqp_hqp"`` (strict mode only: DAQP's hierarchical QP in one call).
+        solver: QP solver of the strict and weighted modes (:data:`SOLVERS`, names of
+            :mod:`occtrl.qp`): ``"daqp"`` (default), ``"proxqp"``, ``"osqp"`` ...
+        hierarchy: strict mode: ``"cascade"`` (exact, on ``solver``) or ``"daqp"`` (DAQP's
+            hierarchical QP in one call, implicit damping 1e-8).
         damping: Tikhonov weight on ||dq||^2 (units [error]^2 / [tangent]^2): keeps steps
             bounded at singular configurations.
         limits: hard limits; default joint-position and joint-velocity limits of the URDF.
@@ -85,14 +114,14 @@ class IK:
         top_level_tol: see ``correct_top_level`` (default 1e-6: held feet move less than
             about a micrometre per step).
         fast_path: strict mode: first solve the levels in closed form without bounds and
-            inequalities (:func:`solve_strict_unconstrained`); when that answer violates
-            nothing it is the exact strict answer and the QPs are skipped.
+            inequalities; when that answer violates nothing it is the exact strict answer and
+            the QPs are skipped.
         pin_feasible: strict mode: first try one QP, the last level's, with every higher
             level pinned to zero residual; when it is feasible it is the strict answer (each
             higher level achieves its best), else the cascade runs level by level.
 
     Raises:
-        InputError, UnknownNameError: bad levels, mode or backend.
+        InputError, UnknownNameError: bad levels, mode, solver or hierarchy.
     """
 
     def __init__(
@@ -100,7 +129,7 @@ class IK:
         robot: Robot,
         levels: Sequence[Sequence[Task | Limit]],
         mode: str = "strict",
-        backend: str = "daqp",
+        solver: str = "daqp",
         damping: float = 1e-6,
         limits: Sequence[Limit] | None = None,
         level_weights: Sequence[float] | None = None,
@@ -110,44 +139,23 @@ class IK:
         top_level_tol: float = 1e-6,
         fast_path: bool = False,
         pin_feasible: bool = True,
+        hierarchy: str = "cascade",
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
-        if backend not in BACKENDS:
-            raise UnknownNameError("IK backend", backend, BACKENDS)
-        if backend == "daqp_hqp" and mode != "strict":
-            raise InputError("IK: backend 'daqp_hqp' is DAQP's hierarchical QP: it needs mode='strict'")
-        if isinstance(levels, Task) or not levels:
-            raise InputError("IK: levels must be a non-empty list of lists of tasks")
-        self.robot = robot
-        self.mode = mode
-        self.backend = backend
+        if solver not in SOLVERS:
+            raise UnknownNameError("IK solver", solver, SOLVERS)
+        if hierarchy not in HIERARCHIES:
+            raise UnknownNameError("IK hierarchy", hierarchy, HIERARCHIES)
+        if hierarchy == "daqp" and mode != "strict":
+            raise InputError("IK: hierarchy='daqp' is DAQP's hierarchical QP: it needs mode='strict'")
         if not damping >= 0:
             raise InputError(f"IK: damping must be >= 0, got {damping}")
+        self.robot = robot
+        self.mode, self.solver, self.hierarchy = mode, solver, hierarchy
         self.damping = float(damping)
-        found_limits: list[Limit] = []
-        self.levels: list[list[Task]] = []
-        for k, level in enumerate(levels):
-            if isinstance(level, (Task, Limit)):
-                level = [level]
-            tasks = []
-            for t in level:
-                if isinstance(t, Limit):
-                    found_limits.append(t)
-                elif isinstance(t, Task):
-                    tasks.append(t)
-                else:
-                    raise InputError(f"IK: level {k} holds {type(t).__name__}, not a Task or Limit")
-            if mode == "nullspace" and any(not t.equality for t in tasks):
-                bad = next(t for t in tasks if not t.equality)
-                raise InputError(f"IK: nullspace mode handles equality tasks only; level {k} holds {bad.name} "
-                                 "(use mode='strict')")
-            self.levels.append(tasks)
-        if limits is None:
-            limits = found_limits or [JointPositionLimit(robot), JointVelocityLimit(robot)]
-        else:
-            limits = [*limits, *found_limits]
-        self.limits = list(limits)
+        self.levels, found_limits = _split_levels(levels, mode)
+        self.limits = list(found_limits or [JointPositionLimit(robot), JointVelocityLimit(robot)]) if limits is None else [*limits, *found_limits]
         self._position_limit = JointPositionLimit(robot)
         L = len(self.levels)
         if level_weights is None:
@@ -157,22 +165,18 @@ class IK:
         self.level_weights = [float(w) for w in level_weights]
         self._metric, self._weight_sqrt = _metric(joint_weight, robot.nv)
         self.priorities = None if priorities is None else self._check_priorities(priorities, L)
-        self.state = RobotState(robot)
-        self._backends = [make_backend(backend) for _ in range(L)] if backend != "daqp_hqp" else []
-        self._weighted_backend = make_backend(backend) if mode == "weighted" else None
-        self._hqp = DaqpHierarchical() if backend == "daqp_hqp" else None
-        self._buffers: list = []
-        use_pins = mode == "strict" and backend != "daqp_hqp" and pin_feasible
-        self._pinned = (make_backend(backend), []) if use_pins else None
         self.correct_top_level = bool(correct_top_level)
         self.top_level_tol = float(top_level_tol)
-        self._projector = make_backend("daqp")
         self.fast_path = bool(fast_path)
-        self._floating_base = robot.floating_base
-        self._drift_data = robot.model.createData()
-        self._zero_v = np.zeros(robot.nv)
         self.fast_steps = 0  # steps answered by the closed form (diagnostics)
-        self._level_rows: list[LevelRows] = []
+        self._continuing = False  # this step starts where the last one ended
+        self._floating_base = robot.floating_base
+        self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible))
+
+    @property
+    def state(self):
+        """The kinematics of the last step (:class:`~occtrl.ik.RobotState`)."""
+        return self.workspace.state
 
     @staticmethod
     def _check_priorities(priorities: np.ndarray, L: int) -> np.ndarray:
@@ -197,10 +201,14 @@ class IK:
     # ------------------------------------------------------------------ step
     def _check_q(self, q: np.ndarray) -> tuple[np.ndarray, bool]:
         robot = self.robot
+        last = self.workspace.ff_q
+        self._continuing = last is not None and np.array_equal(q, last)
+        if self._continuing:  # the configuration our last step returned: checked already
+            return last.copy(), False
         q = np.array(q, dtype=float)  # copy: never touch the caller's array
         if q.shape != (robot.nq,):
             raise InputError(f"IK.step: q must have shape ({robot.nq},), got {q.shape}")
-        if not np.all(np.isfinite(q)):
+        if not math.isfinite(q.sum()):  # one reduction; NaN and inf propagate through the sum
             raise InputError(f"IK.step: q has non-finite entries at indices {np.flatnonzero(~np.isfinite(q)).tolist()}")
         if self._floating_base:
             nrm = math.sqrt(q[3:7] @ q[3:7])
@@ -209,85 +217,158 @@ class IK:
             if abs(nrm - 1.0) > 1e-9:  # keep q bit-identical otherwise (kinematics cache)
                 q[3:7] /= nrm
         clamped = False
-        if not robot.within_limits(q):
+        if (q < robot.lower).any() or (q > robot.upper).any():
             bad = np.flatnonzero((q < robot.lower) | (q > robot.upper)).tolist()
             idx_q = list(robot.model.idx_qs)
             names = [robot.model.names[idx_q.index(i)] for i in bad[:5] if i in idx_q]
             warnings.warn(f"IK.step: configuration outside the joint limits at q indices {bad[:10]} "
-                          f"(joints {names}); clamped", JointLimitWarning, stacklevel=3)
+                          f"(joints {names}); clamped", JointLimitWarning, stacklevel=3)  # fmt: skip
             q = robot.clamp(q)
             clamped = True
         return q, clamped
 
-    def _rows(self) -> tuple[list[LevelRows], list[list[float]]]:
-        """Linearise every task into its level's preallocated rows (reallocated on size change)."""
-        nv = self.robot.nv
+    def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
+        """Linearise every task into its level's preallocated rows (one slot per task, views
+        of the level's buffers; rebuilt when a task's size changes). Unit-weight frame tasks
+        are written inline: the hot path of a step."""
+        ws = self.workspace
+        st = ws.state
+        oMf, model, data = st.data.oMf, st.model, st.data
         errors = []
         for k, tasks in enumerate(self.levels):
-            parts = [(t, *t.rows(self.state)) for t in tasks]
-            me = sum(a.shape[0] for t, a, _ in parts if t.equality)
-            mi = sum(a.shape[0] for t, a, _ in parts if not t.equality)
-            lv = self._level_rows[k] if k < len(self._level_rows) else None
-            if lv is None or lv.n_eq != me or lv.n_in != mi:
-                lv = LevelRows(np.zeros((me, nv)), np.zeros(me), np.zeros((mi, nv)), np.zeros(mi))
-                if k < len(self._level_rows):
-                    self._level_rows[k] = lv
-                else:
-                    self._level_rows.append(lv)
-            re = ri = 0
+            plan = ws.plans[k]
+            for t in tasks:
+                t.prepare(st)  # targets captured, hulls rebuilt: the sizes are known after it
+            if plan is None or any(sl.A.shape[0] != sl.task.dim for sl in plan if sl.kind == 0):
+                plan = ws.plan(k, tasks)
             errs = []
             lm = 0.0
-            for t, a, b in parts:
-                m = a.shape[0]
-                if t.equality:
-                    lv.A[re : re + m] = a
-                    lv.b[re : re + m] = b
-                    re += m
-                    e2 = (b @ b) / (t.gain * t.gain)
-                    errs.append(math.sqrt(e2))
-                    lm += t.lm_damping * e2
+            for sl in plan:
+                t = sl.task
+                if sl.version != t.weight_version:
+                    sl.kind, sl.version = slot_kind(t), t.weight_version
+                A, b = sl.A, sl.b
+                if sl.kind == 1:  # b = p* - p, A = world-aligned linear Jacobian (the masked rows)
+                    rows = t._rows
+                    if rows.size == 3:
+                        np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
+                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+                    else:
+                        b[...] = (t._p_target - oMf[t.frame_id].translation)[rows]
+                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[rows]
+                elif sl.kind == 2:  # pose_error_jacobian, in place
+                    M = oMf[t.frame_id]
+                    J = st.local_jacobian(t.frame_id)
+                    np.subtract(t._p_target, M.translation, out=b[:3])
+                    np.matmul(M.rotation, J[:3], out=A[:3])
+                    R_err = t._target_se3().actInv(M).rotation
+                    np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
+                    b[3:] = pin.log3(R_err)
+                    np.negative(b[3:], out=b[3:])
                 else:
-                    lv.G[ri : ri + m] = a
-                    lv.h[ri : ri + m] = b
-                    ri += m
-                    errs.append(max(0.0, float(-b.min(initial=0.0))) / t.gain)  # worst violation
-            lv.damping = lm
-            errors.append(errs)
-        return self._level_rows, errors
+                    t.write_rows(st, A, b)
+                    if not t.equality:
+                        errs.append(max(0.0, -float(b.min(initial=0.0))) / t.gain)  # worst violation
+                        continue
+                if sl.kind and t.gain != 1.0:
+                    b *= t.gain
+                e2 = float(b @ b) / (t.gain * t.gain)
+                errs.append(math.sqrt(e2))
+                if t.lm_damping:
+                    lm += t.lm_damping * e2
+            ws.rows[k].damping = lm
+            errors.append(tuple(errs))
+        return ws.rows, tuple(errors)
 
     def _bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        nv = self.robot.nv
-        lo, hi = np.full(nv, -np.inf), np.full(nv, np.inf)
+        """The joint limits of this step as bounds on dq, written into the workspace."""
+        hard = self.workspace.hard
+        lo, hi = hard.lb, hard.ub
+        lo.fill(-np.inf)
+        hi.fill(np.inf)
         for lim in self.limits:
-            a, b = lim.compute_bounds(self.state, dt)
-            np.maximum(lo, a, out=lo)
-            np.minimum(hi, b, out=hi)
+            lim.write_bounds(self.workspace.state, dt, lo, hi)
         return lo, hi
 
-    def _drift_estimate(self, top: LevelRows, q: np.ndarray, dq: np.ndarray) -> float:
-        """Second-order motion (m) of the level-0 frames over the step q -> q + dq, at a point
-        10 cm from each frame (linear part + 0.1 m times the angular part).
-
-        p(q + dq) = p(q) + J dq + 1/2 a(q, v=dq, a=0) + ...: the classical acceleration of
-        each frame at velocity dq (one forward pass). Level-0 tasks that are not frames fall
-        back to a bound, |dq|^2 times a 1 m lever.
-        """
-        if top.n_eq == 0:
-            return 0.0
-        model, data = self.robot.model, self._drift_data
-        pin.forwardKinematics(model, data, q, dq, self._zero_v)
-        out = 0.0
-        for t in self.levels[0]:
+    def _top_errors(self, e: np.ndarray, start: bool) -> None:
+        """The level-0 equality tasks' errors into ``e`` (their rows' order): at the step's
+        start from the rows themselves where they are unit-weight frame rows (b = -gain e),
+        else (and at the end) from the kinematics of the current state."""
+        ws = self.workspace
+        st = ws.state
+        oMf = st.data.oMf
+        if start:
+            sig = tuple((sl.kind, sl.task.gain) for sl in ws.plans[0] if sl.task.equality)
+            if sig != ws.top_signature:  # which rows are plain frame rows, their gains
+                r = 0
+                for sl in ws.plans[0]:
+                    if sl.task.equality:
+                        m = sl.A.shape[0]
+                        ws.top_plain[r : r + m] = sl.kind > 0
+                        ws.top_gains[r : r + m] = sl.task.gain
+                        r += m
+                ws.top_signature, ws.top_gain1 = sig, bool((ws.top_gains == 1.0).all())
+                ws.top_sizes = [(sl.kind, sl.A.shape[0]) for sl in ws.plans[0] if sl.task.equality]
+                ws.top_generic = any(k == 0 for k, _ in sig)
+            if ws.top_gain1:
+                np.negative(ws.rows[0].b, out=e)
+            else:
+                np.divide(ws.rows[0].b, ws.top_gains, out=e)
+                np.negative(e, out=e)
+            if not ws.top_generic:
+                return
+        r = 0
+        for sl in ws.plans[0]:
+            t = sl.task
             if not t.equality:
                 continue
-            fid = getattr(t, "frame_id", None)
-            if fid is None or hasattr(t, "reference_id"):
-                out = max(out, float(dq @ dq))
-                continue
-            a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
-            # motion of a point 10 cm from the frame (a sole corner): linear + 0.1 m x angular
-            out = max(out, 0.5 * (math.sqrt(a[:3] @ a[:3]) + 0.1 * math.sqrt(a[3:] @ a[3:])))
-        return out
+            m = sl.A.shape[0]
+            if sl.kind == 0:
+                e[r : r + m] = t.compute_error(st)
+            elif not start:
+                M = oMf[t.frame_id]
+                if sl.kind == 2:
+                    np.subtract(M.translation, t._p_target, out=e[r : r + 3])
+                    e[r + 3 : r + 6] = pin.log3(t._target_se3().actInv(M).rotation)
+                else:
+                    e[r : r + m] = (M.translation - t._p_target)[t._rows]
+            r += m
+
+    def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows) -> np.ndarray:
+        """Keep the level-0 equality tasks where the step put them, to ``top_level_tol``.
+
+        The step is linearised: e(q (+) dq) = e + J dq + rho, rho the second-order and higher
+        motion (a 0.1 rad leg step moves a held foot by millimetres). The errors are measured
+        at q_next (one kinematics pass, the one the next step starts from); where they miss the
+        step's aim ``(1 - gain) e`` by more than the tolerance at a point 10 cm from a frame
+        (position + 0.1 m x orientation error; task units for other tasks), q_next is
+        projected back by Gauss-Newton. The measured remainder rho of the unit-weight frame
+        tasks is also kept: the next step's rows anticipate it (``J dq = -gain e - rho``), so
+        held frames move at third order and the projection is rarely needed.
+        """
+        ws = self.workspace
+        e0, e1 = ws.e_start, ws.e_next
+        ws.state.update(q_next)
+        self._top_errors(e1, start=False)
+        miss = e1 if ws.top_gain1 else e1 - (1.0 - ws.top_gains) * e0
+        sq = miss * miss
+        worst, r = 0.0, 0
+        for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
+            if kind == 2:
+                w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
+            else:
+                w = math.sqrt(sq[r : r + m].sum())
+            if w > worst:
+                worst = w
+            r += m
+        rho = ws.ff_next  # rho = e1 - e0 - J dq on the unit-weight frame rows (J dq = A dq there)
+        np.subtract(e1, e0, out=rho)
+        rho -= top.A @ dq
+        rho *= ws.top_plain
+        if worst > self.top_level_tol:
+            q_next = self._project_top_level(q_next)
+        ws.ff_q = q_next.copy()
+        return q_next
 
     def _project_top_level(self, q: np.ndarray, tol: float = 1e-10) -> np.ndarray:
         """Gauss-Newton projection of q onto the level-0 equality tasks (second-order drift):
@@ -296,25 +377,29 @@ class IK:
         tasks = [t for t in self.levels[0] if t.equality]
         if not tasks:
             return q
-        pl = self._position_limit
-        nv = self.robot.nv
-        E = np.zeros((0, nv))
+        ws, pl, nv = self.workspace, self._position_limit, self.robot.nv
         for _ in range(3):
-            self.state.update(q)
-            rows = [t.rows(self.state) for t in tasks]
+            ws.state.update(q)
+            rows = [t.rows(ws.state) for t in tasks]
             J = np.vstack([a for a, _ in rows])
             e = -np.concatenate([b / t.gain for t, (_, b) in zip(tasks, rows)])  # S e
             if np.abs(e).max() < tol:
                 break
-            lo, hi = pl.compute_bounds(self.state, 1.0)
+            lo, hi = pl.compute_bounds(ws.state, 1.0)
             # minimum-norm correction first; the bounded QP only when it would leave the limits
             dqc = -J.T @ np.linalg.solve(J @ J.T + 1e-10 * np.eye(J.shape[0]), e)
             if np.any(dqc < lo) or np.any(dqc > hi):
                 H = J.T @ J
                 H[np.diag_indices(nv)] += 1e-10
-                dqc = self._projector.solve(H, J.T @ e, E, np.zeros(0), E, np.zeros(0), lo, hi)
-                if not (self._projector.ok and np.isfinite(dqc).all()):
+                problem = QPProblem(H, J.T @ e, lb=lo, ub=hi)
+                if ws.projector is None:
+                    ws.projector = make_solver("daqp", problem, options={"primal_tol": 1e-9})
+                else:
+                    ws.projector.update(P=H, q=J.T @ e, lb=lo, ub=hi)
+                res = ws.projector.solve()
+                if not res.usable:
                     break
+                dqc = res.x
             q = pin.integrate(self.robot.model, q, np.clip(dqc, lo, hi))
             if np.abs(e).max() < 1e-5:  # Gauss-Newton is quadratic: now ~1e-10, no re-check
                 break
@@ -325,6 +410,19 @@ class IK:
         q_next, info = self.step(q, dt)
         return info.dq / dt, info
 
+    def _solve(self, rows: list[LevelRows], lo: np.ndarray, hi: np.ndarray):
+        """dq, per-level residuals (or None), relaxed flags (or None), ok, route."""
+        ws = self.workspace
+        if self.mode == "strict":
+            res = solve_strict(rows, ws.hard, ws.qps, self.damping, self._metric, self.hierarchy, self.fast_path)
+            self.fast_steps += res.route == "closed_form"
+            return res.x.copy(), res.residuals, res.relaxed, res.ok, res.route
+        if self.mode == "weighted":
+            dq, ok = solve_weighted(rows, self.level_weights, ws.hard, ws.qps, self.damping, self._metric)
+            return dq, None, None, ok, "weighted"
+        dq, _ = solve_nullspace(rows, lo, hi, self.damping, self._weight_sqrt, self.priorities)
+        return dq, None, None, True, "nullspace"
+
     def step(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, IKInfo]:
         """One IK step from ``q`` (nq,) over ``dt`` seconds: ``(q_next (nq,), info)``.
 
@@ -334,55 +432,48 @@ class IK:
             JointLimitWarning: q outside the limits (it is clamped first).
         """
         t0 = time.perf_counter()
-        if not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
+        if not (isinstance(dt, numbers.Real) and dt > 0 and math.isfinite(dt)):
             raise InputError(f"IK.step: dt must be a positive number of seconds, got {dt!r}")
         q, clamped = self._check_q(q)
-        self.state.update(q)
+        ws = self.workspace
+        ws.state.update(q)
         rows, errors = self._rows()
+        top = rows[0]
+        hold = self.correct_top_level and top.n_eq > 0
+        if hold:
+            ws.prepare_top(top.n_eq)
+            self._top_errors(ws.e_start, start=True)
+            # anticipate the remainder measured at the last step, when this step continues it
+            if self._continuing:
+                top.b -= ws.ff_next
         lo, hi = self._bounds(dt)
         t1 = time.perf_counter()
-        relaxed = [False] * len(rows)
-        residuals = None
-        if self.mode == "strict":
-            if self._hqp is not None:
-                dq = self._hqp.solve(rows, lo, hi)
-                ok = self._hqp.ok
-            else:
-                fast = solve_strict_unconstrained(rows, lo, hi, self.damping, self._metric) if self.fast_path else None
-                if fast is not None:
-                    dq, residuals = fast
-                    ok = True
-                    self.fast_steps += 1
-                else:
-                    dq, residuals, relaxed, ok = solve_strict(rows, lo, hi, self._backends, self.damping, self._metric,
-                                                              buffers=self._buffers, pinned=self._pinned)
-        elif self.mode == "weighted":
-            dq, ok = solve_weighted(rows, self.level_weights, lo, hi, self._weighted_backend, self.damping,
-                                    self._metric)
-        else:
-            dq, _ = solve_nullspace(rows, lo, hi, self.damping, self._weight_sqrt, self.priorities)
-            ok = True
+        dq, residuals, relaxed, ok, route = self._solve(rows, lo, hi)
         t2 = time.perf_counter()
-        if not np.isfinite(dq).all():  # solvers guard against this; never integrate NaN
+        if not math.isfinite(dq.sum()):  # solvers guard against this; never integrate NaN
             dq, ok = np.zeros_like(dq), False
-        info_dq = dq.copy()
-        # solver tolerances (1e-9) must not push a joint past its limit
-        np.clip(dq, lo, hi, out=dq)
+        # solver tolerances (1e-9) must not push a joint past its limit (the pinned and
+        # cascade routes return dq clipped already)
+        if route not in ("pinned", "cascade") and ((dq < lo).any() or (dq > hi).any()):
+            np.minimum(np.maximum(dq, lo, out=dq), hi, out=dq)
+            residuals = None
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
-        q_next[pl.idx_q] = np.clip(q_next[pl.idx_q], pl.q_lower, pl.q_upper)
-        if self.correct_top_level and self._drift_estimate(rows[0], q, dq) > self.top_level_tol:
-            q_next = self._project_top_level(q_next)
-        tol = 1e-9
-        active = np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist()
-        if residuals is None or not np.all(dq == info_dq):
+        q_next[pl.sel_q] = np.minimum(np.maximum(q_next[pl.sel_q], pl.q_lower), pl.q_upper)
+        if hold:
+            q_next = self._hold_top_level(q_next, dq, top)
+        if residuals is None:
             residuals = [lv.residual(dq) for lv in rows]
-        active_in = [np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist() for lv in rows]
-        if self.mode != "strict" or self._hqp is not None:
-            relaxed = [bool(np.any(lv.G @ dq > lv.h + 1e-7)) for lv in rows]
-        info = IKInfo(residuals, errors, relaxed, active, active_in, t2 - t1, time.perf_counter() - t0, ok, dq, clamped)
+        tol = 1e-9
+        active = tuple(np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist())
+        active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
+        if relaxed is None or route == "daqp_hierarchical":
+            relaxed = [lv.violation(dq) > 1e-7 for lv in rows]
+        dq.flags.writeable = False
+        info = IKInfo(tuple(residuals), errors, tuple(relaxed), active, active_in, t2 - t1, time.perf_counter() - t0, ok, dq,
+                      clamped, route)  # fmt: skip
         return q_next, info
 
     def __repr__(self) -> str:
         sizes = [len(lv) for lv in self.levels]
-        return f"IK({self.robot.name!r}, mode={self.mode!r}, backend={self.backend!r}, tasks per level {sizes})"
+        return f"IK({self.robot.name!r}, mode={self.mode!r}, solver={self.solver!r}, tasks per level {sizes})"
