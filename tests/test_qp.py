@@ -114,7 +114,7 @@ def infeasible_mpc_qp():
     system = Integrator(dim=2, order=2, dt=0.1)
     mpc = MPC(system, 10, 1e-2, u_min=-1, u_max=1, x_min=[-np.inf, -np.inf, -0.2, -0.2], x_max=[np.inf, np.inf, 0.2, 0.2],
               solver="daqp", condensed=False)  # fmt: skip
-    d = mpc.qp_matrices(np.array([5.0, 0.0, 3.0, 0.0]), oc.Reference(np.zeros((10, 4)), np.eye(4)), 0)
+    d = mpc.qp_matrices(0, np.array([5.0, 0.0, 3.0, 0.0]), oc.Reference(np.zeros((10, 4)), np.eye(4)))
     return QPProblem(d["P"], d["q"], C=d["C"], l=d["lc"], u=d["uc"], lb=d["lw"], ub=d["uw"])
 
 
