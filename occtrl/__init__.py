@@ -34,7 +34,7 @@ from .reference import Reference
 
 __version__ = "0.1.0"
 
-_SUBPACKAGES = ("data", "models", "control", "ik", "inverse_dynamics", "robots", "sim", "viz", "problems", "ds")
+_SUBPACKAGES = ("data", "models", "control", "ik", "inverse_dynamics", "loops", "robots", "sim", "viz", "problems", "ds")
 
 
 def __getattr__(name: str) -> Any:  # lazy subpackages: `import occtrl as oc; oc.data.lasa(...)`

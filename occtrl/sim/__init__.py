@@ -22,7 +22,7 @@ Example::
 
 from .contact_wrench import ground_pairs, sole_wrenches
 from .fall_detector import FallDetector
-from .plant import MujocoPlant
+from .plant import MujocoPlant, PlantSnapshot
 from .plant_model import PlantModel, build_plant_model
 from .push import Push
 from .push_protocol import PushProtocol
@@ -37,6 +37,7 @@ __all__ = [
     "FallDetector",
     "MujocoPlant",
     "PlantModel",
+    "PlantSnapshot",
     "Push",
     "PushProtocol",
     "SoleGeometry",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
@@ -18,6 +20,17 @@ _INTEGRATORS = {
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
 }
 _DIVERGED = np.array([mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL], dtype=int)
+
+
+@dataclass(frozen=True, eq=False)
+class PlantSnapshot:
+    """A :class:`MujocoPlant`'s state at one step (:meth:`MujocoPlant.snapshot`)."""
+
+    state: np.ndarray
+    step_index: int
+    tau: np.ndarray
+    fall_reason: str | None
+    fall_time: float | None
 
 
 class MujocoPlant:
@@ -105,6 +118,26 @@ class MujocoPlant:
         self.fall_reason: str | None = None
         self.fall_time: float | None = None
         self.standing_height = float(self.q0[2])
+
+    def snapshot(self) -> PlantSnapshot:
+        """The plant's whole state now (MuJoCo's integration state, warm start included,
+        plant time, last torques, fall state): :meth:`restore` continues from it exactly as
+        the plant would have. Scheduled pushes are not part of it."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, state, spec)
+        state.setflags(write=False)
+        return PlantSnapshot(state, self.step_index, self.tau.copy(), self.fall_reason, self.fall_time)
+
+    def restore(self, snapshot: PlantSnapshot) -> None:
+        """Return to a :meth:`snapshot` of this plant; no push is scheduled after it."""
+        if not isinstance(snapshot, PlantSnapshot) or snapshot.state.shape != (mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION),):
+            raise InputError("restore: expected a snapshot taken from this plant")
+        mujoco.mj_setState(self.model, self.data, snapshot.state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.model, self.data)
+        self.step_index, self.tau = snapshot.step_index, snapshot.tau.copy()
+        self.fall_reason, self.fall_time = snapshot.fall_reason, snapshot.fall_time
+        self._pushes = []
 
     @staticmethod
     def _vector(x: np.ndarray, n: int, name: str) -> np.ndarray:
