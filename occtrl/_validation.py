@@ -69,3 +69,66 @@ def finite_vector(value: Any, size: int, name: str) -> np.ndarray:
         raise InputError(f"{name}: expected {size} values, got shape {np.shape(value)}")
     check_finite(arr, name)
     return arr
+
+
+def check_count(value: Any, name: str, minimum: int = 1) -> int:
+    """An integer setting (a number of components, iterations, basis functions ...).
+
+    Accepts Python and numpy integers and integral floats (``3.0``); rejects booleans,
+    ``None``, strings, non-integral and non-finite numbers, and values below ``minimum``,
+    naming the setting. Never truncates: ``2.5`` is an error, not 2.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if not np.isfinite(value) or int(value) != value:
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def check_real(value: Any, name: str, minimum: float = 0.0, strict: bool = False, unit: str = "") -> float:
+    """A finite real setting ``>= minimum`` (``> minimum`` when ``strict``); ``unit`` is
+    named in the message (e.g. "squared data units")."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name} must be a finite number, got {value!r}")
+    ok = np.isfinite(value) and (value > minimum if strict else value >= minimum)
+    if not ok:
+        rel = ">" if strict else ">="
+        raise InputError(f"{name} must be finite and {rel} {minimum:g}{f' ({unit})' if unit else ''}, got {value!r}")
+    return float(value)
+
+
+def check_states(states: Any, n_states: int, name: str = "states") -> np.ndarray:
+    """A state sequence: a 1-D array of integers in ``range(n_states)`` with at least one
+    step (a copy). Integral floats are accepted; NaN, fractions, booleans and out-of-range
+    indices are named in the error."""
+    s = np.array(states, copy=True)
+    if s.ndim != 1 or s.size == 0:
+        raise InputError(f"{name}: expected a non-empty 1-D sequence of state indices, got shape {s.shape}")
+    if s.dtype.kind == "f" and np.isfinite(s).all() and (s == np.round(s)).all():
+        s = s.astype(int)
+    if s.dtype.kind not in "iu":
+        raise InputError(f"{name}: state indices must be integers, got {states!r}"[:200])
+    bad = np.flatnonzero((s < 0) | (s >= n_states))
+    if bad.size:
+        raise InputError(f"{name}: step {bad[0]} has state {s[bad[0]]}, outside [0, {n_states})")
+    return s.astype(int)
+
+
+#: Data spreads (largest deviation from the mean, data units) outside this range are
+#: rejected where covariances (their squares) are formed: they would leave float64.
+SPREAD_RANGE = (1e-150, 1e150)
+
+
+def check_spread(X: np.ndarray, name: str) -> float:
+    """Largest deviation ``max |x - mean|`` of samples (N, ...) from their mean; raise when
+    it is non-zero and outside :data:`SPREAD_RANGE` (squares would over- or underflow)."""
+    spread = float(np.abs(X - X.mean(axis=0)).max(initial=0.0))
+    lo, hi = SPREAD_RANGE
+    if spread != 0.0 and not lo <= spread <= hi:
+        raise InputError(
+            f"{name}: the data spread over {spread:.3g} (largest deviation from their mean, data units); "
+            f"covariances are squares of it and leave the float64 range outside [{lo:g}, {hi:g}]: rescale the data"
+        )
+    return spread

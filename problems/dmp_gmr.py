@@ -71,7 +71,7 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, n_components: int
     for j in range(2):
         ax = axes[1 + j]
         ax.plot(s, f[:, j], ".", color="0.6", ms=2, label="targets of eq. (12)")
-        plot_gaussians(ax, gdmp.gmm_.means_, gdmp.gmm_.full_covariances, dims=(0, 1 + j), color="tab:green", alpha=0.3, label="GMM on [s, f]")
+        plot_gaussians(ax, gdmp.gmm_.means_, gdmp.gmm_.full_covariances_, dims=(0, 1 + j), color="tab:green", alpha=0.3, label="GMM on [s, f]")
         plot_band(ax, sq, fm[:, j], np.sqrt(fc[:, j, j]), color="tab:red", label="GMR f(s), 1 s.d.")
         ax.set_xlabel("phase s [-]")
         ax.set_ylabel(f"forcing f{j + 1} [-] (normalized)")
@@ -85,7 +85,7 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, n_components: int
     ax = axes[3]
     tt = demos[0].t
     sp = gdmp.phase(tt - tt[0], demos[0].duration)
-    mu_s, var_s = gdmp.gmm_.means_[:, 0], gdmp.gmm_.full_covariances[:, 0, 0]
+    mu_s, var_s = gdmp.gmm_.means_[:, 0], gdmp.gmm_.full_covariances_[:, 0, 0]
     h = gdmp.gmm_.weights_ * np.exp(-0.5 * (sp[:, None] - mu_s) ** 2 / var_s) / np.sqrt(var_s)
     h /= h.sum(axis=1, keepdims=True)
     colors = plt.cm.viridis(np.linspace(0, 0.9, n_components))

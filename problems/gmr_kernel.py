@@ -54,9 +54,9 @@ def run(
     for ax, (title, m), (mean, cov), r in zip(axes, models, preds, rmse):
         ax.plot(t, y, ".", color="0.55", ms=4, label="datapoints")
         if m.n_components <= 20:
-            plot_gaussians(ax, m.means_, m.full_covariances, color="tab:green", alpha=0.25, label="GMM (1 s.d.)")
+            plot_gaussians(ax, m.means_, m.full_covariances_, color="tab:green", alpha=0.25, label="GMM (1 s.d.)")
         else:
-            plot_gaussians(ax, m.means_, m.full_covariances, color="tab:green", alpha=0.1, label="GMM (1 s.d.)")
+            plot_gaussians(ax, m.means_, m.full_covariances_, color="tab:green", alpha=0.1, label="GMM (1 s.d.)")
         plot_band(ax, tq, mean[:, 0], np.sqrt(cov[:, 0, 0]), color="tab:red", label="GMR mean, 1 s.d.")
         ax.set_title(f"{title}\nRMSE {r:.2f} mm", fontsize=10)
         ax.set_xlabel("time t [s] (input)")

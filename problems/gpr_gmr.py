@@ -68,7 +68,7 @@ def run(
             ax.plot(t, X[:, j], ".", color="0.4", ms=3, label="datapoints")
             plot_band(ax, tq, mean[:, j], sd[:, j], color=col, label=f"{name} mean, 1 s.d.")
             if r == 1:
-                plot_gaussians(ax, gmm.means_, gmm.full_covariances, dims=(0, 1 + j), color="tab:green", alpha=0.15)
+                plot_gaussians(ax, gmm.means_, gmm.full_covariances_, dims=(0, 1 + j), color="tab:green", alpha=0.15)
             ax.set_xlabel("time t [s]")
             ax.set_ylabel(f"x{j + 1} [mm]")
             ax.set_title(f"{name}: x{j + 1}(t)", fontsize=10)

@@ -110,7 +110,7 @@ def run(
     t_move, t_push = int(1.0 / DT), int(1.6 / DT)
 
     def reference_for(pose: tuple[np.ndarray, float]) -> oc.Reference:
-        r = tpgmm.reference(frames_for(start_mid, *pose), x_in=t_axis, out_dims=list(range(1, 7)), dt=DT, method="gmr")
+        r = tpgmm.reference(frames=frames_for(start_mid, *pose), x_in=t_axis, out_dims=list(range(1, 7)), dt=DT, method="gmr")
         return r.embed(12, list(range(6)))
 
     stage("2/4 TP-GMM Reference for the object's pose; MPC built once in CasADi")

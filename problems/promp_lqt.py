@@ -50,8 +50,8 @@ def run(
     x0 = np.r_[np.mean([d.x[0] for d in demos], axis=0), 0.0, 0.0]
     sol = oc.control.lqt(system, ref, R=R, x0=x0, method="recursive")
     x = sol.x[:, :2]
-    samples0 = promp.sample(8, phase=T, rng=seed)
-    samples1 = post.sample(8, phase=T, rng=seed)
+    samples0 = promp.sample(8, phase=T, random_state=seed)
+    samples1 = post.sample(8, phase=T, random_state=seed)
 
     via_err_promp = float(np.max(np.linalg.norm(mu1[idx] - via, axis=1)))
     via_err_lqt = float(np.max(np.linalg.norm(x[idx] - via, axis=1)))

@@ -79,7 +79,7 @@ def test_relative_tolerance_stops():
 def test_score_samples_is_mixture_density(ct):
     X = _blobs()
     g = GMM(3, ct, random_state=0, max_iter=5, tol=0).fit(X)
-    cov = g.full_covariances
+    cov = g.full_covariances_
     dens = sum(g.weights_[k] * multivariate_normal(g.means_[k], cov[k]).pdf(X) for k in range(3))
     np.testing.assert_allclose(g.score_samples(X), np.log(dens), rtol=1e-11)
     np.testing.assert_allclose(g.predict_proba(X).sum(1), 1.0, rtol=1e-12)
@@ -236,9 +236,9 @@ def test_reference_from_time():
     np.testing.assert_allclose(ref.mu, mean)
     np.testing.assert_allclose(ref.Q, np.linalg.inv(cov + 1e-6 * np.eye(2)), rtol=1e-8)
     np.testing.assert_allclose(ref.mu[:, 0], np.sin(np.linspace(0, 2, 50)), atol=0.08)
-    ref2 = g.reference(np.linspace(0, 2, 50), in_dims=[0], out_dims=[2])
+    ref2 = g.reference(x_in=np.linspace(0, 2, 50), in_dims=[0], out_dims=[2])
     np.testing.assert_allclose(ref2.mu[:, 0], mean[:, 1])
-    with pytest.raises(InputError, match="exactly one"):
+    with pytest.raises(InputError, match="give T"):
         g.reference()
 
 

@@ -175,7 +175,7 @@ def test_lifted_matches_simulation():
 def test_sample_statistics(double_integrator):
     ref = Reference.via_points(30, {10: ([1.0, 0.0], 100.0), -1: ([0.0, 1.0], 100.0)}).embed(4, [0, 1])
     s = lqt(double_integrator, ref, R=1.0, x0=np.zeros(4), method="batch")
-    xs, us = s.sample(4000, rng=0)
+    xs, us = s.sample(4000, random_state=0)
     assert xs.shape == (4000, 30, 4) and us.shape == (4000, 29, 2)
     np.testing.assert_array_equal(xs[:, 0], np.zeros((4000, 4)))
     # sample mean and covariance of the controls match (u_hat, Sigma^u) within Monte Carlo error

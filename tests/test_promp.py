@@ -86,7 +86,7 @@ def test_passes_through_every_via_point_within_3_std():
         # and its own spread there is no larger than the via-point's
         assert np.linalg.eigvalsh(covs[j] - cov[j]).min() > -1e-9
     # samples of the conditioned ProMP go through the via-point too
-    S = c.sample(200, z, rng=0)
+    S = c.sample(200, z, random_state=0)
     assert np.abs(S[:, 1] - X[1]).max() < 3 * np.sqrt(1e-4) * 3
 
 
@@ -121,7 +121,7 @@ def test_infinitely_wide_via_point_returns_the_prior(promp):
 
 
 def test_sampling_statistics(promp):
-    S = promp.sample(4000, 30, rng=1)
+    S = promp.sample(4000, 30, random_state=1)
     m, v = promp.mean_var(30, noise=False)
     np.testing.assert_allclose(S.mean(0), m, atol=4 * np.sqrt(v.max() / 4000))
     np.testing.assert_allclose(S.var(0), v, rtol=0.15, atol=1e-4)

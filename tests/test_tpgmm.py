@@ -78,7 +78,7 @@ def test_moving_frames_reproduced_for_new_frames():
     for _ in range(5):
         x, f = moving_target(rng)  # unseen object motion and start pose
         for method in ("product", "gmr"):
-            ref = tp.reference(f, method=method)  # time-varying frames: one step per frame step
+            ref = tp.reference(frames=f, method=method)  # time-varying frames: one step per frame step
             assert isinstance(ref, Reference) and ref.mu.shape == (T, 2)
             assert _rel_err(ref.mu, x[:, 1:]).max() < 0.05
     # a GMM on the world data, blind to the frames, cannot do it
@@ -97,12 +97,12 @@ def test_handover_between_two_frames():
     for _ in range(5):
         x, f = handover(rng)
         truth = x[:, 1:]
-        rms = {m: np.sqrt((_rel_err(tp.reference(f, T=T, method=m).mu, truth) ** 2).mean()) for m in ("product", "gmr")}
+        rms = {m: np.sqrt((_rel_err(tp.reference(T, frames=f, method=m).mu, truth) ** 2).mean()) for m in ("product", "gmr")}
         base = np.sqrt((_rel_err(g.reference(T=T).mu, truth) ** 2).mean())
         assert rms["product"] < 0.05 and rms["gmr"] < 0.05
         assert base > 2.5 * max(rms.values())
         # both ends are held by one frame each: exact there
-        ref = tp.reference(f, T=T)
+        ref = tp.reference(T, frames=f)
         assert _rel_err(ref.mu[[0, -1]], truth[[0, -1]]).max() < 0.01
 
 
@@ -111,7 +111,7 @@ def test_world_gmm_is_product_of_transformed_frame_gaussians():
     f = frames[0]
     world = tp.world(f)
     assert isinstance(world, GMM)
-    cov = tp.full_covariances
+    cov = tp.full_covariances_
     for k in range(3):
         Q = [np.linalg.inv(f.A[j] @ cov[k, j] @ f.A[j].T) for j in range(2)]
         mu = [f.A[j] @ tp.means_[k, j] + f.b[j] for j in range(2)]
@@ -119,7 +119,7 @@ def test_world_gmm_is_product_of_transformed_frame_gaussians():
         np.testing.assert_allclose(world.covariances_[k], C, rtol=1e-9, atol=1e-14)
         np.testing.assert_allclose(world.means_[k], C @ (Q[0] @ mu[0] + Q[1] @ mu[1]), rtol=1e-9, atol=1e-12)
     mean, _ = world.regress(S, [0], [1, 2])
-    np.testing.assert_allclose(tp.regress(f, S)[0], mean, rtol=1e-12)
+    np.testing.assert_allclose(tp.regress(S, frames=f)[0], mean, rtol=1e-12)
     # time-varying frames equal to the constant ones give the same mixture at every step
     fT = Frames(np.broadcast_to(f.A, (5,) + f.A.shape), np.broadcast_to(f.b, (5,) + f.b.shape))
     _, mT, cT = tp.world_params(fT)
@@ -130,11 +130,11 @@ def test_world_gmm_is_product_of_transformed_frame_gaussians():
 def test_reference_along_state_sequence():
     tp, _, frames = _fit(handover, M=4, K=3)
     states = np.repeat([0, 1, 2], [30, 40, 30])
-    ref = tp.reference(frames[1], states=states)
+    ref = tp.reference(frames=frames[1], states=states)
     world = tp.world(frames[1])
     np.testing.assert_array_equal(ref.states, states)
     np.testing.assert_allclose(ref.mu, world.means_[states])
-    sub = tp.reference(frames[1], states=states, out_dims=[1, 2])
+    sub = tp.reference(frames=frames[1], states=states, out_dims=[1, 2])
     np.testing.assert_allclose(sub.cov, world.covariances_[states][:, 1:, 1:])
 
 
@@ -189,7 +189,7 @@ def test_fit_bad_input():
     with pytest.raises(InputError, match="mix"):
         A = f.A.copy()
         A[:, 1, 0] = 0.5
-        tp.regress(Frames(A, f.b), S, method="gmr")
+        tp.regress(S, frames=Frames(A, f.b), method="gmr")
 
 
 def test_caller_arrays_unmodified_save_load_and_determinism(tmp_path):
@@ -212,7 +212,7 @@ def test_caller_arrays_unmodified_save_load_and_determinism(tmp_path):
     a.save(path)
     c = TPGMM.load(path)
     assert repr(c) == repr(a) and "P=2" in repr(c)
-    np.testing.assert_array_equal(c.reference(frames[0], T=20).mu, a.reference(frames[0], T=20).mu)
+    np.testing.assert_array_equal(c.reference(20, frames=frames[0]).mu, a.reference(20, frames=frames[0]).mu)
     assert c.score(demos, frames) == a.score(demos, frames)
 
 
@@ -223,5 +223,5 @@ def test_other_covariance_types(ct):
     tp = TPGMM(3, ct, max_iter=20, reg=0.0).fit([d for d, _ in data], [f for _, f in data])
     h = np.array(tp.log_likelihood_history_)
     assert np.all(np.diff(h) >= -1e-9 * np.abs(h[:-1]))
-    assert tp.full_covariances.shape == (3, 2, 3, 3)
-    assert np.isfinite(tp.reference(data[0][1], T=10).mu).all()
+    assert tp.full_covariances_.shape == (3, 2, 3, 3)
+    assert np.isfinite(tp.reference(10, frames=data[0][1]).mu).all()

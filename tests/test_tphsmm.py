@@ -104,11 +104,11 @@ def test_moving_frames_reference_and_bad_input(tmp_path):
         tp = TPHSMM(4, max_duration=80, max_iter=5).fit(demos, frames)
     f = frames[0]
     moving = Frames(np.broadcast_to(f.A, (50,) + f.A.shape), np.broadcast_to(f.b, (50,) + f.b.shape))
-    np.testing.assert_allclose(tp.reference(50, moving).mu, tp.reference(50, f).mu, atol=1e-10)
+    np.testing.assert_allclose(tp.reference(50, frames=moving).mu, tp.reference(50, frames=f).mu, atol=1e-10)
     with pytest.raises(InputError, match="8 demos but 5 Frames"):
         tp.fit(demos, frames[:5])
     with pytest.raises(InputError, match="frames over 50 steps for a horizon of T=40"):
-        tp.reference(40, moving)
+        tp.reference(40, frames=moving)
     with pytest.raises(InputError, match="P=1, D=2 but the model has P=2"):
         tp.world(Frames(f.A[:1], f.b[:1]))
     with pytest.raises(InputError, match="singular"):
@@ -117,11 +117,11 @@ def test_moving_frames_reference_and_bad_input(tmp_path):
     bad[3][5, 1] = np.nan
     with pytest.raises(InputError, match=r"sequence 3.*sample 5, dimension 1"):
         TPHSMM(4).fit(bad, frames)
-    X, states = tp.sample(60, f, random_state=1)
+    X, states = tp.sample(60, random_state=1, frames=f)
     assert X.shape == (60, 2) and np.all(np.diff(states) >= 0)
     np.testing.assert_array_equal(tp.predict(demos[0], frames[0]), np.argmax(tp.predict_proba(demos[0], frames[0]), 1))
     np.testing.assert_allclose(tp.score_sequences(demos, frames).sum(), tp.score(demos, frames))
-    np.testing.assert_allclose(tp.reference_from_states(states, frames=f).mu, tp.world(f).means_[states])
+    np.testing.assert_allclose(tp.reference(states=states, frames=f).mu, tp.world(f).means_[states])
     tp.save(tmp_path / "tp.npz")
     tp2 = TPHSMM.load(tmp_path / "tp.npz")
     assert repr(tp2) == repr(tp) and "P=2" in repr(tp2)

@@ -104,7 +104,7 @@ def test_trajectory_gmm_fit_and_reference(tmp_path):
     tg = TrajectoryGMM(8, n_derivatives=3, dt=dt, max_iter=50).fit(demos)
     states = tg.states_from_demo(demos[0])
     assert states.shape == (80,) and len(np.unique(states)) >= 4
-    ref = tg.reference(states)
+    ref = tg.reference(states=states)
     assert isinstance(ref, Reference) and ref.mu.shape == (80, 2) and ref.dt == dt
     np.testing.assert_array_equal(ref.states, states)
     mean_demo = np.mean(demos, axis=0)
@@ -115,7 +115,7 @@ def test_trajectory_gmm_fit_and_reference(tmp_path):
     assert np.abs(np.diff(ref.mu, axis=0)).max() < np.abs(np.diff(x1, axis=0)).max()
     tg.save(tmp_path / "tg.npz")
     back = TrajectoryGMM.load(tmp_path / "tg.npz")
-    np.testing.assert_array_equal(back.reference(states).mu, ref.mu)
+    np.testing.assert_array_equal(back.reference(states=states).mu, ref.mu)
     assert "C=3" in repr(back)
 
 

@@ -109,8 +109,11 @@ class IOCResult:
         own = self.Q * (m / np.trace(self.R) if self.R is not None else 1.0)
         return np.linalg.norm(own - truth, axis=(1, 2)) / np.linalg.norm(truth, axis=(1, 2))
 
-    def reference(self, dt: float | None = None) -> Reference:
-        """The recovered cost as a :class:`Reference` (targets ``mu``, precisions ``Q_t``)."""
+    def reference(self, T: int | None = None, *, dt: float | None = None) -> Reference:
+        """The recovered cost as a :class:`Reference` (targets ``mu``, precisions ``Q_t``)
+        over the demonstrations' horizon (``T``, if given, must match it)."""
+        if T is not None and T != len(self.mu):
+            raise InputError(f"reference: the recovered cost is over T={len(self.mu)} steps, got T={T}")
         return Reference(self.mu, self.Q_t, states=self.segments, dt=dt)
 
 

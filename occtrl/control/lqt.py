@@ -247,19 +247,19 @@ class LQTSolution:
         return sigma * cu, sigma * cx
 
     def sample(
-        self, n_samples: int, sigma: float = 1.0, rng: np.random.Generator | int | None = None
+        self, n_samples: int, sigma: float = 1.0, random_state: np.random.Generator | int | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Draw trajectories from ``N(u_hat, Sigma^u)`` mapped through the dynamics (eq. 51-52).
 
         Args:
             n_samples: number of trajectories.
             sigma: scale of the covariance (the chapter's sigma).
-            rng: numpy Generator or seed.
+            random_state: numpy Generator or seed.
 
         Returns:
             states (n_samples, T, n) and controls (n_samples, T-1, m).
         """
-        rng = np.random.default_rng(rng)
+        rng = np.random.default_rng(random_state)
         S = sigma * self.cov_u
         w, V = np.linalg.eigh(S)  # PSD square root: robust where S is nearly singular
         L = V * np.sqrt(np.clip(w, 0.0, None))

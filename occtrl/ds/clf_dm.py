@@ -97,7 +97,7 @@ class CLFDM(Policy):
         self.lyapunov_ = WSAQF.fit(xn[::q], data.xdot[::q] / self.scale_, self.n_asym, self.w, max_iter=self.max_iter,
                                    trace_max=self.trace_max)
         gmm = fit_joint_gmm(data, self.n_components, self.reg, self.random_state)
-        self.mixture_ = LinearMixture.from_joint(gmm.weights_, gmm.means_, gmm.full_covariances)
+        self.mixture_ = LinearMixture.from_joint(gmm.weights_, gmm.means_, gmm.full_covariances_)
         self.attractor = tgt
         speeds = np.linalg.norm(data.xdot, axis=1)
         self.rho0_ = self.rho_margin * float(np.median(speeds))

@@ -137,7 +137,7 @@ class GMRDS(Policy):
         """Fit the GMM on ``[x, xdot]`` of the demos (see :func:`training_data` for the checks)."""
         data = training_data(demos, target, subsample=self.subsample, shift=shift)
         gmm = fit_joint_gmm(data, self.n_components, self.reg, self.random_state)
-        self._set_mixture(gmm.weights_, gmm.means_, gmm.full_covariances, data.target)
+        self._set_mixture(gmm.weights_, gmm.means_, gmm.full_covariances_, data.target)
         self._mark_fitted()
         return self
 

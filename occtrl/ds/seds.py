@@ -266,7 +266,7 @@ class SEDS(Policy):
         xn, vn = (data.x - tgt) / s, data.xdot / s  # normalized positions, velocities in 1/s
         norm = type(data)(xn, vn, np.zeros(D), [(x - tgt) / s for x in data.trajectories], [v / s for v in data.velocities], data.dt)
         gmm = fit_joint_gmm(norm, K, self.reg / s**2, self.random_state)
-        p0 = self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances, D)
+        p0 = self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances_, D)
         N = xn.shape[0]
         solver, Jf, lb, ub = self._solver(D, N)
         p0 = np.clip(p0, lb + 1e-9, ub - 1e-9)

@@ -29,7 +29,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite, check_real
 from .._validation import finite_vector as _vec
 from ..exceptions import InputError
 from ..reference import Reference
@@ -118,8 +118,8 @@ class DMP(Model):
             raise InputError(f"forcing must be 'lwr' or 'gmr', got {forcing!r}")
         self.n_basis, self.stiffness, self.damping, self.alpha = int(n_basis), float(stiffness), damping, alpha
         self.overlap, self.scaling, self.regression = float(overlap), scaling, regression
-        self.ridge, self.forcing, self.n_components = _check_ridge(ridge), forcing, int(n_components)
-        self.precision = float(precision)
+        self.ridge, self.forcing, self.n_components = _check_ridge(ridge), forcing, check_count(n_components, "n_components")
+        self.precision = check_real(precision, "precision", unit="1/units^2")
         self.given_derivatives = bool(given_derivatives)
         # RBFs at regular time intervals, i.e. at s = exp(-alpha u_k) (section 3.3)
         centers = np.exp(-alpha * np.linspace(0.0, 1.0, self.n_basis))
@@ -400,21 +400,35 @@ class DMP(Model):
         return x
 
     # ------------------------------------------------------------------ reference
-    def reference(self, T: int | None = None, goal: np.ndarray | None = None, start: np.ndarray | None = None,
-                  tau: float | None = None, order: int = 1) -> Reference:
+    def reference(
+        self,
+        T: int | None = None,
+        *,
+        dt: float | None = None,
+        goal: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+        tau: float | None = None,
+        order: int = 1,
+    ) -> Reference:
         """The rolled-out trajectory as a :class:`~occtrl.reference.Reference`.
 
         Args:
-            T, goal, start, tau: as in :meth:`rollout`.
+            T: number of steps (default: the demos' length).
+            dt: time step in s (default: ``tau / (T - 1)``, the movement over the horizon);
+                a horizon ``dt (T - 1)`` longer than ``tau`` lets the attractor settle.
+            goal, start, tau: as in :meth:`rollout` (``tau``: the movement's duration).
             order: 1 for positions (n = D), 2 for ``[x, dx]`` (n = 2 D, velocities per s).
 
         Returns:
-            Reference with ``dt = tau / (T - 1)``; precision ``precision * I`` for the LWR
-            forcing, the inverse of the propagated forcing covariance for the GMR forcing.
+            Reference with ``dt``; precision ``precision * I`` for the LWR forcing, the
+            inverse of the propagated forcing covariance for the GMR forcing.
         """
         if order not in (1, 2):
-            raise InputError(f"order must be 1 or 2, got {order}")
-        r = self.rollout(T, goal=goal, start=start, tau=tau, full=True)
+            raise InputError(f"order must be 1 or 2, got {order!r}")
+        self._check_fitted()
+        T = self.T_ if T is None else check_count(T, "T", minimum=2)
+        duration = None if dt is None else check_real(dt, "dt", strict=True, unit="s") * (T - 1)
+        r = self.rollout(T, goal=goal, start=start, tau=tau, duration=duration, full=True)
         assert isinstance(r, DMPRollout)
         mu = r.x if order == 1 else np.hstack([r.x, r.dx])
         dt = float(r.t[1] - r.t[0])
@@ -506,7 +520,7 @@ class DMP(Model):
 
     def _gmr_state(self) -> dict[str, np.ndarray]:
         g = self.gmm_
-        return {"gmm_weights": g.weights_, "gmm_means": g.means_, "gmm_covariances": g.full_covariances,
+        return {"gmm_weights": g.weights_, "gmm_means": g.means_, "gmm_covariances": g.full_covariances_,
                 "s_min": np.array(self.s_min_)}
 
     def _set_gmr_state(self, state: dict[str, np.ndarray]) -> None:

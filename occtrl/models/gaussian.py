@@ -45,6 +45,10 @@ def estimate_covariances(
 ) -> np.ndarray:
     """M-step covariances from weighted data.
 
+    Every type is computed from the centered samples ``x_n - mu_k`` (not as
+    ``E[x x^T] - mu mu^T``, which cancels catastrophically for data far from the origin and
+    can turn negative), so the result is positive semi-definite before ``reg`` is added.
+
     Args:
         X: data, shape (N, D).
         resp: responsibilities (or any non-negative weights), shape (N, K).
@@ -57,67 +61,90 @@ def estimate_covariances(
         covariances in the native shape of ``covariance_type``.
     """
     K, D = means.shape
-    if covariance_type == "full":
+    if covariance_type in ("full", "tied"):
         cov = np.empty((K, D, D))
         for k in range(K):  # K is small; each product is a BLAS call over N
             diff = X - means[k]
-            cov[k] = (resp[:, k] * diff.T) @ diff / nk[k]
-            cov[k].flat[:: D + 1] += reg
+            cov[k] = (resp[:, k] * diff.T) @ diff
+        if covariance_type == "tied":
+            cov = cov.sum(0) / nk.sum()
+            cov = 0.5 * (cov + cov.T)
+            cov.flat[:: D + 1] += reg
+            return cov
+        cov /= nk[:, None, None]
+        cov[:, np.arange(D), np.arange(D)] += reg
         return cov
-    if covariance_type == "tied":
-        cov = X.T @ X - (nk * means.T) @ means
-        cov /= nk.sum()
-        cov = 0.5 * (cov + cov.T)
-        cov.flat[:: D + 1] += reg
-        return cov
-    avg_X2 = resp.T @ (X * X) / nk[:, None]
-    avg_means2 = means**2
-    avg_X_means = means * (resp.T @ X) / nk[:, None]
-    diag = avg_X2 - 2 * avg_X_means + avg_means2 + reg
+    diag = np.empty((K, D))
+    for k in range(K):
+        diff = X - means[k]
+        diag[k] = resp[:, k] @ (diff * diff)
+    diag /= nk[:, None]
+    diag += reg
     if covariance_type == "diag":
         return diag
     return diag.mean(axis=1)  # spherical
 
 
+def repair_covariances(cov: np.ndarray, covariance_type: str, floor: float = 0.0) -> np.ndarray:
+    """Covariances made positive definite with eigenvalues (variances for ``diag`` and
+    ``spherical``) of at least ``floor`` (squared units of the data).
+
+    Returns the input itself when nothing is to repair, else a copy in which every failing
+    matrix has its eigenvalues floored at ``max(floor, 1e-12 * trace)`` (a collapsed
+    component), with a :class:`DegenerateDataWarning` naming the component.
+    """
+    if covariance_type in ("diag", "spherical"):
+        bad = ~(cov > floor)
+        if not bad.any():
+            return cov
+        k = int(np.argwhere(bad)[0][0]) if covariance_type == "diag" else int(np.flatnonzero(bad)[0])
+        f = max(floor, np.finfo(float).tiny)
+        warnings.warn(f"variance of component {k} ({np.min(cov):.3g}) floored at {f:.3g} (increase reg)", DegenerateDataWarning, stacklevel=3)
+        return np.where(bad, f, cov)
+    C = cov[None] if covariance_type == "tied" else cov
+    if floor <= 0:
+        try:
+            np.linalg.cholesky(C)
+            return cov
+        except np.linalg.LinAlgError:
+            pass
+    w, V = np.linalg.eigh(0.5 * (C + np.swapaxes(C, 1, 2)))
+    f = np.maximum(np.maximum(floor, 1e-12 * np.abs(w).sum(1)), np.finfo(float).tiny)
+    bad = np.flatnonzero(w[:, 0] <= f)  # above 1e-12 * trace, Cholesky cannot fail
+    if bad.size == 0:
+        return cov
+    out = C.copy()
+    for k in bad:
+        out[k] = (V[k] * np.maximum(w[k], f[k])) @ V[k].T
+        warnings.warn(
+            f"covariance of component {k} is not positive definite (min eigenvalue {w[k, 0]:.3g}); "
+            f"eigenvalues floored at {f[k]:.3g} (increase reg)",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
+    return out[0] if covariance_type == "tied" else out
+
+
 def precision_cholesky(cov: np.ndarray, covariance_type: str) -> np.ndarray:
     """Upper Cholesky factor ``U`` of the precision (``P = U U^T``), in native shape.
 
-    A matrix that is not numerically positive definite (a collapsed component) has its
-    eigenvalues floored at ``1e-12 * trace`` and a :class:`DegenerateDataWarning` is issued.
+    A matrix that is not numerically positive definite (a collapsed component) is first
+    repaired by :func:`repair_covariances` (with a :class:`DegenerateDataWarning`).
     """
+    cov = repair_covariances(cov, covariance_type)
     if covariance_type in ("full", "tied"):
         C = cov[None] if covariance_type == "tied" else cov
-        D = C.shape[-1]
-        try:  # common case: all components at once
-            L = np.linalg.cholesky(C)
-            out = np.triu(np.swapaxes(np.linalg.inv(L), 1, 2))  # (L^-1)^T is upper: P = L^-T L^-1
-            return out[0] if covariance_type == "tied" else out
-        except np.linalg.LinAlgError:
-            pass
-        out = np.empty_like(C)
-        for k in range(C.shape[0]):  # find and repair the failing components
-            try:
-                L = np.linalg.cholesky(C[k])
-            except np.linalg.LinAlgError:
-                w, V = np.linalg.eigh(0.5 * (C[k] + C[k].T))
-                floor = max(1e-12 * abs(w).sum(), np.finfo(float).tiny)
-                warnings.warn(
-                    f"covariance of component {k} is not positive definite; eigenvalues "
-                    f"floored at {floor:.3g} (increase reg)",
-                    DegenerateDataWarning,
-                    stacklevel=3,
-                )
-                L = np.linalg.cholesky((V * np.maximum(w, floor)) @ V.T)
-            out[k] = np.linalg.solve(L, np.eye(D)).T  # (L^-1)^T is upper: P = L^-T L^-1
+        L = np.linalg.cholesky(C)
+        out = np.triu(np.swapaxes(np.linalg.inv(L), 1, 2))  # (L^-1)^T is upper: P = L^-T L^-1
         return out[0] if covariance_type == "tied" else out
-    if np.any(cov <= 0):
-        warnings.warn("non-positive variance floored (increase reg)", DegenerateDataWarning, stacklevel=3)
-        cov = np.maximum(cov, np.finfo(float).tiny)
     return 1.0 / np.sqrt(cov)
 
 
 def log_gaussian(X: np.ndarray, means: np.ndarray, prec_chol: np.ndarray, covariance_type: str) -> np.ndarray:
     """Log-densities ``log N(x_n | mu_k, Sigma_k)``, shape (N, K), vectorized over samples.
+
+    Samples and means are first shifted by the mean of the means, so that the expanded
+    quadratic forms below do not cancel for data far from the origin.
 
     Args:
         X: data, shape (N, D).
@@ -127,6 +154,9 @@ def log_gaussian(X: np.ndarray, means: np.ndarray, prec_chol: np.ndarray, covari
     """
     N, D = X.shape
     K = means.shape[0]
+    c = means.mean(axis=0)
+    X = X - c
+    means = means - c
     if covariance_type == "full":
         log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
         # one BLAS call for all components: X (N, D) @ [U_1 ... U_K] (D, K D)

@@ -9,79 +9,38 @@ instead of producing NaN.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_dims
-from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError
-from ..progress import Progress, stage
+from .._validation import as_array, check_count, check_dims, check_real
+from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
-from .base import Model
-from .gaussian import (
-    check_covariance_type,
-    estimate_covariances,
-    log_gaussian,
-    logsumexp,
-    precision_cholesky,
-    to_full,
-)
+from .em import VARIANCE_FLOOR, EMModel
+from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, logsumexp, precision_cholesky, repair_covariances, to_full
 from .gmr import ConditionalMixture, gmr
-from .init import as_rng, kbins_labels, kmeans_plus_plus
+from .init import as_rng
+from .mixture import (
+    COLLAPSED,
+    EMPTY_MASS,
+    check_init,
+    given_responsibilities,
+    hard_responsibilities,
+    init_config,
+    initial_responsibilities,
+    nearest,
+    reseed,
+    warn_degenerate_input,
+)
 from .sequences import as_sequences
 
-INIT_METHODS = ("kmeans++", "kbins", "random")
 
-#: Responsibility mass (in samples) below which a component counts as empty.
-EMPTY_MASS = 1.0
-
-
-def _hard_resp(labels: np.ndarray, K: int) -> np.ndarray:
-    resp = np.zeros((labels.size, K))
-    resp[np.arange(labels.size), labels] = 1.0
-    return resp
-
-
-
-def set_em_settings(
-    model: Any,
-    n_components: int,
-    covariance_type: str,
-    reg: float,
-    init: Any,
-    max_iter: int,
-    tol: float,
-    random_state: Any,
-    verbose: bool,
-) -> None:
-    """Validate and store the EM settings shared by :class:`GMM` and :class:`TPGMM`."""
-    if int(n_components) < 1:
-        raise InputError(f"n_components must be >= 1, got {n_components}")
-    if not (np.isfinite(reg) and reg >= 0):
-        raise InputError(f"reg must be finite and >= 0 (squared data units), got {reg}")
-    if int(max_iter) < 0:
-        raise InputError(f"max_iter must be >= 0, got {max_iter}")
-    if not tol >= 0:
-        raise InputError(f"tol must be >= 0, got {tol}")
-    if isinstance(init, str) and init not in INIT_METHODS:
-        raise InputError(f"init must be one of {INIT_METHODS} or given parameters, got {init!r}")
-    model.n_components = int(n_components)
-    model.covariance_type = check_covariance_type(covariance_type)
-    model.reg = float(reg)
-    model.init = init
-    model.max_iter = int(max_iter)
-    model.tol = float(tol)
-    model.random_state = random_state
-    model.verbose = bool(verbose)
-
-
-class GMM(Model):
+class GMM(EMModel):
     """Gaussian mixture model ``p(x) = sum_k pi_k N(x | mu_k, Sigma_k)`` fitted by EM.
 
     Args:
-        n_components: number of Gaussians K.
+        n_components: number of Gaussians K (an integer >= 1).
         covariance_type: ``"full"``, ``"diag"``, ``"spherical"`` or ``"tied"`` (Fig. 5).
         reg: added to the diagonal of every covariance at every M-step, in squared units of
             the data (as scikit-learn's ``reg_covar``); keeps covariances positive definite
@@ -96,9 +55,9 @@ class GMM(Model):
             ``covariance_type``; used as given, without ``reg``), or with ``"resp"``
             (N, K) responsibilities from which the first M-step starts. A bare (K, D) array
             is read as means.
-        max_iter: maximum number of EM iterations (M-steps).
-        tol: stop when the total log-likelihood changes by less than ``tol`` times its
-            magnitude (relative tolerance).
+        max_iter, tol: EM stopping, the rule of :mod:`occtrl.models.em` (at most
+            ``max_iter`` M-steps; stop when the log-likelihood changes by at most ``tol``
+            relative to it; 0 disables).
         random_state: seed (int) or ``numpy.random.Generator`` for the initialization and
             for :meth:`sample`; the same seed gives identical results.
         verbose: show a progress line of the EM iterations on stderr.
@@ -107,6 +66,7 @@ class GMM(Model):
         weights_: mixing weights pi_k, shape (K,).
         means_: shape (K, D).
         covariances_: native shape of ``covariance_type`` (see :mod:`~occtrl.models.gaussian`).
+        full_covariances_: the covariances as (K, D, D) matrices.
         precisions_cholesky_: upper Cholesky factors of the precisions, native shape.
         log_likelihood_history_: total log-likelihood of the training data after 0, 1, ...,
             ``n_iter_`` iterations (entry 0 is the initialization).
@@ -125,7 +85,11 @@ class GMM(Model):
         random_state: int | np.random.Generator | None = None,
         verbose: bool = False,
     ) -> None:
-        set_em_settings(self, n_components, covariance_type, reg, init, max_iter, tol, random_state, verbose)
+        self.n_components = check_count(n_components, "n_components")
+        self.covariance_type = check_covariance_type(covariance_type)
+        self.reg = check_real(reg, "reg", unit="squared data units")
+        self.init = check_init(init)
+        self._set_em_settings(max_iter, tol, random_state, verbose)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -143,14 +107,20 @@ class GMM(Model):
         Args:
             weights: (K,), non-negative, normalized here.
             means: (K, D).
-            covariances: native shape of ``covariance_type``.
+            covariances: native shape of ``covariance_type``, positive definite.
             data_range: ``(min (D,), max (D,))`` of the data the parameters describe, used
-                by ``reference(T=...)`` (default: unknown, then give ``x_in``).
+                by ``reference(T)`` (default: unknown, then give ``x_in``).
+
+        Raises:
+            InputError: wrong shapes, non-finite values, negative weights, or a covariance
+                that is not positive definite (the component is named).
         """
         means = as_array(means, "means", ndim=2)
         K, D = means.shape
         gmm = cls(n_components=K, covariance_type=covariance_type, reg=reg)
-        gmm._set_params(*gmm._check_params(weights, means, covariances, D))
+        w, mu, cov = gmm._check_params(weights, means, covariances, D)
+        _check_positive_definite(cov, gmm.covariance_type)
+        gmm._set_params(w, mu, cov)
         gmm.n_features_ = D
         lo, hi = (np.full(D, np.nan), np.full(D, np.nan)) if data_range is None else data_range
         gmm.data_min_, gmm.data_max_ = as_array(lo, "data_range min"), as_array(hi, "data_range max")
@@ -159,9 +129,7 @@ class GMM(Model):
         gmm._mark_fitted()
         return gmm
 
-    def _check_params(
-        self, weights: Any, means: Any, covariances: Any, D: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _check_params(self, weights: Any, means: Any, covariances: Any, D: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         K = self.n_components
         means = as_array(means, "init means", ndim=2)
         if means.shape != (K, D):
@@ -173,24 +141,24 @@ class GMM(Model):
         cov = as_array(covariances, "init covariances")
         if cov.shape != shapes[self.covariance_type]:
             raise InputError(
-                f"init covariances: expected shape {shapes[self.covariance_type]} for "
-                f"covariance_type={self.covariance_type!r}, got {cov.shape}"
+                f"init covariances: expected shape {shapes[self.covariance_type]} for covariance_type={self.covariance_type!r}, got {cov.shape}"
             )
         if not (np.isfinite(means).all() and np.isfinite(cov).all()):
             raise InputError("init parameters contain non-finite values")
         return w / w.sum(), means, cov
 
-    def _set_params(self, weights: np.ndarray, means: np.ndarray, cov: np.ndarray) -> None:
+    def _set_params(self, weights: np.ndarray, means: np.ndarray, cov: np.ndarray, floor: float = 0.0) -> None:
+        """Store parameters; during a fit, ``floor`` keeps the covariances positive definite."""
         self.weights_ = weights
         self.means_ = means
-        self.covariances_ = cov
-        self.precisions_cholesky_ = precision_cholesky(cov, self.covariance_type)
+        self.covariances_ = repair_covariances(cov, self.covariance_type, floor) if floor > 0 else cov
+        self.precisions_cholesky_ = precision_cholesky(self.covariances_, self.covariance_type)
 
-    # ------------------------------------------------------------------ EM
-    def _m_step(self, X: np.ndarray, resp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # ------------------------------------------------------------------ EM steps
+    def _m_step(self, X: np.ndarray, resp: np.ndarray, reg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         nk = resp.sum(axis=0) + 10 * np.finfo(float).eps  # keeps empty components finite
         means = resp.T @ X / nk[:, None]
-        cov = estimate_covariances(X, resp, nk, means, self.covariance_type, self.reg)
+        cov = estimate_covariances(X, resp, nk, means, self.covariance_type, reg)
         return nk / nk.sum(), means, cov
 
     def _log_prob(self, X: np.ndarray) -> np.ndarray:
@@ -200,93 +168,69 @@ class GMM(Model):
             lp += np.log(self.weights_)[None]
         return lp
 
-    def _e_step(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Returns per-sample log-likelihood (N,), responsibilities (N, K), log_prob (N, K)."""
-        lp = self._log_prob(X)
-        # log-sum-exp and normalization share one exp (the E-step's largest cost)
-        m = lp.max(axis=1, keepdims=True)
-        m[~np.isfinite(m)] = 0.0
-        e = np.exp(lp - m)
-        s = e.sum(axis=1, keepdims=True)
-        with np.errstate(divide="ignore"):
-            ll = (np.log(s) + m)[:, 0]
-        return ll, e / s, lp
+    def _e_step(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-sample log-likelihood (N,) and responsibilities (N, K)."""
+        return normalized_log_prob(self._log_prob(X))
 
-    def _initial_resp_or_params(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
+    def _em_n_components(self) -> int:
+        return self.n_components
+
+    def _em_initialize(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K, (N, D) = self.n_components, X.shape
+        self._data_var = float(X.var(axis=0).sum()) + np.finfo(float).tiny
         init = self.init
         if isinstance(init, str):
-            if init == "kmeans++":
-                centers = kmeans_plus_plus(X, K, rng)
-                d2 = (X * X).sum(1)[:, None] - 2 * X @ centers.T + (centers * centers).sum(1)[None]
-                resp = _hard_resp(np.argmin(d2, axis=1), K)
-            elif init == "kbins":
-                resp = _hard_resp(kbins_labels(lengths, K), K)
-            else:  # random
-                resp = rng.uniform(size=(N, K))
-                resp /= resp.sum(axis=1, keepdims=True)
-            self._set_params(*self._m_step(X, resp))
+            self._set_params(*self._m_step(X, initial_responsibilities(X, K, init, lengths, rng), self._fit_reg), floor=VARIANCE_FLOOR)
             return
         if not isinstance(init, Mapping):
             init = {"means": init}
-        unknown = set(init) - {"means", "weights", "covariances", "resp"}
-        if unknown:
-            raise InputError(f"init: unknown keys {sorted(unknown)} (means, weights, covariances or resp)")
         if "resp" in init:
-            resp = as_array(init["resp"], "init resp", ndim=2)
-            if resp.shape != (N, K) or (resp < 0).any() or not np.isfinite(resp).all():
-                raise InputError(f"init resp: expected non-negative (N, K) = {(N, K)}, got {resp.shape}")
-            rs = resp.sum(axis=1, keepdims=True)
-            if (rs <= 0).any():
-                raise InputError(f"init resp: row {int(np.argmin(rs))} sums to zero")
-            self._set_params(*self._m_step(X, resp / rs))
+            self._set_params(*self._m_step(X, given_responsibilities(init["resp"], N, K), self._fit_reg), floor=VARIANCE_FLOOR)
             return
         if "means" not in init:
             raise InputError("init: given parameters need at least 'means'")
         means = as_array(init["means"], "init means", ndim=2)
         if means.shape != (K, D):
             raise InputError(f"init means: expected shape {(K, D)}, got {means.shape} (data have D={D})")
+        means = self._to_fit_means(means)
         cov = init.get("covariances")
         if cov is None:  # covariances of the nearest-mean partition
-            d2 = (X * X).sum(1)[:, None] - 2 * X @ means.T + (means * means).sum(1)[None]
-            resp = _hard_resp(np.argmin(d2, axis=1), K)
-            nk = resp.sum(0) + 10 * np.finfo(float).eps
-            cov = estimate_covariances(X, resp, nk, means, self.covariance_type, self.reg)
-        self._set_params(*self._check_params(init.get("weights"), means, cov, D))
+            resp = hard_responsibilities(nearest(X, means), K)
+            cov = estimate_covariances(X, resp, resp.sum(0) + 10 * np.finfo(float).eps, means, self.covariance_type, self._fit_reg)
+        else:
+            cov = self._to_fit_cov(as_array(cov, "init covariances"))
+        self._set_params(*self._check_params(init.get("weights"), means, cov, D), floor=VARIANCE_FLOOR)
 
-    def _reseed(self, X: np.ndarray, resp: np.ndarray, ll: np.ndarray, data_var: float) -> int:
+    def _em_e_step(self, X: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
+        ll, resp = self._e_step(X)
+        return float(ll.sum()), (resp, ll)
+
+    def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
+        self._set_params(*self._m_step(X, stats[0], self._fit_reg), floor=VARIANCE_FLOOR)
+
+    def _em_reseed(self, X: np.ndarray, lengths: list[int], stats: Any) -> int:
         """Re-seed empty or collapsed components at the worst-explained samples.
 
         A component is empty when it holds less than :data:`EMPTY_MASS` samples of
         responsibility, collapsed when its covariance (without ``reg``) has shrunk to a
-        point (trace below 1e-12 of the data's). It moves to the sample with the lowest
-        likelihood, takes the covariance of the component that explains that sample best,
-        and shares that component's weight (a split).
+        point (trace below :data:`COLLAPSED` times the data's total variance).
         """
+        resp, ll = stats
         K, D = self.n_components, X.shape[1]
-        nk = resp.sum(axis=0)
         full = to_full(self.covariances_, self.covariance_type, K, D)
-        spread = np.trace(full, axis1=1, axis2=2) - D * self.reg
-        empty = nk < min(EMPTY_MASS, X.shape[0] / K)
-        collapsed = spread <= 1e-12 * data_var
+        spread = np.trace(full, axis1=1, axis2=2) - D * self._fit_reg
+        empty = resp.sum(axis=0) < min(EMPTY_MASS, X.shape[0] / K)
+        collapsed = spread <= COLLAPSED * self._data_var
         if self.covariance_type == "tied":  # one shared covariance: only emptiness applies
             collapsed[:] = False
         bad = np.flatnonzero(empty | collapsed)
-        if bad.size == 0:
-            return 0
-        order = np.argsort(ll)  # worst-explained samples first
-        weights, means, cov = self.weights_.copy(), self.means_.copy(), self.covariances_.copy()
-        for i, k in enumerate(bad):
-            n = order[i % order.size]
-            donor = int(np.argmax(resp[n]))
-            if donor == k:
-                donor = int(np.argmax(np.where(np.arange(K) == k, -np.inf, nk)))
-            means[k] = X[n]
-            if self.covariance_type != "tied":
-                cov[k] = cov[donor]
-            weights[k] = weights[donor] = 0.5 * (weights[donor] + weights[k])
-        self._set_params(weights / weights.sum(), means, cov)
+        if bad.size:
+            params = reseed(self.weights_, self.means_, self.covariances_, X, resp, ll, bad, self.covariance_type == "tied")
+            self._set_params(*params, floor=VARIANCE_FLOOR)
         return int(bad.size)
+
+    def _em_restore(self, center: np.ndarray, scale: float) -> None:
+        self._set_params(self.weights_, self.means_ * scale + center, self.covariances_ * scale**2)
 
     def fit(self, X: Any, lengths: Sequence[int] | None = None) -> GMM:
         """Fit by EM.
@@ -301,85 +245,18 @@ class GMM(Model):
 
         Raises:
             InputError: non-finite data (the message names the sequence and sample), fewer
-                samples than components, inconsistent init parameters.
+                samples than components, inconsistent init parameters, data spread beyond
+                the float64 range of their squares (see :mod:`occtrl.models.em`).
         """
         seqs = as_sequences(X, lengths, name="X")
         X = np.vstack(seqs) if len(seqs) > 1 else seqs[0]
-        lens = [s.shape[0] for s in seqs]
         N, D = X.shape
-        K = self.n_components
-        if N < K:
-            raise InputError(f"X: {N} samples for {K} components")
-        rng = as_rng(self.random_state)
-        var = X.var(axis=0)
-        if (var == 0).any():
-            warnings.warn(
-                f"X: dimension(s) {np.flatnonzero(var == 0).tolist()} are constant; their "
-                f"variance is reg={self.reg:g}",
-                DegenerateDataWarning,
-                stacklevel=2,
-            )
-        # distinct points: a prefix usually settles it without sorting all N samples
-        n_distinct = np.unique(X[: max(1000, 10 * K)], axis=0).shape[0]
-        if n_distinct < K and N > max(1000, 10 * K):
-            n_distinct = np.unique(X, axis=0).shape[0]
-        if n_distinct < K:
-            warnings.warn(
-                f"X: {n_distinct} distinct points for {K} components; components will coincide",
-                DegenerateDataWarning,
-                stacklevel=2,
-            )
-        data_var = float(var.sum()) + np.finfo(float).tiny
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", DegenerateDataWarning)
-            self._initial_resp_or_params(X, lens, rng)
-            history: list[float] = []
-            self.n_reseeded_ = 0
-            self.converged_ = False
-            max_reseed = 2 * K  # bounded: with fewer distinct points than K it cannot succeed
-            it = 0
-            bar = Progress(range(self.max_iter + 1), "GMM EM", enabled=self.verbose)
-            for it in bar:
-                ll, resp, _ = self._e_step(X)
-                total = float(ll.sum())
-                history.append(total)
-                bar.info = f"log-lik {total:.6g}"
-                if it > 0 and abs(total - history[-2]) <= self.tol * abs(history[-2]):
-                    self.converged_ = True
-                    break
-                if it == self.max_iter:
-                    break
-                self._set_params(*self._m_step(X, resp))
-                if self.n_reseeded_ < max_reseed:
-                    self.n_reseeded_ += self._reseed(X, resp, ll, data_var)
-        degenerate = [w for w in caught if issubclass(w.category, DegenerateDataWarning)]
-        for w in caught:
-            if w not in degenerate:
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        if degenerate or self.n_reseeded_:
-            msgs = sorted({str(w.message) for w in degenerate})
-            extra = f"{self.n_reseeded_} component re-seeding(s)" if self.n_reseeded_ else ""
-            warnings.warn(
-                "GMM.fit: degenerate data: " + "; ".join(msgs + ([extra] if extra else [])),
-                DegenerateDataWarning,
-                stacklevel=2,
-            )
-        self.n_iter_ = it
-        self.log_likelihood_history_ = history
-        stage(
-            f"GMM.fit: {it} iterations, log-likelihood {history[-1]:.6g}"
-            + (" (converged)" if self.converged_ else ""),
-            enabled=self.verbose,
-        )
+        if N < self.n_components:
+            raise InputError(f"X: {N} samples for {self.n_components} components")
+        warn_degenerate_input(X, self.n_components, self.reg)
+        self._run_em(X, [s.shape[0] for s in seqs])
         self.n_features_ = D
         self.data_min_, self.data_max_ = X.min(axis=0), X.max(axis=0)
-        if not self.converged_ and self.max_iter > 0 and self.tol > 0:
-            warnings.warn(
-                f"GMM.fit: not converged after {self.max_iter} iterations (relative change "
-                f"{abs(history[-1] - history[-2]) / abs(history[-2]):.3g} > tol={self.tol:g})",
-                ConvergenceWarning,
-                stacklevel=2,
-            )
         self._mark_fitted()
         return self
 
@@ -417,11 +294,12 @@ class GMM(Model):
         ``random_state`` defaults to the model's, so repeated calls with an int seed repeat.
         """
         self._check_fitted()
+        n = check_count(n, "n")
         rng = as_rng(self.random_state if random_state is None else random_state)
         K, D = self.means_.shape
-        labels = rng.choice(K, size=int(n), p=self.weights_)
-        L = np.linalg.cholesky(to_full(self.covariances_, self.covariance_type, K, D))
-        z = rng.standard_normal((int(n), D))
+        labels = rng.choice(K, size=n, p=self.weights_)
+        L = np.linalg.cholesky(self.full_covariances_)
+        z = rng.standard_normal((n, D))
         X = self.means_[labels] + np.einsum("nij,nj->ni", L[labels], z)
         return (X, labels) if return_labels else X
 
@@ -442,7 +320,7 @@ class GMM(Model):
 
     # ------------------------------------------------------------------ GMR
     @property
-    def full_covariances(self) -> np.ndarray:
+    def full_covariances_(self) -> np.ndarray:
         """Covariances expanded to (K, D, D) whatever ``covariance_type``."""
         self._check_fitted()
         K, D = self.means_.shape
@@ -453,93 +331,72 @@ class GMM(Model):
         x_in: Any,
         in_dims: Sequence[int] | np.ndarray,
         out_dims: Sequence[int] | np.ndarray | None = None,
+        *,
+        priors: np.ndarray | None = None,
         multimodal: bool = False,
     ) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, ConditionalMixture]:
         """Gaussian mixture regression ``p(x_O | x_I)`` (eq. 14-19).
+
+        The same signature as :meth:`occtrl.models.markov_model.MarkovModel.regress`.
 
         Args:
             x_in: queries, shape (N, I) ((N,) when I = 1).
             in_dims: the I input dimensions; out_dims: the O outputs (default: all others).
                 Both can change at every call.
+            priors: component weights (K,) or one row per query (N, K) (default:
+                ``weights_``).
             multimodal: also return the :class:`ConditionalMixture` (eq. 14-17).
 
         Returns:
             ``(mean (N, O), cov (N, O, O))`` (eq. 18-19) [, ConditionalMixture].
         """
         self._check_fitted()
-        D = self.means_.shape[1]
-        i_dims = check_dims(in_dims, D, "in_dims")
-        o_dims = np.setdiff1d(np.arange(D), i_dims) if out_dims is None else check_dims(out_dims, D, "out_dims")
-        if o_dims.size == 0:
-            raise InputError(f"in_dims {i_dims.tolist()} leave no output dimension (D={D})")
-        return gmr(self.weights_, self.means_, self.full_covariances, x_in, i_dims, o_dims, multimodal)
+        i_dims, o_dims = regression_dims(in_dims, out_dims, self.means_.shape[1])
+        w = self.weights_ if priors is None else check_priors(priors, self.n_components)
+        return gmr(w, self.means_, self.full_covariances_, x_in, i_dims, o_dims, multimodal)
 
     def reference(
         self,
-        x_in: Any = None,
         T: int | None = None,
+        *,
+        dt: float | None = None,
+        x_in: Any = None,
         in_dims: Sequence[int] | np.ndarray = (0,),
         out_dims: Sequence[int] | np.ndarray | None = None,
         reg: float = DEFAULT_REG,
-        dt: float | None = None,
     ) -> Reference:
         """A :class:`~occtrl.reference.Reference` from GMR over an input (typically time).
 
-        Give either the queries ``x_in`` (T, I), or ``T``: that many queries evenly spread
-        over the training range of the (single) input dimension.
+        Either ``T`` queries evenly spread over the training range of the (single) input
+        dimension, or the given queries ``x_in`` (T, I) (then ``T``, if given, must match).
 
         Args:
+            T: number of steps.
+            dt: time step in s stored in the Reference (default: the query spacing for
+                ``T`` evenly spread queries, else None).
+            x_in: explicit queries.
+            in_dims, out_dims: conditioning and output dimensions (see :meth:`regress`).
             reg: added to the GMR covariances before inversion into precisions, in squared
                 units of the outputs.
-            dt: time step stored in the Reference (default: the query spacing when ``T`` is
-                given with a single input, else None).
 
         Returns:
             ``Reference(mu (T, O), Q (T, O, O), cov (T, O, O))``.
         """
         self._check_fitted()
         i_dims = check_dims(in_dims, self.means_.shape[1], "in_dims")
-        if (x_in is None) == (T is None):
-            raise InputError("reference: give exactly one of x_in or T")
-        if x_in is None:
-            if i_dims.size != 1:
-                raise InputError("reference(T=...) needs a single input dimension; give x_in otherwise")
-            if int(T) < 1:
-                raise InputError(f"reference: T must be >= 1, got {T}")
-            lo, hi = self.data_min_[i_dims[0]], self.data_max_[i_dims[0]]
-            if not (np.isfinite(lo) and np.isfinite(hi)):
-                raise InputError("reference(T=...): the input range is unknown for this model; give x_in")
-            x_in = np.linspace(lo, hi, int(T))
-            if dt is None and int(T) > 1 and hi > lo:
-                dt = float((hi - lo) / (int(T) - 1))
+        x_in, dt = reference_queries(T, dt, x_in, i_dims, self.data_min_, self.data_max_)
         mean, cov = self.regress(x_in, i_dims, out_dims)
         return Reference.from_covariances(mean, cov, reg=reg, dt=dt)
 
     # ------------------------------------------------------------------ Model hooks
     def _config(self) -> dict[str, Any]:
-        init: Any = self.init
-        if not isinstance(init, str):
-            items = init.items() if isinstance(init, Mapping) else [("means", init)]
-            init = {k: np.asarray(v, dtype=float).tolist() for k, v in items}
-        rs = self.random_state if isinstance(self.random_state, (int, type(None))) else None
         return {
             "n_components": self.n_components,
             "covariance_type": self.covariance_type,
             "reg": self.reg,
-            "init": init,
-            "max_iter": self.max_iter,
-            "tol": self.tol,
-            "random_state": rs,
-            "verbose": self.verbose,
+            "init": init_config(self.init),
+            **self._em_settings_config(),
         }
-
-    def __repr__(self) -> str:  # the init arrays would flood the repr
-        cfg = self._config()
-        if not isinstance(cfg["init"], str):
-            cfg["init"] = "<given>"
-        args = ", ".join(f"{k}={v!r}" for k, v in cfg.items())
-        status = self._size() if self._fitted else "not fitted"
-        return f"GMM({args}) [{status}]"
 
     def _size(self) -> str:
         K, D = self.means_.shape
@@ -551,19 +408,93 @@ class GMM(Model):
             "weights": self.weights_,
             "means": self.means_,
             "covariances": self.covariances_,
-            "log_likelihood_history": np.asarray(self.log_likelihood_history_, dtype=float),
-            "n_iter": np.array(self.n_iter_),
-            "converged": np.array(self.converged_),
-            "n_reseeded": np.array(self.n_reseeded_),
             "data_min": getattr(self, "data_min_", np.full(D, np.nan)),
             "data_max": getattr(self, "data_max_", np.full(D, np.nan)),
+            **self._em_state(),
         }
 
     def _set_state(self, state: dict[str, np.ndarray]) -> None:
         self._set_params(state["weights"], state["means"], state["covariances"])
-        self.log_likelihood_history_ = state["log_likelihood_history"].tolist()
-        self.n_iter_ = int(state["n_iter"])
-        self.converged_ = bool(state["converged"])
-        self.n_reseeded_ = int(state["n_reseeded"])
+        self._set_em_state(state)
         self.n_features_ = self.means_.shape[1]
         self.data_min_, self.data_max_ = state["data_min"], state["data_max"]
+
+
+def normalized_log_prob(lp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-row log-sum-exp (N,) and the normalized rows (N, K) of log-weights ``lp``,
+    sharing one exponential (the E-step's largest cost); rows of ``-inf`` give ``-inf`` and
+    uniform rows, never NaN."""
+    m = lp.max(axis=1, keepdims=True)
+    m[~np.isfinite(m)] = 0.0
+    e = np.exp(lp - m)
+    s = e.sum(axis=1, keepdims=True)
+    with np.errstate(divide="ignore"):
+        ll = (np.log(s) + m)[:, 0]
+    zero = s[:, 0] == 0
+    if zero.any():
+        e[zero], s[zero] = 1.0, e.shape[1]
+    return ll, e / s
+
+
+def _check_positive_definite(cov: np.ndarray, covariance_type: str) -> None:
+    """Raise naming the first component whose covariance is not positive definite."""
+    if covariance_type in ("diag", "spherical"):
+        bad = np.argwhere(~(cov > 0))
+        if bad.size:
+            raise InputError(f"covariances: component {int(bad[0][0])} has a non-positive variance ({cov[tuple(bad[0])]:.3g})")
+        return
+    C = cov[None] if covariance_type == "tied" else cov
+    for k in range(C.shape[0]):
+        try:
+            np.linalg.cholesky(0.5 * (C[k] + C[k].T))
+        except np.linalg.LinAlgError:
+            w = np.linalg.eigvalsh(0.5 * (C[k] + C[k].T)).min()
+            raise InputError(f"covariances: component {k} is not positive definite (min eigenvalue {w:.3g})") from None
+        if np.abs(C[k] - C[k].T).max() > 1e-8 * max(1.0, np.abs(C[k]).max()):
+            raise InputError(f"covariances: component {k} is not symmetric")
+
+
+def regression_dims(in_dims: Any, out_dims: Any, D: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validated input and output dimensions (outputs default: every other dimension)."""
+    i_dims = check_dims(in_dims, D, "in_dims")
+    o_dims = np.setdiff1d(np.arange(D), i_dims) if out_dims is None else check_dims(out_dims, D, "out_dims")
+    if o_dims.size == 0:
+        raise InputError(f"in_dims {i_dims.tolist()} leave no output dimension (D={D})")
+    return i_dims, o_dims
+
+
+def check_priors(priors: Any, K: int) -> np.ndarray:
+    """Mixture weights (K,) or per query (N, K): finite, non-negative, each row with a
+    positive sum; returned normalized."""
+    w = as_array(priors, "priors")
+    if w.ndim not in (1, 2) or w.shape[-1] != K:
+        raise InputError(f"priors: expected (K,) or (N, K) weights with K={K}, got shape {w.shape}")
+    if not np.isfinite(w).all() or (w < 0).any():
+        raise InputError("priors: weights must be finite and non-negative")
+    total = w.sum(-1, keepdims=True)
+    if (total <= 0).any():
+        raise InputError("priors: every row of weights needs a positive sum")
+    return w / total
+
+
+def reference_queries(
+    T: Any, dt: Any, x_in: Any, i_dims: np.ndarray, data_min: np.ndarray, data_max: np.ndarray
+) -> tuple[Any, float | None]:
+    """Queries of ``reference(T, x_in=...)`` and their time step: the given ``x_in``, or
+    ``T`` points evenly spread over the training range of the single input dimension."""
+    if x_in is None:
+        if T is None:
+            raise InputError("reference: give T (steps over the training range of the input) or x_in")
+        T = check_count(T, "T")
+        if i_dims.size != 1:
+            raise InputError("reference(T) needs a single input dimension; give x_in otherwise")
+        lo, hi = data_min[i_dims[0]], data_max[i_dims[0]]
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise InputError("reference(T): the input range is unknown for this model; give x_in")
+        if dt is None and T > 1 and hi > lo:
+            dt = float((hi - lo) / (T - 1))
+        return np.linspace(lo, hi, T), dt
+    n = np.shape(x_in)[0] if np.ndim(x_in) else 1
+    if T is not None and check_count(T, "T") != n:
+        raise InputError(f"reference: T={T} but x_in has {n} queries")
+    return x_in, dt

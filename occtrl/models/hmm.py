@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
-from ..reference import Reference
 from .gaussian import logsumexp
+from .init import as_rng
 from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
 
 _TINY = np.finfo(float).tiny
@@ -220,9 +220,9 @@ class HMM(MarkovModel):
         init: "kbins" (each sequence cut into K equal segments), "kmeans++", or a dict with
             "means" (K, D) and optionally "covariances" (native shape), "startprob" (K,),
             "transmat" (K, K).
-        max_iter: maximum number of EM iterations.
-        tol: stop when the total log-likelihood changes by less than ``tol * |log-lik|``
-            (0 disables).
+        max_iter, tol: EM stopping, the rule of :mod:`occtrl.models.em` (at most
+            ``max_iter`` M-steps; stop when the log-likelihood changes by at most ``tol``
+            relative to it; 0 disables).
         random_state: seed of k-means++ and of :meth:`sample`.
         verbose: show an EM progress bar.
     """
@@ -238,9 +238,9 @@ class HMM(MarkovModel):
         self._fit(sequences)
         return self
 
-    def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+    def _em_initialize(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K = self.n_states
-        self._init_emissions(seqs, X, rng)
+        self._init_emissions(X, lengths, rng)
         mask = self._transition_mask()
         smask = self._start_mask()
         user = self.init if isinstance(self.init, dict) else {}
@@ -252,7 +252,7 @@ class HMM(MarkovModel):
             A = finite_init(user["transmat"], "init['transmat']", (K, K))
         else:
             # expected stay of T/K steps per state (a k-bins segment), the rest spread
-            stay = 1.0 - min(0.5, K / np.mean([len(s) for s in seqs]))
+            stay = 1.0 - min(0.5, K / np.mean(lengths))
             off = mask & ~np.eye(K, dtype=bool)
             n_off = off.sum(1, keepdims=True)
             A = np.where(off, (1.0 - stay) / np.maximum(n_off, 1), 0.0)
@@ -267,15 +267,15 @@ class HMM(MarkovModel):
         self.transmat_ = A / A.sum(1, keepdims=True)
         self.state_weights_ = np.full(K, 1.0 / K)
 
-    def _batch(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return pad_sequences(seqs, self._log_emissions(X))
+    def _batch(self, lengths: list[int], X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return pad_sequences(lengths, self._log_emissions(X))
 
-    def _e_step(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[float, Any]:
-        log_b, lengths = self._batch(seqs, X)
-        ll, gamma, xi_sum, _ = forward_backward(log_b, lengths, self.startprob_, self.transmat_)
-        return float(ll.sum()), (gamma, xi_sum, lengths)
+    def _em_e_step(self, X: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
+        log_b, padded = self._batch(lengths, X)
+        ll, gamma, xi_sum, _ = forward_backward(log_b, padded, self.startprob_, self.transmat_)
+        return float(ll.sum()), (gamma, xi_sum, padded)
 
-    def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
+    def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
         gamma, xi_sum, lengths = stats
         valid = np.arange(gamma.shape[1])[None] < lengths[:, None]
         g = gamma[valid]  # (N, K) in the order of X
@@ -297,14 +297,14 @@ class HMM(MarkovModel):
         """Log-likelihood of each sequence, shape (M,)."""
         self._check_fitted()
         seqs = check_sequences(sequences, "HMM.score", self.n_features_)
-        log_b, lengths = self._batch(seqs, np.vstack(seqs))
+        log_b, lengths = self._batch([len(s) for s in seqs], np.vstack(seqs))
         return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[0]
 
     def predict_proba(self, sequence: np.ndarray) -> np.ndarray:
         """State posteriors ``p(s_t | x_{1:T})`` of one sequence, shape (T, K)."""
         self._check_fitted()
         seqs = check_sequences([sequence], "HMM.predict_proba", self.n_features_)
-        log_b, lengths = self._batch(seqs, seqs[0])
+        log_b, lengths = self._batch([len(seqs[0])], seqs[0])
         return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[1][0]
 
     def decode(self, sequence: np.ndarray) -> tuple[np.ndarray, float]:
@@ -374,7 +374,7 @@ class HMM(MarkovModel):
         """Draw one sequence: ``(X (T, D), states (T,))``."""
         self._check_fitted()
         T = check_horizon(T)
-        rng = np.random.default_rng(self.random_state if random_state is None else random_state)
+        rng = as_rng(self.random_state if random_state is None else random_state)
         states = np.empty(T, dtype=int)
         cdfA = np.cumsum(self.transmat_, axis=1)
         u = rng.random(T)
@@ -383,20 +383,3 @@ class HMM(MarkovModel):
             row = cdfA[states[t - 1]]
             states[t] = min(int(np.searchsorted(row, u[t] * row[-1])), self.n_states - 1)
         return self._sample_emissions(states, rng), states
-
-    def reference(
-        self, T: int | None = None, states: np.ndarray | None = None, method: str = "activation", dt: float | None = None
-    ) -> Reference:
-        """Step-wise :class:`~occtrl.reference.Reference` (targets mu_s, precisions Sigma_s^-1).
-
-        Args:
-            T: horizon (states from :meth:`state_sequence` with ``method``), or
-            states: an explicit state sequence (T,), e.g. ``decode(demo)[0]``.
-            dt: time step in seconds, stored on the Reference.
-        """
-        if states is None:
-            if T is None:
-                raise InputError("reference: give T or states")
-            states = self.state_sequence(T, method)
-        return self.reference_from_states(states, dt)
-

@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 from scipy.special import ndtr
 
+from .._validation import check_count, check_real
 from ..exceptions import DegenerateDataWarning, InputError
-from ..reference import Reference
 from .gaussian import logsumexp
+from .init import as_rng
 from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
 
 DURATIONS = ("gaussian", "lognormal")
@@ -250,7 +251,7 @@ class HSMM(MarkovModel):
             squared log-steps ("lognormal").
         init: "kbins", "kmeans++" or a dict with "means" and optionally "covariances",
             "startprob", "transmat", "duration_mean", "duration_var".
-        max_iter, tol: EM stopping (relative log-likelihood change; 0 disables).
+        max_iter, tol: EM stopping, the rule of :mod:`occtrl.models.em`.
         random_state: seed of k-means++ and of sampling.
         verbose: EM progress bar.
     """
@@ -274,12 +275,8 @@ class HSMM(MarkovModel):
         if duration not in DURATIONS:
             raise InputError(f"duration must be one of {DURATIONS}, got {duration!r}")
         self.duration = duration
-        if max_duration is not None and (int(max_duration) != max_duration or max_duration < 1):
-            raise InputError(f"max_duration must be a positive integer (steps) or None, got {max_duration!r}")
-        self.max_duration = None if max_duration is None else int(max_duration)
-        if not (np.isfinite(duration_reg) and duration_reg > 0):
-            raise InputError(f"duration_reg must be > 0, got {duration_reg!r}")
-        self.duration_reg = float(duration_reg)
+        self.max_duration = None if max_duration is None else check_count(max_duration, "max_duration (steps)")
+        self.duration_reg = check_real(duration_reg, "duration_reg", strict=True, unit="squared steps or log-steps")
 
     # ------------------------------------------------------------------ persistence
     def _config(self) -> dict[str, Any]:
@@ -357,11 +354,11 @@ class HSMM(MarkovModel):
                 stacklevel=3,
             )
 
-    def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+    def _em_initialize(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K = self.n_states
-        T_max = max(len(s) for s in seqs)
+        T_max = max(lengths)
         self.max_duration_ = self.max_duration or max(2, int(np.ceil(2.5 * T_max / K)))
-        self._init_emissions(seqs, X, rng)
+        self._init_emissions(X, lengths, rng)
         user = self.init if isinstance(self.init, dict) else {}
         smask = self._start_mask()
         pi = finite_init(user["startprob"], "init['startprob']", (K,)) if "startprob" in user else smask / smask.sum()
@@ -371,7 +368,7 @@ class HSMM(MarkovModel):
         A = A * mask
         rows = A.sum(1, keepdims=True)
         self.transmat_ = A / np.where(rows > 0, rows, 1.0)
-        seg = np.mean([len(s) for s in seqs]) / K  # a k-bins segment
+        seg = np.mean(lengths) / K  # a k-bins segment
         if self.duration == "gaussian":
             mean, var = np.full(K, seg), np.full(K, (seg / 2.0) ** 2)
         else:
@@ -380,13 +377,11 @@ class HSMM(MarkovModel):
         self.duration_var_ = finite_init(user["duration_var"], "init['duration_var']", (K,)) if "duration_var" in user else var
         self.state_weights_ = np.full(K, 1.0 / K)
 
-    def _e_step(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[float, Any]:
-        log_b, lengths = pad_sequences(seqs, self._log_emissions(X))
-        ll, gamma, trans, init, dur = segment_forward_backward(
-            log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_
-        )
+    def _em_e_step(self, X: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
+        log_b, padded = pad_sequences(lengths, self._log_emissions(X))
+        ll, gamma, trans, init, dur = segment_forward_backward(log_b, padded, self.startprob_, self.transmat_, self.duration_pmf_)
         self._check_possible(ll)
-        return float(ll.sum()), (gamma, trans, init, dur, lengths)
+        return float(ll.sum()), (gamma, trans, init, dur, padded)
 
     def _check_possible(self, ll: np.ndarray) -> None:
         bad = np.flatnonzero(~np.isfinite(ll))
@@ -398,7 +393,7 @@ class HSMM(MarkovModel):
                 "initialization); increase max_duration or change init"
             )
 
-    def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
+    def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
         gamma, trans, init, dur, lengths = stats
         g = gamma[np.arange(gamma.shape[1])[None] < lengths[:, None]]
         pi = init * self._start_mask()
@@ -422,7 +417,7 @@ class HSMM(MarkovModel):
     def _posteriors(self, sequences: Any, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         self._check_fitted()
         seqs = check_sequences(sequences, name, self.n_features_)
-        log_b, lengths = pad_sequences(seqs, self._log_emissions(np.vstack(seqs)))
+        log_b, lengths = pad_sequences([len(x) for x in seqs], self._log_emissions(np.vstack(seqs)))
         ll, gamma, *_ = segment_forward_backward(log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_)
         return ll, gamma, lengths
 
@@ -523,7 +518,7 @@ class HSMM(MarkovModel):
                 s = int(np.argmax(A[s]))
             return np.array(out[:T])
         if method == "sample":
-            return self._sample_states(T, np.random.default_rng(self.random_state if random_state is None else random_state))
+            return self._sample_states(T, as_rng(self.random_state if random_state is None else random_state))
         raise InputError(f"method must be 'activation', 'mode' or 'sample', got {method!r}")
 
     def _sample_states(self, T: int, rng: np.random.Generator) -> np.ndarray:
@@ -540,20 +535,6 @@ class HSMM(MarkovModel):
         """Draw one sequence of T steps: ``(X (T, D), states (T,))``."""
         self._check_fitted()
         T = check_horizon(T)
-        rng = np.random.default_rng(self.random_state if random_state is None else random_state)
+        rng = as_rng(self.random_state if random_state is None else random_state)
         states = self._sample_states(T, rng)
         return self._sample_emissions(states, rng), states
-
-    def reference(
-        self, T: int, method: str = "activation", dt: float | None = None, random_state: Any = None
-    ) -> Reference:
-        """Step-wise Reference of the generated state sequence (Fig. 13): targets mu_{s_t},
-        full precisions Sigma_{s_t}^{-1}, covariances and ``states`` set.
-
-        Args:
-            T: horizon in steps (the model's time step: durations are in steps).
-            method: how the state sequence is generated (see :meth:`state_sequence`).
-            dt: time step in seconds stored on the Reference.
-        """
-        return self.reference_from_states(self.state_sequence(T, method, random_state), dt)
-

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import as_array, check_count, check_finite, check_real, check_spread
 from ..exceptions import DegenerateDataWarning, InputError
 from .sequences import as_sequences
 
@@ -26,7 +27,7 @@ def as_rng(random_state: Any) -> np.random.Generator:
     return np.random.default_rng(random_state)
 
 
-def kmeans_plus_plus(X: np.ndarray, K: int, rng: Any = None) -> np.ndarray:
+def kmeans_plus_plus(X: np.ndarray, K: int, random_state: Any = None) -> np.ndarray:
     """k-means++ seeding (Arthur & Vassilvitskii, 2007) with greedy local trials.
 
     As scikit-learn's ``kmeans_plusplus``: the first center is a uniformly drawn sample;
@@ -36,19 +37,18 @@ def kmeans_plus_plus(X: np.ndarray, K: int, rng: Any = None) -> np.ndarray:
     Args:
         X: data, shape (N, D).
         K: number of centers (>= 1).
-        rng: ``numpy.random.Generator``, int seed or None.
+        random_state: ``numpy.random.Generator``, int seed or None.
 
     Returns:
         centers, shape (K, D) (rows of ``X``). When ``X`` has fewer than K distinct points,
         the remaining centers repeat samples and a :class:`DegenerateDataWarning` is issued.
     """
-    X = np.asarray(X, dtype=float)
+    X = as_array(X, "kmeans_plus_plus: X")
     if X.ndim != 2 or X.shape[0] == 0:
         raise InputError(f"kmeans_plus_plus: X must be (N, D) with N >= 1, got shape {X.shape}")
-    K = int(K)
-    if K < 1:
-        raise InputError(f"kmeans_plus_plus: K must be >= 1, got {K}")
-    rng = as_rng(rng)
+    check_finite(X, "kmeans_plus_plus: X")
+    K = check_count(K, "kmeans_plus_plus: K")
+    rng = as_rng(random_state)
     N = X.shape[0]
     n_trials = 2 + int(np.log(K))
     sq = np.einsum("ij,ij->i", X, X)
@@ -129,9 +129,8 @@ def kbins(
         each pooled segment plus ``reg`` on the diagonal and the priors the segment sizes
         over the total.
     """
-    K = int(K)
-    if K < 1:
-        raise InputError(f"kbins: K must be >= 1, got {K}")
+    K = check_count(K, "kbins: K")
+    reg = check_real(reg, "kbins: reg", unit="squared data units")
     seqs = as_sequences(sequences, name="kbins")
     labels = kbins_labels([len(s) for s in seqs], K)
     X = np.vstack(seqs)
@@ -141,6 +140,7 @@ def kbins(
     means = resp.T @ X / nk[:, None]
     if not return_params:
         return means
+    check_spread(X, "kbins")
     D = X.shape[1]
     covs = np.empty((K, D, D))
     for k in range(K):

@@ -12,20 +12,20 @@ units of the data.
 
 from __future__ import annotations
 
-from abc import abstractmethod
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite, check_real, check_states
 from ..exceptions import InputError
-from ..progress import Progress, stage
 from ..reference import Reference
-from .base import Model
-from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, precision_cholesky, to_full
+from .em import VARIANCE_FLOOR, EMModel
+from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, precision_cholesky, repair_covariances, to_full
+from .gmm import check_priors, regression_dims
 from .gmr import ConditionalMixture, gmr
 from .init import kbins_labels, kmeans_plus_plus
+from .mixture import nearest
 from .sequences import as_sequences
 
 TOPOLOGIES = ("ergodic", "left-right", "periodic")
@@ -48,24 +48,24 @@ def check_sequences(sequences: Any, name: str = "sequences", n_features: int | N
     return seqs
 
 
-def pad_sequences(sequences: Sequence[np.ndarray], values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pad_sequences(lengths: Sequence[int] | np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Stack per-sample rows of concatenated sequences into a padded (M, T_max, ...) array.
 
     Args:
-        sequences: M sequences (only their lengths are used).
+        lengths: T_m of the M sequences.
         values: per-sample values of all sequences concatenated, shape (sum T_m, ...).
 
     Returns:
-        ``(padded, lengths)``: zeros after each sequence's end; lengths (M,).
+        ``(padded, lengths)``: zeros after each sequence's end; lengths (M,) as an array.
     """
-    lengths = np.array([len(s) for s in sequences])
+    lengths = np.asarray(lengths, dtype=int)
     out = np.zeros((len(lengths), lengths.max()) + values.shape[1:])
     mask = np.arange(lengths.max())[None] < lengths[:, None]
     out[mask] = values
     return out, lengths
 
 
-class MarkovModel(Model):
+class MarkovModel(EMModel):
     """Shared machinery of Markov models with one Gaussian per state.
 
     Fitted attributes (set by the subclasses' ``fit``): ``means_`` (K, D),
@@ -73,7 +73,8 @@ class MarkovModel(Model):
     ``transmat_`` (K, K), ``state_weights_`` (K,) (average state occupancy over the training
     data, the GMR priors), ``log_likelihood_history_`` (total log-likelihood of the training
     data after 0, 1, ..., ``n_iter_`` EM iterations; entry 0 is the initialization, as for
-    :class:`GMM`), ``n_iter_`` (M-steps run), ``converged_``.
+    :class:`GMM`), ``n_iter_`` (M-steps run), ``converged_``. EM follows the loop and
+    stopping rule of :mod:`occtrl.models.em`.
     """
 
     def __init__(
@@ -85,26 +86,17 @@ class MarkovModel(Model):
         init: str | dict[str, Any] = "kbins",
         max_iter: int = 100,
         tol: float = 1e-6,
-        random_state: int | None = None,
+        random_state: int | np.random.Generator | None = None,
         verbose: bool = False,
     ) -> None:
-        if int(n_states) != n_states or n_states < 1:
-            raise InputError(f"n_states must be a positive integer, got {n_states!r}")
-        self.n_states = int(n_states)
+        self.n_states = check_count(n_states, "n_states")
         self.covariance_type = check_covariance_type(covariance_type)
         self.topology = check_topology(topology)
-        if not (np.isfinite(reg) and reg >= 0):
-            raise InputError(f"reg must be >= 0 (squared data units), got {reg!r}")
-        self.reg = float(reg)
+        self.reg = check_real(reg, "reg", unit="squared data units")
         if not isinstance(init, dict) and init not in INITS:
             raise InputError(f"init must be one of {INITS} or a dict of initial parameters, got {init!r}")
         self.init = init
-        if int(max_iter) != max_iter or max_iter < 0:
-            raise InputError(f"max_iter must be a non-negative integer, got {max_iter!r}")
-        self.max_iter = int(max_iter)
-        self.tol = float(tol)
-        self.random_state = random_state
-        self.verbose = bool(verbose)
+        self._set_em_settings(max_iter, tol, random_state, verbose)
 
     # ------------------------------------------------------------------ persistence hooks
     def _config(self) -> dict[str, Any]:
@@ -114,10 +106,7 @@ class MarkovModel(Model):
             "topology": self.topology,
             "reg": self.reg,
             "init": self.init if isinstance(self.init, str) else "kbins",
-            "max_iter": self.max_iter,
-            "tol": self.tol,
-            "random_state": self.random_state if isinstance(self.random_state, (int, type(None))) else None,
-            "verbose": self.verbose,
+            **self._em_settings_config(),
         }
 
     def _state(self) -> dict[str, np.ndarray]:
@@ -127,8 +116,7 @@ class MarkovModel(Model):
             "startprob": self.startprob_,
             "transmat": self.transmat_,
             "state_weights": self.state_weights_,
-            "log_likelihood_history": np.asarray(self.log_likelihood_history_, dtype=float),
-            "converged": np.array(self.converged_),
+            **self._em_state(),
         }
 
     def _set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -137,9 +125,7 @@ class MarkovModel(Model):
         self.startprob_ = np.array(state["startprob"], dtype=float)
         self.transmat_ = np.array(state["transmat"], dtype=float)
         self.state_weights_ = np.array(state["state_weights"], dtype=float)
-        self.log_likelihood_history_ = np.asarray(state["log_likelihood_history"], dtype=float).tolist()
-        self.n_iter_ = len(self.log_likelihood_history_) - 1
-        self.converged_ = bool(state["converged"])
+        self._set_em_state(state)
         self._update_emissions()
 
     def _size(self) -> str:
@@ -156,7 +142,11 @@ class MarkovModel(Model):
         if not hasattr(self, "means_"):
             self._check_fitted()
 
-    def _update_emissions(self) -> None:
+    def _update_emissions(self, floor: float = 0.0) -> None:
+        """Precision factors of the emissions; during a fit, ``floor`` keeps the
+        covariances positive definite (:data:`~occtrl.models.em.VARIANCE_FLOOR`)."""
+        if floor > 0:
+            self.covariances_ = repair_covariances(self.covariances_, self.covariance_type, floor)
         self._prec_chol = precision_cholesky(self.covariances_, self.covariance_type)
 
     def _log_emissions(self, X: np.ndarray) -> np.ndarray:
@@ -171,11 +161,11 @@ class MarkovModel(Model):
         nk_safe = np.where(empty, 1.0, nk)
         means = (gamma.T @ X) / nk_safe[:, None]
         means[empty] = self.means_[empty]
-        cov = estimate_covariances(X, gamma, nk_safe, means, self.covariance_type, self.reg)
+        cov = estimate_covariances(X, gamma, nk_safe, means, self.covariance_type, self._fit_reg)
         if empty.any() and self.covariance_type != "tied":
             cov[empty] = self.covariances_[empty]
         self.means_, self.covariances_ = means, cov
-        self._update_emissions()
+        self._update_emissions(VARIANCE_FLOOR)
 
     @property
     def full_covariances_(self) -> np.ndarray:
@@ -184,33 +174,29 @@ class MarkovModel(Model):
         return to_full(self.covariances_, self.covariance_type, self.n_states, self.means_.shape[1])
 
     # ------------------------------------------------------------------ initialization
-    def _rng(self) -> np.random.Generator:
-        return np.random.default_rng(self.random_state)
-
-    def _init_emissions(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
-        """Initial means/covariances: k-bins (each sequence cut into K equal segments),
-        k-means++ on the stacked samples, or the user's dict."""
+    def _init_emissions(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
+        """Initial means/covariances (normalized units of the fit): k-bins (each sequence
+        cut into K equal segments), k-means++ on the stacked samples, or the user's dict."""
         K, D = self.n_states, X.shape[1]
         if isinstance(self.init, dict) and "means" in self.init:
-            means = finite_init(self.init["means"], "init['means']", (K, D))
+            means = self._to_fit_means(finite_init(self.init["means"], "init['means']", (K, D)))
             cov_shape = {"full": (K, D, D), "diag": (K, D), "spherical": (K,), "tied": (D, D)}[self.covariance_type]
             if "covariances" in self.init:
-                cov = finite_init(self.init["covariances"], "init['covariances']", cov_shape)
+                cov = self._to_fit_cov(finite_init(self.init["covariances"], "init['covariances']", cov_shape))
             else:  # hard assignment to the given means
-                labels = np.argmin(((X[:, None, :] - means[None]) ** 2).sum(-1), axis=1)
-                cov = self._hard_covariances(X, labels, means)
+                cov = self._hard_covariances(X, nearest(X, means), means)
             self.means_, self.covariances_ = means, cov
-            self._update_emissions()
+            self._update_emissions(VARIANCE_FLOOR)
             return
         if self.init == "kbins" or isinstance(self.init, dict):
-            labels = kbins_labels([len(s) for s in seqs], K)
+            labels = kbins_labels(lengths, K)
             means = np.array([X[labels == k].mean(0) for k in range(K)])
         else:
             means = np.asarray(kmeans_plus_plus(X, K, rng), dtype=float)
-            labels = np.argmin(((X[:, None, :] - means[None]) ** 2).sum(-1), axis=1)
+            labels = nearest(X, means)
         self.means_ = means
         self.covariances_ = self._hard_covariances(X, labels, means)
-        self._update_emissions()
+        self._update_emissions(VARIANCE_FLOOR)
 
     def _hard_covariances(self, X: np.ndarray, labels: np.ndarray, means: np.ndarray) -> np.ndarray:
         resp = np.zeros((X.shape[0], self.n_states))
@@ -221,7 +207,7 @@ class MarkovModel(Model):
         if few.any():
             resp[:, few] = 1.0 / X.shape[0]
             nk = resp.sum(0)
-        return estimate_covariances(X, resp, nk, means, self.covariance_type, self.reg)
+        return estimate_covariances(X, resp, nk, means, self.covariance_type, self._fit_reg)
 
     # ------------------------------------------------------------------ topology
     def _transition_mask(self) -> np.ndarray:
@@ -240,76 +226,58 @@ class MarkovModel(Model):
             mask[1:] = False
         return mask
 
-    def _check_lengths(self, seqs: list[np.ndarray], name: str) -> None:
+    def _check_lengths(self, lengths: Sequence[int], name: str) -> None:
         if self.topology == "left-right":
-            for m, s in enumerate(seqs):
-                if len(s) < self.n_states:
+            for m, n in enumerate(lengths):
+                if n < self.n_states:
                     raise InputError(
-                        f"{name} sequence {m}: {len(s)} samples is shorter than the {self.n_states} states of the "
+                        f"{name} sequence {m}: {n} samples is shorter than the {self.n_states} states of the "
                         "left-right model (every state must be visited)"
                     )
 
     # ------------------------------------------------------------------ EM driver
-    @abstractmethod
-    def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None: ...
+    def _em_n_components(self) -> int:
+        return self.n_states
 
-    @abstractmethod
-    def _e_step(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[float, Any]: ...
+    def _em_restore(self, center: np.ndarray, scale: float) -> None:
+        self.means_ = self.means_ * scale + center.reshape(self.means_.shape[1:])
+        self.covariances_ = self.covariances_ * scale**2
+        self._update_emissions()
 
-    @abstractmethod
-    def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None: ...
-
-    def _fit(self, sequences: Any) -> None:
-        name = f"{type(self).__name__}.fit"
-        seqs = check_sequences(sequences, name)
-        self._check_lengths(seqs, name)
-        X = np.vstack(seqs)
-        rng = self._rng()
+    def _fit(self, sequences: Any, name: str = "sequences") -> None:
+        """EM on validated sequences; ``_em_e_step`` returns stats ``(gamma, ..., lengths)``."""
+        seqs = check_sequences(sequences, f"{type(self).__name__}.fit")
+        lengths = [len(s) for s in seqs]
+        self._check_lengths(lengths, f"{type(self).__name__}.fit")
         for attr in ("means_",):  # a refit starts from scratch
             if hasattr(self, attr):
                 delattr(self, attr)
         self._fitted = False
-        self._init_params(seqs, X, rng)
-        history: list[float] = []
-        self.converged_ = False
-        bar = Progress(range(self.max_iter + 1), f"{type(self).__name__} EM", enabled=self.verbose)
-        for it in bar:
-            ll, stats = self._e_step(seqs, X)
-            history.append(ll)
-            bar.info = f"log-lik {ll:.6g}"
-            if it > 0 and self.tol > 0 and abs(ll - history[-2]) <= self.tol * max(abs(ll), 1.0):
-                self.converged_ = True
-                break
-            if it == self.max_iter:
-                break
-            self._m_step(seqs, X, stats)
-        self.log_likelihood_history_ = history
-        self.n_iter_ = len(history) - 1
-        stage(
-            f"{type(self).__name__}.fit: {self.n_iter_} iterations, log-likelihood {history[-1]:.6g}"
-            + (" (converged)" if self.converged_ else ""),
-            enabled=self.verbose,
-        )
+        stats = self._run_em(np.vstack(seqs), lengths, name=name)
         # GMR priors: average occupancy under the final parameters (stats = (gamma, ..., lengths))
-        gamma, lengths = stats[0], stats[-1]
-        g = gamma[np.arange(gamma.shape[1])[None] < lengths[:, None]].sum(0)
+        gamma, padded_lengths = stats[0], stats[-1]
+        g = gamma[np.arange(gamma.shape[1])[None] < padded_lengths[:, None]].sum(0)
         self.state_weights_ = g / g.sum()
         self._mark_fitted()
 
     # ------------------------------------------------------------------ GMR over states
     def regress(
         self,
-        x_in: np.ndarray,
+        x_in: Any,
         in_dims: Sequence[int] | np.ndarray,
-        out_dims: Sequence[int] | np.ndarray,
+        out_dims: Sequence[int] | np.ndarray | None = None,
+        *,
         priors: np.ndarray | None = None,
         multimodal: bool = False,
     ) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, ConditionalMixture]:
         """GMR over the states (eq. 14-19): ``p(x_O | x_I)`` with the states as components.
 
+        The same signature as :meth:`occtrl.models.GMM.regress`.
+
         Args:
             x_in: queries, shape (N, I) (see :func:`occtrl.models.gmr.gmr`).
-            in_dims, out_dims: disjoint dimension indices (changeable at every call).
+            in_dims, out_dims: dimension indices (changeable at every call); the outputs
+                default to every other dimension.
             priors: state weights (K,), or one row per query (N, K); default
                 ``state_weights_`` (average occupancy). Pass e.g. :meth:`HSMM.activation`
                 rows for time-driven weights (Fig. 12).
@@ -319,25 +287,43 @@ class MarkovModel(Model):
             mean (N, O), covariance (N, O, O) [, ConditionalMixture].
         """
         self._check_fitted()
-        w = self.state_weights_ if priors is None else as_array(priors, "priors")
-        if w.ndim not in (1, 2) or w.shape[-1] != self.n_states or (w < 0).any() or (w.sum(-1) <= 0).any():
-            raise InputError(f"priors: expected (K,) or (N, K) non-negative weights with K={self.n_states}, got shape {w.shape}")
-        w = w / w.sum(-1, keepdims=True)
-        return gmr(w, self.means_, self.full_covariances_, x_in, in_dims, out_dims, multimodal)
+        i_dims, o_dims = regression_dims(in_dims, out_dims, self.n_features_)
+        w = self.state_weights_ if priors is None else check_priors(priors, self.n_states)
+        return gmr(w, self.means_, self.full_covariances_, x_in, i_dims, o_dims, multimodal)
 
     # ------------------------------------------------------------------ references
-    def reference_from_states(self, states: np.ndarray, dt: float | None = None) -> Reference:
-        """Step-wise Reference of a state sequence (Fig. 13): ``mu_t = mu_{s_t}``,
-        ``Q_t = Sigma_{s_t}^{-1}``, with ``states`` set.
+    def reference(
+        self,
+        T: int | None = None,
+        *,
+        dt: float | None = None,
+        states: Sequence[int] | np.ndarray | None = None,
+        method: str = "activation",
+        random_state: Any = None,
+    ) -> Reference:
+        """Step-wise :class:`~occtrl.reference.Reference` of a state sequence (Fig. 13):
+        ``mu_t = mu_{s_t}``, ``Q_t = Sigma_{s_t}^{-1}``, covariances and ``states`` set.
 
         Args:
-            states: state index per step, shape (T,).
-            dt: time step in seconds (optional).
+            T: horizon in steps (the model's time step: durations are in steps); the
+                states then come from ``state_sequence(T, method, random_state)``.
+            dt: time step in seconds stored on the Reference.
+            states: an explicit state sequence (T,) instead, e.g. ``decode(demo)[0]``
+                (``T``, if given, must match).
+            method, random_state: see ``state_sequence``.
         """
         self._check_fitted()
-        s = np.asarray(states)
-        if s.ndim != 1 or s.dtype.kind not in "iu" or (s < 0).any() or (s >= self.n_states).any():
-            raise InputError(f"states: expected (T,) integers in [0, {self.n_states}), got {states!r}")
+        if states is None:
+            if T is None:
+                raise InputError("reference: give T (steps) or states")
+            s = self.state_sequence(T, method, random_state)
+        else:
+            s = check_states(states, self.n_states)
+            if T is not None and check_count(T, "T") != s.size:
+                raise InputError(f"reference: T={T} but {s.size} states given")
+        return self._states_reference(s, dt)
+
+    def _states_reference(self, s: np.ndarray, dt: float | None) -> Reference:
         cov = self.full_covariances_
         # the covariances already carry reg; their precisions are exact Cholesky inverses
         U = self._prec_chol_full()
@@ -365,9 +351,7 @@ class MarkovModel(Model):
 
 def check_horizon(T: Any) -> int:
     """A horizon in steps: a positive integer."""
-    if isinstance(T, bool) or int(T) != T or T < 1:
-        raise InputError(f"T must be a positive integer (steps), got {T!r}")
-    return int(T)
+    return check_count(T, "T (steps)")
 
 
 def finite_init(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite, check_real
 from .._validation import finite_vector as _vec
 from ..exceptions import InputError
 from ..reference import Reference
@@ -76,7 +76,7 @@ class PeriodicDMP(Model):
             raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
         if not (np.isfinite(stiffness) and stiffness > 0):
             raise InputError(f"stiffness must be positive, got {stiffness}")
-        damping = 2.0 * np.sqrt(stiffness) if damping is None else float(damping)
+        damping = 2.0 * np.sqrt(stiffness) if damping is None else check_real(damping, "damping", strict=True)
         if regression not in ("lwr", "global"):
             raise InputError(f"regression must be 'lwr' or 'global', got {regression!r}")
         self.n_basis, self.stiffness, self.damping = int(n_basis), float(stiffness), float(damping)
@@ -185,11 +185,24 @@ class PeriodicDMP(Model):
         x, v = _sd_rollout(self.stiffness, self.damping, duration / (T - 1) / tau, u, x0, v0)
         return (t, x, v / tau) if full else x
 
-    def reference(self, T: int, duration: float | None = None, order: int = 1, precision: float = 1.0) -> Reference:
-        """The rollout as a Reference with constant precision (1/units^2); order 2 adds dx."""
-        t, x, v = self.rollout(T, duration, full=True)  # type: ignore[misc]
+    def reference(
+        self, T: int, *, dt: float | None = None, period: float | None = None, order: int = 1, precision: float = 1.0
+    ) -> Reference:
+        """The rollout as a Reference with constant precision.
+
+        Args:
+            T: number of steps (>= 2).
+            dt: time step in s (default: 5 periods over the horizon).
+            period: cycle duration in s (default: the learned one).
+            order: 1 for positions, 2 adds the velocities (per s).
+            precision: the constant precision, 1/units^2.
+        """
         if order not in (1, 2):
-            raise InputError(f"order must be 1 or 2, got {order}")
+            raise InputError(f"order must be 1 or 2, got {order!r}")
+        T = check_count(T, "T", minimum=2)
+        precision = check_real(precision, "precision", unit="1/units^2")
+        duration = None if dt is None else check_real(dt, "dt", strict=True, unit="s") * (T - 1)
+        t, x, v = self.rollout(T, duration, period=period, full=True)  # type: ignore[misc]
         mu = x if order == 1 else np.hstack([x, v])
         n = mu.shape[1]
         return Reference(mu, np.broadcast_to(precision * np.eye(n), (T, n, n)), dt=float(t[1] - t[0]))

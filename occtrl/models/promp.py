@@ -21,12 +21,13 @@ from typing import Any
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite, check_real
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from ._trajectories import as_demos
 from .base import Model
 from .basis import RadialBasis
+from .init import as_rng
 
 
 class ProMP(Model):
@@ -55,16 +56,13 @@ class ProMP(Model):
         min_eigenvalue: float = 1e-6,
         noise: float | None = None,
     ) -> None:
-        if int(n_basis) != n_basis or n_basis < 2:
-            raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
-        if not (np.isfinite(ridge) and ridge >= 0):
-            raise InputError(f"ridge must be finite and >= 0, got {ridge}")
-        if not (np.isfinite(min_eigenvalue) and min_eigenvalue >= 0):
-            raise InputError(f"min_eigenvalue must be finite and >= 0, got {min_eigenvalue}")
-        if noise is not None and not (np.isfinite(noise) and noise >= 0):
-            raise InputError(f"noise must be finite and >= 0, got {noise}")
-        self.n_basis, self.overlap, self.ridge = int(n_basis), float(overlap), float(ridge)
-        self.min_eigenvalue, self.noise = float(min_eigenvalue), noise
+        self.n_basis = check_count(n_basis, "n_basis", minimum=2)
+        self.overlap = check_real(overlap, "overlap", strict=True)
+        if not self.overlap < 1:
+            raise InputError(f"overlap must be in (0, 1), got {overlap!r}")
+        self.ridge = check_real(ridge, "ridge")
+        self.min_eigenvalue = check_real(min_eigenvalue, "min_eigenvalue", unit="squared units of x")
+        self.noise = None if noise is None else check_real(noise, "noise", unit="squared units of x")
         self.basis = RadialBasis.cover(self.n_basis, 0.0, 1.0, self.overlap, normalized=True)
         self._cache: dict[tuple[int, bool], np.ndarray] = {}
 
@@ -272,11 +270,20 @@ class ProMP(Model):
         return new
 
     # ------------------------------------------------------------------ sampling and reference
-    def sample(self, n: int = 1, phase: np.ndarray | int | None = None, rng: np.random.Generator | int | None = None,
-               noise: bool = False) -> np.ndarray:
-        """Trajectories ``Psi w`` with ``w ~ N(mu_w, Sigma_w)`` (eq. 26), shape (n, T, D)."""
+    def sample(
+        self, n: int = 1, phase: np.ndarray | int | None = None, random_state: np.random.Generator | int | None = None, noise: bool = False
+    ) -> np.ndarray:
+        """Trajectories ``Psi w`` with ``w ~ N(mu_w, Sigma_w)`` (eq. 26), shape (n, T, D).
+
+        Args:
+            n: number of trajectories.
+            phase: phases (T,) in [0, 1] or an integer T (default: the demos' length).
+            random_state: seed or ``numpy.random.Generator``.
+            noise: add the observation noise ``lam`` of eq. (27).
+        """
         self._check_fitted()
-        rng = np.random.default_rng(rng)
+        n = check_count(n, "n")
+        rng = as_rng(random_state)
         lam, V = np.linalg.eigh(self.cov_w)
         Wn = self.mean_w + (rng.standard_normal((n, lam.size)) * np.sqrt(np.clip(lam, 0, None))) @ V.T
         Phi = self._phase_basis(self.T_ if phase is None else phase)
@@ -285,31 +292,31 @@ class ProMP(Model):
             out = out + np.sqrt(self.noise_) * rng.standard_normal(out.shape)
         return out
 
-    def reference(self, T: int | None = None, order: int = 1, duration: float | None = None, reg: float = DEFAULT_REG) -> Reference:
+    def reference(self, T: int | None = None, *, dt: float | None = None, order: int = 1, reg: float = DEFAULT_REG) -> Reference:
         """Mean and full precision per step for LQT (minimal intervention).
 
         Args:
-            T: number of steps over the phase [0, 1] (default: the demos' length).
+            T: number of steps over the phase [0, 1] (default: the demos' length), >= 2.
+            dt: time step in s (default: the demos' mean duration over ``T - 1`` steps);
+                the movement then lasts ``dt (T - 1)``, which scales the velocities.
             order: 1 for positions (n = D); 2 for ``[x, dx]`` (n = 2 D), with the joint
                 position-velocity covariance ``[Phi_t; dPhi_t / duration] Sigma_w [...]^T``.
-            duration: movement duration in s (default: the demos' mean); sets ``dt``.
             reg: added to the covariances before inversion (squared units).
         """
         self._check_fitted()
-        T = self.T_ if T is None else int(T)
-        if T < 2:
-            raise InputError(f"T must be >= 2, got {T}")
-        duration = self.duration_ if duration is None else float(duration)
-        dt = duration / (T - 1)
+        T = self.T_ if T is None else check_count(T, "T", minimum=2)
+        dt = self.duration_ / (T - 1) if dt is None else check_real(dt, "dt", strict=True, unit="s")
+        duration = dt * (T - 1)
         if order == 1:
             mu, cov = self.mean_cov(T)
             return Reference.from_covariances(mu, cov, reg=reg, dt=dt)
         if order != 2:
-            raise InputError(f"order must be 1 or 2, got {order}")
+            raise InputError(f"order must be 1 or 2, got {order!r}")
         Phi, dPhi = self._grid(T), self._grid(T, derivative=True)
         D, K = self.D_, self.n_basis
-        H = np.concatenate([np.kron(Phi, np.eye(D)).reshape(T, D, K * D),
-                            np.kron(dPhi / duration, np.eye(D)).reshape(T, D, K * D)], axis=1)  # (T, 2D, KD)
+        H = np.concatenate(
+            [np.kron(Phi, np.eye(D)).reshape(T, D, K * D), np.kron(dPhi / duration, np.eye(D)).reshape(T, D, K * D)], axis=1
+        )  # (T, 2D, KD)
         mu = H @ self.mean_w
         cov = H @ self.cov_w @ np.swapaxes(H, 1, 2)
         cov[:, :D, :D] += self.noise_ * np.eye(D)

@@ -12,29 +12,27 @@ by GMR over time, or along a state sequence).
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_dims
-from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError
-from ..progress import Progress, stage
+from .._validation import as_array, check_count, check_dims, check_real, check_states
+from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
-from .base import Model
+from .em import VARIANCE_FLOOR, EMModel
 from .frames import Frames, local_sequences, product_of_frames
-from .gaussian import estimate_covariances, gaussian_product, log_gaussian, precision_cholesky, to_full
-from .gmm import EMPTY_MASS, GMM, set_em_settings
+from .gaussian import check_covariance_type, estimate_covariances, gaussian_product, log_gaussian, precision_cholesky, repair_covariances, to_full
+from .gmm import GMM, normalized_log_prob, reference_queries, regression_dims
 from .gmr import gmr
-from .init import as_rng, kbins_labels, kmeans_plus_plus
+from .mixture import EMPTY_MASS, check_init, given_responsibilities, hard_responsibilities, init_config, initial_responsibilities, nearest, reseed
 
 
-class TPGMM(Model):
+class TPGMM(EMModel):
     """Task-parameterized Gaussian mixture model.
 
     Args:
-        n_components: number of components K.
+        n_components: number of components K (an integer >= 1).
         covariance_type: type of each frame block: ``"full"``, ``"diag"``, ``"spherical"``
             or ``"tied"`` (tied: one covariance per frame shared by the components).
         reg: added to the diagonal of every frame covariance at every M-step, in squared
@@ -43,8 +41,7 @@ class TPGMM(Model):
             for time-indexed skills), ``"kmeans++"``, ``"random"``, or a mapping with
             ``"means"`` (K, P, D) [, ``"weights"`` (K,), ``"covariances"`` (K, P, D, D)
             for ``full``] or ``"resp"`` (N, K).
-        max_iter, tol: EM stops after ``max_iter`` M-steps or when the total
-            log-likelihood changes by less than ``tol`` times its magnitude.
+        max_iter, tol: EM stopping, the rule of :mod:`occtrl.models.em`.
         random_state: seed or ``numpy.random.Generator`` (k-means++ and random init).
         verbose: progress line of the EM iterations on stderr.
 
@@ -52,7 +49,8 @@ class TPGMM(Model):
         weights_: (K,); means_: frame-local means (K, P, D); covariances_: frame-local
         covariances in the native shape of the type with a frame axis after K (full:
         (K, P, D, D), diag: (K, P, D), spherical: (K, P), tied: (P, D, D));
-        log_likelihood_history_, n_iter_, converged_ as for :class:`GMM`.
+        full_covariances_: (K, P, D, D); log_likelihood_history_, n_iter_, converged_,
+        n_reseeded_ as for :class:`GMM`.
     """
 
     def __init__(
@@ -66,7 +64,13 @@ class TPGMM(Model):
         random_state: int | np.random.Generator | None = None,
         verbose: bool = False,
     ) -> None:
-        set_em_settings(self, n_components, covariance_type, reg, init, max_iter, tol, random_state, verbose)
+        self.n_components = check_count(n_components, "n_components")
+        self.covariance_type = check_covariance_type(covariance_type)
+        self.reg = check_real(reg, "reg", unit="squared units of the frame-local data")
+        self.init = check_init(init)
+        if not isinstance(self.init, (str, Mapping)):
+            raise InputError("init: give a method name or a mapping of parameters (means (K, P, D), ...)")
+        self._set_em_settings(max_iter, tol, random_state, verbose)
 
     # ------------------------------------------------------------------ frame blocks
     def _frame_cov(self, cov: np.ndarray, j: int) -> np.ndarray:
@@ -75,79 +79,73 @@ class TPGMM(Model):
     def _stack(self, blocks: list[np.ndarray]) -> np.ndarray:
         return np.stack(blocks, axis=0 if self.covariance_type == "tied" else 1)
 
-    def _set_params(self, weights: np.ndarray, means: np.ndarray, cov: np.ndarray) -> None:
-        self.weights_, self.means_, self.covariances_ = weights, means, cov
+    def _set_params(self, weights: np.ndarray, means: np.ndarray, cov: np.ndarray, floor: float = 0.0) -> None:
         P = means.shape[1]
+        if floor > 0:
+            cov = self._stack([repair_covariances(self._frame_cov(cov, j), self.covariance_type, floor) for j in range(P)])
+        self.weights_, self.means_, self.covariances_ = weights, means, cov
         self._prec_chol = [precision_cholesky(self._frame_cov(cov, j), self.covariance_type) for j in range(P)]
 
     def _log_prob(self, Z: np.ndarray) -> np.ndarray:
         """``log pi_k + sum_j log N(z_j | mu_kj, Sigma_kj)``, shape (N, K)."""
-        lp = sum(
-            log_gaussian(Z[:, j], self.means_[:, j], self._prec_chol[j], self.covariance_type)
-            for j in range(Z.shape[1])
-        )
+        lp = sum(log_gaussian(Z[:, j], self.means_[:, j], self._prec_chol[j], self.covariance_type) for j in range(Z.shape[1]))
         with np.errstate(divide="ignore"):
             return lp + np.log(self.weights_)[None]
 
-    def _e_step(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lp = self._log_prob(Z)
-        m = lp.max(axis=1, keepdims=True)
-        e = np.exp(lp - m)
-        s = e.sum(axis=1, keepdims=True)
-        return (np.log(s) + m)[:, 0], e / s
-
-    def _m_step(self, Z: np.ndarray, resp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _m_step(self, Z: np.ndarray, resp: np.ndarray, reg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         N, P, D = Z.shape
         nk = resp.sum(axis=0) + 10 * np.finfo(float).eps
         means = (resp.T @ Z.reshape(N, P * D) / nk[:, None]).reshape(-1, P, D)
-        cov = self._stack(
-            [estimate_covariances(Z[:, j], resp, nk, means[:, j], self.covariance_type, self.reg) for j in range(P)]
-        )
+        cov = self._stack([estimate_covariances(Z[:, j], resp, nk, means[:, j], self.covariance_type, reg) for j in range(P)])
         return nk / nk.sum(), means, cov
 
-    def _initialize(self, Z: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
+    # ------------------------------------------------------------------ EM hooks
+    def _em_n_components(self) -> int:
+        return self.n_components
+
+    def _em_initialize(self, Z: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         N, P, D = Z.shape
         K = self.n_components
         flat = Z.reshape(N, P * D)
         init = self.init
         if isinstance(init, str):
-            if init == "kbins":
-                labels = kbins_labels(lengths, K)
-            elif init == "kmeans++":
-                c = kmeans_plus_plus(flat, K, rng)
-                labels = np.argmin((flat * flat).sum(1)[:, None] - 2 * flat @ c.T + (c * c).sum(1)[None], axis=1)
-            else:
-                resp = rng.uniform(size=(N, K))
-                self._set_params(*self._m_step(Z, resp / resp.sum(1, keepdims=True)))
-                return
-            resp = np.zeros((N, K))
-            resp[np.arange(N), labels] = 1.0
-            self._set_params(*self._m_step(Z, resp))
+            resp = initial_responsibilities(flat, K, init, lengths, rng)
+        elif "resp" in init:
+            resp = given_responsibilities(init["resp"], N, K)
+        else:
+            means = as_array(init.get("means"), "init means")
+            if means.shape != (K, P, D):
+                raise InputError(f"init means: expected shape {(K, P, D)}, got {means.shape}")
+            means = self._to_fit_means(means)
+            w = as_array(init["weights"], "init weights") if "weights" in init else np.full(K, 1.0 / K)
+            if w.shape != (K,) or (w < 0).any() or not w.sum() > 0:
+                raise InputError(f"init weights: expected {K} non-negative values, got shape {w.shape}")
+            if "covariances" in init:
+                cov = self._to_fit_cov(as_array(init["covariances"], "init covariances"))
+            else:  # nearest-mean partition in the stacked local space
+                cov = self._m_step(Z, hard_responsibilities(nearest(flat, means.reshape(K, P * D)), K), self._fit_reg)[2]
+            self._set_params(w / w.sum(), means, cov, floor=VARIANCE_FLOOR)
             return
-        unknown = set(init) - {"means", "weights", "covariances", "resp"}
-        if unknown:
-            raise InputError(f"init: unknown keys {sorted(unknown)} (means, weights, covariances or resp)")
-        if "resp" in init:
-            resp = as_array(init["resp"], "init resp", ndim=2)
-            if resp.shape != (N, K) or (resp < 0).any() or not (resp.sum(1) > 0).all():
-                raise InputError(f"init resp: expected non-negative (N, K) = {(N, K)} with positive rows, got {resp.shape}")
-            self._set_params(*self._m_step(Z, resp / resp.sum(1, keepdims=True)))
-            return
-        means = as_array(init.get("means"), "init means")
-        if means.shape != (K, P, D):
-            raise InputError(f"init means: expected shape {(K, P, D)}, got {means.shape}")
-        w = as_array(init["weights"], "init weights") if "weights" in init else np.full(K, 1.0 / K)
-        if w.shape != (K,) or (w < 0).any() or w.sum() <= 0:
-            raise InputError(f"init weights: expected {K} non-negative values, got shape {w.shape}")
-        if "covariances" in init:
-            cov = as_array(init["covariances"], "init covariances")
-        else:  # nearest-mean partition in the stacked local space
-            c = means.reshape(K, P * D)
-            labels = np.argmin((flat * flat).sum(1)[:, None] - 2 * flat @ c.T + (c * c).sum(1)[None], axis=1)
-            resp = np.zeros((N, K))
-            resp[np.arange(N), labels] = 1.0
-            cov = self._m_step(Z, resp)[2]
-        self._set_params(w / w.sum(), means, cov)
+        self._set_params(*self._m_step(Z, resp, self._fit_reg), floor=VARIANCE_FLOOR)
+
+    def _em_e_step(self, Z: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
+        ll, resp = normalized_log_prob(self._log_prob(Z))
+        return float(ll.sum()), (resp, ll)
+
+    def _em_m_step(self, Z: np.ndarray, lengths: list[int], stats: Any) -> None:
+        self._set_params(*self._m_step(Z, stats[0], self._fit_reg), floor=VARIANCE_FLOOR)
+
+    def _em_reseed(self, Z: np.ndarray, lengths: list[int], stats: Any) -> int:
+        """Move components with less than one sample of responsibility to the worst sample."""
+        resp, ll = stats
+        bad = np.flatnonzero(resp.sum(axis=0) < min(EMPTY_MASS, Z.shape[0] / self.n_components))
+        if bad.size:
+            params = reseed(self.weights_, self.means_, self.covariances_, Z, resp, ll, bad, self.covariance_type == "tied")
+            self._set_params(*params, floor=VARIANCE_FLOOR)
+        return int(bad.size)
+
+    def _em_restore(self, center: np.ndarray, scale: float) -> None:
+        self._set_params(self.weights_, self.means_ * scale + center, self.covariances_ * scale**2)
 
     # ------------------------------------------------------------------ fit
     def _local_data(self, demos: Any, frames: Sequence[Frames]) -> tuple[np.ndarray, list[int], np.ndarray]:
@@ -166,67 +164,12 @@ class TPGMM(Model):
             self.
         """
         Z, lengths, Xw = self._local_data(demos, frames)
-        N, P, D = Z.shape
-        K = self.n_components
-        if N < K:
-            raise InputError(f"demos: {N} samples for {K} components")
-        rng = as_rng(self.random_state)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", DegenerateDataWarning)
-            self._initialize(Z, lengths, rng)
-            history: list[float] = []
-            self.converged_ = False
-            self.n_reseeded_ = 0
-            it = 0
-            bar = Progress(range(self.max_iter + 1), "TP-GMM EM", enabled=self.verbose)
-            for it in bar:
-                ll, resp = self._e_step(Z)
-                history.append(float(ll.sum()))
-                bar.info = f"log-lik {history[-1]:.6g}"
-                if it > 0 and abs(history[-1] - history[-2]) <= self.tol * abs(history[-2]):
-                    self.converged_ = True
-                    break
-                if it == self.max_iter:
-                    break
-                self._set_params(*self._m_step(Z, resp))
-                self._reseed_empty(Z, resp, ll)
-        degenerate = sorted({str(w.message) for w in caught if issubclass(w.category, DegenerateDataWarning)})
-        for w in caught:
-            if not issubclass(w.category, DegenerateDataWarning):
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        if degenerate or self.n_reseeded_:
-            extra = [f"{self.n_reseeded_} empty component(s) re-seeded"] if self.n_reseeded_ else []
-            warnings.warn("TPGMM.fit: degenerate data: " + "; ".join(degenerate + extra), DegenerateDataWarning, stacklevel=2)
-        if not self.converged_ and self.max_iter > 0 and self.tol > 0:
-            warnings.warn(f"TPGMM.fit: not converged after {self.max_iter} iterations", ConvergenceWarning, stacklevel=2)
-        self.n_iter_ = it
-        self.log_likelihood_history_ = history
-        stage(
-            f"TPGMM.fit: {it} iterations, log-likelihood {history[-1]:.6g}"
-            + (" (converged)" if self.converged_ else ""),
-            enabled=self.verbose,
-        )
+        if Z.shape[0] < self.n_components:
+            raise InputError(f"demos: {Z.shape[0]} samples for {self.n_components} components")
+        self._run_em(Z, lengths, name="demos (frame-local)")
         self.data_min_, self.data_max_ = Xw.min(axis=0), Xw.max(axis=0)
         self._mark_fitted()
         return self
-
-    def _reseed_empty(self, Z: np.ndarray, resp: np.ndarray, ll: np.ndarray) -> None:
-        """Move components with less than one sample of responsibility to the worst sample."""
-        nk = resp.sum(axis=0)
-        bad = np.flatnonzero(nk < min(EMPTY_MASS, Z.shape[0] / self.n_components))
-        if bad.size == 0 or self.n_reseeded_ >= 2 * self.n_components:
-            return
-        order = np.argsort(ll)
-        w, means, cov = self.weights_.copy(), self.means_.copy(), self.covariances_.copy()
-        for i, k in enumerate(bad):
-            n = order[i % order.size]
-            donor = int(np.argmax(np.where(np.arange(w.size) == k, -np.inf, resp[n])))
-            means[k] = Z[n]
-            if self.covariance_type != "tied":
-                cov[k] = cov[donor]
-            w[k] = w[donor] = 0.5 * (w[k] + w[donor])
-        self._set_params(w / w.sum(), means, cov)
-        self.n_reseeded_ += int(bad.size)
 
     # ------------------------------------------------------------------ evaluation
     def score(self, demos: Any, frames: Sequence[Frames]) -> float:
@@ -234,7 +177,7 @@ class TPGMM(Model):
         self._check_fitted()
         Z, _, _ = self._local_data(demos, frames)
         self._check_shape(Z.shape[1], Z.shape[2])
-        return float(self._e_step(Z)[0].sum())
+        return float(normalized_log_prob(self._log_prob(Z))[0].sum())
 
     def _check_shape(self, P: int, D: int) -> None:
         _, P0, D0 = self.means_.shape
@@ -242,7 +185,7 @@ class TPGMM(Model):
             raise InputError(f"frames have P={P}, D={D} but the model was fitted with P={P0}, D={D0}")
 
     @property
-    def full_covariances(self) -> np.ndarray:
+    def full_covariances_(self) -> np.ndarray:
         """Frame-local covariances expanded to (K, P, D, D)."""
         self._check_fitted()
         K, P, D = self.means_.shape
@@ -260,7 +203,7 @@ class TPGMM(Model):
         if not isinstance(frames, Frames):
             raise InputError(f"frames must be a Frames, got {type(frames).__name__}")
         self._check_shape(frames.P, frames.D)
-        means, covs = product_of_frames(self.means_, self.full_covariances, frames)
+        means, covs = product_of_frames(self.means_, self.full_covariances_, frames)
         return self.weights_.copy(), means, covs
 
     def world(self, frames: Frames, t: int | None = None) -> GMM:
@@ -278,17 +221,19 @@ class TPGMM(Model):
 
     def regress(
         self,
-        frames: Frames,
         x_in: Any,
         in_dims: Sequence[int] | np.ndarray = (0,),
         out_dims: Sequence[int] | np.ndarray | None = None,
+        *,
+        frames: Frames | None = None,
         method: str = "product",
     ) -> tuple[np.ndarray, np.ndarray]:
         """GMR (eq. 14-19) in the world frame defined by ``frames``.
 
         Args:
-            frames: constant frames, or frames over N steps (query n then uses step n).
             x_in: queries, shape (N, I) ((N,) when I = 1), in world coordinates.
+            in_dims, out_dims: as for :meth:`GMM.regress`.
+            frames: constant frames, or frames over N steps (query n then uses step n).
             method: ``"product"``: product of the frame Gaussians into a world mixture,
                 then GMR (the chapter's order); ``"gmr"``: GMR in every frame on the
                 frame-local inputs, then the product of the P conditional Gaussians per
@@ -300,10 +245,10 @@ class TPGMM(Model):
         Returns:
             ``(mean (N, O), cov (N, O, O))``.
         """
+        if frames is None:
+            raise InputError("TPGMM.regress: give the frames")
         self._check_fitted()
-        D = self.means_.shape[2]
-        i_dims = check_dims(in_dims, D, "in_dims")
-        o_dims = np.setdiff1d(np.arange(D), i_dims) if out_dims is None else check_dims(out_dims, D, "out_dims")
+        i_dims, o_dims = regression_dims(in_dims, out_dims, self.means_.shape[2])
         if method == "product":
             w, means, covs = self.world_params(frames)
             return gmr(w, means, covs, x_in, i_dims, o_dims)
@@ -321,7 +266,7 @@ class TPGMM(Model):
         A_oi = A[..., o_dims[:, None], i_dims]
         if np.abs(A_io).max(initial=0.0) > 0 or np.abs(A_oi).max(initial=0.0) > 0:
             raise InputError("method='gmr' needs frames whose A does not mix in_dims and out_dims; use method='product'")
-        full = self.full_covariances
+        full = self.full_covariances_
         Ainv_ii = Ainv[..., i_dims[:, None], i_dims]
         A_oo = A[..., o_dims[:, None], o_dims]
         mus, precs = [], []
@@ -339,83 +284,66 @@ class TPGMM(Model):
 
     def reference(
         self,
-        frames: Frames,
-        x_in: Any = None,
         T: int | None = None,
+        *,
+        dt: float | None = None,
+        frames: Frames | None = None,
+        x_in: Any = None,
+        states: Sequence[int] | np.ndarray | None = None,
         in_dims: Sequence[int] | np.ndarray = (0,),
         out_dims: Sequence[int] | np.ndarray | None = None,
-        states: Sequence[int] | np.ndarray | None = None,
         reg: float = DEFAULT_REG,
-        dt: float | None = None,
         method: str = "product",
     ) -> Reference:
         """A world-frame :class:`~occtrl.reference.Reference` for new frames.
 
-        Either by GMR over the input dimension(s) (default: time, dimension 0) at queries
-        ``x_in`` or at ``T`` steps spread over the training range, or, given ``states``
-        (a state sequence, e.g. from an HSMM), the step-wise world Gaussians of those states
-        (then ``out_dims`` defaults to all dimensions).
+        Either by GMR over the input dimension(s) (default: time, dimension 0) at ``T``
+        steps spread over the training range (``T`` defaults to the steps of moving
+        frames) or at the queries ``x_in``, or, given ``states`` (a state sequence, e.g.
+        from an HSMM), the step-wise world Gaussians of those states (then ``out_dims``
+        defaults to all dimensions).
 
         Args:
+            T: number of steps.
+            dt: time step in s stored on the Reference (default: the query spacing).
             frames: constant frames, or frames over T steps (then one query per step).
-            method: ``"product"`` or ``"gmr"``, see :meth:`regress`.
+            x_in, in_dims, out_dims, method: see :meth:`regress`.
+            states: a state sequence (T,) instead of GMR.
             reg: added to the covariances before inversion, squared units of the outputs.
         """
         self._check_fitted()
+        if not isinstance(frames, Frames):
+            raise InputError("TPGMM.reference: give the frames of the new situation (frames=Frames(...))")
         D = self.means_.shape[2]
         if states is not None:
-            s = np.asarray(states)
-            if s.ndim != 1 or s.dtype.kind not in "iu" or (s < 0).any() or (s >= self.n_components).any():
-                raise InputError(f"states must be integers in [0, {self.n_components}), got {states!r}")
+            s = check_states(states, self.n_components)
+            if T is not None and check_count(T, "T") != s.size:
+                raise InputError(f"reference: T={T} but {s.size} states given")
             _, means, covs = self.world_params(frames)
             o = np.arange(D) if out_dims is None else check_dims(out_dims, D, "out_dims")
-            steps = np.arange(s.size)
             if frames.constant:
                 mu, cov = means[s], covs[s]
             else:
                 if frames.T != s.size:
                     raise InputError(f"{s.size} states for frames over {frames.T} steps")
-                mu, cov = means[steps, s], covs[steps, s]
+                mu, cov = means[np.arange(s.size), s], covs[np.arange(s.size), s]
             return Reference.from_covariances(mu[:, o], cov[:, o[:, None], o], reg=reg, states=s, dt=dt)
+        if T is None and x_in is None and not frames.constant:
+            T = frames.T
         i_dims = check_dims(in_dims, D, "in_dims")
-        if (x_in is None) == (T is None):
-            if x_in is None and not frames.constant:
-                T = frames.T
-            else:
-                raise InputError("reference: give exactly one of x_in or T")
-        if x_in is None:
-            if i_dims.size != 1:
-                raise InputError("reference(T=...) needs a single input dimension; give x_in otherwise")
-            lo, hi = self.data_min_[i_dims[0]], self.data_max_[i_dims[0]]
-            x_in = np.linspace(lo, hi, int(T))
-            if dt is None and int(T) > 1 and hi > lo:
-                dt = float((hi - lo) / (int(T) - 1))
-        mean, cov = self.regress(frames, x_in, i_dims, out_dims, method)
+        x_in, dt = reference_queries(T, dt, x_in, i_dims, self.data_min_, self.data_max_)
+        mean, cov = self.regress(x_in, i_dims, out_dims, frames=frames, method=method)
         return Reference.from_covariances(mean, cov, reg=reg, dt=dt)
 
     # ------------------------------------------------------------------ Model hooks
     def _config(self) -> dict[str, Any]:
-        init: Any = self.init
-        if not isinstance(init, str):
-            init = {k: np.asarray(v, dtype=float).tolist() for k, v in init.items()}
-        rs = self.random_state if isinstance(self.random_state, (int, type(None))) else None
         return {
             "n_components": self.n_components,
             "covariance_type": self.covariance_type,
             "reg": self.reg,
-            "init": init,
-            "max_iter": self.max_iter,
-            "tol": self.tol,
-            "random_state": rs,
-            "verbose": self.verbose,
+            "init": init_config(self.init),
+            **self._em_settings_config(),
         }
-
-    def __repr__(self) -> str:
-        cfg = self._config()
-        if not isinstance(cfg["init"], str):
-            cfg["init"] = "<given>"
-        args = ", ".join(f"{k}={v!r}" for k, v in cfg.items())
-        return f"TPGMM({args}) [{self._size() if self._fitted else 'not fitted'}]"
 
     def _size(self) -> str:
         K, P, D = self.means_.shape
@@ -426,18 +354,12 @@ class TPGMM(Model):
             "weights": self.weights_,
             "means": self.means_,
             "covariances": self.covariances_,
-            "log_likelihood_history": np.asarray(self.log_likelihood_history_, dtype=float),
-            "n_iter": np.array(self.n_iter_),
-            "converged": np.array(self.converged_),
-            "n_reseeded": np.array(self.n_reseeded_),
             "data_min": self.data_min_,
             "data_max": self.data_max_,
+            **self._em_state(),
         }
 
     def _set_state(self, state: dict[str, np.ndarray]) -> None:
         self._set_params(state["weights"], state["means"], state["covariances"])
-        self.log_likelihood_history_ = state["log_likelihood_history"].tolist()
-        self.n_iter_ = int(state["n_iter"])
-        self.converged_ = bool(state["converged"])
-        self.n_reseeded_ = int(state["n_reseeded"])
+        self._set_em_state(state)
         self.data_min_, self.data_max_ = state["data_min"], state["data_max"]

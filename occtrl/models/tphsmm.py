@@ -18,13 +18,16 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_count, check_states
 from ..exceptions import InputError
 from ..reference import Reference
+from .em import VARIANCE_FLOOR
 from .frames import Frames, local_sequences, product_of_frames
-from .gaussian import estimate_covariances, log_gaussian, precision_cholesky, to_full
+from .gaussian import estimate_covariances, log_gaussian, precision_cholesky, repair_covariances, to_full
 from .hsmm import HSMM, scaled_likelihoods, segment_forward, segment_forward_backward
 from .init import kbins_labels, kmeans_plus_plus
 from .markov_model import check_horizon, finite_init, pad_sequences
+from .mixture import nearest
 
 
 class TPHSMM(HSMM):
@@ -69,8 +72,10 @@ class TPHSMM(HSMM):
         K, P, D = self.means_.shape
         return np.stack([to_full(self._frame_cov(self.covariances_, j), self.covariance_type, K, D) for j in range(P)], axis=1)
 
-    def _update_emissions(self) -> None:
+    def _update_emissions(self, floor: float = 0.0) -> None:
         P = self.means_.shape[1]
+        if floor > 0:
+            self.covariances_ = self._stack([repair_covariances(self._frame_cov(self.covariances_, j), self.covariance_type, floor) for j in range(P)])
         self._prec_chol = [precision_cholesky(self._frame_cov(self.covariances_, j), self.covariance_type) for j in range(P)]
 
     def _log_emissions(self, X: np.ndarray) -> np.ndarray:
@@ -87,26 +92,24 @@ class TPHSMM(HSMM):
         means = (gamma.T @ X / nk_safe[:, None]).reshape(K, P, D)
         means[empty] = self.means_[empty]
         Z = X.reshape(-1, P, D)
-        cov = self._stack([estimate_covariances(Z[:, j], gamma, nk_safe, means[:, j], self.covariance_type, self.reg) for j in range(P)])
+        cov = self._stack([estimate_covariances(Z[:, j], gamma, nk_safe, means[:, j], self.covariance_type, self._fit_reg) for j in range(P)])
         if empty.any() and self.covariance_type != "tied":
             cov[empty] = self.covariances_[empty]
         self.means_, self.covariances_ = means, cov
-        self._update_emissions()
+        self._update_emissions(VARIANCE_FLOOR)
 
-    def _init_emissions(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+    def _init_emissions(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K = self.n_states
         P, D = self._PD
         N = X.shape[0]
         user = self.init if isinstance(self.init, dict) else {}
         if "means" in user:
-            means = finite_init(user["means"], "init['means']", (K, P, D))
-            flat = means.reshape(K, -1)
-            labels = np.argmin(((X[:, None, :] - flat[None]) ** 2).sum(-1), axis=1)
+            means = self._to_fit_means(finite_init(user["means"], "init['means']", (K, P, D)))
+            labels = nearest(X, means.reshape(K, -1))
         elif self.init == "kmeans++":
-            flat = np.asarray(kmeans_plus_plus(X, K, rng), dtype=float)
-            labels = np.argmin(((X[:, None, :] - flat[None]) ** 2).sum(-1), axis=1)
+            labels = nearest(X, np.asarray(kmeans_plus_plus(X, K, rng), dtype=float))
         else:  # k-bins (also the default for a dict without means)
-            labels = kbins_labels([len(s) for s in seqs], K)
+            labels = kbins_labels(lengths, K)
         resp = np.zeros((N, K))
         resp[np.arange(N), labels] = 1.0
         if (resp.sum(0) < 2).any():  # a segment without data gets all the data (no NaN)
@@ -118,8 +121,8 @@ class TPHSMM(HSMM):
         if "means" in user:
             self.means_ = means
             if "covariances" in user:
-                self.covariances_ = finite_init(user["covariances"], "init['covariances']", self.covariances_.shape)
-            self._update_emissions()
+                self.covariances_ = self._to_fit_cov(finite_init(user["covariances"], "init['covariances']", self.covariances_.shape))
+            self._update_emissions(VARIANCE_FLOOR)
 
     # ------------------------------------------------------------------ fit / inference
     def _stacked(self, demos: Any, frames: Sequence[Frames]) -> list[np.ndarray]:
@@ -161,21 +164,15 @@ class TPHSMM(HSMM):
         """Most probable state at each step of one demonstration (posterior argmax), (T,)."""
         return np.argmax(self.predict_proba(demo, frames), axis=1)
 
-    def sample(self, T: int, frames: Frames | None = None, random_state: Any = None) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[override]
+    def sample(self, T: int, random_state: Any = None, *, frames: Frames | None = None) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[override]
         """Draw one world-frame sequence for constant ``frames``: ``(X (T, D), states (T,))``."""
         if frames is None:
             raise InputError("TPHSMM.sample: give the frames")
         return self.world(frames).sample(T, self.random_state if random_state is None else random_state)
 
-    def reference_from_states(self, states: np.ndarray, dt: float | None = None, frames: Frames | None = None) -> Reference:  # type: ignore[override]
-        """World-frame step-wise Reference of a given state sequence for constant ``frames``."""
-        if frames is None:
-            raise InputError("TPHSMM.reference_from_states: give the frames")
-        return self.world(frames).reference_from_states(states, dt)
-
     def _posteriors_local(self, Zs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         self._check_fitted()
-        log_b, lengths = pad_sequences(Zs, self._log_emissions(np.vstack(Zs)))
+        log_b, lengths = pad_sequences([len(z) for z in Zs], self._log_emissions(np.vstack(Zs)))
         ll, gamma, *_ = segment_forward_backward(log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_)
         return ll, gamma
 
@@ -240,35 +237,56 @@ class TPHSMM(HSMM):
         h.max_duration_ = self.max_duration_
         h.state_weights_ = self.state_weights_.copy()
         h.log_likelihood_history_, h.n_iter_, h.converged_ = list(self.log_likelihood_history_), self.n_iter_, self.converged_
+        h.n_reseeded_ = self.n_reseeded_
         h._update_emissions()
         h._mark_fitted()
         return h
 
-    def regress(self, x_in: np.ndarray, in_dims: Any, out_dims: Any, frames: Frames | None = None, priors: np.ndarray | None = None, multimodal: bool = False):  # type: ignore[override]  # noqa: ANN201
+    def regress(  # type: ignore[override]
+        self,
+        x_in: Any,
+        in_dims: Any,
+        out_dims: Any = None,
+        *,
+        frames: Frames | None = None,
+        priors: np.ndarray | None = None,
+        multimodal: bool = False,
+    ) -> Any:
         """GMR over the states in the world frame of constant ``frames`` (eq. 14-19)."""
         if frames is None:
             raise InputError("TPHSMM.regress: give the frames")
-        return self.world(frames).regress(x_in, in_dims, out_dims, priors, multimodal)
+        return self.world(frames).regress(x_in, in_dims, out_dims, priors=priors, multimodal=multimodal)
 
     def reference(  # type: ignore[override]
         self,
-        T: int,
-        frames: Frames | None = None,
-        method: str = "activation",
+        T: int | None = None,
+        *,
         dt: float | None = None,
+        frames: Frames | None = None,
+        states: Any = None,
+        method: str = "activation",
         random_state: Any = None,
     ) -> Reference:
         """World-frame step-wise Reference for new frames (Fig. 13 in moving frames).
 
         Args:
-            T: horizon in steps.
+            T: horizon in steps (states from :meth:`HSMM.state_sequence` with ``method``).
+            dt: time step in seconds stored on the Reference.
             frames: constant frames, or frames over exactly T steps (the product is then
                 taken at every step, for the state active at that step).
-            method: state sequence generation (see :meth:`HSMM.state_sequence`).
+            states: an explicit state sequence (T,) instead of ``T``.
         """
-        if frames is None:
-            raise InputError("TPHSMM.reference: give the frames of the new situation")
-        states = self.state_sequence(T, method, random_state)
+        if not isinstance(frames, Frames):
+            raise InputError("TPHSMM.reference: give the frames of the new situation (frames=Frames(...))")
+        self._check_fitted()
+        if states is None:
+            if T is None:
+                raise InputError("reference: give T (steps) or states")
+            states = self.state_sequence(T, method, random_state)
+        else:
+            states = check_states(states, self.n_states)
+            if T is not None and check_count(T, "T") != states.size:
+                raise InputError(f"reference: T={T} but {states.size} states given")
         means, covs = self.world_params(frames)
         if frames.constant:
             mu, cov = means[states], covs[states]

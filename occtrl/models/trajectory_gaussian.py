@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_dims
+from .._validation import as_array, check_count, check_dims
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
@@ -49,8 +49,7 @@ class TrajectoryGaussian(Model):
     ) -> None:
         if not (np.isfinite(min_eigenvalue) and min_eigenvalue > 0):
             raise InputError(f"min_eigenvalue must be > 0 (squared data units), got {min_eigenvalue}")
-        if n_eig is not None and int(n_eig) < 1:
-            raise InputError(f"n_eig must be >= 1 or None, got {n_eig}")
+        n_eig = None if n_eig is None else check_count(n_eig, "n_eig")
         if not (np.isfinite(reg) and reg >= 0):
             raise InputError(f"reg must be >= 0, got {reg}")
         self.min_eigenvalue = float(min_eigenvalue)
@@ -107,9 +106,10 @@ class TrajectoryGaussian(Model):
         """Trajectories ``xi = mu + V D^1/2 N(0, I)`` (eq. 26), shape (n, T, D)."""
         self._check_fitted()
         rng = as_rng(self.random_state if random_state is None else random_state)
-        z = rng.standard_normal((int(n), self.eigenvalues_.size))
+        n = check_count(n, "n")
+        z = rng.standard_normal((n, self.eigenvalues_.size))
         xi = self.mean_.reshape(-1) + (z * np.sqrt(self.eigenvalues_)) @ self.eigenvectors_.T
-        return xi.reshape(int(n), self.T, self.D)
+        return xi.reshape(n, self.T, self.D)
 
     def condition(
         self,
@@ -165,8 +165,18 @@ class TrajectoryGaussian(Model):
         idx = np.arange(self.T * self.D).reshape(self.T, self.D)
         return self.covariance_[idx[:, :, None], idx[:, None, :]]
 
-    def reference(self, reg: float = DEFAULT_REG, dt: float | None = None) -> Reference:
-        """Reference with the mean trajectory and the per-step precisions (marginal blocks)."""
+    def reference(self, T: int | None = None, *, dt: float | None = None, reg: float = DEFAULT_REG) -> Reference:
+        """Reference with the mean trajectory and the per-step precisions (marginal blocks).
+
+        Args:
+            T: number of steps; the model is over exactly ``self.T`` steps (resample the
+                demonstrations for another horizon), so another value is an error.
+            dt: time step in s stored on the Reference.
+            reg: added to the covariances before inversion, squared units of the data.
+        """
+        self._check_fitted()
+        if T is not None and check_count(T, "T") != self.T:
+            raise InputError(f"reference: the model is over T={self.T} steps, got T={T} (refit on demos resampled to T steps)")
         return Reference.from_covariances(self.mean_, self.step_covariances(), reg=reg, dt=dt)
 
     # ------------------------------------------------------------------ Model hooks

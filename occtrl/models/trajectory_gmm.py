@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 
-from .._validation import as_array
+from .._validation import as_array, check_count, check_real, check_states
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
@@ -159,9 +159,7 @@ def trajectory_from_states(
     if DC % C:
         raise InputError(f"means have {DC} columns, not a multiple of C={C}")
     D = DC // C
-    s = np.asarray(states)
-    if s.ndim != 1 or s.dtype.kind not in "iu" or (s < 0).any() or (s >= K).any():
-        raise InputError(f"states must be a 1-D integer sequence in [0, {K}), got {np.asarray(states)!r}")
+    s = check_states(states, K)
     T = s.size
     mu_s, W = _state_blocks(means, covariances, s, reg)
     Phi = dynamic_operator(T, D, C, dt, border)
@@ -215,27 +213,24 @@ class TrajectoryGMM(Model):
         tol: float = 1e-6,
         random_state: int | None = None,
     ) -> None:
-        self.n_components = int(n_components)
         self.n_derivatives = _check_C(n_derivatives)
-        if not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"dt must be positive, got {dt}")
+        self.dt = check_real(dt, "dt", strict=True, unit="s")
         if border not in BORDERS:
             raise InputError(f"border must be one of {BORDERS}, got {border!r}")
-        self.dt = float(dt)
         self.border = border
-        self.reg = float(reg)
-        self.init = init
-        self.max_iter = int(max_iter)
-        self.tol = float(tol)
-        self.random_state = random_state
+        gmm = self._gmm(n_components, reg, init, max_iter, tol, random_state)  # validates the EM settings
+        self.n_components, self.reg, self.init = gmm.n_components, gmm.reg, gmm.init
+        self.max_iter, self.tol, self.random_state = gmm.max_iter, gmm.tol, gmm.random_state
+
+    @staticmethod
+    def _gmm(n_components: Any, reg: Any, init: Any, max_iter: Any, tol: Any, random_state: Any) -> GMM:
+        return GMM(n_components, "full", reg, init, max_iter, tol, random_state)
 
     def fit(self, demos: Any, lengths: Sequence[int] | None = None) -> TrajectoryGMM:
         """Fit on position demonstrations (list of (T_m, D), or an array with ``lengths``)."""
         seqs = as_sequences(demos, lengths, name="demos", min_length=self.n_derivatives)
         feats = dynamic_features(list(seqs), self.n_derivatives, self.dt, self.border)
-        self.gmm_ = GMM(
-            self.n_components, "full", self.reg, self.init, self.max_iter, self.tol, self.random_state
-        ).fit(feats)
+        self.gmm_ = self._gmm(self.n_components, self.reg, self.init, self.max_iter, self.tol, self.random_state).fit(feats)
         self.n_features_ = seqs[0].shape[1]
         self._mark_fitted()
         return self
@@ -255,10 +250,30 @@ class TrajectoryGMM(Model):
         )
         return out[0], out[1]
 
-    def reference(self, states: Any, scale: float = 1.0, reg: float = DEFAULT_REG) -> Reference:
-        """A :class:`~occtrl.reference.Reference` on positions from eq. 36 (``dt`` set)."""
-        mean, cov = self.trajectory(states, scale)
-        return Reference.from_covariances(mean, cov, reg=reg, states=np.asarray(states), dt=self.dt)
+    def reference(
+        self, T: int | None = None, *, dt: float | None = None, states: Any = None, scale: float = 1.0, reg: float = DEFAULT_REG
+    ) -> Reference:
+        """A :class:`~occtrl.reference.Reference` on positions from eq. 36 for a state
+        sequence (``states`` (T,), e.g. :meth:`states_from_demo` or an HSMM's).
+
+        Args:
+            T: number of steps; if given, must equal ``len(states)``.
+            dt: time step in s; the model's derivatives are in steps of ``self.dt``, so a
+                different ``dt`` is an error (default: ``self.dt``).
+            states: the state sequence (required: the features carry no time).
+            scale: the factor sigma of eq. 36 on the covariance.
+            reg: added to the covariances before inversion, squared units of the positions.
+        """
+        self._check_fitted()
+        if states is None:
+            raise InputError("TrajectoryGMM.reference: give the state sequence (states=...), e.g. states_from_demo(demo)")
+        s = check_states(states, self.n_components)
+        if T is not None and check_count(T, "T") != s.size:
+            raise InputError(f"reference: T={T} but {s.size} states given")
+        if dt is not None and not np.isclose(check_real(dt, "dt", strict=True, unit="s"), self.dt, rtol=1e-9, atol=0.0):
+            raise InputError(f"reference: dt={dt} s differs from the model's dt={self.dt} s (its derivative features)")
+        mean, cov = self.trajectory(s, scale)
+        return Reference.from_covariances(mean, cov, reg=reg, states=s, dt=self.dt)
 
     # ------------------------------------------------------------------ Model hooks
     def _config(self) -> dict[str, Any]:
@@ -281,7 +296,7 @@ class TrajectoryGMM(Model):
         return {f"gmm_{k}": v for k, v in self.gmm_._state().items()}
 
     def _set_state(self, state: dict[str, np.ndarray]) -> None:
-        gmm = GMM(self.n_components, "full", self.reg, self.init, self.max_iter, self.tol, self.random_state)
+        gmm = self._gmm(self.n_components, self.reg, self.init, self.max_iter, self.tol, self.random_state)
         gmm._set_state({k[4:]: v for k, v in state.items() if k.startswith("gmm_")})
         gmm._mark_fitted()
         self.gmm_ = gmm

@@ -97,14 +97,13 @@ def plot_hsmm_lqt(
     Args:
         ax: matplotlib axes.
         demos: demonstrations, each (T_m, D) positions or with an ``.x`` attribute (a Demo).
-        model: anything with ``means_`` (K, n) and ``full_covariances_`` or
-            ``full_covariances`` (K, n, n) (an HSMM, HMM or GMM); ``dims`` index into n.
+        model: anything with ``means_`` (K, n) and ``full_covariances_`` (K, n, n) (an
+            HSMM, HMM or GMM); ``dims`` index into n.
         reproductions: trajectories (T, >= 2) (e.g. LQT states ``[x, dx]``).
         n_std: ellipse size in standard deviations.
         units: axis units of the positions.
     """
-    covs = getattr(model, "full_covariances_", None)
-    covs = model.full_covariances if covs is None else covs
+    covs = model.full_covariances_
     K = len(model.means_)
     colors = state_colors(K) if colors is None else colors
     i, j = dims
