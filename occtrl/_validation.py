@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import zipfile
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
-from .exceptions import InputError
+from .exceptions import DataFileError, InputError, OcctrlError
 
 
 def as_array(value: Any, name: str, ndim: int | None = None, dtype: type = float) -> np.ndarray:
@@ -132,3 +135,27 @@ def check_spread(X: np.ndarray, name: str) -> float:
             f"covariances are squares of it and leave the float64 range outside [{lo:g}, {hi:g}]: rescale the data"
         )
     return spread
+
+
+@contextlib.contextmanager
+def open_npz(path: Any, what: str) -> Iterator[Any]:
+    """``numpy.load`` of an ``.npz`` archive (no pickle) whose failures name the file: a
+    missing, corrupt or non-archive file, or a missing key read inside the block, raise
+    :class:`~occtrl.exceptions.DataFileError` with ``path`` and ``what`` it should hold."""
+    try:
+        f = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise DataFileError(f"{path}: no such file (expected a saved {what})") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise DataFileError(f"{path}: cannot read a saved {what} ({type(exc).__name__}: {exc})") from None
+    if not isinstance(f, np.lib.npyio.NpzFile):
+        raise DataFileError(f"{path}: not an .npz archive (expected a saved {what})")
+    try:
+        with f:
+            yield f
+    except OcctrlError:
+        raise
+    except KeyError as exc:
+        raise DataFileError(f"{path}: not a saved {what} (missing {exc})") from None
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+        raise DataFileError(f"{path}: corrupt {what} archive ({type(exc).__name__}: {exc})") from None

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import as_array, check_dims, check_finite
-from .exceptions import InputError
+from ._validation import as_array, check_count, check_dims, check_finite, check_real, open_npz
+from .exceptions import DataFileError, InputError
 
 #: Default regularization added to covariances before inversion, in squared units of the
 #: reference's coordinates (for LASA data in mm, 1e-6 mm^2).
@@ -43,7 +43,11 @@ def covariance_to_precision(cov: np.ndarray, reg: float = DEFAULT_REG) -> np.nda
     Raises:
         InputError: if a matrix is not positive definite even after ``reg``.
     """
-    cov = np.asarray(cov, dtype=float)
+    cov = as_array(cov, "cov")
+    reg = check_real(reg, "reg", unit="squared units of the reference")
+    if cov.ndim < 2 or cov.shape[-1] != cov.shape[-2]:
+        raise InputError(f"cov: expected square matrices (..., n, n), got shape {cov.shape}")
+    check_finite(cov.reshape(-1, 1) if cov.size else cov, "cov")
     n = cov.shape[-1]
     S = _sym(cov) + reg * np.eye(n)
     try:
@@ -93,42 +97,28 @@ class Reference:
         if mu.ndim != 2:
             raise InputError(f"Reference.mu: expected shape (T, n), got {mu.shape}")
         T, n = mu.shape
+        if T == 0 or n == 0:
+            raise InputError(f"Reference.mu: a reference needs at least one step and one dimension, got shape {mu.shape}")
+        check_finite(mu, "Reference.mu")
         Q = as_array(self.Q, "Reference.Q")
         if Q.shape == (n, n):
             Q = np.broadcast_to(Q, (T, n, n)).copy()
         if Q.shape != (T, n, n):
             raise InputError(f"Reference.Q: expected shape {(T, n, n)}, got {Q.shape}")
-        check_finite(mu, "Reference.mu")
-        check_finite(Q.reshape(T, -1), "Reference.Q")
-        asym = np.abs(Q - np.swapaxes(Q, 1, 2)).max(axis=(1, 2))
-        scale = np.maximum(1.0, np.abs(Q).max(axis=(1, 2)))
-        bad = np.flatnonzero(asym > 1e-8 * scale)
-        if bad.size:
-            raise InputError(f"Reference.Q: precision at step {bad[0]} is not symmetric")
-        Q = _sym(Q)
-        eigmin = np.linalg.eigvalsh(Q).min(axis=1)
-        bad = np.flatnonzero(eigmin < -1e-8 * scale)
-        if bad.size:
-            raise InputError(
-                f"Reference.Q: precision at step {bad[0]} is not positive semi-definite "
-                f"(eigenvalue {eigmin[bad[0]]:.3g})"
-            )
+        Q = _check_psd(Q, "Reference.Q", "precision")
         cov = None
         if self.cov is not None:
             cov = as_array(self.cov, "Reference.cov")
             if cov.shape != (T, n, n):
                 raise InputError(f"Reference.cov: expected shape {(T, n, n)}, got {cov.shape}")
-        states = None
-        if self.states is not None:
-            states = np.array(self.states, dtype=int)
-            if states.shape != (T,):
-                raise InputError(f"Reference.states: expected shape ({T},), got {states.shape}")
-        if self.dt is not None and not (np.isfinite(self.dt) and self.dt > 0):
-            raise InputError(f"Reference.dt must be positive, got {self.dt}")
+            cov = _check_psd(cov, "Reference.cov", "covariance")
+        states = None if self.states is None else _check_states(self.states, T)
+        dt = None if self.dt is None else check_real(self.dt, "Reference.dt", strict=True, unit="s")
         for name, val in (("mu", mu), ("Q", Q), ("cov", cov), ("states", states)):
             if val is not None:
                 val.setflags(write=False)
             object.__setattr__(self, name, val)
+        object.__setattr__(self, "dt", dt)
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -164,6 +154,7 @@ class Reference:
                 from the end.
             n: dimension (inferred from the first point when None).
         """
+        T = check_count(T, "via_points: T")
         if not points:
             raise InputError("via_points: no via-point given")
         first = np.atleast_1d(np.asarray(next(iter(points.values()))[0], dtype=float))
@@ -213,10 +204,29 @@ class Reference:
         free = int((np.abs(self.Q).max(axis=(1, 2)) == 0).sum())
         return f"Reference(T={self.T}, n={self.n}, free_steps={free}, dt={self.dt})"
 
-    def __getitem__(self, index: slice | Sequence[int] | np.ndarray) -> Reference:
-        """Slice in time: ``ref[10:50]`` or ``ref[[0, 5, 9]]``."""
+    def __getitem__(self, index: int | slice | Sequence[int] | np.ndarray) -> Reference:
+        """A time window: ``ref[10:50]``, ``ref[[0, 5, 9]]`` or one step ``ref[3]``.
+
+        Raises:
+            IndexError: a step outside the horizon, or a window without any step.
+        """
         if isinstance(index, (int, np.integer)):
-            index = slice(int(index), int(index) + 1 if index != -1 else None)
+            t = int(index)
+            if not -self.T <= t < self.T:
+                raise IndexError(f"Reference: step {t} outside the horizon of T={self.T} steps")
+            t %= self.T
+            index = slice(t, t + 1)
+        elif not isinstance(index, slice):
+            idx = np.asarray(index)
+            if idx.dtype.kind not in "iu" or idx.ndim != 1:
+                raise IndexError(f"Reference: index with a slice, a step or a 1-D list of steps, got {index!r}")
+            bad = np.flatnonzero((idx < -self.T) | (idx >= self.T))
+            if bad.size:
+                raise IndexError(f"Reference: step {int(idx[bad[0]])} outside the horizon of T={self.T} steps")
+            index = idx
+        steps = np.arange(self.T)[index]
+        if steps.size == 0:
+            raise IndexError(f"Reference: the window {index!r} holds no step of the horizon T={self.T}")
         return Reference._unchecked(
             self.mu[index],
             self.Q[index],
@@ -260,6 +270,7 @@ class Reference:
     def covariances(self, reg: float = DEFAULT_REG) -> np.ndarray:
         """Covariances (T, n, n): the stored ones, else ``(Q + reg I)^-1`` (``reg`` in inverse
         squared units; a free step maps to ``I / reg``)."""
+        reg = check_real(reg, "reg", unit="inverse squared units")
         if self.cov is not None:
             return self.cov.copy()
         return precision_to_covariance(self.Q, reg)
@@ -278,12 +289,55 @@ class Reference:
 
     @classmethod
     def load(cls, path: str | Path) -> Reference:
-        """Read a reference written by :meth:`save`."""
-        with np.load(path, allow_pickle=False) as f:
-            return cls(
-                f["mu"],
-                f["Q"],
-                f["cov"] if "cov" in f else None,
-                f["states"] if "states" in f else None,
-                float(f["dt"]) if "dt" in f else None,
-            )
+        """Read a reference written by :meth:`save`.
+
+        Raises:
+            DataFileError: the file is missing, not an ``.npz`` archive, or lacks ``mu``/``Q``
+                (the message names the file).
+        """
+        with open_npz(path, "reference") as f:
+            missing = [k for k in ("mu", "Q") if k not in f.files]
+            if missing:
+                raise DataFileError(f"{path}: not a saved Reference (no {', '.join(missing)} in the archive)")
+            try:
+                return cls(
+                    f["mu"],
+                    f["Q"],
+                    f["cov"] if "cov" in f.files else None,
+                    f["states"] if "states" in f.files else None,
+                    float(f["dt"]) if "dt" in f.files else None,
+                )
+            except InputError as exc:
+                raise DataFileError(f"{path}: invalid reference ({exc})") from None
+
+
+def _check_psd(M: np.ndarray, name: str, what: str) -> np.ndarray:
+    """Finite, symmetric (to 1e-8 relative) and positive semi-definite (eigenvalues above
+    ``-1e-8`` times the matrix's largest entry) matrices (T, n, n); the symmetric part."""
+    T = M.shape[0]
+    check_finite(M.reshape(T, -1), name)
+    asym = np.abs(M - np.swapaxes(M, 1, 2)).max(axis=(1, 2))
+    scale = np.maximum(1.0, np.abs(M).max(axis=(1, 2)))
+    bad = np.flatnonzero(asym > 1e-8 * scale)
+    if bad.size:
+        raise InputError(f"{name}: {what} at step {bad[0]} is not symmetric")
+    M = _sym(M)
+    eigmin = np.linalg.eigvalsh(M).min(axis=1)
+    bad = np.flatnonzero(eigmin < -1e-8 * scale)
+    if bad.size:
+        raise InputError(f"{name}: {what} at step {bad[0]} is not positive semi-definite (eigenvalue {eigmin[bad[0]]:.3g})")
+    return M
+
+
+def _check_states(states: Any, T: int) -> np.ndarray:
+    """State labels (T,): integers (negative labels mark free steps, e.g. IOC's -1)."""
+    s = np.array(states, copy=True)
+    if s.shape != (T,):
+        raise InputError(f"Reference.states: expected shape ({T},), got {s.shape}")
+    if s.dtype.kind == "f":
+        bad = np.flatnonzero(~np.isfinite(s) | (s != np.round(s)))
+        if bad.size:
+            raise InputError(f"Reference.states: step {bad[0]} has state {s[bad[0]]}, not an integer")
+    elif s.dtype.kind not in "iub":
+        raise InputError(f"Reference.states: expected integer state labels, got dtype {s.dtype}")
+    return s.astype(int)

@@ -3,11 +3,31 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
-from .._validation import as_array
+from .._validation import as_array, check_count, check_finite
 from ..exceptions import InputError
+
+
+def check_time_stamps(t: Any, n: int | None = None, label: str = "t", min_samples: int = 2) -> np.ndarray:
+    """Time stamps (T,) in seconds: finite, strictly increasing, at least ``min_samples``,
+    and ``n`` of them when given (the number of samples they stamp). Returns a copy;
+    errors start with ``label`` (who owns the stamps)."""
+    t = as_array(t, f"{label} t", ndim=1)
+    if n is not None and t.shape[0] != n:
+        raise InputError(f"{label}: {t.shape[0]} time stamps for {n} samples")
+    if t.shape[0] < min_samples:
+        raise InputError(f"{label}: needs at least {min_samples} samples, got {t.shape[0]}")
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise InputError(f"{label}: non-finite t ({t[bad[0]]}) at sample {bad[0]}")
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        i = int(np.flatnonzero(steps <= 0)[0])
+        raise InputError(f"{label}: time stamps not increasing at sample {i + 1} ({t[i]} -> {t[i + 1]}; they must strictly increase)")
+    return t
 
 
 def finite_difference(t: np.ndarray, y: np.ndarray, order: int = 1) -> np.ndarray:
@@ -16,11 +36,19 @@ def finite_difference(t: np.ndarray, y: np.ndarray, order: int = 1) -> np.ndarra
     Each order is a second-order accurate central difference inside and a one-sided
     second-order difference at the borders (``numpy.gradient`` with ``edge_order=2``), so a
     quadratic is differentiated exactly.
+
+    Raises:
+        InputError: non-finite values, time stamps that are not strictly increasing (a
+            repeated stamp would divide by zero), ``len(t) != len(y)``, fewer than 3
+            samples, or an order that is not an integer >= 0.
     """
-    out = np.array(y, dtype=float)
+    order = check_count(order, "finite_difference: order", minimum=0)
+    out = as_array(y, "finite_difference: y")
+    if out.ndim == 0:
+        raise InputError("finite_difference: y must have one row per time stamp, got a scalar")
+    t = check_time_stamps(t, out.shape[0], "finite_difference", min_samples=3 if order else 1)
+    check_finite(out.reshape(out.shape[0], -1), "finite_difference: y")
     for _ in range(order):
-        if out.shape[0] < 3:
-            raise InputError(f"finite differences need at least 3 samples, got {out.shape[0]}")
         out = np.gradient(out, t, axis=0, edge_order=2)
     return out
 
@@ -48,25 +76,16 @@ class Demo:
         index: int | None = None,
     ) -> None:
         label = "demo" if index is None else f"demo {index}"
-        t = as_array(t, f"{label} t", ndim=1)
         x = as_array(x, f"{label} x")
         if x.ndim == 1:
             x = x[:, None]
         if x.ndim != 2:
             raise InputError(f"{label}: x must be (T, D), got shape {x.shape}")
-        if x.shape[0] != t.shape[0]:
-            raise InputError(f"{label}: {t.shape[0]} time stamps for {x.shape[0]} samples")
-        if t.shape[0] < 2:
-            raise InputError(f"{label}: needs at least 2 samples, got {t.shape[0]}")
-        for name, arr in (("t", t[:, None]), ("x", x)):
-            bad = ~np.isfinite(arr)
-            if bad.any():
-                i, j = np.argwhere(bad)[0]
-                raise InputError(f"{label}: non-finite {name} ({arr[i, j]}) at sample {i}")
-        steps = np.diff(t)
-        if (steps <= 0).any():
-            i = int(np.flatnonzero(steps <= 0)[0])
-            raise InputError(f"{label}: time stamps not increasing at sample {i + 1} ({t[i]} -> {t[i + 1]})")
+        t = check_time_stamps(t, x.shape[0], label)
+        bad = ~np.isfinite(x)
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            raise InputError(f"{label}: non-finite x ({x[i, j]}) at sample {i}")
         given: dict[int, np.ndarray] = {}
         for k, d in (derivatives or {}).items():
             if int(k) != k or k < 1:
@@ -128,9 +147,8 @@ class Demo:
     def resample(self, T: int, t_new: np.ndarray | None = None) -> Demo:
         """Linear interpolation onto ``T`` samples evenly spaced over ``[t[0], t[-1]]`` (or ``t_new``
         mapped onto the same span, when given in [0, 1])."""
-        if int(T) != T or T < 2:
-            raise InputError(f"resample: T must be an integer >= 2, got {T}")
-        s = np.linspace(0.0, 1.0, int(T)) if t_new is None else np.asarray(t_new, dtype=float)
+        T = check_count(T, "resample: T", minimum=2)
+        s = np.linspace(0.0, 1.0, T) if t_new is None else as_array(t_new, "resample: t_new", ndim=1)
         tq = self.t[0] + s * self.duration
         interp = lambda y: np.column_stack([np.interp(tq, self.t, y[:, d]) for d in range(y.shape[1])])  # noqa: E731
         return Demo(tq, interp(self.x), {k: interp(v) for k, v in self._given.items()})

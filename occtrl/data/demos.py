@@ -9,6 +9,7 @@ from typing import overload
 
 import numpy as np
 
+from .._validation import open_npz
 from ..exceptions import DataFileError, InputError
 from .demo import Demo
 
@@ -103,18 +104,25 @@ class Demos(Sequence[Demo]):
 
     @classmethod
     def load(cls, path: str | Path) -> Demos:
-        """Read demos written by :meth:`save`."""
+        """Read demos written by :meth:`save`.
+
+        Raises:
+            DataFileError: a missing, corrupt or foreign file (the message names it).
+        """
         path = Path(path)
-        try:
-            f = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            raise DataFileError(f"{path}: cannot read demos ({exc})") from None
-        with f:
+        with open_npz(path, "Demos") as f:
+            if "n" not in f.files or "names" not in f.files:
+                raise DataFileError(f"{path}: not saved Demos (no 'n' or 'names' entry)")
             n = int(f["n"])
             demos = []
             for i in range(n):
+                if f"t_{i}" not in f.files or f"x_{i}" not in f.files:
+                    raise DataFileError(f"{path}: demo {i} of {n} is missing (no t_{i} or x_{i} entry)")
                 ders = {int(k.split("_")[0][1:]): f[k] for k in f.files if k.startswith("d") and k.endswith(f"_{i}")}
-                demos.append(Demo(f[f"t_{i}"], f[f"x_{i}"], ders, index=i))
+                try:
+                    demos.append(Demo(f[f"t_{i}"], f[f"x_{i}"], ders, index=i))
+                except InputError as exc:
+                    raise DataFileError(f"{path}: {exc}") from None
             return cls(demos, [str(s) for s in f["names"]])
 
     def to_csv(self, folder: str | Path, time_column: str = "t") -> list[Path]:

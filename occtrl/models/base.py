@@ -17,6 +17,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from .._validation import open_npz
 from ..exceptions import DataFileError, NotFittedError
 
 M = TypeVar("M", bound="Model")
@@ -70,16 +71,26 @@ class Model:
 
     @classmethod
     def load(cls: type[M], path: str | Path) -> M:
-        """Read a model written by :meth:`save`."""
-        try:
-            f = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            raise DataFileError(f"{path}: cannot read model ({exc})") from None
-        with f:
-            meta = json.loads(str(f["__meta__"]))
-            if meta["class"] != cls.__name__:
-                raise DataFileError(f"{path}: holds a {meta['class']}, not a {cls.__name__}")
-            model = cls(**meta["config"])
-            model._set_state({k: f[k] for k in f.files if k != "__meta__"})
+        """Read a model written by :meth:`save`.
+
+        Raises:
+            DataFileError: a missing, corrupt or foreign file, or one holding another
+                model (the message names the file).
+        """
+        with open_npz(path, f"{cls.__name__} model") as f:
+            if "__meta__" not in f.files:
+                raise DataFileError(f"{path}: not a saved occtrl model (no __meta__ entry)")
+            try:
+                meta = json.loads(str(f["__meta__"]))
+                name, config = meta["class"], meta["config"]
+            except (ValueError, KeyError, TypeError) as exc:
+                raise DataFileError(f"{path}: unreadable model metadata ({exc})") from None
+            if name != cls.__name__:
+                raise DataFileError(f"{path}: holds a {name}, not a {cls.__name__}")
+            try:
+                model = cls(**config)
+                model._set_state({k: f[k] for k in f.files if k != "__meta__"})
+            except (KeyError, TypeError, ValueError, IndexError) as exc:
+                raise DataFileError(f"{path}: invalid {cls.__name__} data ({type(exc).__name__}: {exc})") from None
         model._mark_fitted()
         return model

@@ -23,7 +23,7 @@ from math import comb
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite
 from ..exceptions import InputError
 
 
@@ -345,9 +345,7 @@ class FourierBasis(BasisFunctions):
 
 
 def _check_count(n: int) -> int:
-    if int(n) != n or n < 1:
-        raise InputError(f"n_basis must be a positive integer, got {n}")
-    return int(n)
+    return check_count(n, "n_basis")
 
 
 def _check_overlap(overlap: float) -> float:

@@ -100,8 +100,7 @@ class DMP(Model):
         precision: float = 1.0,
         given_derivatives: bool = False,
     ) -> None:
-        if int(n_basis) != n_basis or n_basis < 2:
-            raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
+        n_basis = check_count(n_basis, "n_basis", minimum=2)
         if not (np.isfinite(stiffness) and stiffness > 0):
             raise InputError(f"stiffness must be positive, got {stiffness}")
         damping = 2.0 * np.sqrt(stiffness) if damping is None else float(damping)
@@ -303,9 +302,7 @@ class DMP(Model):
         """
         self._check_fitted()
         T = self.T_ if T is None else T
-        if int(T) != T or T < 2:
-            raise InputError(f"T must be an integer >= 2, got {T}")
-        T = int(T)
+        T = check_count(T, "T", minimum=2)
         tau = self.tau_ if tau is None else float(tau)
         duration = tau if duration is None else float(duration)
         if not (np.isfinite(tau) and tau > 0 and np.isfinite(duration) and duration > 0):

@@ -19,7 +19,7 @@ from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .em import VARIANCE_FLOOR, EMModel
 from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, logsumexp, precision_cholesky, repair_covariances, to_full
-from .gmr import ConditionalMixture, gmr
+from .gmr import ConditionalMixture, check_priors, gmr
 from .init import as_rng
 from .mixture import (
     COLLAPSED,
@@ -461,20 +461,6 @@ def regression_dims(in_dims: Any, out_dims: Any, D: int) -> tuple[np.ndarray, np
     if o_dims.size == 0:
         raise InputError(f"in_dims {i_dims.tolist()} leave no output dimension (D={D})")
     return i_dims, o_dims
-
-
-def check_priors(priors: Any, K: int) -> np.ndarray:
-    """Mixture weights (K,) or per query (N, K): finite, non-negative, each row with a
-    positive sum; returned normalized."""
-    w = as_array(priors, "priors")
-    if w.ndim not in (1, 2) or w.shape[-1] != K:
-        raise InputError(f"priors: expected (K,) or (N, K) weights with K={K}, got shape {w.shape}")
-    if not np.isfinite(w).all() or (w < 0).any():
-        raise InputError("priors: weights must be finite and non-negative")
-    total = w.sum(-1, keepdims=True)
-    if (total <= 0).any():
-        raise InputError("priors: every row of weights needs a positive sum")
-    return w / total
 
 
 def reference_queries(

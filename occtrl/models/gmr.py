@@ -7,6 +7,7 @@ can be conditioned on any subset of its dimensions, changeable at every call.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -54,18 +55,22 @@ def gmr(
         ``(mean (N, O), cov (N, O, O))`` and, when ``multimodal``, the
         :class:`ConditionalMixture`. Queries far from every component fall back on the
         component with the largest log-weight (no NaN).
+
+    Raises:
+        InputError: inconsistent shapes, non-finite parameters or queries, priors that are
+            negative, non-finite or sum to zero, overlapping dimensions.
     """
-    priors = np.asarray(priors, dtype=float)
-    means = np.asarray(means, dtype=float)
-    covariances = np.asarray(covariances, dtype=float)
+    means = as_array(means, "gmr: means")
+    covariances = as_array(covariances, "gmr: covariances")
     if means.ndim not in (2, 3) or covariances.shape != means.shape + means.shape[-1:]:
         raise InputError(
             f"gmr: means (K, D) or (N, K, D) and covariances (..., K, D, D) expected, got shapes "
             f"{means.shape} and {covariances.shape}"
         )
     K, D = means.shape[-2:]
-    if priors.shape[-1] != K:
-        raise InputError(f"gmr: {priors.shape[-1]} priors for {K} components")
+    if not (np.isfinite(means).all() and np.isfinite(covariances).all()):
+        raise InputError("gmr: means and covariances must be finite")
+    priors = check_priors(priors, K)
     i_dims = check_dims(in_dims, D, "in_dims")
     o_dims = check_dims(out_dims, D, "out_dims")
     if set(i_dims.tolist()) & set(o_dims.tolist()):
@@ -78,6 +83,8 @@ def gmr(
     if x.ndim != 2 or x.shape[1] != i_dims.size:
         raise InputError(f"x_in: expected (N, {i_dims.size}) for in_dims {i_dims.tolist()}, got shape {np.shape(x_in)}")
     check_finite(x, "x_in")
+    if priors.ndim == 2 and priors.shape[0] != x.shape[0]:
+        raise InputError(f"gmr: {priors.shape[0]} rows of priors for {x.shape[0]} queries")
     if means.ndim == 3 and means.shape[0] != x.shape[0]:
         raise InputError(f"gmr: {means.shape[0]} per-query mixtures for {x.shape[0]} queries")
     mu, sigma, log_h = condition_gaussian(means, covariances, x, i_dims, o_dims)
@@ -100,3 +107,17 @@ def gmr(
     if multimodal:
         return mean, cov, ConditionalMixture(h, mu, sigma)
     return mean, cov
+
+
+def check_priors(priors: Any, K: int) -> np.ndarray:
+    """Mixture weights (K,) or per query (N, K): finite, non-negative, each row with a
+    positive sum; returned normalized."""
+    w = as_array(priors, "priors")
+    if w.ndim not in (1, 2) or w.shape[-1] != K:
+        raise InputError(f"priors: expected (K,) or (N, K) weights with K={K}, got shape {w.shape}")
+    if not np.isfinite(w).all() or (w < 0).any():
+        raise InputError("priors: weights must be finite and non-negative")
+    total = w.sum(-1, keepdims=True)
+    if (total <= 0).any():
+        raise InputError("priors: every row of weights needs a positive sum")
+    return w / total

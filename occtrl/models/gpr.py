@@ -28,7 +28,7 @@ from scipy.linalg.lapack import dpotri
 from scipy.optimize import minimize
 from scipy.spatial.distance import squareform
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite
 from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError, SolverError
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
@@ -152,15 +152,14 @@ class GPR(Model):
             raise InputError("noise: 0 is only allowed with noise_bounds='fixed' (it is optimized in log space)")
         if not (np.isfinite(jitter) and jitter >= 0):
             raise InputError(f"jitter: must be >= 0, got {jitter!r}")
-        if int(n_restarts) < 0:
-            raise InputError(f"n_restarts: must be >= 0, got {n_restarts!r}")
+        n_restarts = check_count(n_restarts, "n_restarts", minimum=0)
         self.noise = None if noise is None else float(noise)
         self.noise_bounds = noise_bounds
         self.optimize = bool(optimize)
         self.n_restarts = int(n_restarts)
         self.jitter = float(jitter)
         self.random_state = random_state
-        self.max_iter = int(max_iter)
+        self.max_iter = check_count(max_iter, "max_iter")
 
     # ------------------------------------------------------------------ Model hooks
     def _config(self) -> dict[str, Any]:
@@ -422,8 +421,7 @@ class GPR(Model):
         return None if (not self._fitted or self._y_1d) else self.Y_train_.shape[1]
 
     def _draw(self, mean: np.ndarray, cov: np.ndarray, n: int, random_state: Any, what: str) -> np.ndarray:
-        if int(n) < 1:
-            raise InputError(f"{what}: n must be >= 1, got {n!r}")
+        n = check_count(n, f"{what}: n")
         L = _chol_jitter(cov, what)
         rng = np.random.default_rng(random_state)
         O = self._n_outputs()

@@ -27,7 +27,7 @@ from typing import Any, Literal
 import numpy as np
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite
 from ..exceptions import DegenerateDataWarning, InputError
 from .base import Model
 
@@ -47,8 +47,7 @@ def polynomial_features(x: np.ndarray, degree: int, center: np.ndarray | float |
     Returns:
         shape (N, 1 + d I).
     """
-    if int(degree) != degree or degree < 0:
-        raise InputError(f"degree must be a non-negative integer, got {degree}")
+    degree = check_count(degree, "degree", minimum=0)
     x = as_array(x, "x")
     if x.ndim == 1:
         x = x[:, None]

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite
 from ..exceptions import InputError
 from .base import Model
 from .basis import BasisFunctions, RadialBasis
@@ -61,12 +61,11 @@ class LWR(Model):
         intercept: bool = True,
         centered: bool = True,
     ) -> None:
-        if int(degree) != degree or degree < 0:
-            raise InputError(f"degree must be a non-negative integer, got {degree}")
+        degree = check_count(degree, "degree", minimum=0)
         if not intercept and degree == 0:
             raise InputError("LWR: degree 0 without intercept has no parameter")
         self.intercept, self.centered = bool(intercept), bool(centered)
-        self.n_basis, self.degree, self.normalized = int(n_basis), int(degree), bool(normalized)
+        self.n_basis, self.degree, self.normalized = check_count(n_basis, "n_basis"), degree, bool(normalized)
         self.overlap, self.ridge = float(overlap), _check_ridge(ridge)
         self.input_range = None if input_range is None else (float(input_range[0]), float(input_range[1]))
         self.basis = basis

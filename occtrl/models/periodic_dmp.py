@@ -21,6 +21,7 @@ import numpy as np
 
 from .._validation import as_array, check_count, check_finite, check_real
 from .._validation import finite_vector as _vec
+from ..data.demo import check_time_stamps
 from ..exceptions import InputError
 from ..reference import Reference
 from ._trajectories import as_demos
@@ -36,8 +37,18 @@ def estimate_period(t: np.ndarray, x: np.ndarray) -> float:
 
     Peak of the summed power spectrum (mean removed, zero-padded 8x), refined by a
     parabola through the three bins around the peak.
+
+    Raises:
+        InputError: non-finite values, time stamps that are not strictly increasing,
+            ``len(t) != len(x)``, fewer than 4 samples, or no oscillation.
     """
-    x = np.asarray(x, dtype=float)
+    x = as_array(x, "estimate_period: x")
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2:
+        raise InputError(f"estimate_period: x must be (T, D), got shape {x.shape}")
+    t = check_time_stamps(t, x.shape[0], "estimate_period", min_samples=4)
+    check_finite(x, "estimate_period: x")
     x = x - x.mean(axis=0)
     T = x.shape[0]
     dt = (t[-1] - t[0]) / (T - 1)
@@ -48,7 +59,7 @@ def estimate_period(t: np.ndarray, x: np.ndarray) -> float:
     a, b, c = np.log(P[k - 1] + 1e-300), np.log(P[k] + 1e-300), np.log(P[k + 1] + 1e-300)
     delta = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
     freq = (k + delta) / (n * dt)
-    if not freq > 0:
+    if not (freq > 0 and P[k] > 0):
         raise InputError("estimate_period: no oscillation found; give the period")
     return float(1.0 / freq)
 
@@ -72,8 +83,7 @@ class PeriodicDMP(Model):
 
     def __init__(self, n_basis: int = 30, stiffness: float = 156.25, damping: float | None = None,
                  overlap: float = 0.5, regression: str = "global", ridge: float = 1e-10) -> None:
-        if int(n_basis) != n_basis or n_basis < 2:
-            raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
+        n_basis = check_count(n_basis, "n_basis", minimum=2)
         if not (np.isfinite(stiffness) and stiffness > 0):
             raise InputError(f"stiffness must be positive, got {stiffness}")
         damping = 2.0 * np.sqrt(stiffness) if damping is None else check_real(damping, "damping", strict=True)
@@ -165,9 +175,7 @@ class PeriodicDMP(Model):
             positions (T, D), or ``(t, x, dx)``.
         """
         self._check_fitted()
-        if int(T) != T or T < 2:
-            raise InputError(f"T must be an integer >= 2, got {T}")
-        T = int(T)
+        T = check_count(T, "T", minimum=2)
         period = self.period_ if period is None else float(period)
         duration = 5.0 * period if duration is None else float(duration)
         if not (np.isfinite(period) and period > 0 and np.isfinite(duration) and duration > 0):

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
-from .._validation import as_array, check_count, check_finite, check_real
+from .._validation import as_array, check_count, check_finite, check_real, check_spread
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from ._trajectories import as_demos
@@ -82,7 +82,7 @@ class ProMP(Model):
 
     def _phase_basis(self, phase: np.ndarray | int) -> np.ndarray:
         if np.ndim(phase) == 0 and isinstance(phase, (int, np.integer)):
-            return self._grid(int(phase))
+            return self._grid(check_count(phase, "T (phase steps)"))
         z = _phases(phase)
         return self.basis(z)
 
@@ -95,9 +95,12 @@ class ProMP(Model):
                 and durations may differ.
 
         Raises:
-            InputError: NaN, or a demo with fewer samples than basis functions and no ridge.
+            InputError: NaN, strings or ragged input, a demo with fewer samples than basis
+                functions and no ridge, or positions spread beyond the float64 range of
+                their squares (see :func:`~occtrl._validation.check_spread`).
         """
         demos = as_demos(demos)
+        check_spread(demos.stacked(), "ProMP.fit: demos")  # Sigma_w is in squared units
         K, D, M = self.n_basis, demos.D, len(demos)
         W = np.empty((M, K, D))
         sse, n_res = 0.0, 0

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_dims
+from .._validation import as_array, check_count, check_dims, check_spread
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
@@ -68,6 +68,7 @@ class TrajectoryGaussian(Model):
             if s.shape[0] != T:
                 raise InputError(f"demos: demo {m} has {s.shape[0]} steps but demo 0 has {T}; resample them to a common T")
         Xi = np.stack([s.reshape(-1) for s in seqs])  # (M, D T): xi_m = [x_1; ...; x_T]
+        check_spread(Xi, "TrajectoryGaussian.fit: demos")
         mu = Xi.mean(axis=0)
         diff = Xi - mu
         # eigendecomposition through the M x (D T) data (thin SVD): rank <= M - 1

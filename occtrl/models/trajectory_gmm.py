@@ -36,9 +36,7 @@ BORDERS = ("shift", "zero")
 
 
 def _check_C(C: int) -> int:
-    if int(C) != C or int(C) < 1:
-        raise InputError(f"number of derivatives C must be an integer >= 1 (C = 1: positions only), got {C}")
-    return int(C)
+    return check_count(C, "C")  # the number of derivatives, the position included
 
 
 def difference_operator(T: int, C: int, dt: float, border: str = "shift") -> sp.csr_matrix:
@@ -60,11 +58,10 @@ def difference_operator(T: int, C: int, dt: float, border: str = "shift") -> sp.
         sparse matrix of shape (C T, T).
     """
     C = _check_C(C)
-    T = int(T)
+    T = check_count(T, "difference_operator: T")
     if T < C:
         raise InputError(f"difference_operator: T={T} steps is fewer than C={C}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise InputError(f"dt must be positive, got {dt}")
+    dt = check_real(dt, "dt", strict=True, unit="s")
     if border not in BORDERS:
         raise InputError(f"border must be one of {BORDERS}, got {border!r}")
     rows, cols, vals = [], [], []
