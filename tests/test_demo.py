@@ -72,3 +72,29 @@ def test_inputs_not_modified_and_arrays_read_only():
 def test_bad_demo(t, x, match):
     with pytest.raises(InputError, match=match):
         Demo(t, x, index=3)
+
+
+@pytest.mark.parametrize(
+    "t, y, match",
+    [
+        (np.array([0.0, 1, np.nan, 3]), np.arange(4.0), "non-finite t .nan. at sample 2"),
+        (np.array([0.0, 1, 1, 3]), np.arange(4.0), "not increasing at sample 2"),
+        (np.array([0.0, 2, 1, 3]), np.arange(4.0), "not increasing at sample 2"),
+        (np.arange(4.0), np.arange(5.0), "4 time stamps for 5 samples"),
+        (np.arange(4.0), np.array([0.0, np.inf, 1, 2]), "non-finite value .inf. at sample 1"),
+        (np.arange(2.0), np.arange(2.0), "at least 3 samples"),
+    ],
+)
+def test_finite_difference_rejects_bad_samples(t, y, match):
+    with pytest.raises(InputError, match=match):
+        finite_difference(t, y)
+
+
+def test_finite_difference_is_exact_on_quadratics_at_any_spacing():
+    t = np.cumsum(np.r_[0.0, np.random.default_rng(0).uniform(0.1, 1.0, 12)])
+    y = np.column_stack([3 * t**2 - t + 2, -t**2])
+    np.testing.assert_allclose(finite_difference(t, y, 1), np.column_stack([6 * t - 1, -2 * t]), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(finite_difference(t, y, 2), np.tile([6.0, -2.0], (13, 1)), rtol=1e-8)
+    np.testing.assert_array_equal(finite_difference(t, y, 0), y)
+    with pytest.raises(InputError, match="order must be an integer >= 0"):
+        finite_difference(t, y, 1.5)

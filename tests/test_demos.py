@@ -69,3 +69,20 @@ def test_csv_errors(tmp_path):
         Demos.from_csv(tmp_path / "missing.csv")
     with pytest.raises(DataFileError, match="not a folder"):
         Demos.from_folder(tmp_path / "nope")
+
+
+def test_load_of_corrupt_or_foreign_files_names_the_file(tmp_path):
+    (tmp_path / "corrupt.npz").write_bytes(b"PK\x03\x04garbage")
+    with pytest.raises(DataFileError, match="corrupt.npz"):
+        Demos.load(tmp_path / "corrupt.npz")
+    np.savez(tmp_path / "nokey.npz", a=np.zeros(2))
+    with pytest.raises(DataFileError, match="nokey.npz: not saved Demos"):
+        Demos.load(tmp_path / "nokey.npz")
+    np.savez(tmp_path / "short.npz", n=np.array(2), names=np.array(["x"]), t_0=np.arange(3.0), x_0=np.zeros((3, 1)))
+    with pytest.raises(DataFileError, match="short.npz: demo 1 of 2 is missing"):
+        Demos.load(tmp_path / "short.npz")
+    np.savez(tmp_path / "nan.npz", n=np.array(1), names=np.array(["x"]), t_0=np.array([0.0, 1.0, 1.0]), x_0=np.zeros((3, 1)))
+    with pytest.raises(DataFileError, match="nan.npz: demo 0: time stamps not increasing"):
+        Demos.load(tmp_path / "nan.npz")
+    with pytest.raises(DataFileError, match="absent.npz"):
+        Demos.load(tmp_path / "absent.npz")

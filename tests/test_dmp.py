@@ -247,3 +247,26 @@ def test_gmr_save_load_and_no_weights(tmp_path, gmr_dmp):
     np.testing.assert_allclose(m.rollout(T=200), gmr_dmp.rollout(T=200), atol=1e-10)
     with pytest.raises(InputError, match="no basis weights"):
         _ = gmr_dmp.weights
+
+
+@pytest.mark.parametrize("bad", ["abc", ["abc"], [[[1.0, 2.0], [3.0]]], [np.array([["a"]] * 5)]])
+def test_strings_and_ragged_demos_rejected_clearly(bad):
+    with pytest.raises(InputError, match="string|numeric array|expected demonstrations"):
+        DMP(5).fit(bad)
+
+
+def test_reference_time_step_and_sizes(dmp):
+    ref = dmp.reference(200)
+    np.testing.assert_allclose(ref.dt, dmp.tau_ / 199)
+    # a longer horizon at the same step: the first 200 steps are the same movement
+    long = dmp.reference(400, dt=ref.dt)
+    np.testing.assert_allclose(long.mu[:200], ref.mu, rtol=1e-9, atol=1e-9)
+    for T in (1, 2.5, None):
+        if T is None:
+            continue
+        with pytest.raises(InputError, match="T must be an integer >= 2"):
+            dmp.reference(T)
+    with pytest.raises(InputError, match="dt must be finite and > 0"):
+        dmp.reference(10, dt=-1.0)
+    with pytest.raises(InputError, match="n_basis must be an integer >= 2"):
+        DMP(n_basis=7.5)

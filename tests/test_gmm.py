@@ -258,3 +258,106 @@ def test_recovers_known_mixture():
     np.testing.assert_allclose(g.weights_[order], true.weights_, atol=0.02)
     np.testing.assert_allclose(g.means_[order], true.means_, atol=0.06)
     np.testing.assert_allclose(g.covariances_[order], true.covariances_, atol=0.08)
+
+
+def _valid(g):
+    """Finite parameters, weights on the simplex, positive definite covariances."""
+    if not _finite(g) or not np.isclose(g.weights_.sum(), 1.0) or (g.weights_ < 0).any():
+        return False
+    return bool(np.linalg.eigvalsh(g.full_covariances_).min() > 0)
+
+
+@pytest.mark.parametrize("ct", TYPES)
+@pytest.mark.parametrize("init", ["random", "kmeans++", "kbins"])
+@pytest.mark.parametrize("reg", [0.0, 1e-6])
+def test_identical_points_give_a_finite_valid_model(ct, init, reg):
+    X = np.full((30, 2), 3.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        g = GMM(3, ct, init=init, reg=reg, max_iter=20, random_state=0).fit(X)
+    assert _valid(g) and np.isfinite(g.score_samples(X)).all()
+    np.testing.assert_allclose(g.means_, 3.5, rtol=1e-12)
+
+
+@pytest.mark.parametrize("K", [2, 3])
+@pytest.mark.parametrize("init", ["random", "kmeans++"])
+@pytest.mark.parametrize("values", [(0.0, 1.0), (0.1, 0.3), (1e3, 1e3 + 1.0), (-5.0, 5.0)])
+def test_tied_covariance_on_two_valued_data_is_positive(K, init, values):
+    x = np.repeat(values, 100)[:, None]
+    for reg in (0.0, 1e-6):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            g = GMM(K, "tied", init=init, reg=reg, max_iter=30, random_state=0).fit(x)
+        assert _valid(g), (reg, g.covariances_)
+        # the tied covariance is the within-component spread plus reg, never below reg
+        assert g.covariances_[0, 0] >= reg
+
+
+@pytest.mark.parametrize("ct", TYPES)
+def test_data_far_from_the_origin_fit_as_well_as_centered_data(ct):
+    """Diag/spherical/tied covariances from E[x^2] - mu^2 lose every digit at 1e12: the fit
+    of X + 1e12 must equal the fit of X moved by 1e12 (equivariance)."""
+    Xb = _blobs() + 1e12
+    X = Xb - 1e12  # exactly the data moved back (float64 resolves 1e-4 at 1e12)
+    a = GMM(3, ct, max_iter=20, tol=0, random_state=0).fit(X)
+    b = GMM(3, ct, max_iter=20, tol=0, random_state=0).fit(Xb)
+    np.testing.assert_allclose(b.means_ - 1e12, a.means_, atol=1e-3)
+    np.testing.assert_allclose(b.covariances_, a.covariances_, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(b.log_likelihood_history_, a.log_likelihood_history_, rtol=1e-9)
+    # the fitted means are stored at 1e12, to the float64 resolution there (2.4e-4)
+    np.testing.assert_allclose(b.score_samples(Xb), a.score_samples(X), atol=2e-3)
+
+
+def test_from_params_rejects_indefinite_or_non_finite_covariance():
+    with pytest.raises(InputError, match="component 1 is not positive definite"):
+        GMM.from_params([0.5, 0.5], np.zeros((2, 2)), np.stack([np.eye(2), -np.eye(2)]))
+    with pytest.raises(InputError, match="component 0 has a non-positive variance"):
+        GMM.from_params([1.0], np.zeros((1, 2)), np.array([[0.0, 1.0]]), covariance_type="diag")
+    with pytest.raises(InputError, match="not symmetric"):
+        GMM.from_params([1.0], np.zeros((1, 2)), np.array([[[1.0, 0.5], [0.0, 1.0]]]))
+    with pytest.raises(InputError, match="non-finite"):
+        GMM.from_params([1.0], np.zeros((1, 2)), np.array([[[1.0, np.nan], [np.nan, 1.0]]]))
+    with pytest.raises(InputError, match="weights"):
+        GMM.from_params([np.nan], np.zeros((1, 2)), np.eye(2)[None])
+
+
+def test_sizes_and_priors_validated():
+    g = GMM(2, random_state=0, max_iter=5).fit(_blobs())
+    for n in (2.5, 0, None, float("inf")):
+        with pytest.raises(InputError, match="n must be an integer"):
+            g.sample(n)
+    for T in (2.5, 0, float("nan")):
+        with pytest.raises(InputError, match="T must be an integer"):
+            g.reference(T, in_dims=[0])
+    with pytest.raises(InputError, match="T=5 but x_in has 3 queries"):
+        g.reference(5, x_in=np.zeros(3))
+    with pytest.raises(InputError, match="finite and non-negative"):
+        g.regress(np.zeros(3), [0], priors=[np.nan, 1.0])
+    with pytest.raises(InputError, match="positive sum"):
+        g.regress(np.zeros(3), [0], priors=[0.0, 0.0])
+    # per-query priors: one fully weighted component gives its own conditional
+    mean, _ = g.regress(np.zeros((2, 1)), [0], [1], priors=np.eye(2))
+    for k in range(2):
+        ref, _ = GMM.from_params([1.0], g.means_[k : k + 1], g.covariances_[k : k + 1]).regress(np.zeros((1, 1)), [0], [1])
+        np.testing.assert_allclose(mean[k], ref[0], rtol=1e-12)
+
+
+def test_load_names_the_file(tmp_path):
+    from occtrl.exceptions import DataFileError
+
+    bad = tmp_path / "corrupt.npz"
+    bad.write_bytes(b"PK\x03\x04 not a zip archive")
+    with pytest.raises(DataFileError, match="corrupt.npz"):
+        GMM.load(bad)
+    np.savez(tmp_path / "other.npz", a=np.zeros(2))
+    with pytest.raises(DataFileError, match="other.npz: not a saved occtrl model"):
+        GMM.load(tmp_path / "other.npz")
+    with pytest.raises(DataFileError, match="missing.npz"):
+        GMM.load(tmp_path / "missing.npz")
+    g = GMM(2, random_state=0, max_iter=2).fit(_blobs())
+    g.save(tmp_path / "g.npz")
+    with np.load(tmp_path / "g.npz") as f:
+        parts = {k: f[k] for k in f.files if k != "weights"}
+    np.savez(tmp_path / "partial.npz", **parts)
+    with pytest.raises(DataFileError, match="partial.npz: invalid GMM data"):
+        GMM.load(tmp_path / "partial.npz")

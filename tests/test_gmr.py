@@ -108,3 +108,22 @@ def test_bad_dims():
         gmr([1.0], means, covs, [[0.0, 1.0]], [0, 0], [1])
     with pytest.raises(InputError, match="non-finite"):
         gmr([1.0], means, covs, [[np.nan]], [0], [1])
+
+
+def test_bad_priors_are_named():
+    means, covs = np.zeros((2, 2)), np.broadcast_to(np.eye(2), (2, 2, 2))
+    q = np.zeros(3)
+    with pytest.raises(InputError, match="priors: weights must be finite and non-negative"):
+        gmr(np.array([np.nan, 1.0]), means, covs, q, [0], [1])
+    with pytest.raises(InputError, match="priors: weights must be finite and non-negative"):
+        gmr(np.array([-0.5, 1.0]), means, covs, q, [0], [1])
+    with pytest.raises(InputError, match="priors: every row of weights needs a positive sum"):
+        gmr(np.zeros(2), means, covs, q, [0], [1])
+    with pytest.raises(InputError, match="3 queries"):
+        gmr(np.ones((2, 2)), means, covs, q, [0], [1])
+    with pytest.raises(InputError, match="must be finite"):
+        gmr(np.ones(2), np.full((2, 2), np.nan), covs, q, [0], [1])
+    # one zero prior is a valid mixture: the other component alone
+    m, c = gmr(np.array([0.0, 1.0]), np.array([[0.0, 5.0], [0.0, -1.0]]), covs, q, [0], [1])
+    np.testing.assert_allclose(m[:, 0], -1.0)
+    np.testing.assert_allclose(c[:, 0, 0], 1.0)

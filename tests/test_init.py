@@ -64,3 +64,21 @@ def test_as_sequences_forms_and_copies():
         as_sequences(X, lengths=[4, 5])
     with pytest.raises(InputError, match="sequence 1: has D=3"):
         as_sequences([np.zeros((3, 2)), np.zeros((3, 3))])
+
+
+def test_kbins_scale_and_sizes():
+    rng = np.random.default_rng(2)
+    seqs = [rng.normal(size=(40, 2)).cumsum(0) for _ in range(2)]
+    m, c, p = kbins(seqs, 4, return_params=True)
+    mb, cb, pb = kbins([s + 1e12 for s in seqs], 4, return_params=True)  # centered covariances: no cancellation
+    np.testing.assert_allclose(cb, c, rtol=1e-3, atol=1e-6)
+    np.testing.assert_allclose(mb - 1e12, m, atol=1e-3)
+    with pytest.raises(InputError, match="spread over .* rescale"):
+        kbins([1e160 * s for s in seqs], 4, return_params=True)
+    for K in (2.5, None, 0):
+        with pytest.raises(InputError, match="K must be an integer >= 1"):
+            kbins(seqs, K)
+        with pytest.raises(InputError, match="K must be an integer >= 1"):
+            kmeans_plus_plus(seqs[0], K)
+    with pytest.raises(InputError, match="non-finite"):
+        kmeans_plus_plus(np.array([[0.0], [np.nan]]), 1)

@@ -92,3 +92,33 @@ def test_bad_input(demo):
     xc = x.copy()
     PeriodicDMP().fit([(t, xc)], period=PERIOD)
     np.testing.assert_array_equal(xc, x)
+
+
+@pytest.mark.parametrize(
+    "t, x, match",
+    [
+        (np.r_[0.0, np.linspace(0, 1, 99)], np.sin(np.linspace(0, 20, 100)), "not increasing at sample 1"),
+        (np.linspace(0, 1, 90), np.sin(np.linspace(0, 20, 100)), "90 time stamps for 100 samples"),
+        (np.linspace(0, 1, 100), np.r_[np.sin(np.linspace(0, 20, 99)), np.nan], "non-finite value .nan. at sample 99"),
+        (np.r_[np.linspace(0, 1, 99), np.nan], np.sin(np.linspace(0, 20, 100)), "non-finite t"),
+        (np.linspace(0, 1, 3), np.ones(3), "at least 4 samples"),
+    ],
+)
+def test_estimate_period_rejects_bad_samples(t, x, match):
+    with pytest.raises(InputError, match=match):
+        estimate_period(t, x)
+
+
+@pytest.mark.parametrize("bad", ["abc", [[[1.0, 2.0], [3.0]]], [np.array([["a", "b"]] * 20)]])
+def test_strings_and_ragged_demos_rejected_clearly(bad):
+    with pytest.raises(InputError, match="string|numeric array|expected demonstrations"):
+        PeriodicDMP(10).fit(bad, period=1.0)
+
+
+def test_reference_time_step(pdmp):
+    ref = pdmp.reference(101, dt=0.01)
+    np.testing.assert_allclose(ref.dt, 0.01)
+    np.testing.assert_allclose(ref.mu, pdmp.rollout(101, duration=1.0), rtol=1e-12)
+    np.testing.assert_allclose(pdmp.reference(51).dt, 5 * pdmp.period_ / 50)
+    with pytest.raises(InputError, match="T must be an integer >= 2"):
+        pdmp.reference(2.5)

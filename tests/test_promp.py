@@ -186,3 +186,44 @@ def test_save_load(tmp_path, promp):
     np.testing.assert_allclose(p.mean(50), promp.mean(50))
     np.testing.assert_allclose(p.condition(0.5, [20.0, 10.0], 1e-4 * np.eye(2)).mean_w,
                                promp.condition(0.5, [20.0, 10.0], 1e-4 * np.eye(2)).mean_w)
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ("abc", "got a string"),
+        (["abc", "def"], "demo 0: expected an array .* got a string"),
+        ([np.array([["a", "b"]] * 10)], "demo 0: cannot be read as a numeric array"),
+        ([[[1.0, 2.0], [3.0]]], "demo 0: cannot be read as a numeric array"),
+        ([(np.linspace(0, 1, 3), [[1.0, 2.0], [3.0], [4.0, 5.0]])], "demo 0 x: cannot be read as a numeric array"),
+        (None, "expected demonstrations"),
+    ],
+)
+def test_strings_and_ragged_demos_rejected_clearly(bad, match):
+    with pytest.raises(InputError, match=match):
+        ProMP(5).fit(bad)
+
+
+def test_settings_validated():
+    for kwargs, match in [({"n_basis": 2.5}, "n_basis must be an integer >= 2"), ({"n_basis": None}, "n_basis"),
+                          ({"ridge": -1.0}, "ridge"), ({"noise": np.nan}, "noise"), ({"overlap": 1.0}, "overlap")]:  # fmt: skip
+        with pytest.raises(InputError, match=match):
+            ProMP(**kwargs)
+
+
+def test_scale_equivariant_and_out_of_range_rejected():
+    """ProMP is linear in the data: fitted on a x + b it gives a mu_w + b and a^2 Sigma_w
+    (with the eigenvalue floor and the noise in the same squared units)."""
+    demos = [(d.t, d.x) for d in SNAKE[:4]]
+    a, b = 2.0**30, 1e9
+    ref = ProMP(10, min_eigenvalue=1e-6).fit(demos)
+    big = ProMP(10, min_eigenvalue=1e-6 * a**2).fit([(t, a * x + b) for t, x in demos])
+    np.testing.assert_allclose((big.mean_w - b) / a, ref.mean_w, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(big.cov_w / a**2, ref.cov_w, rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(big.reference(50).Q * a**2, ref.reference(50).Q, rtol=1e-5)
+    with pytest.raises(InputError, match="spread over .* rescale"):
+        ProMP(10).fit([(t, 1e160 * x) for t, x in demos])
+    with pytest.raises(InputError, match="n must be an integer"):
+        ref.sample(2.5)
+    with pytest.raises(InputError, match="T must be an integer >= 2"):
+        ref.reference(1)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from occtrl import Reference
-from occtrl.exceptions import InputError
+from occtrl.exceptions import DataFileError, InputError
 from occtrl.reference import covariance_to_precision
 
 
@@ -78,3 +78,54 @@ def test_time_window_is_a_read_only_copy_without_revalidation_cost():
     np.testing.assert_array_equal(w.cov, ref.cov[5:15])
     assert w.states.tolist() == ref.states[5:15].tolist() and w.dt == 0.1
     assert not w.Q.flags.writeable and not np.shares_memory(w.Q, ref.Q)
+
+
+def test_bad_covariances_states_reg_and_horizon_rejected():
+    mu, Q = np.zeros((3, 2)), np.eye(2)
+    with pytest.raises(InputError, match="Reference.cov: non-finite"):
+        Reference(mu, Q, cov=np.full((3, 2, 2), np.nan))
+    with pytest.raises(InputError, match="covariance at step 0 is not positive semi-definite"):
+        Reference(mu, Q, cov=np.broadcast_to(-np.eye(2), (3, 2, 2)))
+    cov = np.broadcast_to(np.eye(2), (3, 2, 2)).copy()
+    cov[2, 0, 1] = 0.5
+    with pytest.raises(InputError, match="covariance at step 2 is not symmetric"):
+        Reference(mu, Q, cov=cov)
+    with pytest.raises(InputError, match="step 1 has state nan"):
+        Reference(mu, Q, states=[0, np.nan, 1])
+    with pytest.raises(InputError, match="step 2 has state 1.5"):
+        Reference(mu, Q, states=[0, 1, 1.5])
+    assert Reference(mu, Q, states=[0.0, -1.0, 2.0]).states.tolist() == [0, -1, 2]  # -1: a free segment (IOC)
+    with pytest.raises(InputError, match="reg must be finite and >= 0"):
+        Reference.from_covariances(mu, np.broadcast_to(np.eye(2), (3, 2, 2)), reg=-1.0)
+    with pytest.raises(InputError, match="reg must be finite"):
+        covariance_to_precision(np.eye(2)[None], reg=np.nan)
+    with pytest.raises(InputError, match="at least one step"):
+        Reference(np.zeros((0, 2)), np.eye(2))
+    with pytest.raises(InputError, match="dt must be finite and > 0"):
+        Reference(mu, Q, dt=0.0)
+    with pytest.raises(InputError, match="T must be an integer"):
+        Reference.via_points(2.5, {0: ([0.0], 1.0)})
+
+
+def test_indexing_past_the_end_raises():
+    ref = Reference(np.arange(6.0).reshape(3, 2), np.eye(2))
+    np.testing.assert_array_equal(ref[-1].mu, [[4.0, 5.0]])
+    np.testing.assert_array_equal(ref[1].mu, [[2.0, 3.0]])
+    for index in (3, -4, slice(5, 9), [0, 3], [-4]):
+        with pytest.raises(IndexError, match="T=3"):
+            ref[index]
+    assert ref[1:10].T == 2  # a window that overruns is clipped, as a slice is
+    with pytest.raises(IndexError):
+        ref[[0.5]]
+
+
+def test_load_names_the_file(tmp_path):
+    (tmp_path / "bad.npz").write_bytes(b"PK\x03\x04garbage")
+    with pytest.raises(DataFileError, match="bad.npz"):
+        Reference.load(tmp_path / "bad.npz")
+    np.savez(tmp_path / "nokey.npz", mu=np.zeros((2, 1)))
+    with pytest.raises(DataFileError, match="nokey.npz: not a saved Reference .no Q"):
+        Reference.load(tmp_path / "nokey.npz")
+    np.savez(tmp_path / "nan.npz", mu=np.full((2, 1), np.nan), Q=np.ones((2, 1, 1)))
+    with pytest.raises(DataFileError, match="nan.npz: invalid reference"):
+        Reference.load(tmp_path / "nan.npz")

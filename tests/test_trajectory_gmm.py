@@ -137,3 +137,21 @@ def test_bad_input():
     bad[2][5, 1] = np.nan
     with pytest.raises(InputError, match="sequence 2.*sample 5"):
         TrajectoryGMM(3, dt=0.01).fit(bad)
+
+
+def test_far_data_fit_and_out_of_range_rejected():
+    far = [d + 1e9 for d in _demos()]
+    demos = [d - 1e9 for d in far]  # exactly the far data moved back (float64 resolves 1e-7 at 1e9)
+    base = TrajectoryGMM(3, dt=0.01, max_iter=20, tol=0).fit(demos)
+    moved = TrajectoryGMM(3, dt=0.01, max_iter=20, tol=0).fit(far)
+    states = base.states_from_demo(demos[0])
+    np.testing.assert_array_equal(moved.states_from_demo(far[0]), states)
+    np.testing.assert_allclose(moved.reference(states=states).mu - 1e9, base.reference(states=states).mu, atol=1e-5)
+    with pytest.raises(InputError, match="spread over .* rescale"):
+        TrajectoryGMM(3, dt=0.01).fit([1e160 * d for d in demos])
+    with pytest.raises(InputError, match="give the state sequence"):
+        base.reference(50)
+    with pytest.raises(InputError, match="dt=0.02 s differs"):
+        base.reference(states=states, dt=0.02)
+    with pytest.raises(InputError, match="n_components must be an integer"):
+        TrajectoryGMM(2.5)

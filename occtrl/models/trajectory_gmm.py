@@ -98,8 +98,21 @@ def dynamic_features(x: Any, C: int, dt: float, border: str = "shift") -> np.nda
     out = []
     for s in seqs:
         T, D = s.shape
-        out.append((dynamic_operator(T, D, C, dt, border) @ s.reshape(-1)).reshape(T, D * C))
+        c = s.mean(axis=0)  # differences of (x - c): data far from the origin keep their digits
+        f = (dynamic_operator(T, D, C, dt, border) @ (s - c).reshape(-1)).reshape(T, D * C)
+        out.append(f + _constant_features(c, T, C, dt, border).reshape(T, D * C))
     return out[0] if single else out
+
+
+def _constant_features(c: np.ndarray, T: int, C: int, dt: float, border: str) -> np.ndarray:
+    """``Phi`` applied to the constant trajectory ``x_t = c``, flat (D C T,): exactly ``c`` on
+    the positions and 0 on the derivatives with the "shift" border (its stencils annihilate
+    constants); the truncated "zero" stencils do not."""
+    if border == "shift":
+        f = np.zeros((T, C, c.size))
+        f[:, 0] = c
+        return f.reshape(-1)
+    return dynamic_operator(T, c.size, C, dt, border) @ np.tile(c, T)
 
 
 def _state_blocks(
@@ -163,14 +176,17 @@ def trajectory_from_states(
     Wbd = sp.block_diag(list(W), format="csr")  # Sigma_s^-1, block diagonal
     PtW = Phi.T @ Wbd
     H = (PtW @ Phi).tocsr()  # Phi^T Sigma_s^-1 Phi: banded
-    rhs = PtW @ mu_s.reshape(-1)
+    # solve for x - c, c the mean position target: far from the origin (data at 1e9) the
+    # ill-conditioned normal equations would otherwise lose the trajectory in the offset
+    c = mu_s[:, :D].mean(axis=0)
+    rhs = PtW @ (mu_s.reshape(-1) - _constant_features(c, T, C, dt, border))
     bw = D * C - 1 if C > 1 else D - 1
     n = D * T
     ab = np.zeros((bw + 1, n))  # upper banded storage for cholesky_banded
     for u in range(bw + 1):
         ab[bw - u, u:] = H.diagonal(u)
     U = scipy.linalg.cholesky_banded(ab, lower=False)
-    x_hat = scipy.linalg.cho_solve_banded((U, False), rhs).reshape(T, D)  # eq. 36
+    x_hat = scipy.linalg.cho_solve_banded((U, False), rhs).reshape(T, D) + c  # eq. 36
     # per-step covariance blocks: solve H Z = E_t for the D unit vectors of every step at once
     Sigma = scale * scipy.linalg.cho_solve_banded((U, False), np.eye(n))
     Sigma = 0.5 * (Sigma + Sigma.T)
