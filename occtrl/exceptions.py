@@ -63,3 +63,7 @@ class DegenerateDataWarning(UserWarning):
 
 class JointLimitWarning(UserWarning):
     """A configuration was outside the joint limits and was clamped."""
+
+
+class KernelWarning(UserWarning):
+    """A compiled kernel could not be built, cached or loaded; the numpy code ran instead."""

@@ -56,7 +56,7 @@ def main() -> None:
             return HSMM(K, duration="lognormal", max_iter=n_iter, tol=0.0).fit(seqs)
 
     h = hsmm()
-    t_hsmm, t_ours2 = _bench.interleaved(hsmm, ours, repeat=max(1, args.repeat // 2))
+    t_hsmm, t_ours2 = _bench.interleaved(hsmm, ours, repeat=args.repeat)
     _bench.table(
         [
             (f"HMM EM K={K} full, {n_iter} it (vs hmmlearn)", t_ours, t_peer, f"log-lik {ll_ours:.6f} vs {ll_peer:.6f} (rel {rel:.1e})"),

@@ -4,19 +4,23 @@ Functional core: :func:`forward_backward` (scaled, batched over sequences) and
 :func:`viterbi`; :class:`HMM` is the thin EM (Baum-Welch) wrapper.
 
 The scaled forward recursion ``alpha_t = (alpha_{t-1} A) * b_t`` is linear in ``alpha``: a
-chain of products with ``G_t = A diag(b_t)``. Instead of ``T`` Python steps on K-vectors per
-sequence, every chain (all sequences, forward and backward at once) is cut into blocks of
-``L ~ sqrt(T)`` steps. (1) The products of all blocks are formed together, ``L`` steps of one
-batched GEMM with the shared ``A``; (2) the blocks are chained, ``T / L`` small steps, giving
-the exact normalized vector at every block start and the log-likelihood; (3) the ordinary
-scaled recursion runs inside all blocks at once from those starts, ``L`` steps. Rows of the
-block products are renormalized at every step with their log-scales kept apart, so nothing
-under- or overflows; the result equals Rabiner's scaled recursion to rounding.
+chain of products with ``G_t = A diag(b_t)``; the backward one, ``beta_{t-1} = G_t beta_t``,
+is the same chain read the other way. Instead of ``T`` Python steps on K-vectors per
+sequence, every sequence is cut into blocks of ``L ~ sqrt(T)`` steps:
 
-The backward pass is run as the same kind of chain on ``beta'_t = b_t * beta_t``:
-``beta'_t^T = (beta'_{t+1}^T A^T) * b_t`` in reversed time, so both directions share one
-loop; ``beta_t = A beta'_{t+1}`` and ``xi_t ~ alpha_t(i) a_ij beta'_{t+1}(j)`` need no
-division by emission likelihoods.
+1. the products ``P_b = G_{bL+1} ... G_{(b+1)L}`` of all blocks of all sequences are formed
+   together, ``L`` steps of one GEMM with the shared ``A`` (rows renormalized at every step,
+   their log-scales kept apart, so nothing under- or overflows);
+2. the blocks are chained, ``T / L`` small steps: ``alpha`` at block starts
+   (``alpha_{(b+1)L} ~ alpha_{bL} P_b``, with the log-likelihood) and ``beta`` at block ends
+   (``beta_{bL} ~ P_b beta_{(b+1)L}``), both from the same products;
+3. the ordinary scaled recursions run inside all blocks at once from those exact vectors,
+   ``L`` steps, forward and backward together.
+
+The result equals Rabiner's scaled recursion to rounding. The backward pass carries
+``beta'_t = b_t * beta_t`` (``beta'_{t-1} = b_{t-1} * (A beta'_t)``), so that
+``beta_t = A beta'_{t+1}`` and ``xi_t ~ alpha_t(i) a_ij beta'_{t+1}(j)`` need no division by
+emission likelihoods.
 """
 
 from __future__ import annotations
@@ -31,78 +35,107 @@ from .init import as_rng
 from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
 
 _TINY = np.finfo(float).tiny
+_LFAC = 1.0
 
 
-def _scan(v0: np.ndarray, E: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Normalized chains ``v_k = ((v_{k-1} B_c) * e_{c,k}) / ||.||_1``, k = 1..n.
+def _block_products(E: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row-normalized products ``A diag(e_1) A diag(e_2) ... A diag(e_L)`` of all blocks.
 
     Args:
-        v0: start vectors, shape (C, K), non-negative, rows summing to one.
-        E: non-negative step factors ``e_{c,k}``, shape (C, n, K).
-        B: row-stochastic matrices, shape (G, K, K); chain c uses ``B[c // (C // G)]``.
+        E: scaled emissions step-major, shape (L, R, K) (R blocks).
+        A: transition matrix (K, K).
 
     Returns:
-        ``(v, log_norm)``: normalized vectors (C, n, K) and
-        ``log ||v_0 B diag(e_1) ... B diag(e_n)||_1`` (C,). Steps with ``e = 1`` leave the norm
-        unchanged (B is row-stochastic): padding after a sequence's end costs nothing.
+        ``(P, S)``: products with rows summing to one (R, K, K) and the rows' log-scales
+        (R, K); a row that is exactly zero stays zero (scale ``log tiny``).
     """
-    C, n, K = E.shape
-    nG = B.shape[0]
-    if n == 0:
-        return np.zeros((C, 0, K)), np.zeros(C)
-    L = max(1, int(np.sqrt(0.5 * n)))  # calls: ~10 L in-block steps + ~4 n / L chain steps
-    nb = -(-n // L)
-    # step-major layout: step j of block b of chain c is Eb[j, c, b]
-    Epad = np.ones((C, nb * L, K))
-    Epad[:, :n] = E
-    Eb = np.ascontiguousarray(np.moveaxis(Epad.reshape(C, nb, L, K), 2, 0))  # (L, C, nb, K)
-    R = C * nb // nG  # rows per matrix group
-    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
-        # (1) block products, rows renormalized at every step (norms kept in r)
-        cur = B[:, None] * Eb[0].reshape(nG, R, 1, K)  # (G, R, K, K)
-        r = np.empty((L, nG, R, K))
-        for j in range(L):
-            if j:
-                cur = (cur.reshape(nG, R * K, K) @ B).reshape(nG, R, K, K)
-                cur *= Eb[j].reshape(nG, R, 1, K)
-            np.maximum(np.einsum("grij->gri", cur), _TINY, out=r[j])  # a zero row stays zero
-            cur /= r[j][..., None]
-        P = cur.reshape(C, nb, K, K)
-        S = np.log(r).sum(0).reshape(C, nb, K)  # row log-scales of the block products
-        # (2) chain the blocks: rows weighted by exp(S - max S), exact normalized vector at
-        # every block start; the log-norms are summed afterwards
-        Smax = S.max(-1)
-        Q = np.exp(S - Smax[..., None])[..., None] * P  # (C, nb, K, K)
-        starts = np.empty((nb, C, K))
-        norms = np.empty((nb, C))
-        v = v0[:, None, :]
-        for b in range(nb):
-            starts[b] = v[:, 0]
-            v = v @ Q[:, b]
-            np.maximum(v.sum(-1)[:, 0], _TINY, out=norms[b])
-            v /= norms[b][:, None, None]
-        if not (norms > _TINY).all():  # a start vector met only underflowed rows: redo in logs
-            v = v0
-            for b in range(nb):
-                starts[b] = v
-                w = np.log(v) + S[:, b]
-                wmax = w.max(1)
-                wmax[~np.isfinite(wmax)] = 0.0
-                u = (np.exp(w - wmax[:, None])[:, None, :] @ P[:, b])[:, 0]
-                sb = u.sum(1)
-                norms[b] = np.exp(np.log(np.maximum(sb, _TINY)) + wmax - Smax[:, b])
-                v = u / np.maximum(sb, _TINY)[:, None]
-        logs = np.log(norms) + Smax.T
-    # (3) the scaled recursion inside all blocks at once
-    out = np.empty((L, C, nb, K))
-    v = np.moveaxis(starts, 0, 1).reshape(nG, R, K)
+    L, R, K = E.shape
+    ones = np.ones(K)
+    # layout (row i, block r, column k): E broadcasts over whole (r, k) planes, and row
+    # sums are one GEMV (numpy's reductions over a short last axis are 5x slower)
+    cur = A[:, None, :] * E[0][None]
+    r = np.empty((L, K * R))
     for j in range(L):
-        v = v @ B
-        v *= Eb[j].reshape(nG, R, K)
-        s = np.maximum(v.sum(-1, keepdims=True), _TINY)
-        v = np.divide(v, s, out=out[j].reshape(nG, R, K))
-    out = np.moveaxis(out, 0, 2).reshape(C, nb * L, K)[:, :n]
-    return out, logs.sum(0)
+        if j:
+            cur = (cur.reshape(K * R, K) @ A).reshape(K, R, K)
+            cur *= E[j][None]
+        np.maximum(cur.reshape(K * R, K) @ ones, _TINY, out=r[j])
+        cur *= (1.0 / r[j]).reshape(K, R, 1)
+    return np.ascontiguousarray(cur.transpose(1, 0, 2)), np.log(r).sum(0).reshape(K, R).T
+
+
+def _chains(P: np.ndarray, S: np.ndarray, a0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact normalized ``alpha`` at every block start and ``beta`` at every block end.
+
+    Args:
+        P, S: block products and row log-scales, shapes (M, nb, K, K), (M, nb, K).
+        a0: normalized ``alpha_0`` (M, K).
+
+    Returns:
+        ``(starts (nb, M, K), ends (nb, M, K), log_norm (M,))``: ``log_norm`` is
+        ``log || alpha_0 P_0 ... P_{nb-1} ||_1`` (the log-likelihood up to the emission
+        offsets and ``alpha_0``'s normalizer).
+    """
+    M, nb, K, _ = P.shape
+    Smax = S.max(-1)
+    Q = np.exp(S - Smax[..., None])[..., None] * P  # rows weighted by their scales
+    starts, ends, norms = np.empty((nb, M, K)), np.empty((nb, M, K)), np.empty((nb, M))
+    v = a0[:, None, :]
+    u = np.full((M, K, 1), 1.0 / K)  # beta after the last step: 1 (normalized)
+    for b in range(nb):
+        starts[b] = v[:, 0]
+        v = v @ Q[:, b]
+        np.maximum(v.sum(-1)[:, 0], _TINY, out=norms[b])
+        v /= norms[b][:, None, None]
+        c = nb - 1 - b
+        ends[c] = u[..., 0]
+        u = Q[:, c] @ u
+        u /= np.maximum(u.sum(1, keepdims=True), _TINY)
+    return starts, ends, (np.log(norms) + Smax.T).sum(0)
+
+
+def _in_blocks(E: np.ndarray, A: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The scaled recursions inside all blocks at once, forward and backward.
+
+    Args:
+        E: scaled emissions step-major (L, M, nb, K).
+        starts: ``alpha`` at block starts (nb, M, K); ends: ``beta`` at block ends.
+
+    Returns:
+        normalized ``alpha`` and ``beta' = b * beta`` at the block steps, both (M, nb L, K)
+        in time order (step ``j`` of block ``b`` is time ``1 + b L + j``).
+    """
+    L, M, nb, K = E.shape
+    R = M * nb
+    ones = np.ones(K)
+    out = np.empty((2, L, M, nb, K))
+    AA = np.stack([A, A.T])
+    v = np.empty((2, M, nb, K))
+    v[0] = (np.moveaxis(starts, 0, 1).reshape(R, K) @ A).reshape(M, nb, K) * E[0]
+    v[1] = np.moveaxis(ends, 0, 1) * E[L - 1]  # beta'_{(b+1)L} = b * beta
+    for j in range(L):
+        if j:
+            v = (v.reshape(2, R, K) @ AA).reshape(2, M, nb, K)
+            v[0] *= E[j]
+            v[1] *= E[L - 1 - j]
+        s = np.maximum(v.reshape(2 * R, K) @ ones, _TINY)
+        v = np.multiply(v, (1.0 / s).reshape(2, M, nb, 1), out=out[:, j])
+    alpha = np.moveaxis(out[0], 0, 2).reshape(M, nb * L, K)
+    bprime = np.moveaxis(out[1, ::-1], 0, 2).reshape(M, nb * L, K)
+    return alpha, bprime
+
+
+def scaled_emissions(log_b: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``b_t = exp(log b_t - max_k log b_t)`` (1 after a sequence's end) and the offsets.
+
+    Likelihoods more than 700 nats below the best state's are exactly 0 (the exponential
+    of such arguments takes numpy's slow path and would end in denormals).
+    """
+    off = np.where(valid, log_b.max(axis=2), 0.0)
+    d = np.where(valid[..., None], log_b - off[..., None], 0.0)
+    bt = np.exp(np.maximum(d, -700.0))
+    bt[d < -700.0] = 0.0
+    return bt, off
 
 
 def forward_backward(
@@ -124,39 +157,44 @@ def forward_backward(
         ``p(s_t | x_{1:t})``.
     """
     M, T, K = log_b.shape
+    A = np.asarray(transmat, dtype=float)
     valid = np.arange(T)[None] < lengths[:, None]  # (M, T)
-    off = np.where(valid, log_b.max(axis=2), 0.0)  # per-step scale keeps max_k b = 1
-    bt = np.exp(np.where(valid[..., None], log_b - off[..., None], 0.0))  # 1 after the end
-    with np.errstate(divide="ignore", invalid="ignore"):
+    bt, off = scaled_emissions(log_b, valid)
+    n = T - 1
+    L = max(1, int(np.sqrt(_LFAC * n)))  # calls: ~9 L in-block steps + ~8 n / L chain steps
+    nb = max(1, -(-n // L))
+    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
         a0 = startprob[None] * bt[:, 0]
         s0 = a0.sum(1)
         a0 = a0 / np.where(s0 > 0, s0, 1.0)[:, None]
-        bl = bt[:, -1] / bt[:, -1].sum(1, keepdims=True)  # beta'_{T-1} = b_{T-1}
-        E = np.concatenate([bt[:, 1:], bt[:, -2::-1]])  # forward steps, then reversed time
-        v, lf = _scan(np.concatenate([a0, bl]), E, np.stack([transmat, transmat.T]))
-    alpha = np.concatenate([a0[:, None], v[:M]], axis=1)
-    with np.errstate(divide="ignore"):
-        log_lik = np.log(s0) + lf[:M] + off.sum(1)
-    # beta'_t for t = 0..T-1, then beta'_T = 1 so that beta_{T-1} = A 1 = 1
-    bprime = np.concatenate([v[M:, ::-1], bl[:, None], np.ones((M, 1, K))], axis=1)
-    beta = bprime[:, 1:] @ transmat.T  # beta_t = A beta'_{t+1}
+        # steps t = 1..T-1 in blocks; padding (e = 1) keeps norms (A is row-stochastic)
+        E = np.ones((M, nb * L, K))
+        E[:, :n] = bt[:, 1:]
+        E = np.ascontiguousarray(np.moveaxis(E.reshape(M, nb, L, K), 2, 0))  # (L, M, nb, K)
+        P, S = _block_products(E.reshape(L, M * nb, K), A)
+        starts, ends, log_norm = _chains(P.reshape(M, nb, K, K), S.reshape(M, nb, K), a0)
+        a_in, bp_in = _in_blocks(E, A, starts, ends)
+        log_lik = np.log(s0) + log_norm + off.sum(1)
+    alpha = np.concatenate([a0[:, None], a_in[:, :n]], axis=1)
+    bprime = np.concatenate([bp_in[:, :n], np.ones((M, 1, K))], axis=1)  # beta'_1..beta'_{T-1}, beta'_T = 1
+    beta = bprime @ A.T  # beta_t = A beta'_{t+1}, t = 0..T-1
     gamma = alpha * beta
-    z = gamma.sum(-1, keepdims=True)
-    gamma /= np.maximum(z, _TINY)
-    gamma[~valid] = 0.0
+    z = (gamma.reshape(-1, K) @ np.ones(K)).reshape(M, T, 1)
+    inv_z = np.where(valid[..., None], 1.0 / np.maximum(z, _TINY), 0.0)
+    gamma *= inv_z  # zero after each end
     # xi_t(i, j) ~ alpha_t(i) a_ij beta'_{t+1}(j), normalized by z_t = alpha_t . beta_t
-    w = np.where(valid[:, 1:, None], alpha[:, :-1] / np.maximum(z[:, :-1], _TINY), 0.0)
-    xi_sum = transmat * (w.reshape(-1, K).T @ bprime[:, 1:T].reshape(-1, K))
-    # the scaled emissions exp(log b - max_k log b) underflow for states more than ~745 nats
-    # below the best one; when the chain has to go through such a state (e.g. a left-right
-    # model whose first sample is far from state 0) the scaled pass collapses: redo those
-    # sequences exactly in the log domain
+    w = alpha[:, :-1] * (inv_z[:, :-1] * valid[:, 1:, None])  # the step t -> t+1 exists where t+1 is valid
+    xi_sum = A * (w.reshape(-1, K).T @ bprime[:, :n].reshape(-1, K))
+    # the scaled emissions underflow for states more than 700 nats below the best one;
+    # when the chain has to go through such a state (e.g. a left-right model whose first
+    # sample is far from state 0) the scaled pass collapses: redo those sequences exactly
+    # in the log domain
     bad = ~np.isfinite(log_lik) | ((z[..., 0] <= _TINY) & valid).any(1)
     for m in np.flatnonzero(bad):
-        n = int(lengths[m])
-        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :n], startprob, transmat)
-        xi_sum += xi_m - transmat * (w[m, : n - 1].T @ bprime[m, 1:n])
-        log_lik[m], gamma[m, :n], alpha[m, :n] = ll_m, g_m, a_m
+        k = int(lengths[m])
+        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :k], startprob, A)
+        xi_sum += xi_m - A * (w[m, : k - 1].T @ bprime[m, : k - 1])
+        log_lik[m], gamma[m, :k], alpha[m, :k] = ll_m, g_m, a_m
     return log_lik, gamma, xi_sum, alpha
 
 

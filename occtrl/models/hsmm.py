@@ -24,10 +24,11 @@ import warnings
 from typing import Any
 
 import numpy as np
-from scipy.special import ndtr
+from scipy.special import ndtr, ndtri
 
 from .._validation import check_count, check_real
 from ..exceptions import DegenerateDataWarning, InputError
+from . import _hsmm_kernel
 from .gaussian import logsumexp
 from .init import as_rng
 from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
@@ -37,6 +38,10 @@ DURATIONS = ("gaussian", "lognormal")
 EMISSION_FLOOR = 600.0
 #: Duration probabilities below this fraction of a state's most likely duration are set to 0.
 PMF_CUTOFF = 1e-16
+#: ``max_duration=None``: durations are capped at this quantile of the broadest state's
+#: duration distribution, chosen again before every E-step (see :meth:`HSMM.duration_cap`).
+CAP_QUANTILE = 1.0 - 1e-6
+CAP_Z = float(ndtri(CAP_QUANTILE))
 _TINY = np.finfo(float).tiny
 
 
@@ -95,6 +100,30 @@ def segment_forward(
     bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Scaled explicit-duration forward pass, batched over M sequences.
+
+    Runs the C kernel of :mod:`occtrl.models._hsmm_kernel` when it is available, else the
+    numpy loop (the same numbers).
+
+    Args:
+        bt: emission likelihoods (any positive scale per step), time-major (T, M, K); use 1
+            for unobserved steps (time-only activation, Fig. 12).
+        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(ends, starts, filtered, log_z)``: ``ends[t]`` the scaled mass of segments ending
+        at t (T, M, K), ``starts[t]`` that of segments starting at t (T, M, K),
+        ``filtered[t] = p(s_t | x_{0:t})`` (T, M, K) and the per-step log normalizers (T, M).
+    """
+    lib = _hsmm_kernel.lib()
+    if lib is not None:
+        return _hsmm_kernel.forward_c(lib, bt, startprob, transmat, pmf)
+    return _segment_forward_numpy(bt, startprob, transmat, pmf)
+
+
+def _segment_forward_numpy(
+    bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled explicit-duration forward pass, batched over M sequences (numpy).
 
     Args:
         bt: emission likelihoods (any positive scale per step), time-major (T, M, K); use 1
@@ -162,7 +191,6 @@ def segment_forward_backward(
         sequences).
     """
     M, T, K = log_b.shape
-    D = pmf.shape[1]
     bt, off, valid = _scaled_emissions(log_b, lengths)
     ends, starts, _, log_z = segment_forward(bt, startprob, transmat, pmf)
     Lf = np.cumsum(log_z, axis=0)  # (T, M)
@@ -178,8 +206,6 @@ def segment_forward_backward(
     before = (tgrid < last[None])[..., None]
     live = (tgrid < lengths[None]) & ok[None]  # (T, M)
 
-    lo, hi = _support(pmf)
-    PdT = np.ascontiguousarray(pmf.T[lo - 1 : hi])  # (hi - lo + 1, K)
     # the backward pass is scaled by the forward normalizers (Rabiner's choice): products of
     # forward and backward quantities are then posteriors up to O(1) factors, whatever the
     # spread of the likelihoods or the sharpness of the duration distributions
@@ -189,40 +215,25 @@ def segment_forward_backward(
     btb[:-1] *= np.exp(-logy[1:])[..., None]
     with np.errstate(divide="ignore"):
         logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
-        wst = np.exp(logc[..., None] + np.log(starts))  # c_t * starts_t without inf * 0
-    U = np.zeros((K, M, T + hi))  # state-major, as in the forward pass
-    PK = np.ascontiguousarray(PdT.T)[:, :, None]  # (K, hi - lo + 1, 1)
-    btbT = np.ascontiguousarray(np.swapaxes(btb, 1, 2))[..., None]  # (T, K, M, 1)
-    wstT = np.ascontiguousarray(np.swapaxes(wst, 1, 2))[:, :, None, :]  # (T, K, 1, M)
-    is_endT, beforeT = np.swapaxes(is_end, 1, 2), np.swapaxes(before, 1, 2)  # (T, 1, M)
-    A = np.ascontiguousarray(transmat)
-    Bs = np.empty((T, M, K))
-    V = np.empty((T, M, K))
-    RK = np.zeros((K, 1, hi - lo + 1))
-    v = np.where(is_endT[T - 1], 1.0, 0.0) * np.ones((K, M))
-    for t in range(T - 1, -1, -1):
-        V[t] = v.T
-        U[:, :, t] = v
-        U[:, :, t : t + hi] *= btbT[t]
-        win = U[:, :, t + lo - 1 : t + hi]  # segments starting at t with a possible duration
-        bs = np.matmul(win, PK)[..., 0]  # (K, M)
-        Bs[t] = bs.T
-        RK += np.matmul(wstT[t], win)
-        if t:
-            v = np.where(is_endT[t - 1], 1.0, np.where(beforeT[t - 1], A @ bs, 0.0))
-    R = RK[:, 0, :].T
-    R = np.vstack([np.zeros((lo - 1, K)), R, np.zeros((D - hi, K))])
-    PdT = np.ascontiguousarray(pmf.T)
-    dur = (PdT * R).T
-    logY_next = np.vstack([logY[1:], np.zeros((1, M))])
-    with np.errstate(divide="ignore"):
-        log_starts, log_ends = np.log(starts), np.log(ends)
-        # p(segment starts at t in state k | X) and p(segment ends at t in state k | X)
-        seg_start = np.exp(logc[..., None] + log_starts + np.log(Bs))
-        lce = np.where(live, Lf + logY_next - log_p_safe, -np.inf)
-        seg_end = np.exp(lce[..., None] + log_ends + np.log(V))
-        # p(segment of i ends at t - 1, segment of k starts at t | X) = c_t F_{t-1}(i) a_ik Bs_t(k)
-        cF = np.exp(logc[1:, :, None] + log_ends[:-1])
+        lce = np.where(live, Lf + np.vstack([logY[1:], np.zeros((1, M))]) - log_p_safe, -np.inf)
+    # c_t = exp(logc_t) is -log z_t - log(mass ending at the last step): it fits in a double
+    # unless the model finds the end very unlikely; then the products are formed in logs
+    in_range = max(logc.max(), lce.max()) < 700.0
+    c, ce = (np.exp(logc), np.exp(lce)) if in_range else (None, None)
+    wst = c[..., None] * starts if in_range else _log_product(logc, starts)
+    flags = np.where(is_end[..., 0], 1, np.where(before[..., 0], 2, 0)).astype(np.int32)  # (T, M)
+    lib = _hsmm_kernel.lib()
+    if lib is not None:
+        V, Bs, dur = _hsmm_kernel.backward_c(lib, btb, wst, flags, transmat, pmf)
+    else:
+        V, Bs, dur = _backward_numpy(btb, wst, flags, transmat, pmf)
+    # p(segment starts at t in state k | X), p(segment ends at t in state k | X), and
+    # p(segment of i ends at t - 1, segment of k starts at t | X) = c_t F_{t-1}(i) a_ik Bs_t(k)
+    if in_range:
+        seg_start, seg_end, cF = wst * Bs, ce[..., None] * ends * V, c[1:, :, None] * ends[:-1]
+    else:
+        seg_start, seg_end = _log_product(logc, starts, Bs), _log_product(lce, ends, V)
+        cF = _log_product(logc[1:], ends[:-1])
     gamma = np.cumsum(seg_start, axis=0)
     gamma[1:] -= np.cumsum(seg_end, axis=0)[:-1]
     np.maximum(gamma, 0.0, out=gamma)
@@ -233,14 +244,66 @@ def segment_forward_backward(
     return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
 
 
+def _log_product(log_c: np.ndarray, *factors: np.ndarray) -> np.ndarray:
+    """``exp(log_c[..., None]) * prod(factors)`` formed in logs (no overflow, no inf * 0)."""
+    with np.errstate(divide="ignore"):
+        return np.exp(log_c[..., None] + sum(np.log(f) for f in factors))
+
+
+def _backward_numpy(
+    btb: np.ndarray, wst: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The backward loop of :func:`segment_forward_backward` (numpy), batched over sequences.
+
+    Args:
+        btb: emissions scaled by the next step's forward normalizer (T, M, K).
+        wst: posterior weight of a segment start at t, up to its backward value (T, M, K).
+        flags: (T, M) 1 where a sequence ends at t, 2 where it goes on, 0 after its end.
+        transmat: A (K, K); pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(V, Bs, dur)``: backward values of "a segment ends at t" and "a segment starts at
+        t" (T, M, K), and the expected segment counts per state and duration (K, D)
+        (``p_k(d)`` times the summed ``wst`` weights of the windows).
+    """
+    T, M, K = btb.shape
+    D = pmf.shape[1]
+    lo, hi = _support(pmf)
+    PK = np.ascontiguousarray(pmf[:, lo - 1 : hi])[:, :, None]  # (K, hi - lo + 1, 1)
+    U = np.zeros((K, M, T + hi))  # state-major, as in the forward pass
+    btbT = np.ascontiguousarray(np.swapaxes(btb, 1, 2))[..., None]  # (T, K, M, 1)
+    wstT = np.ascontiguousarray(np.swapaxes(wst, 1, 2))[:, :, None, :]  # (T, K, 1, M)
+    A = np.ascontiguousarray(transmat)
+    Bs, V = np.empty((T, M, K)), np.empty((T, M, K))
+    RK = np.zeros((K, 1, hi - lo + 1))
+    v = np.where(flags[T - 1] == 1, 1.0, 0.0) * np.ones((K, M))
+    for t in range(T - 1, -1, -1):
+        V[t] = v.T
+        U[:, :, t] = v
+        U[:, :, t : t + hi] *= btbT[t]
+        win = U[:, :, t + lo - 1 : t + hi]  # segments starting at t with a possible duration
+        bs = np.matmul(win, PK)[..., 0]  # (K, M)
+        Bs[t] = bs.T
+        RK += np.matmul(wstT[t], win)
+        if t:
+            v = np.where(flags[t - 1] == 1, 1.0, np.where(flags[t - 1] == 2, A @ bs, 0.0))
+    R = np.zeros((K, D))
+    R[:, lo - 1 : hi] = RK[:, 0, :]
+    return V, Bs, pmf * R
+
+
 class HSMM(MarkovModel):
     """Hidden semi-Markov model with Gaussian emissions and explicit durations (eq. 44).
 
     Args:
         n_states: K.
         duration: "gaussian" or "lognormal" state durations.
-        max_duration: cap D of the durations, in steps; None sets
-            ``ceil(2.5 * max_m T_m / K)`` at fit time. Cost is linear in D.
+        max_duration: cap D of the durations, in steps. None (default): chosen from the
+            data and the fitted durations, before every E-step, as the (1 - 1e-6)-quantile
+            of the broadest state's duration distribution (at most the longest sequence;
+            :meth:`duration_cap`), so the cap removes at most 1e-6 of any state's mass while
+            the recursion only spans durations the data make possible. The cost of an
+            E-step is linear in each state's duration support.
         covariance_type: emission covariance type (Fig. 5).
         topology: "left-right" (default: segments in order, the usual model of a discrete
             movement; training sequences end in the last state, which is held when
@@ -356,8 +419,7 @@ class HSMM(MarkovModel):
 
     def _em_initialize(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K = self.n_states
-        T_max = max(lengths)
-        self.max_duration_ = self.max_duration or max(2, int(np.ceil(2.5 * T_max / K)))
+        self._T_max = max(lengths)
         self._init_emissions(X, lengths, rng)
         user = self.init if isinstance(self.init, dict) else {}
         smask = self._start_mask()
@@ -376,8 +438,22 @@ class HSMM(MarkovModel):
         self.duration_mean_ = finite_init(user["duration_mean"], "init['duration_mean']", (K,)) if "duration_mean" in user else mean
         self.duration_var_ = finite_init(user["duration_var"], "init['duration_var']", (K,)) if "duration_var" in user else var
         self.state_weights_ = np.full(K, 1.0 / K)
+        self.max_duration_ = self.max_duration or self.duration_cap(self._T_max)
+
+    def duration_cap(self, T_max: int) -> int:
+        """The data-driven cap of ``max_duration=None``: the :data:`CAP_QUANTILE` quantile
+        of the broadest state's current (continuous, untruncated) duration distribution,
+        rounded up, between 2 and the longest sequence ``T_max`` (no segment is longer).
+        Truncating there removes at most ``1 - CAP_QUANTILE`` of any state's mass."""
+        self._check_fitted_or_fitting()
+        sd = np.sqrt(self.duration_var_)
+        q = self.duration_mean_ + CAP_Z * sd
+        top = float(np.max(q if self.duration == "gaussian" else np.exp(np.minimum(q, 700.0))))
+        return int(np.clip(np.ceil(top), 2, max(2, T_max)))
 
     def _em_e_step(self, X: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
+        if self.max_duration is None:  # the cap follows the duration model (see duration_cap)
+            self.max_duration_ = self.duration_cap(self._T_max)
         log_b, padded = pad_sequences(lengths, self._log_emissions(X))
         ll, gamma, trans, init, dur = segment_forward_backward(log_b, padded, self.startprob_, self.transmat_, self.duration_pmf_)
         self._check_possible(ll)

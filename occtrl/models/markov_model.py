@@ -59,6 +59,8 @@ def pad_sequences(lengths: Sequence[int] | np.ndarray, values: np.ndarray) -> tu
         ``(padded, lengths)``: zeros after each sequence's end; lengths (M,) as an array.
     """
     lengths = np.asarray(lengths, dtype=int)
+    if (lengths == lengths[0]).all():  # equal lengths: a reshape
+        return values.reshape((len(lengths), lengths[0]) + values.shape[1:]).copy(), lengths
     out = np.zeros((len(lengths), lengths.max()) + values.shape[1:])
     mask = np.arange(lengths.max())[None] < lengths[:, None]
     out[mask] = values

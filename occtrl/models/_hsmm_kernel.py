@@ -1,0 +1,205 @@
+"""The explicit-duration recursions of :mod:`occtrl.models.hsmm` in C.
+
+The forward and backward passes over segments are sequential in time; in numpy every step
+costs a dozen calls of a few microseconds on (K, M, D) windows, which is most of an HSMM
+EM iteration. The same loops are written here in C (one sequence at a time, each state's
+window restricted to the durations its pmf allows), compiled and cached by
+:mod:`occtrl._kernel`. They compute what the numpy loops compute, in the same order of
+operations per window entry, except that values below the smallest normal double
+(2.2e-308) are flushed to zero (x86 only); the numpy code stays the fallback (and the second
+implementation the tests compare against).
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from .. import _kernel
+
+_C_SOURCE = r"""
+#include <string.h>
+#if defined(__SSE2__)
+#include <xmmintrin.h>
+/* Flush denormals to zero inside the loops: masses of states hundreds of nats below the
+   best one pass through the denormal range on their way to 0, where x86 arithmetic is two
+   orders of magnitude slower. The caller's mode is restored on return. */
+#define FTZ_ON const unsigned csr_ = _mm_getcsr(); _mm_setcsr(csr_ | 0x8040)
+#define FTZ_OFF _mm_setcsr(csr_)
+#else
+#define FTZ_ON
+#define FTZ_OFF
+#endif
+
+/* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; logz: (T, M);
+   A: (K, K) row-major; pmf: (K, D); lo, hi: 1-based support of each state's pmf.
+   work: K * (T + D) + 3 K doubles. Returns 0. */
+int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const double *pi, const double *A,
+                        const double *pmf, const int *lo, const int *hi, double *ends, double *starts,
+                        double *filt, double *logz, double *work) {
+    FTZ_ON;
+    const int W = T + D;
+    double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K;
+    for (int m = 0; m < M; ++m) {
+        memset(Wn, 0, sizeof(double) * K * W);
+        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; }
+        for (int t = 0; t < T; ++t) {
+            const double *b = bt + ((long)t * M + m) * K;
+            if (t) {
+                for (int j = 0; j < K; ++j) {
+                    double s = 0.0;
+                    for (int i = 0; i < K; ++i) s += A[i * K + j] * Wn[i * W + t - 1];
+                    st[j] = s;
+                }
+                for (int k = 0; k < K; ++k) {
+                    double r = g[k] - Wn[k * W + t - 1];
+                    q[k] = (r > 0.0 ? r : 0.0) + st[k];
+                }
+            } else {
+                for (int k = 0; k < K; ++k) q[k] = st[k];
+            }
+            double z = 0.0;
+            for (int k = 0; k < K; ++k) { q[k] *= b[k]; z += q[k]; }
+            if (z == 0.0) z = 1.0;
+            logz[(long)t * M + m] = __builtin_log(z);
+            double *so = starts + ((long)t * M + m) * K, *fo = filt + ((long)t * M + m) * K;
+            for (int k = 0; k < K; ++k) { so[k] = st[k]; g[k] = q[k] / z; fo[k] = g[k]; }
+            for (int k = 0; k < K; ++k) {
+                double *w = Wn + k * W + t;
+                const double *p = pmf + (long)k * D, c = st[k], f = b[k] / z;
+                for (int d = lo[k]; d <= hi[k]; ++d) w[d - 1] += c * p[d - 1];
+                for (int e = 0; e < hi[k]; ++e) w[e] *= f;
+            }
+            for (int k = 0; k < K; ++k) ends[((long)t * M + m) * K + k] = Wn[k * W + t];
+        }
+    }
+    FTZ_OFF;
+    return 0;
+}
+
+/* Backward pass (segment_forward_backward). btb, wst, V, Bs: (T, M, K); flags: (T, M),
+   1 where the sequence ends at t, 2 where it goes on after t, 0 after its end;
+   R: (K, D) accumulated (callers zero it). work: K * (T + D) + 2 K doubles. */
+int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const double *wst, const int *flags,
+                         const double *A, const double *pmf, const int *lo, const int *hi, double *V,
+                         double *Bs, double *R, double *work) {
+    FTZ_ON;
+    const int W = T + D;
+    double *U = work, *v = work + K * W, *bs = v + K;
+    for (int m = 0; m < M; ++m) {
+        memset(U, 0, sizeof(double) * K * W);
+        for (int k = 0; k < K; ++k) v[k] = flags[(long)(T - 1) * M + m] == 1 ? 1.0 : 0.0;
+        for (int t = T - 1; t >= 0; --t) {
+            const long tm = (long)t * M + m;
+            for (int k = 0; k < K; ++k) { V[tm * K + k] = v[k]; U[k * W + t] = v[k]; }
+            for (int k = 0; k < K; ++k) {
+                double *u = U + k * W + t, f = btb[tm * K + k], s = 0.0, c = wst[tm * K + k];
+                const double *p = pmf + (long)k * D;
+                double *r = R + (long)k * D;
+                for (int e = 0; e < hi[k]; ++e) u[e] *= f;
+                for (int d = lo[k] - 1; d < hi[k]; ++d) r[d] += c * u[d];
+                /* four partial sums: the dot product vectorizes and pipelines */
+                double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+                int d = lo[k] - 1;
+                for (; d + 3 < hi[k]; d += 4) {
+                    s0 += u[d] * p[d]; s1 += u[d + 1] * p[d + 1]; s2 += u[d + 2] * p[d + 2]; s3 += u[d + 3] * p[d + 3];
+                }
+                for (; d < hi[k]; ++d) s0 += u[d] * p[d];
+                s = (s0 + s1) + (s2 + s3);
+                bs[k] = s;
+                Bs[tm * K + k] = s;
+            }
+            if (t) {
+                const int fl = flags[(long)(t - 1) * M + m];
+                for (int i = 0; i < K; ++i) {
+                    double s = 0.0;
+                    if (fl == 2) for (int j = 0; j < K; ++j) s += A[i * K + j] * bs[j];
+                    v[i] = fl == 1 ? 1.0 : s;
+                }
+            }
+        }
+    }
+    FTZ_OFF;
+    return 0;
+}
+"""
+
+
+def _ptr(a: np.ndarray) -> int:
+    return a.ctypes.data
+
+
+def _declare(lib: ctypes.CDLL) -> None:
+    p, i = ctypes.c_void_p, ctypes.c_int
+    lib.occtrl_hsmm_forward.restype = i
+    lib.occtrl_hsmm_forward.argtypes = [i, i, i, i] + [p] * 11
+    lib.occtrl_hsmm_backward.restype = i
+    lib.occtrl_hsmm_backward.argtypes = [i, i, i, i] + [p] * 11
+
+
+def support(pmf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """1-based first and last duration with non-zero probability of every state, (K,) each
+    (a state with an all-zero row gets the empty support ``lo = 1, hi = 0``)."""
+    nz = pmf > 0
+    any_ = nz.any(axis=1)
+    lo = np.where(any_, np.argmax(nz, axis=1) + 1, 1)
+    hi = np.where(any_, pmf.shape[1] - np.argmax(nz[:, ::-1], axis=1), 0)
+    return lo.astype(np.int32), hi.astype(np.int32)
+
+
+def forward_c(lib: ctypes.CDLL, bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``segment_forward`` by the C kernel: ``(ends, starts, filtered, log_z)``."""
+    T, M, K = bt.shape
+    D = pmf.shape[1]
+    bt, pi, A, P = (np.ascontiguousarray(x, dtype=float) for x in (bt, startprob, transmat, pmf))
+    lo, hi = support(P)
+    ends, starts, filt = (np.empty((T, M, K)) for _ in range(3))
+    logz = np.empty((T, M))
+    work = np.empty(K * (T + D) + 3 * K)
+    lib.occtrl_hsmm_forward(T, M, K, D, *map(_ptr, (bt, pi, A, P, lo, hi, ends, starts, filt, logz, work)))
+    return ends, starts, filt, logz
+
+
+def backward_c(
+    lib: ctypes.CDLL, btb: np.ndarray, wst: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The backward loop of ``segment_forward_backward`` by the C kernel: ``(V, Bs, dur)``
+    with ``dur`` (K, D) the expected segment counts per state and duration."""
+    T, M, K = btb.shape
+    D = pmf.shape[1]
+    btb, wst, A, P = (np.ascontiguousarray(x, dtype=float) for x in (btb, wst, transmat, pmf))
+    flags = np.ascontiguousarray(flags, dtype=np.int32)
+    lo, hi = support(P)
+    V, Bs = np.empty((T, M, K)), np.empty((T, M, K))
+    R = np.zeros((K, D))
+    work = np.empty(K * (T + D) + 2 * K)
+    lib.occtrl_hsmm_backward(T, M, K, D, *map(_ptr, (btb, wst, flags, A, P, lo, hi, V, Bs, R, work)))
+    return V, Bs, P * R
+
+
+def _self_test(lib: ctypes.CDLL) -> bool:
+    """Both passes against the numpy loops on a small random batch (sequences of different
+    lengths, a sparse pmf): a wrong or stale build fails."""
+    from .hsmm import _backward_numpy, _segment_forward_numpy
+
+    rng = np.random.default_rng(7)
+    T, M, K, D = 12, 2, 3, 5
+    bt = rng.uniform(0.05, 1.0, (T, M, K))
+    bt[9:, 1] = 1.0  # sequence 1 ends at step 8
+    pi = rng.dirichlet(np.ones(K))
+    A = rng.dirichlet(np.ones(K), size=K)
+    pmf = rng.dirichlet(np.ones(D), size=K)
+    pmf[0, 0] = pmf[1, -1] = 0.0
+    pmf /= pmf.sum(1, keepdims=True)
+    ok = all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(forward_c(lib, bt, pi, A, pmf), _segment_forward_numpy(bt, pi, A, pmf)))
+    flags = np.full((T, M), 2, dtype=np.int32)
+    flags[-1, 0], flags[8, 1], flags[9:, 1] = 1, 1, 0
+    wst = rng.uniform(0.0, 1.0, (T, M, K))
+    got, ref = backward_c(lib, bt, wst, flags, A, pmf), _backward_numpy(bt, wst, flags, A, pmf)
+    return ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
+
+
+def lib() -> ctypes.CDLL | None:
+    """The compiled kernel, or None (numpy then runs; see :mod:`occtrl._kernel`)."""
+    return _kernel.load("hsmm", _C_SOURCE, _declare, _self_test)
