@@ -12,7 +12,9 @@ implementation the tests compare against).
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -34,16 +36,17 @@ _C_SOURCE = r"""
 
 /* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; logz: (T, M);
    A: (K, K) row-major; pmf: (K, D); lo, hi: 1-based support of each state's pmf.
-   work: K * (T + D) + 3 K doubles. Returns 0. */
+   work: K * (T + D) + 4 K doubles. Returns 0. */
 int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const double *pi, const double *A,
                         const double *pmf, const int *lo, const int *hi, double *ends, double *starts,
                         double *filt, double *logz, double *work) {
     FTZ_ON;
     const int W = T + D;
     double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K;
+    int *s_lo = (int *)(q + K), *s_hi = s_lo + K; /* first and last step a segment of k started */
     for (int m = 0; m < M; ++m) {
         memset(Wn, 0, sizeof(double) * K * W);
-        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; }
+        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; s_lo[k] = T; s_hi[k] = -1; }
         for (int t = 0; t < T; ++t) {
             const double *b = bt + ((long)t * M + m) * K;
             if (t) {
@@ -66,10 +69,26 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
             double *so = starts + ((long)t * M + m) * K, *fo = filt + ((long)t * M + m) * K;
             for (int k = 0; k < K; ++k) { so[k] = st[k]; g[k] = q[k] / z; fo[k] = g[k]; }
             for (int k = 0; k < K; ++k) {
-                double *w = Wn + k * W + t;
-                const double *p = pmf + (long)k * D, c = st[k], f = b[k] / z;
-                for (int d = lo[k]; d <= hi[k]; ++d) w[d - 1] += c * p[d - 1];
-                for (int e = 0; e < hi[k]; ++e) w[e] *= f;
+                /* new segments of k starting at t end at t + d - 1 (d in [lo, hi]); then every
+                   ongoing segment of k (ending in [t, t + hi)) takes the emission of step t.
+                   Only entries some start can have reached are touched: segments of k started
+                   in [s_lo, s_hi] end in [s_lo + lo - 1, s_hi + hi - 1]; the rest are zeros (a
+                   left-right state is live only part of the time). */
+                double *restrict w = Wn + k * W + t;
+                const double *restrict p = pmf + (long)k * D;
+                const double c = st[k], f = b[k] / z;
+                const int l = lo[k] - 1, h = hi[k];
+                if (c != 0.0) { if (s_lo[k] > t) s_lo[k] = t; s_hi[k] = t; }
+                if (s_hi[k] < 0) continue;
+                int e0 = s_lo[k] + l - t, e1 = s_hi[k] + h - t; /* [e0, e1) relative to t */
+                if (e0 < 0) e0 = 0;
+                if (e1 > h) e1 = h;
+                if (c != 0.0) {
+                    for (int e = e0; e < l && e < e1; ++e) w[e] *= f;
+                    for (int e = l; e < h; ++e) w[e] = (w[e] + c * p[e]) * f;
+                } else {
+                    for (int e = e0; e < e1; ++e) w[e] *= f;
+                }
             }
             for (int k = 0; k < K; ++k) ends[((long)t * M + m) * K + k] = Wn[k * W + t];
         }
@@ -80,33 +99,49 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
 
 /* Backward pass (segment_forward_backward). btb, wst, V, Bs: (T, M, K); flags: (T, M),
    1 where the sequence ends at t, 2 where it goes on after t, 0 after its end;
-   R: (K, D) accumulated (callers zero it). work: K * (T + D) + 2 K doubles. */
+   R: (K, D) accumulated (callers zero it). work: K * (T + D) + 3 K doubles. */
 int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const double *wst, const int *flags,
                          const double *A, const double *pmf, const int *lo, const int *hi, double *V,
                          double *Bs, double *R, double *work) {
     FTZ_ON;
     const int W = T + D;
     double *U = work, *v = work + K * W, *bs = v + K;
+    int *n_lo = (int *)(bs + K), *n_hi = n_lo + K; /* first and last step with a non-zero end value */
     for (int m = 0; m < M; ++m) {
         memset(U, 0, sizeof(double) * K * W);
-        for (int k = 0; k < K; ++k) v[k] = flags[(long)(T - 1) * M + m] == 1 ? 1.0 : 0.0;
+        for (int k = 0; k < K; ++k) { v[k] = flags[(long)(T - 1) * M + m] == 1 ? 1.0 : 0.0; n_lo[k] = T; n_hi[k] = -1; }
         for (int t = T - 1; t >= 0; --t) {
             const long tm = (long)t * M + m;
-            for (int k = 0; k < K; ++k) { V[tm * K + k] = v[k]; U[k * W + t] = v[k]; }
             for (int k = 0; k < K; ++k) {
-                double *u = U + k * W + t, f = btb[tm * K + k], s = 0.0, c = wst[tm * K + k];
-                const double *p = pmf + (long)k * D;
-                double *r = R + (long)k * D;
-                for (int e = 0; e < hi[k]; ++e) u[e] *= f;
-                for (int d = lo[k] - 1; d < hi[k]; ++d) r[d] += c * u[d];
-                /* four partial sums: the dot product vectorizes and pipelines */
-                double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-                int d = lo[k] - 1;
-                for (; d + 3 < hi[k]; d += 4) {
-                    s0 += u[d] * p[d]; s1 += u[d + 1] * p[d + 1]; s2 += u[d + 2] * p[d + 2]; s3 += u[d + 3] * p[d + 3];
+                V[tm * K + k] = v[k];
+                U[k * W + t] = v[k];
+                if (v[k] != 0.0) { n_lo[k] = t; if (n_hi[k] < 0) n_hi[k] = t; }
+            }
+            for (int k = 0; k < K; ++k) {
+                /* every window entry (a segment of k from t to e, then its end value) takes the
+                   emission of step t; those with a possible duration give the segment starting
+                   at t (dot with the pmf) and the duration statistics (axpy) */
+                double *restrict u = U + k * W + t;
+                double *restrict r = R + (long)k * D;
+                const double *restrict p = pmf + (long)k * D;
+                const double f = btb[tm * K + k], c = wst[tm * K + k];
+                const int l = lo[k] - 1;
+                /* only entries between the first and last non-zero end value can be non-zero */
+                int e0 = n_lo[k] - t, h = n_hi[k] - t + 1;
+                if (h > hi[k]) h = hi[k];
+                if (e0 < 0) e0 = 0;
+                if (n_hi[k] < 0 || e0 >= h) { bs[k] = 0.0; Bs[tm * K + k] = 0.0; continue; }
+                for (int e = e0; e < l && e < h; ++e) u[e] *= f;
+                double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0; /* four partial sums: vectorizes */
+                int d = l > e0 ? l : e0;
+                for (; d + 3 < h; d += 4) {
+                    const double u0 = u[d] * f, u1 = u[d + 1] * f, u2 = u[d + 2] * f, u3 = u[d + 3] * f;
+                    u[d] = u0; u[d + 1] = u1; u[d + 2] = u2; u[d + 3] = u3;
+                    s0 += u0 * p[d]; s1 += u1 * p[d + 1]; s2 += u2 * p[d + 2]; s3 += u3 * p[d + 3];
+                    r[d] += c * u0; r[d + 1] += c * u1; r[d + 2] += c * u2; r[d + 3] += c * u3;
                 }
-                for (; d < hi[k]; ++d) s0 += u[d] * p[d];
-                s = (s0 + s1) + (s2 + s3);
+                for (; d < h; ++d) { const double ud = u[d] * f; u[d] = ud; s0 += ud * p[d]; r[d] += c * ud; }
+                const double s = (s0 + s1) + (s2 + s3);
                 bs[k] = s;
                 Bs[tm * K + k] = s;
             }
@@ -123,6 +158,25 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const do
     FTZ_OFF;
     return 0;
 }
+
+/* Flush-to-zero for a block of numpy work (see flush_denormals): returns the old MXCSR. */
+unsigned occtrl_ftz_enter(void) {
+#if defined(__SSE2__)
+    const unsigned old = _mm_getcsr();
+    _mm_setcsr(old | 0x8040);
+    return old;
+#else
+    return 0u;
+#endif
+}
+
+void occtrl_ftz_exit(unsigned old) {
+#if defined(__SSE2__)
+    _mm_setcsr(old);
+#else
+    (void)old;
+#endif
+}
 """
 
 
@@ -136,6 +190,31 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.occtrl_hsmm_forward.argtypes = [i, i, i, i] + [p] * 11
     lib.occtrl_hsmm_backward.restype = i
     lib.occtrl_hsmm_backward.argtypes = [i, i, i, i] + [p] * 11
+    lib.occtrl_ftz_enter.restype = ctypes.c_uint
+    lib.occtrl_ftz_enter.argtypes = []
+    lib.occtrl_ftz_exit.restype = None
+    lib.occtrl_ftz_exit.argtypes = [ctypes.c_uint]
+
+
+@contextlib.contextmanager
+def flush_denormals() -> Iterator[None]:
+    """Run a block of numpy work with denormal numbers flushed to zero (x86 FTZ/DAZ).
+
+    Scaled recursions multiply probabilities hundreds of orders of magnitude apart; their
+    products pass through the denormal range (below 2.2e-308) on their way to 0, where
+    x86 arithmetic, BLAS included, runs 10-100 times slower. Values of that size are below
+    the resolution of any result (every quantity is normalized to sum to one), so they are
+    set to 0 instead. The thread's previous mode is restored on exit; without the compiled
+    kernel this does nothing (the same numbers, more slowly)."""
+    lib_ = lib()
+    if lib_ is None:
+        yield
+        return
+    old = lib_.occtrl_ftz_enter()
+    try:
+        yield
+    finally:
+        lib_.occtrl_ftz_exit(old)
 
 
 def support(pmf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -156,7 +235,7 @@ def forward_c(lib: ctypes.CDLL, bt: np.ndarray, startprob: np.ndarray, transmat:
     lo, hi = support(P)
     ends, starts, filt = (np.empty((T, M, K)) for _ in range(3))
     logz = np.empty((T, M))
-    work = np.empty(K * (T + D) + 3 * K)
+    work = np.empty(K * (T + D) + 4 * K)
     lib.occtrl_hsmm_forward(T, M, K, D, *map(_ptr, (bt, pi, A, P, lo, hi, ends, starts, filt, logz, work)))
     return ends, starts, filt, logz
 
@@ -173,7 +252,7 @@ def backward_c(
     lo, hi = support(P)
     V, Bs = np.empty((T, M, K)), np.empty((T, M, K))
     R = np.zeros((K, D))
-    work = np.empty(K * (T + D) + 2 * K)
+    work = np.empty(K * (T + D) + 3 * K)
     lib.occtrl_hsmm_backward(T, M, K, D, *map(_ptr, (btb, wst, flags, A, P, lo, hi, V, Bs, R, work)))
     return V, Bs, P * R
 

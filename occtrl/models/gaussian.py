@@ -62,10 +62,8 @@ def estimate_covariances(
     """
     K, D = means.shape
     if covariance_type in ("full", "tied"):
-        cov = np.empty((K, D, D))
-        for k in range(K):  # K is small; each product is a BLAS call over N
-            diff = X - means[k]
-            cov[k] = (resp[:, k] * diff.T) @ diff
+        diff = X[None] - means[:, None]  # (K, N, D), centered on each component
+        cov = np.matmul(np.swapaxes(diff * resp.T[..., None], 1, 2), diff)  # one batched GEMM
         if covariance_type == "tied":
             cov = cov.sum(0) / nk.sum()
             cov = 0.5 * (cov + cov.T)
@@ -74,11 +72,8 @@ def estimate_covariances(
         cov /= nk[:, None, None]
         cov[:, np.arange(D), np.arange(D)] += reg
         return cov
-    diag = np.empty((K, D))
-    for k in range(K):
-        diff = X - means[k]
-        diag[k] = resp[:, k] @ (diff * diff)
-    diag /= nk[:, None]
+    diff = X[None] - means[:, None]
+    diag = np.matmul(resp.T[:, None, :], diff * diff)[:, 0] / nk[:, None]
     diag += reg
     if covariance_type == "diag":
         return diag
@@ -123,6 +118,33 @@ def repair_covariances(cov: np.ndarray, covariance_type: str, floor: float = 0.0
             stacklevel=3,
         )
     return out[0] if covariance_type == "tied" else out
+
+
+def covariance_factors(cov: np.ndarray, covariance_type: str, floor: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`repair_covariances` and :func:`precision_cholesky` in one pass: the Cholesky
+    factors serve both the precision and a cheap bound on the smallest eigenvalue
+    (``lambda_min >= 1 / ||L^-1||_F^2``); eigenvalues are computed only for matrices whose
+    bound does not clear ``floor``.
+
+    Returns:
+        ``(cov, prec_chol)``: the (possibly repaired) covariances and the upper Cholesky
+        factors of their precisions, native shapes.
+    """
+    if covariance_type in ("diag", "spherical"):
+        cov = repair_covariances(cov, covariance_type, floor)
+        return cov, 1.0 / np.sqrt(cov)
+    C = cov[None] if covariance_type == "tied" else cov
+    try:
+        Linv = np.linalg.inv(np.linalg.cholesky(C))
+        ok = floor <= 0 or bool((1.0 / np.einsum("kij,kij->k", Linv, Linv) > floor).all())
+    except np.linalg.LinAlgError:
+        ok = False
+    if not ok:
+        cov = repair_covariances(cov, covariance_type, floor)
+        C = cov[None] if covariance_type == "tied" else cov
+        Linv = np.linalg.inv(np.linalg.cholesky(C))
+    out = np.triu(np.swapaxes(Linv, 1, 2))  # (L^-1)^T is upper: P = L^-T L^-1
+    return cov, (out[0] if covariance_type == "tied" else out)
 
 
 def precision_cholesky(cov: np.ndarray, covariance_type: str) -> np.ndarray:
@@ -190,6 +212,15 @@ def to_full(cov: np.ndarray, covariance_type: str, n_components: int, n_features
     if covariance_type == "diag":
         return np.einsum("kd,de->kde", cov, np.eye(D))
     return cov[:, None, None] * np.eye(D)[None]
+
+
+def max_last(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=-1)`` for a short last axis (the states): K - 1 elementwise maxima over
+    whole planes, several times faster than numpy's reduction along a short axis."""
+    out = a[..., 0].copy()
+    for k in range(1, a.shape[-1]):
+        np.maximum(out, a[..., k], out=out)
+    return out
 
 
 def logsumexp(a: np.ndarray, axis: int) -> np.ndarray:

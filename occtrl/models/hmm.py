@@ -30,38 +30,40 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
-from .gaussian import logsumexp
+from ._hsmm_kernel import flush_denormals
+from .gaussian import logsumexp, max_last
 from .init import as_rng
-from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
+from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences, unpad
 
 _TINY = np.finfo(float).tiny
-_LFAC = 1.0
 
 
 def _block_products(E: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Row-normalized products ``A diag(e_1) A diag(e_2) ... A diag(e_L)`` of all blocks.
 
     Args:
-        E: scaled emissions step-major, shape (L, R, K) (R blocks).
+        E: scaled emissions, state-major, shape (L, K, R) (R blocks).
         A: transition matrix (K, K).
 
     Returns:
         ``(P, S)``: products with rows summing to one (R, K, K) and the rows' log-scales
         (R, K); a row that is exactly zero stays zero (scale ``log tiny``).
     """
-    L, R, K = E.shape
+    L, K, R = E.shape
+    AT = np.ascontiguousarray(A.T)
     ones = np.ones(K)
-    # layout (row i, block r, column k): E broadcasts over whole (r, k) planes, and row
-    # sums are one GEMV (numpy's reductions over a short last axis are 5x slower)
-    cur = A[:, None, :] * E[0][None]
+    # layout (column k, row i, block r): the step is one GEMM A^T (K, K) @ (K, K R), the
+    # emissions and the row normalization broadcast over whole contiguous planes, and the
+    # row sums are one GEMV (numpy's reductions over a short last axis are 5x slower)
+    cur = A.T[:, :, None] * E[0][:, None, :]
     r = np.empty((L, K * R))
     for j in range(L):
         if j:
-            cur = (cur.reshape(K * R, K) @ A).reshape(K, R, K)
-            cur *= E[j][None]
-        np.maximum(cur.reshape(K * R, K) @ ones, _TINY, out=r[j])
-        cur *= (1.0 / r[j]).reshape(K, R, 1)
-    return np.ascontiguousarray(cur.transpose(1, 0, 2)), np.log(r).sum(0).reshape(K, R).T
+            cur = (AT @ cur.reshape(K, K * R)).reshape(K, K, R)
+            cur *= E[j][:, None, :]
+        np.add(ones @ cur.reshape(K, K * R), _TINY, out=r[j])
+        cur *= (1.0 / r[j]).reshape(1, K, R)
+    return np.ascontiguousarray(cur.transpose(2, 1, 0)), np.log(r).sum(0).reshape(K, R).T
 
 
 def _chains(P: np.ndarray, S: np.ndarray, a0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -79,50 +81,48 @@ def _chains(P: np.ndarray, S: np.ndarray, a0: np.ndarray) -> tuple[np.ndarray, n
     M, nb, K, _ = P.shape
     Smax = S.max(-1)
     Q = np.exp(S - Smax[..., None])[..., None] * P  # rows weighted by their scales
-    starts, ends, norms = np.empty((nb, M, K)), np.empty((nb, M, K)), np.empty((nb, M))
-    v = a0[:, None, :]
-    u = np.full((M, K, 1), 1.0 / K)  # beta after the last step: 1 (normalized)
+    # both chains as row vectors in one batched product per block: alpha @ Q_b forward,
+    # beta^T @ Q_c^T backward (c = nb - 1 - b)
+    Q2 = np.concatenate([Q, np.swapaxes(Q[:, ::-1], 2, 3)])  # (2M, nb, K, K)
+    out = np.empty((nb, 2 * M, K))
+    norms = np.empty((nb, 2 * M))
+    v = np.concatenate([a0, np.full((M, K), 1.0 / K)])[:, None, :]  # beta after the last step: 1
     for b in range(nb):
-        starts[b] = v[:, 0]
-        v = v @ Q[:, b]
+        out[b] = v[:, 0]
+        v = v @ Q2[:, b]
         np.maximum(v.sum(-1)[:, 0], _TINY, out=norms[b])
         v /= norms[b][:, None, None]
-        c = nb - 1 - b
-        ends[c] = u[..., 0]
-        u = Q[:, c] @ u
-        u /= np.maximum(u.sum(1, keepdims=True), _TINY)
-    return starts, ends, (np.log(norms) + Smax.T).sum(0)
+    logs = (np.log(norms[:, :M]) + Smax.T).sum(0)
+    return out[:, :M], out[::-1, M:], logs
 
 
 def _in_blocks(E: np.ndarray, A: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The scaled recursions inside all blocks at once, forward and backward.
 
     Args:
-        E: scaled emissions step-major (L, M, nb, K).
-        starts: ``alpha`` at block starts (nb, M, K); ends: ``beta`` at block ends.
+        E: scaled emissions, state-major (L, K, R) with R = M nb blocks (block r of
+            sequence m at r = m nb + b).
+        starts: ``alpha`` at block starts (R, K); ends: ``beta`` at block ends (R, K).
 
     Returns:
-        normalized ``alpha`` and ``beta' = b * beta`` at the block steps, both (M, nb L, K)
-        in time order (step ``j`` of block ``b`` is time ``1 + b L + j``).
+        normalized ``alpha`` and ``beta' = b * beta`` at the block steps, both (L, K, R)
+        (step ``j`` of block ``b`` is time ``1 + b L + j``).
     """
-    L, M, nb, K = E.shape
-    R = M * nb
+    L, K, R = E.shape
     ones = np.ones(K)
-    out = np.empty((2, L, M, nb, K))
-    AA = np.stack([A, A.T])
-    v = np.empty((2, M, nb, K))
-    v[0] = (np.moveaxis(starts, 0, 1).reshape(R, K) @ A).reshape(M, nb, K) * E[0]
-    v[1] = np.moveaxis(ends, 0, 1) * E[L - 1]  # beta'_{(b+1)L} = b * beta
+    AA = np.stack([A.T, A])  # columns: alpha' = A^T alpha, beta' = A beta'
+    E2 = np.stack([E, E[::-1]], axis=1)  # step j: e_j forward, e_{L-1-j} backward
+    out = np.empty((L, 2, K, R))
+    v = np.empty((2, K, R))
+    v[0] = A.T @ starts.T
+    v[1] = ends.T  # beta'_{(b+1)L} = b * beta
     for j in range(L):
         if j:
-            v = (v.reshape(2, R, K) @ AA).reshape(2, M, nb, K)
-            v[0] *= E[j]
-            v[1] *= E[L - 1 - j]
-        s = np.maximum(v.reshape(2 * R, K) @ ones, _TINY)
-        v = np.multiply(v, (1.0 / s).reshape(2, M, nb, 1), out=out[:, j])
-    alpha = np.moveaxis(out[0], 0, 2).reshape(M, nb * L, K)
-    bprime = np.moveaxis(out[1, ::-1], 0, 2).reshape(M, nb * L, K)
-    return alpha, bprime
+            v = AA @ v
+        v *= E2[j]
+        s = ones @ v  # (2, R)
+        v = np.multiply(v, (1.0 / np.maximum(s, _TINY))[:, None, :], out=out[j])
+    return out[:, 0], out[::-1, 1]
 
 
 def scaled_emissions(log_b: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -131,10 +131,15 @@ def scaled_emissions(log_b: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, 
     Likelihoods more than 700 nats below the best state's are exactly 0 (the exponential
     of such arguments takes numpy's slow path and would end in denormals).
     """
-    off = np.where(valid, log_b.max(axis=2), 0.0)
-    d = np.where(valid[..., None], log_b - off[..., None], 0.0)
-    bt = np.exp(np.maximum(d, -700.0))
-    bt[d < -700.0] = 0.0
+    off = max_last(log_b)
+    d = log_b - off[..., None]
+    if not valid.all():
+        off[~valid] = 0.0
+        d[~valid] = 0.0
+    far = d < -700.0
+    np.maximum(d, -700.0, out=d)
+    bt = np.exp(d, out=d)
+    bt[far] = 0.0
     return bt, off
 
 
@@ -156,25 +161,35 @@ def forward_backward(
         expected transition counts summed over sequences and time, filtered
         ``p(s_t | x_{1:t})``.
     """
+    with flush_denormals():  # see occtrl.models._hsmm_kernel.flush_denormals
+        return _forward_backward(log_b, lengths, startprob, np.asarray(transmat, dtype=float))
+
+
+def _forward_backward(
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, A: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     M, T, K = log_b.shape
-    A = np.asarray(transmat, dtype=float)
     valid = np.arange(T)[None] < lengths[:, None]  # (M, T)
     bt, off = scaled_emissions(log_b, valid)
     n = T - 1
-    L = max(1, int(np.sqrt(_LFAC * n)))  # calls: ~9 L in-block steps + ~8 n / L chain steps
+    L = max(1, int(np.sqrt(n)))  # calls: ~9 L in-block steps + ~8 n / L chain steps
     nb = max(1, -(-n // L))
     with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
         a0 = startprob[None] * bt[:, 0]
         s0 = a0.sum(1)
         a0 = a0 / np.where(s0 > 0, s0, 1.0)[:, None]
-        # steps t = 1..T-1 in blocks; padding (e = 1) keeps norms (A is row-stochastic)
+        # steps t = 1..T-1 in blocks; padding (e = 1) keeps norms (A is row-stochastic);
+        # layout (step j, state k, block r = m nb + b)
         E = np.ones((M, nb * L, K))
         E[:, :n] = bt[:, 1:]
-        E = np.ascontiguousarray(np.moveaxis(E.reshape(M, nb, L, K), 2, 0))  # (L, M, nb, K)
-        P, S = _block_products(E.reshape(L, M * nb, K), A)
+        E = np.ascontiguousarray(E.reshape(M * nb, L, K).transpose(1, 2, 0))  # (L, K, R)
+        P, S = _block_products(E, A)
         starts, ends, log_norm = _chains(P.reshape(M, nb, K, K), S.reshape(M, nb, K), a0)
-        a_in, bp_in = _in_blocks(E, A, starts, ends)
+        a_in, bp_in = _in_blocks(E, A, np.moveaxis(starts, 0, 1).reshape(M * nb, K), np.moveaxis(ends, 0, 1).reshape(M * nb, K))
         log_lik = np.log(s0) + log_norm + off.sum(1)
+    # back to (M, T, K): (L, K, M, nb) -> (M, nb, L, K)
+    a_in = a_in.reshape(L, K, M, nb).transpose(2, 3, 0, 1).reshape(M, nb * L, K)
+    bp_in = bp_in.reshape(L, K, M, nb).transpose(2, 3, 0, 1).reshape(M, nb * L, K)
     alpha = np.concatenate([a0[:, None], a_in[:, :n]], axis=1)
     bprime = np.concatenate([bp_in[:, :n], np.ones((M, 1, K))], axis=1)  # beta'_1..beta'_{T-1}, beta'_T = 1
     beta = bprime @ A.T  # beta_t = A beta'_{t+1}, t = 0..T-1
@@ -315,8 +330,7 @@ class HMM(MarkovModel):
 
     def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
         gamma, xi_sum, lengths = stats
-        valid = np.arange(gamma.shape[1])[None] < lengths[:, None]
-        g = gamma[valid]  # (N, K) in the order of X
+        g = unpad(gamma, lengths)  # (N, K) in the order of X
         pi = gamma[:, 0].sum(0) * self._start_mask()
         if pi.sum() > 0:
             self.startprob_ = pi / pi.sum()

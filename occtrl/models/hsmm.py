@@ -29,9 +29,9 @@ from scipy.special import ndtr, ndtri
 from .._validation import check_count, check_real
 from ..exceptions import DegenerateDataWarning, InputError
 from . import _hsmm_kernel
-from .gaussian import logsumexp
+from .gaussian import logsumexp, max_last
 from .init import as_rng
-from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
+from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences, unpad
 
 DURATIONS = ("gaussian", "lognormal")
 #: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
@@ -85,9 +85,15 @@ def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
     """(M, T, K) log-likelihoods -> time-major emissions scaled to max 1, offsets, validity."""
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]
-    off = np.where(valid, log_b.max(axis=2), 0.0)
-    bt = np.where(valid[..., None], scaled_likelihoods(log_b), 1.0)
-    return np.ascontiguousarray(np.swapaxes(bt, 0, 1)), off, valid
+    lb = np.ascontiguousarray(np.swapaxes(log_b, 0, 1))  # (T, M, K), a copy
+    off = max_last(lb)
+    lb -= off[..., None]
+    np.maximum(lb, -EMISSION_FLOOR, out=lb)
+    bt = np.exp(lb, out=lb)  # scaled_likelihoods, in place
+    if not valid.all():
+        bt[~valid.T] = 1.0
+        off[~valid.T] = 0.0
+    return bt, off.T, valid
 
 
 def _support(pmf: np.ndarray) -> tuple[int, int]:
@@ -190,6 +196,13 @@ def segment_forward_backward(
         states and expected segment counts per state and duration (all summed over
         sequences).
     """
+    with _hsmm_kernel.flush_denormals():
+        return _segment_forward_backward(log_b, lengths, startprob, transmat, pmf)
+
+
+def _segment_forward_backward(
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     M, T, K = log_b.shape
     bt, off, valid = _scaled_emissions(log_b, lengths)
     ends, starts, _, log_z = segment_forward(bt, startprob, transmat, pmf)
@@ -234,13 +247,14 @@ def segment_forward_backward(
     else:
         seg_start, seg_end = _log_product(logc, starts, Bs), _log_product(lce, ends, V)
         cF = _log_product(logc[1:], ends[:-1])
-    gamma = np.cumsum(seg_start, axis=0)
-    gamma[1:] -= np.cumsum(seg_end, axis=0)[:-1]
+    init = seg_start[0].sum(0)  # expected first states
+    gamma = np.cumsum(seg_start, axis=0, out=seg_start)  # segments started by t ...
+    gamma[1:] -= np.cumsum(seg_end, axis=0, out=seg_end)[:-1]  # ... minus those ended before t
     np.maximum(gamma, 0.0, out=gamma)
-    gamma /= np.maximum(gamma.sum(-1, keepdims=True), _TINY)
-    gamma = np.swapaxes(gamma, 0, 1) * valid[..., None]
+    total = gamma.reshape(-1, K) @ np.ones(K)
+    gamma *= np.where(valid.T.reshape(-1), 1.0 / np.maximum(total, _TINY), 0.0).reshape(T, M, 1)
+    gamma = np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
     trans = transmat * (cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K))
-    init = seg_start[0].sum(0)
     return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
 
 
@@ -471,7 +485,7 @@ class HSMM(MarkovModel):
 
     def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
         gamma, trans, init, dur, lengths = stats
-        g = gamma[np.arange(gamma.shape[1])[None] < lengths[:, None]]
+        g = unpad(gamma, lengths)
         pi = init * self._start_mask()
         if pi.sum() > 0:
             self.startprob_ = pi / pi.sum()

@@ -21,7 +21,7 @@ from .._validation import as_array, check_count, check_finite, check_real, check
 from ..exceptions import InputError
 from ..reference import Reference
 from .em import VARIANCE_FLOOR, EMModel
-from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, precision_cholesky, repair_covariances, to_full
+from .gaussian import check_covariance_type, covariance_factors, estimate_covariances, log_gaussian, to_full
 from .gmm import check_priors, regression_dims
 from .gmr import ConditionalMixture, gmr
 from .init import kbins_labels, kmeans_plus_plus
@@ -65,6 +65,13 @@ def pad_sequences(lengths: Sequence[int] | np.ndarray, values: np.ndarray) -> tu
     mask = np.arange(lengths.max())[None] < lengths[:, None]
     out[mask] = values
     return out, lengths
+
+
+def unpad(padded: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`pad_sequences`: rows (sum T_m, ...) in sequence order."""
+    if (lengths == lengths[0]).all():
+        return padded.reshape((-1,) + padded.shape[2:])
+    return padded[np.arange(padded.shape[1])[None] < lengths[:, None]]
 
 
 class MarkovModel(EMModel):
@@ -147,9 +154,7 @@ class MarkovModel(EMModel):
     def _update_emissions(self, floor: float = 0.0) -> None:
         """Precision factors of the emissions; during a fit, ``floor`` keeps the
         covariances positive definite (:data:`~occtrl.models.em.VARIANCE_FLOOR`)."""
-        if floor > 0:
-            self.covariances_ = repair_covariances(self.covariances_, self.covariance_type, floor)
-        self._prec_chol = precision_cholesky(self.covariances_, self.covariance_type)
+        self.covariances_, self._prec_chol = covariance_factors(self.covariances_, self.covariance_type, floor)
 
     def _log_emissions(self, X: np.ndarray) -> np.ndarray:
         """``log N(x_n | mu_k, Sigma_k)``, shape (N, K)."""
@@ -157,7 +162,7 @@ class MarkovModel(EMModel):
 
     def _emission_mstep(self, X: np.ndarray, gamma: np.ndarray) -> None:
         """Weighted means and covariances from state posteriors ``gamma`` (N, K)."""
-        nk = gamma.sum(axis=0)
+        nk = np.ones(gamma.shape[0]) @ gamma
         # a state that received no data keeps its emission (no NaN); its weight is ~0
         empty = nk < 10 * np.finfo(float).eps
         nk_safe = np.where(empty, 1.0, nk)
