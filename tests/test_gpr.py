@@ -144,11 +144,26 @@ def test_prior_and_posterior_samples_have_the_right_moments() -> None:
         _check_moments(post[..., 0], mean[:, 0], 1.3 * cov)
 
 
-def test_samples_on_a_dense_grid_are_finite() -> None:
-    gpr = GPR(Constant(1.0) * RBF(1.0), noise=1e-6, noise_bounds="fixed", optimize=False).fit(*make_data())
+def test_samples_on_a_dense_grid_have_the_predictive_moments() -> None:
+    """300 grid points, 1e-6 noise: the predictive covariance is numerically singular. Its
+    mean and covariance equal scikit-learn's, and prior and posterior samples (drawn
+    through the jittered Cholesky factor) have those moments (5 standard errors)."""
+    X, Y = make_data(outputs=2)
+    gpr = GPR(Constant(1.0) * RBF(1.0), noise=1e-6, noise_bounds="fixed", optimize=False).fit(X, Y)
     grid = np.linspace(0, 5, 300)
-    assert np.isfinite(gpr.sample_prior(grid, n=3, random_state=0)).all()
-    assert np.isfinite(gpr.sample_posterior(grid, n=3, random_state=0)).all()
+    kernel = skk.ConstantKernel(1.0, "fixed") * skk.RBF(1.0, "fixed")
+    sk = GaussianProcessRegressor(kernel, alpha=1e-6 + gpr.jitter, optimizer=None).fit(X, Y)
+    m_sk, c_sk = sk.predict(grid[:, None], return_cov=True)
+    m, c = gpr.predict(grid, return_cov=True)
+    np.testing.assert_allclose(m, m_sk, atol=1e-7)
+    np.testing.assert_allclose(c, c_sk[..., 0] if c_sk.ndim == 3 else c_sk, atol=1e-9)
+    idx = np.arange(0, 300, 15)  # 20 points for the moment checks
+    post = gpr.sample_posterior(grid, n=4000, random_state=0)
+    assert post.shape == (4000, 300, 2)
+    for o in range(2):
+        _check_moments(post[:, idx, o], m[idx, o], c[np.ix_(idx, idx)])
+    prior = gpr.sample_prior(grid, n=4000, random_state=1)
+    _check_moments(prior[:, idx, 0], np.zeros(idx.size), gpr.kernel_(grid[idx, None]))
 
 
 def test_reference_holds_mean_and_inverse_variance() -> None:

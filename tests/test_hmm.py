@@ -256,3 +256,26 @@ def test_left_right_start_far_from_state_zero_is_exact():
     h.startprob_, h.transmat_, h.means_, h.covars_ = m.startprob_, m.transmat_, m.means_, m.covariances_
     np.testing.assert_allclose(m.score([x, x[::-1]]), h.score(np.vstack([x, x[::-1]]), [60, 60]), rtol=1e-10)
     np.testing.assert_allclose(m.predict_proba(x), h.predict_proba(x), atol=1e-10)
+
+
+def test_flushing_denormals_changes_nothing_and_is_undone(monkeypatch):
+    """The recursion runs with denormals flushed to zero when the compiled helper exists:
+    the same numbers as without it to far below any result's resolution (log-likelihoods
+    to 1e-12 relative; probabilities, which lie in [0, 1], to 1e-60 absolute: a posterior
+    of 1e-82 may become 0), and the caller's floating-point mode is restored afterwards."""
+    from occtrl.models import _hsmm_kernel
+
+    rng = np.random.default_rng(3)
+    log_b = -900.0 * rng.random((3, 200, 5))  # ratios far beyond the denormal range
+    A = rng.dirichlet(np.ones(5), size=5)
+    A[0, 1:] = 1e-290  # tiny transitions: their products are denormal
+    A /= A.sum(1, keepdims=True)
+    args = (log_b, np.array([200, 150, 90]), np.full(5, 0.2), A)
+    flushed = forward_backward(*args)
+    tiny = np.full(4, 1e-300) * np.full(4, 1e-10)
+    assert tiny[0] > 0  # denormals are back
+    monkeypatch.setattr(_hsmm_kernel, "lib", lambda: None)
+    plain = forward_backward(*args)
+    np.testing.assert_allclose(flushed[0], plain[0], rtol=1e-12)
+    for a, b in zip(flushed[1:], plain[1:]):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-60)

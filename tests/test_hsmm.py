@@ -113,16 +113,27 @@ def _known_hsmm(duration="gaussian"):
 
 
 @pytest.mark.parametrize("duration", ["gaussian", "lognormal"])
-def test_fitted_durations_come_back_within_ten_percent(duration):
+def test_fitted_durations_equal_the_sample_statistics_of_the_drawn_durations(duration):
+    """Complete left-right draws (one segment per state, durations from the true pmf) with
+    well separated emissions: the explicit-duration EM recovers the durations that were
+    actually drawn. The oracle is their sample mean (Gaussian: mean of d, lognormal: mean
+    of log d, as the M-step's maximum-likelihood estimates): within 0.1 step, so that a
+    one-step error (e.g. an off-by-one duration support) fails."""
     true = _known_hsmm(duration)
-    # complete left-right draws: one segment per state, each duration from its pmf
     rng = np.random.default_rng(0)
-    seqs = []
+    seqs, drawn = [], []
     for _ in range(12):
         d = [1 + rng.choice(80, p=true.duration_pmf_[k]) for k in range(3)]
+        drawn.append(d)
         seqs.append(true._sample_emissions(np.repeat([0, 1, 2], d), rng))
+    drawn = np.array(drawn, dtype=float)  # (12 sequences, 3 states)
     fit = HSMM(3, duration=duration, max_duration=80, max_iter=60, random_state=0).fit(seqs)
-    np.testing.assert_allclose(fit.expected_durations_, true.expected_durations_, rtol=0.10)
+    if duration == "gaussian":
+        np.testing.assert_allclose(fit.duration_mean_, drawn.mean(0), atol=0.1)
+        np.testing.assert_allclose(fit.duration_var_, drawn.var(0) + fit.duration_reg, atol=0.1)
+    else:  # exp(mean log d): the geometric mean, in steps
+        np.testing.assert_allclose(np.exp(fit.duration_mean_), np.exp(np.log(drawn).mean(0)), atol=0.1)
+        np.testing.assert_allclose(fit.duration_var_, np.log(drawn).var(0) + fit.duration_reg, atol=1e-3)
     order = np.argsort(fit.means_[:, 0])
     np.testing.assert_allclose(fit.means_[order], true.means_, atol=0.3)
 

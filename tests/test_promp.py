@@ -153,12 +153,20 @@ def test_no_user_array_modified():
     np.testing.assert_array_equal(cv, 1e-3 * np.eye(2))
 
 
-def test_the_peer_does_modify_time_arrays():
-    mp = pytest.importorskip("movement_primitives.promp")
+def test_time_arrays_read_only_and_phase_invariant():
+    """The phase is computed from a copy of each demo's time stamps: read-only (M, T) time
+    arrays in any units and with any offset give the same weights as the same demos on
+    [0, 1] (the peer normalizes the caller's array in place instead)."""
     Ts = np.array([d.t for d in SNAKE[:3]])
+    Xs = np.array([d.x for d in SNAKE[:3]])
+    Ts.setflags(write=False)
     before = Ts.copy()
-    mp.ProMP(n_dims=2, n_weights_per_dim=10).imitate(Ts, np.array([d.x for d in SNAKE[:3]]))
-    assert not np.array_equal(Ts, before)  # what we guard against
+    a = ProMP(10).fit(list(zip(Ts, Xs)))
+    np.testing.assert_array_equal(Ts, before)
+    unit = (Ts - Ts[:, :1]) / (Ts[:, -1:] - Ts[:, :1])
+    b = ProMP(10).fit(list(zip(5.0 + 1e3 * unit, Xs)))  # in ms, starting at 5 ms
+    np.testing.assert_allclose(a.weights_, b.weights_, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(b.duration_, 1e3, rtol=1e-12)
 
 
 def test_bad_input(promp):

@@ -1,4 +1,4 @@
-"""The explicit-duration recursions of :mod:`occtrl.models.hsmm` in C.
+"""The explicit-duration recursions of :mod:`occtrl.models.segments` in C.
 
 The forward and backward passes over segments are sequential in time; in numpy every step
 costs a dozen calls of a few microseconds on (K, M, D) windows, which is most of an HSMM
@@ -202,10 +202,11 @@ def flush_denormals() -> Iterator[None]:
 
     Scaled recursions multiply probabilities hundreds of orders of magnitude apart; their
     products pass through the denormal range (below 2.2e-308) on their way to 0, where
-    x86 arithmetic, BLAS included, runs 10-100 times slower. Values of that size are below
-    the resolution of any result (every quantity is normalized to sum to one), so they are
-    set to 0 instead. The thread's previous mode is restored on exit; without the compiled
-    kernel this does nothing (the same numbers, more slowly)."""
+    x86 arithmetic, BLAS included, runs 10-100 times slower. Values of that size are far
+    below the resolution of any result (the recursions normalize every step to sum to one),
+    so they are set to 0 instead: log-likelihoods are unchanged to rounding, a posterior
+    probability of 1e-80 may come out as 0. The thread's previous mode is restored on
+    exit; without the compiled kernel this does nothing (the same numbers, more slowly)."""
     lib_ = lib()
     if lib_ is None:
         yield
@@ -260,7 +261,7 @@ def backward_c(
 def _self_test(lib: ctypes.CDLL) -> bool:
     """Both passes against the numpy loops on a small random batch (sequences of different
     lengths, a sparse pmf): a wrong or stale build fails."""
-    from .hsmm import _backward_numpy, _segment_forward_numpy
+    from .segments import _backward_numpy, _segment_forward_numpy
 
     rng = np.random.default_rng(7)
     T, M, K, D = 12, 2, 3, 5

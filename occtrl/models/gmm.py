@@ -18,7 +18,7 @@ from .._validation import as_array, check_count, check_dims, check_real
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .em import VARIANCE_FLOOR, EMModel
-from .gaussian import check_covariance_type, estimate_covariances, log_gaussian, logsumexp, precision_cholesky, repair_covariances, to_full
+from .gaussian import check_covariance_type, covariance_factors, estimate_covariances, log_gaussian, logsumexp, to_full
 from .gmr import ConditionalMixture, check_priors, gmr
 from .init import as_rng
 from .mixture import (
@@ -151,8 +151,7 @@ class GMM(EMModel):
         """Store parameters; during a fit, ``floor`` keeps the covariances positive definite."""
         self.weights_ = weights
         self.means_ = means
-        self.covariances_ = repair_covariances(cov, self.covariance_type, floor) if floor > 0 else cov
-        self.precisions_cholesky_ = precision_cholesky(self.covariances_, self.covariance_type)
+        self.covariances_, self.precisions_cholesky_ = covariance_factors(cov, self.covariance_type, floor)
 
     # ------------------------------------------------------------------ EM steps
     def _m_step(self, X: np.ndarray, resp: np.ndarray, reg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

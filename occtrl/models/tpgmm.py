@@ -22,7 +22,7 @@ from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .em import VARIANCE_FLOOR, EMModel
 from .frames import Frames, local_sequences, product_of_frames
-from .gaussian import check_covariance_type, estimate_covariances, gaussian_product, log_gaussian, precision_cholesky, repair_covariances, to_full
+from .gaussian import check_covariance_type, covariance_factors, estimate_covariances, gaussian_product, log_gaussian, to_full
 from .gmm import GMM, normalized_log_prob, reference_queries, regression_dims
 from .gmr import gmr
 from .mixture import EMPTY_MASS, check_init, given_responsibilities, hard_responsibilities, init_config, initial_responsibilities, nearest, reseed
@@ -81,10 +81,9 @@ class TPGMM(EMModel):
 
     def _set_params(self, weights: np.ndarray, means: np.ndarray, cov: np.ndarray, floor: float = 0.0) -> None:
         P = means.shape[1]
-        if floor > 0:
-            cov = self._stack([repair_covariances(self._frame_cov(cov, j), self.covariance_type, floor) for j in range(P)])
-        self.weights_, self.means_, self.covariances_ = weights, means, cov
-        self._prec_chol = [precision_cholesky(self._frame_cov(cov, j), self.covariance_type) for j in range(P)]
+        factors = [covariance_factors(self._frame_cov(cov, j), self.covariance_type, floor) for j in range(P)]
+        self.weights_, self.means_, self.covariances_ = weights, means, self._stack([c for c, _ in factors])
+        self._prec_chol = [u for _, u in factors]
 
     def _log_prob(self, Z: np.ndarray) -> np.ndarray:
         """``log pi_k + sum_j log N(z_j | mu_kj, Sigma_kj)``, shape (N, K)."""

@@ -23,7 +23,7 @@ from ..exceptions import InputError
 from ..reference import Reference
 from .em import VARIANCE_FLOOR
 from .frames import Frames, local_sequences, product_of_frames
-from .gaussian import estimate_covariances, log_gaussian, precision_cholesky, repair_covariances, to_full
+from .gaussian import covariance_factors, estimate_covariances, log_gaussian, to_full
 from .hsmm import HSMM, scaled_likelihoods, segment_forward, segment_forward_backward
 from .init import kbins_labels, kmeans_plus_plus
 from .markov_model import check_horizon, finite_init, pad_sequences
@@ -74,9 +74,9 @@ class TPHSMM(HSMM):
 
     def _update_emissions(self, floor: float = 0.0) -> None:
         P = self.means_.shape[1]
-        if floor > 0:
-            self.covariances_ = self._stack([repair_covariances(self._frame_cov(self.covariances_, j), self.covariance_type, floor) for j in range(P)])
-        self._prec_chol = [precision_cholesky(self._frame_cov(self.covariances_, j), self.covariance_type) for j in range(P)]
+        factors = [covariance_factors(self._frame_cov(self.covariances_, j), self.covariance_type, floor) for j in range(P)]
+        self.covariances_ = self._stack([c for c, _ in factors])
+        self._prec_chol = [u for _, u in factors]
 
     def _log_emissions(self, X: np.ndarray) -> np.ndarray:
         """``sum_j log N(z_j | mu_kj, Sigma_kj)`` for stacked local data X (N, P D): (N, K)."""

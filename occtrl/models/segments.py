@@ -1,0 +1,288 @@
+"""The explicit-duration forward-backward of the HSMM (chapter section 3.7.3, eq. 44).
+
+Forward-backward over *segments* (state, start, duration), after Yu & Kobayashi (2006) /
+Murphy (2002), batched over sequences and vectorized over states and durations; the only
+loop runs over time (in C, :mod:`occtrl.models._hsmm_kernel`, with this module's numpy
+loops as the fallback and the reference). The forward keeps, per sequence, a window
+``W[k, e]`` over segment *end* times ``e in [t, t + D)``: the (scaled) probability that a
+segment of state k covers step t and ends at e. A new segment starting at t adds
+``start_t(k) p_k(e - t + 1)``; every step multiplies the window by the emissions and
+renormalizes; ``W[t]`` leaves the window as the mass of segments ending at t, which feeds the
+next starts through the transition matrix. The backward pass is the mirror image over
+segment start times. Expected segment counts then give the transition, initial and
+duration statistics; state posteriors follow from cumulative starts minus ends.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _hsmm_kernel
+from .gaussian import logsumexp, max_last
+
+#: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
+EMISSION_FLOOR = 600.0
+#: Duration probabilities below this fraction of a state's most likely duration are set to 0.
+PMF_CUTOFF = 1e-16
+_TINY = np.finfo(float).tiny
+
+
+def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int) -> np.ndarray:
+    """Discretized duration distributions ``p_k(d)``, d = 1..max_duration, shape (K, D).
+
+    Args:
+        kind: "gaussian" (``mean``, ``var`` in steps and steps^2) or "lognormal" (``mean``,
+            ``var`` of ``log d``).
+        mean, var: shape (K,).
+        max_duration: D, the cap.
+
+    Returns:
+        rows summing to one (normalized over the cap in the log domain: no NaN even when the
+        mode lies far outside ``1..D``); values below ``PMF_CUTOFF`` times a row's maximum
+        are zero.
+    """
+    d = np.arange(1, max_duration + 1, dtype=float)
+    x = d if kind == "gaussian" else np.log(d)
+    logp = -0.5 * (x[None] - mean[:, None]) ** 2 / var[:, None]
+    if kind == "lognormal":
+        logp = logp - x[None]  # density of d, not of log d
+    p = np.exp(logp - logsumexp(logp, axis=1)[:, None])
+    # durations below PMF_CUTOFF of a state's most likely one are impossible: exact zeros
+    # let the forward-backward windows span only the support of the pmfs
+    p[p < PMF_CUTOFF * p.max(1, keepdims=True)] = 0.0
+    return p / p.sum(1, keepdims=True)
+
+
+def scaled_likelihoods(log_b: np.ndarray) -> np.ndarray:
+    """``exp(log b - max_k log b)`` per step (..., K), floored at ``exp(-EMISSION_FLOOR)``.
+
+    The floor keeps a sequence that must pass through a state hundreds of nats less likely
+    than the best one (e.g. a left-right model whose first sample is far from state 0)
+    from getting zero probability; it changes nothing otherwise.
+    """
+    return np.exp(np.maximum(log_b - log_b.max(axis=-1, keepdims=True), -EMISSION_FLOOR))
+
+
+def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M, T, K) log-likelihoods -> time-major emissions scaled to max 1, offsets, validity."""
+    M, T, K = log_b.shape
+    valid = np.arange(T)[None] < lengths[:, None]
+    lb = np.ascontiguousarray(np.swapaxes(log_b, 0, 1))  # (T, M, K), a copy
+    off = max_last(lb)
+    lb -= off[..., None]
+    np.maximum(lb, -EMISSION_FLOOR, out=lb)
+    bt = np.exp(lb, out=lb)  # scaled_likelihoods, in place
+    if not valid.all():
+        bt[~valid.T] = 1.0
+        off[~valid.T] = 0.0
+    return bt, off.T, valid
+
+
+def _support(pmf: np.ndarray) -> tuple[int, int]:
+    """Smallest and largest duration (1-based) with non-zero probability in some state."""
+    nz = np.flatnonzero(pmf.any(axis=0))
+    return int(nz[0]) + 1, int(nz[-1]) + 1
+
+
+def segment_forward(
+    bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled explicit-duration forward pass, batched over M sequences.
+
+    Runs the C kernel of :mod:`occtrl.models._hsmm_kernel` when it is available, else the
+    numpy loop (the same numbers).
+
+    Args:
+        bt: emission likelihoods (any positive scale per step), time-major (T, M, K); use 1
+            for unobserved steps (time-only activation, Fig. 12).
+        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(ends, starts, filtered, log_z)``: ``ends[t]`` the scaled mass of segments ending
+        at t (T, M, K), ``starts[t]`` that of segments starting at t (T, M, K),
+        ``filtered[t] = p(s_t | x_{0:t})`` (T, M, K) and the per-step log normalizers (T, M).
+    """
+    lib = _hsmm_kernel.lib()
+    if lib is not None:
+        return _hsmm_kernel.forward_c(lib, bt, startprob, transmat, pmf)
+    return _segment_forward_numpy(bt, startprob, transmat, pmf)
+
+
+def _segment_forward_numpy(
+    bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled explicit-duration forward pass, batched over M sequences (numpy).
+
+    Args:
+        bt: emission likelihoods (any positive scale per step), time-major (T, M, K); use 1
+            for unobserved steps (time-only activation, Fig. 12).
+        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(ends, starts, filtered, log_z)``: ``ends[t]`` the scaled mass of segments ending
+        at t (T, M, K), ``starts[t]`` that of segments starting at t (T, M, K),
+        ``filtered[t] = p(s_t | x_{0:t})`` (T, M, K) and the per-step log normalizers (T, M).
+    """
+    T, M, K = bt.shape
+    lo, hi = _support(pmf)
+    # state-major layout (K, M, time): window slices are runs of contiguous durations
+    P = np.ascontiguousarray(pmf[:, lo - 1 : hi])[:, None, :]  # (K, 1, hi - lo + 1)
+    btT = np.ascontiguousarray(np.swapaxes(bt, 1, 2))  # (T, K, M)
+    W = np.zeros((K, M, T + hi))
+    tmp = np.empty((K, M, hi - lo + 1))
+    AT = np.ascontiguousarray(transmat.T)
+    starts = np.empty((T, M, K))
+    filt = np.empty((T, M, K))
+    log_z = np.empty((T, M))
+    st = np.repeat(np.asarray(startprob, dtype=float)[:, None], M, axis=1)  # (K, M)
+    g = np.zeros((K, M))  # per-state mass of the window after the previous step
+    with np.errstate(divide="ignore"):
+        for t in range(T):
+            if t:
+                F = W[:, :, t - 1]  # segments that ended at t - 1
+                st = AT @ F
+                # mass of the segments still going on at t: the window's per-state sums are
+                # the previous filtered state, minus the segments that ended at t - 1
+                q = np.maximum(g - F, 0.0)
+                q += st
+            else:
+                q = st.copy()
+            starts[t] = st.T
+            q *= btT[t]
+            z = q.sum(0)
+            z[z == 0] = 1.0
+            np.log(z, out=log_z[t])
+            g = q / z
+            filt[t] = g.T
+            np.multiply(st[:, :, None], P, out=tmp)
+            W[:, :, t + lo - 1 : t + hi] += tmp
+            W[:, :, t : t + hi] *= (btT[t] / z)[:, :, None]
+    return np.ascontiguousarray(W[:, :, :T].transpose(2, 1, 0)), starts, filt, log_z
+
+
+def segment_forward_backward(
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Explicit-duration forward-backward (exact, with the duration cap of ``pmf``).
+
+    The last segment of every sequence ends at its last sample.
+
+    Args:
+        log_b: log emission likelihoods, shape (M, T_max, K) (any value after an end).
+        lengths: T_m, shape (M,).
+        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(log_lik (M,), gamma (M, T_max, K), trans (K, K), init (K,), dur (K, D))``: the
+        log-likelihoods, state posteriors, expected transition counts, expected first
+        states and expected segment counts per state and duration (all summed over
+        sequences).
+    """
+    with _hsmm_kernel.flush_denormals():
+        return _segment_forward_backward(log_b, lengths, startprob, transmat, pmf)
+
+
+def _segment_forward_backward(
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    M, T, K = log_b.shape
+    bt, off, valid = _scaled_emissions(log_b, lengths)
+    ends, starts, _, log_z = segment_forward(bt, startprob, transmat, pmf)
+    Lf = np.cumsum(log_z, axis=0)  # (T, M)
+    last = lengths - 1
+    m_idx = np.arange(M)
+    with np.errstate(divide="ignore"):
+        log_p = Lf[last, m_idx] + np.log(ends[last, m_idx].sum(1))  # scaled log p(X)
+    ok = np.isfinite(log_p)
+    log_p_safe = np.where(ok, log_p, 0.0)
+    Lf_prev = np.vstack([np.zeros((1, M)), Lf[:-1]])  # Lf_{t-1}
+    tgrid = np.arange(T)[:, None]
+    is_end = (tgrid == last[None])[..., None]  # (T, M, 1)
+    before = (tgrid < last[None])[..., None]
+    live = (tgrid < lengths[None]) & ok[None]  # (T, M)
+
+    # the backward pass is scaled by the forward normalizers (Rabiner's choice): products of
+    # forward and backward quantities are then posteriors up to O(1) factors, whatever the
+    # spread of the likelihoods or the sharpness of the duration distributions
+    logy = np.where(live, log_z, 0.0)  # (T, M); 0 after each end
+    logY = np.cumsum(logy[::-1], axis=0)[::-1] - logy  # log prod_{s > t} y_s
+    btb = bt.copy()
+    btb[:-1] *= np.exp(-logy[1:])[..., None]
+    with np.errstate(divide="ignore"):
+        logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
+        lce = np.where(live, Lf + np.vstack([logY[1:], np.zeros((1, M))]) - log_p_safe, -np.inf)
+    # c_t = exp(logc_t) is -log z_t - log(mass ending at the last step): it fits in a double
+    # unless the model finds the end very unlikely; then the products are formed in logs
+    in_range = max(logc.max(), lce.max()) < 700.0
+    c, ce = (np.exp(logc), np.exp(lce)) if in_range else (None, None)
+    wst = c[..., None] * starts if in_range else _log_product(logc, starts)
+    flags = np.where(is_end[..., 0], 1, np.where(before[..., 0], 2, 0)).astype(np.int32)  # (T, M)
+    lib = _hsmm_kernel.lib()
+    if lib is not None:
+        V, Bs, dur = _hsmm_kernel.backward_c(lib, btb, wst, flags, transmat, pmf)
+    else:
+        V, Bs, dur = _backward_numpy(btb, wst, flags, transmat, pmf)
+    # p(segment starts at t in state k | X), p(segment ends at t in state k | X), and
+    # p(segment of i ends at t - 1, segment of k starts at t | X) = c_t F_{t-1}(i) a_ik Bs_t(k)
+    if in_range:
+        seg_start, seg_end, cF = wst * Bs, ce[..., None] * ends * V, c[1:, :, None] * ends[:-1]
+    else:
+        seg_start, seg_end = _log_product(logc, starts, Bs), _log_product(lce, ends, V)
+        cF = _log_product(logc[1:], ends[:-1])
+    init = seg_start[0].sum(0)  # expected first states
+    gamma = np.cumsum(seg_start, axis=0, out=seg_start)  # segments started by t ...
+    gamma[1:] -= np.cumsum(seg_end, axis=0, out=seg_end)[:-1]  # ... minus those ended before t
+    np.maximum(gamma, 0.0, out=gamma)
+    total = gamma.reshape(-1, K) @ np.ones(K)
+    gamma *= np.where(valid.T.reshape(-1), 1.0 / np.maximum(total, _TINY), 0.0).reshape(T, M, 1)
+    gamma = np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
+    trans = transmat * (cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K))
+    return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
+
+
+def _log_product(log_c: np.ndarray, *factors: np.ndarray) -> np.ndarray:
+    """``exp(log_c[..., None]) * prod(factors)`` formed in logs (no overflow, no inf * 0)."""
+    with np.errstate(divide="ignore"):
+        return np.exp(log_c[..., None] + sum(np.log(f) for f in factors))
+
+
+def _backward_numpy(
+    btb: np.ndarray, wst: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The backward loop of :func:`segment_forward_backward` (numpy), batched over sequences.
+
+    Args:
+        btb: emissions scaled by the next step's forward normalizer (T, M, K).
+        wst: posterior weight of a segment start at t, up to its backward value (T, M, K).
+        flags: (T, M) 1 where a sequence ends at t, 2 where it goes on, 0 after its end.
+        transmat: A (K, K); pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(V, Bs, dur)``: backward values of "a segment ends at t" and "a segment starts at
+        t" (T, M, K), and the expected segment counts per state and duration (K, D)
+        (``p_k(d)`` times the summed ``wst`` weights of the windows).
+    """
+    T, M, K = btb.shape
+    D = pmf.shape[1]
+    lo, hi = _support(pmf)
+    PK = np.ascontiguousarray(pmf[:, lo - 1 : hi])[:, :, None]  # (K, hi - lo + 1, 1)
+    U = np.zeros((K, M, T + hi))  # state-major, as in the forward pass
+    btbT = np.ascontiguousarray(np.swapaxes(btb, 1, 2))[..., None]  # (T, K, M, 1)
+    wstT = np.ascontiguousarray(np.swapaxes(wst, 1, 2))[:, :, None, :]  # (T, K, 1, M)
+    A = np.ascontiguousarray(transmat)
+    Bs, V = np.empty((T, M, K)), np.empty((T, M, K))
+    RK = np.zeros((K, 1, hi - lo + 1))
+    v = np.where(flags[T - 1] == 1, 1.0, 0.0) * np.ones((K, M))
+    for t in range(T - 1, -1, -1):
+        V[t] = v.T
+        U[:, :, t] = v
+        U[:, :, t : t + hi] *= btbT[t]
+        win = U[:, :, t + lo - 1 : t + hi]  # segments starting at t with a possible duration
+        bs = np.matmul(win, PK)[..., 0]  # (K, M)
+        Bs[t] = bs.T
+        RK += np.matmul(wstT[t], win)
+        if t:
+            v = np.where(flags[t - 1] == 1, 1.0, np.where(flags[t - 1] == 2, A @ bs, 0.0))
+    R = np.zeros((K, D))
+    R[:, lo - 1 : hi] = RK[:, 0, :]
+    return V, Bs, pmf * R

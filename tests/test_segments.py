@@ -1,0 +1,116 @@
+"""Tests of occtrl.models.segments and its C kernel (occtrl.models._hsmm_kernel): the two
+implementations of the explicit-duration recursion agree, and the data-chosen duration cap
+of HSMM(max_duration=None) leaves the fitted model where the full cap puts it."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from occtrl.models import HSMM, _hsmm_kernel
+from occtrl.models.segments import segment_forward, segment_forward_backward
+
+needs_kernel = pytest.mark.skipif(_hsmm_kernel.lib() is None, reason="no C compiler: the numpy recursion is the only one")
+
+
+def _case(seed, K=4, D=30, lengths=(120, 90, 60), left_right=False):
+    rng = np.random.default_rng(seed)
+    M, T = len(lengths), max(lengths)
+    log_b = -25.0 * rng.random((M, T, K))  # likelihoods spread over 25 nats
+    if left_right:
+        pi, A = np.eye(K)[0], np.eye(K, k=1)
+        A[-1, -1] = 0.0
+    else:
+        pi, A = rng.dirichlet(np.ones(K)), rng.random((K, K))
+        np.fill_diagonal(A, 0.0)
+        A /= A.sum(1, keepdims=True)
+    pmf = rng.dirichlet(np.ones(D), size=K)
+    pmf[:, :3] = 0.0  # durations below 4 impossible, other supports differ per state
+    pmf[1, 20:] = 0.0
+    pmf /= pmf.sum(1, keepdims=True)
+    return log_b, np.array(lengths), pi, A, pmf
+
+
+def _numpy(monkeypatch):
+    monkeypatch.setattr(_hsmm_kernel, "lib", lambda: None)
+
+
+@needs_kernel
+@pytest.mark.parametrize("left_right", [False, True])
+def test_kernel_equals_numpy_recursion(monkeypatch, left_right):
+    log_b, lengths, pi, A, pmf = _case(1, left_right=left_right)
+    if left_right:
+        lengths = np.array([120, 120, 120])
+    c = segment_forward_backward(log_b, lengths, pi, A, pmf)
+    bt = np.exp(log_b - log_b.max(-1, keepdims=True)).swapaxes(0, 1)
+    fc = segment_forward(bt, pi, A, pmf)
+    _numpy(monkeypatch)
+    n = segment_forward_backward(log_b, lengths, pi, A, pmf)
+    fn = segment_forward(bt, pi, A, pmf)
+    for a, b in zip(c, n):
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-13)
+    for a, b in zip(fc, fn):
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-13)
+
+
+def test_unlikely_end_goes_through_the_log_products(monkeypatch):
+    """Durations that make ending at the last sample extremely unlikely (e^-800): the
+    posterior weights are formed in logs; they still sum to one, as brute force gives."""
+    K, D, T = 2, 10, 12
+    pi, A = np.array([1.0, 0.0]), np.array([[0.0, 1.0], [1.0, 0.0]])
+    pmf = np.zeros((K, D))
+    pmf[:, 5] = 1.0 - 1e-300  # durations 6, ...
+    pmf[:, 2] = 1e-300  # ... or, with a tiny probability, 3: 12 = 6 + 3 + 3 needs two of them
+    log_b = np.zeros((1, T, K))
+    ll, gamma, trans, init, dur = segment_forward_backward(log_b, np.array([T]), pi, A, pmf)
+    np.testing.assert_allclose(gamma[0].sum(1), 1.0)
+    np.testing.assert_allclose(init, [1.0, 0.0])
+    # the only segmentations of 12 steps into durations {3, 6}, alternating states from 0:
+    # (6, 6) has probability pmf[5]^2, the ones with two 3s pmf[5] pmf[2]^2 (3 orders)
+    p66 = pmf[0, 5] ** 2
+    np.testing.assert_allclose(ll[0], np.log(p66 + 3 * pmf[0, 5] * pmf[0, 2] ** 2 + pmf[0, 2] ** 4), rtol=1e-12)
+    np.testing.assert_allclose(dur.sum(), 2.0, rtol=1e-12)
+
+
+def _hsmm_data(seed=0):
+    rng = np.random.default_rng(seed)
+    means = np.array([[0.0, 0.0], [3.0, 1.0], [6.0, -1.0], [9.0, 0.5]])
+    seqs = []
+    for _ in range(6):
+        d = np.round(np.exp(rng.normal(np.log([25, 40, 30, 35]), 0.2))).astype(int)
+        states = np.repeat(np.arange(4), d)
+        seqs.append(means[states] + 0.4 * rng.standard_normal((states.size, 2)))
+    return seqs
+
+
+def test_data_cap_is_a_high_quantile_and_changes_the_fit_by_less_than_1e_6():
+    """The rule: the 1 - 1e-6 quantile of the broadest state's current duration
+    distribution. The fitted model matches the one with the full cap (the longest
+    sequence: no duration is excluded): log-likelihoods within 1e-6 nat per segment,
+    parameters within 1e-6 relative, mean durations within 1e-3 step."""
+    seqs = _hsmm_data()
+    T_max = max(len(s) for s in seqs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rule = HSMM(4, duration="lognormal", max_iter=40, tol=0.0).fit(seqs)
+        full = HSMM(4, duration="lognormal", max_duration=T_max, max_iter=40, tol=0.0).fit(seqs)
+    assert rule.max_duration_ < T_max
+    q = np.exp(rule.duration_mean_ + 4.753424 * np.sqrt(rule.duration_var_))  # ndtri(1 - 1e-6)
+    assert rule.max_duration_ == int(np.ceil(q.max()))
+    # each of the 24 segments loses at most 1e-6 of its duration probability to the cap
+    np.testing.assert_allclose(rule.log_likelihood_history_, full.log_likelihood_history_, rtol=0, atol=24 * 1e-6)
+    np.testing.assert_allclose(rule.means_, full.means_, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(rule.duration_mean_, full.duration_mean_, rtol=1e-6)
+    # the mean of the truncated pmf moves by (tail mass 1e-6) x (tail distance ~100 steps)
+    np.testing.assert_allclose(rule.expected_durations_, full.expected_durations_, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(rule.transmat_, full.transmat_, atol=1e-9)
+
+
+def test_gaussian_cap_rule():
+    seqs = _hsmm_data(1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        h = HSMM(4, duration="gaussian", max_iter=10, tol=0.0).fit(seqs)
+    q = h.duration_mean_ + 4.753424 * np.sqrt(h.duration_var_)
+    assert h.max_duration_ == int(np.ceil(q.max()))
+    assert h.duration_cap(10) == 10  # never beyond the longest sequence
