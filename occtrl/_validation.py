@@ -102,10 +102,10 @@ def check_real(value: Any, name: str, minimum: float = 0.0, strict: bool = False
     return float(value)
 
 
-def check_states(states: Any, n_states: int, name: str = "states") -> np.ndarray:
+def check_states(states: Any, n_states: int, name: str = "states", T: Any = None) -> np.ndarray:
     """A state sequence: a 1-D array of integers in ``range(n_states)`` with at least one
-    step (a copy). Integral floats are accepted; NaN, fractions, booleans and out-of-range
-    indices are named in the error."""
+    step (a copy), of ``T`` steps when ``T`` is given. Integral floats are accepted; NaN,
+    fractions, booleans and out-of-range indices are named in the error."""
     s = np.array(states, copy=True)
     if s.ndim != 1 or s.size == 0:
         raise InputError(f"{name}: expected a non-empty 1-D sequence of state indices, got shape {s.shape}")
@@ -116,6 +116,8 @@ def check_states(states: Any, n_states: int, name: str = "states") -> np.ndarray
     bad = np.flatnonzero((s < 0) | (s >= n_states))
     if bad.size:
         raise InputError(f"{name}: step {bad[0]} has state {s[bad[0]]}, outside [0, {n_states})")
+    if T is not None and check_count(T, "T") != s.size:
+        raise InputError(f"reference: T={T} but {s.size} states given")
     return s.astype(int)
 
 

@@ -127,3 +127,41 @@ def test_gaussian_product_closed_form():
 def test_check_covariance_type():
     with pytest.raises(InputError, match="covariance_type"):
         check_covariance_type("fulll")
+
+
+def test_repair_floors_only_the_failing_components_at_the_stated_floor():
+    from occtrl.models.gaussian import covariance_factors, max_last, repair_covariances
+
+    good = _spd(2, 3)
+    bad = np.outer([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])  # rank one: eigenvalues 14, 0, 0
+    cov = np.stack([good[0], bad, good[1]])
+    assert repair_covariances(good, "full") is good  # nothing to repair: the input itself
+    with pytest.warns(DegenerateDataWarning, match="component 1"):
+        fixed = repair_covariances(cov, "full", floor=1e-3)
+    np.testing.assert_array_equal(fixed[[0, 2]], cov[[0, 2]])
+    w = np.linalg.eigvalsh(fixed[1])
+    np.testing.assert_allclose(np.sort(w), [1e-3, 1e-3, 14.0], rtol=1e-9)  # floored, top kept
+    with pytest.warns(DegenerateDataWarning):
+        c2, U = covariance_factors(cov, "full", floor=1e-3)
+    np.testing.assert_allclose(c2, fixed, rtol=1e-12)
+    np.testing.assert_allclose(U @ np.swapaxes(U, 1, 2), np.linalg.inv(fixed), rtol=1e-8)
+    assert np.all(np.tril(U, -1) == 0)
+    # a positive definite matrix whose smallest eigenvalue is below the floor is floored too
+    small = np.diag([1.0, 1e-9, 2.0])[None]
+    with pytest.warns(DegenerateDataWarning):
+        np.testing.assert_allclose(np.linalg.eigvalsh(repair_covariances(small, "full", 1e-6)[0]), [1e-6, 1.0, 2.0])
+    with pytest.warns(DegenerateDataWarning, match="variance of component 1"):
+        np.testing.assert_array_equal(repair_covariances(np.array([[1.0, 2.0], [0.0, -1.0]]), "diag", 0.5), [[1.0, 2.0], [0.5, 0.5]])
+    a = rng.normal(size=(4, 5, 6))
+    np.testing.assert_array_equal(max_last(a), a.max(-1))
+
+
+@pytest.mark.parametrize("ct", ["full", "diag", "spherical", "tied"])
+def test_log_gaussian_far_from_the_origin(ct):
+    """Samples and means at 1e9: the expanded quadratic forms are taken around the mean of
+    the means, so the densities equal those of the same problem moved to the origin."""
+    X = rng.normal(size=(N, D))
+    means = rng.normal(size=(K, D))
+    cov = _native(ct)
+    pc = precision_cholesky(cov, ct)
+    np.testing.assert_allclose(log_gaussian(X + 1e9, means + 1e9, pc, ct), log_gaussian(X, means, pc, ct), rtol=1e-6, atol=1e-6)

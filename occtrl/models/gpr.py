@@ -468,16 +468,17 @@ class GPR(Model):
         return self._draw(mean, cov, n, random_state, "sample_posterior")
 
     # ------------------------------------------------------------------ reference
-    def reference(self, Xs: Any, reg: float = DEFAULT_REG, dt: float | None = None) -> Reference:
+    def reference(self, Xs: Any, *, dt: float | None = None, reg: float = DEFAULT_REG) -> Reference:
         """The posterior as a tracking reference: targets and per-step precisions.
 
         Step t gets the mean ``mu*_t`` (O,) and the precision ``(var*_t + reg)^-1 I_O`` of the
         predictive marginal (outputs independent, shared variance).
 
         Args:
-            Xs: inputs of the T steps (usually time), shape (T, D) or (T,).
-            reg: added to the predictive variances before inversion, squared units of Y.
+            Xs: inputs of the T steps (usually time), shape (T, D) or (T,) (the one model
+                whose reference takes its queries instead of a horizon T).
             dt: time step of the reference in seconds, if any.
+            reg: added to the predictive variances before inversion, squared units of Y.
 
         Returns:
             ``Reference(mu (T, O), Q (T, O, O), cov (T, O, O))``.

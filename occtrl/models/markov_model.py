@@ -320,15 +320,16 @@ class MarkovModel(EMModel):
             method, random_state: see ``state_sequence``.
         """
         self._check_fitted()
-        if states is None:
-            if T is None:
-                raise InputError("reference: give T (steps) or states")
-            s = self.state_sequence(T, method, random_state)
-        else:
-            s = check_states(states, self.n_states)
-            if T is not None and check_count(T, "T") != s.size:
-                raise InputError(f"reference: T={T} but {s.size} states given")
-        return self._states_reference(s, dt)
+        return self._states_reference(self._reference_states(T, states, method, random_state), dt)
+
+    def _reference_states(self, T: Any, states: Any, method: str, random_state: Any) -> np.ndarray:
+        """The state sequence of ``reference``: the given one (of T steps when T is given)
+        or one generated for T steps."""
+        if states is not None:
+            return check_states(states, self.n_states, T=T)
+        if T is None:
+            raise InputError("reference: give T (steps) or states")
+        return self.state_sequence(T, method, random_state)
 
     def _states_reference(self, s: np.ndarray, dt: float | None) -> Reference:
         cov = self.full_covariances_

@@ -111,18 +111,7 @@ def segment_forward(
 def _segment_forward_numpy(
     bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Scaled explicit-duration forward pass, batched over M sequences (numpy).
-
-    Args:
-        bt: emission likelihoods (any positive scale per step), time-major (T, M, K); use 1
-            for unobserved steps (time-only activation, Fig. 12).
-        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
-
-    Returns:
-        ``(ends, starts, filtered, log_z)``: ``ends[t]`` the scaled mass of segments ending
-        at t (T, M, K), ``starts[t]`` that of segments starting at t (T, M, K),
-        ``filtered[t] = p(s_t | x_{0:t})`` (T, M, K) and the per-step log normalizers (T, M).
-    """
+    """The numpy loop of :func:`segment_forward` (same arguments and results)."""
     T, M, K = bt.shape
     lo, hi = _support(pmf)
     # state-major layout (K, M, time): window slices are runs of contiguous durations

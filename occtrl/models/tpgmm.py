@@ -315,9 +315,7 @@ class TPGMM(EMModel):
             raise InputError("TPGMM.reference: give the frames of the new situation (frames=Frames(...))")
         D = self.means_.shape[2]
         if states is not None:
-            s = check_states(states, self.n_components)
-            if T is not None and check_count(T, "T") != s.size:
-                raise InputError(f"reference: T={T} but {s.size} states given")
+            s = check_states(states, self.n_components, T=T)
             _, means, covs = self.world_params(frames)
             o = np.arange(D) if out_dims is None else check_dims(out_dims, D, "out_dims")
             if frames.constant:

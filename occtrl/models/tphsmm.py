@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_count, check_states
 from ..exceptions import InputError
 from ..reference import Reference
 from .em import VARIANCE_FLOOR
@@ -279,14 +278,7 @@ class TPHSMM(HSMM):
         if not isinstance(frames, Frames):
             raise InputError("TPHSMM.reference: give the frames of the new situation (frames=Frames(...))")
         self._check_fitted()
-        if states is None:
-            if T is None:
-                raise InputError("reference: give T (steps) or states")
-            states = self.state_sequence(T, method, random_state)
-        else:
-            states = check_states(states, self.n_states)
-            if T is not None and check_count(T, "T") != states.size:
-                raise InputError(f"reference: T={T} but {states.size} states given")
+        states = self._reference_states(T, states, method, random_state)
         means, covs = self.world_params(frames)
         if frames.constant:
             mu, cov = means[states], covs[states]

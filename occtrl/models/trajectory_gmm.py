@@ -280,9 +280,7 @@ class TrajectoryGMM(Model):
         self._check_fitted()
         if states is None:
             raise InputError("TrajectoryGMM.reference: give the state sequence (states=...), e.g. states_from_demo(demo)")
-        s = check_states(states, self.n_components)
-        if T is not None and check_count(T, "T") != s.size:
-            raise InputError(f"reference: T={T} but {s.size} states given")
+        s = check_states(states, self.n_components, T=T)
         if dt is not None and not np.isclose(check_real(dt, "dt", strict=True, unit="s"), self.dt, rtol=1e-9, atol=0.0):
             raise InputError(f"reference: dt={dt} s differs from the model's dt={self.dt} s (its derivative features)")
         mean, cov = self.trajectory(s, scale)
