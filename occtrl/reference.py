@@ -205,7 +205,8 @@ class Reference:
         return f"Reference(T={self.T}, n={self.n}, free_steps={free}, dt={self.dt})"
 
     def __getitem__(self, index: int | slice | Sequence[int] | np.ndarray) -> Reference:
-        """A time window: ``ref[10:50]``, ``ref[[0, 5, 9]]`` or one step ``ref[3]``.
+        """A time window: ``ref[10:50]``, ``ref[[0, 5, 9]]``, a boolean mask over the T steps,
+        or one step ``ref[3]``.
 
         Raises:
             IndexError: a step outside the horizon, or a window without any step.
@@ -218,6 +219,8 @@ class Reference:
             index = slice(t, t + 1)
         elif not isinstance(index, slice):
             idx = np.asarray(index)
+            if idx.dtype.kind == "b" and idx.shape == (self.T,):  # a mask over the steps
+                idx = np.flatnonzero(idx)
             if idx.dtype.kind not in "iu" or idx.ndim != 1:
                 raise IndexError(f"Reference: index with a slice, a step or a 1-D list of steps, got {index!r}")
             bad = np.flatnonzero((idx < -self.T) | (idx >= self.T))

@@ -18,6 +18,7 @@ import warnings
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's occtrl
 import _bench  # noqa: E402  (pins BLAS threads before numpy loads)
 import numpy as np  # noqa: E402
 from _bench import interleaved  # noqa: E402
