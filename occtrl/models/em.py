@@ -34,6 +34,8 @@ below ``1e-150`` (underflow) are rejected with a message.
 from __future__ import annotations
 
 import contextlib
+import os
+import sys
 import warnings
 from collections.abc import Iterator
 from typing import Any
@@ -50,6 +52,18 @@ from .init import as_rng
 #: deviation from their mean is between 1 and 4 there): covariances stay positive definite
 #: with eigenvalues at least this, also with ``reg = 0`` on degenerate data.
 VARIANCE_FLOOR = 1e-12
+
+
+_PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def warn_caller(message: str, category: type[Warning]) -> None:
+    """``warnings.warn`` attributed to the first frame outside occtrl (the user's call of
+    ``fit``, however deep inside the package the warning arises)."""
+    level, frame = 2, sys._getframe(1)  # stacklevel 2 is this function's caller
+    while frame is not None and (frame.f_code.co_filename.startswith(_PACKAGE) or frame.f_code.co_filename == contextlib.__file__):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, category, stacklevel=level)
 
 
 def check_random_state(random_state: Any) -> Any:
@@ -198,11 +212,7 @@ class EMModel(Model):
         )
         if not self.converged_ and self.max_iter > 0 and self.tol > 0:
             rel = abs(history[-1] - history[-2]) / max(1.0, abs(history[-2]))
-            warnings.warn(
-                f"{label}.fit: not converged after {self.max_iter} iterations (relative change {rel:.3g} > tol={self.tol:g})",
-                ConvergenceWarning,
-                stacklevel=3,
-            )
+            warn_caller(f"{label}.fit: not converged after {self.max_iter} iterations (relative change {rel:.3g} > tol={self.tol:g})", ConvergenceWarning)
         return stats
 
     @contextlib.contextmanager
@@ -219,4 +229,4 @@ class EMModel(Model):
         if degenerate or self.n_reseeded_:
             msgs = sorted({str(w.message) for w in degenerate})
             extra = [f"{self.n_reseeded_} component re-seeding(s)"] if self.n_reseeded_ else []
-            warnings.warn(f"{label}.fit: degenerate data: " + "; ".join(msgs + extra), DegenerateDataWarning, stacklevel=4)
+            warn_caller(f"{label}.fit: degenerate data: " + "; ".join(msgs + extra), DegenerateDataWarning)
