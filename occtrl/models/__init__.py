@@ -1,4 +1,15 @@
-"""Models fitted on demonstrations; each emits a :class:`~occtrl.reference.Reference`."""
+"""Models fitted on demonstrations; each emits a :class:`~occtrl.reference.Reference`.
+
+One protocol for what emits a Reference over time: ``model.reference(T, *, dt=None, ...)``
+with ``T`` the number of steps and ``dt`` the time step in seconds stored on the Reference,
+then keyword-only conditioning (``frames=`` of the task-parameterized models, ``states=``
+of the state models, ``goal=``/``start=``/``tau=`` of the DMP, ``x_in=`` queries of GMR).
+GPR alone takes its query inputs: ``GPR.reference(Xs, *, dt=None)``. Seeds are
+``random_state`` everywhere; full covariance matrices are ``full_covariances_``;
+``regress(x_in, in_dims, out_dims=None, *, priors=None, multimodal=False)`` is the same on
+GMM, HMM and HSMM. The mixture and Markov models share one EM engine
+(:mod:`occtrl.models.em`: its loop, stopping rule, warnings and settings checks).
+"""
 
 from ..reference import Reference
 from . import kernels

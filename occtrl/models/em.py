@@ -25,10 +25,14 @@ gives a :class:`~occtrl.exceptions.ConvergenceWarning`. ``log_likelihood_history
 floating point is not: data at 1e12 lose every digit of their spread in ``x^2 - mu^2``.
 The loop therefore runs on ``(X - c) / s`` with ``c`` the data's mean (when they sit
 farther from the origin than they spread, else 0) and ``s`` a power of two close to their
-largest deviation from ``c`` (dividing by it is exact), with ``reg`` divided by ``s^2``; the log-likelihoods are reported in data units (``- X.size log s``)
-and the parameters are mapped back at the end, so results do not depend on the units.
-Data whose spread is beyond ``1e150`` (their squares, the covariances, would overflow) or
-below ``1e-150`` (underflow) are rejected with a message.
+largest deviation from ``c`` (dividing by it is exact), with ``reg`` divided by ``s^2``;
+the log-likelihoods are reported in data units (``- X.size log s``) and the parameters
+are mapped back at the end, so results do not depend on the units (up to the convergence
+test, which is relative to ``|L|``). Data whose spread is beyond ``1e150`` (their squares,
+the covariances, would overflow) or below ``1e-150`` (underflow) are rejected with a
+message. Covariances are kept positive definite during the fit (eigenvalues at least
+:data:`VARIANCE_FLOOR` in normalized units, with a
+:class:`~occtrl.exceptions.DegenerateDataWarning` when that floor acts).
 """
 
 from __future__ import annotations
@@ -52,7 +56,6 @@ from .init import as_rng
 #: deviation from their mean is between 1 and 4 there): covariances stay positive definite
 #: with eigenvalues at least this, also with ``reg = 0`` on degenerate data.
 VARIANCE_FLOOR = 1e-12
-
 
 _PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
