@@ -41,17 +41,21 @@ def timeit(fn: Callable[[], Any], repeat: int = 7, number: int = 1, warmup: int 
     return statistics.median(times)
 
 
-def interleaved(fa: Callable[[], Any], fb: Callable[[], Any], repeat: int = 7, number: int = 1) -> tuple[float, float]:
-    """Median wall times of ``fa`` and ``fb`` measured alternately (after one warm-up call
-    each), so that load changes on a shared machine hit both alike."""
+def interleaved(
+    fa: Callable[[], Any], fb: Callable[[], Any], repeat: int = 7, number: int = 1, clock: Callable[[], float] = time.perf_counter
+) -> tuple[float, float]:
+    """Median times of ``fa`` and ``fb`` measured alternately (after one warm-up call
+    each), so that load changes on a shared machine hit both alike. ``clock`` is wall time
+    by default; ``time.process_time`` (this process's CPU time) is steadier when other
+    processes compete for the cores."""
     fa(), fb()
     ta, tb = [], []
     for _ in range(repeat):
         for f, acc in ((fa, ta), (fb, tb)):
-            t0 = time.perf_counter()
+            t0 = clock()
             for _ in range(number):
                 f()
-            acc.append((time.perf_counter() - t0) / number)
+            acc.append((clock() - t0) / number)
     return statistics.median(ta), statistics.median(tb)
 
 

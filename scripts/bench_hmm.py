@@ -8,7 +8,9 @@
 3. The data-chosen duration cap (``max_duration=None``) against the full cap (the longest
    sequence, 1000 steps): time and the difference of the fitted models.
 4. HSMM cost against T: one E-step on Snake resampled to T samples per demo (durations grow
-   with T, so the cost grows like T x the duration support, i.e. ~T^2), with our HMM E-step.
+   with T, so the cost grows like T x the duration support, i.e. ~T^2), with our HMM E-step
+   (linear in T). This table is in CPU time (``time.process_time``): steadier than wall
+   time for these short calls on a shared machine.
 
 Times are medians of ``--repeat`` interleaved runs (ours and the peer alternately).
 
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -95,7 +98,7 @@ def cost_vs_T(Ts: list[int], repeat: int, K: int = 6) -> list[tuple]:
             warnings.simplefilter("ignore")
             hm.fit(seqs)
         X, lengths = np.vstack(seqs), [len(s) for s in seqs]
-        t_hs, t_hm = _bench.interleaved(lambda: hs._em_e_step(X, lengths), lambda: hm._em_e_step(X, lengths), repeat=repeat)  # noqa: B023
+        t_hs, t_hm = _bench.interleaved(lambda: hs._em_e_step(X, lengths), lambda: hm._em_e_step(X, lengths), repeat=repeat, clock=time.process_time)  # noqa: B023
         rows.append((f"E-step, 5 x T = {T} samples (HSMM vs HMM)", t_hs, t_hm, f"cap {hs.max_duration_}, {1e6 * t_hs / (5 * T):.2f} us per sample"))
     return rows
 
@@ -111,7 +114,7 @@ def main() -> None:
     rows = [row] + ([] if args.quick else [cap_rule(h, seqs, args.repeat)])
     _bench.table(rows, "HSMM EM vs our HMM EM (LASA Snake, 5 x 1000 samples); BLAS 1 thread")
     if not args.quick:
-        _bench.table(cost_vs_T([100, 300, 1000, 3000, 10000], max(3, args.repeat // 2)), "Cost against T: one E-step, HSMM (ours) vs HMM (ours)")
+        _bench.table(cost_vs_T([100, 300, 1000, 3000, 10000], args.repeat), "Cost against T: one E-step, HSMM (ours) vs HMM (ours), CPU time")
 
 
 if __name__ == "__main__":
