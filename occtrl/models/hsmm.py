@@ -3,19 +3,8 @@
 The HMM's implicit geometric duration (eq. 43) is replaced by an explicit duration
 distribution per state, Gaussian or lognormal, discretized on ``1..max_duration`` steps.
 Training is a true explicit-duration EM: forward-backward over *segments* (state, start,
-duration), after Yu & Kobayashi (2006) / Murphy (2002), not durations counted from Viterbi
-paths.
-
-Functional core: :func:`duration_pmf`, :func:`segment_forward` and
-:func:`segment_forward_backward`, batched over sequences and vectorized over states and
-durations; the only Python loop runs over time. The forward keeps, per sequence, a window
-``W[k, e]`` over segment *end* times ``e in [t, t + D)``: the (scaled) probability that a
-segment of state k covers step t and ends at e. A new segment starting at t adds
-``start_t(k) p_k(e - t + 1)``; every step multiplies the window by the emissions and
-renormalizes; ``W[t]`` leaves the window as the mass of segments ending at t, which feeds the
-next starts through the transition matrix. The backward pass is the mirror image over
-segment start times. Expected segment counts then give the transition, initial and
-duration statistics; state posteriors follow from cumulative starts minus ends.
+duration) (:mod:`occtrl.models.segments`, the functional core), not durations counted from
+Viterbi paths.
 """
 
 from __future__ import annotations
@@ -24,212 +13,21 @@ import warnings
 from typing import Any
 
 import numpy as np
-from scipy.special import ndtr
+from scipy.special import ndtr, ndtri
 
+from .._validation import check_count, check_real
 from ..exceptions import DegenerateDataWarning, InputError
-from ..reference import Reference
-from .gaussian import logsumexp
-from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
+from .init import as_rng
+from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences, unpad
+from .segments import EMISSION_FLOOR, PMF_CUTOFF, duration_pmf, scaled_likelihoods, segment_forward, segment_forward_backward
+
+__all__ = ["EMISSION_FLOOR", "PMF_CUTOFF", "HSMM", "duration_pmf", "scaled_likelihoods", "segment_forward", "segment_forward_backward"]
 
 DURATIONS = ("gaussian", "lognormal")
-#: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
-EMISSION_FLOOR = 600.0
-#: Duration probabilities below this fraction of a state's most likely duration are set to 0.
-PMF_CUTOFF = 1e-16
-_TINY = np.finfo(float).tiny
-
-
-def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int) -> np.ndarray:
-    """Discretized duration distributions ``p_k(d)``, d = 1..max_duration, shape (K, D).
-
-    Args:
-        kind: "gaussian" (``mean``, ``var`` in steps and steps^2) or "lognormal" (``mean``,
-            ``var`` of ``log d``).
-        mean, var: shape (K,).
-        max_duration: D, the cap.
-
-    Returns:
-        rows summing to one (normalized over the cap in the log domain: no NaN even when the
-        mode lies far outside ``1..D``); values below ``PMF_CUTOFF`` times a row's maximum
-        are zero.
-    """
-    d = np.arange(1, max_duration + 1, dtype=float)
-    x = d if kind == "gaussian" else np.log(d)
-    logp = -0.5 * (x[None] - mean[:, None]) ** 2 / var[:, None]
-    if kind == "lognormal":
-        logp = logp - x[None]  # density of d, not of log d
-    p = np.exp(logp - logsumexp(logp, axis=1)[:, None])
-    # durations below PMF_CUTOFF of a state's most likely one are impossible: exact zeros
-    # let the forward-backward windows span only the support of the pmfs
-    p[p < PMF_CUTOFF * p.max(1, keepdims=True)] = 0.0
-    return p / p.sum(1, keepdims=True)
-
-
-def scaled_likelihoods(log_b: np.ndarray) -> np.ndarray:
-    """``exp(log b - max_k log b)`` per step (..., K), floored at ``exp(-EMISSION_FLOOR)``.
-
-    The floor keeps a sequence that must pass through a state hundreds of nats less likely
-    than the best one (e.g. a left-right model whose first sample is far from state 0)
-    from getting zero probability; it changes nothing otherwise.
-    """
-    return np.exp(np.maximum(log_b - log_b.max(axis=-1, keepdims=True), -EMISSION_FLOOR))
-
-
-def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(M, T, K) log-likelihoods -> time-major emissions scaled to max 1, offsets, validity."""
-    M, T, K = log_b.shape
-    valid = np.arange(T)[None] < lengths[:, None]
-    off = np.where(valid, log_b.max(axis=2), 0.0)
-    bt = np.where(valid[..., None], scaled_likelihoods(log_b), 1.0)
-    return np.ascontiguousarray(np.swapaxes(bt, 0, 1)), off, valid
-
-
-def _support(pmf: np.ndarray) -> tuple[int, int]:
-    """Smallest and largest duration (1-based) with non-zero probability in some state."""
-    nz = np.flatnonzero(pmf.any(axis=0))
-    return int(nz[0]) + 1, int(nz[-1]) + 1
-
-
-def segment_forward(
-    bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Scaled explicit-duration forward pass, batched over M sequences.
-
-    Args:
-        bt: emission likelihoods (any positive scale per step), time-major (T, M, K); use 1
-            for unobserved steps (time-only activation, Fig. 12).
-        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
-
-    Returns:
-        ``(ends, starts, filtered, log_z)``: ``ends[t]`` the scaled mass of segments ending
-        at t (T, M, K), ``starts[t]`` that of segments starting at t (T, M, K),
-        ``filtered[t] = p(s_t | x_{0:t})`` (T, M, K) and the per-step log normalizers (T, M).
-    """
-    T, M, K = bt.shape
-    lo, hi = _support(pmf)
-    # state-major layout (K, M, time): window slices are runs of contiguous durations
-    P = np.ascontiguousarray(pmf[:, lo - 1 : hi])[:, None, :]  # (K, 1, hi - lo + 1)
-    btT = np.ascontiguousarray(np.swapaxes(bt, 1, 2))  # (T, K, M)
-    W = np.zeros((K, M, T + hi))
-    tmp = np.empty((K, M, hi - lo + 1))
-    AT = np.ascontiguousarray(transmat.T)
-    starts = np.empty((T, M, K))
-    filt = np.empty((T, M, K))
-    log_z = np.empty((T, M))
-    st = np.repeat(np.asarray(startprob, dtype=float)[:, None], M, axis=1)  # (K, M)
-    g = np.zeros((K, M))  # per-state mass of the window after the previous step
-    with np.errstate(divide="ignore"):
-        for t in range(T):
-            if t:
-                F = W[:, :, t - 1]  # segments that ended at t - 1
-                st = AT @ F
-                # mass of the segments still going on at t: the window's per-state sums are
-                # the previous filtered state, minus the segments that ended at t - 1
-                q = np.maximum(g - F, 0.0)
-                q += st
-            else:
-                q = st.copy()
-            starts[t] = st.T
-            q *= btT[t]
-            z = q.sum(0)
-            z[z == 0] = 1.0
-            np.log(z, out=log_z[t])
-            g = q / z
-            filt[t] = g.T
-            np.multiply(st[:, :, None], P, out=tmp)
-            W[:, :, t + lo - 1 : t + hi] += tmp
-            W[:, :, t : t + hi] *= (btT[t] / z)[:, :, None]
-    return np.ascontiguousarray(W[:, :, :T].transpose(2, 1, 0)), starts, filt, log_z
-
-
-def segment_forward_backward(
-    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Explicit-duration forward-backward (exact, with the duration cap of ``pmf``).
-
-    The last segment of every sequence ends at its last sample.
-
-    Args:
-        log_b: log emission likelihoods, shape (M, T_max, K) (any value after an end).
-        lengths: T_m, shape (M,).
-        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
-
-    Returns:
-        ``(log_lik (M,), gamma (M, T_max, K), trans (K, K), init (K,), dur (K, D))``: the
-        log-likelihoods, state posteriors, expected transition counts, expected first
-        states and expected segment counts per state and duration (all summed over
-        sequences).
-    """
-    M, T, K = log_b.shape
-    D = pmf.shape[1]
-    bt, off, valid = _scaled_emissions(log_b, lengths)
-    ends, starts, _, log_z = segment_forward(bt, startprob, transmat, pmf)
-    Lf = np.cumsum(log_z, axis=0)  # (T, M)
-    last = lengths - 1
-    m_idx = np.arange(M)
-    with np.errstate(divide="ignore"):
-        log_p = Lf[last, m_idx] + np.log(ends[last, m_idx].sum(1))  # scaled log p(X)
-    ok = np.isfinite(log_p)
-    log_p_safe = np.where(ok, log_p, 0.0)
-    Lf_prev = np.vstack([np.zeros((1, M)), Lf[:-1]])  # Lf_{t-1}
-    tgrid = np.arange(T)[:, None]
-    is_end = (tgrid == last[None])[..., None]  # (T, M, 1)
-    before = (tgrid < last[None])[..., None]
-    live = (tgrid < lengths[None]) & ok[None]  # (T, M)
-
-    lo, hi = _support(pmf)
-    PdT = np.ascontiguousarray(pmf.T[lo - 1 : hi])  # (hi - lo + 1, K)
-    # the backward pass is scaled by the forward normalizers (Rabiner's choice): products of
-    # forward and backward quantities are then posteriors up to O(1) factors, whatever the
-    # spread of the likelihoods or the sharpness of the duration distributions
-    logy = np.where(live, log_z, 0.0)  # (T, M); 0 after each end
-    logY = np.cumsum(logy[::-1], axis=0)[::-1] - logy  # log prod_{s > t} y_s
-    btb = bt.copy()
-    btb[:-1] *= np.exp(-logy[1:])[..., None]
-    with np.errstate(divide="ignore"):
-        logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
-        wst = np.exp(logc[..., None] + np.log(starts))  # c_t * starts_t without inf * 0
-    U = np.zeros((K, M, T + hi))  # state-major, as in the forward pass
-    PK = np.ascontiguousarray(PdT.T)[:, :, None]  # (K, hi - lo + 1, 1)
-    btbT = np.ascontiguousarray(np.swapaxes(btb, 1, 2))[..., None]  # (T, K, M, 1)
-    wstT = np.ascontiguousarray(np.swapaxes(wst, 1, 2))[:, :, None, :]  # (T, K, 1, M)
-    is_endT, beforeT = np.swapaxes(is_end, 1, 2), np.swapaxes(before, 1, 2)  # (T, 1, M)
-    A = np.ascontiguousarray(transmat)
-    Bs = np.empty((T, M, K))
-    V = np.empty((T, M, K))
-    RK = np.zeros((K, 1, hi - lo + 1))
-    v = np.where(is_endT[T - 1], 1.0, 0.0) * np.ones((K, M))
-    for t in range(T - 1, -1, -1):
-        V[t] = v.T
-        U[:, :, t] = v
-        U[:, :, t : t + hi] *= btbT[t]
-        win = U[:, :, t + lo - 1 : t + hi]  # segments starting at t with a possible duration
-        bs = np.matmul(win, PK)[..., 0]  # (K, M)
-        Bs[t] = bs.T
-        RK += np.matmul(wstT[t], win)
-        if t:
-            v = np.where(is_endT[t - 1], 1.0, np.where(beforeT[t - 1], A @ bs, 0.0))
-    R = RK[:, 0, :].T
-    R = np.vstack([np.zeros((lo - 1, K)), R, np.zeros((D - hi, K))])
-    PdT = np.ascontiguousarray(pmf.T)
-    dur = (PdT * R).T
-    logY_next = np.vstack([logY[1:], np.zeros((1, M))])
-    with np.errstate(divide="ignore"):
-        log_starts, log_ends = np.log(starts), np.log(ends)
-        # p(segment starts at t in state k | X) and p(segment ends at t in state k | X)
-        seg_start = np.exp(logc[..., None] + log_starts + np.log(Bs))
-        lce = np.where(live, Lf + logY_next - log_p_safe, -np.inf)
-        seg_end = np.exp(lce[..., None] + log_ends + np.log(V))
-        # p(segment of i ends at t - 1, segment of k starts at t | X) = c_t F_{t-1}(i) a_ik Bs_t(k)
-        cF = np.exp(logc[1:, :, None] + log_ends[:-1])
-    gamma = np.cumsum(seg_start, axis=0)
-    gamma[1:] -= np.cumsum(seg_end, axis=0)[:-1]
-    np.maximum(gamma, 0.0, out=gamma)
-    gamma /= np.maximum(gamma.sum(-1, keepdims=True), _TINY)
-    gamma = np.swapaxes(gamma, 0, 1) * valid[..., None]
-    trans = transmat * (cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K))
-    init = seg_start[0].sum(0)
-    return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
+#: ``max_duration=None``: durations are capped at this quantile of the broadest state's
+#: duration distribution, chosen again before every E-step (see :meth:`HSMM.duration_cap`).
+CAP_QUANTILE = 1.0 - 1e-6
+CAP_Z = float(ndtri(CAP_QUANTILE))
 
 
 class HSMM(MarkovModel):
@@ -238,8 +36,12 @@ class HSMM(MarkovModel):
     Args:
         n_states: K.
         duration: "gaussian" or "lognormal" state durations.
-        max_duration: cap D of the durations, in steps; None sets
-            ``ceil(2.5 * max_m T_m / K)`` at fit time. Cost is linear in D.
+        max_duration: cap D of the durations, in steps. None (default): chosen from the
+            data and the fitted durations, before every E-step, as the (1 - 1e-6)-quantile
+            of the broadest state's duration distribution (at most the longest sequence;
+            :meth:`duration_cap`), so the cap removes at most 1e-6 of any state's mass while
+            the recursion only spans durations the data make possible. The cost of an
+            E-step is linear in each state's duration support.
         covariance_type: emission covariance type (Fig. 5).
         topology: "left-right" (default: segments in order, the usual model of a discrete
             movement; training sequences end in the last state, which is held when
@@ -250,7 +52,7 @@ class HSMM(MarkovModel):
             squared log-steps ("lognormal").
         init: "kbins", "kmeans++" or a dict with "means" and optionally "covariances",
             "startprob", "transmat", "duration_mean", "duration_var".
-        max_iter, tol: EM stopping (relative log-likelihood change; 0 disables).
+        max_iter, tol: EM stopping, the rule of :mod:`occtrl.models.em`.
         random_state: seed of k-means++ and of sampling.
         verbose: EM progress bar.
     """
@@ -274,12 +76,8 @@ class HSMM(MarkovModel):
         if duration not in DURATIONS:
             raise InputError(f"duration must be one of {DURATIONS}, got {duration!r}")
         self.duration = duration
-        if max_duration is not None and (int(max_duration) != max_duration or max_duration < 1):
-            raise InputError(f"max_duration must be a positive integer (steps) or None, got {max_duration!r}")
-        self.max_duration = None if max_duration is None else int(max_duration)
-        if not (np.isfinite(duration_reg) and duration_reg > 0):
-            raise InputError(f"duration_reg must be > 0, got {duration_reg!r}")
-        self.duration_reg = float(duration_reg)
+        self.max_duration = None if max_duration is None else check_count(max_duration, "max_duration (steps)")
+        self.duration_reg = check_real(duration_reg, "duration_reg", strict=True, unit="squared steps or log-steps")
 
     # ------------------------------------------------------------------ persistence
     def _config(self) -> dict[str, Any]:
@@ -357,11 +155,10 @@ class HSMM(MarkovModel):
                 stacklevel=3,
             )
 
-    def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+    def _em_initialize(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K = self.n_states
-        T_max = max(len(s) for s in seqs)
-        self.max_duration_ = self.max_duration or max(2, int(np.ceil(2.5 * T_max / K)))
-        self._init_emissions(seqs, X, rng)
+        self._T_max = max(lengths)
+        self._init_emissions(X, lengths, rng)
         user = self.init if isinstance(self.init, dict) else {}
         smask = self._start_mask()
         pi = finite_init(user["startprob"], "init['startprob']", (K,)) if "startprob" in user else smask / smask.sum()
@@ -371,7 +168,7 @@ class HSMM(MarkovModel):
         A = A * mask
         rows = A.sum(1, keepdims=True)
         self.transmat_ = A / np.where(rows > 0, rows, 1.0)
-        seg = np.mean([len(s) for s in seqs]) / K  # a k-bins segment
+        seg = np.mean(lengths) / K  # a k-bins segment
         if self.duration == "gaussian":
             mean, var = np.full(K, seg), np.full(K, (seg / 2.0) ** 2)
         else:
@@ -379,14 +176,26 @@ class HSMM(MarkovModel):
         self.duration_mean_ = finite_init(user["duration_mean"], "init['duration_mean']", (K,)) if "duration_mean" in user else mean
         self.duration_var_ = finite_init(user["duration_var"], "init['duration_var']", (K,)) if "duration_var" in user else var
         self.state_weights_ = np.full(K, 1.0 / K)
+        self.max_duration_ = self.max_duration or self.duration_cap(self._T_max)
 
-    def _e_step(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[float, Any]:
-        log_b, lengths = pad_sequences(seqs, self._log_emissions(X))
-        ll, gamma, trans, init, dur = segment_forward_backward(
-            log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_
-        )
+    def duration_cap(self, T_max: int) -> int:
+        """The data-driven cap of ``max_duration=None``: the :data:`CAP_QUANTILE` quantile
+        of the broadest state's current (continuous, untruncated) duration distribution,
+        rounded up, between 2 and the longest sequence ``T_max`` (no segment is longer).
+        Truncating there removes at most ``1 - CAP_QUANTILE`` of any state's mass."""
+        self._check_fitted_or_fitting()
+        sd = np.sqrt(self.duration_var_)
+        q = self.duration_mean_ + CAP_Z * sd
+        top = float(np.max(q if self.duration == "gaussian" else np.exp(np.minimum(q, 700.0))))
+        return int(np.clip(np.ceil(top), 2, max(2, T_max)))
+
+    def _em_e_step(self, X: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
+        if self.max_duration is None:  # the cap follows the duration model (see duration_cap)
+            self.max_duration_ = self.duration_cap(self._T_max)
+        log_b, padded = pad_sequences(lengths, self._log_emissions(X))
+        ll, gamma, trans, init, dur = segment_forward_backward(log_b, padded, self.startprob_, self.transmat_, self.duration_pmf_)
         self._check_possible(ll)
-        return float(ll.sum()), (gamma, trans, init, dur, lengths)
+        return float(ll.sum()), (gamma, trans, init, dur, padded)
 
     def _check_possible(self, ll: np.ndarray) -> None:
         bad = np.flatnonzero(~np.isfinite(ll))
@@ -398,9 +207,9 @@ class HSMM(MarkovModel):
                 "initialization); increase max_duration or change init"
             )
 
-    def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
+    def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
         gamma, trans, init, dur, lengths = stats
-        g = gamma[np.arange(gamma.shape[1])[None] < lengths[:, None]]
+        g = unpad(gamma, lengths)
         pi = init * self._start_mask()
         if pi.sum() > 0:
             self.startprob_ = pi / pi.sum()
@@ -422,7 +231,7 @@ class HSMM(MarkovModel):
     def _posteriors(self, sequences: Any, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         self._check_fitted()
         seqs = check_sequences(sequences, name, self.n_features_)
-        log_b, lengths = pad_sequences(seqs, self._log_emissions(np.vstack(seqs)))
+        log_b, lengths = pad_sequences([len(x) for x in seqs], self._log_emissions(np.vstack(seqs)))
         ll, gamma, *_ = segment_forward_backward(log_b, lengths, self.startprob_, self.transmat_, self.duration_pmf_)
         return ll, gamma, lengths
 
@@ -523,7 +332,7 @@ class HSMM(MarkovModel):
                 s = int(np.argmax(A[s]))
             return np.array(out[:T])
         if method == "sample":
-            return self._sample_states(T, np.random.default_rng(self.random_state if random_state is None else random_state))
+            return self._sample_states(T, as_rng(self.random_state if random_state is None else random_state))
         raise InputError(f"method must be 'activation', 'mode' or 'sample', got {method!r}")
 
     def _sample_states(self, T: int, rng: np.random.Generator) -> np.ndarray:
@@ -540,20 +349,6 @@ class HSMM(MarkovModel):
         """Draw one sequence of T steps: ``(X (T, D), states (T,))``."""
         self._check_fitted()
         T = check_horizon(T)
-        rng = np.random.default_rng(self.random_state if random_state is None else random_state)
+        rng = as_rng(self.random_state if random_state is None else random_state)
         states = self._sample_states(T, rng)
         return self._sample_emissions(states, rng), states
-
-    def reference(
-        self, T: int, method: str = "activation", dt: float | None = None, random_state: Any = None
-    ) -> Reference:
-        """Step-wise Reference of the generated state sequence (Fig. 13): targets mu_{s_t},
-        full precisions Sigma_{s_t}^{-1}, covariances and ``states`` set.
-
-        Args:
-            T: horizon in steps (the model's time step: durations are in steps).
-            method: how the state sequence is generated (see :meth:`state_sequence`).
-            dt: time step in seconds stored on the Reference.
-        """
-        return self.reference_from_states(self.state_sequence(T, method, random_state), dt)
-
