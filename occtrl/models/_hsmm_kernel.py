@@ -19,6 +19,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .. import _kernel
+from .segment_recursions import _backward_numpy, _segment_forward_numpy
 
 _C_SOURCE = r"""
 #include <string.h>
@@ -261,8 +262,6 @@ def backward_c(
 def _self_test(lib: ctypes.CDLL) -> bool:
     """Both passes against the numpy loops on a small random batch (sequences of different
     lengths, a sparse pmf): a wrong or stale build fails."""
-    from .segments import _backward_numpy, _segment_forward_numpy
-
     rng = np.random.default_rng(7)
     T, M, K, D = 12, 2, 3, 5
     bt = rng.uniform(0.05, 1.0, (T, M, K))

@@ -19,6 +19,7 @@ import numpy as np
 
 from . import _hsmm_kernel
 from .gaussian import logsumexp, max_last
+from .segment_recursions import _backward_numpy, _segment_forward_numpy
 
 #: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
 EMISSION_FLOOR = 600.0
@@ -78,12 +79,6 @@ def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
     return bt, off.T, valid
 
 
-def _support(pmf: np.ndarray) -> tuple[int, int]:
-    """Smallest and largest duration (1-based) with non-zero probability in some state."""
-    nz = np.flatnonzero(pmf.any(axis=0))
-    return int(nz[0]) + 1, int(nz[-1]) + 1
-
-
 def segment_forward(
     bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -106,47 +101,6 @@ def segment_forward(
     if lib is not None:
         return _hsmm_kernel.forward_c(lib, bt, startprob, transmat, pmf)
     return _segment_forward_numpy(bt, startprob, transmat, pmf)
-
-
-def _segment_forward_numpy(
-    bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The numpy loop of :func:`segment_forward` (same arguments and results)."""
-    T, M, K = bt.shape
-    lo, hi = _support(pmf)
-    # state-major layout (K, M, time): window slices are runs of contiguous durations
-    P = np.ascontiguousarray(pmf[:, lo - 1 : hi])[:, None, :]  # (K, 1, hi - lo + 1)
-    btT = np.ascontiguousarray(np.swapaxes(bt, 1, 2))  # (T, K, M)
-    W = np.zeros((K, M, T + hi))
-    tmp = np.empty((K, M, hi - lo + 1))
-    AT = np.ascontiguousarray(transmat.T)
-    starts = np.empty((T, M, K))
-    filt = np.empty((T, M, K))
-    log_z = np.empty((T, M))
-    st = np.repeat(np.asarray(startprob, dtype=float)[:, None], M, axis=1)  # (K, M)
-    g = np.zeros((K, M))  # per-state mass of the window after the previous step
-    with np.errstate(divide="ignore"):
-        for t in range(T):
-            if t:
-                F = W[:, :, t - 1]  # segments that ended at t - 1
-                st = AT @ F
-                # mass of the segments still going on at t: the window's per-state sums are
-                # the previous filtered state, minus the segments that ended at t - 1
-                q = np.maximum(g - F, 0.0)
-                q += st
-            else:
-                q = st.copy()
-            starts[t] = st.T
-            q *= btT[t]
-            z = q.sum(0)
-            z[z == 0] = 1.0
-            np.log(z, out=log_z[t])
-            g = q / z
-            filt[t] = g.T
-            np.multiply(st[:, :, None], P, out=tmp)
-            W[:, :, t + lo - 1 : t + hi] += tmp
-            W[:, :, t : t + hi] *= (btT[t] / z)[:, :, None]
-    return np.ascontiguousarray(W[:, :, :T].transpose(2, 1, 0)), starts, filt, log_z
 
 
 def segment_forward_backward(
@@ -235,43 +189,3 @@ def _log_product(log_c: np.ndarray, *factors: np.ndarray) -> np.ndarray:
         return np.exp(log_c[..., None] + sum(np.log(f) for f in factors))
 
 
-def _backward_numpy(
-    btb: np.ndarray, wst: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The backward loop of :func:`segment_forward_backward` (numpy), batched over sequences.
-
-    Args:
-        btb: emissions scaled by the next step's forward normalizer (T, M, K).
-        wst: posterior weight of a segment start at t, up to its backward value (T, M, K).
-        flags: (T, M) 1 where a sequence ends at t, 2 where it goes on, 0 after its end.
-        transmat: A (K, K); pmf: p_k(d) (K, D).
-
-    Returns:
-        ``(V, Bs, dur)``: backward values of "a segment ends at t" and "a segment starts at
-        t" (T, M, K), and the expected segment counts per state and duration (K, D)
-        (``p_k(d)`` times the summed ``wst`` weights of the windows).
-    """
-    T, M, K = btb.shape
-    D = pmf.shape[1]
-    lo, hi = _support(pmf)
-    PK = np.ascontiguousarray(pmf[:, lo - 1 : hi])[:, :, None]  # (K, hi - lo + 1, 1)
-    U = np.zeros((K, M, T + hi))  # state-major, as in the forward pass
-    btbT = np.ascontiguousarray(np.swapaxes(btb, 1, 2))[..., None]  # (T, K, M, 1)
-    wstT = np.ascontiguousarray(np.swapaxes(wst, 1, 2))[:, :, None, :]  # (T, K, 1, M)
-    A = np.ascontiguousarray(transmat)
-    Bs, V = np.empty((T, M, K)), np.empty((T, M, K))
-    RK = np.zeros((K, 1, hi - lo + 1))
-    v = np.where(flags[T - 1] == 1, 1.0, 0.0) * np.ones((K, M))
-    for t in range(T - 1, -1, -1):
-        V[t] = v.T
-        U[:, :, t] = v
-        U[:, :, t : t + hi] *= btbT[t]
-        win = U[:, :, t + lo - 1 : t + hi]  # segments starting at t with a possible duration
-        bs = np.matmul(win, PK)[..., 0]  # (K, M)
-        Bs[t] = bs.T
-        RK += np.matmul(wstT[t], win)
-        if t:
-            v = np.where(flags[t - 1] == 1, 1.0, np.where(flags[t - 1] == 2, A @ bs, 0.0))
-    R = np.zeros((K, D))
-    R[:, lo - 1 : hi] = RK[:, 0, :]
-    return V, Bs, pmf * R
