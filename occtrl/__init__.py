@@ -27,6 +27,7 @@ Arrays are numpy, time along axis 0. Inputs are never modified in place.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from typing import Any
 
 from .exceptions import InputError, OcctrlError
@@ -34,13 +35,18 @@ from .reference import Reference
 
 __version__ = "0.1.0"
 
-_SUBPACKAGES = ("data", "models", "control", "ik", "robots", "viz", "problems", "ds")
+#: The subpackages and modules of the public surface (imported on first use).
+_SUBPACKAGES = ("data", "models", "control", "ik", "robots", "viz", "refine", "ds", "catalog", "options")
 
 
-def __getattr__(name: str) -> Any:  # lazy subpackages: `import occtrl as oc; oc.data.lasa(...)`
-    if name in _SUBPACKAGES:
+def __getattr__(name: str) -> Any:  # lazy: `import occtrl as oc; oc.refine.CEM(...)`
+    if name in _SUBPACKAGES or (not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None):
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'occtrl' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_SUBPACKAGES})
 
 
 __all__ = ["InputError", "OcctrlError", "Reference", "__version__", *_SUBPACKAGES]

@@ -1,18 +1,19 @@
-"""The ``occtrl`` command: ``occtrl list``, ``occtrl run [PROBLEM] [--out DIR]``, ``occtrl robots``.
+"""The ``occtrl`` command: ``occtrl list``, ``occtrl run [PROBLEM] [--out DIR] [-o key=value]``,
+``occtrl robots``, ``occtrl view [ROBOT]``.
 
 A user's mistake (unknown name, unreadable file, bad option) prints one line on stderr and
-exits with status 2; no traceback.
+exits with status 2; no traceback. Ctrl-C exits with status 130.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from .exceptions import OcctrlError
 
@@ -25,32 +26,10 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-def _parse_options(pairs: Sequence[str], types: dict[str, type]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for pair in pairs:
-        if "=" not in pair:
-            raise OcctrlError(f"option {pair!r} is not of the form key=value")
-        key, raw = pair.split("=", 1)
-        key = key.strip().replace("-", "_")
-        if types and key not in types:
-            raise OcctrlError(f"unknown option {key!r}; known: {', '.join(sorted(types)) or 'none'}")
-        typ = types.get(key, str)
-        try:
-            if typ is bool:
-                if raw.lower() not in ("1", "0", "true", "false", "yes", "no"):
-                    raise ValueError(raw)
-                out[key] = raw.lower() in ("1", "true", "yes")
-            else:
-                out[key] = typ(raw)
-        except ValueError:
-            raise OcctrlError(f"option {key}: {raw!r} is not a valid {typ.__name__}") from None
-    return out
-
-
 def _cmd_list(args: argparse.Namespace) -> int:
-    from . import problems
+    from . import catalog
 
-    for p in problems.discover().values():
+    for p in catalog.discover(args.problems or ()).values():
         mark = " (default)" if p.default else ""
         print(f"{p.name:28s} {p.description}{mark}")
     return 0
@@ -68,23 +47,30 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from . import problems
+def _problem_help(prob: object) -> str:
+    opts = prob.options  # type: ignore[attr-defined]
+    lines = [f"\n{prob.name}: {prob.description}", "", "problem options (-o KEY=VALUE):"]  # type: ignore[attr-defined]
+    lines += [f"  {o.describe()}" for o in opts.values()] or ["  (none)"]
+    return "\n".join(lines) + "\n"
 
-    prob = problems.get(args.problem)
-    options = _parse_options(args.option or [], prob.options)
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from . import catalog
+    from .options import parse_options
+
+    prob = catalog.get(args.problem, args.problems or ())
+    if args.help:
+        args.parser.print_help()
+        sys.stdout.write(_problem_help(prob))
+        return 0
+    options = parse_options(args.option or [], prob.options)
     out = Path(args.out) if args.out else Path("results") / prob.name
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".occtrl-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise OcctrlError(f"cannot write to output folder {out}: {exc.strerror or exc}") from None
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files; a user's choice is kept
     sys.stderr.write(f"[occtrl] {prob.name}: {prob.description}\n")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     metrics = prob.run(out, **options)
-    sys.stderr.write(f"[occtrl] done in {time.perf_counter() - t0:.1f} s; artifacts in {out}/\n")
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    sys.stderr.write(f"[occtrl] done in {wall:.1f} s ({cpu:.1f} s CPU); artifacts in {out}/\n")
     for key, value in metrics.items():
         if isinstance(value, (int, float, str, bool)):
             print(f"{key}: {value}")
@@ -97,7 +83,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     robot = robots.load(args.robot)
     # SIGTERM exits through the `with` too, so the viewer's Meshcat server is ended
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
-    with viz.MeshcatViewer(robot) as viewer:
+    with viz.MeshcatViewer(robot, host=args.host) as viewer:
         viewer.display(robot.q0)
         print(f"Meshcat viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
         try:
@@ -111,17 +97,24 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = _Parser(prog="occtrl", description="Learning control: demonstrations to controllers.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    folders = {"action": "append", "metavar": "DIR", "help": "extra problem folder, searched first (repeatable; also $OCCTRL_PROBLEMS)"}
     p = sub.add_parser("list", help="list the problems, one line each")
+    p.add_argument("--problems", **folders)
     p.set_defaults(func=_cmd_list)
-    p = sub.add_parser("run", help="solve a problem (the default one when no name is given)")
+    p = sub.add_parser("run", help="solve a problem (the default one when no name is given)", add_help=False,
+                       description="Solve a problem into an output folder, written all at once (a failed run leaves none).")
     p.add_argument("problem", nargs="?", help="problem name (see 'occtrl list')")
-    p.add_argument("--out", help="output folder (default ./results/PROBLEM)")
-    p.add_argument("-o", "--option", action="append", metavar="KEY=VALUE", help="problem option, repeatable")
-    p.set_defaults(func=_cmd_run)
+    p.add_argument("-h", "--help", action="store_true", help="show this help and the problem's options")
+    p.add_argument("--out", help="output folder (default ./results/PROBLEM); replaced as a whole by a complete run")
+    p.add_argument("-o", "--option", action="append", metavar="KEY=VALUE", help="problem option, repeatable (see --help)")
+    p.add_argument("--problems", **folders)
+    p.set_defaults(func=_cmd_run, parser=p)
     p = sub.add_parser("robots", help="list the robots that can be loaded (name, nq, nv, frames)")
     p.set_defaults(func=_cmd_robots)
-    p = sub.add_parser("view", help="open the live Meshcat viewer on localhost with a robot")
+    p = sub.add_parser("view", help="open the live Meshcat viewer with a robot (on loopback unless --host)")
     p.add_argument("robot", nargs="?", default="talos")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address the viewer's web page listens on (default 127.0.0.1; 0.0.0.0 makes it reachable from other hosts)")
     p.set_defaults(func=_cmd_view)
     return parser
 

@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
 from occtrl.models import DMP
+from occtrl.options import Range
 from occtrl.viz.plots import plot_band, plot_gaussians, plt, save_figure
+
+from ._domains import N_LASA_DEMOS, SHAPE
 
 NAME = "dmp_gmr"
 DESCRIPTION = "Fig. 3: DMP with GMR forcing terms (GMM on phase and forcing), against LWR forcing with as many RBFs"
-OPTIONS = {"shape": str, "n_demos": int, "n_components": int, "T": int}
 
 
 def _forcing_targets(dmp: DMP, demos: oc.data.Demos) -> tuple[np.ndarray, np.ndarray]:
@@ -29,10 +31,23 @@ def _forcing_targets(dmp: DMP, demos: oc.data.Demos) -> tuple[np.ndarray, np.nda
     return np.concatenate(S), np.vstack(F)
 
 
-def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, n_components: int = 8, T: int = 300) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 5,
+    n_components: Annotated[int, Range(1, 50)] = 8,
+    T: Annotated[int, Range(20, 2000)] = 300,
+) -> dict[str, Any]:
     """GMR-forcing DMP (``n_components`` Gaussians) and LWR-forcing DMP (as many RBFs) on
     ``n_demos`` LASA demos resampled to ``T`` samples; rollouts from every demo's start
-    to the common goal."""
+    to the common goal.
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        n_components: Gaussians of the forcing-term GMM (and RBFs of the LWR DMP).
+        T: samples per demo.
+    """
     demos = oc.data.lasa(shape)[:n_demos].resample(T)
     gdmp = DMP(forcing="gmr", n_components=n_components).fit(demos)
     ldmp = DMP(n_basis=max(2, n_components)).fit(demos)

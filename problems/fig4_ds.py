@@ -17,18 +17,20 @@ from __future__ import annotations
 import time
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
 from occtrl.ds import CLFDM, SEDS, DiffeomorphicDS, dtw
+from occtrl.options import Range
 from occtrl.viz.flow import grid_2d, plot_flow_field, plt
 from occtrl.viz.plots import save_figure
 
+from ._domains import N_LASA_DEMOS, SHAPE
+
 NAME = "fig4_ds"
 DESCRIPTION = "Chapter Fig. 4: Snake flow fields of DMP, LQT+HSMM, SEDS+GMR, CLF-DM+GMR, diffeomorphism at four time steps"
-OPTIONS = {"shape": str, "n_demos": int, "grid": int, "seds_k": int, "clf_k": int, "dmp_k": int, "hsmm_k": int}
 FRACS = (0.25, 0.5, 0.75, 1.0)
 
 
@@ -81,8 +83,27 @@ def _panel_rows(policy: Any, demos: Any, gx: np.ndarray, gy: np.ndarray, pts: np
     return {"vel": vel, "energy": energy, "path": run.path(0), "steps": int(run.steps[0]), "converged": bool(run.converged[0])}
 
 
-def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, grid: int = 70, seds_k: int = 8, clf_k: int = 5,
-        dmp_k: int = 12, hsmm_k: int = 7) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 5,
+    grid: Annotated[int, Range(10, 300)] = 70,
+    seds_k: Annotated[int, Range(1, 20)] = 8,
+    clf_k: Annotated[int, Range(1, 20)] = 5,
+    dmp_k: Annotated[int, Range(2, 100)] = 12,
+    hsmm_k: Annotated[int, Range(1, 30)] = 7,
+) -> dict[str, Any]:
+    """None
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        grid: grid points per axis of the flow fields.
+        seds_k: Gaussians of SEDS.
+        clf_k: Gaussians of the CLF-DM's GMR.
+        dmp_k: basis functions of the DMP.
+        hsmm_k: HSMM states.
+    """
     demos = oc.data.lasa(shape)[:n_demos]
     allx = np.vstack([d.x for d in demos])
     gx, gy, pts = grid_2d(allx.min(0), allx.max(0), grid, margin=0.12)

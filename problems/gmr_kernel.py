@@ -3,33 +3,46 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
+from occtrl.exceptions import InputError
+from occtrl.options import Range
 from occtrl.viz.plots import plot_band, plot_gaussians, plt, save_figure
+
+from ._domains import N_LASA_DEMOS, SHAPE
 
 NAME = "gmr_kernel"
 DESCRIPTION = "Fig. 6: GMR with K = 1 (linear regression), a few, and one Gaussian per datapoint (kernel regression)"
-OPTIONS = {"shape": str, "n_demos": int, "n_few": int, "step": int, "bandwidth_s": float}
 
 
 def run(
     out_dir: Path,
-    shape: str = "Snake",
-    n_demos: int = 3,
-    n_few: int = 5,
-    step: int = 20,
-    bandwidth_s: float = 0.15,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 3,
+    n_few: Annotated[int, Range(1, 20)] = 5,
+    step: Annotated[int, Range(1, 200)] = 20,
+    bandwidth_s: Annotated[float, Range(0.001, 10.0)] = 0.15,
 ) -> dict[str, Any]:
     """1-D input (time, s) and 1-D output (x2, mm) from ``n_demos`` LASA demos, one sample in
     ``step``. Panels: K = 1, K = ``n_few`` (EM), K = N (a Gaussian of covariance
-    ``diag(bandwidth_s^2, s_x^2)`` centred on each datapoint: Nadaraya-Watson regression)."""
+    ``diag(bandwidth_s^2, s_x^2)`` centred on each datapoint: Nadaraya-Watson regression).
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        n_few: Gaussians of the middle panel.
+        step: use one sample in step of each demo.
+        bandwidth_s: kernel width in time of the kernel regression [s].
+    """
     demos = oc.data.lasa(shape)[:n_demos]
     data = np.concatenate([np.column_stack([d.t[::step], d.x[::step, 1]]) for d in demos])
     t, y = data[:, 0], data[:, 1]
     N = len(data)
+    if n_few > N:
+        raise InputError(f"option n_few={n_few}: more Gaussians than the {N} datapoints (lower step or raise n_demos)")
     tq = np.linspace(t.min(), t.max(), 400)
 
     one = oc.models.GMM(1, reg=0.0).fit(data)  # reg = 0: exactly the least-squares line

@@ -3,32 +3,46 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
+from occtrl.exceptions import InputError
 from occtrl.models import GMM, GPR
+from occtrl.options import Range
 from occtrl.viz.plots import plot_band, plot_gaussians, plt, save_figure
+
+from ._domains import N_LASA_DEMOS, SHAPE
 
 NAME = "gpr_gmr"
 DESCRIPTION = "Fig. 8: GPR (confidence of the mean, diagonal) against GMR (variation, full covariance) with missing data"
-OPTIONS = {"shape": str, "n_demos": int, "T": int, "n_components": int, "gap_start": float, "gap_end": float}
 
 
 def run(
     out_dir: Path,
-    shape: str = "Angle",
-    n_demos: int = 4,
-    T: int = 60,
-    n_components: int = 4,
-    gap_start: float = 0.35,
-    gap_end: float = 0.6,
+    shape: Annotated[str, SHAPE] = "Angle",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 4,
+    T: Annotated[int, Range(10, 1000)] = 60,
+    n_components: Annotated[int, Range(1, 20)] = 4,
+    gap_start: Annotated[float, Range(0.0, 1.0)] = 0.35,
+    gap_end: Annotated[float, Range(0.0, 1.0)] = 0.6,
 ) -> dict[str, Any]:
     """``n_demos`` LASA demos resampled to ``T`` samples on a common time base; samples with
     normalized time in [``gap_start``, ``gap_end``) are removed. GPR (RBF kernel, noise and
     hyperparameters by marginal likelihood, on data centred by its mean) and GMR
-    (``n_components`` Gaussians on [t, x1, x2]) both predict [x1, x2] from t."""
+    (``n_components`` Gaussians on [t, x1, x2]) both predict [x1, x2] from t.
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        T: samples per demo.
+        n_components: Gaussians of the GMM.
+        gap_start: start of the removed portion, as a fraction of the duration.
+        gap_end: end of the removed portion (> gap_start).
+    """
+    if not gap_end - gap_start >= 0.0 or gap_end - gap_start > 0.8:
+        raise InputError(f"options gap_start={gap_start:g}, gap_end={gap_end:g}: need gap_start <= gap_end and a gap of at most 0.8")
     demos = oc.data.lasa(shape)[:n_demos]
     dur = float(np.mean([d.duration for d in demos]))
     demos = oc.data.Demos([oc.data.Demo(np.linspace(0.0, dur, T), d.resample(T).x) for d in demos])

@@ -4,20 +4,33 @@ prior samples, posterior samples given a few data points, posterior mean +- 1 st
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
 from occtrl.models.kernels import RBF, Constant, Periodic
+from occtrl.options import Range
 from occtrl.viz.plots import plt, save_figure
+
+from ._domains import SEED
 
 NAME = "gpr_samples"
 DESCRIPTION = "GPR with RBF and periodic kernels: prior/posterior samples and posterior (Fig. 7)"
-OPTIONS = {"n_samples": int, "seed": int}
 
 
-def run(out_dir: Path, n_samples: int = 5, seed: int = 0) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    n_samples: Annotated[int, Range(1, 50)] = 5,
+    seed: Annotated[int, SEED] = 0,
+) -> dict[str, Any]:
+    """Prior and posterior samples of a GPR with an RBF and a periodic kernel, on eight
+    noisy points of a sine wave (the right part of the input range is extrapolated).
+
+    Args:
+        n_samples: samples drawn from the prior and from each posterior.
+        seed: random seed.
+    """
     rng = np.random.default_rng(seed)
     x = np.sort(rng.uniform(0.05, 0.6, 8))  # the right part is extrapolated
     y = np.sin(4 * np.pi * x) + 0.05 * rng.standard_normal(x.size)  # two periods on [0, 1]

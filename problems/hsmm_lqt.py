@@ -4,12 +4,13 @@ part of the main job)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from scipy.stats import spearmanr
 
 import occtrl as oc
+from occtrl.options import Range
 from occtrl.viz.plots import (
     plot_activation,
     plot_durations,
@@ -21,28 +22,40 @@ from occtrl.viz.plots import (
     state_colors,
 )
 
+from ._domains import N_LASA_DEMOS, POSITIVE, SEED, SHAPE
+
 NAME = "hsmm_lqt"
 DESCRIPTION = "Fig. 12/13: HSMM on [x, dx] -> step-wise Reference with full precisions -> LQT from perturbed starts"
-OPTIONS = {"shape": str, "n_demos": int, "n_states": int, "T": int, "R": float, "n_repro": int, "perturbation_mm": float, "seed": int}
 
 
 def run(
     out_dir: Path,
-    shape: str = "Snake",
-    n_demos: int = 5,
-    n_states: int = 7,
-    T: int = 200,
-    R: float = 1e-4,
-    n_repro: int = 5,
-    perturbation_mm: float = 3.0,
-    seed: int = 0,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 5,
+    n_states: Annotated[int, Range(1, 30)] = 7,
+    T: Annotated[int, Range(20, 2000)] = 200,
+    R: Annotated[float, POSITIVE] = 1e-4,
+    n_repro: Annotated[int, Range(0, 50)] = 5,
+    perturbation_mm: Annotated[float, Range(0.0, 100.0)] = 3.0,
+    seed: Annotated[int, SEED] = 0,
 ) -> dict[str, Any]:
     """HSMM (lognormal durations, left-right) on ``[x, dx]`` of ``n_demos`` LASA demos
     resampled to ``T`` steps; its most likely state at each step (activation) gives the
     Reference (targets ``mu_s``, precisions ``Sigma_s^-1`` on positions and velocities);
     a double integrator (acceleration commands, mm/s^2) tracks it by recursive LQT with
     control weight ``R`` (s^4 / mm^2 relative to the precisions), from ``n_repro``
-    starts perturbed by up to ``perturbation_mm`` around the demos' mean start, at rest."""
+    starts perturbed by up to ``perturbation_mm`` around the demos' mean start, at rest.
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        n_states: HSMM states.
+        T: steps per demo.
+        R: LQT control weight.
+        n_repro: reproductions from perturbed starts.
+        perturbation_mm: largest start perturbation [mm].
+        seed: random seed.
+    """
     rng = np.random.default_rng(seed)
     demos = oc.data.lasa(shape)[:n_demos].resample(T)
     dt = float(demos[0].t[1] - demos[0].t[0])

@@ -18,18 +18,20 @@ from __future__ import annotations
 import html
 import time
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
+from occtrl.options import Range
 from occtrl.progress import stage
 from occtrl.viz.plots import plot_activation, plot_hsmm_lqt, plot_stepwise_reference, plt, save_figure
+
+from ._domains import N_LASA_DEMOS, POSITIVE, SEED
 
 NAME = "hsmm_lqt_talos"
 DESCRIPTION = "LASA Snake -> HSMM -> LQT -> Talos right hand by strict prioritized IK (the main job)"
 DEFAULT = True
-OPTIONS = {"n_states": int, "T": int, "n_demos": int, "approach_steps": int, "html": bool, "seed": int, "R": float}
 
 #: Side length of the square the handwriting is scaled into, in metres.
 PATH_SIZE = 0.30
@@ -55,14 +57,25 @@ def to_workspace(path_mm: np.ndarray, centre: np.ndarray, scale: float) -> np.nd
 
 def run(
     out_dir: Path,
-    n_states: int = 7,
-    T: int = 200,
-    n_demos: int = 5,
-    approach_steps: int = 50,
+    n_states: Annotated[int, Range(1, 30)] = 7,
+    T: Annotated[int, Range(20, 2000)] = 200,
+    n_demos: Annotated[int, N_LASA_DEMOS] = 5,
+    approach_steps: Annotated[int, Range(1, 1000)] = 50,
     html: bool = True,
-    seed: int = 0,
-    R: float = 1e-3,
+    seed: Annotated[int, SEED] = 0,
+    R: Annotated[float, POSITIVE] = 1e-3,
 ) -> dict[str, Any]:
+    """The main job (see the module docstring for the stages).
+
+    Args:
+        n_states: HSMM states.
+        T: steps of the demos and of the plan.
+        n_demos: number of LASA demonstrations used.
+        approach_steps: IK steps of the min-jerk approach from half_sitting to the plan's start.
+        html: write the Meshcat animation talos.html.
+        seed: random seed.
+        R: LQT control weight.
+    """
     times: dict[str, float] = {}
     rng = np.random.default_rng(seed)
 

@@ -4,18 +4,18 @@ pseudoinverse, eq. 6) and with task-space weights (left pseudoinverse, eq. 5).""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import pinocchio as pin
 
 from occtrl.ik import IK, FrameTask
+from occtrl.options import Range
 from occtrl.robots import planar_arm
 from occtrl.viz.plots import plt, save_figure
 
 NAME = "ik_weights"
 DESCRIPTION = "Fig. 16: weighted IK on a planar 3-link arm, joint-space weights vs task-space weights (soft priorities)"
-OPTIONS = {"steps": int, "gain": float}
 
 PLANAR = [1, 1, 0, 0, 0, 0]  # x, y rows of a frame task: the arm moves in the horizontal plane
 Q0 = np.array([-0.4, 1.2, 1.0])  # rad
@@ -61,12 +61,21 @@ def _draw_arm(ax: Any, robot: Any, qs: np.ndarray, color: Any, n_snap: int = 6) 
     ax.grid(alpha=0.3)
 
 
-def run(out_dir: Path, steps: int = 150, gain: float = 0.05) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    steps: Annotated[int, Range(1, 10000)] = 150,
+    gain: Annotated[float, Range(0.0, 1.0, open_lo=True)] = 0.05,
+) -> dict[str, Any]:
     """Planar 3-link arm (0.5 m links), ``steps`` weighted-IK steps of ``DT`` s, each task
     removing ``gain`` of its error per step. Joint-space weights: one reaching task, weights
     W^q = diag(1, 1, 1), diag(0.05, 1, 1) (base joint barely used), diag(1, 1, 0.05).
     Task-space weights: the tool and joint 3 (the elbow of the last link) get conflicting targets; the level
-    is a weighted least squares of both (the arm cannot satisfy them together)."""
+    is a weighted least squares of both (the arm cannot satisfy them together).
+
+    Args:
+        steps: IK steps.
+        gain: fraction of each task's error removed per step.
+    """
     robot = planar_arm(3)
     target = np.array([0.9, 0.3, 0.0])
     joint_cases = [("W$^q$ = diag(1, 1, 1)", np.ones(3)), ("W$^q$ = diag(0.05, 1, 1)", np.array([0.05, 1.0, 1.0])),

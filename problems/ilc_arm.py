@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
+from occtrl.options import Range
 from occtrl.progress import Progress
 from occtrl.refine.arm_tracking import ArmTracking
 from occtrl.refine.ilc import ILC
@@ -15,10 +16,20 @@ from occtrl.viz.plots import plt, save_figure
 
 NAME = "ilc_arm"
 DESCRIPTION = "PD-type ILC and repetitive control on a simulated 2-link arm with unmodelled friction"
-OPTIONS = {"trials": int, "periods": int}
 
 
-def run(out_dir: Path, trials: int = 10, periods: int = 10) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    trials: Annotated[int, Range(1, 200)] = 10,
+    periods: Annotated[int, Range(1, 200)] = 10,
+) -> dict[str, Any]:
+    """PD-type ILC over trials, and repetitive control over periods, on a 2-link arm whose
+    friction the controller does not model.
+
+    Args:
+        trials: ILC trials after the first.
+        periods: periods of the repetitive-control run.
+    """
     plant = ArmTracking()
     T = 500  # 1 s trials
     qd, vd, ad = plant.reference(T)

@@ -10,17 +10,19 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 from occtrl.models import DMP
+from occtrl.options import Range
 from occtrl.refine.ilc_dmp import ILCDMP
-from occtrl.viz.plots import plot_ilc_dmp, plot_ilc_dmp_wall, save_figure
+from occtrl.viz.plots import save_figure
+
+from ._figures import plot_ilc_dmp, plot_ilc_dmp_wall
 
 NAME = "ilc_dmp"
 DESCRIPTION = "ILC-modulated DMP on a 2-D point mass: coupling learned from position error (unknown force) and from contact-force error (wall)"
-OPTIONS = {"trials": int, "n_steps": int}
 
 TAU = 1.0
 
@@ -94,7 +96,18 @@ def run_wall(trials: int, n_steps: int) -> dict[str, Any]:
     return out
 
 
-def run(out_dir: Path, trials: int = 10, n_steps: int = 200) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    trials: Annotated[int, Range(1, 200)] = 10,
+    n_steps: Annotated[int, Range(20, 5000)] = 200,
+) -> dict[str, Any]:
+    """ILC-modulated DMP: coupling learned from the position error under an unknown force, and
+    from the contact-force error against a wall.
+
+    Args:
+        trials: ILC trials after the first.
+        n_steps: time steps of the movement.
+    """
     t, x = demo(n_steps)
     dmp = DMP(n_basis=30).fit([(t, x)])
     dt = TAU / (n_steps - 1)

@@ -13,17 +13,19 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
+from occtrl.options import Range
 from occtrl.progress import Progress
 from occtrl.viz.plots import plt, save_figure
 
+from ._domains import SEED
+
 NAME = "ioc_experiment"
 DESCRIPTION = "Inverse optimal control: LQT weights recovered from demos (variability, KKT, bilevel) vs noise"
-OPTIONS = {"n_demos": int, "T": int, "bilevel": bool, "seed": int}
 
 R_TRUE = 0.01
 NOISE_LEVELS = (0.0, 0.002, 0.01, 0.03)  # state noise, fraction of the motion's extent
@@ -47,7 +49,21 @@ def scale_free_error(Q: np.ndarray, Q_true: np.ndarray) -> np.ndarray:
     return np.linalg.norm(alpha * Q - Q_true, axis=(1, 2)) / np.linalg.norm(Q_true, axis=(1, 2))
 
 
-def run(out_dir: Path, n_demos: int = 8, T: int = 60, bilevel: bool = True, seed: int = 0) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    n_demos: Annotated[int, Range(1, 200)] = 8,
+    T: Annotated[int, Range(5, 500)] = 60,
+    bilevel: bool = True,
+    seed: Annotated[int, SEED] = 0,
+) -> dict[str, Any]:
+    """None
+
+    Args:
+        n_demos: demonstrations per noise level.
+        T: steps per demonstration.
+        bilevel: also run the bilevel method (slowest).
+        seed: random seed.
+    """
     rng = np.random.default_rng(seed)
     system, ref, Q_true = make_problem(T)
     starts = [np.concatenate([rng.normal(scale=0.3, size=2), rng.normal(scale=0.5, size=2)]) for _ in range(n_demos)]

@@ -3,19 +3,31 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
 from occtrl.viz.plots import plt, save_figure
 
+from ._domains import N_LASA_DEMOS, SHAPE
+
 NAME = "lasa_demos"
 DESCRIPTION = "LASA handwriting demos with velocities by finite differences (figure with arrows)"
-OPTIONS = {"shape": str, "n_demos": int}
 
 
-def run(out_dir: Path, shape: str = "Snake", n_demos: int = 7) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 7,
+) -> dict[str, Any]:
+    """Plot the first demos of a LASA shape with velocity arrows; compare our finite
+    differences with the velocities shipped with the data.
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of demonstrations shown.
+    """
     demos = oc.data.lasa(shape)[:n_demos]
     fd = [d.derivative(1, given=False) for d in demos]  # our finite differences
     given = [d.derivative(1) for d in demos]  # velocities shipped with the data set

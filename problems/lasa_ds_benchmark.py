@@ -6,19 +6,19 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
-from occtrl.data import multi_model_names
+from occtrl.data import lasa_names, multi_model_names
 from occtrl.ds.benchmark import DEFAULT_METHODS, METHODS, format_tables, make_policy, run_benchmark, single_pattern_names
+from occtrl.options import Choices, Range
 from occtrl.viz.flow import grid_2d, plot_flow_field, plt
 from occtrl.viz.plots import save_figure
 
 NAME = "lasa_ds_benchmark"
 DESCRIPTION = "LASA benchmark of GMR-DS, SEDS, CLF-DM and the diffeomorphic DS (tables + flow fields)"
-OPTIONS = {"shapes": str, "methods": str, "workers": int, "horizon": float, "figure_shapes": str, "progress": bool}
 
 
 def _flow_figure(shape: str, methods: list[str], out: Path) -> None:
@@ -50,13 +50,23 @@ def _flow_figure(shape: str, methods: list[str], out: Path) -> None:
 
 def run(
     out_dir: Path,
-    shapes: str = "Angle,CShape,GShape,Sine,Snake",
-    methods: str = ",".join(DEFAULT_METHODS),
-    workers: int = 2,
-    horizon: float = 30.0,
-    figure_shapes: str = "Snake,Angle",
+    shapes: Annotated[str, Choices(lasa_names, what="LASA shape", multiple=True, extra=("all",))] = "Angle,CShape,GShape,Sine,Snake",
+    methods: Annotated[str, Choices(METHODS, what="method", multiple=True)] = ",".join(DEFAULT_METHODS),
+    workers: Annotated[int, Range(1, 64)] = 2,
+    horizon: Annotated[float, Range(0.0, 1000.0, open_lo=True)] = 30.0,
+    figure_shapes: Annotated[str, Choices(lasa_names, what="LASA shape", multiple=True, allow_empty=True)] = "Snake,Angle",
     progress: bool = True,
 ) -> dict[str, Any]:
+    """The benchmark over shapes and methods: tables.txt, the per-shape results, flow-field figures.
+
+    Args:
+        shapes: comma-separated LASA shapes, or all (the 26 + 4 shapes).
+        methods: comma-separated methods.
+        workers: worker processes.
+        horizon: length of the convergence rollouts, in multiples of a demo's number of samples.
+        figure_shapes: comma-separated shapes drawn as flow fields (empty: none).
+        progress: show progress on stderr.
+    """
     names = single_pattern_names() + multi_model_names() if shapes == "all" else [s for s in shapes.split(",") if s]
     meths = [m for m in methods.split(",") if m]
     results = run_benchmark(names, meths, max_workers=workers, horizon=horizon, progress=progress)

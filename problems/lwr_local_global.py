@@ -3,27 +3,40 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
 from occtrl.models import LWR
 from occtrl.models.basis import RadialBasis
+from occtrl.options import Range
 from occtrl.viz.plots import plt, save_figure
+
+from ._domains import SHAPE
 
 NAME = "lwr_local_global"
 DESCRIPTION = "Fig. 2: LWR with many local lines, fewer local polynomials, one global polynomial"
-OPTIONS = {"shape": str, "T": int, "overlap": float}
 
 # (K basis functions, degree of the local polynomials), from local to global
 CONFIGS = ((16, 1), (8, 2), (4, 4), (2, 7), (1, 9))
 
 
-def run(out_dir: Path, shape: str = "Snake", T: int = 400, overlap: float = 0.3) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    shape: Annotated[str, SHAPE] = "Snake",
+    T: Annotated[int, Range(50, 5000)] = 400,
+    overlap: Annotated[float, Range(0.01, 0.99)] = 0.3,
+) -> dict[str, Any]:
     """Fit x2(t) of the first LASA demo (resampled to ``T`` samples) with LWR for each
     (K, degree) of ``CONFIGS``: fewer basis functions as the degree rises; RBFs evenly
-    spread, ``overlap`` = value of an RBF at its neighbour's centre."""
+    spread, ``overlap`` = value of an RBF at its neighbour's centre.
+
+    Args:
+        shape: LASA shape.
+        T: samples of the demo.
+        overlap: value of an RBF at its neighbour's centre.
+    """
     d = oc.data.lasa(shape)[:1].resample(T)[0]
     t, y = d.t, d.x[:, 1]
     degree_global = CONFIGS[-1][1]

@@ -18,18 +18,20 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import pinocchio as pin
 
 import occtrl as oc
+from occtrl.options import Choices, Range
 from occtrl.progress import Progress, stage
 from occtrl.viz.plots import plt, save_figure
 
+from ._domains import SEED
+
 NAME = "mpc_bimanual_talos"
 DESCRIPTION = "TP-GMM Reference -> task-space MPC replanning every step -> strict IK on Talos; moving object, torso push"
-OPTIONS = {"n_demos": int, "steps": int, "settle": int, "horizon": int, "html": bool, "seed": int, "solver": str}
 
 DT = 0.02  # control step, s
 HALF_WIDTH = 0.20  # half the box width: grasp points at ±HALF_WIDTH on the object's y axis, m
@@ -74,14 +76,26 @@ def expert_demo(system: oc.control.Integrator, start: np.ndarray, p_obj: np.ndar
 
 def run(
     out_dir: Path,
-    n_demos: int = 12,
-    steps: int = 150,
-    settle: int = 25,
-    horizon: int = 25,
+    n_demos: Annotated[int, Range(2, 100)] = 12,
+    steps: Annotated[int, Range(20, 2000)] = 150,
+    settle: Annotated[int, Range(0, 1000)] = 25,
+    horizon: Annotated[int, Range(2, 200)] = 25,
     html: bool = True,
-    seed: int = 0,
-    solver: str = "osqp",
+    seed: Annotated[int, SEED] = 0,
+    solver: Annotated[str, Choices(("osqp", "daqp", "proxqp"), what="QP solver")] = "osqp",
 ) -> dict[str, Any]:
+    """TP-GMM on expert bimanual reaches in two frames (start, object); task-space MPC on the
+    Reference it gives for the current object pose, replanned every step; strict IK on Talos.
+
+    Args:
+        n_demos: expert demonstrations the TP-GMM is fitted on.
+        steps: control steps of the task (and samples per demo).
+        settle: steps after the task, holding the grasp.
+        horizon: MPC horizon [steps].
+        html: write the Meshcat animation.
+        seed: random seed.
+        solver: QP solver of the MPC.
+    """
     rng = np.random.default_rng(seed)
     robot = oc.robots.load("talos")
     q = robot.q0.copy()

@@ -15,19 +15,22 @@ breaks the exact hierarchy); the metrics report that it never left them."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import pinocchio as pin
 
 from occtrl.ik import IK, ComTask, FrameTask, PostureTask
+from occtrl.options import Range
 from occtrl.refine.priority_recognition import recognize_priorities, task_rows_along
 from occtrl.robots import load
-from occtrl.viz.plots import plot_priority_recognition, save_figure
+from occtrl.viz.plots import save_figure
+
+from ._domains import SEED
+from ._figures import plot_priority_recognition
 
 NAME = "priority_recognition"
 DESCRIPTION = "Recover a Talos task hierarchy (hand, CoM, posture) among distractors from joint motion by nullspace residuals"
-OPTIONS = {"n_steps": int, "seed": int}
 NAMES = ["feet", "right hand", "left hand", "CoM", "head orientation", "posture"]
 TRUE = [1, 3, 5]
 DISTRACTORS = [2, 4]
@@ -71,7 +74,17 @@ def demonstrate(n_steps: int = 100, dt: float = 0.02) -> dict[str, Any]:
     return {"dq": dqs, "A": A, "b": b, "damping": ik.damping, "steps_outside_limits": out, "nv": robot.nv}
 
 
-def run(out_dir: Path, n_steps: int = 100, seed: int = 0) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    n_steps: Annotated[int, Range(10, 2000)] = 100,
+    seed: Annotated[int, SEED] = 0,
+) -> dict[str, Any]:
+    """Recover the task hierarchy of a Talos motion among distractor tasks, at several noise levels.
+
+    Args:
+        n_steps: time steps of the demonstrated motion.
+        seed: random seed.
+    """
     d = demonstrate(n_steps)
     rng = np.random.default_rng(seed)
     scale = np.sqrt(np.mean(d["dq"] ** 2))

@@ -7,20 +7,23 @@ priority of A over B switches from 1 to 0 at mid-motion."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 from occtrl.exceptions import UnknownNameError
 from occtrl.ik import IK, FrameTask
+from occtrl.options import Choices, Range
 from occtrl.refine import CMAES, optimize
 from occtrl.refine.priority_weights import ConflictingTasksCost, PriorityProfile
 from occtrl.robots import load, planar_arm
-from occtrl.viz.plots import plot_priority_weights, save_figure
+from occtrl.viz.plots import save_figure
+
+from ._domains import SEED
+from ._figures import plot_priority_weights
 
 NAME = "priority_weights"
 DESCRIPTION = "CMA-ES learns an RBF priority profile alpha(t) between two conflicting tasks (planar 3-link arm)"
-OPTIONS = {"updates": int, "n_steps": int, "seed": int, "robot": str}
 
 
 def make_cost(n_steps: int = 50, n_basis: int = 6, robot: str = "planar") -> ConflictingTasksCost:
@@ -51,7 +54,21 @@ def make_cost(n_steps: int = 50, n_basis: int = 6, robot: str = "planar") -> Con
     return ConflictingTasksCost(ik, a, b, None, None, wa, wb, q0, 0.05, PriorityProfile(n_basis, n_steps))
 
 
-def run(out_dir: Path, updates: int = 20, n_steps: int = 50, seed: int = 0, robot: str = "planar") -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    updates: Annotated[int, Range(1, 1000)] = 20,
+    n_steps: Annotated[int, Range(5, 1000)] = 50,
+    seed: Annotated[int, SEED] = 0,
+    robot: Annotated[str, Choices(("planar", "talos"), what="robot")] = "planar",
+) -> dict[str, Any]:
+    """CMA-ES learns the RBF priority profile alpha(t) between two conflicting tasks.
+
+    Args:
+        updates: CMA-ES updates.
+        n_steps: IK steps of a rollout.
+        seed: random seed.
+        robot: planar 3-link arm or Talos (feet held).
+    """
     cost = make_cost(n_steps, robot=robot)
     K = cost.profile.n_basis
     opt = CMAES(np.zeros(K), 9.0, n_samples=10, random_state=seed)

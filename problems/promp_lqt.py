@@ -3,29 +3,31 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
 from occtrl.models import ProMP
+from occtrl.options import Range
 from occtrl.viz.plots import plot_band, plt, save_figure
+
+from ._domains import POSITIVE, SEED, SHAPE
 
 NAME = "promp_lqt"
 DESCRIPTION = "ProMP conditioned on via-points -> Reference [x, dx] with full precisions -> LQT tracking"
-OPTIONS = {"shape": str, "n_demos": int, "n_basis": int, "T": int, "R": float, "via_sd_mm": float, "min_eigenvalue": float, "seed": int}
 
 
 def run(
     out_dir: Path,
-    shape: str = "Snake",
-    n_demos: int = 7,
-    n_basis: int = 15,
-    T: int = 200,
-    R: float = 1e-4,
-    via_sd_mm: float = 0.2,
-    min_eigenvalue: float = 1.0,
-    seed: int = 0,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, Range(2, 7)] = 7,
+    n_basis: Annotated[int, Range(2, 100)] = 15,
+    T: Annotated[int, Range(20, 2000)] = 200,
+    R: Annotated[float, POSITIVE] = 1e-4,
+    via_sd_mm: Annotated[float, POSITIVE] = 0.2,
+    min_eigenvalue: Annotated[float, Range(0.0, 1e6)] = 1.0,
+    seed: Annotated[int, SEED] = 0,
 ) -> dict[str, Any]:
     """A ProMP (``n_basis`` RBFs) on LASA demos 2 .. ``n_demos``; conditioned on two points
     of the held-out demo 1 (at 30 % and 65 % of the movement, standard deviation
@@ -33,7 +35,18 @@ def run(
     (acceleration commands, control weight ``R``) from the training demos' mean start, at
     rest. ``min_eigenvalue`` (mm^2) floors the weight covariance: with six demos it has
     rank six, and the floor lets the movement bend locally towards a via-point instead of
-    only along the six demonstrated modes."""
+    only along the six demonstrated modes.
+
+    Args:
+        shape: LASA shape.
+        n_demos: LASA demonstrations (the first is held out).
+        n_basis: RBFs per dimension.
+        T: steps of the Reference.
+        R: LQT control weight.
+        via_sd_mm: standard deviation of the via-points [mm].
+        min_eigenvalue: floor of the weight covariance's eigenvalues [mm^2].
+        seed: random seed.
+    """
     demos = oc.data.lasa(shape)[:n_demos]
     held_out = demos[0].resample(T).x
     demos = demos[1:]

@@ -4,25 +4,42 @@ retrieving a smooth trajectory distribution from a step-wise state sequence (eq.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
 from occtrl.models import TrajectoryGMM, dynamic_operator, trajectory_from_states
+from occtrl.options import Range
 from occtrl.viz.plots import plot_band, plot_gaussians, plot_matrix, plt, save_figure
+
+from ._domains import N_LASA_DEMOS, SEED, SHAPE
 
 NAME = "trajectory_gmm"
 DESCRIPTION = "Fig. 9: trajectory-GMM from piecewise demos; step-wise states vs C = 3 retrieval with covariance"
-OPTIONS = {"shape": str, "n_demos": int, "n_states": int, "T": int, "seed": int}
 
 
-def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, n_states: int = 8, T: int = 200, seed: int = 0) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 5,
+    n_states: Annotated[int, Range(1, 30)] = 8,
+    T: Annotated[int, Range(20, 400)] = 200,
+    seed: Annotated[int, SEED] = 0,
+) -> dict[str, Any]:
     """Each of the ``n_demos`` LASA demos (resampled to ``T`` steps) is cut to a random piece
     covering 45-80 % of it, so the pieces are neither complete nor time-aligned. A GMM with
     ``n_states`` states on ``[x, dx, ddx]`` (C = 3) and one on ``x`` only (C = 1) are fitted
     on the pieces; the state sequence read from the first (complete) demo is turned into a
-    trajectory by eq. 36."""
+    trajectory by eq. 36.
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        n_states: states of the trajectory-GMM.
+        T: steps per demo (the dense check solves a 6T x 6T system).
+        seed: random seed.
+    """
     rng = np.random.default_rng(seed)
     demos = oc.data.lasa(shape)[:n_demos].resample(T)
     dt = float(demos[0].t[1] - demos[0].t[0])

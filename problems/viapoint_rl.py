@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
+from occtrl.options import Range
 from occtrl.refine import ViapointTask
 from occtrl.refine.benchmark import learning_curves, rollouts_to_reach
 from occtrl.viz.plots import plt, save_figure
 
 NAME = "viapoint_rl"
 DESCRIPTION = "CEM, PoWER, PI-BB, PI2-CMA, CMA-ES, mixture search on the dmpbbo via-point task (learning curves)"
-OPTIONS = {"seeds": int, "updates": int}
 THRESHOLD = 1.1 * 0.0522
 
 
@@ -36,7 +36,17 @@ def plot_curves(curves: dict[str, dict[str, Any]], path: Path, title: str, thres
     save_figure(fig, path)
 
 
-def run(out_dir: Path, seeds: int = 10, updates: int = 50) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    seeds: Annotated[int, Range(1, 100)] = 10,
+    updates: Annotated[int, Range(1, 1000)] = 50,
+) -> dict[str, Any]:
+    """Learning curves of the policy-search methods on the via-point task, over seeds.
+
+    Args:
+        seeds: random seeds per method.
+        updates: policy updates per run.
+    """
     task = ViapointTask(1)
     _, jstar = task.optimum()
     metrics: dict[str, Any] = {"J_star": jstar}

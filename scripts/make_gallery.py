@@ -18,7 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from occtrl import problems  # noqa: E402
+from occtrl import catalog  # noqa: E402
 
 #: the figure that represents each problem (default: the first PNG it writes)
 GALLERY = {
@@ -53,7 +53,7 @@ def main() -> None:
     args = ap.parse_args()
     gallery = ROOT / "docs" / "gallery"
     gallery.mkdir(parents=True, exist_ok=True)
-    probs = problems.discover()
+    probs = catalog.discover()
     for name, prob in probs.items():
         if args.readme_only or (args.only and name not in args.only):
             continue

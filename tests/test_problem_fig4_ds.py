@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_fig4_panels_converge(tmp_path):
-    m = problems.get("fig4_ds").run(tmp_path, grid=20)
+    m = catalog.get("fig4_ds").run(tmp_path, grid=20)
     assert not m["omitted"] and len(m["panels"]) == 5
     for name, r in m["methods"].items():
         if "converged" in r:

@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_gpr_confidence_against_gmr_variation(tmp_path):
-    m = problems.get("gpr_gmr").run(tmp_path, T=40, n_demos=3)
+    m = catalog.get("gpr_gmr").run(tmp_path, T=40, n_demos=3)
     assert m["gpr_rmse_observed_mm"] < 1.5 and m["gmr_rmse_observed_mm"] < 1.5
     # GPR: confidence of the mean estimate, small on data, growing over the missing portion
     assert m["gpr_std_gap_over_observed"] > 1.5

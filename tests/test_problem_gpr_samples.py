@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_gpr_samples_fig7(tmp_path):
-    m = problems.get("gpr_samples").run(tmp_path, n_samples=3)
+    m = catalog.get("gpr_samples").run(tmp_path, n_samples=3)
     # the posterior is tight at the data for both kernels (noise ~ 0.05^2)
     assert m["RBF_max_std_at_data"] < 0.1 and m["periodic_max_std_at_data"] < 0.1
     # the data are two periods of a sine: the periodic kernel explains them better

@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_hsmm_lqt_reproduces_from_perturbed_starts(tmp_path):
-    m = problems.get("hsmm_lqt").run(tmp_path, n_demos=3, T=100, n_states=5, n_repro=3)
+    m = catalog.get("hsmm_lqt").run(tmp_path, n_demos=3, T=100, n_states=5, n_repro=3)
     assert m["reproduction_rmse_mm"] < 1.5  # nominal reproduction against the demos' mean
     assert m["reproduction_rmse_mm"] < m["demo_spread_rmse_mm"]
     assert m["final_error_max_mm"] < 1.5  # every perturbed start reaches the end

@@ -2,11 +2,11 @@ import json
 
 import pytest
 
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_main_job_is_the_default_and_meets_its_thresholds(tmp_path):
-    prob = problems.get(None)
+    prob = catalog.get(None)
     assert prob.name == "hsmm_lqt_talos"
     m = prob.run(tmp_path, T=100, approach_steps=25, html=False)
     assert m["hand_tracking_rms_mm"] <= 5.0

@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_weighted_ik_matches_fig16_closed_forms(tmp_path):
-    m = problems.get("ik_weights").run(tmp_path, steps=100)
+    m = catalog.get("ik_weights").run(tmp_path, steps=100)
     # the weighted QP step equals the chapter's right / left weighted pseudoinverses
     assert m["right_pinv_rel_error"] < 1e-4
     assert m["left_pinv_rel_error"] < 1e-4

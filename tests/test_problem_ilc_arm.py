@@ -1,10 +1,10 @@
 import json
 
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_ilc_arm_error_falls_tenfold_in_ten_trials(tmp_path):
-    m = problems.get("ilc_arm").run(tmp_path, trials=10, periods=6)
+    m = catalog.get("ilc_arm").run(tmp_path, trials=10, periods=6)
     assert m["ilc_reduction"] >= 10.0 and m["ilc_monotone"]
     assert m["eq69_factor"] < 1.0
     assert m["rc_reduction"] > 2.0

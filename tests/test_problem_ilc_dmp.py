@@ -1,10 +1,10 @@
 import json
 
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_ilc_dmp_error_falls_tenfold(tmp_path):
-    m = problems.get("ilc_dmp").run(tmp_path, trials=10, n_steps=200)
+    m = catalog.get("ilc_dmp").run(tmp_path, trials=10, n_steps=200)
     assert m["reduction"] >= m["threshold_reduction"] and m["monotone"]
     assert json.loads((tmp_path / "metrics.json").read_text())["reduction"] == m["reduction"]
     assert (tmp_path / "ilc_dmp.png").stat().st_size > 10_000

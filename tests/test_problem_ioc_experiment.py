@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_ioc_recovers_weights_on_noiseless_demos_and_degrades_with_noise(tmp_path):
-    m = problems.get("ioc_experiment").run(tmp_path, n_demos=5, T=30, bilevel=True)
+    m = catalog.get("ioc_experiment").run(tmp_path, n_demos=5, T=30, bilevel=True)
     assert m["kkt/noise_0/max_rel_error"] < 0.05
     assert m["bilevel/noise_0/max_rel_error"] < 0.05
     assert m["bilevel/noise_0.002/max_rel_error"] < 0.5  # graceful: still informative

@@ -1,10 +1,10 @@
 import json
 
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_priority_recognition_recovers_talos_hierarchy(tmp_path):
-    m = problems.get("priority_recognition").run(tmp_path, n_steps=100)
+    m = catalog.get("priority_recognition").run(tmp_path, n_steps=100)
     for key in ("noise0", "noise0.01", "noise0.05"):
         assert m[f"{key}_consistent"] and m[f"{key}_distractors_rejected"]
         assert m[f"{key}_order"][-1] == "posture"  # in conflict with all above: ordered for sure

@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_priority_weights_learns_the_switch(tmp_path):
-    m = problems.get("priority_weights").run(tmp_path, updates=8, n_steps=30)
+    m = catalog.get("priority_weights").run(tmp_path, updates=8, n_steps=30)
     # reduced run (80 rollouts): the switch is found, not yet sharpened
     assert m["ratio_to_best_constant"] < m["threshold_ratio"]
     assert m["alpha_mean_before_switch"] > 0.9 and m["alpha_min_after_switch"] < 0.7

@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_promp_via_points_tracked_by_lqt(tmp_path):
-    m = problems.get("promp_lqt").run(tmp_path, T=120)
+    m = catalog.get("promp_lqt").run(tmp_path, T=120)
     assert m["via_error_promp_mm"] < 0.5  # the conditioned mean passes the via-points
     assert m["via_error_lqt_mm"] < 0.5  # and so does the LQT tracking of its Reference
     assert m["posterior_sd_at_via_mm"] < 0.2 * m["prior_sd_at_via_mm"]

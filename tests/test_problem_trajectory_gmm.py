@@ -1,8 +1,8 @@
-from occtrl import problems
+from occtrl import catalog
 
 
 def test_trajectory_gmm_retrieval_is_smooth_and_exact(tmp_path):
-    m = problems.get("trajectory_gmm").run(tmp_path, T=100, n_states=6)
+    m = catalog.get("trajectory_gmm").run(tmp_path, T=100, n_states=6)
     assert m["c1_vs_stepwise_max_mm"] < 1e-9  # C = 1: Phi = I, the step-wise means
     assert m["eq36_vs_dense_max_mm"] < 1e-6  # banded Cholesky = dense solve
     assert m["smoothing_ratio"] < 0.3  # the dynamic features remove the steps
