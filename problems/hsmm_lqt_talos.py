@@ -191,7 +191,7 @@ def run(
 
     html_file = None
     if html:
-        with oc.viz.MeshcatViewer(robot) as viewer:
+        with oc.viz.MeshcatViewer(robot, server=False) as viewer:
             viewer.draw_path("plan", plan)
             html_file = viewer.save_html(out_dir / "talos.html", qs, dt=dt, com=True, targets={"hand_target": np.vstack([targets[:1], targets])})
     np.savez(out_dir / "trajectory.npz", q=qs, plan=plan, hand=hand_path, lqt_x=sol.x, mu=ref.mu, Q=ref.Q, states=ref.states)

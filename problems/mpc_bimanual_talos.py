@@ -207,7 +207,7 @@ def run(
     fig.tight_layout()
     save_figure(fig, out_dir / "mpc_bimanual.png")
     if html:
-        with oc.viz.MeshcatViewer(robot) as viewer:
+        with oc.viz.MeshcatViewer(robot, server=False) as viewer:
             for g, nm in ((grasp_points(*pose_a), "grasp_before"), (grasp_points(*pose_b), "grasp_after")):
                 viewer.draw_target(nm + "_left", g[:3], radius=0.02)
                 viewer.draw_target(nm + "_right", g[3:], radius=0.02)

@@ -6,7 +6,6 @@ import json
 import os
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
@@ -117,6 +116,8 @@ def test_a_problems_folder_in_the_working_directory_cannot_shadow(tmp_path):
 
 def test_problems_are_data_of_the_install_not_a_package(tmp_path, monkeypatch):
     from setuptools import find_packages
+
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
 
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     packages = find_packages(str(ROOT), include=cfg["packages"]["find"]["include"])

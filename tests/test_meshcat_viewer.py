@@ -50,7 +50,7 @@ def talos(tmp_path_factory):
         viewer.draw_path("line", [[0.3, -0.5, 0.8], [0.4, -0.4, 1.0], [0.5, -0.3, 0.9]])
         hand = np.stack([robot.frame_placement(q, "right_hand").translation for q in qs])
         viewer.save_html(path, qs, dt=DT, loop=False, com=True, targets={"hand": hand})
-        proc = viewer.visualizer.window.server_proc
+        proc = viewer.server.proc
     return robot, qs, path, path.read_text(encoding="utf-8"), proc
 
 
@@ -140,7 +140,7 @@ def test_robot_without_meshes_is_drawn_as_a_skeleton(tmp_path) -> None:
             viewer.save_html(tmp_path / "x.html", qs[:, :5])
         with pytest.raises(InputError, match="marker name"):
             viewer.draw_target("a/b", [0, 0, 1])
-        proc = viewer.visualizer.window.server_proc
+        proc = viewer.server.proc
     finally:
         viewer.close()
     assert proc.poll() is not None

@@ -1,10 +1,16 @@
 """Meshcat viewer of an occtrl :class:`~occtrl.robots.Robot`: live, and as one HTML file.
 
-Wraps :class:`pinocchio.visualize.MeshcatVisualizer` (it loads the robot's meshes) on a
-Meshcat server of its own: ``meshcat.Visualizer()`` starts one as a subprocess, with zmq
-and the web page on 127.0.0.1 (ports 6000 and 7000, or the next free ones). The viewer
-owns that process and ends it in :meth:`MeshcatViewer.close` (also on ``with`` exit and
-at interpreter exit); with ``zmq_url`` it connects to a running server and leaves it be.
+Wraps :class:`pinocchio.visualize.MeshcatVisualizer` (it reads the robot's mesh files) on
+a Meshcat scene of its own:
+
+- ``server=True`` (default): a private :class:`~occtrl.viz.meshcat_server.MeshcatServer`
+  whose zmq socket and web page listen on ``host`` only (``127.0.0.1`` unless asked), and
+  which ends with this process, even if it is killed; the viewer ends it in
+  :meth:`MeshcatViewer.close` (also on ``with`` exit and at interpreter exit);
+- ``server=False``: no process and no socket, the scene is kept in this process
+  (:class:`~occtrl.viz.scene_recorder.SceneRecorder`), for pages written with
+  :meth:`MeshcatViewer.save_html`;
+- ``zmq_url``: connect to a running server and leave it be.
 
 :meth:`MeshcatViewer.save_html` writes a self-contained animated page: the viewer's
 JavaScript, the meshes and the trajectory as keyframes (one ``three.js`` animation track
@@ -26,6 +32,8 @@ import pinocchio as pin
 
 from .._validation import as_array, check_finite
 from ..exceptions import InputError, OcctrlError
+from .keyframes import animation_command, continuous, quaternions_xyzw
+from .visual_geometry import visual_model
 
 #: XML namespace identifiers inside three.js (``createElementNS``): names, never fetched.
 _NAMESPACE_URIS = ("http://www.w3.org/1999/xhtml", "http://www.w3.org/2000/svg")
@@ -71,29 +79,19 @@ def external_urls(html: str) -> list[str]:
     return sorted({u for u in _URL.findall(html) if u not in _NAMESPACE_URIS})
 
 
-def _quaternion_xyzw(T: np.ndarray) -> list[float]:
-    """Rotation part of a (possibly scaled or mirrored) homogeneous transform as three.js's
-    ``Matrix4.decompose`` sees it: columns normalized, and the first one negated when the
-    determinant is negative (mirrored meshes, e.g. Talos's ``scale="1 -1 1"``). Keyframes
-    must use the same split as the static transform or mirrored bodies turn by 180 deg."""
-    R = np.array(T[:3, :3], dtype=float)
-    s = np.linalg.norm(R, axis=0)
-    if np.linalg.det(R) < 0:
-        s[0] = -s[0]
-    q = pin.Quaternion(R / s)
-    q.normalize()
-    return [q.x, q.y, q.z, q.w]
-
-
 class MeshcatViewer:
     """Show a robot in Meshcat: configurations, trajectories, targets, frames, the CoM.
 
     Args:
-        robot: an occtrl robot (``robot.model``, ``robot.visual_model``, ``robot.collision_model``).
-        zmq_url: a running Meshcat server's zmq address (``"tcp://127.0.0.1:6000"``); None
-            starts a private headless server on 127.0.0.1.
+        robot: an occtrl robot (``robot.model``; its URDF for the meshes).
+        zmq_url: a running Meshcat server's zmq address (``"tcp://127.0.0.1:6000"``) to
+            connect to; None starts a private server (or none, see ``server``).
         open: open the viewer page in the system browser.
         collisions: also load the collision geometry (hidden; it doubles the HTML size).
+        host: address the private server listens on: ``"127.0.0.1"`` (this machine only)
+            or e.g. ``"0.0.0.0"`` to be reachable from other hosts.
+        server: False to keep the scene in this process with no server (for
+            :meth:`save_html` only: no live page, no port opened).
 
     Example::
 
@@ -102,20 +100,29 @@ class MeshcatViewer:
             viewer.save_html("motion.html", qs, dt=0.01)
     """
 
-    def __init__(self, robot: Any, zmq_url: str | None = None, open: bool = False, collisions: bool = False) -> None:
+    def __init__(self, robot: Any, zmq_url: str | None = None, open: bool = False, collisions: bool = False,
+                 host: str = "127.0.0.1", server: bool = True) -> None:
         import meshcat
         from pinocchio.visualize import MeshcatVisualizer
 
+        from .meshcat_server import MeshcatServer
+        from .scene_recorder import SceneRecorder
+
         self.robot = robot
         self._closed = True
-        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL on start
-            self._vis = meshcat.Visualizer(zmq_url=zmq_url)
+        self._server = None
+        if zmq_url is None and not server:
+            window = SceneRecorder()
+        else:
+            if zmq_url is None:
+                self._server = MeshcatServer(host)
+                zmq_url = self._server.zmq_url
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL
+                window = meshcat.visualizer.ViewerWindow(zmq_url=zmq_url, start_server=False, server_args=[])
+        self._vis = meshcat.Visualizer(window=window)
         self._closed = False
-        self._owns_server = zmq_url is None
-        self._viz = MeshcatVisualizer(
-            robot.model, robot.collision_model if collisions else None, robot.visual_model
-        )
-        self._viz.initViewer(viewer=self._vis, open=open)
+        self._viz = MeshcatVisualizer(robot.model, robot.collision_model if collisions else None, visual_model(robot))
+        self._viz.initViewer(viewer=self._vis, open=open and window.web_url is not None)
         self._root = str(getattr(robot, "name", "robot"))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # geometry types meshcat cannot show
@@ -129,30 +136,36 @@ class MeshcatViewer:
     # ------------------------------------------------------------------ life cycle
     @property
     def url(self) -> str:
-        """Address of the live viewer page (http on 127.0.0.1)."""
-        return self._vis.url()
+        """Address of the live viewer page.
+
+        Raises:
+            OcctrlError: for a viewer made with ``server=False`` (it has no page to serve).
+        """
+        if self._vis.window.web_url is None:
+            raise OcctrlError("this MeshcatViewer has no server (server=False): it only writes HTML pages")
+        return self._vis.window.web_url
 
     @property
     def visualizer(self) -> Any:
         """The underlying ``meshcat.Visualizer`` (to draw anything else)."""
         return self._vis
 
+    @property
+    def server(self) -> Any:
+        """The private :class:`~occtrl.viz.meshcat_server.MeshcatServer` (None without one)."""
+        return self._server
+
     def close(self) -> None:
         """Close the connection and end the server this viewer started. Idempotent."""
         if self._closed:
             return
         self._closed = True
-        window = self._vis.window
-        with contextlib.suppress(Exception):
-            window.zmq_socket.close(linger=0)
-        proc = getattr(window, "server_proc", None)
-        if self._owns_server and proc is not None and proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=10)
-        if proc is not None:
-            for stream in (proc.stdout, proc.stderr):
-                with contextlib.suppress(Exception):
-                    stream.close()
+        socket = getattr(self._vis.window, "zmq_socket", None)
+        if socket is not None:
+            with contextlib.suppress(Exception):
+                socket.close(linger=0)
+        if self._server is not None:
+            self._server.close()
 
     def __enter__(self) -> MeshcatViewer:
         return self
@@ -161,15 +174,17 @@ class MeshcatViewer:
         self.close()
 
     def __del__(self) -> None:
-        with contextlib.suppress(Exception):
+        try:
             self.close()
+        except Exception:  # interpreter shutdown: modules may be gone
+            pass
 
     def _check_open(self) -> None:
         if self._closed:
             raise OcctrlError("MeshcatViewer is closed")
 
     def __repr__(self) -> str:
-        state = "closed" if self._closed else self.url
+        state = "closed" if self._closed else (self._vis.window.web_url or "no server")
         return f"MeshcatViewer({self._root!r}, {state})"
 
     # ------------------------------------------------------------------ configurations
@@ -369,59 +384,52 @@ class MeshcatViewer:
         return out
 
     # ------------------------------------------------------------------ offline HTML
-    def _body_transforms(self, q: np.ndarray) -> dict[str, np.ndarray]:
-        """Viewer node -> world transform (mesh scale included) of every visual at ``q``."""
+    def _body_transforms(self, qs: np.ndarray) -> tuple[list[str], np.ndarray]:
+        """Viewer nodes and their world transforms (T, B, 4, 4) (mesh scale included) along
+        a trajectory."""
         viz = self._viz
         if self._skeleton:
-            return self._skeleton_transforms(q)
-        from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
+            frames = [self._skeleton_transforms(q) for q in qs]
+            nodes = list(frames[0])
+            return nodes, np.array([[f[n] for n in nodes] for f in frames])
+        vm, vd = viz.visual_model, viz.visual_data
+        nodes = [viz.getViewerNodeName(obj, pin.GeometryType.VISUAL) for obj in vm.geometryObjects]
+        scale = np.array([np.r_[obj.meshScale, 1.0] for obj in vm.geometryObjects])  # (B, 4)
+        out = np.empty((len(qs), len(nodes), 4, 4))
+        for t, q in enumerate(qs):
+            pin.forwardKinematics(viz.model, viz.data, q)
+            pin.updateGeometryPlacements(viz.model, viz.data, vm, vd)
+            out[t] = [M.homogeneous for M in vd.oMg]
+        return nodes, out * scale[None, :, None, :]  # columns scaled, as pinocchio's viewer does
 
-        pin.forwardKinematics(viz.model, viz.data, q)
-        pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
-        out = {}
-        for i, obj in enumerate(viz.visual_model.geometryObjects):
-            T = applyScalingOnHomegeneousTransform(viz.visual_data.oMg[i].homogeneous, obj.meshScale)
-            out[viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)] = T
-        return out
-
-    def animation(self, qs: Any, dt: float, com: bool = False, targets: dict[str, Any] | None = None) -> Any:
-        """A ``meshcat.animation.Animation`` of a trajectory (keyframes every ``dt``).
-
-        Args:
-            qs: configurations, shape (T, nq).
-            dt: time step in seconds.
-            com: also animate the CoM marker (drawn if absent).
-            targets: ``{name: positions (T, 3)}`` moving target markers (drawn if absent).
-        """
-        from meshcat.animation import Animation
-
-        qs = self._trajectory(qs)
-        dt = self._dt(dt)
+    def _tracks(self, qs: np.ndarray, com: bool, targets: dict[str, Any] | None) -> dict[str, dict[str, np.ndarray]]:
+        """Keyframe tracks ``{node path: {"position", "quaternion"}}`` of a trajectory (T, nq):
+        every body, the CoM marker and moving targets (markers drawn if absent)."""
         T = qs.shape[0]
-        tracks: dict[str, np.ndarray] = {}
+        markers: dict[str, np.ndarray] = {}
         for name, pos in (targets or {}).items():
             pos = as_array(pos, f"targets[{name!r}]", ndim=2)
             if pos.shape != (T, 3):
                 raise InputError(f"targets[{name!r}]: expected shape ({T}, 3), got {pos.shape}")
             check_finite(pos, f"targets[{name!r}]")
-            tracks[self._node("targets", name)] = pos
+            markers[self._node("targets", name)] = pos
+            self.draw_target(name, pos[0])
         if com:
-            tracks["markers/com"] = np.stack([self.robot.com(q) for q in qs])
-            self.draw_com(tracks["markers/com"][0])
-        for node, pos in tracks.items():
-            if node.startswith("markers/targets/"):
-                self.draw_target(node.rsplit("/", 1)[1], pos[0])
+            markers["markers/com"] = np.stack([self.robot.com(q) for q in qs])
+            self.draw_com(markers["markers/com"][0])
+        nodes, M = self._body_transforms(qs)
+        quat = continuous(quaternions_xyzw(M))
+        tracks = {f"/meshcat/{n}": {"position": M[:, b, :3, 3], "quaternion": quat[:, b]} for b, n in enumerate(nodes)}
+        tracks.update({f"/meshcat/{n}": {"position": pos} for n, pos in markers.items()})
+        return tracks
 
-        anim = Animation(default_framerate=1.0 / dt)
-        for t, q in enumerate(qs):
-            with anim.at_frame(self._vis, t) as frame:
-                for node, M in self._body_transforms(q).items():
-                    clip = frame[node]
-                    clip.set_property("position", "vector3", [float(v) for v in M[:3, 3]])
-                    clip.set_property("quaternion", "quaternion", _quaternion_xyzw(M))
-                for node, pos in tracks.items():
-                    frame[node].set_property("position", "vector3", [float(v) for v in pos[t]])
-        return anim
+    def _send_packed(self, kind: str, path: str, data: bytes) -> None:
+        window = self._vis.window
+        if hasattr(window, "record"):
+            window.record(kind, path, data)
+        else:  # meshcat's zmq protocol: type, path, msgpack
+            window.zmq_socket.send_multipart([kind.encode(), path.encode(), data])
+            window.zmq_socket.recv()
 
     def save_html(
         self,
@@ -443,7 +451,7 @@ class MeshcatViewer:
             dt: time step of ``qs`` in seconds (the page plays in real time).
             loop: repeat the motion forever (else play it once).
             com: animate the CoM marker along the trajectory.
-            targets: ``{name: positions (T, 3)}`` moving target markers.
+            targets: ``{name: positions (T, 3)}`` moving target markers (metres).
 
         Returns:
             the path written.
@@ -455,9 +463,10 @@ class MeshcatViewer:
         path = Path(path)
         if qs is not None:
             qs = self._trajectory(qs)
-            anim = self.animation(qs, dt, com=com, targets=targets)
+            tracks = self._tracks(qs, com, targets)
             self.display(qs[0])  # static transforms carry the mesh scales the keyframes keep
-            self._vis.set_animation(anim, play=True, repetitions=(2**31 - 1) if loop else 1)
+            command = animation_command(tracks, fps=1.0 / self._dt(dt), repetitions=(2**31 - 1) if loop else 1)
+            self._send_packed("set_animation", "", command)
         html = _synchronous_commands(self._vis.static_html())
         bad = external_urls(html)
         if bad:
