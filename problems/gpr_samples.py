@@ -1,5 +1,5 @@
 """Gaussian process regression with an RBF and a periodic kernel (chapter Fig. 7):
-prior samples, posterior samples given a few data points, posterior mean +- 1 std."""
+prior samples, posterior samples given a few data points, posterior mean ± 1 s.d."""
 
 from __future__ import annotations
 
@@ -53,17 +53,17 @@ def run(
         row[2].fill_between(xs, mean - std, mean + std, color="tab:blue", alpha=0.25, lw=0)
         row[2].plot(xs, mean, color="tab:blue", lw=2)
         row[2].plot(x, y, "o", color="tab:red", ms=5)
-        row[0].set_ylabel(f"{name}\nx^O")
+        row[0].set_ylabel(f"{name} kernel\n" + r"output $x^{\mathcal{O}}$")
         for ax in row:
             ax.set_ylim(-3, 3)
         metrics[f"{name}_kernel"] = repr(gpr.kernel_)
         metrics[f"{name}_noise"] = gpr.noise_
         metrics[f"{name}_log_marginal_likelihood"] = gpr.log_marginal_likelihood_value_
         metrics[f"{name}_max_std_at_data"] = float(gpr.predict(x, return_std=True)[1].max())
-    for ax, title in zip(axes[0], ("prior samples", "posterior samples", "posterior mean +- 1 std")):
+    for ax, title in zip(axes[0], ("prior samples", "posterior samples", r"posterior mean $\pm$ 1 s.d.")):
         ax.set_title(title)
     for ax in axes[1]:
-        ax.set_xlabel("x^I")
+        ax.set_xlabel(r"input $x^{\mathcal{I}}$")
     fig.suptitle("Gaussian process regression (eq. 20-24)")
     save_figure(fig, out_dir / "gpr_samples.png")
     return metrics

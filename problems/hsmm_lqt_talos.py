@@ -173,17 +173,22 @@ def run(
     save_figure(fig, out_dir / "activation.png")
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    on_plan = hand_path[approach_steps - 1 :]
+    approach_path = np.vstack([hand_start, hand_path[:approach_steps]])
+    axes[0].plot(approach_path[:, 1], approach_path[:, 2], color="tab:orange", ls=":", lw=1.5,
+                 label=f"approach from half_sitting (min-jerk, {approach_steps * dt:.1f} s; IK)")
     axes[0].plot(plan[:, 1], plan[:, 2], "k--", lw=1.5, label="LQT plan")
-    axes[0].plot(hand_path[:, 1], hand_path[:, 2], color="tab:red", lw=1.0, label="right hand (IK)")
+    axes[0].plot(on_plan[:, 1], on_plan[:, 2], color="tab:red", lw=1.0, label="right hand on the plan (IK)")
     axes[0].plot(*hand_start[1:], "ko", ms=4, label="hand at half_sitting")
+    axes[0].plot(*plan[-1, 1:], "k*", ms=9, label="end of the plan (the LASA target)")
     axes[0].set_xlabel("y [m]")
     axes[0].set_ylabel("z [m]")
     axes[0].set_aspect("equal")
     axes[0].invert_xaxis()  # seen from the front of the robot
-    axes[0].legend(fontsize=8)
-    axes[0].set_title(f"hand path in the plane x = {centre[0]:.2f} m (front view)")
+    axes[0].legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.13))  # below: never over the path
+    axes[0].set_title(f"right hand, front view (plan in the plane x = {centre[0]:.2f} m)")
     axes[1].semilogy(np.arange(len(track)) * dt, np.maximum(1e3 * track, 1e-9), color="tab:red")
-    axes[1].set_xlabel("time [s]")
+    axes[1].set_xlabel("time on the plan [s]")
     axes[1].set_ylabel("hand tracking error [mm]")
     axes[1].set_title(f"RMS {1e3 * np.sqrt(np.mean(track**2)):.3g} mm, feet drift {drift:.2g} m")
     axes[1].grid(alpha=0.3, which="both")

@@ -12,14 +12,16 @@ trace(R) = m), the methods' residuals, and reproductions with the recovered weig
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
+from occtrl.exceptions import ConvergenceWarning
 from occtrl.options import Range
-from occtrl.progress import Progress
+from occtrl.progress import Progress, stage
 from occtrl.viz.plots import plt, save_figure
 
 from ._domains import SEED
@@ -29,6 +31,9 @@ DESCRIPTION = "Inverse optimal control: LQT weights recovered from demos (variab
 
 R_TRUE = 0.01
 NOISE_LEVELS = (0.0, 0.002, 0.01, 0.03)  # state noise, fraction of the motion's extent
+BILEVEL_MAX_ITER = 300
+#: solver statuses that count as converged
+CONVERGED = ("closed form", "Solve_Succeeded", "Solved_To_Acceptable_Level", "Start_Fits_Exactly")
 
 
 def make_problem(T: int = 60, dt: float = 0.05) -> tuple[oc.control.Integrator, oc.Reference, np.ndarray]:
@@ -49,17 +54,39 @@ def scale_free_error(Q: np.ndarray, Q_true: np.ndarray) -> np.ndarray:
     return np.linalg.norm(alpha * Q - Q_true, axis=(1, 2)) / np.linalg.norm(Q_true, axis=(1, 2))
 
 
+def _fit_all(system: Any, ref: oc.Reference, X: np.ndarray, bilevel: bool) -> tuple[dict[str, Any], dict[str, float], dict[str, str]]:
+    """The three estimators on demos X; their fits, times and solver statuses (a bilevel
+    solve that stops early is recorded, not printed as a raw warning)."""
+    fits, timing, status = {}, {}, {}
+    t0 = time.perf_counter()
+    fits["variability"] = oc.control.ioc_variability(X, segments=ref.states)
+    timing["variability"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    fits["kkt"] = oc.control.ioc_kkt(system, X, mu=ref, segments=ref.states)
+    timing["kkt"] = time.perf_counter() - t0
+    status["variability"] = status["kkt"] = "closed form"
+    if bilevel:
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)  # reported through the status
+            fits["bilevel"] = oc.control.ioc_bilevel(system, X, mu=ref, segments=ref.states, init=fits["kkt"], max_iter=BILEVEL_MAX_ITER)
+        timing["bilevel"] = time.perf_counter() - t0
+        status["bilevel"] = str(fits["bilevel"].info["status"])
+    return fits, timing, status
+
+
 def run(
     out_dir: Path,
     n_demos: Annotated[int, Range(1, 200)] = 8,
-    T: Annotated[int, Range(5, 500)] = 60,
+    T: Annotated[int, Range(6, 500)] = 60,
     bilevel: bool = True,
     seed: Annotated[int, SEED] = 0,
 ) -> dict[str, Any]:
-    """None
+    """Recover the LQT weights of noisy demonstrations with the three IOC methods, at four
+    noise levels; a table, metrics (errors, residuals, solver statuses) and a figure.
 
     Args:
-        n_demos: demonstrations per noise level.
+        n_demos: demonstrations per noise level (the variability method needs 2).
         T: steps per demonstration.
         bilevel: also run the bilevel method (slowest).
         seed: random seed.
@@ -74,57 +101,66 @@ def run(
     results: dict[tuple[str, float], Any] = {}
     for noise in Progress(NOISE_LEVELS, "IOC noise levels"):
         X = clean + noise * extent * rng.standard_normal(clean.shape)
-        fits = {}
-        t0 = time.perf_counter()
-        fits["variability"] = oc.control.ioc_variability(X, segments=ref.states)
-        t_var = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        fits["kkt"] = oc.control.ioc_kkt(system, X, mu=ref, segments=ref.states)
-        t_kkt = time.perf_counter() - t0
-        timing = {"variability": t_var, "kkt": t_kkt}
-        if bilevel:
-            t0 = time.perf_counter()
-            fits["bilevel"] = oc.control.ioc_bilevel(system, X, mu=ref, segments=ref.states, init=fits["kkt"])
-            timing["bilevel"] = time.perf_counter() - t0
+        fits, timing, status = _fit_all(system, ref, X, bilevel)
         for name, fit in fits.items():
+            if name == "variability" and n_demos < 2:
+                continue
             err = scale_free_error(fit.Q, Q_true) if name == "variability" else fit.relative_error(Q_true, R_TRUE)
             results[(name, noise)] = fit
             key = f"{name}/noise_{noise:g}"
+            converged = status[name] in CONVERGED
             metrics[f"{key}/max_rel_error"] = float(np.max(err))
             metrics[f"{key}/residual"] = float(fit.residual)
-            table.append((name, noise, err, fit.residual, timing[name]))
+            metrics[f"{key}/solver_status"] = status[name]
+            metrics[f"{key}/converged"] = converged
+            if not converged:
+                stage(f"{name} at noise {noise:g}: not converged ({status[name]}); its errors are marked in the table and figure")
+            table.append((name, noise, err, fit.residual, timing[name], status[name]))
+    (out_dir / "ioc_table.md").write_text(_table(table))
+    fig = _figure(results, metrics, Q_true, system, ref, clean, extent, starts, seed, bilevel, T)
+    save_figure(fig, out_dir / "ioc.png")
+    return metrics
 
-    lines = ["| method | noise | rel. error Q (segments 1, 2, 3) | residual | time [s] |", "|---|---|---|---|---|"]
-    for name, noise, err, res, t in table:
-        lines.append(f"| {name} | {noise:g} | {', '.join(f'{e:.3f}' for e in err)} | {res:.3g} | {t:.3f} |")
-    (out_dir / "ioc_table.md").write_text("\n".join(lines) + "\n")
 
-    # figure: recovered against true diagonal entries, and reproductions
+def _table(rows: list[tuple]) -> str:
+    lines = ["| method | noise | rel. error Q (segments 1, 2, 3) | residual | time [s] | solver |", "|---|---|---|---|---|---|"]
+    for name, noise, err, res, t, status in rows:
+        lines.append(f"| {name} | {noise:g} | {', '.join(f'{e:.3f}' for e in err)} | {res:.3g} | {t:.3f} | {status} |")
+    return "\n".join(lines) + "\n"
+
+
+def _figure(results: dict, metrics: dict, Q_true: np.ndarray, system: Any, ref: oc.Reference, clean: np.ndarray, extent: float,
+            starts: list, seed: int, bilevel: bool, T: int) -> Any:
+    """Recovered against true diagonal entries, error against noise (hollow markers: the
+    solver did not converge), and reproductions with the recovered weights."""
     methods = [m for m in ("variability", "kkt", "bilevel") if (m, 0.0) in results]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
-    truth = np.concatenate([np.diag(q) for q in Q_true]) / R_TRUE * 1.0
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5.2))
+    truth = np.concatenate([np.diag(q) for q in Q_true]) / R_TRUE
     markers = {0.0: "o", 0.002: "s", 0.01: "^", 0.03: "x"}
     for mi, name in enumerate(methods):
         for noise in NOISE_LEVELS:
-            fit = results[(name, noise)]
-            est = np.concatenate([np.diag(q) for q in fit.Q])
+            est = np.concatenate([np.diag(q) for q in results[(name, noise)].Q])
             if name == "variability":
                 est = est * float(np.sum(est * truth) / np.sum(est * est))
             axes[0].loglog(truth, np.maximum(est, 1e-6), markers[noise], color=f"C{mi}", label=f"{name}, noise {noise:g}", ms=5, alpha=0.8)
     lim = [truth.min() / 3, truth.max() * 3]
     axes[0].plot(lim, lim, "k--", lw=0.8)
-    axes[0].set_xlabel("true diag(Q_s) / R  [1/m^2, s^2/m^2 per (m/s^2)^2]")
-    axes[0].set_ylabel("recovered, same scale")
+    axes[0].set_xlabel(r"true diag($Q_s$) / R  [s$^{-4}$ on positions, s$^{-2}$ on velocities]")
+    axes[0].set_ylabel("recovered, same scale (zeros drawn at 1e-6)")
     axes[0].set_title("recovered against true precisions")
-    axes[0].legend(fontsize=6, ncol=2)
+    axes[0].legend(fontsize=6.5, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.14))  # below the axes, off the data
     for mi, name in enumerate(methods):
         errs = [metrics[f"{name}/noise_{n:g}/max_rel_error"] for n in NOISE_LEVELS]
-        axes[1].plot(NOISE_LEVELS, errs, "o-", color=f"C{mi}", label=name)
+        conv = [metrics[f"{name}/noise_{n:g}/converged"] for n in NOISE_LEVELS]
+        axes[1].plot(NOISE_LEVELS, errs, "-", color=f"C{mi}", label=name)
+        for x, e, c in zip(NOISE_LEVELS, errs, conv):
+            axes[1].plot(x, e, "o", color=f"C{mi}", mfc=f"C{mi}" if c else "white", ms=6)
+    axes[1].plot([], [], "o", color="0.4", mfc="white", label="solver did not converge")
     axes[1].set_xlabel("state noise [fraction of the motion's extent]")
     axes[1].set_ylabel("max relative error of Q over segments")
     axes[1].set_yscale("log")
     axes[1].set_title("degradation with noise")
-    axes[1].legend(fontsize=8)
+    axes[1].legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     noisy = NOISE_LEVELS[-2]
     X = clean + noisy * extent * np.random.default_rng(seed + 1).standard_normal(clean.shape)
     for d in X:
@@ -136,8 +172,7 @@ def run(
     axes[2].plot(*ref.mu[[0, T // 3, -1], :2].T, "k*", ms=12)
     axes[2].set_xlabel("x1 [m]")
     axes[2].set_ylabel("x2 [m]")
-    axes[2].set_title(f"demos (noise {noisy:g}, grey) and LQT with recovered weights (red)")
+    axes[2].set_title(f"demos (noise {noisy:g}, grey), LQT with {best.method} weights (red)")
     axes[2].set_aspect("equal", adjustable="datalim")
     fig.tight_layout()
-    save_figure(fig, out_dir / "ioc.png")
-    return metrics
+    return fig

@@ -69,7 +69,9 @@ class IOCResult:
         kkt_residual: relative KKT residual of the demos under the recovered weights
             (every method, when a system is given; else ``nan``).
         method: ``"variability"``, ``"kkt"`` or ``"bilevel"``.
-        info: solver details (status, iterations, whether a projection was needed).
+        info: solver details (status, iterations, whether a projection was needed; for
+            bilevel ``"status"`` is IPOPT's, or ``"Start_Fits_Exactly"`` when the initial
+            weights already explain the demos to rounding and are returned as they are).
     """
 
     Q: np.ndarray
@@ -131,6 +133,8 @@ def _demos(X: Any, n: int | None = None) -> np.ndarray:
                 f"demos: all demonstrations need the same shape (T, n); got {sorted(shapes)} (resample them)"
             )
         arr = np.stack(items)
+    if arr.shape[0] == 0:
+        raise InputError("demos: no demonstration given (M = 0)")
     for j, x in enumerate(arr):
         check_finite(x, f"demo {j}")
     if n is not None and arr.shape[2] != n:
@@ -510,13 +514,21 @@ def ioc_bilevel(
         raise InputError("ioc_bilevel: R must be constant (scalar or (m, m))")
     EQ = _sym_basis(n, Q_form)
     nq = EQ.shape[0]
-    # initial weights
-    Q0 = np.broadcast_to(np.eye(n), (S, n, n)) if init is None else (init.Q if isinstance(init, IOCResult) else init)
+    # initial weights: the given ones or I, whichever the demos fit better. A KKT estimate
+    # from noisy demos can be far off (near-zero weights, where the LQT barely depends on
+    # Q and IPOPT crawls: 6.9e5 relative error after 1000 iterations at 1 % noise in
+    # problems/ioc_experiment.py, against 0.5 % from I)
+    identity = np.broadcast_to(np.eye(n), (S, n, n))
+    Q0 = identity if init is None else (init.Q if isinstance(init, IOCResult) else init)
     Q0 = as_array(Q0, "init", ndim=3)
     if Q0.shape != (S, n, n):
         raise InputError(f"init: expected ({S}, {n}, {n}) precisions, got {Q0.shape}")
     if isinstance(init, IOCResult) and init.R is not None:  # rescale to the fixed R
         Q0 = Q0 * np.trace(Rm) / max(np.trace(init.R), 1e-300)
+    start, fit0 = ("init" if init is not None else "identity"), _rollout_mismatch(system, X, mu_arr, seg, Q0, Rm)
+    if init is not None and (fit_id := _rollout_mismatch(system, X, mu_arr, seg, identity, Rm)) < fit0:
+        Q0, fit0, start = identity, fit_id, "identity (fits the demos better than init)"
+    exact = fit0 <= 1e-10 * float(np.sqrt(np.mean(X**2)))  # the start already explains the demos
     if Q_form == "diag":
         theta_init = np.log(np.concatenate([np.maximum(np.diag(q), 1e-8 * max(np.abs(q).max(), 1.0)) for q in Q0]))
         w = np.log(np.trace(Rm) / m)  # weights within 1e-10 .. 1e10 of trace(R)/m: the fit is flat
@@ -536,10 +548,13 @@ def ioc_bilevel(
         theta, coeffs = _weight_parameters(ca, ca.SX, n, S, Q_form)
         if Q_form == "diag":
             # constraints bilinear in (Q, x) rather than in (exp(phi), x): better Newton steps;
-            # weights relative to the initial ones, bounded like the log parameters above
+            # weights relative to the initial ones, bounded below like the log parameters
+            # above, not above: IPOPT's barrier pulls a weight the demos barely determine
+            # towards the middle of its box, and the middle of [1e-10, 1e10] is 5e9 (with
+            # that bound the weights of ioc_experiment drifted there: 6.9e5 relative error)
             q0 = np.exp(theta_init)
             coeffs = ca.DM(q0) * theta
-            lb_theta, ub_theta = np.exp(lb_theta) / q0, np.exp(ub_theta) / q0
+            lb_theta, ub_theta = np.exp(lb_theta) / q0, np.full(q0.size, np.inf)
             theta_init = np.ones_like(q0)
         Qt0 = np.zeros((T, n, n))
         Qt0[seg >= 0] = Q0[seg[seg >= 0]]
@@ -569,24 +584,37 @@ def ioc_bilevel(
     sol = solver(**args)
     stats = solver.stats()
     status = stats.get("return_status", "")
-    if not stats.get("success", False) and status != "Solved_To_Acceptable_Level":
-        if status in ("Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Small"):
-            warnings.warn(f"ioc_bilevel: IPOPT stopped with {status}", ConvergenceWarning, stacklevel=2)
-        else:
-            raise SolverError(f"ioc_bilevel: IPOPT failed ({status})")
     th = np.asarray(sol["x"]).ravel()[: theta.numel()]
     qv = np.asarray(ca.Function("coeffs", [theta], [coeffs])(th)).ravel().reshape(S, nq)
     Qs = np.einsum("sp,pij->sij", qv, EQ)
+    if not stats.get("success", False) and status != "Solved_To_Acceptable_Level":
+        if exact:  # nothing to improve (noiseless demos and an exact KKT start)
+            Qs, status = np.array(Q0), "Start_Fits_Exactly"
+        elif status in ("Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Small"):
+            warnings.warn(f"ioc_bilevel: IPOPT stopped with {status}", ConvergenceWarning, stacklevel=2)
+        else:
+            raise SolverError(f"ioc_bilevel: IPOPT failed ({status})")
     scale = m / np.trace(Rm)  # report with trace(R) = m
-    res = IOCResult(Qs * scale, Rm * scale, mu_arr, seg, float("nan"), float("nan"), "bilevel",
-                    {"status": status, "iterations": stats.get("iter_count"), "formulation": formulation})  # fmt: skip
+    info = {"status": status, "ipopt_status": stats.get("return_status", ""), "iterations": stats.get("iter_count"),
+            "formulation": formulation, "start": start}  # fmt: skip
+    res = IOCResult(Qs * scale, Rm * scale, mu_arr, seg, float("nan"), float("nan"), "bilevel", info)
     # residual: the RMS mismatch of the LQT solution at the recovered weights (recomputed
     # exactly, whatever the formulation's constraint tolerance)
-    ref = res.reference()
-    fit = np.stack([lqt(system, ref, R=res.R, x0=X[j, 0]).x for j in range(M)])
-    res.residual = float(np.sqrt(np.mean((fit - X) ** 2)))
+    res.residual = _rollout_mismatch(system, X, mu_arr, seg, res.Q, res.R)
     res.kkt_residual = kkt_residual(system, X, res.Q_t, mu_arr, res.R)
     return res
+
+
+def _rollout_mismatch(system: LinearSystem, X: np.ndarray, mu: np.ndarray, seg: np.ndarray, Qs: np.ndarray, R: np.ndarray) -> float:
+    """RMS difference between the demos (M, T, n) and the LQT solutions from their starts
+    under precisions ``Qs`` (S, n, n) per segment and control weight ``R``."""
+    from .lqt import lqt
+
+    Qt = np.zeros((X.shape[1], *Qs.shape[1:]))
+    Qt[seg >= 0] = Qs[seg[seg >= 0]]
+    ref = Reference(mu, Qt)
+    fit = np.stack([lqt(system, ref, R=R, x0=x[0]).x for x in X])
+    return float(np.sqrt(np.mean((fit - X) ** 2)))
 
 
 def _condensed_mismatch(
