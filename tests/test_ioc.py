@@ -167,6 +167,42 @@ def test_ioc_bad_inputs():
         ioc_bilevel(SYSTEM, X, mu=ref, formulation="shooting")
     with pytest.raises(InputError, match="2 demonstrations"):
         ioc_variability(X[:1])
+    for fn in (lambda Z: ioc_kkt(SYSTEM, Z, mu=ref), lambda Z: ioc_bilevel(SYSTEM, Z, mu=ref), lambda Z: ioc_variability(Z)):
+        with pytest.raises(InputError, match="no demonstration given"):
+            fn(X[:0])  # zero demos: an error, not a Reference
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_bilevel_converges_on_noisy_demos_from_a_poor_kkt_start(seed):
+    """At 1 % state noise the KKT estimate collapses towards zero weights (error ~1); from
+    it the bilevel fit used to drift to weights 1e5 x too large (IPOPT's barrier towards the
+    middle of [1e-10, 1e10]). It must reach the optimum: a mismatch no larger than that of
+    the true weights, and weights close to them (the problem of problems/ioc_experiment.py)."""
+    from occtrl.control.ioc import _rollout_mismatch
+
+    seg = np.repeat([0, 1, 2], 20)
+    Q3 = np.array([np.diag([1.0, 0.2, 0.05, 0.05]), np.diag([20.0, 50.0, 0.5, 0.2]), np.diag([100.0, 100.0, 5.0, 5.0])])
+    mu = np.array([[0.0, 0.0, 0.0, 0.0], [0.6, 0.8, 0.0, 0.0], [1.0, 0.2, 0.0, 0.0]])[seg]
+    ref = Reference(mu, Q3[seg], states=seg)
+    rng = np.random.default_rng(seed)  # the draws of ioc_experiment, up to its noise level 0.01
+    starts = [np.concatenate([rng.normal(scale=0.3, size=2), rng.normal(scale=0.5, size=2)]) for _ in range(8)]
+    clean = np.stack([lqt(SYSTEM, ref, R=R_TRUE, x0=x0).x for x0 in starts])
+    for noise in (0.0, 0.002, 0.01):
+        X = clean + noise * np.ptp(clean[:, :, :2]) * rng.standard_normal(clean.shape)
+    kkt = ioc_kkt(SYSTEM, X, mu=ref)
+    assert q_error(kkt, Q3).max() > 0.5  # the poor start
+    res = ioc_bilevel(SYSTEM, X, mu=ref, init=kkt, max_iter=300)
+    assert res.info["status"] == "Solve_Succeeded"
+    assert res.residual <= _rollout_mismatch(SYSTEM, X, mu, seg, Q3, R_TRUE * np.eye(2)) * (1 + 1e-6)
+    assert q_error(res, Q3).max() < 0.1
+
+
+def test_bilevel_keeps_an_exact_start():
+    ref, X = make_demos(M=4)
+    kkt = ioc_kkt(SYSTEM, X, mu=ref)  # exact on noiseless demos
+    res = ioc_bilevel(SYSTEM, X, mu=ref, init=kkt)
+    assert res.info["status"] in ("Solve_Succeeded", "Start_Fits_Exactly")
+    assert q_error(res).max() < 1e-6 and res.residual < 1e-9
 
 
 def test_kkt_with_free_steps_via_points():
