@@ -24,7 +24,7 @@ import numpy as np
 import occtrl as oc
 from occtrl.ds import CLFDM, SEDS, DiffeomorphicDS, dtw
 from occtrl.options import Range
-from occtrl.viz.flow import grid_2d, plot_flow_field, plt
+from occtrl.viz.flow import grid_2d, plot_flow_field, plt, speed
 from occtrl.viz.plots import save_figure
 
 from ._domains import N_LASA_DEMOS, SHAPE
@@ -93,7 +93,9 @@ def run(
     dmp_k: Annotated[int, Range(2, 100)] = 12,
     hsmm_k: Annotated[int, Range(1, 30)] = 7,
 ) -> dict[str, Any]:
-    """None
+    """Fig. 4 of the chapter: the flow fields of five movement representations fitted on the
+    same demonstrations, at four times of a reproduction (time-varying fields for the DMP
+    and LQT + HSMM, autonomous fields for SEDS, CLF-DM and the diffeomorphism).
 
     Args:
         shape: LASA shape.
@@ -136,16 +138,19 @@ def run(
         metrics[name] = {"fit_s": fit_s, "converged": p["converged"],
                          "dtw_to_mean_demo_per_sample_mm": dtw(p["path"][:: max(1, len(p["path"]) // 200)], mean_demo) / 200}
     fracs = FRACS
-    fig, axs = plt.subplots(len(fracs), len(panels), figsize=(4.2 * len(panels), 4.0 * len(fracs)), squeeze=False)
+    fig, axs = plt.subplots(len(fracs), len(panels), figsize=(4.2 * len(panels), 4.3 * len(fracs)), squeeze=False, layout="constrained")
     for j, (name, p) in enumerate(panels.items()):
         path = p["path"]
+        # one colour scale per method (its speeds differ by orders of magnitude from the others')
+        vels = [f[0] for f in p["fields"]] if "fields" in p else [p["vel"]]
+        vmin, vmax = np.quantile(np.concatenate([speed(v) for v in vels]), [0.005, 0.995])
         for i, fr in enumerate(fracs):
             ax = axs[i, j]
             if "fields" in p:  # time-varying field (DMP, LQT + HSMM) at this step
                 vel, energy, n = p["fields"][i]
             else:
                 vel, energy, n = p["vel"], p["energy"], max(1, int(fr * (len(path) - 1)))
-            plot_flow_field(ax, gx, gy, vel, energy)
+            mesh = plot_flow_field(ax, gx, gy, vel, energy, vmin=vmin, vmax=vmax)
             for d in demos:
                 ax.plot(d.x[:, 0], d.x[:, 1], color="0.6", lw=1.0)
             ax.plot(path[: n + 1, 0], path[: n + 1, 1], "r", lw=2.0)
@@ -161,8 +166,11 @@ def run(
                 ax.set_ylabel(f"t = {fr:.2f} T\nx2 [mm]", fontsize=8)
             if i == 0:
                 ax.set_title(name, fontsize=10)
-    fig.suptitle(f"LASA {shape}, first {n_demos} demos: flow fields (colour: log speed; white: energy levels)")
-    fig.tight_layout()
+            if i == len(fracs) - 1:
+                bar = fig.colorbar(mesh, ax=axs[:, j], orientation="horizontal", fraction=0.02, aspect=30)
+                bar.set_label(f"speed [mm/s] ({name.split(' ')[0]})", fontsize=8)
+                bar.ax.tick_params(labelsize=7, which="both")
+    fig.suptitle(f"LASA {shape}, first {n_demos} demos: flow fields (colour: speed; white: energy levels)")
     save_figure(fig, out_dir / "fig4_ds.png")
     np.savez(out_dir / "fig4_ds.npz", gx=gx, gy=gy, **{f"path_{k}": p["path"] for k, p in enumerate(panels.values())})
     return {"shape": shape, "n_demos": n_demos, "panels": list(panels), "methods": metrics, "omitted": omitted}
