@@ -31,45 +31,11 @@ def _forcing_targets(dmp: DMP, demos: oc.data.Demos) -> tuple[np.ndarray, np.nda
     return np.concatenate(S), np.vstack(F)
 
 
-def run(
-    out_dir: Path,
-    shape: Annotated[str, SHAPE] = "Snake",
-    n_demos: Annotated[int, N_LASA_DEMOS] = 5,
-    n_components: Annotated[int, Range(1, 50)] = 8,
-    T: Annotated[int, Range(20, 2000)] = 300,
-) -> dict[str, Any]:
-    """GMR-forcing DMP (``n_components`` Gaussians) and LWR-forcing DMP (as many RBFs) on
-    ``n_demos`` LASA demos resampled to ``T`` samples; rollouts from every demo's start
-    to the common goal.
-
-    Args:
-        shape: LASA shape.
-        n_demos: number of LASA demonstrations used.
-        n_components: Gaussians of the forcing-term GMM (and RBFs of the LWR DMP).
-        T: samples per demo.
-    """
-    demos = oc.data.lasa(shape)[:n_demos].resample(T)
-    gdmp = DMP(forcing="gmr", n_components=n_components).fit(demos)
-    ldmp = DMP(n_basis=max(2, n_components)).fit(demos)
-    s, f = _forcing_targets(gdmp, demos)
-
-    def reproduce(dmp: DMP) -> tuple[list[np.ndarray], float, float]:
-        xs = [dmp.rollout(T, start=d.x[0], goal=d.x[-1], tau=d.duration) for d in demos]
-        rmse = float(np.sqrt(np.mean([np.mean(np.sum((x - d.x) ** 2, axis=1)) for x, d in zip(xs, demos)])))
-        goal = float(max(np.linalg.norm(x[-1] - d.x[-1]) for x, d in zip(xs, demos)))
-        return xs, rmse, goal
-
-    gx, g_rmse, g_goal = reproduce(gdmp)
-    lx, l_rmse, _ = reproduce(ldmp)
-    # generalization: a new goal 10 mm from the demonstrated one (amplitude scaling stretches
-    # each dimension by its new start-goal distance)
-    new_goal = demos[0].x[-1] + np.array([8.0, -6.0])
-    xn = gdmp.rollout(T, start=demos[0].x[0], goal=new_goal)
-    new_goal_err = float(np.linalg.norm(xn[-1] - new_goal))
-    sq = np.linspace(s.min(), 1.0, 300)
-    fm, fc = gdmp.gmm_.regress(sq[:, None], in_dims=[0], out_dims=[1, 2])
-    fit_rmse = float(np.sqrt(np.mean((gdmp.gmm_.regress(s[:, None], in_dims=[0], out_dims=[1, 2])[0] - f) ** 2)))
-
+def _figure(
+    out_dir: Path, *, demos: Any, f: Any, fc: Any, fm: Any, gdmp: Any, gx: Any, ldmp: Any, lx: Any, n_components: Any, new_goal: Any, s: Any, shape:
+    Any, sq: Any, xn: Any,
+) -> None:
+    """Fig. 3: reproductions, the forcing-term GMM and its GMR against the LWR forcing, per dimension."""
     fig, axes = plt.subplots(1, 4, figsize=(19, 4.4), gridspec_kw={"width_ratios": [1.25, 1, 1, 1]})
     ax = axes[0]
     for i, d in enumerate(demos):
@@ -114,6 +80,51 @@ def run(
     ax.grid(alpha=0.3)
     fig.tight_layout()
     save_figure(fig, out_dir / "dmp_gmr.png")
+
+
+def run(
+    out_dir: Path,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 5,
+    n_components: Annotated[int, Range(1, 50)] = 8,
+    T: Annotated[int, Range(20, 2000)] = 300,
+) -> dict[str, Any]:
+    """GMR-forcing DMP (``n_components`` Gaussians) and LWR-forcing DMP (as many RBFs) on
+    ``n_demos`` LASA demos resampled to ``T`` samples; rollouts from every demo's start
+    to the common goal.
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        n_components: Gaussians of the forcing-term GMM (and RBFs of the LWR DMP).
+        T: samples per demo.
+    """
+    demos = oc.data.lasa(shape)[:n_demos].resample(T)
+    gdmp = DMP(forcing="gmr", n_components=n_components).fit(demos)
+    ldmp = DMP(n_basis=max(2, n_components)).fit(demos)
+    s, f = _forcing_targets(gdmp, demos)
+
+    def reproduce(dmp: DMP) -> tuple[list[np.ndarray], float, float]:
+        xs = [dmp.rollout(T, start=d.x[0], goal=d.x[-1], tau=d.duration) for d in demos]
+        rmse = float(np.sqrt(np.mean([np.mean(np.sum((x - d.x) ** 2, axis=1)) for x, d in zip(xs, demos)])))
+        goal = float(max(np.linalg.norm(x[-1] - d.x[-1]) for x, d in zip(xs, demos)))
+        return xs, rmse, goal
+
+    gx, g_rmse, g_goal = reproduce(gdmp)
+    lx, l_rmse, _ = reproduce(ldmp)
+    # generalization: a new goal 10 mm from the demonstrated one (amplitude scaling stretches
+    # each dimension by its new start-goal distance)
+    new_goal = demos[0].x[-1] + np.array([8.0, -6.0])
+    xn = gdmp.rollout(T, start=demos[0].x[0], goal=new_goal)
+    new_goal_err = float(np.linalg.norm(xn[-1] - new_goal))
+    sq = np.linspace(s.min(), 1.0, 300)
+    fm, fc = gdmp.gmm_.regress(sq[:, None], in_dims=[0], out_dims=[1, 2])
+    fit_rmse = float(np.sqrt(np.mean((gdmp.gmm_.regress(s[:, None], in_dims=[0], out_dims=[1, 2])[0] - f) ** 2)))
+
+    _figure(
+        out_dir, demos=demos, f=f, fc=fc, fm=fm, gdmp=gdmp, gx=gx, ldmp=ldmp, lx=lx, n_components=n_components, new_goal=new_goal, s=s, shape=shape,
+        sq=sq, xn=xn,
+    )
     return {
         "gmr_rmse_mm": g_rmse,
         "lwr_rmse_mm": l_rmse,

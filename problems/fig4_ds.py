@@ -83,6 +83,44 @@ def _panel_rows(policy: Any, demos: Any, gx: np.ndarray, gy: np.ndarray, pts: np
     return {"vel": vel, "energy": energy, "path": run.path(0), "steps": int(run.steps[0]), "converged": bool(run.converged[0])}
 
 
+def _figure(out_dir: Path, *, demos: Any, fracs: Any, gx: Any, gy: Any, n_demos: Any, panels: Any, shape: Any) -> None:
+    """The grid of flow fields: one column per method, one row per time step, a speed colour bar per method."""
+    fig, axs = plt.subplots(len(fracs), len(panels), figsize=(4.2 * len(panels), 4.3 * len(fracs)), squeeze=False, layout="constrained")
+    for j, (name, p) in enumerate(panels.items()):
+        path = p["path"]
+        # one colour scale per method (its speeds differ by orders of magnitude from the others')
+        vels = [f[0] for f in p["fields"]] if "fields" in p else [p["vel"]]
+        vmin, vmax = np.quantile(np.concatenate([speed(v) for v in vels]), [0.005, 0.995])
+        for i, fr in enumerate(fracs):
+            ax = axs[i, j]
+            if "fields" in p:  # time-varying field (DMP, LQT + HSMM) at this step
+                vel, energy, n = p["fields"][i]
+            else:
+                vel, energy, n = p["vel"], p["energy"], max(1, int(fr * (len(path) - 1)))
+            mesh = plot_flow_field(ax, gx, gy, vel, energy, vmin=vmin, vmax=vmax)
+            for d in demos:
+                ax.plot(d.x[:, 0], d.x[:, 1], color="0.6", lw=1.0)
+            ax.plot(path[: n + 1, 0], path[: n + 1, 1], "r", lw=2.0)
+            ax.plot(path[n, 0], path[n, 1], "ro", ms=5)
+            ax.tick_params(labelsize=7)
+            if i < len(fracs) - 1:
+                ax.set_xticklabels([])
+            else:
+                ax.set_xlabel("x1 [mm]", fontsize=8)
+            if j > 0:
+                ax.set_yticklabels([])
+            else:
+                ax.set_ylabel(f"t = {fr:.2f} T\nx2 [mm]", fontsize=8)
+            if i == 0:
+                ax.set_title(name, fontsize=10)
+            if i == len(fracs) - 1:
+                bar = fig.colorbar(mesh, ax=axs[:, j], orientation="horizontal", fraction=0.02, aspect=30)
+                bar.set_label(f"speed [mm/s] ({name.split(' ')[0]})", fontsize=8)
+                bar.ax.tick_params(labelsize=7, which="both")
+    fig.suptitle(f"LASA {shape}, first {n_demos} demos: flow fields (colour: speed; white: energy levels)")
+    save_figure(fig, out_dir / "fig4_ds.png")
+
+
 def run(
     out_dir: Path,
     shape: Annotated[str, SHAPE] = "Snake",
@@ -138,39 +176,6 @@ def run(
         metrics[name] = {"fit_s": fit_s, "converged": p["converged"],
                          "dtw_to_mean_demo_per_sample_mm": dtw(p["path"][:: max(1, len(p["path"]) // 200)], mean_demo) / 200}
     fracs = FRACS
-    fig, axs = plt.subplots(len(fracs), len(panels), figsize=(4.2 * len(panels), 4.3 * len(fracs)), squeeze=False, layout="constrained")
-    for j, (name, p) in enumerate(panels.items()):
-        path = p["path"]
-        # one colour scale per method (its speeds differ by orders of magnitude from the others')
-        vels = [f[0] for f in p["fields"]] if "fields" in p else [p["vel"]]
-        vmin, vmax = np.quantile(np.concatenate([speed(v) for v in vels]), [0.005, 0.995])
-        for i, fr in enumerate(fracs):
-            ax = axs[i, j]
-            if "fields" in p:  # time-varying field (DMP, LQT + HSMM) at this step
-                vel, energy, n = p["fields"][i]
-            else:
-                vel, energy, n = p["vel"], p["energy"], max(1, int(fr * (len(path) - 1)))
-            mesh = plot_flow_field(ax, gx, gy, vel, energy, vmin=vmin, vmax=vmax)
-            for d in demos:
-                ax.plot(d.x[:, 0], d.x[:, 1], color="0.6", lw=1.0)
-            ax.plot(path[: n + 1, 0], path[: n + 1, 1], "r", lw=2.0)
-            ax.plot(path[n, 0], path[n, 1], "ro", ms=5)
-            ax.tick_params(labelsize=7)
-            if i < len(fracs) - 1:
-                ax.set_xticklabels([])
-            else:
-                ax.set_xlabel("x1 [mm]", fontsize=8)
-            if j > 0:
-                ax.set_yticklabels([])
-            else:
-                ax.set_ylabel(f"t = {fr:.2f} T\nx2 [mm]", fontsize=8)
-            if i == 0:
-                ax.set_title(name, fontsize=10)
-            if i == len(fracs) - 1:
-                bar = fig.colorbar(mesh, ax=axs[:, j], orientation="horizontal", fraction=0.02, aspect=30)
-                bar.set_label(f"speed [mm/s] ({name.split(' ')[0]})", fontsize=8)
-                bar.ax.tick_params(labelsize=7, which="both")
-    fig.suptitle(f"LASA {shape}, first {n_demos} demos: flow fields (colour: speed; white: energy levels)")
-    save_figure(fig, out_dir / "fig4_ds.png")
+    _figure(out_dir, demos=demos, fracs=fracs, gx=gx, gy=gy, n_demos=n_demos, panels=panels, shape=shape)
     np.savez(out_dir / "fig4_ds.npz", gx=gx, gy=gy, **{f"path_{k}": p["path"] for k, p in enumerate(panels.values())})
     return {"shape": shape, "n_demos": n_demos, "panels": list(panels), "methods": metrics, "omitted": omitted}

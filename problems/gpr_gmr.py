@@ -19,6 +19,47 @@ NAME = "gpr_gmr"
 DESCRIPTION = "Fig. 8: GPR (confidence of the mean, diagonal) against GMR (variation, full covariance) with missing data"
 
 
+def _figure(
+    out_dir: Path, *, X: Any, demos: Any, dur: Any, g_mean: Any, g_std: Any, gap_end: Any, gap_start: Any, gmm: Any, in_gap: Any, keep: Any, m_cov:
+    Any, m_mean: Any, m_std: Any, n_components: Any, n_demos: Any, shape: Any, t: Any, tq: Any,
+) -> None:
+    """Fig. 8: GPR and GMR over time per dimension (the gap shaded) and in the plane, with their covariances."""
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8.5), gridspec_kw={"width_ratios": [1, 1, 1.1]})
+    for r, (name, mean, sd, cov) in enumerate(
+        [("GPR", g_mean, np.column_stack([g_std, g_std]), None), (f"GMR (K = {n_components})", m_mean, m_std, m_cov)]
+    ):
+        col = "tab:blue" if r == 0 else "tab:green"
+        for j in range(2):
+            ax = axes[r, j]
+            ax.axvspan(gap_start * dur, gap_end * dur, color="0.92", label="missing data")
+            ax.plot(t, X[:, j], ".", color="0.4", ms=3, label="datapoints")
+            plot_band(ax, tq, mean[:, j], sd[:, j], color=col, label=f"{name} mean, 1 s.d.")
+            if r == 1:
+                plot_gaussians(ax, gmm.means_, gmm.full_covariances, dims=(0, 1 + j), color="tab:green", alpha=0.15)
+            ax.set_xlabel("time t [s]")
+            ax.set_ylabel(f"x{j + 1} [mm]")
+            ax.set_title(f"{name}: x{j + 1}(t)", fontsize=10)
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.legend(fontsize=8, loc="best")
+        ax = axes[r, 2]
+        for d in demos:
+            ax.plot(d.x[keep, 0], d.x[keep, 1], ".", color="0.4", ms=3)
+        covs = np.stack([np.diag([g_std[n] ** 2] * 2) for n in range(len(tq))]) if cov is None else cov
+        idx = np.arange(0, len(tq), 8)
+        plot_gaussians(ax, mean[idx], covs[idx], color=col, alpha=0.2)
+        ax.plot(mean[:, 0], mean[:, 1], color=col, lw=2)
+        ax.plot(mean[in_gap, 0], mean[in_gap, 1], color="k", lw=2, ls=":", label="over the missing portion")
+        ax.set_xlabel("x1 [mm]")
+        ax.set_ylabel("x2 [mm]")
+        ax.set_aspect("equal")
+        ax.legend(fontsize=8)
+        ax.set_title(f"{name} in the x1-x2 plane ({'diagonal' if r == 0 else 'full'} covariances, 1 s.d.)", fontsize=10)
+    fig.suptitle(f"LASA {shape}, {n_demos} demos, {int(100 * gap_start)}-{int(100 * gap_end)} % of the time removed", fontsize=12)
+    fig.tight_layout()
+    save_figure(fig, out_dir / "gpr_gmr.png")
+
+
 def run(
     out_dir: Path,
     shape: Annotated[str, SHAPE] = "Angle",
@@ -71,40 +112,10 @@ def run(
     corr = m_cov[:, 0, 1] / (m_std[:, 0] * m_std[:, 1])
     gap_ratio = float(g_std[in_gap].max() / g_std[obs].mean())
 
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8.5), gridspec_kw={"width_ratios": [1, 1, 1.1]})
-    for r, (name, mean, sd, cov) in enumerate(
-        [("GPR", g_mean, np.column_stack([g_std, g_std]), None), (f"GMR (K = {n_components})", m_mean, m_std, m_cov)]
-    ):
-        col = "tab:blue" if r == 0 else "tab:green"
-        for j in range(2):
-            ax = axes[r, j]
-            ax.axvspan(gap_start * dur, gap_end * dur, color="0.92", label="missing data")
-            ax.plot(t, X[:, j], ".", color="0.4", ms=3, label="datapoints")
-            plot_band(ax, tq, mean[:, j], sd[:, j], color=col, label=f"{name} mean, 1 s.d.")
-            if r == 1:
-                plot_gaussians(ax, gmm.means_, gmm.full_covariances, dims=(0, 1 + j), color="tab:green", alpha=0.15)
-            ax.set_xlabel("time t [s]")
-            ax.set_ylabel(f"x{j + 1} [mm]")
-            ax.set_title(f"{name}: x{j + 1}(t)", fontsize=10)
-            ax.grid(alpha=0.3)
-            if j == 0:
-                ax.legend(fontsize=8, loc="best")
-        ax = axes[r, 2]
-        for d in demos:
-            ax.plot(d.x[keep, 0], d.x[keep, 1], ".", color="0.4", ms=3)
-        covs = np.stack([np.diag([g_std[n] ** 2] * 2) for n in range(len(tq))]) if cov is None else cov
-        idx = np.arange(0, len(tq), 8)
-        plot_gaussians(ax, mean[idx], covs[idx], color=col, alpha=0.2)
-        ax.plot(mean[:, 0], mean[:, 1], color=col, lw=2)
-        ax.plot(mean[in_gap, 0], mean[in_gap, 1], color="k", lw=2, ls=":", label="over the missing portion")
-        ax.set_xlabel("x1 [mm]")
-        ax.set_ylabel("x2 [mm]")
-        ax.set_aspect("equal")
-        ax.legend(fontsize=8)
-        ax.set_title(f"{name} in the x1-x2 plane ({'diagonal' if r == 0 else 'full'} covariances, 1 s.d.)", fontsize=10)
-    fig.suptitle(f"LASA {shape}, {n_demos} demos, {int(100 * gap_start)}-{int(100 * gap_end)} % of the time removed", fontsize=12)
-    fig.tight_layout()
-    save_figure(fig, out_dir / "gpr_gmr.png")
+    _figure(
+        out_dir, X=X, demos=demos, dur=dur, g_mean=g_mean, g_std=g_std, gap_end=gap_end, gap_start=gap_start, gmm=gmm, in_gap=in_gap, keep=keep,
+        m_cov=m_cov, m_mean=m_mean, m_std=m_std, n_components=n_components, n_demos=n_demos, shape=shape, t=t, tq=tq,
+    )
     return {
         "gpr_rmse_observed_mm": g_rmse,
         "gmr_rmse_observed_mm": m_rmse,

@@ -28,6 +28,71 @@ NAME = "hsmm_lqt"
 DESCRIPTION = "Fig. 12/13: HSMM on [x, dx] -> step-wise Reference with full precisions -> LQT from perturbed starts"
 
 
+def _figure_12(out_dir: Path, demos: Any, hsmm: Any, ref: Any, xs: np.ndarray, dt: float, title: str) -> None:
+    """Fig. 12: demos, states and reproductions; transitions, durations, activation, and
+    the step-wise reference over time."""
+    n_states, T = len(hsmm.means_), len(ref.mu)
+    colors = state_colors(n_states)
+    t = np.arange(T) * dt
+    act = hsmm.activation(T)
+    fig = plt.figure(figsize=(14, 10))
+    gs = fig.add_gridspec(3, 3, height_ratios=[1.6, 0.8, 0.8], hspace=0.45, wspace=0.3)
+    ax = fig.add_subplot(gs[0, 0:2])
+    plot_hsmm_lqt(ax, demos, hsmm, xs, colors=colors)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=9)
+    sub = gs[0, 2].subgridspec(2, 1, hspace=0.35)
+    plot_transition_graph(fig.add_subplot(sub[0]), hsmm.transmat_, colors)
+    axd = fig.add_subplot(sub[1])
+    plot_durations(axd, hsmm.duration_pmf_, dt, colors)
+    axd.set_title("lognormal state durations", fontsize=9)
+    axd.grid(alpha=0.3)
+    axa = fig.add_subplot(gs[1, :])
+    plot_activation(axa, t, act, colors)
+    axa.set_title("state activation over the horizon (forward variable without observations)", fontsize=9)
+    sub = gs[2, :].subgridspec(1, 2, wspace=0.2)
+    cut = np.flatnonzero(np.diff(ref.states)) + 1
+    for j in range(2):
+        ax = fig.add_subplot(sub[j])
+        plot_stepwise_reference(ax, t, ref.mu[:, j], np.zeros(T), ref.states, colors)
+        for a, b in zip(np.r_[0, cut], np.r_[cut, T]):  # the colored blocks of the states
+            ax.axvspan(t[a], t[b - 1] + dt, color=colors[ref.states[a]], alpha=0.25, lw=0)
+        for d in demos:
+            ax.plot(t, d.x[:, j], color="0.6", lw=1)
+        for x in xs:
+            ax.plot(t, x[:, j], color="tab:red", lw=1.2)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"x{j + 1} [mm]")
+    fig.suptitle("LQT with the target sequence and precisions of an HSMM (step-wise states, smooth tracking)", fontsize=12, y=0.94)
+    save_figure(fig, out_dir / "hsmm_lqt.png")
+
+
+
+def _figure_13(out_dir: Path, ref: Any, sol: Any, mean_start: np.ndarray, dt: float, tight: int, loose: int, gain_ratio: float) -> None:
+    """Fig. 13: the precisions as shaded areas around the step-wise reference, LQT from two starts."""
+    T = len(ref.mu)
+    colors = state_colors(int(ref.states.max()) + 1)
+    t = np.arange(T) * dt
+    cov = ref.covariances()
+    two = np.array([[*(mean_start + [6.0, -6.0]), 0.0, 0.0], [*(mean_start + [-6.0, 6.0]), 0.0, 0.0]])
+    x2, _ = sol.rollout(two)
+    fig, axes = plt.subplots(2, 1, figsize=(12, 6.5), sharex=True)
+    for j, ax in enumerate(axes):
+        plot_stepwise_reference(ax, t, ref.mu[:, j], np.sqrt(cov[:, j, j]), ref.states, colors, n_std=1.0)
+        for x, c in zip(x2, ("tab:red", "tab:green")):
+            ax.plot(t, x[:, j], color=c, lw=1.8)
+            ax.plot(t[0], x[0, j], "o", color=c, ms=7)
+        ax.set_ylabel(f"x{j + 1} [mm]")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title(
+        f"step-wise HSMM reference (black), 1 s.d. of each state (shaded); LQT from two starts\n"
+        f"position feedback gain in the tightest state ({tight + 1}) is {gain_ratio:.1f}x that of the loosest ({loose + 1})",
+        fontsize=10,
+    )
+    save_figure(fig, out_dir / "hsmm_lqt_precision.png")
+
+
 def run(
     out_dir: Path,
     shape: Annotated[str, SHAPE] = "Snake",
@@ -84,60 +149,9 @@ def run(
     rank_corr = float(spearmanr(q_pos, gain).correlation)
     gain_ratio = float(gain[s == tight].mean() / gain[s == loose].mean()) if (s == tight).any() and (s == loose).any() else float("nan")
 
-    colors = state_colors(n_states)
-    t = np.arange(T) * dt
-    act = hsmm.activation(T)
-    # ---- Fig. 12
-    fig = plt.figure(figsize=(14, 10))
-    gs = fig.add_gridspec(3, 3, height_ratios=[1.6, 0.8, 0.8], hspace=0.45, wspace=0.3)
-    ax = fig.add_subplot(gs[0, 0:2])
-    plot_hsmm_lqt(ax, demos, hsmm, xs, colors=colors)
-    ax.legend(fontsize=8)
-    ax.set_title(f"LASA {shape}: {n_demos} demos, HSMM with {n_states} states (1 s.d.), {n_repro} LQT reproductions from perturbed starts", fontsize=9)
-    sub = gs[0, 2].subgridspec(2, 1, hspace=0.35)
-    plot_transition_graph(fig.add_subplot(sub[0]), hsmm.transmat_, colors)
-    axd = fig.add_subplot(sub[1])
-    plot_durations(axd, hsmm.duration_pmf_, dt, colors)
-    axd.set_title("lognormal state durations", fontsize=9)
-    axd.grid(alpha=0.3)
-    axa = fig.add_subplot(gs[1, :])
-    plot_activation(axa, t, act, colors)
-    axa.set_title("state activation over the horizon (forward variable without observations)", fontsize=9)
-    sub = gs[2, :].subgridspec(1, 2, wspace=0.2)
-    cut = np.flatnonzero(np.diff(ref.states)) + 1
-    for j in range(2):
-        ax = fig.add_subplot(sub[j])
-        plot_stepwise_reference(ax, t, ref.mu[:, j], np.zeros(T), ref.states, colors)
-        for a, b in zip(np.r_[0, cut], np.r_[cut, T]):  # the colored blocks of the states
-            ax.axvspan(t[a], t[b - 1] + dt, color=colors[ref.states[a]], alpha=0.25, lw=0)
-        for d in demos:
-            ax.plot(t, d.x[:, j], color="0.6", lw=1)
-        for x in xs:
-            ax.plot(t, x[:, j], color="tab:red", lw=1.2)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel(f"x{j + 1} [mm]")
-    fig.suptitle("LQT with the target sequence and precisions of an HSMM (step-wise states, smooth tracking)", fontsize=12, y=0.94)
-    save_figure(fig, out_dir / "hsmm_lqt.png")
-
-    # ---- Fig. 13: precisions as shaded areas around the step-wise reference
-    cov = ref.covariances()
-    two = np.array([[*(mean_start + [6.0, -6.0]), 0.0, 0.0], [*(mean_start + [-6.0, 6.0]), 0.0, 0.0]])
-    x2, _ = sol.rollout(two)
-    fig, axes = plt.subplots(2, 1, figsize=(12, 6.5), sharex=True)
-    for j, ax in enumerate(axes):
-        plot_stepwise_reference(ax, t, ref.mu[:, j], np.sqrt(cov[:, j, j]), ref.states, colors, n_std=1.0)
-        for x, c in zip(x2, ("tab:red", "tab:green")):
-            ax.plot(t, x[:, j], color=c, lw=1.8)
-            ax.plot(t[0], x[0, j], "o", color=c, ms=7)
-        ax.set_ylabel(f"x{j + 1} [mm]")
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time [s]")
-    axes[0].set_title(
-        f"step-wise HSMM reference (black), 1 s.d. of each state (shaded); LQT from two starts\n"
-        f"position feedback gain in the tightest state ({tight + 1}) is {gain_ratio:.1f}x that of the loosest ({loose + 1})",
-        fontsize=10,
-    )
-    save_figure(fig, out_dir / "hsmm_lqt_precision.png")
+    title = f"LASA {shape}: {n_demos} demos, HSMM with {n_states} states (1 s.d.), {n_repro} LQT reproductions from perturbed starts"
+    _figure_12(out_dir, demos, hsmm, ref, xs, dt, title)
+    _figure_13(out_dir, ref, sol, mean_start, dt, tight, loose, gain_ratio)
     ref.save(out_dir / "reference.npz")
     return {
         "reproduction_rmse_mm": rmse,

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import html
 import time
+from contextlib import contextmanager
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Annotated, Any
 
 import numpy as np
@@ -55,6 +57,132 @@ def to_workspace(path_mm: np.ndarray, centre: np.ndarray, scale: float) -> np.nd
     return p
 
 
+@contextmanager
+def _timed(times: dict[str, float], key: str, message: str | None = None):
+    """Time a stage into ``times[key]`` (s), announcing it on stderr."""
+    if message:
+        stage(message)
+    t0 = time.perf_counter()
+    yield
+    times[key] = time.perf_counter() - t0
+
+
+def _plan(n_states: int, T: int, n_demos: int, seed: int, R: float, times: dict[str, float]) -> SimpleNamespace:
+    """Stages 1-4: demos, HSMM, Reference and recursive LQT (with 5 perturbed starts)."""
+    rng = np.random.default_rng(seed)
+    with _timed(times, "demos_s", "1/6 demonstrations: LASA Snake, [x, dx]"):
+        demos = oc.data.lasa("Snake")[:n_demos].resample(T)
+        X = demos.features(order=1)
+        dt = float(np.mean([d.duration for d in demos])) / (T - 1)
+    with _timed(times, "hsmm_fit_s", f"2/6 HSMM: {n_states} states, lognormal durations, explicit-duration EM"):
+        hsmm = oc.models.HSMM(n_states=n_states, duration="lognormal", random_state=seed).fit(X)
+    with _timed(times, "reference_lqt_s", "3/6 Reference from the HSMM state sequence; 4/6 recursive LQT"):
+        ref = hsmm.reference(T=T, dt=dt)
+        system = oc.control.Integrator(dim=2, order=2, dt=dt)
+        x0 = np.mean([x[0] for x in X], axis=0)
+        sol = oc.control.lqt(system, ref, R=R, x0=x0, method="recursive")
+        extent = np.ptp(np.vstack([x[:, :2] for x in X]), axis=0)
+        starts = [x0 + np.concatenate([rng.normal(scale=0.08 * extent), np.zeros(2)]) for _ in range(5)]
+        repros = [sol.rollout(s)[0] for s in starts]
+    return SimpleNamespace(X=X, dt=dt, hsmm=hsmm, ref=ref, sol=sol, extent=extent, repros=repros)
+
+
+def _track(plan_mm: np.ndarray, extent: np.ndarray, approach_steps: int, dt: float, times: dict[str, float]) -> SimpleNamespace:
+    """Stage 5: the plan placed in front of Talos and tracked by the right hand with the
+    strict hierarchy [feet + CoM polygon] > [right hand] > [posture], from half_sitting."""
+    with _timed(times, "robot_load_s", "5/6 strict IK on Talos: [feet + CoM polygon] > [right hand] > [posture]"):
+        robot = oc.robots.load("talos")
+    t0 = time.perf_counter()
+    q = robot.q0.copy()
+    hand_start = robot.frame_placement(q, "right_hand").translation.copy()
+    scale = PATH_SIZE / float(np.max(extent))
+    centre = np.array([hand_start[0] + 0.25, hand_start[1] + 0.05, hand_start[2] + 0.30])
+    plan = to_workspace(plan_mm - plan_mm[-1], centre, scale)  # the target (origin) at centre
+    a = np.linspace(0.0, 1.0, approach_steps)
+    a = a**3 * (10 - 15 * a + 6 * a**2)  # min-jerk approach to the start of the plan
+    targets = np.vstack([hand_start + (plan[0] - hand_start) * a[:, None], plan])
+    feet_tasks = [oc.ik.FrameTask(robot, "left_foot"), oc.ik.FrameTask(robot, "right_foot")]
+    hand = oc.ik.FrameTask(robot, "right_hand", mask="position")
+    ik = oc.ik.IK(robot, levels=[feet_tasks + [oc.ik.SupportPolygonTask(robot)], [hand], [oc.ik.PostureTask(robot)]], mode="strict")
+    feet0 = [robot.frame_placement(q, f) for f in ("left_foot", "right_foot")]
+    qs, hand_path, step_times, margins, violation = [q.copy()], [], [], [], 0.0
+    lo, hi = robot.lower[7:], robot.upper[7:]
+    # joints that rest at a limit in half_sitting (the grippers) are left out of the margin
+    free = np.minimum(q[7:] - lo, hi - q[7:]) > 1e-9
+    for target in targets:
+        hand.set_target(target)
+        q, info = ik.step(q, dt)
+        qs.append(q.copy())
+        step_times.append(info.step_time)
+        hand_path.append(robot.frame_placement(q, "right_hand").translation.copy())
+        gap = np.minimum(q[7:] - lo, hi - q[7:])
+        margins.append(float(gap[free].min()))
+        violation = max(violation, float(-gap.min()))
+    hand_path = np.array(hand_path)
+    drift = max(
+        float(np.max(np.abs(pin_log6(feet0[i].inverse() * robot.frame_placement(q, f)))))
+        for i, f in enumerate(("left_foot", "right_foot"))
+    )
+    times["ik_s"] = time.perf_counter() - t0
+    return SimpleNamespace(robot=robot, qs=np.array(qs), hand_path=hand_path, hand_start=hand_start, plan=plan, targets=targets,
+                           centre=centre, track=np.linalg.norm(hand_path[approach_steps:] - plan, axis=1), drift=drift,
+                           step_times=step_times, margins=margins, violation=violation, com=robot.com(q))
+
+
+def _figure_model(out_dir: Path, p: SimpleNamespace, n_demos: int, n_states: int) -> None:
+    """Fig. 12 (top-left) and Fig. 13: demos, states and reproductions; activation and the
+    step-wise reference."""
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    plot_hsmm_lqt(ax, [x[:, :2] for x in p.X], p.hsmm, [p.sol.x, *p.repros])
+    ax.set_title(f"LASA Snake: {n_demos} demos, HSMM ({n_states} states), LQT from 5 perturbed starts")
+    save_figure(fig, out_dir / "hsmm_lqt.png")
+
+    T = len(p.sol.x)
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    t_ref = np.arange(T) * p.dt
+    plot_activation(axes[0], t_ref, p.hsmm.activation(T))
+    axes[0].set_title("HSMM state activation (forward variable, no observation)")
+    sd = np.sqrt(p.ref.covariances()[:, :2, :2].diagonal(axis1=1, axis2=2))
+    for dim in (0, 1):
+        ax = axes[dim + 1]
+        for x in p.X:
+            ax.plot(t_ref, x[:, dim], color="0.6", lw=0.8)
+        plot_stepwise_reference(ax, t_ref, p.ref.mu[:, dim], sd[:, dim], p.ref.states)
+        for r in (p.sol.x, *p.repros):
+            ax.plot(t_ref, r[:, dim], color="tab:red", lw=1.1)
+        ax.set_ylabel(f"x{dim + 1} [mm]")
+    for ax in axes[:2]:  # shared time axis: label it once, at the bottom
+        ax.set_xlabel("")
+    axes[2].set_xlabel("time [s]")
+    axes[1].set_title("step-wise reference ± 1 sd (precision) and LQT reproductions")
+    save_figure(fig, out_dir / "activation.png")
+
+
+def _figure_hand(out_dir: Path, k: SimpleNamespace, approach_steps: int, dt: float) -> None:
+    """The right hand's path (approach, then the plan) seen from the front, and its error."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    on_plan = k.hand_path[approach_steps - 1 :]
+    approach_path = np.vstack([k.hand_start, k.hand_path[:approach_steps]])
+    axes[0].plot(approach_path[:, 1], approach_path[:, 2], color="tab:orange", ls=":", lw=1.5,
+                 label=f"approach from half_sitting (min-jerk, {approach_steps * dt:.1f} s; IK)")
+    axes[0].plot(k.plan[:, 1], k.plan[:, 2], "k--", lw=1.5, label="LQT plan")
+    axes[0].plot(on_plan[:, 1], on_plan[:, 2], color="tab:red", lw=1.0, label="right hand on the plan (IK)")
+    axes[0].plot(*k.hand_start[1:], "ko", ms=4, label="hand at half_sitting")
+    axes[0].plot(*k.plan[-1, 1:], "k*", ms=9, label="end of the plan (the LASA target)")
+    axes[0].set_xlabel("y [m]")
+    axes[0].set_ylabel("z [m]")
+    axes[0].set_aspect("equal")
+    axes[0].invert_xaxis()  # seen from the front of the robot
+    axes[0].legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.13))  # below: never over the path
+    axes[0].set_title(f"right hand, front view (plan in the plane x = {k.centre[0]:.2f} m)")
+    axes[1].semilogy(np.arange(len(k.track)) * dt, np.maximum(1e3 * k.track, 1e-9), color="tab:red")
+    axes[1].set_xlabel("time on the plan [s]")
+    axes[1].set_ylabel("hand tracking error [mm]")
+    axes[1].set_title(f"RMS {1e3 * np.sqrt(np.mean(k.track**2)):.3g} mm, feet drift {k.drift:.2g} m")
+    axes[1].grid(alpha=0.3, which="both")
+    save_figure(fig, out_dir / "hand_path.png")
+
+
 def run(
     out_dir: Path,
     n_states: Annotated[int, Range(1, 30)] = 7,
@@ -77,147 +205,34 @@ def run(
         R: LQT control weight.
     """
     times: dict[str, float] = {}
-    rng = np.random.default_rng(seed)
-
-    # 1-2. demonstrations and HSMM
-    t0 = time.perf_counter()
-    stage("1/6 demonstrations: LASA Snake, [x, dx]")
-    demos = oc.data.lasa("Snake")[:n_demos].resample(T)
-    X = demos.features(order=1)
-    dt = float(np.mean([d.duration for d in demos])) / (T - 1)
-    times["demos_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    stage(f"2/6 HSMM: {n_states} states, lognormal durations, explicit-duration EM")
-    hsmm = oc.models.HSMM(n_states=n_states, duration="lognormal", random_state=seed).fit(X)
-    times["hsmm_fit_s"] = time.perf_counter() - t0
-
-    # 3-4. Reference and LQT
-    t0 = time.perf_counter()
-    stage("3/6 Reference from the HSMM state sequence; 4/6 recursive LQT")
-    ref = hsmm.reference(T=T, dt=dt)
-    system = oc.control.Integrator(dim=2, order=2, dt=dt)
-    x0 = np.mean([x[0] for x in X], axis=0)
-    sol = oc.control.lqt(system, ref, R=R, x0=x0, method="recursive")
-    extent = np.ptp(np.vstack([x[:, :2] for x in X]), axis=0)
-    starts = [x0 + np.concatenate([rng.normal(scale=0.08 * extent), np.zeros(2)]) for _ in range(5)]
-    repros = [sol.rollout(s)[0] for s in starts]
-    times["reference_lqt_s"] = time.perf_counter() - t0
-    repro_err_mean, repro_err_demos = _demo_errors(sol.x, X)
-    activation = hsmm.activation(T)
-
-    # 5. IK on Talos
-    t0 = time.perf_counter()
-    stage("5/6 strict IK on Talos: [feet + CoM polygon] > [right hand] > [posture]")
-    robot = oc.robots.load("talos")
-    q = robot.q0.copy()
-    hand_start = robot.frame_placement(q, "right_hand").translation.copy()
-    scale = PATH_SIZE / float(np.max(extent))
-    centre = np.array([hand_start[0] + 0.25, hand_start[1] + 0.05, hand_start[2] + 0.30])
-    plan = to_workspace(sol.x[:, :2] - sol.x[-1, :2], centre, scale)  # the target (origin) at centre
-    a = np.linspace(0.0, 1.0, approach_steps)
-    a = a**3 * (10 - 15 * a + 6 * a**2)  # min-jerk approach to the start of the plan
-    approach = hand_start + (plan[0] - hand_start) * a[:, None]
-    targets = np.vstack([approach, plan])
-    feet_tasks = [oc.ik.FrameTask(robot, "left_foot"), oc.ik.FrameTask(robot, "right_foot")]
-    hand = oc.ik.FrameTask(robot, "right_hand", mask="position")
-    ik = oc.ik.IK(robot, levels=[feet_tasks + [oc.ik.SupportPolygonTask(robot)], [hand], [oc.ik.PostureTask(robot)]], mode="strict")
-    feet0 = [robot.frame_placement(q, f) for f in ("left_foot", "right_foot")]
-    qs, hand_path, step_times, margins, violation = [q.copy()], [], [], [], 0.0
-    lo, hi = robot.lower[7:], robot.upper[7:]
-    # joints that rest at a limit in half_sitting (the grippers) are left out of the margin
-    free = np.minimum(q[7:] - lo, hi - q[7:]) > 1e-9
-    for k in range(len(targets)):
-        hand.set_target(targets[k])
-        q, info = ik.step(q, dt)
-        qs.append(q.copy())
-        step_times.append(info.step_time)
-        hand_path.append(robot.frame_placement(q, "right_hand").translation.copy())
-        gap = np.minimum(q[7:] - lo, hi - q[7:])
-        margins.append(float(gap[free].min()))
-        violation = max(violation, float(-gap.min()))
-    hand_path = np.array(hand_path)
-    qs = np.array(qs)
-    track = np.linalg.norm(hand_path[approach_steps:] - plan, axis=1)
-    drift = max(
-        float(np.max(np.abs(pin_log6(feet0[i].inverse() * robot.frame_placement(q, f)))))
-        for i, f in enumerate(("left_foot", "right_foot"))
-    )
-    com = robot.com(q)
-    times["ik_s"] = time.perf_counter() - t0
-
-    # 6. figures, Meshcat HTML, index
-    t0 = time.perf_counter()
-    stage("6/6 figures, Meshcat HTML animation, index.html")
-    fig, ax = plt.subplots(figsize=(6.5, 5.5))
-    plot_hsmm_lqt(ax, [x[:, :2] for x in X], hsmm, [sol.x, *repros])
-    ax.set_title(f"LASA Snake: {n_demos} demos, HSMM ({n_states} states), LQT from 5 perturbed starts")
-    save_figure(fig, out_dir / "hsmm_lqt.png")
-
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    t_ref = np.arange(T) * dt
-    plot_activation(axes[0], t_ref, activation)
-    axes[0].set_title("HSMM state activation (forward variable, no observation)")
-    sd = np.sqrt(ref.covariances()[:, :2, :2].diagonal(axis1=1, axis2=2))
-    for dim in (0, 1):
-        ax = axes[dim + 1]
-        for x in X:
-            ax.plot(t_ref, x[:, dim], color="0.6", lw=0.8)
-        plot_stepwise_reference(ax, t_ref, ref.mu[:, dim], sd[:, dim], ref.states)
-        for r in (sol.x, *repros):
-            ax.plot(t_ref, r[:, dim], color="tab:red", lw=1.1)
-        ax.set_ylabel(f"x{dim + 1} [mm]")
-    for ax in axes[:2]:  # shared time axis: label it once, at the bottom
-        ax.set_xlabel("")
-    axes[2].set_xlabel("time [s]")
-    axes[1].set_title("step-wise reference ± 1 sd (precision) and LQT reproductions")
-    save_figure(fig, out_dir / "activation.png")
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
-    on_plan = hand_path[approach_steps - 1 :]
-    approach_path = np.vstack([hand_start, hand_path[:approach_steps]])
-    axes[0].plot(approach_path[:, 1], approach_path[:, 2], color="tab:orange", ls=":", lw=1.5,
-                 label=f"approach from half_sitting (min-jerk, {approach_steps * dt:.1f} s; IK)")
-    axes[0].plot(plan[:, 1], plan[:, 2], "k--", lw=1.5, label="LQT plan")
-    axes[0].plot(on_plan[:, 1], on_plan[:, 2], color="tab:red", lw=1.0, label="right hand on the plan (IK)")
-    axes[0].plot(*hand_start[1:], "ko", ms=4, label="hand at half_sitting")
-    axes[0].plot(*plan[-1, 1:], "k*", ms=9, label="end of the plan (the LASA target)")
-    axes[0].set_xlabel("y [m]")
-    axes[0].set_ylabel("z [m]")
-    axes[0].set_aspect("equal")
-    axes[0].invert_xaxis()  # seen from the front of the robot
-    axes[0].legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.13))  # below: never over the path
-    axes[0].set_title(f"right hand, front view (plan in the plane x = {centre[0]:.2f} m)")
-    axes[1].semilogy(np.arange(len(track)) * dt, np.maximum(1e3 * track, 1e-9), color="tab:red")
-    axes[1].set_xlabel("time on the plan [s]")
-    axes[1].set_ylabel("hand tracking error [mm]")
-    axes[1].set_title(f"RMS {1e3 * np.sqrt(np.mean(track**2)):.3g} mm, feet drift {drift:.2g} m")
-    axes[1].grid(alpha=0.3, which="both")
-    save_figure(fig, out_dir / "hand_path.png")
-
-    html_file = None
-    if html:
-        with oc.viz.MeshcatViewer(robot, server=False) as viewer:
-            viewer.draw_path("plan", plan)
-            html_file = viewer.save_html(out_dir / "talos.html", qs, dt=dt, com=True, targets={"hand_target": np.vstack([targets[:1], targets])})
-    np.savez(out_dir / "trajectory.npz", q=qs, plan=plan, hand=hand_path, lqt_x=sol.x, mu=ref.mu, Q=ref.Q, states=ref.states)
-    times["output_s"] = time.perf_counter() - t0
-
+    p = _plan(n_states, T, n_demos, seed, R, times)
+    k = _track(p.sol.x[:, :2], p.extent, approach_steps, p.dt, times)
+    with _timed(times, "figures_s", "6/6 figures, Meshcat HTML animation, index.html"):
+        _figure_model(out_dir, p, n_demos, n_states)
+        _figure_hand(out_dir, k, approach_steps, p.dt)
+    with _timed(times, "html_s"):
+        if html:
+            with oc.viz.MeshcatViewer(k.robot, server=False) as viewer:
+                viewer.draw_path("plan", k.plan)
+                viewer.save_html(out_dir / "talos.html", k.qs, dt=p.dt, com=True, targets={"hand_target": np.vstack([k.targets[:1], k.targets])})
+        np.savez(out_dir / "trajectory.npz", q=k.qs, plan=k.plan, hand=k.hand_path, lqt_x=p.sol.x, mu=p.ref.mu, Q=p.ref.Q, states=p.ref.states)
+    repro_err_mean, repro_err_demos = _demo_errors(p.sol.x, p.X)
     metrics = {
         "reproduction_rms_to_mean_demo_mm": repro_err_mean,
         "reproduction_rms_to_demos_mm": repro_err_demos,
-        "hand_tracking_rms_mm": 1e3 * float(np.sqrt(np.mean(track**2))),
-        "hand_tracking_max_mm": 1e3 * float(track.max()),
-        "feet_drift_m": drift,
-        "joint_limit_margin_rad": float(min(margins)),
-        "joint_limit_violation_rad": violation,
-        "joint_limits_ok": bool(violation <= 1e-9),
-        "com_xy_m": com[:2].tolist(),
-        "ik_step_median_ms": 1e3 * float(np.median(step_times)),
-        "hsmm_log_likelihood": float(hsmm.score(X)),
-        "hsmm_durations_steps": hsmm.expected_durations_.tolist(),
+        "hand_tracking_rms_mm": 1e3 * float(np.sqrt(np.mean(k.track**2))),
+        "hand_tracking_max_mm": 1e3 * float(k.track.max()),
+        "feet_drift_m": k.drift,
+        "joint_limit_margin_rad": float(min(k.margins)),
+        "joint_limit_violation_rad": k.violation,
+        "joint_limits_ok": bool(k.violation <= 1e-9),
+        "com_xy_m": k.com[:2].tolist(),
+        "ik_step_median_ms": 1e3 * float(np.median(k.step_times)),
+        "hsmm_log_likelihood": float(p.hsmm.score(p.X)),
+        "hsmm_durations_steps": p.hsmm.expected_durations_.tolist(),
         "times_s": times,
     }
-    _write_index(out_dir, metrics, html_file is not None)
+    _write_index(out_dir, metrics, html)
     return metrics
 
 

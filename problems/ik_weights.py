@@ -61,29 +61,14 @@ def _draw_arm(ax: Any, robot: Any, qs: np.ndarray, color: Any, n_snap: int = 6) 
     ax.grid(alpha=0.3)
 
 
-def run(
-    out_dir: Path,
-    steps: Annotated[int, Range(1, 10000)] = 150,
-    gain: Annotated[float, Range(0.0, 1.0, open_lo=True)] = 0.05,
-) -> dict[str, Any]:
-    """Planar 3-link arm (0.5 m links), ``steps`` weighted-IK steps of ``DT`` s, each task
-    removing ``gain`` of its error per step. Joint-space weights: one reaching task, weights
-    W^q = diag(1, 1, 1), diag(0.05, 1, 1) (base joint barely used), diag(1, 1, 0.05).
-    Task-space weights: the tool and joint 3 (the elbow of the last link) get conflicting targets; the level
-    is a weighted least squares of both (the arm cannot satisfy them together).
-
-    Args:
-        steps: IK steps.
-        gain: fraction of each task's error removed per step.
-    """
-    robot = planar_arm(3)
-    target = np.array([0.9, 0.3, 0.0])
+def _joint_space_weights(robot: Any, target: np.ndarray, steps: int, gain: float, out: dict[str, Any]) -> list[tuple[str, np.ndarray]]:
+    """Fig. 16 middle: one reaching task under three joint-space weights; the first step
+    against the weighted right pseudoinverse. Metrics go to ``out``; returns the runs."""
     joint_cases = [("W$^q$ = diag(1, 1, 1)", np.ones(3)), ("W$^q$ = diag(0.05, 1, 1)", np.array([0.05, 1.0, 1.0])),
                    ("W$^q$ = diag(1, 1, 0.05)", np.array([1.0, 1.0, 0.05]))]
     x0 = robot.frame_placement(Q0, "tool").translation
     dx = gain * (target - x0)[:2]
     J = _jacobian(robot, Q0, "tool")
-    out: dict[str, Any] = {}
     joint_runs = []
     err_right = 0.0
     for label, w in joint_cases:
@@ -101,6 +86,13 @@ def run(
     out["joint3_travel_ratio"] = float(travel[2][2] / travel[0][2])  # wrist weighted down
     out["right_pinv_rel_error"] = err_right
 
+    return joint_runs
+
+
+def _task_space_weights(robot: Any, steps: int, gain: float, out: dict[str, Any]) -> tuple[list, np.ndarray, np.ndarray, list, list]:
+    """Fig. 16 bottom: conflicting tool and joint-3 targets under three task-space weights;
+    the first step against the weighted left pseudoinverse."""
+    x0 = robot.frame_placement(Q0, "tool").translation
     tool_t, elbow_t = np.array([0.9, 0.9, 0.0]), np.array([-0.3, 0.3, 0.0])
     task_cases = [("W$^x$: tool 1, joint 3 1", 1.0, 1.0), ("W$^x$: tool 100, joint 3 1", 100.0, 1.0), ("W$^x$: tool 1, joint 3 100", 1.0, 100.0)]
     Jt, Je = _jacobian(robot, Q0, "tool"), _jacobian(robot, Q0, "link3")
@@ -124,6 +116,12 @@ def run(
     out["tool_error_task_weights_mm"] = tool_err
     out["joint3_error_task_weights_mm"] = elbow_err
 
+    return task_runs, tool_t, elbow_t, tool_err, elbow_err
+
+
+def _figure(out_dir: Path, robot: Any, target: np.ndarray, joint_runs: list, task: tuple) -> None:
+    """Fig. 16: the arm and its variables, the joint-space and the task-space weightings."""
+    task_runs, tool_t, elbow_t, tool_err, elbow_err = task
     fig = plt.figure(figsize=(14, 13))
     gs = fig.add_gridspec(3, 3, height_ratios=[0.9, 1, 1], hspace=0.6)
     ax = fig.add_subplot(gs[0, 1])
@@ -171,4 +169,27 @@ def run(
              r"(tool and joint-3 targets in conflict: soft priorities)",
              ha="center", fontsize=11)
     save_figure(fig, out_dir / "ik_weights.png")
+
+
+def run(
+    out_dir: Path,
+    steps: Annotated[int, Range(1, 10000)] = 150,
+    gain: Annotated[float, Range(0.0, 1.0, open_lo=True)] = 0.05,
+) -> dict[str, Any]:
+    """Planar 3-link arm (0.5 m links), ``steps`` weighted-IK steps of ``DT`` s, each task
+    removing ``gain`` of its error per step. Joint-space weights: one reaching task, weights
+    W^q = diag(1, 1, 1), diag(0.05, 1, 1) (base joint barely used), diag(1, 1, 0.05).
+    Task-space weights: the tool and joint 3 (the elbow of the last link) get conflicting targets; the level
+    is a weighted least squares of both (the arm cannot satisfy them together).
+
+    Args:
+        steps: IK steps.
+        gain: fraction of each task's error removed per step.
+    """
+    robot = planar_arm(3)
+    target = np.array([0.9, 0.3, 0.0])
+    out: dict[str, Any] = {}
+    joint_runs = _joint_space_weights(robot, target, steps, gain, out)
+    task = _task_space_weights(robot, steps, gain, out)
+    _figure(out_dir, robot, target, joint_runs, task)
     return out

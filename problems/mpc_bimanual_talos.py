@@ -74,6 +74,93 @@ def expert_demo(system: oc.control.Integrator, start: np.ndarray, p_obj: np.ndar
     return oc.control.lqt(system, ref, R=1e-6, x0=x0).x[:, :6]
 
 
+def _figure(
+    out_dir: Path, *, demos: Any, err_goal: Any, final_err: Any, hand_log: Any, pose_a: Any, pose_b: Any, recovery: Any, solve_times: Any, t_all: Any,
+    t_move: Any, t_push: Any, track: Any, u_log: Any, v_log: Any,
+) -> None:
+    """Hands in the top view, errors over time with the events, planned speeds and commands against their limits."""
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
+    for h, (name, c) in enumerate((("left", "tab:blue"), ("right", "tab:red"))):
+        axes[0].plot(hand_log[:, 3 * h + 1], hand_log[:, 3 * h], color=c, label=f"{name} hand")
+        for g, _pose, style in ((grasp_points(*pose_a), "before", "x"), (grasp_points(*pose_b), "after", "o")):
+            axes[0].plot(g[3 * h + 1], g[3 * h], style, color=c, ms=9, mfc="none")
+    for d in demos:
+        axes[0].plot(d[:, 2], d[:, 1], color="0.8", lw=0.6, zorder=0)
+        axes[0].plot(d[:, 5], d[:, 4], color="0.8", lw=0.6, zorder=0)
+    axes[0].set_xlabel("y [m]")
+    axes[0].set_ylabel("x [m] (forward)")
+    axes[0].invert_xaxis()
+    axes[0].set_title("top view: demos (grey), hands,\ngrasp points (x: first pose, o: after the move)")
+    below = {"fontsize": 8, "loc": "upper center", "bbox_to_anchor": (0.5, -0.15), "ncol": 2}  # legends off the data
+    axes[0].legend(**below)
+    axes[1].semilogy(t_all, np.maximum(1e3 * err_goal, 1e-3), label="hands to grasp points")
+    axes[1].semilogy(t_all, np.maximum(1e3 * track, 1e-3), label="hands to MPC plan")
+    for tk, lab in ((t_move, "object moves"), (t_push, "torso push")):
+        axes[1].axvline(tk * DT, color="k", ls="--", lw=0.8)
+        axes[1].text(tk * DT, 1e3 * err_goal.max(), lab, fontsize=8, rotation=90, va="top")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_ylabel("error [mm]")
+    axes[1].legend(**below)
+    axes[1].set_title(f"final error {1e3 * final_err:.2f} mm, recovery {recovery:.2f} s")
+    axes[2].plot(t_all, np.abs(v_log).max(axis=1), label="max |v| planned [m/s]")
+    axes[2].plot(t_all, np.abs(u_log).max(axis=1) / A_MAX * V_MAX, label=f"max |a| commanded x {V_MAX / A_MAX:g} s [m/s]")
+    axes[2].axhline(V_MAX, color="k", ls=":", lw=0.8, label=f"limits: |v| {V_MAX:g} m/s, |a| {A_MAX:g} m/s$^2$")
+    axes[2].set_xlabel("time [s]")
+    axes[2].set_ylabel("speed [m/s] (accelerations scaled)")
+    axes[2].set_title(f"MPC solve: median {1e3 * np.median(solve_times):.2f} ms, max {1e3 * np.max(solve_times):.2f} ms")
+    axes[2].legend(**below)
+    fig.tight_layout()
+    save_figure(fig, out_dir / "mpc_bimanual.png")
+
+
+def _demonstrations(*, n_demos: Any, nominal: Any, rng: Any, start: Any, start_mid: Any, steps: Any, system: Any, t_axis: Any) -> Any:
+    """Expert reaches (LQT through pre-grasp points, 3 mm noise) to random object poses, with their two frames (start, object)."""
+    demos, frames = [], []
+    for m in range(n_demos):
+        p_obj = nominal + rng.uniform(-1, 1, 3) * np.array([0.08, 0.12, 0.08])
+        yaw = rng.uniform(-0.35, 0.35)
+        x = expert_demo(system, start, p_obj, yaw, steps) + rng.normal(scale=0.003, size=(steps, 6))
+        demos.append(np.column_stack([t_axis, x]))
+        frames.append(frames_for(start_mid, p_obj, yaw, demo=m))
+    return demos, frames
+
+
+def _closed_loop(
+    *, hands: Any, ik: Any, mpc: Any, pose_a: Any, pose_b: Any, q: Any, robot: Any, settle: Any, start: Any, steps: Any, t_move: Any, t_push: Any,
+    torso: Any, ref: oc.Reference, reference_for: Any,
+) -> Any:
+    """The closed loop: the MPC replans from the measured hands every step, the strict IK
+    follows its next state; the object moves at ``t_move`` (a new Reference from
+    ``reference_for``), a push turns the torso at ``t_push``."""
+    x = np.concatenate([start, np.zeros(6)])
+    qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal = [q.copy()], [], [], [], [], [], []
+    goal = grasp_points(*pose_a)
+    for k in Progress(range(steps + settle), "MPC steps"):  # then hold: the MPC pads the reference
+        if k == t_move:
+            ref = reference_for(pose_b)
+            goal = grasp_points(*pose_b)
+        if k == t_push:  # a push rotates the torso by 0.12 rad within one step
+            dv = np.zeros(robot.nv)
+            dv[robot.model.joints[torso].idx_v] = 0.12
+            q = pin.integrate(robot.model, q, dv)
+        meas = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
+        x = np.concatenate([meas, x[6:]])  # measured positions, velocities from the last plan
+        u = mpc.solve(x, ref, t=k)
+        solve_times.append(mpc.solve_time)
+        nxt = mpc.plan_x[1]
+        for h, task in enumerate(hands):
+            task.set_target(nxt[3 * h : 3 * h + 3])
+        q, info = ik.step(q, DT)
+        qs.append(q.copy())
+        x = nxt.copy()
+        hand_log.append(meas)
+        plan_log.append(nxt[:6])
+        u_log.append(u)
+        v_log.append(nxt[6:])
+        err_goal.append(max(np.linalg.norm(meas[:3] - goal[:3]), np.linalg.norm(meas[3:] - goal[3:])))
+    return q, qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal, goal
+
+
 def run(
     out_dir: Path,
     n_demos: Annotated[int, Range(2, 100)] = 12,
@@ -107,13 +194,9 @@ def run(
     t_all = np.arange(steps + settle) * DT
 
     stage(f"1/4 {n_demos} expert demonstrations (LQT through pre-grasp points, 3 mm noise) in two frames")
-    demos, frames = [], []
-    for m in range(n_demos):
-        p_obj = nominal + rng.uniform(-1, 1, 3) * np.array([0.08, 0.12, 0.08])
-        yaw = rng.uniform(-0.35, 0.35)
-        x = expert_demo(system, start, p_obj, yaw, steps) + rng.normal(scale=0.003, size=(steps, 6))
-        demos.append(np.column_stack([t_axis, x]))
-        frames.append(frames_for(start_mid, p_obj, yaw, demo=m))
+    demos, frames = _demonstrations(
+        n_demos=n_demos, nominal=nominal, rng=rng, start=start, start_mid=start_mid, steps=steps, system=system, t_axis=t_axis,
+    )
     t0 = time.perf_counter()
     tpgmm = oc.models.TPGMM(n_components=8, random_state=seed).fit(demos, frames)
     fit_time = time.perf_counter() - t0
@@ -138,32 +221,10 @@ def run(
     torso = robot.model.getJointId("torso_1_joint")
 
     stage("3/4 closed loop: MPC replans every step, strict IK moves Talos")
-    x = np.concatenate([start, np.zeros(6)])
-    qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal = [q.copy()], [], [], [], [], [], []
-    goal = grasp_points(*pose_a)
-    for k in Progress(range(steps + settle), "MPC steps"):  # then hold: the MPC pads the reference
-        if k == t_move:
-            ref = reference_for(pose_b)
-            goal = grasp_points(*pose_b)
-        if k == t_push:  # a push rotates the torso by 0.12 rad within one step
-            dv = np.zeros(robot.nv)
-            dv[robot.model.joints[torso].idx_v] = 0.12
-            q = pin.integrate(robot.model, q, dv)
-        meas = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
-        x = np.concatenate([meas, x[6:]])  # measured positions, velocities from the last plan
-        u = mpc.solve(x, ref, t=k)
-        solve_times.append(mpc.solve_time)
-        nxt = mpc.plan_x[1]
-        for h, task in enumerate(hands):
-            task.set_target(nxt[3 * h : 3 * h + 3])
-        q, info = ik.step(q, DT)
-        qs.append(q.copy())
-        x = nxt.copy()
-        hand_log.append(meas)
-        plan_log.append(nxt[:6])
-        u_log.append(u)
-        v_log.append(nxt[6:])
-        err_goal.append(max(np.linalg.norm(meas[:3] - goal[:3]), np.linalg.norm(meas[3:] - goal[3:])))
+    q, qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal, goal = _closed_loop(
+        hands=hands, ik=ik, mpc=mpc, pose_a=pose_a, pose_b=pose_b, q=q, robot=robot, settle=settle, start=start, steps=steps, t_move=t_move,
+        t_push=t_push, torso=torso, ref=ref, reference_for=reference_for,
+    )
     hand_log, plan_log = np.array(hand_log), np.array(plan_log)
     u_log, v_log, err_goal = np.array(u_log), np.array(v_log), np.array(err_goal)
     final = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
@@ -176,38 +237,10 @@ def run(
     recovery = float((after[0] + 1) * DT) if after.size else float("inf")
 
     stage("4/4 figure and Meshcat HTML")
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
-    for h, (name, c) in enumerate((("left", "tab:blue"), ("right", "tab:red"))):
-        axes[0].plot(hand_log[:, 3 * h + 1], hand_log[:, 3 * h], color=c, label=f"{name} hand")
-        for g, _pose, style in ((grasp_points(*pose_a), "before", "x"), (grasp_points(*pose_b), "after", "o")):
-            axes[0].plot(g[3 * h + 1], g[3 * h], style, color=c, ms=9, mfc="none")
-    for d in demos:
-        axes[0].plot(d[:, 2], d[:, 1], color="0.8", lw=0.6, zorder=0)
-        axes[0].plot(d[:, 5], d[:, 4], color="0.8", lw=0.6, zorder=0)
-    axes[0].set_xlabel("y [m]")
-    axes[0].set_ylabel("x [m] (forward)")
-    axes[0].invert_xaxis()
-    axes[0].set_title("top view: demos (grey), hands,\ngrasp points (x: first pose, o: after the move)")
-    below = {"fontsize": 8, "loc": "upper center", "bbox_to_anchor": (0.5, -0.15), "ncol": 2}  # legends off the data
-    axes[0].legend(**below)
-    axes[1].semilogy(t_all, np.maximum(1e3 * err_goal, 1e-3), label="hands to grasp points")
-    axes[1].semilogy(t_all, np.maximum(1e3 * track, 1e-3), label="hands to MPC plan")
-    for tk, lab in ((t_move, "object moves"), (t_push, "torso push")):
-        axes[1].axvline(tk * DT, color="k", ls="--", lw=0.8)
-        axes[1].text(tk * DT, 1e3 * err_goal.max(), lab, fontsize=8, rotation=90, va="top")
-    axes[1].set_xlabel("time [s]")
-    axes[1].set_ylabel("error [mm]")
-    axes[1].legend(**below)
-    axes[1].set_title(f"final error {1e3 * final_err:.2f} mm, recovery {recovery:.2f} s")
-    axes[2].plot(t_all, np.abs(v_log).max(axis=1), label="max |v| planned [m/s]")
-    axes[2].plot(t_all, np.abs(u_log).max(axis=1) / A_MAX * V_MAX, label=f"max |a| commanded x {V_MAX / A_MAX:g} s [m/s]")
-    axes[2].axhline(V_MAX, color="k", ls=":", lw=0.8, label=f"limits: |v| {V_MAX:g} m/s, |a| {A_MAX:g} m/s$^2$")
-    axes[2].set_xlabel("time [s]")
-    axes[2].set_ylabel("speed [m/s] (accelerations scaled)")
-    axes[2].set_title(f"MPC solve: median {1e3 * np.median(solve_times):.2f} ms, max {1e3 * np.max(solve_times):.2f} ms")
-    axes[2].legend(**below)
-    fig.tight_layout()
-    save_figure(fig, out_dir / "mpc_bimanual.png")
+    _figure(
+        out_dir, demos=demos, err_goal=err_goal, final_err=final_err, hand_log=hand_log, pose_a=pose_a, pose_b=pose_b, recovery=recovery,
+        solve_times=solve_times, t_all=t_all, t_move=t_move, t_push=t_push, track=track, u_log=u_log, v_log=v_log,
+    )
     if html:
         with oc.viz.MeshcatViewer(robot, server=False) as viewer:
             for g, nm in ((grasp_points(*pose_a), "grasp_before"), (grasp_points(*pose_b), "grasp_after")):

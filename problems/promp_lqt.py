@@ -18,6 +18,53 @@ NAME = "promp_lqt"
 DESCRIPTION = "ProMP conditioned on via-points -> Reference [x, dx] with full precisions -> LQT tracking"
 
 
+def _figure(
+    out_dir: Path, *, T: Any, demos: Any, held_out: Any, idx: Any, mu0: Any, mu1: Any, n_basis: Any, promp: Any, q: Any, samples0: Any, samples1: Any,
+    shape: Any, var0: Any, var1: Any, via: Any, x: Any,
+) -> None:
+    """The conditioned ProMP in the plane and over time, its LQT tracking, and the Reference's precision (via-points dominate)."""
+    t = np.linspace(0.0, promp.duration_, T)
+    fig, axes = plt.subplots(1, 4, figsize=(19, 4.6), gridspec_kw={"width_ratios": [1.2, 1, 1, 1]})
+    ax = axes[0]
+    for i, d in enumerate(demos):
+        ax.plot(d.x[:, 0], d.x[:, 1], color="0.75", lw=1, label="demonstrations" if i == 0 else None)
+    ax.plot(held_out[:, 0], held_out[:, 1], color="tab:green", lw=1.2, ls=":", label="held-out demo (via-points from it)")
+    for i, s in enumerate(samples1):
+        ax.plot(s[:, 0], s[:, 1], color="tab:blue", lw=0.6, alpha=0.5, label="conditioned ProMP samples" if i == 0 else None)
+    ax.plot(mu0[:, 0], mu0[:, 1], "k--", lw=1.2, label="prior mean")
+    ax.plot(mu1[:, 0], mu1[:, 1], color="tab:blue", lw=2, label="conditioned mean")
+    ax.plot(x[:, 0], x[:, 1], color="tab:red", lw=1.6, label="LQT tracking")
+    ax.plot(via[:, 0], via[:, 1], "*", color="tab:orange", ms=15, mec="k", label="via-points")
+    ax.set_xlabel("x1 [mm]")
+    ax.set_ylabel("x2 [mm]")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2)
+    ax.set_title(f"LASA {shape}: ProMP ({n_basis} RBFs) conditioned on {len(idx)} via-points", fontsize=9)
+    for j in range(2):
+        ax = axes[1 + j]
+        for s in samples0:
+            ax.plot(t, s[:, j], color="0.7", lw=0.5)
+        plot_band(ax, t, mu0[:, j], 2 * np.sqrt(var0[:, j]), color="0.4", alpha=0.2, label="prior, 2 s.d.")
+        plot_band(ax, t, mu1[:, j], 2 * np.sqrt(var1[:, j]), color="tab:blue", alpha=0.3, label="conditioned, 2 s.d.")
+        ax.plot(t, held_out[:, j], color="tab:green", lw=1.2, ls=":", label="held-out demo")
+        ax.plot(t, x[:, j], color="tab:red", lw=1.4, label="LQT")
+        ax.plot(t[idx], via[:, j], "*", color="tab:orange", ms=13, mec="k")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"x{j + 1} [mm]")
+        ax.grid(alpha=0.3)
+        if j == 0:
+            ax.legend(fontsize=7)
+    ax = axes[3]
+    ax.semilogy(t, q, color="tab:purple", lw=1.5)
+    ax.plot(t[idx], q[idx], "*", color="tab:orange", ms=13, mec="k")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(r"trace of position precision [1/mm$^2$]")
+    ax.set_title("Reference precision: the via-points dominate", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    save_figure(fig, out_dir / "promp_lqt.png")
+
+
 def run(
     out_dir: Path,
     shape: Annotated[str, SHAPE] = "Snake",
@@ -76,46 +123,10 @@ def run(
     q = np.trace(ref.Q[:, :2, :2], axis1=1, axis2=2)
     prec_ratio = float(q[idx].min() / np.median(q))
 
-    t = np.linspace(0.0, promp.duration_, T)
-    fig, axes = plt.subplots(1, 4, figsize=(19, 4.6), gridspec_kw={"width_ratios": [1.2, 1, 1, 1]})
-    ax = axes[0]
-    for i, d in enumerate(demos):
-        ax.plot(d.x[:, 0], d.x[:, 1], color="0.75", lw=1, label="demonstrations" if i == 0 else None)
-    ax.plot(held_out[:, 0], held_out[:, 1], color="tab:green", lw=1.2, ls=":", label="held-out demo (via-points from it)")
-    for i, s in enumerate(samples1):
-        ax.plot(s[:, 0], s[:, 1], color="tab:blue", lw=0.6, alpha=0.5, label="conditioned ProMP samples" if i == 0 else None)
-    ax.plot(mu0[:, 0], mu0[:, 1], "k--", lw=1.2, label="prior mean")
-    ax.plot(mu1[:, 0], mu1[:, 1], color="tab:blue", lw=2, label="conditioned mean")
-    ax.plot(x[:, 0], x[:, 1], color="tab:red", lw=1.6, label="LQT tracking")
-    ax.plot(via[:, 0], via[:, 1], "*", color="tab:orange", ms=15, mec="k", label="via-points")
-    ax.set_xlabel("x1 [mm]")
-    ax.set_ylabel("x2 [mm]")
-    ax.set_aspect("equal")
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2)
-    ax.set_title(f"LASA {shape}: ProMP ({n_basis} RBFs) conditioned on {len(idx)} via-points", fontsize=9)
-    for j in range(2):
-        ax = axes[1 + j]
-        for s in samples0:
-            ax.plot(t, s[:, j], color="0.7", lw=0.5)
-        plot_band(ax, t, mu0[:, j], 2 * np.sqrt(var0[:, j]), color="0.4", alpha=0.2, label="prior, 2 s.d.")
-        plot_band(ax, t, mu1[:, j], 2 * np.sqrt(var1[:, j]), color="tab:blue", alpha=0.3, label="conditioned, 2 s.d.")
-        ax.plot(t, held_out[:, j], color="tab:green", lw=1.2, ls=":", label="held-out demo")
-        ax.plot(t, x[:, j], color="tab:red", lw=1.4, label="LQT")
-        ax.plot(t[idx], via[:, j], "*", color="tab:orange", ms=13, mec="k")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel(f"x{j + 1} [mm]")
-        ax.grid(alpha=0.3)
-        if j == 0:
-            ax.legend(fontsize=7)
-    ax = axes[3]
-    ax.semilogy(t, q, color="tab:purple", lw=1.5)
-    ax.plot(t[idx], q[idx], "*", color="tab:orange", ms=13, mec="k")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel(r"trace of position precision [1/mm$^2$]")
-    ax.set_title("Reference precision: the via-points dominate", fontsize=9)
-    ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    save_figure(fig, out_dir / "promp_lqt.png")
+    _figure(
+        out_dir, T=T, demos=demos, held_out=held_out, idx=idx, mu0=mu0, mu1=mu1, n_basis=n_basis, promp=promp, q=q, samples0=samples0,
+        samples1=samples1, shape=shape, var0=var0, var1=var1, via=via, x=x,
+    )
     ref.save(out_dir / "reference.npz")
     return {
         "via_error_promp_mm": via_err_promp,

@@ -19,6 +19,47 @@ NAME = "trajectory_gmm"
 DESCRIPTION = "Fig. 9: trajectory-GMM from piecewise demos; step-wise states vs C = 3 retrieval with covariance"
 
 
+def _figure(
+    out_dir: Path, *, Phi_s: Any, Sig_s: Any, T: Any, Ws: Any, c3: Any, demos: Any, dt: Any, full: Any, m3: Any, n_demos: Any, n_states: Any, pieces:
+    Any, shape: Any, ss: Any, step: Any, x3: Any,
+) -> None:
+    """Fig. 9: the piecewise demos and GMM states, step-wise against C = 3 retrieval with its covariance, and the operators involved."""
+    fig = plt.figure(figsize=(15, 9))
+    gs = fig.add_gridspec(2, 4, height_ratios=[1.25, 1.0], wspace=0.3, hspace=0.3)
+    ax = fig.add_subplot(gs[0, 0:2])
+    for d in demos:
+        ax.plot(d.x[:, 0], d.x[:, 1], color="0.85", lw=1)
+    for i, p in enumerate(pieces):
+        ax.plot(p[:, 0], p[:, 1], color="0.35", lw=1.4, label="demo pieces (used)" if i == 0 else None)
+    plot_gaussians(ax, m3.gmm_.means_[:, :2], m3.gmm_.covariances_[:, :2, :2], color="tab:blue", alpha=0.25, label="states (x part, 1 s.d.)")
+    ax.plot(step[:, 0], step[:, 1], "k.", ms=5, label="step-wise state means")
+    for t in range(0, T, 8):
+        plot_gaussians(ax, x3[t : t + 1], c3[t : t + 1] * 25.0, color="tab:red", alpha=0.12)
+    ax.plot(x3[:, 0], x3[:, 1], color="tab:red", lw=2, label="C = 3 retrieval (ellipses: 5 s.d.)")
+    ax.set_xlabel("x1 [mm]")
+    ax.set_ylabel("x2 [mm]")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=8, loc="best")
+    ax.set_title(f"LASA {shape}: {n_demos} partial, unaligned demos, K = {n_states}", fontsize=10)
+    tt = np.arange(T) * dt
+    for j in range(2):
+        ax = fig.add_subplot(gs[0, 2 + j])
+        ax.plot(tt, full[:, j], color="0.6", lw=1, label="demo 1 (complete)")
+        ax.step(tt, step[:, j], where="post", color="k", lw=1.2, label="step-wise (C = 1)")
+        plot_band(ax, tt, x3[:, j], 3.0 * np.sqrt(c3[:, j, j]), color="tab:red", label="C = 3 retrieval (3 s.d.)")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"x{j + 1} [mm]")
+        ax.grid(alpha=0.3)
+        if j == 0:
+            ax.legend(fontsize=8)
+    mats = [(Phi_s, r"$\Phi$ (dynamic features)"), (Ws, r"$\Sigma_s^{-1}$ (state precisions)"),
+            (Phi_s.T @ Ws @ Phi_s, r"$\Phi^T\Sigma_s^{-1}\Phi$ (banded)"), (Sig_s[0::2, 0::2], r"$\Sigma_x$, x1 entries (full)")]
+    for j, (M, title) in enumerate(mats):
+        plot_matrix(fig.add_subplot(gs[1, j]), M, f"{title}\n{M.shape[0]} x {M.shape[1]} (T = {len(ss)}, D = 2, C = 3)")
+    fig.suptitle("Trajectory-GMM: GMM with dynamic features retrieves a trajectory distribution (eq. 36)", fontsize=12)
+    save_figure(fig, out_dir / "trajectory_gmm.png")
+
+
 def run(
     out_dir: Path,
     shape: Annotated[str, SHAPE] = "Snake",
@@ -83,40 +124,10 @@ def run(
     _, _, Sig_s = trajectory_from_states(m3.gmm_.means_, m3.gmm_.covariances_, ss, dt, 3, full_covariance=True)
     density = float(np.mean(np.abs(Sig_s) > 1e-12 * np.abs(Sig_s).max()))
 
-    fig = plt.figure(figsize=(15, 9))
-    gs = fig.add_gridspec(2, 4, height_ratios=[1.25, 1.0], wspace=0.3, hspace=0.3)
-    ax = fig.add_subplot(gs[0, 0:2])
-    for d in demos:
-        ax.plot(d.x[:, 0], d.x[:, 1], color="0.85", lw=1)
-    for i, p in enumerate(pieces):
-        ax.plot(p[:, 0], p[:, 1], color="0.35", lw=1.4, label="demo pieces (used)" if i == 0 else None)
-    plot_gaussians(ax, m3.gmm_.means_[:, :2], m3.gmm_.covariances_[:, :2, :2], color="tab:blue", alpha=0.25, label="states (x part, 1 s.d.)")
-    ax.plot(step[:, 0], step[:, 1], "k.", ms=5, label="step-wise state means")
-    for t in range(0, T, 8):
-        plot_gaussians(ax, x3[t : t + 1], c3[t : t + 1] * 25.0, color="tab:red", alpha=0.12)
-    ax.plot(x3[:, 0], x3[:, 1], color="tab:red", lw=2, label="C = 3 retrieval (ellipses: 5 s.d.)")
-    ax.set_xlabel("x1 [mm]")
-    ax.set_ylabel("x2 [mm]")
-    ax.set_aspect("equal")
-    ax.legend(fontsize=8, loc="best")
-    ax.set_title(f"LASA {shape}: {n_demos} partial, unaligned demos, K = {n_states}", fontsize=10)
-    tt = np.arange(T) * dt
-    for j in range(2):
-        ax = fig.add_subplot(gs[0, 2 + j])
-        ax.plot(tt, full[:, j], color="0.6", lw=1, label="demo 1 (complete)")
-        ax.step(tt, step[:, j], where="post", color="k", lw=1.2, label="step-wise (C = 1)")
-        plot_band(ax, tt, x3[:, j], 3.0 * np.sqrt(c3[:, j, j]), color="tab:red", label="C = 3 retrieval (3 s.d.)")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel(f"x{j + 1} [mm]")
-        ax.grid(alpha=0.3)
-        if j == 0:
-            ax.legend(fontsize=8)
-    mats = [(Phi_s, r"$\Phi$ (dynamic features)"), (Ws, r"$\Sigma_s^{-1}$ (state precisions)"),
-            (Phi_s.T @ Ws @ Phi_s, r"$\Phi^T\Sigma_s^{-1}\Phi$ (banded)"), (Sig_s[0::2, 0::2], r"$\Sigma_x$, x1 entries (full)")]
-    for j, (M, title) in enumerate(mats):
-        plot_matrix(fig.add_subplot(gs[1, j]), M, f"{title}\n{M.shape[0]} x {M.shape[1]} (T = {len(ss)}, D = 2, C = 3)")
-    fig.suptitle("Trajectory-GMM: GMM with dynamic features retrieves a trajectory distribution (eq. 36)", fontsize=12)
-    save_figure(fig, out_dir / "trajectory_gmm.png")
+    _figure(
+        out_dir, Phi_s=Phi_s, Sig_s=Sig_s, T=T, Ws=Ws, c3=c3, demos=demos, dt=dt, full=full, m3=m3, n_demos=n_demos, n_states=n_states, pieces=pieces,
+        shape=shape, ss=ss, step=step, x3=x3,
+    )
     np.savez(out_dir / "trajectory_gmm.npz", mean=x3, cov=c3, states=states)
     return {
         "c1_vs_stepwise_max_mm": c1_err,

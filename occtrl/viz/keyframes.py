@@ -9,6 +9,7 @@ dict per keyframe: for Talos, 52 bodies x 250 frames x 2 tracks took 1.0 s here,
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Mapping
 from typing import Any
@@ -136,14 +137,23 @@ def _keys(values: np.ndarray) -> _Raw:
     body = body.reshape(T, 9 * d)
     out = bytearray(_header(T, 0x90, 15, (0, 0xDC, 0xDD)))
     mid = np.frombuffer(b"\xa5value" + bytes([0x90 | d]), dtype=np.uint8)
+    for t, head in _key_heads(T):  # keys whose time stamps pack to the same length
+        out += np.hstack([head, np.broadcast_to(mid, (t.size, mid.size)), body[t]]).tobytes()
+    return _Raw(out)
+
+
+@functools.lru_cache(maxsize=8)
+def _key_heads(T: int) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """Per run of keys whose times 0 .. T-1 pack to the same length: their indices and the
+    packed ``{"time": t, "value"`` prefix of each (shared by every track of length T)."""
+    out = []
     for lo, hi in ((0, 128), (128, 256), (256, 65536), (65536, 2**32)):
         t = np.arange(lo, min(hi, T))
-        if t.size == 0:
-            continue
-        time = np.frombuffer(b"".join(packb(int(x)) for x in t), dtype=np.uint8).reshape(t.size, -1)
-        head = np.broadcast_to(np.frombuffer(b"\x82\xa4time", dtype=np.uint8), (t.size, 6))
-        out += np.hstack([head, time, np.broadcast_to(mid, (t.size, mid.size)), body[t]]).tobytes()
-    return _Raw(out)
+        if t.size:
+            time = np.frombuffer(b"".join(packb(int(x)) for x in t), dtype=np.uint8).reshape(t.size, -1)
+            head = np.broadcast_to(np.frombuffer(b"\x82\xa4time", dtype=np.uint8), (t.size, 6))
+            out.append((t, np.hstack([head, time])))
+    return tuple(out)
 
 
 def animation_command(tracks: Mapping[str, Mapping[str, np.ndarray]], fps: float, repetitions: int = 1, play: bool = True) -> bytes:
