@@ -8,6 +8,7 @@ exits with status 2; no traceback. Ctrl-C exits with status 130.
 from __future__ import annotations
 
 import argparse
+import atexit
 import os
 import signal
 import sys
@@ -134,5 +135,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def console() -> None:
+    """``occtrl`` and ``python -m occtrl``: :func:`main`, then exit without the interpreter's
+    module teardown (0.5 s with scipy and matplotlib loaded, a tenth of the main job): the
+    exit handlers run and the streams are flushed first, so nothing is lost."""
+    code = main()
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console()
