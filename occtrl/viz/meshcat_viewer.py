@@ -33,6 +33,7 @@ import pinocchio as pin
 from .._validation import as_array, check_finite
 from ..exceptions import InputError, OcctrlError
 from .keyframes import animation_command, continuous, quaternions_xyzw
+from .scene_recorder import synchronous_commands
 from .visual_geometry import visual_model
 
 #: XML namespace identifiers inside three.js (``createElementNS``): names, never fetched.
@@ -46,37 +47,17 @@ COM_COLOR = 0xD62728
 PATH_COLOR = 0x1F77B4
 
 
-# meshcat's static page feeds each command through ``fetch`` of a data URL: asynchronous,
-# so commands may run out of order, and headless Chromium's virtual-time budget sometimes
-# never expires while such loads are pending (measured on Talos: 2 of 3 screenshots hung
-# past 120 s, the third took 6 s). Decoded in order, synchronously: 5 of 5 in 4-5 s.
-_FETCH = re.compile(
-    r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)\s*'
-    r"\.then\(res => res\.arrayBuffer\(\)\)\s*"
-    r"\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);"
-)
-_DECODE_JS = (
-    "function occtrl_b64(s) { const b = atob(s); const a = new Uint8Array(b.length); "
-    "for (let i = 0; i < b.length; i++) a[i] = b.charCodeAt(i); return a; }\n"
-)
-_VIEWER_LINE = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
-
-
-def _synchronous_commands(html: str) -> str:
-    """Replace meshcat's ``fetch(data URL)`` commands by in-order synchronous decoding
-    (unchanged if this meshcat writes its page differently)."""
-    if _VIEWER_LINE not in html:
-        return html
-    out, n = _FETCH.subn(lambda m: f'viewer.handle_command_bytearray(occtrl_b64("{m.group(1)}"));', html)
-    if n == 0:
-        return html
-    return out.replace(_VIEWER_LINE, _VIEWER_LINE + "\n" + _DECODE_JS, 1)
-
-
 def external_urls(html: str) -> list[str]:
     """The http(s) URLs in ``html`` other than XML namespace identifiers (what a browser
     could try to fetch). A self-contained page has none."""
-    return sorted({u for u in _URL.findall(html) if u not in _NAMESPACE_URIS})
+    found = set()
+    i = html.find("://")  # a scan for "://" first: 10x faster than the regex over 13 MB
+    while i != -1:
+        m = _URL.search(html, max(0, i - 5), i + 4096)
+        if m is not None and m.start() < i:
+            found.add(m.group(0))
+        i = html.find("://", i + 3)
+    return sorted(found - set(_NAMESPACE_URIS))
 
 
 class MeshcatViewer:
@@ -467,7 +448,7 @@ class MeshcatViewer:
             self.display(qs[0])  # static transforms carry the mesh scales the keyframes keep
             command = animation_command(tracks, fps=1.0 / self._dt(dt), repetitions=(2**31 - 1) if loop else 1)
             self._send_packed("set_animation", "", command)
-        html = _synchronous_commands(self._vis.static_html())
+        html = synchronous_commands(self._vis.static_html())  # a no-op on SceneRecorder's page
         bad = external_urls(html)
         if bad:
             raise OcctrlError(f"save_html: the page would load external resources: {bad[:3]}")
