@@ -61,24 +61,48 @@ def test_other_hosts_only_when_asked():
         server.close()
 
 
+def ended(pid: int, timeout: float = 15.0) -> bool:
+    """Whether process ``pid`` ends (or is a zombie waiting for init) within ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = Path(f"/proc/{pid}/status")
+        try:
+            if "State:\tZ" in status.read_text():
+                return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
 def test_the_server_ends_when_its_parent_is_killed():
     code = "from occtrl.viz.meshcat_server import MeshcatServer; s = MeshcatServer(); print(s.proc.pid, flush=True); import time; time.sleep(120)"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env, cwd=ROOT)
     try:
         server_pid = int(parent.stdout.readline())
-        assert Path(f"/proc/{server_pid}").exists()
+        assert not ended(server_pid, timeout=0.5)
         parent.send_signal(signal.SIGKILL)  # no cleanup code runs in the parent
         parent.wait(timeout=10)
-        deadline = time.monotonic() + 15
-        while Path(f"/proc/{server_pid}").exists() and time.monotonic() < deadline:
-            status = Path(f"/proc/{server_pid}/status").read_text() if Path(f"/proc/{server_pid}/status").exists() else ""
-            if "State:\tZ" in status:  # ended, waiting to be reaped by init
-                break
-            time.sleep(0.1)
-        status = Path(f"/proc/{server_pid}/status").read_text() if Path(f"/proc/{server_pid}").exists() else "State:\tgone"
-        assert "State:\tZ" in status or "gone" in status, f"the orphaned server {server_pid} still runs"
+        assert ended(server_pid), f"the orphaned server {server_pid} still runs"
     finally:
         if parent.poll() is None:
             parent.kill()
         parent.stdout.close()
+
+
+def test_occtrl_view_serves_on_loopback_and_its_server_dies_with_it():
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    view = subprocess.Popen([sys.executable, "-m", "occtrl", "view", "simple_humanoid"], stdout=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+    try:
+        line = view.stdout.readline()
+        assert line.startswith("Meshcat viewer: http://127.0.0.1:"), line
+        (server_pid,) = [int(p) for p in Path(f"/proc/{view.pid}/task/{view.pid}/children").read_text().split()]
+        assert {h for h, _ in listening(server_pid)} == {"127.0.0.1"}
+        view.send_signal(signal.SIGKILL)
+        view.wait(timeout=10)
+        assert ended(server_pid), f"the viewer's server {server_pid} outlived occtrl view"
+    finally:
+        if view.poll() is None:
+            view.kill()
+        view.stdout.close()
