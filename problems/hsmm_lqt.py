@@ -100,7 +100,7 @@ def run(
     n_states: Annotated[int, Range(1, 30)] = 7,
     T: Annotated[int, Range(20, 2000)] = 200,
     R: Annotated[float, POSITIVE] = 1e-4,
-    n_repro: Annotated[int, Range(0, 50)] = 5,
+    n_repro: Annotated[int, Range(1, 50)] = 5,
     perturbation_mm: Annotated[float, Range(0.0, 100.0)] = 3.0,
     seed: Annotated[int, SEED] = 0,
 ) -> dict[str, Any]:

@@ -66,7 +66,7 @@ def run(
     axes[0].set_ylabel("RMS joint error [mrad]")
     axes[0].set_title(f"ILC: {rms[0] / rms[-1]:.1f}x lower after {trials} trials")
     t = np.arange(T) * plant.dt
-    for i in (0, 1, 3, trials):
+    for i in sorted({0, 1, 3, trials} & set(range(trials + 1))):
         axes[1].plot(t, 1e3 * errs[i][:, 1], label=f"trial {i}")
     axes[1].set_xlabel("time [s]")
     axes[1].set_ylabel("joint 2 error [mrad]")

@@ -77,8 +77,8 @@ def _fit_all(system: Any, ref: oc.Reference, X: np.ndarray, bilevel: bool) -> tu
 
 def run(
     out_dir: Path,
-    n_demos: Annotated[int, Range(1, 200)] = 8,
-    T: Annotated[int, Range(6, 500)] = 60,
+    n_demos: Annotated[int, Range(2, 200)] = 8,
+    T: Annotated[int, Range(12, 500)] = 60,
     bilevel: bool = True,
     seed: Annotated[int, SEED] = 0,
 ) -> dict[str, Any]:
@@ -87,7 +87,7 @@ def run(
 
     Args:
         n_demos: demonstrations per noise level (the variability method needs 2).
-        T: steps per demonstration.
+        T: steps per demonstration (three segments of T/3 steps).
         bilevel: also run the bilevel method (slowest).
         seed: random seed.
     """
@@ -103,8 +103,6 @@ def run(
         X = clean + noise * extent * rng.standard_normal(clean.shape)
         fits, timing, status = _fit_all(system, ref, X, bilevel)
         for name, fit in fits.items():
-            if name == "variability" and n_demos < 2:
-                continue
             err = scale_free_error(fit.Q, Q_true) if name == "variability" else fit.relative_error(Q_true, R_TRUE)
             results[(name, noise)] = fit
             key = f"{name}/noise_{noise:g}"

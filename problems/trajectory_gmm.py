@@ -64,7 +64,7 @@ def run(
     out_dir: Path,
     shape: Annotated[str, SHAPE] = "Snake",
     n_demos: Annotated[int, N_LASA_DEMOS] = 5,
-    n_states: Annotated[int, Range(1, 30)] = 8,
+    n_states: Annotated[int, Range(2, 30)] = 8,
     T: Annotated[int, Range(20, 400)] = 200,
     seed: Annotated[int, SEED] = 0,
 ) -> dict[str, Any]:
@@ -77,7 +77,7 @@ def run(
     Args:
         shape: LASA shape.
         n_demos: number of LASA demonstrations used.
-        n_states: states of the trajectory-GMM.
+        n_states: states of the trajectory-GMM (at least 2: one state has no steps to smooth).
         T: steps per demo (the dense check solves a 6T x 6T system).
         seed: random seed.
     """

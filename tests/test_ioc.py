@@ -232,3 +232,20 @@ def test_kkt_bounds_active_with_zero_weights():
     assert res.info["status"] == "qp"
     assert np.all(np.diagonal(res.Q, axis1=1, axis2=2) >= 0)
     assert q_error(res, Qz).max() < 1e-3
+
+
+def test_bilevel_weights_stay_in_their_box():
+    """IPOPT relaxes bounds (bound_relax_factor 1e-8): at T = 12 in ioc_experiment a weight
+    at its lower bound came back negative and the result was an indefinite Reference."""
+    seg = np.repeat([0, 1, 2], 4)
+    Q3 = np.array([np.diag([1.0, 0.2, 0.05, 0.05]), np.diag([20.0, 50.0, 0.5, 0.2]), np.diag([100.0, 100.0, 5.0, 5.0])])
+    mu = np.array([[0.0, 0.0, 0.0, 0.0], [0.6, 0.8, 0.0, 0.0], [1.0, 0.2, 0.0, 0.0]])[seg]
+    ref = Reference(mu, Q3[seg], states=seg)
+    rng = np.random.default_rng(0)  # the draws of ioc_experiment -o T=12, up to its noise level 0.01
+    starts = [np.concatenate([rng.normal(scale=0.3, size=2), rng.normal(scale=0.5, size=2)]) for _ in range(8)]
+    clean = np.stack([lqt(SYSTEM, ref, R=R_TRUE, x0=x0).x for x0 in starts])
+    for noise in (0.0, 0.002, 0.01):
+        X = clean + noise * np.ptp(clean[:, :, :2]) * rng.standard_normal(clean.shape)
+    res = ioc_bilevel(SYSTEM, X, mu=ref, init=ioc_kkt(SYSTEM, X, mu=ref), max_iter=300)
+    assert np.all(np.linalg.eigvalsh(res.Q) > 0)
+    res.reference()  # a valid Reference

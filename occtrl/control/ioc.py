@@ -584,7 +584,9 @@ def ioc_bilevel(
     sol = solver(**args)
     stats = solver.stats()
     status = stats.get("return_status", "")
-    th = np.asarray(sol["x"]).ravel()[: theta.numel()]
+    # IPOPT relaxes bounds by bound_relax_factor (1e-8): a weight at its lower bound can come
+    # back slightly negative (an indefinite Q at T = 12 in ioc_experiment); clip to the box
+    th = np.clip(np.asarray(sol["x"]).ravel()[: theta.numel()], lb_theta, ub_theta)
     qv = np.asarray(ca.Function("coeffs", [theta], [coeffs])(th)).ravel().reshape(S, nq)
     Qs = np.einsum("sp,pij->sij", qv, EQ)
     if not stats.get("success", False) and status != "Solved_To_Acceptable_Level":
