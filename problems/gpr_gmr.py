@@ -64,7 +64,7 @@ def run(
     out_dir: Path,
     shape: Annotated[str, SHAPE] = "Angle",
     n_demos: Annotated[int, N_LASA_DEMOS] = 4,
-    T: Annotated[int, Range(10, 1000)] = 60,
+    T: Annotated[int, Range(10, 300)] = 60,
     n_components: Annotated[int, Range(1, 20)] = 4,
     gap_start: Annotated[float, Range(0.0, 1.0)] = 0.35,
     gap_end: Annotated[float, Range(0.0, 1.0)] = 0.6,

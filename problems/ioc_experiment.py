@@ -77,7 +77,7 @@ def _fit_all(system: Any, ref: oc.Reference, X: np.ndarray, bilevel: bool) -> tu
 
 def run(
     out_dir: Path,
-    n_demos: Annotated[int, Range(2, 200)] = 8,
+    n_demos: Annotated[int, Range(2, 30)] = 8,
     T: Annotated[int, Range(12, 500)] = 60,
     bilevel: bool = True,
     seed: Annotated[int, SEED] = 0,
