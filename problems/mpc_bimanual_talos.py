@@ -161,6 +161,42 @@ def _closed_loop(
     return q, qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal, goal
 
 
+def _controllers(*, horizon: Any, robot: Any, solver: Any, system: Any) -> Any:
+    """The MPC (bounded accelerations and velocities, built once) and the strict IK:
+    [feet + CoM polygon] > [both hands] > [posture]."""
+    mpc = oc.control.MPC(system, horizon=horizon, R=1e-4, u_min=-A_MAX, u_max=A_MAX,
+                         x_min=np.r_[np.full(6, -np.inf), np.full(6, -V_MAX)], x_max=np.r_[np.full(6, np.inf), np.full(6, V_MAX)],
+                         solver=solver)
+    feet = [oc.ik.FrameTask(robot, "left_foot"), oc.ik.FrameTask(robot, "right_foot")]
+    hands = [oc.ik.FrameTask(robot, "left_hand", mask="position"), oc.ik.FrameTask(robot, "right_hand", mask="position")]
+    ik = oc.ik.IK(robot, levels=[feet + [oc.ik.SupportPolygonTask(robot)], hands, [oc.ik.PostureTask(robot)]], mode="strict")
+    torso = robot.model.getJointId("torso_1_joint")
+    return mpc, hands, ik, torso
+
+
+def _errors(*, goal: Any, hand_log: Any, plan_log: Any, q: Any, robot: Any, t_push: Any) -> Any:
+    """Final hand error, tracking error of the MPC plan, and the recovery time after the push
+    (the first step back within 1.2 x the pre-push tracking error, or 5 mm)."""
+    final = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
+    final_err = max(np.linalg.norm(final[:3] - goal[:3]), np.linalg.norm(final[3:] - goal[3:]))
+    track = np.linalg.norm((hand_log - plan_log).reshape(-1, 2, 3), axis=2).max(axis=1)
+    # recovery: first step after the push where the hands are back to their pre-push
+    # tracking of the MPC plan (within 1.2 x its median over the previous 0.4 s, or 5 mm)
+    level = max(5e-3, 1.2 * float(np.median(track[t_push - 20 : t_push])))
+    after = np.flatnonzero(track[t_push + 1 :] < level)
+    recovery = float((after[0] + 1) * DT) if after.size else float("inf")
+    return final_err, track, recovery
+
+
+def _html(out_dir: Path, *, pose_a: Any, pose_b: Any, qs: Any, robot: Any) -> None:
+    """The Meshcat page: Talos's motion and the grasp points before and after the object moves."""
+    with oc.viz.MeshcatViewer(robot, server=False) as viewer:
+        for g, nm in ((grasp_points(*pose_a), "grasp_before"), (grasp_points(*pose_b), "grasp_after")):
+            viewer.draw_target(nm + "_left", g[:3], radius=0.02)
+            viewer.draw_target(nm + "_right", g[3:], radius=0.02)
+        viewer.save_html(out_dir / "talos_mpc.html", np.array(qs), dt=DT)
+
+
 def run(
     out_dir: Path,
     n_demos: Annotated[int, Range(2, 100)] = 12,
@@ -212,13 +248,7 @@ def run(
 
     stage("2/4 TP-GMM Reference for the object's pose; MPC built once in CasADi")
     ref = reference_for(pose_a)
-    mpc = oc.control.MPC(system, horizon=horizon, R=1e-4, u_min=-A_MAX, u_max=A_MAX,
-                         x_min=np.r_[np.full(6, -np.inf), np.full(6, -V_MAX)], x_max=np.r_[np.full(6, np.inf), np.full(6, V_MAX)],
-                         solver=solver)
-    feet = [oc.ik.FrameTask(robot, "left_foot"), oc.ik.FrameTask(robot, "right_foot")]
-    hands = [oc.ik.FrameTask(robot, "left_hand", mask="position"), oc.ik.FrameTask(robot, "right_hand", mask="position")]
-    ik = oc.ik.IK(robot, levels=[feet + [oc.ik.SupportPolygonTask(robot)], hands, [oc.ik.PostureTask(robot)]], mode="strict")
-    torso = robot.model.getJointId("torso_1_joint")
+    mpc, hands, ik, torso = _controllers(horizon=horizon, robot=robot, solver=solver, system=system)
 
     stage("3/4 closed loop: MPC replans every step, strict IK moves Talos")
     q, qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal, goal = _closed_loop(
@@ -227,14 +257,7 @@ def run(
     )
     hand_log, plan_log = np.array(hand_log), np.array(plan_log)
     u_log, v_log, err_goal = np.array(u_log), np.array(v_log), np.array(err_goal)
-    final = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
-    final_err = max(np.linalg.norm(final[:3] - goal[:3]), np.linalg.norm(final[3:] - goal[3:]))
-    track = np.linalg.norm((hand_log - plan_log).reshape(-1, 2, 3), axis=2).max(axis=1)
-    # recovery: first step after the push where the hands are back to their pre-push
-    # tracking of the MPC plan (within 1.2 x its median over the previous 0.4 s, or 5 mm)
-    level = max(5e-3, 1.2 * float(np.median(track[t_push - 20 : t_push])))
-    after = np.flatnonzero(track[t_push + 1 :] < level)
-    recovery = float((after[0] + 1) * DT) if after.size else float("inf")
+    final_err, track, recovery = _errors(goal=goal, hand_log=hand_log, plan_log=plan_log, q=q, robot=robot, t_push=t_push)
 
     stage("4/4 figure and Meshcat HTML")
     _figure(
@@ -242,11 +265,7 @@ def run(
         solve_times=solve_times, t_all=t_all, t_move=t_move, t_push=t_push, track=track, u_log=u_log, v_log=v_log,
     )
     if html:
-        with oc.viz.MeshcatViewer(robot, server=False) as viewer:
-            for g, nm in ((grasp_points(*pose_a), "grasp_before"), (grasp_points(*pose_b), "grasp_after")):
-                viewer.draw_target(nm + "_left", g[:3], radius=0.02)
-                viewer.draw_target(nm + "_right", g[3:], radius=0.02)
-            viewer.save_html(out_dir / "talos_mpc.html", np.array(qs), dt=DT)
+        _html(out_dir, pose_a=pose_a, pose_b=pose_b, qs=qs, robot=robot)
     np.savez(out_dir / "mpc_bimanual.npz", q=np.array(qs), hands=hand_log, plan=plan_log, u=u_log)
     return {
         "final_hand_error_mm": 1e3 * final_err,
