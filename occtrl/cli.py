@@ -15,8 +15,12 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .exceptions import OcctrlError
+
+if TYPE_CHECKING:
+    from .catalog import Problem
 
 EXIT_USAGE = 2
 
@@ -48,10 +52,10 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
-def _problem_help(prob: object) -> str:
-    opts = prob.options  # type: ignore[attr-defined]
-    lines = [f"\n{prob.name}: {prob.description}", "", "problem options (-o KEY=VALUE):"]  # type: ignore[attr-defined]
-    lines += [f"  {o.describe()}" for o in opts.values()] or ["  (none)"]
+def _problem_help(prob: Problem) -> str:
+    """The options of a problem, one line each: type, range or choices, default, help."""
+    lines = [f"\n{prob.name}: {prob.description}", "", "problem options (-o KEY=VALUE):"]
+    lines += [f"  {o.describe()}" for o in prob.options.values()] or ["  (none)"]
     return "\n".join(lines) + "\n"
 
 
@@ -59,6 +63,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from . import catalog
     from .options import parse_options
 
+    # figures go to files: Agg, unless the user chose (read when matplotlib is first imported,
+    # by the problem's module below)
+    os.environ.setdefault("MPLBACKEND", "Agg")
     prob = catalog.get(args.problem, args.problems or ())
     if args.help:
         args.parser.print_help()
@@ -66,7 +73,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return 0
     options = parse_options(args.option or [], prob.options)
     out = Path(args.out) if args.out else Path("results") / prob.name
-    os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files; a user's choice is kept
     sys.stderr.write(f"[occtrl] {prob.name}: {prob.description}\n")
     t0, c0 = time.perf_counter(), time.process_time()
     metrics = prob.run(out, **options)
