@@ -94,7 +94,8 @@ def _machine() -> dict[str, Any]:
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
     return {"occtrl_version": __version__, "python": platform.python_version(), "machine": platform.machine(),
-            "cpu_count": os.cpu_count(), "load_average_at_start": load}
+            "cpu_count": os.cpu_count(), "cpus_usable": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+            "load_average_at_start": load}
 
 
 def _jsonable(value: Any) -> Any:

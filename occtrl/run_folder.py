@@ -17,7 +17,6 @@ Guarantees (tested in ``tests/test_run_folder.py``):
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 import secrets
@@ -28,6 +27,11 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import OcctrlError
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: swaps are not serialized
+    fcntl = None
 
 #: The file that marks a folder as a complete run (problem, options, times, version).
 MANIFEST = "run.json"
@@ -79,6 +83,9 @@ def _replaceable(final: Path) -> bool:
 def _swap_lock(parent: Path, name: str) -> Iterator[None]:
     """Serialize the swaps of concurrent runs into ``parent/name`` (the runs themselves
     proceed in parallel). The lock file is removed by whoever holds it last."""
+    if fcntl is None:  # pragma: no cover
+        yield
+        return
     lock = parent / f".{name}.lock"
     while True:
         fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o666)
