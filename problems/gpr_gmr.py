@@ -3,60 +3,27 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
+from occtrl.exceptions import InputError
 from occtrl.models import GMM, GPR
+from occtrl.options import Range
 from occtrl.viz.plots import plot_band, plot_gaussians, plt, save_figure
+
+from ._domains import N_LASA_DEMOS, SHAPE
 
 NAME = "gpr_gmr"
 DESCRIPTION = "Fig. 8: GPR (confidence of the mean, diagonal) against GMR (variation, full covariance) with missing data"
-OPTIONS = {"shape": str, "n_demos": int, "T": int, "n_components": int, "gap_start": float, "gap_end": float}
 
 
-def run(
-    out_dir: Path,
-    shape: str = "Angle",
-    n_demos: int = 4,
-    T: int = 60,
-    n_components: int = 4,
-    gap_start: float = 0.35,
-    gap_end: float = 0.6,
-) -> dict[str, Any]:
-    """``n_demos`` LASA demos resampled to ``T`` samples on a common time base; samples with
-    normalized time in [``gap_start``, ``gap_end``) are removed. GPR (RBF kernel, noise and
-    hyperparameters by marginal likelihood, on data centred by its mean) and GMR
-    (``n_components`` Gaussians on [t, x1, x2]) both predict [x1, x2] from t."""
-    demos = oc.data.lasa(shape)[:n_demos]
-    dur = float(np.mean([d.duration for d in demos]))
-    demos = oc.data.Demos([oc.data.Demo(np.linspace(0.0, dur, T), d.resample(T).x) for d in demos])
-    t_all = demos[0].t
-    keep = (t_all < gap_start * dur) | (t_all >= gap_end * dur)
-    data = np.vstack([np.column_stack([d.t[keep], d.x[keep]]) for d in demos])
-    t, X = data[:, 0], data[:, 1:]
-    tq = np.linspace(0.0, dur, 200)
-    in_gap = (tq >= gap_start * dur) & (tq < gap_end * dur)
-
-    center = X.mean(axis=0)  # GPR's zero prior mean: far from data it returns to the average
-    gpr = GPR("rbf", random_state=0, n_restarts=2).fit(t[:, None], X - center)
-    g_mean, g_std = gpr.predict(tq[:, None], return_std=True)
-    g_mean = g_mean + center
-    gmm = GMM(n_components, init="kbins", random_state=0).fit(data, lengths=[int(keep.sum())] * n_demos)
-    m_mean, m_cov = gmm.regress(tq, in_dims=[0], out_dims=[1, 2])
-
-    # what the demos show: spread across demos at the observed times
-    spread = np.std(np.stack([d.x for d in demos]), axis=0)[keep].mean(axis=0)  # (2,) mm
-    obs = ~in_gap
-    demo_mean = np.mean(np.stack([d.x for d in demos]), axis=0)
-    dm = np.column_stack([np.interp(tq, t_all, demo_mean[:, j]) for j in range(2)])
-    g_rmse = float(np.sqrt(np.mean(np.sum((g_mean - dm)[obs] ** 2, axis=1))))
-    m_rmse = float(np.sqrt(np.mean(np.sum((m_mean - dm)[obs] ** 2, axis=1))))
-    m_std = np.sqrt(np.einsum("nii->ni", m_cov))
-    corr = m_cov[:, 0, 1] / (m_std[:, 0] * m_std[:, 1])
-    gap_ratio = float(g_std[in_gap].max() / g_std[obs].mean())
-
+def _figure(
+    out_dir: Path, *, X: Any, demos: Any, dur: Any, g_mean: Any, g_std: Any, gap_end: Any, gap_start: Any, gmm: Any, in_gap: Any, keep: Any, m_cov:
+    Any, m_mean: Any, m_std: Any, n_components: Any, n_demos: Any, shape: Any, t: Any, tq: Any,
+) -> None:
+    """Fig. 8: GPR and GMR over time per dimension (the gap shaded) and in the plane, with their covariances."""
     fig, axes = plt.subplots(2, 3, figsize=(15, 8.5), gridspec_kw={"width_ratios": [1, 1, 1.1]})
     for r, (name, mean, sd, cov) in enumerate(
         [("GPR", g_mean, np.column_stack([g_std, g_std]), None), (f"GMR (K = {n_components})", m_mean, m_std, m_cov)]
@@ -91,6 +58,64 @@ def run(
     fig.suptitle(f"LASA {shape}, {n_demos} demos, {int(100 * gap_start)}-{int(100 * gap_end)} % of the time removed", fontsize=12)
     fig.tight_layout()
     save_figure(fig, out_dir / "gpr_gmr.png")
+
+
+def run(
+    out_dir: Path,
+    shape: Annotated[str, SHAPE] = "Angle",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 4,
+    T: Annotated[int, Range(10, 300)] = 60,
+    n_components: Annotated[int, Range(1, 20)] = 4,
+    gap_start: Annotated[float, Range(0.0, 1.0)] = 0.35,
+    gap_end: Annotated[float, Range(0.0, 1.0)] = 0.6,
+) -> dict[str, Any]:
+    """``n_demos`` LASA demos resampled to ``T`` samples on a common time base; samples with
+    normalized time in [``gap_start``, ``gap_end``) are removed. GPR (RBF kernel, noise and
+    hyperparameters by marginal likelihood, on data centred by its mean) and GMR
+    (``n_components`` Gaussians on [t, x1, x2]) both predict [x1, x2] from t.
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        T: samples per demo.
+        n_components: Gaussians of the GMM.
+        gap_start: start of the removed portion, as a fraction of the duration.
+        gap_end: end of the removed portion (> gap_start).
+    """
+    if not gap_end - gap_start >= 0.0 or gap_end - gap_start > 0.8:
+        raise InputError(f"options gap_start={gap_start:g}, gap_end={gap_end:g}: need gap_start <= gap_end and a gap of at most 0.8")
+    demos = oc.data.lasa(shape)[:n_demos]
+    dur = float(np.mean([d.duration for d in demos]))
+    demos = oc.data.Demos([oc.data.Demo(np.linspace(0.0, dur, T), d.resample(T).x) for d in demos])
+    t_all = demos[0].t
+    keep = (t_all < gap_start * dur) | (t_all >= gap_end * dur)
+    data = np.vstack([np.column_stack([d.t[keep], d.x[keep]]) for d in demos])
+    t, X = data[:, 0], data[:, 1:]
+    tq = np.linspace(0.0, dur, 200)
+    in_gap = (tq >= gap_start * dur) & (tq < gap_end * dur)
+
+    center = X.mean(axis=0)  # GPR's zero prior mean: far from data it returns to the average
+    gpr = GPR("rbf", random_state=0, n_restarts=2).fit(t[:, None], X - center)
+    g_mean, g_std = gpr.predict(tq[:, None], return_std=True)
+    g_mean = g_mean + center
+    gmm = GMM(n_components, init="kbins", random_state=0).fit(data, lengths=[int(keep.sum())] * n_demos)
+    m_mean, m_cov = gmm.regress(tq, in_dims=[0], out_dims=[1, 2])
+
+    # what the demos show: spread across demos at the observed times
+    spread = np.std(np.stack([d.x for d in demos]), axis=0)[keep].mean(axis=0)  # (2,) mm
+    obs = ~in_gap
+    demo_mean = np.mean(np.stack([d.x for d in demos]), axis=0)
+    dm = np.column_stack([np.interp(tq, t_all, demo_mean[:, j]) for j in range(2)])
+    g_rmse = float(np.sqrt(np.mean(np.sum((g_mean - dm)[obs] ** 2, axis=1))))
+    m_rmse = float(np.sqrt(np.mean(np.sum((m_mean - dm)[obs] ** 2, axis=1))))
+    m_std = np.sqrt(np.einsum("nii->ni", m_cov))
+    corr = m_cov[:, 0, 1] / (m_std[:, 0] * m_std[:, 1])
+    gap_ratio = float(g_std[in_gap].max() / g_std[obs].mean())
+
+    _figure(
+        out_dir, X=X, demos=demos, dur=dur, g_mean=g_mean, g_std=g_std, gap_end=gap_end, gap_start=gap_start, gmm=gmm, in_gap=in_gap, keep=keep,
+        m_cov=m_cov, m_mean=m_mean, m_std=m_std, n_components=n_components, n_demos=n_demos, shape=shape, t=t, tq=tq,
+    )
     return {
         "gpr_rmse_observed_mm": g_rmse,
         "gmr_rmse_observed_mm": m_rmse,

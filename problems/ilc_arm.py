@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
+from occtrl.options import Range
 from occtrl.progress import Progress
 from occtrl.refine.arm_tracking import ArmTracking
 from occtrl.refine.ilc import ILC
@@ -15,10 +16,20 @@ from occtrl.viz.plots import plt, save_figure
 
 NAME = "ilc_arm"
 DESCRIPTION = "PD-type ILC and repetitive control on a simulated 2-link arm with unmodelled friction"
-OPTIONS = {"trials": int, "periods": int}
 
 
-def run(out_dir: Path, trials: int = 10, periods: int = 10) -> dict[str, Any]:
+def run(
+    out_dir: Path,
+    trials: Annotated[int, Range(1, 200)] = 10,
+    periods: Annotated[int, Range(1, 200)] = 10,
+) -> dict[str, Any]:
+    """PD-type ILC over trials, and repetitive control over periods, on a 2-link arm whose
+    friction the controller does not model.
+
+    Args:
+        trials: ILC trials after the first.
+        periods: periods of the repetitive-control run.
+    """
     plant = ArmTracking()
     T = 500  # 1 s trials
     qd, vd, ad = plant.reference(T)
@@ -55,7 +66,7 @@ def run(out_dir: Path, trials: int = 10, periods: int = 10) -> dict[str, Any]:
     axes[0].set_ylabel("RMS joint error [mrad]")
     axes[0].set_title(f"ILC: {rms[0] / rms[-1]:.1f}x lower after {trials} trials")
     t = np.arange(T) * plant.dt
-    for i in (0, 1, 3, trials):
+    for i in sorted({0, 1, 3, trials} & set(range(trials + 1))):
         axes[1].plot(t, 1e3 * errs[i][:, 1], label=f"trial {i}")
     axes[1].set_xlabel("time [s]")
     axes[1].set_ylabel("joint 2 error [mrad]")
