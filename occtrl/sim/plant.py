@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import mujoco
 import numpy as np
 
@@ -11,6 +13,19 @@ from .contact_wrench import ground_pairs, sole_wrenches
 from .fall_detector import FallDetector
 from .plant_model import GROUND, build_plant_model
 from .push import Push
+
+_LOG = logging.getLogger("occtrl.sim")
+
+
+def _log_mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings go to the ``occtrl.sim`` logger. Its default handler appends them to
+    ``MUJOCO_LOG.TXT`` in the working directory; the plant reports what they mean itself
+    (a diverging step is a fall)."""
+    _LOG.warning("MuJoCo: %s", message)
+
+
+if mujoco.get_mju_user_warning() is None:  # a handler the user installed is kept
+    mujoco.set_mju_user_warning(_log_mujoco_warning)
 
 _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
