@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from occtrl.control import Integrator, Reference, _kernel, lqt
+from occtrl import _kernel
+from occtrl.control import Integrator, Reference, lqt
 from occtrl.exceptions import KernelWarning
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")

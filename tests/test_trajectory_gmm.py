@@ -104,7 +104,7 @@ def test_trajectory_gmm_fit_and_reference(tmp_path):
     tg = TrajectoryGMM(8, n_derivatives=3, dt=dt, max_iter=50).fit(demos)
     states = tg.states_from_demo(demos[0])
     assert states.shape == (80,) and len(np.unique(states)) >= 4
-    ref = tg.reference(states)
+    ref = tg.reference(states=states)
     assert isinstance(ref, Reference) and ref.mu.shape == (80, 2) and ref.dt == dt
     np.testing.assert_array_equal(ref.states, states)
     mean_demo = np.mean(demos, axis=0)
@@ -115,7 +115,7 @@ def test_trajectory_gmm_fit_and_reference(tmp_path):
     assert np.abs(np.diff(ref.mu, axis=0)).max() < np.abs(np.diff(x1, axis=0)).max()
     tg.save(tmp_path / "tg.npz")
     back = TrajectoryGMM.load(tmp_path / "tg.npz")
-    np.testing.assert_array_equal(back.reference(states).mu, ref.mu)
+    np.testing.assert_array_equal(back.reference(states=states).mu, ref.mu)
     assert "C=3" in repr(back)
 
 
@@ -137,3 +137,21 @@ def test_bad_input():
     bad[2][5, 1] = np.nan
     with pytest.raises(InputError, match="sequence 2.*sample 5"):
         TrajectoryGMM(3, dt=0.01).fit(bad)
+
+
+def test_far_data_fit_and_out_of_range_rejected():
+    far = [d + 1e9 for d in _demos()]
+    demos = [d - 1e9 for d in far]  # exactly the far data moved back (float64 resolves 1e-7 at 1e9)
+    base = TrajectoryGMM(3, dt=0.01, max_iter=20, tol=0).fit(demos)
+    moved = TrajectoryGMM(3, dt=0.01, max_iter=20, tol=0).fit(far)
+    states = base.states_from_demo(demos[0])
+    np.testing.assert_array_equal(moved.states_from_demo(far[0]), states)
+    np.testing.assert_allclose(moved.reference(states=states).mu - 1e9, base.reference(states=states).mu, atol=1e-5)
+    with pytest.raises(InputError, match="spread over .* rescale"):
+        TrajectoryGMM(3, dt=0.01).fit([1e160 * d for d in demos])
+    with pytest.raises(InputError, match="give the state sequence"):
+        base.reference(50)
+    with pytest.raises(InputError, match="dt=0.02 s differs"):
+        base.reference(states=states, dt=0.02)
+    with pytest.raises(InputError, match="n_components must be an integer"):
+        TrajectoryGMM(2.5)

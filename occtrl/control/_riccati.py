@@ -43,8 +43,8 @@ import ctypes
 import numpy as np
 import scipy.linalg
 
+from .. import _kernel
 from ..exceptions import InputError
-from . import _kernel
 
 _C_SOURCE = r"""
 #include <float.h>

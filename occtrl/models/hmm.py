@@ -4,19 +4,23 @@ Functional core: :func:`forward_backward` (scaled, batched over sequences) and
 :func:`viterbi`; :class:`HMM` is the thin EM (Baum-Welch) wrapper.
 
 The scaled forward recursion ``alpha_t = (alpha_{t-1} A) * b_t`` is linear in ``alpha``: a
-chain of products with ``G_t = A diag(b_t)``. Instead of ``T`` Python steps on K-vectors per
-sequence, every chain (all sequences, forward and backward at once) is cut into blocks of
-``L ~ sqrt(T)`` steps. (1) The products of all blocks are formed together, ``L`` steps of one
-batched GEMM with the shared ``A``; (2) the blocks are chained, ``T / L`` small steps, giving
-the exact normalized vector at every block start and the log-likelihood; (3) the ordinary
-scaled recursion runs inside all blocks at once from those starts, ``L`` steps. Rows of the
-block products are renormalized at every step with their log-scales kept apart, so nothing
-under- or overflows; the result equals Rabiner's scaled recursion to rounding.
+chain of products with ``G_t = A diag(b_t)``; the backward one, ``beta_{t-1} = G_t beta_t``,
+is the same chain read the other way. Instead of ``T`` Python steps on K-vectors per
+sequence, every sequence is cut into blocks of ``L ~ sqrt(T)`` steps:
 
-The backward pass is run as the same kind of chain on ``beta'_t = b_t * beta_t``:
-``beta'_t^T = (beta'_{t+1}^T A^T) * b_t`` in reversed time, so both directions share one
-loop; ``beta_t = A beta'_{t+1}`` and ``xi_t ~ alpha_t(i) a_ij beta'_{t+1}(j)`` need no
-division by emission likelihoods.
+1. the products ``P_b = G_{bL+1} ... G_{(b+1)L}`` of all blocks of all sequences are formed
+   together, ``L`` steps of one GEMM with the shared ``A`` (rows renormalized at every step,
+   their log-scales kept apart, so nothing under- or overflows);
+2. the blocks are chained, ``T / L`` small steps: ``alpha`` at block starts
+   (``alpha_{(b+1)L} ~ alpha_{bL} P_b``, with the log-likelihood) and ``beta`` at block ends
+   (``beta_{bL} ~ P_b beta_{(b+1)L}``), both from the same products;
+3. the ordinary scaled recursions run inside all blocks at once from those exact vectors,
+   ``L`` steps, forward and backward together.
+
+The result equals Rabiner's scaled recursion to rounding. The backward pass carries
+``beta'_t = b_t * beta_t`` (``beta'_{t-1} = b_{t-1} * (A beta'_t)``), so that
+``beta_t = A beta'_{t+1}`` and ``xi_t ~ alpha_t(i) a_ij beta'_{t+1}(j)`` need no division by
+emission likelihoods.
 """
 
 from __future__ import annotations
@@ -26,83 +30,117 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
-from ..reference import Reference
-from .gaussian import logsumexp
-from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences
+from ._hsmm_kernel import flush_denormals
+from .gaussian import logsumexp, max_last
+from .init import as_rng
+from .markov_model import MarkovModel, check_horizon, check_sequences, finite_init, pad_sequences, unpad
 
 _TINY = np.finfo(float).tiny
 
 
-def _scan(v0: np.ndarray, E: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Normalized chains ``v_k = ((v_{k-1} B_c) * e_{c,k}) / ||.||_1``, k = 1..n.
+def _block_products(E: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row-normalized products ``A diag(e_1) A diag(e_2) ... A diag(e_L)`` of all blocks.
 
     Args:
-        v0: start vectors, shape (C, K), non-negative, rows summing to one.
-        E: non-negative step factors ``e_{c,k}``, shape (C, n, K).
-        B: row-stochastic matrices, shape (G, K, K); chain c uses ``B[c // (C // G)]``.
+        E: scaled emissions, state-major, shape (L, K, R) (R blocks).
+        A: transition matrix (K, K).
 
     Returns:
-        ``(v, log_norm)``: normalized vectors (C, n, K) and
-        ``log ||v_0 B diag(e_1) ... B diag(e_n)||_1`` (C,). Steps with ``e = 1`` leave the norm
-        unchanged (B is row-stochastic): padding after a sequence's end costs nothing.
+        ``(P, S)``: products with rows summing to one (R, K, K) and the rows' log-scales
+        (R, K); a row that is exactly zero stays zero (scale ``log tiny``).
     """
-    C, n, K = E.shape
-    nG = B.shape[0]
-    if n == 0:
-        return np.zeros((C, 0, K)), np.zeros(C)
-    L = max(1, int(np.sqrt(0.5 * n)))  # calls: ~10 L in-block steps + ~4 n / L chain steps
-    nb = -(-n // L)
-    # step-major layout: step j of block b of chain c is Eb[j, c, b]
-    Epad = np.ones((C, nb * L, K))
-    Epad[:, :n] = E
-    Eb = np.ascontiguousarray(np.moveaxis(Epad.reshape(C, nb, L, K), 2, 0))  # (L, C, nb, K)
-    R = C * nb // nG  # rows per matrix group
-    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
-        # (1) block products, rows renormalized at every step (norms kept in r)
-        cur = B[:, None] * Eb[0].reshape(nG, R, 1, K)  # (G, R, K, K)
-        r = np.empty((L, nG, R, K))
-        for j in range(L):
-            if j:
-                cur = (cur.reshape(nG, R * K, K) @ B).reshape(nG, R, K, K)
-                cur *= Eb[j].reshape(nG, R, 1, K)
-            np.maximum(np.einsum("grij->gri", cur), _TINY, out=r[j])  # a zero row stays zero
-            cur /= r[j][..., None]
-        P = cur.reshape(C, nb, K, K)
-        S = np.log(r).sum(0).reshape(C, nb, K)  # row log-scales of the block products
-        # (2) chain the blocks: rows weighted by exp(S - max S), exact normalized vector at
-        # every block start; the log-norms are summed afterwards
-        Smax = S.max(-1)
-        Q = np.exp(S - Smax[..., None])[..., None] * P  # (C, nb, K, K)
-        starts = np.empty((nb, C, K))
-        norms = np.empty((nb, C))
-        v = v0[:, None, :]
-        for b in range(nb):
-            starts[b] = v[:, 0]
-            v = v @ Q[:, b]
-            np.maximum(v.sum(-1)[:, 0], _TINY, out=norms[b])
-            v /= norms[b][:, None, None]
-        if not (norms > _TINY).all():  # a start vector met only underflowed rows: redo in logs
-            v = v0
-            for b in range(nb):
-                starts[b] = v
-                w = np.log(v) + S[:, b]
-                wmax = w.max(1)
-                wmax[~np.isfinite(wmax)] = 0.0
-                u = (np.exp(w - wmax[:, None])[:, None, :] @ P[:, b])[:, 0]
-                sb = u.sum(1)
-                norms[b] = np.exp(np.log(np.maximum(sb, _TINY)) + wmax - Smax[:, b])
-                v = u / np.maximum(sb, _TINY)[:, None]
-        logs = np.log(norms) + Smax.T
-    # (3) the scaled recursion inside all blocks at once
-    out = np.empty((L, C, nb, K))
-    v = np.moveaxis(starts, 0, 1).reshape(nG, R, K)
+    L, K, R = E.shape
+    AT = np.ascontiguousarray(A.T)
+    ones = np.ones(K)
+    # layout (column k, row i, block r): the step is one GEMM A^T (K, K) @ (K, K R), the
+    # emissions and the row normalization broadcast over whole contiguous planes, and the
+    # row sums are one GEMV (numpy's reductions over a short last axis are 5x slower)
+    cur = A.T[:, :, None] * E[0][:, None, :]
+    r = np.empty((L, K * R))
     for j in range(L):
-        v = v @ B
-        v *= Eb[j].reshape(nG, R, K)
-        s = np.maximum(v.sum(-1, keepdims=True), _TINY)
-        v = np.divide(v, s, out=out[j].reshape(nG, R, K))
-    out = np.moveaxis(out, 0, 2).reshape(C, nb * L, K)[:, :n]
-    return out, logs.sum(0)
+        if j:
+            cur = (AT @ cur.reshape(K, K * R)).reshape(K, K, R)
+            cur *= E[j][:, None, :]
+        np.add(ones @ cur.reshape(K, K * R), _TINY, out=r[j])
+        cur *= (1.0 / r[j]).reshape(1, K, R)
+    return np.ascontiguousarray(cur.transpose(2, 1, 0)), np.log(r).sum(0).reshape(K, R).T
+
+
+def _chains(P: np.ndarray, S: np.ndarray, a0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact normalized ``alpha`` at every block start and ``beta`` at every block end.
+
+    Args:
+        P, S: block products and row log-scales, shapes (M, nb, K, K), (M, nb, K).
+        a0: normalized ``alpha_0`` (M, K).
+
+    Returns:
+        ``(starts (nb, M, K), ends (nb, M, K), log_norm (M,))``: ``log_norm`` is
+        ``log || alpha_0 P_0 ... P_{nb-1} ||_1`` (the log-likelihood up to the emission
+        offsets and ``alpha_0``'s normalizer).
+    """
+    M, nb, K, _ = P.shape
+    Smax = S.max(-1)
+    Q = np.exp(S - Smax[..., None])[..., None] * P  # rows weighted by their scales
+    # both chains as row vectors in one batched product per block: alpha @ Q_b forward,
+    # beta^T @ Q_c^T backward (c = nb - 1 - b)
+    Q2 = np.concatenate([Q, np.swapaxes(Q[:, ::-1], 2, 3)])  # (2M, nb, K, K)
+    out = np.empty((nb, 2 * M, K))
+    norms = np.empty((nb, 2 * M))
+    v = np.concatenate([a0, np.full((M, K), 1.0 / K)])[:, None, :]  # beta after the last step: 1
+    for b in range(nb):
+        out[b] = v[:, 0]
+        v = v @ Q2[:, b]
+        np.maximum(v.sum(-1)[:, 0], _TINY, out=norms[b])
+        v /= norms[b][:, None, None]
+    logs = (np.log(norms[:, :M]) + Smax.T).sum(0)
+    return out[:, :M], out[::-1, M:], logs
+
+
+def _in_blocks(E: np.ndarray, A: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The scaled recursions inside all blocks at once, forward and backward.
+
+    Args:
+        E: scaled emissions, state-major (L, K, R) with R = M nb blocks (block r of
+            sequence m at r = m nb + b).
+        starts: ``alpha`` at block starts (R, K); ends: ``beta`` at block ends (R, K).
+
+    Returns:
+        normalized ``alpha`` and ``beta' = b * beta`` at the block steps, both (L, K, R)
+        (step ``j`` of block ``b`` is time ``1 + b L + j``).
+    """
+    L, K, R = E.shape
+    ones = np.ones(K)
+    AA = np.stack([A.T, A])  # columns: alpha' = A^T alpha, beta' = A beta'
+    E2 = np.stack([E, E[::-1]], axis=1)  # step j: e_j forward, e_{L-1-j} backward
+    out = np.empty((L, 2, K, R))
+    v = np.empty((2, K, R))
+    v[0] = A.T @ starts.T
+    v[1] = ends.T  # beta'_{(b+1)L} = b * beta
+    for j in range(L):
+        if j:
+            v = AA @ v
+        v *= E2[j]
+        s = ones @ v  # (2, R)
+        v = np.multiply(v, (1.0 / np.maximum(s, _TINY))[:, None, :], out=out[j])
+    return out[:, 0], out[::-1, 1]
+
+
+def scaled_emissions(log_b: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``b_t = exp(log b_t - max_k log b_t)`` (1 after a sequence's end) and the offsets.
+
+    Likelihoods more than 700 nats below the best state's are exactly 0 (the exponential
+    of such arguments takes numpy's slow path and would end in denormals).
+    """
+    off = max_last(log_b)
+    d = log_b - off[..., None]
+    if not valid.all():
+        off[~valid] = 0.0
+        d[~valid] = 0.0
+    far = d < -700.0
+    np.maximum(d, -700.0, out=d)
+    bt = np.exp(d, out=d)
+    bt[far] = 0.0
+    return bt, off
 
 
 def forward_backward(
@@ -123,40 +161,55 @@ def forward_backward(
         expected transition counts summed over sequences and time, filtered
         ``p(s_t | x_{1:t})``.
     """
+    with flush_denormals():  # see occtrl.models._hsmm_kernel.flush_denormals
+        return _forward_backward(log_b, lengths, startprob, np.asarray(transmat, dtype=float))
+
+
+def _forward_backward(
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, A: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]  # (M, T)
-    off = np.where(valid, log_b.max(axis=2), 0.0)  # per-step scale keeps max_k b = 1
-    bt = np.exp(np.where(valid[..., None], log_b - off[..., None], 0.0))  # 1 after the end
-    with np.errstate(divide="ignore", invalid="ignore"):
+    bt, off = scaled_emissions(log_b, valid)
+    n = T - 1
+    L = max(1, int(np.sqrt(n)))  # calls: ~9 L in-block steps + ~8 n / L chain steps
+    nb = max(1, -(-n // L))
+    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
         a0 = startprob[None] * bt[:, 0]
         s0 = a0.sum(1)
         a0 = a0 / np.where(s0 > 0, s0, 1.0)[:, None]
-        bl = bt[:, -1] / bt[:, -1].sum(1, keepdims=True)  # beta'_{T-1} = b_{T-1}
-        E = np.concatenate([bt[:, 1:], bt[:, -2::-1]])  # forward steps, then reversed time
-        v, lf = _scan(np.concatenate([a0, bl]), E, np.stack([transmat, transmat.T]))
-    alpha = np.concatenate([a0[:, None], v[:M]], axis=1)
-    with np.errstate(divide="ignore"):
-        log_lik = np.log(s0) + lf[:M] + off.sum(1)
-    # beta'_t for t = 0..T-1, then beta'_T = 1 so that beta_{T-1} = A 1 = 1
-    bprime = np.concatenate([v[M:, ::-1], bl[:, None], np.ones((M, 1, K))], axis=1)
-    beta = bprime[:, 1:] @ transmat.T  # beta_t = A beta'_{t+1}
+        # steps t = 1..T-1 in blocks; padding (e = 1) keeps norms (A is row-stochastic);
+        # layout (step j, state k, block r = m nb + b)
+        E = np.ones((M, nb * L, K))
+        E[:, :n] = bt[:, 1:]
+        E = np.ascontiguousarray(E.reshape(M * nb, L, K).transpose(1, 2, 0))  # (L, K, R)
+        P, S = _block_products(E, A)
+        starts, ends, log_norm = _chains(P.reshape(M, nb, K, K), S.reshape(M, nb, K), a0)
+        a_in, bp_in = _in_blocks(E, A, np.moveaxis(starts, 0, 1).reshape(M * nb, K), np.moveaxis(ends, 0, 1).reshape(M * nb, K))
+        log_lik = np.log(s0) + log_norm + off.sum(1)
+    # back to (M, T, K): (L, K, M, nb) -> (M, nb, L, K)
+    a_in = a_in.reshape(L, K, M, nb).transpose(2, 3, 0, 1).reshape(M, nb * L, K)
+    bp_in = bp_in.reshape(L, K, M, nb).transpose(2, 3, 0, 1).reshape(M, nb * L, K)
+    alpha = np.concatenate([a0[:, None], a_in[:, :n]], axis=1)
+    bprime = np.concatenate([bp_in[:, :n], np.ones((M, 1, K))], axis=1)  # beta'_1..beta'_{T-1}, beta'_T = 1
+    beta = bprime @ A.T  # beta_t = A beta'_{t+1}, t = 0..T-1
     gamma = alpha * beta
-    z = gamma.sum(-1, keepdims=True)
-    gamma /= np.maximum(z, _TINY)
-    gamma[~valid] = 0.0
+    z = (gamma.reshape(-1, K) @ np.ones(K)).reshape(M, T, 1)
+    inv_z = np.where(valid[..., None], 1.0 / np.maximum(z, _TINY), 0.0)
+    gamma *= inv_z  # zero after each end
     # xi_t(i, j) ~ alpha_t(i) a_ij beta'_{t+1}(j), normalized by z_t = alpha_t . beta_t
-    w = np.where(valid[:, 1:, None], alpha[:, :-1] / np.maximum(z[:, :-1], _TINY), 0.0)
-    xi_sum = transmat * (w.reshape(-1, K).T @ bprime[:, 1:T].reshape(-1, K))
-    # the scaled emissions exp(log b - max_k log b) underflow for states more than ~745 nats
-    # below the best one; when the chain has to go through such a state (e.g. a left-right
-    # model whose first sample is far from state 0) the scaled pass collapses: redo those
-    # sequences exactly in the log domain
+    w = alpha[:, :-1] * (inv_z[:, :-1] * valid[:, 1:, None])  # the step t -> t+1 exists where t+1 is valid
+    xi_sum = A * (w.reshape(-1, K).T @ bprime[:, :n].reshape(-1, K))
+    # the scaled emissions underflow for states more than 700 nats below the best one;
+    # when the chain has to go through such a state (e.g. a left-right model whose first
+    # sample is far from state 0) the scaled pass collapses: redo those sequences exactly
+    # in the log domain
     bad = ~np.isfinite(log_lik) | ((z[..., 0] <= _TINY) & valid).any(1)
     for m in np.flatnonzero(bad):
-        n = int(lengths[m])
-        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :n], startprob, transmat)
-        xi_sum += xi_m - transmat * (w[m, : n - 1].T @ bprime[m, 1:n])
-        log_lik[m], gamma[m, :n], alpha[m, :n] = ll_m, g_m, a_m
+        k = int(lengths[m])
+        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :k], startprob, A)
+        xi_sum += xi_m - A * (w[m, : k - 1].T @ bprime[m, : k - 1])
+        log_lik[m], gamma[m, :k], alpha[m, :k] = ll_m, g_m, a_m
     return log_lik, gamma, xi_sum, alpha
 
 
@@ -220,9 +273,9 @@ class HMM(MarkovModel):
         init: "kbins" (each sequence cut into K equal segments), "kmeans++", or a dict with
             "means" (K, D) and optionally "covariances" (native shape), "startprob" (K,),
             "transmat" (K, K).
-        max_iter: maximum number of EM iterations.
-        tol: stop when the total log-likelihood changes by less than ``tol * |log-lik|``
-            (0 disables).
+        max_iter, tol: EM stopping, the rule of :mod:`occtrl.models.em` (at most
+            ``max_iter`` M-steps; stop when the log-likelihood changes by at most ``tol``
+            relative to it; 0 disables).
         random_state: seed of k-means++ and of :meth:`sample`.
         verbose: show an EM progress bar.
     """
@@ -238,9 +291,9 @@ class HMM(MarkovModel):
         self._fit(sequences)
         return self
 
-    def _init_params(self, seqs: list[np.ndarray], X: np.ndarray, rng: np.random.Generator) -> None:
+    def _em_initialize(self, X: np.ndarray, lengths: list[int], rng: np.random.Generator) -> None:
         K = self.n_states
-        self._init_emissions(seqs, X, rng)
+        self._init_emissions(X, lengths, rng)
         mask = self._transition_mask()
         smask = self._start_mask()
         user = self.init if isinstance(self.init, dict) else {}
@@ -252,7 +305,7 @@ class HMM(MarkovModel):
             A = finite_init(user["transmat"], "init['transmat']", (K, K))
         else:
             # expected stay of T/K steps per state (a k-bins segment), the rest spread
-            stay = 1.0 - min(0.5, K / np.mean([len(s) for s in seqs]))
+            stay = 1.0 - min(0.5, K / np.mean(lengths))
             off = mask & ~np.eye(K, dtype=bool)
             n_off = off.sum(1, keepdims=True)
             A = np.where(off, (1.0 - stay) / np.maximum(n_off, 1), 0.0)
@@ -267,18 +320,17 @@ class HMM(MarkovModel):
         self.transmat_ = A / A.sum(1, keepdims=True)
         self.state_weights_ = np.full(K, 1.0 / K)
 
-    def _batch(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return pad_sequences(seqs, self._log_emissions(X))
+    def _batch(self, lengths: list[int], X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return pad_sequences(lengths, self._log_emissions(X))
 
-    def _e_step(self, seqs: list[np.ndarray], X: np.ndarray) -> tuple[float, Any]:
-        log_b, lengths = self._batch(seqs, X)
-        ll, gamma, xi_sum, _ = forward_backward(log_b, lengths, self.startprob_, self.transmat_)
-        return float(ll.sum()), (gamma, xi_sum, lengths)
+    def _em_e_step(self, X: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
+        log_b, padded = self._batch(lengths, X)
+        ll, gamma, xi_sum, _ = forward_backward(log_b, padded, self.startprob_, self.transmat_)
+        return float(ll.sum()), (gamma, xi_sum, padded)
 
-    def _m_step(self, seqs: list[np.ndarray], X: np.ndarray, stats: Any) -> None:
+    def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
         gamma, xi_sum, lengths = stats
-        valid = np.arange(gamma.shape[1])[None] < lengths[:, None]
-        g = gamma[valid]  # (N, K) in the order of X
+        g = unpad(gamma, lengths)  # (N, K) in the order of X
         pi = gamma[:, 0].sum(0) * self._start_mask()
         if pi.sum() > 0:
             self.startprob_ = pi / pi.sum()
@@ -297,14 +349,14 @@ class HMM(MarkovModel):
         """Log-likelihood of each sequence, shape (M,)."""
         self._check_fitted()
         seqs = check_sequences(sequences, "HMM.score", self.n_features_)
-        log_b, lengths = self._batch(seqs, np.vstack(seqs))
+        log_b, lengths = self._batch([len(s) for s in seqs], np.vstack(seqs))
         return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[0]
 
     def predict_proba(self, sequence: np.ndarray) -> np.ndarray:
         """State posteriors ``p(s_t | x_{1:T})`` of one sequence, shape (T, K)."""
         self._check_fitted()
         seqs = check_sequences([sequence], "HMM.predict_proba", self.n_features_)
-        log_b, lengths = self._batch(seqs, seqs[0])
+        log_b, lengths = self._batch([len(seqs[0])], seqs[0])
         return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[1][0]
 
     def decode(self, sequence: np.ndarray) -> tuple[np.ndarray, float]:
@@ -374,7 +426,7 @@ class HMM(MarkovModel):
         """Draw one sequence: ``(X (T, D), states (T,))``."""
         self._check_fitted()
         T = check_horizon(T)
-        rng = np.random.default_rng(self.random_state if random_state is None else random_state)
+        rng = as_rng(self.random_state if random_state is None else random_state)
         states = np.empty(T, dtype=int)
         cdfA = np.cumsum(self.transmat_, axis=1)
         u = rng.random(T)
@@ -383,20 +435,3 @@ class HMM(MarkovModel):
             row = cdfA[states[t - 1]]
             states[t] = min(int(np.searchsorted(row, u[t] * row[-1])), self.n_states - 1)
         return self._sample_emissions(states, rng), states
-
-    def reference(
-        self, T: int | None = None, states: np.ndarray | None = None, method: str = "activation", dt: float | None = None
-    ) -> Reference:
-        """Step-wise :class:`~occtrl.reference.Reference` (targets mu_s, precisions Sigma_s^-1).
-
-        Args:
-            T: horizon (states from :meth:`state_sequence` with ``method``), or
-            states: an explicit state sequence (T,), e.g. ``decode(demo)[0]``.
-            dt: time step in seconds, stored on the Reference.
-        """
-        if states is None:
-            if T is None:
-                raise InputError("reference: give T or states")
-            states = self.state_sequence(T, method)
-        return self.reference_from_states(states, dt)
-

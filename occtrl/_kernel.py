@@ -1,6 +1,7 @@
 """Compiled C kernels: built once per user with the system C compiler, cached, verified, loaded.
 
-A kernel is a small C source string (e.g. the Riccati loop of :mod:`._riccati`). The first
+A kernel is a small C source string (e.g. the Riccati loop of :mod:`occtrl.control._riccati`,
+the explicit-duration recursion of :mod:`occtrl.models.hsmm`). The first
 process that needs it compiles it into a private per-user cache; later processes load the
 cached library after checking it. When that is not possible the caller's numpy code runs
 instead, and one :class:`~occtrl.exceptions.KernelWarning` per kernel and process says why.
@@ -47,7 +48,7 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-from ..exceptions import KernelWarning
+from .exceptions import KernelWarning
 
 #: Flags passed after the user's ``$CC`` words (later flags win for gcc and clang).
 CFLAGS = ("-O3", "-shared", "-fPIC")
