@@ -101,32 +101,20 @@ def _track(plan_mm: np.ndarray, extent: np.ndarray, approach_steps: int, dt: flo
     a = np.linspace(0.0, 1.0, approach_steps)
     a = a**3 * (10 - 15 * a + 6 * a**2)  # min-jerk approach to the start of the plan
     targets = np.vstack([hand_start + (plan[0] - hand_start) * a[:, None], plan])
-    feet_tasks = [oc.ik.FrameTask(robot, "left_foot"), oc.ik.FrameTask(robot, "right_foot")]
+    feet = ("left_foot", "right_foot")
     hand = oc.ik.FrameTask(robot, "right_hand", mask="position")
-    ik = oc.ik.IK(robot, levels=[feet_tasks + [oc.ik.SupportPolygonTask(robot)], [hand], [oc.ik.PostureTask(robot)]], mode="strict")
-    feet0 = [robot.frame_placement(q, f) for f in ("left_foot", "right_foot")]
-    qs, hand_path, step_times, margins, violation = [q.copy()], [], [], [], 0.0
-    lo, hi = robot.lower[7:], robot.upper[7:]
+    ik = oc.ik.IK(robot, levels=[[oc.ik.FrameTask(robot, f) for f in feet] + [oc.ik.SupportPolygonTask(robot)], [hand],
+                                 [oc.ik.PostureTask(robot)]], mode="strict")  # fmt: skip
+    path = oc.loops.TrajectoryPolicy(np.vstack([hand_start, targets]), dt)  # step k reaches targets[k]
+    run = oc.loops.KinematicLoop(ik, [hand], dt).run(q, path, len(targets))
+    hand_path = run.positions[1:]
     # joints that rest at a limit in half_sitting (the grippers) are left out of the margin
-    free = np.minimum(q[7:] - lo, hi - q[7:]) > 1e-9
-    for target in targets:
-        hand.set_target(target)
-        q, info = ik.step(q, dt)
-        qs.append(q.copy())
-        step_times.append(info.step_time)
-        hand_path.append(robot.frame_placement(q, "right_hand").translation.copy())
-        gap = np.minimum(q[7:] - lo, hi - q[7:])
-        margins.append(float(gap[free].min()))
-        violation = max(violation, float(-gap.min()))
-    hand_path = np.array(hand_path)
-    drift = max(
-        float(np.max(np.abs(pin_log6(feet0[i].inverse() * robot.frame_placement(q, f)))))
-        for i, f in enumerate(("left_foot", "right_foot"))
-    )
+    margin, violation = oc.loops.joint_limit_margins(robot, run.q[1:], start=q)
+    q_end = run.q[-1]
     times["ik_s"] = time.perf_counter() - t0
-    return SimpleNamespace(robot=robot, qs=np.array(qs), hand_path=hand_path, hand_start=hand_start, plan=plan, targets=targets,
-                           centre=centre, track=np.linalg.norm(hand_path[approach_steps:] - plan, axis=1), drift=drift,
-                           step_times=step_times, margins=margins, violation=violation, com=robot.com(q))
+    return SimpleNamespace(robot=robot, qs=run.q, hand_path=hand_path, hand_start=hand_start, plan=plan, targets=targets, centre=centre,
+                           track=np.linalg.norm(hand_path[approach_steps:] - plan, axis=1), drift=oc.loops.frame_drift(robot, q, q_end, feet),
+                           step_times=run.step_times[:-1], margin=margin, violation=violation, com=robot.com(q_end))  # fmt: skip
 
 
 def _figure_model(out_dir: Path, p: SimpleNamespace, n_demos: int, n_states: int) -> None:
@@ -223,7 +211,7 @@ def run(
         "hand_tracking_rms_mm": 1e3 * float(np.sqrt(np.mean(k.track**2))),
         "hand_tracking_max_mm": 1e3 * float(k.track.max()),
         "feet_drift_m": k.drift,
-        "joint_limit_margin_rad": float(min(k.margins)),
+        "joint_limit_margin_rad": k.margin,
         "joint_limit_violation_rad": k.violation,
         "joint_limits_ok": bool(k.violation <= 1e-9),
         "com_xy_m": k.com[:2].tolist(),
@@ -234,13 +222,6 @@ def run(
     }
     _write_index(out_dir, metrics, html)
     return metrics
-
-
-def pin_log6(M: Any) -> np.ndarray:
-    """Pose error of an SE3 as a 6-vector (m, rad)."""
-    import pinocchio as pin
-
-    return np.asarray(pin.log6(M).vector)
 
 
 def _write_index(out_dir: Path, metrics: dict[str, Any], with_html: bool) -> None:

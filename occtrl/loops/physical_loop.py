@@ -107,8 +107,8 @@ class PhysicalLoop:
         wbc: the :class:`~occtrl.inverse_dynamics.InverseDynamics` on ``plant.robot``.
         tasks: the driven :class:`~occtrl.inverse_dynamics.AccelerationTask` (each wrapping
             a FrameTask with mask ``"position"``), in the order of the policy's task space.
-        friction: a :class:`JointFriction` (default: the robot's, at the plant's step), or
-            None for none.
+        friction: a :class:`JointFriction` (default ``"urdf"``: the robot's, default
+            look-ahead), or None for none.
     """
 
     def __init__(self, plant: MujocoPlant, wbc: InverseDynamics, tasks: Sequence[AccelerationTask],
@@ -126,7 +126,7 @@ class PhysicalLoop:
         self.points = FramePoints(plant.robot, self.frames)
         self.slices = [slice(3 * i, 3 * i + 3) for i in range(len(self.tasks))]
         self.driven_levels = driven_levels(wbc.levels, self.tasks)
-        self.friction = JointFriction(plant.robot, plant.dt) if friction == "urdf" else friction
+        self.friction = JointFriction(plant.robot) if friction == "urdf" else friction
         if isinstance(self.friction, str) or not (self.friction is None or isinstance(self.friction, JointFriction)):
             raise InputError(f"PhysicalLoop: friction must be 'urdf', a JointFriction or None, got {friction!r}")
 

@@ -96,14 +96,15 @@ def recovery_time(errors: np.ndarray, t: np.ndarray, event: float, level: float)
     return float(t[after[0]] - event) if after.size else float("inf")
 
 
-def joint_limit_margins(robot: Robot, q: np.ndarray) -> tuple[float, float]:
+def joint_limit_margins(robot: Robot, q: np.ndarray, start: np.ndarray | None = None) -> tuple[float, float]:
     """Smallest distance to a joint position limit over configurations (N, nq), radians,
-    leaving out joints that sit at a limit in the first configuration (e.g. grippers),
+    leaving out joints that sit at a limit in ``start`` (default ``q[0]``; e.g. grippers),
     and the largest violation (>= 0)."""
     q = np.atleast_2d(np.asarray(q, float))
     lo, hi = robot.lower[7:], robot.upper[7:]
     gap = np.minimum(q[:, 7:] - lo, hi - q[:, 7:])
-    free = gap[0] > 1e-9
+    q_start = q[0] if start is None else np.asarray(start, float)
+    free = np.minimum(q_start[7:] - lo, hi - q_start[7:]) > 1e-9
     return float(gap[:, free].min()), float(max(0.0, -gap.min()))
 
 
