@@ -111,26 +111,30 @@ def _pushes(c: SimpleNamespace, nominal: Any, snapshots: list, phases: list[int]
     """Stage 5: from each phase's snapshot, the same push along the lowest- and the
     highest-precision direction; the response of each against the unpushed run."""
     trials = []
+    robot = c.loop.plant.robot
     for j, snap in zip(phases, snapshots):
         low, high, prec = c.impedance.precision_directions(j)
+        L = oc.loops.contact_inverse_inertia(robot, nominal.q[nominal.window(snap.t)[0]], "right_hand")
         for which, d in (("low", _direction(low)), ("high", _direction(high))):
             push = oc.sim.Push("right_hand", impulse * d, push_duration, snap.t)
             run, _ = c.loop.run(c.policy, window, pushes=[push], start=snap)
             r = oc.loops.push_response(run, nominal, d, snap.t)
             trials.append({"phase_step": j, "direction": which, "precision": float(prec[0] if which == "low" else prec[1]), "t": snap.t,
-                           "push": push, "run": run, "response": r})  # fmt: skip
+                           "push": push, "run": run, "response": r, "inverse_inertia": float(d @ L @ d)})  # fmt: skip
             stage(f"   push at step {j} ({snap.t:.2f} s) along the {which}-precision direction: peak {1e3 * r.peak:.1f} mm, "
                   f"back within {r.fraction:.0%} after {r.return_time:.2f} s")  # fmt: skip
     return trials
 
 
-def _ratio(trials: list[dict[str, Any]]) -> tuple[float, list[float]]:
-    """Per phase, peak deviation along the lowest- over the highest-precision direction;
+def _ratio(trials: list[dict[str, Any]], key: str = "peak") -> tuple[float, list[float]]:
+    """Per phase, the peak deviation along the lowest- over the highest-precision
+    direction (``key="peak"``), or the hand's inverse inertia along them
+    (``"inverse_inertia"``: how much of the ratio the body's inertia alone explains);
     their geometric mean."""
-    peaks: dict[int, dict[str, float]] = {}
+    by_phase: dict[int, dict[str, float]] = {}
     for tr in trials:
-        peaks.setdefault(tr["phase_step"], {})[tr["direction"]] = tr["response"].peak
-    ratios = [p["low"] / p["high"] for p in peaks.values()]
+        by_phase.setdefault(tr["phase_step"], {})[tr["direction"]] = tr["response"].peak if key == "peak" else tr[key]
+    ratios = [p["low"] / p["high"] for p in by_phase.values()]
     return float(np.exp(np.mean(np.log(ratios)))), ratios
 
 
@@ -291,6 +295,7 @@ def run(
     stage(f"3/5 {len(snapshots)} phases x 2 directions: {impulse:g} N·s on the hand over {push_duration:g} s")
     trials = _pushes(c, nominal, snapshots, phases, impulse, push_duration, window)
     ratio, ratios = _ratio(trials) if trials else (float("nan"), [])
+    inertia, inertias = _ratio(trials, "inverse_inertia") if trials else (float("nan"), [])
     stage("4/5 figures; 5/5 trajectory.npz, pushes.npz, HTML replay")
     _figure(out_dir, m, c, nominal, trials, ratio)
     _figure_tracking(out_dir, c, nominal)
@@ -305,6 +310,8 @@ def run(
         "approach_rms_mm": 1e3 * oc.loops.tracking_rms(nominal, settle, c.t_plan),
         "plan_window_s": [c.t_plan, end],
         "compliance_ratio_per_phase": ratios,
+        "inverse_inertia_ratio_per_phase": inertias,
+        "compliance_ratio_over_inertia_ratio": ratio / inertia,
         "deviations": [{"phase_step": tr["phase_step"], "t_s": tr["t"], "direction": tr["direction"], "precision_per_mm2": tr["precision"],
                         "peak_mm": 1e3 * tr["response"].peak, "peak_time_s": tr["response"].peak_time,
                         "return_time_s": tr["response"].return_time, "final_mm": 1e3 * tr["response"].final} for tr in trials],  # fmt: skip

@@ -41,6 +41,7 @@ from .loop_run import LoopRun
 from .mpc_policy import MPCPolicy
 from .physical_loop import LoopSnapshot, PhysicalLoop, TrackingController
 from .policy_sequence import PolicySequence
+from .task_inertia import contact_inverse_inertia
 from .task_map import TaskMap
 from .task_policy import TaskPolicy
 from .task_reference import TaskReference
@@ -63,6 +64,7 @@ __all__ = [
     "TaskReference",
     "TrackingController",
     "TrajectoryPolicy",
+    "contact_inverse_inertia",
     "frame_drift",
     "joint_limit_margins",
     "push_response",
