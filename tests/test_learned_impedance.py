@@ -10,8 +10,8 @@ import scipy.linalg
 
 import occtrl as oc
 from occtrl.exceptions import InputError
-from occtrl.inverse_dynamics import AccelerationTask
 from occtrl.ik import FrameTask
+from occtrl.inverse_dynamics import AccelerationTask
 from occtrl.loops import LearnedImpedance, TaskMap, TrajectoryPolicy
 
 PLANE = np.array([[0.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])  # x1 -> -y, x2 -> +z
