@@ -8,16 +8,23 @@ TP-GMM learns them in two frames (start: the hands' initial midpoint; object: it
 and, for each new object pose, gives the Reference (world targets and full precisions of
 both hands over time). A task-space MPC on the 6-D double integrator (|a| <= 2 m/s^2,
 |v| <= 0.6 m/s per axis, built once in CasADi, solved by OSQP/DAQP) replans at every
-control step from the measured hand positions; the strict IK
-[feet + CoM polygon] > [both hands] > [posture] turns its next hand positions into joint
-motion of a kinematically integrated Talos. Mid-motion the object moves (the Reference is
-regenerated from the TP-GMM) and a push rotates the torso.
+control step from the measured hands. On the physical plant (default, ``plant=mujoco``)
+Talos stands on MuJoCo at 1 kHz and the whole-body inverse dynamics
+[CoM, torso orientation] > [both hands] > [posture] tracks the MPC's next move between
+replans (:class:`occtrl.loops.PhysicalLoop`), the hands' positions and velocities measured;
+on the kinematic plant (``plant=kinematic``) the strict IK
+[feet + CoM polygon] > [both hands] > [posture] moves the hands to the plan's next state
+(:class:`occtrl.loops.KinematicLoop`, velocities from the last plan). Mid-motion the
+object moves (the Reference is regenerated from the TP-GMM) and the torso is pushed: a
+0.12 rad turn of the torso within one step on the kinematic plant, a push of
+``push_impulse`` N·s on the torso over 0.1 s on the physical one.
 """
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Annotated, Any
 
 import numpy as np
@@ -25,10 +32,10 @@ import pinocchio as pin
 
 import occtrl as oc
 from occtrl.options import Choices, Range
-from occtrl.progress import Progress, stage
+from occtrl.progress import stage
 from occtrl.viz.plots import plt, save_figure
 
-from ._domains import SEED
+from ._domains import POSITIVE, SEED
 
 NAME = "mpc_bimanual_talos"
 DESCRIPTION = "TP-GMM Reference -> task-space MPC replanning every step -> strict IK on Talos; moving object, torso push"
@@ -76,12 +83,15 @@ def expert_demo(system: oc.control.Integrator, start: np.ndarray, p_obj: np.ndar
 
 def _figure(
     out_dir: Path, *, demos: Any, err_goal: Any, final_err: Any, hand_log: Any, pose_a: Any, pose_b: Any, recovery: Any, solve_times: Any, t_all: Any,
-    t_move: Any, t_push: Any, track: Any, u_log: Any, v_log: Any,
+    t_move: Any, t_push: Any, track: Any, u_log: Any, v_log: Any, unpushed: Any = None, title: str = "",
 ) -> None:
-    """Hands in the top view, errors over time with the events, planned speeds and commands against their limits."""
+    """Hands in the top view, errors over time with the events, planned speeds and commands
+    against their limits; the unpushed run (physical plant) dotted."""
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
     for h, (name, c) in enumerate((("left", "tab:blue"), ("right", "tab:red"))):
         axes[0].plot(hand_log[:, 3 * h + 1], hand_log[:, 3 * h], color=c, label=f"{name} hand")
+        if unpushed is not None:
+            axes[0].plot(unpushed.hands[:, 3 * h + 1], unpushed.hands[:, 3 * h], color=c, ls=":", label=f"{name} hand, no push")
         for g, _pose, style in ((grasp_points(*pose_a), "before", "x"), (grasp_points(*pose_b), "after", "o")):
             axes[0].plot(g[3 * h + 1], g[3 * h], style, color=c, ms=9, mfc="none")
     for d in demos:
@@ -95,6 +105,8 @@ def _figure(
     axes[0].legend(**below)
     axes[1].semilogy(t_all, np.maximum(1e3 * err_goal, 1e-3), label="hands to grasp points")
     axes[1].semilogy(t_all, np.maximum(1e3 * track, 1e-3), label="hands to MPC plan")
+    if unpushed is not None:
+        axes[1].semilogy(t_all, np.maximum(1e3 * unpushed.err_goal, 1e-3), color="tab:blue", ls=":", label="hands to grasp points, no push")
     for tk, lab in ((t_move, "object moves"), (t_push, "torso push")):
         axes[1].axvline(tk * DT, color="k", ls="--", lw=0.8)
         axes[1].text(tk * DT, 1e3 * err_goal.max(), lab, fontsize=8, rotation=90, va="top")
@@ -109,6 +121,8 @@ def _figure(
     axes[2].set_ylabel("speed [m/s] (accelerations scaled)")
     axes[2].set_title(f"MPC solve: median {1e3 * np.median(solve_times):.2f} ms, max {1e3 * np.max(solve_times):.2f} ms")
     axes[2].legend(**below)
+    if title:
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     save_figure(fig, out_dir / "mpc_bimanual.png")
 
@@ -125,77 +139,65 @@ def _demonstrations(*, n_demos: Any, nominal: Any, rng: Any, start: Any, start_m
     return demos, frames
 
 
-def _closed_loop(
-    *, hands: Any, ik: Any, mpc: Any, pose_a: Any, pose_b: Any, q: Any, robot: Any, settle: Any, start: Any, steps: Any, t_move: Any, t_push: Any,
-    torso: Any, ref: oc.Reference, reference_for: Any,
-) -> Any:
-    """The closed loop: the MPC replans from the measured hands every step, the strict IK
-    follows its next state; the object moves at ``t_move`` (a new Reference from
-    ``reference_for``), a push turns the torso at ``t_push``."""
-    x = np.concatenate([start, np.zeros(6)])
-    qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal = [q.copy()], [], [], [], [], [], []
-    goal = grasp_points(*pose_a)
-    for k in Progress(range(steps + settle), "MPC steps"):  # then hold: the MPC pads the reference
-        if k == t_move:
-            ref = reference_for(pose_b)
-            goal = grasp_points(*pose_b)
-        if k == t_push:  # a push rotates the torso by 0.12 rad within one step
-            dv = np.zeros(robot.nv)
-            dv[robot.model.joints[torso].idx_v] = 0.12
-            q = pin.integrate(robot.model, q, dv)
-        meas = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
-        x = np.concatenate([meas, x[6:]])  # measured positions, velocities from the last plan
-        res = mpc.solve(k, x, ref)
-        u = res.u
-        solve_times.append(res.solve_time)
-        nxt = res.plan_x[1]
-        for h, task in enumerate(hands):
-            task.set_target(nxt[3 * h : 3 * h + 3])
-        q, info = ik.step(q, DT)
-        qs.append(q.copy())
-        x = nxt.copy()
-        hand_log.append(meas)
-        plan_log.append(nxt[:6])
-        u_log.append(u)
-        v_log.append(nxt[6:])
-        err_goal.append(max(np.linalg.norm(meas[:3] - goal[:3]), np.linalg.norm(meas[3:] - goal[3:])))
-    return q, qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal, goal, res.status
+def _goal_errors(hands: np.ndarray, t: np.ndarray, t_move: float, pose_a: Any, pose_b: Any) -> np.ndarray:
+    """Per row, the larger of the two hands' distances to the grasp points of the pose the
+    object has at ``t``."""
+    goal = np.where((t < t_move - 1e-9)[:, None], grasp_points(*pose_a), grasp_points(*pose_b))
+    return np.linalg.norm((hands - goal).reshape(-1, 2, 3), axis=2).max(axis=1)
 
 
-def _controllers(*, horizon: Any, robot: Any, solver: Any, system: Any) -> Any:
-    """The MPC (bounded accelerations and velocities, built once) and the strict IK:
-    [feet + CoM polygon] > [both hands] > [posture]."""
-    mpc = oc.control.MPC(system, horizon=horizon, R=1e-4, u_min=-A_MAX, u_max=A_MAX,
-                         x_min=np.r_[np.full(6, -np.inf), np.full(6, -V_MAX)], x_max=np.r_[np.full(6, np.inf), np.full(6, V_MAX)],
-                         solver=solver)
+def _torso_turn(robot: Any) -> Any:
+    """The kinematic push: the torso's yaw joint turned by 0.12 rad within one step."""
+    torso = robot.model.joints[robot.model.getJointId("torso_1_joint")].idx_v
+
+    def push(q: np.ndarray) -> np.ndarray:
+        dv = np.zeros(robot.nv)
+        dv[torso] = 0.12
+        return pin.integrate(robot.model, q, dv)
+
+    return push
+
+
+def _kinematic(robot: Any, policy: Any, steps: int, t_push: int) -> Any:
+    """The kinematic loop: MPC -> strict IK [feet + CoM polygon] > [both hands] > [posture].
+    Logs per control step k: the measured hands and their distance to the plan's next state."""
     feet = [oc.ik.FrameTask(robot, "left_foot"), oc.ik.FrameTask(robot, "right_foot")]
     hands = [oc.ik.FrameTask(robot, "left_hand", mask="position"), oc.ik.FrameTask(robot, "right_hand", mask="position")]
     ik = oc.ik.IK(robot, levels=[feet + [oc.ik.SupportPolygonTask(robot)], hands, [oc.ik.PostureTask(robot)]], mode="strict")
-    torso = robot.model.getJointId("torso_1_joint")
-    return mpc, hands, ik, torso
-
-
-def _errors(*, goal: Any, hand_log: Any, plan_log: Any, q: Any, robot: Any, t_push: Any) -> Any:
-    """Final hand error, tracking error of the MPC plan, and the recovery time after the push
-    (the first step back within 1.2 x the pre-push tracking error, or 5 mm)."""
-    final = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
-    final_err = max(np.linalg.norm(final[:3] - goal[:3]), np.linalg.norm(final[3:] - goal[3:]))
+    run = oc.loops.KinematicLoop(ik, hands, DT).run(robot.q0, policy, steps, disturbances={t_push: _torso_turn(robot)}, progress=True)
+    hand_log, plan_log = run.positions[:-1], run.reference[1:]
     track = np.linalg.norm((hand_log - plan_log).reshape(-1, 2, 3), axis=2).max(axis=1)
-    # recovery: first step after the push where the hands are back to their pre-push
-    # tracking of the MPC plan (within 1.2 x its median over the previous 0.4 s, or 5 mm)
-    level = max(5e-3, 1.2 * float(np.median(track[t_push - 20 : t_push])))
-    after = np.flatnonzero(track[t_push + 1 :] < level)
-    recovery = float((after[0] + 1) * DT) if after.size else float("inf")
-    return final_err, track, recovery
+    return SimpleNamespace(run=run, t=run.t[:-1], hands=hand_log, plan=plan_log, v=run.reference_velocity[1:], track=track, q_end=run.q[-1])
 
 
-def _html(out_dir: Path, *, pose_a: Any, pose_b: Any, qs: Any, robot: Any) -> None:
+def _physical(robot: Any, plant: Any, policy: Any, duration: float, push: Any, stiffness: float) -> Any:
+    """The physical loop: MPC -> inverse dynamics [CoM, torso orientation] > [both hands] >
+    [posture] -> MuJoCo. Logs per control step: the measured hands, the largest distance of a
+    hand to the MPC's plan over the step (zero at the replan, which starts from the
+    measurement)."""
+    Acc = oc.inverse_dynamics.AccelerationTask
+    hands = [Acc(oc.ik.FrameTask(robot, h, mask="position"), stiffness=stiffness) for h in ("left_hand", "right_hand")]
+    levels = [[Acc(oc.ik.ComTask(robot), stiffness=100.0), Acc(oc.ik.FrameTask(robot, "torso_2_link", mask="orientation"), stiffness=100.0)],
+              hands, [Acc(oc.ik.PostureTask(robot, plant.q0), stiffness=30.0)]]  # fmt: skip
+    soles = [oc.inverse_dynamics.SoleContact.from_sole(s, friction=0.5) for s in plant.plant_model.soles]
+    loop = oc.loops.PhysicalLoop(plant, oc.inverse_dynamics.InverseDynamics(robot, soles, levels), hands)
+    run, _ = loop.run(policy, duration, pushes=[push] if push is not None else [], progress=True)
+    k = np.floor(run.t / DT + 1e-9).astype(int)  # the control step of each plant row
+    steps = np.unique(k)
+    first = np.searchsorted(k, steps)
+    err = run.errors.max(axis=1)
+    track = np.maximum.reduceat(err, first)
+    return SimpleNamespace(run=run, loop=loop, t=run.t[first], hands=run.positions[first], plan=run.reference[first], v=run.reference_velocity[first],
+                           track=track, q_end=run.q[-1])  # fmt: skip
+
+
+def _html(out_dir: Path, *, pose_a: Any, pose_b: Any, qs: Any, dt: float, robot: Any) -> None:
     """The Meshcat page: Talos's motion and the grasp points before and after the object moves."""
     with oc.viz.MeshcatViewer(robot, server=False) as viewer:
         for g, nm in ((grasp_points(*pose_a), "grasp_before"), (grasp_points(*pose_b), "grasp_after")):
             viewer.draw_target(nm + "_left", g[:3], radius=0.02)
             viewer.draw_target(nm + "_right", g[3:], radius=0.02)
-        viewer.save_html(out_dir / "talos_mpc.html", np.array(qs), dt=DT)
+        viewer.save_html(out_dir / "talos_mpc.html", np.array(qs), dt=dt)
 
 
 def run(
@@ -207,9 +209,14 @@ def run(
     html: bool = True,
     seed: Annotated[int, SEED] = 0,
     solver: Annotated[str, Choices(("osqp", "daqp", "proxqp"), what="QP solver")] = "osqp",
+    plant: Annotated[str, Choices(("mujoco", "kinematic"), what="plant")] = "mujoco",
+    push_impulse: Annotated[float, Range(0.0, 200.0)] = 20.0,
+    hand_stiffness: Annotated[float, POSITIVE] = 200.0,
+    compare_unpushed: bool = True,
 ) -> dict[str, Any]:
     """TP-GMM on expert bimanual reaches in two frames (start, object); task-space MPC on the
-    Reference it gives for the current object pose, replanned every step; strict IK on Talos.
+    Reference it gives for the current object pose, replanned every step; Talos on MuJoCo
+    through the whole-body inverse dynamics, or kinematically through the strict IK.
 
     Args:
         n_demos: expert demonstrations the TP-GMM is fitted on.
@@ -219,16 +226,20 @@ def run(
         html: write the Meshcat animation.
         seed: random seed.
         solver: QP solver of the MPC.
+        plant: "mujoco" (physics, inverse dynamics at 1 kHz) or "kinematic" (strict IK, q integrated).
+        push_impulse: physical plant: lateral push on the torso at 1.6 s, N·s over 0.1 s.
+        hand_stiffness: physical plant: stiffness (1/s²) of the hands between the MPC's replans.
+        compare_unpushed: physical plant: also run without the push, to measure the hands' deviation from it.
     """
     rng = np.random.default_rng(seed)
-    robot = oc.robots.load("talos")
-    q = robot.q0.copy()
-    start = np.concatenate([robot.frame_placement(q, h).translation for h in ("left_hand", "right_hand")])
+    robot = oc.robots.load("talos") if plant == "kinematic" else None
+    mujoco = oc.sim.MujocoPlant("talos") if plant == "mujoco" else None
+    robot = robot or mujoco.robot
+    start = np.concatenate([robot.frame_placement(robot.q0, h).translation for h in ("left_hand", "right_hand")])
     start_mid = 0.5 * (start[:3] + start[3:])
     nominal = start_mid + np.array([0.30, 0.0, 0.20])
     system = oc.control.Integrator(dim=6, order=2, dt=DT)
     t_axis = np.arange(steps) * DT
-    t_all = np.arange(steps + settle) * DT
 
     stage(f"1/4 {n_demos} expert demonstrations (LQT through pre-grasp points, 3 mm noise) in two frames")
     demos, frames = _demonstrations(
@@ -248,33 +259,82 @@ def run(
         return r.embed(12, list(range(6)))
 
     stage("2/4 TP-GMM Reference for the object's pose; MPC built once in CasADi")
-    ref = reference_for(pose_a)
-    mpc, hands, ik, torso = _controllers(horizon=horizon, robot=robot, solver=solver, system=system)
+    # measured velocities after a push can exceed the bound: under physics the velocity bounds are soft (exact penalty)
+    mpc_options = dict(horizon=horizon, R=1e-4, u_min=-A_MAX, u_max=A_MAX, x_min=np.r_[np.full(6, -np.inf), np.full(6, -V_MAX)],
+                       x_max=np.r_[np.full(6, np.inf), np.full(6, V_MAX)], soft=None if plant == "kinematic" else (1e2, 1e4), solver=solver)  # fmt: skip
+    mpc = oc.control.MPC(system, **mpc_options)
+    schedule = [(0.0, reference_for(pose_a)), (t_move * DT, reference_for(pose_b))]
+    policy = oc.loops.MPCPolicy(mpc, schedule, stiffness=hand_stiffness)
+    unpushed = None
+    if plant == "kinematic":
+        stage("3/4 closed loop: MPC replans every step, strict IK moves Talos")
+        k = _kinematic(robot, policy, steps + settle, t_push)
+    else:
+        stage(f"3/4 closed loop on MuJoCo: MPC replans every {DT:g} s, inverse dynamics at 1 kHz; torso push {push_impulse:g} N·s")
+        push = oc.sim.Push("torso", [0.0, push_impulse, 0.0], 0.1, t_push * DT)
+        k = _physical(robot, mujoco, policy, (steps + settle) * DT, push, hand_stiffness)
+        if compare_unpushed:
+            stage("    the same run without the push (a fresh MPC of the same build)")
+            mujoco.reset()
+            again = oc.loops.MPCPolicy(oc.control.MPC(mpc.system, **mpc_options), schedule, stiffness=hand_stiffness)
+            unpushed = _physical(robot, mujoco, again, (steps + settle) * DT, None, hand_stiffness)
+            unpushed.err_goal = _goal_errors(unpushed.hands, unpushed.t, t_move * DT, pose_a, pose_b)
+    return _outputs(out_dir, k, policy, robot, demos, pose_a, pose_b, t_move, t_push, fit_time, html, plant, unpushed)
 
-    stage("3/4 closed loop: MPC replans every step, strict IK moves Talos")
-    q, qs, hand_log, plan_log, u_log, v_log, solve_times, err_goal, goal, mpc_status = _closed_loop(
-        hands=hands, ik=ik, mpc=mpc, pose_a=pose_a, pose_b=pose_b, q=q, robot=robot, settle=settle, start=start, steps=steps, t_move=t_move,
-        t_push=t_push, torso=torso, ref=ref, reference_for=reference_for,
-    )
-    hand_log, plan_log = np.array(hand_log), np.array(plan_log)
-    u_log, v_log, err_goal = np.array(u_log), np.array(v_log), np.array(err_goal)
-    final_err, track, recovery = _errors(goal=goal, hand_log=hand_log, plan_log=plan_log, q=q, robot=robot, t_push=t_push)
 
+def _outputs(out_dir: Path, k: Any, policy: Any, robot: Any, demos: Any, pose_a: Any, pose_b: Any, t_move: int, t_push: int, fit_time: float,
+             html: bool, plant: str, unpushed: Any = None) -> dict[str, Any]:  # fmt: skip
+    """Stage 4: metrics, figure, Meshcat page, arrays."""
     stage("4/4 figure and Meshcat HTML")
+    res = policy.results
+    u_log = np.array([r.u for r in res])
+    v_log = np.array([r.plan_x[1][6:] if r.plan_x is not None else np.full(6, np.nan) for r in res])
+    solve_times = [r.solve_time for r in res]
+    err_goal = _goal_errors(k.hands, k.t, t_move * DT, pose_a, pose_b)
+    final = np.concatenate([robot.frame_placement(k.q_end, h).translation for h in ("left_hand", "right_hand")])
+    final_err = float(np.linalg.norm((final - grasp_points(*pose_b)).reshape(2, 3), axis=1).max())
+    # recovery: first step after the push where the hands are back to their pre-push
+    # tracking of the MPC plan (within 1.2 x its median over the previous 0.4 s, or 5 mm)
+    level = max(5e-3, 1.2 * float(np.median(k.track[t_push - 20 : t_push])))
+    recovery = oc.loops.recovery_time(k.track, np.arange(len(k.track)) * DT, t_push * DT, level)
+    recovery = float(np.round(recovery / DT) * DT) if np.isfinite(recovery) else recovery  # whole control steps
     _figure(
-        out_dir, demos=demos, err_goal=err_goal, final_err=final_err, hand_log=hand_log, pose_a=pose_a, pose_b=pose_b, recovery=recovery,
-        solve_times=solve_times, t_all=t_all, t_move=t_move, t_push=t_push, track=track, u_log=u_log, v_log=v_log,
+        out_dir, demos=demos, err_goal=err_goal, final_err=final_err, hand_log=k.hands, pose_a=pose_a, pose_b=pose_b, recovery=recovery,
+        solve_times=solve_times, t_all=np.arange(len(k.track)) * DT, t_move=t_move, t_push=t_push, track=k.track, u_log=u_log, v_log=v_log,
+        unpushed=unpushed, title=f"{plant} plant" + (", dotted: the same run without the push" if unpushed is not None else ""),
     )
+    physical = plant == "mujoco"
     if html:
-        _html(out_dir, pose_a=pose_a, pose_b=pose_b, qs=qs, robot=robot)
-    np.savez(out_dir / "mpc_bimanual.npz", q=np.array(qs), hands=hand_log, plan=plan_log, u=u_log)
-    return {
+        qs, dt = k.run.trajectory.frames(fps=25) if physical else (k.run.q, DT)
+        _html(out_dir, pose_a=pose_a, pose_b=pose_b, qs=qs, dt=dt, robot=robot)
+    np.savez(out_dir / "mpc_bimanual.npz", q=k.run.q, hands=k.hands, plan=k.plan, u=u_log)
+    metrics = {
         "final_hand_error_mm": 1e3 * final_err,
-        "velocity_violation_m_s": float(max(0.0, np.abs(v_log).max() - V_MAX)),
+        "velocity_violation_m_s": float(max(0.0, np.nanmax(np.abs(v_log)) - V_MAX)),
         "acceleration_violation_m_s2": float(max(0.0, np.abs(u_log).max() - A_MAX)),
         "replan_median_ms": 1e3 * float(np.median(solve_times)),
         "replan_max_ms": 1e3 * float(np.max(solve_times)),
         "recovery_after_push_s": recovery,
         "tpgmm_fit_s": fit_time,
-        "mpc_status_last": mpc_status,
+        "mpc_status_last": res[-1].status,
     }
+    if physical:
+        tr = k.run.trajectory
+        tr.save(out_dir / "trajectory.npz")
+        effort = k.loop.wbc.effort_limit
+        on = effort > 0
+        metrics.update(plant="mujoco", fell=bool(tr.fell), fall_reason=tr.fall_reason, realtime_factor=float(tr.realtime_factor),
+                       peak_plan_error_after_push_mm=1e3 * float(k.track[t_push:].max()),
+                       hands_level_relaxed_steps=int(k.run.relaxed.sum()),
+                       torque_limit_ratio=float(np.abs(tr.extra["tau_commanded"][:, on] / effort[on]).max()),
+                       min_normal_force_N=float(tr.contact_forces[:, :, 2].min()))  # fmt: skip
+    if unpushed is not None:  # the push's effect: the hands against the unpushed run at the same times
+        n = min(len(k.run.t), len(unpushed.run.t))
+        dev = np.linalg.norm((k.run.positions[:n] - unpushed.run.positions[:n]).reshape(n, 2, 3), axis=2).max(axis=1)
+        after = k.run.t[:n] >= t_push * DT - 1e-9
+        peak = float(dev[after].max())
+        above = np.flatnonzero(after & (dev > 0.1 * peak))
+        metrics.update(push_deviation_peak_mm=1e3 * peak, push_deviation_peak_time_s=float(k.run.t[:n][after][np.argmax(dev[after])] - t_push * DT),
+                       push_return_s=float(k.run.t[above[-1] + 1] - t_push * DT) if above[-1] + 1 < n else float("nan"),
+                       push_deviation_final_mm=1e3 * float(dev[-1]))  # fmt: skip
+    return metrics
