@@ -259,12 +259,14 @@ def run(
         return r.embed(12, list(range(6)))
 
     stage("2/4 TP-GMM Reference for the object's pose; MPC built once in CasADi")
-    # measured velocities after a push can exceed the bound: under physics the velocity bounds are soft (exact penalty)
     mpc_options = dict(horizon=horizon, R=1e-4, u_min=-A_MAX, u_max=A_MAX, x_min=np.r_[np.full(6, -np.inf), np.full(6, -V_MAX)],
-                       x_max=np.r_[np.full(6, np.inf), np.full(6, V_MAX)], soft=None if plant == "kinematic" else (1e2, 1e4), solver=solver)  # fmt: skip
-    mpc = oc.control.MPC(system, **mpc_options)
+                       x_max=np.r_[np.full(6, np.inf), np.full(6, V_MAX)], solver=solver)  # fmt: skip
+    mpc = oc.control.MPC(system, **mpc_options, on_failure="raise" if plant == "kinematic" else "previous")
     schedule = [(0.0, reference_for(pose_a)), (t_move * DT, reference_for(pose_b))]
-    policy = oc.loops.MPCPolicy(mpc, schedule, stiffness=hand_stiffness)
+    # under physics a push can leave the measured velocities beyond the bounds (the hard QP is then infeasible):
+    # those steps are solved again with the velocity bounds soft (exact penalty)
+    soft = None if plant == "kinematic" else lambda: oc.control.MPC(system, **mpc_options, soft=(1e2, 1e4))
+    policy = oc.loops.MPCPolicy(mpc, schedule, stiffness=hand_stiffness, fallback=soft and soft())
     unpushed = None
     if plant == "kinematic":
         stage("3/4 closed loop: MPC replans every step, strict IK moves Talos")
@@ -276,7 +278,8 @@ def run(
         if compare_unpushed:
             stage("    the same run without the push (a fresh MPC of the same build)")
             mujoco.reset()
-            again = oc.loops.MPCPolicy(oc.control.MPC(mpc.system, **mpc_options), schedule, stiffness=hand_stiffness)
+            again = oc.loops.MPCPolicy(oc.control.MPC(system, **mpc_options, on_failure="previous"), schedule, stiffness=hand_stiffness,
+                                       fallback=soft())  # fmt: skip
             unpushed = _physical(robot, mujoco, again, (steps + settle) * DT, None, hand_stiffness)
             unpushed.err_goal = _goal_errors(unpushed.hands, unpushed.t, t_move * DT, pose_a, pose_b)
     return _outputs(out_dir, k, policy, robot, demos, pose_a, pose_b, t_move, t_push, fit_time, html, plant, unpushed)
@@ -323,7 +326,8 @@ def _outputs(out_dir: Path, k: Any, policy: Any, robot: Any, demos: Any, pose_a:
         tr.save(out_dir / "trajectory.npz")
         effort = k.loop.wbc.effort_limit
         on = effort > 0
-        metrics.update(plant="mujoco", fell=bool(tr.fell), fall_reason=tr.fall_reason, realtime_factor=float(tr.realtime_factor),
+        metrics.update(plant="mujoco", mpc_soft_steps=policy.fallbacks,
+                       fell=bool(tr.fell), fall_reason=tr.fall_reason, realtime_factor=float(tr.realtime_factor),
                        peak_plan_error_after_push_mm=1e3 * float(k.track[t_push:].max()),
                        hands_level_relaxed_steps=int(k.run.relaxed.sum()),
                        torque_limit_ratio=float(np.abs(tr.extra["tau_commanded"][:, on] / effort[on]).max()),

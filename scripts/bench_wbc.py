@@ -14,7 +14,17 @@ impulses 10, 20, ... N·s until a fall, then bisection to 1 N·s):
 
 Our whole-body controller (inverse dynamics QP + balance MPC) joins this table when it lands.
 
-Run: ``PYTHONPATH=$PWD python scripts/bench_wbc.py [--peer-python PATH] [--skip-peer]``
+``--loops``: realtime factors of the tracking loops of :mod:`occtrl.loops` on the problems'
+own settings (simulated seconds per wall-clock second, controller included; median of
+repeats), against the bare plant loop (``StandingPD`` on the same MuJoCo plant: the
+ceiling of a Python loop at 1 kHz) in the same run:
+
+- physical, learned impedance: ``hsmm_wbc_talos``'s drawing (LQT gains -> inverse
+  dynamics [CoM, torso] > [hand] > [posture] at 1 kHz -> MuJoCo), unpushed;
+- physical, MPC: ``mpc_bimanual_talos`` on MuJoCo (MPC at 50 Hz -> inverse dynamics at 1 kHz);
+- kinematic: ``hsmm_lqt_talos``'s strict-IK tracking (one IK step per LQT step).
+
+Run: ``PYTHONPATH=$PWD python scripts/bench_wbc.py [--peer-python PATH] [--skip-peer] [--loops | --loops-only]``
 """
 
 from __future__ import annotations
@@ -67,13 +77,83 @@ def peer(python: Path, robot: str, protocol: PushProtocol, timeout: float) -> di
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _problem(name: str):
+    from occtrl import catalog
+
+    return catalog.get(name).module
+
+
+def loops_rtf(repeats: int, duration: float) -> list[tuple[str, dict]]:
+    """Realtime factors of the loops (see the module docstring), median of ``repeats``."""
+    import tempfile
+
+    import numpy as np
+
+    rows = []
+    plant = MujocoPlant("talos")
+    pd = StandingPD(plant.robot)
+    bare = []
+    for _ in range(repeats):
+        plant.reset()
+        bare.append(run(plant, pd, duration).realtime_factor)
+    rows.append(("bare plant loop (StandingPD, peer)", {"rtf": bare, "step_ms": float("nan")}))
+
+    w = _problem("hsmm_wbc_talos")
+    m = w._model(7, 200, 5, 0, 1e-4, "position", 1.0)
+    c = w._controller(plant, m, 100.0, 1.5, 0.3)
+    rtf, step = [], []
+    for _ in range(repeats):
+        plant.reset()
+        r, _ = c.loop.run(c.policy, c.t_plan + duration)
+        rtf.append(r.realtime_factor)
+        step.append(1e3 * float(np.nanmedian(r.step_times)))
+    rows.append(("physical: learned impedance (hsmm_wbc_talos)", {"rtf": rtf, "step_ms": statistics.median(step)}))
+
+    b = _problem("mpc_bimanual_talos")
+    rtf = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            rtf.append(b.run(Path(tmp), html=False, compare_unpushed=False)["realtime_factor"])
+    rows.append(("physical: MPC 50 Hz + WBC (mpc_bimanual_talos)", {"rtf": rtf, "step_ms": float("nan")}))
+
+    k = _problem("hsmm_lqt_talos")
+    p = k._plan(7, 200, 5, 0, 1e-3, {})
+    rtf, step = [], []
+    for _ in range(repeats):
+        times: dict = {}
+        tracked = k._track(p.sol.x[:, :2], p.extent, 50, p.dt, times)
+        rtf.append(len(tracked.targets) * p.dt / times["ik_s"])
+        step.append(1e3 * float(np.median(tracked.step_times)))
+    rows.append(("kinematic: strict IK (hsmm_lqt_talos)", {"rtf": rtf, "step_ms": statistics.median(step)}))
+    return rows
+
+
+def print_loops(rows: list[tuple[str, dict]]) -> None:
+    peer = statistics.median(rows[0][1]["rtf"])
+    print(f"\nrealtime factor of the loops (BLAS 1 thread, median of {len(rows[0][1]['rtf'])}; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
+    print(f"{'loop':48s} {'RTF':>7s} {'min':>7s} {'max':>7s} {'WBC/IK step [ms]':>17s} {'RTF / bare loop':>16s}")
+    for name, r in rows:
+        med = statistics.median(r["rtf"])
+        print(f"{name:48s} {med:7.3f} {min(r['rtf']):7.3f} {max(r['rtf']):7.3f} {r['step_ms']:17.3f} {med / peer:16.3f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="talos")
     parser.add_argument("--peer-python", type=Path, default=DEFAULT_PEER)
     parser.add_argument("--skip-peer", action="store_true")
     parser.add_argument("--peer-timeout", type=float, default=5400.0, help="seconds")
+    parser.add_argument("--loops", action="store_true", help="also measure the realtime factors of the tracking loops")
+    parser.add_argument("--loops-only", action="store_true", help="only the tracking loops")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats of each loop measurement")
+    parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds per loop measurement")
     args = parser.parse_args()
+    if args.loops or args.loops_only:
+        loops = loops_rtf(args.repeats, args.duration)
+        print_loops(loops)
+        if args.loops_only:
+            print("\n" + json.dumps({name: r for name, r in loops}))
+            return
     protocol = PushProtocol()
     rows = [("StandingPD (ours, baseline)", ours_pd(args.robot, protocol))]
     if not args.skip_peer:

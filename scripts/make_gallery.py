@@ -24,6 +24,7 @@ from occtrl import catalog  # noqa: E402
 GALLERY = {
     "hsmm_lqt_talos": "hsmm_lqt.png",
     "mpc_bimanual_talos": "mpc_bimanual.png",
+    "hsmm_wbc_talos": "hsmm_wbc.png",
     "ioc_experiment": "ioc.png",
     "ilc_arm": "ilc.png",
     "viapoint_rl": "learning_curves_1d.png",

@@ -27,16 +27,20 @@ class MPCPolicy:
             object moved). MPC step ``k = floor(t / dt)`` indexes the active reference.
         stiffness: K_p (1/s²) of the whole-body tracking between replans.
         damping: K_d (1/s); default critical damping of a scalar or diagonal stiffness.
+        fallback: an MPC of the same system solved when ``mpc`` does not solve a step (e.g.
+            the same problem with soft state bounds, for measured states outside the hard
+            ones after a push); ``mpc`` should then be built with ``on_failure="previous"``.
 
     Attributes:
-        results: every :class:`~occtrl.control.MPCResult`, in order.
+        results: every :class:`~occtrl.control.MPCResult` used, in order.
+        fallbacks: how many steps the fallback solved.
 
     Raises:
         InputError: a system that is not a double integrator, a bad schedule.
     """
 
     def __init__(self, mpc: MPC, schedule: Reference | Sequence[tuple[float, Reference]], stiffness: Any = 100.0,
-                 damping: Any = None) -> None:  # fmt: skip
+                 damping: Any = None, fallback: MPC | None = None) -> None:  # fmt: skip
         system = mpc.system
         if not isinstance(system, Integrator) or system.order != 2:
             raise InputError(f"MPCPolicy: the MPC must run on a double integrator (Integrator order 2), got {system!r}")
@@ -50,7 +54,13 @@ class MPCPolicy:
         k = np.asarray(stiffness, float)
         self.stiffness = k
         self.damping = (2.0 * np.sqrt(np.diag(k) if k.ndim == 2 else k)) if damping is None else np.asarray(damping, float)
+        if fallback is not None and fallback.system is not system and not (
+            np.array_equal(fallback.system.A, system.A) and np.array_equal(fallback.system.B, system.B)
+        ):
+            raise InputError("MPCPolicy: the fallback MPC must run on the same system")
+        self.fallback = fallback
         self.results: list[MPCResult] = []
+        self.fallbacks = 0
 
     def reference_at(self, t: float) -> Reference:
         """The Reference scheduled at ``t`` (seconds)."""
@@ -60,7 +70,11 @@ class MPCPolicy:
         if x is None or np.shape(x) != (2 * self.d,):
             raise InputError(f"MPCPolicy: needs the measured task state (shape ({2 * self.d},)), got {None if x is None else np.shape(x)}")
         k = int(np.floor(t / self.dt + 1e-9))
-        res = self.mpc.solve(k, x, self.reference_at(t))
+        ref = self.reference_at(t)
+        res = self.mpc.solve(k, x, ref)
+        if self.fallback is not None and res.status not in ("solved", "inaccurate"):
+            res = self.fallback.solve(k, x, ref)
+            self.fallbacks += 1
         self.results.append(res)
         d = self.d
         t1 = max((k + 1) * self.dt, t + 1e-9)
