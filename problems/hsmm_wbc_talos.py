@@ -152,17 +152,22 @@ def _figure(out_dir: Path, m: SimpleNamespace, c: SimpleNamespace, nominal: Any,
     ax.plot(*c.impedance.positions[:, 1:].T, "k--", lw=1.2, label="LQT plan")
     ax.plot(*nominal.positions[plan, 1:].T, color="tab:red", lw=1.6, label="right hand, unpushed (MuJoCo)")
     colors = {"low": "tab:blue", "high": "tab:green"}
-    for i, tr in enumerate(trials):
-        p = tr["run"].positions[:, 1:]
-        ax.plot(*p.T, color=colors[tr["direction"]], lw=1.0, label=f"pushed along the {tr['direction']}est precision" if i < 2 else None)
+    for i, tr in enumerate(trials):  # the excursion (pushed - unpushed at the same time), drawn from the push point
+        run = tr["run"]
+        rows = run.window(tr["t"])
+        delta = run.positions[rows, 1:] - nominal.positions[np.searchsorted(nominal.t, run.t[rows] - 1e-9), 1:]
+        p = run.positions[rows[0], 1:] + delta
+        ax.plot(*p.T, color=colors[tr["direction"]], lw=1.2,
+                label=f"excursion after a push along the {tr['direction']}est precision" if i < 2 else None)  # fmt: skip
         d = tr["push"].impulse[1:] / np.linalg.norm(tr["push"].impulse)
-        ax.annotate("", xy=p[0] + 0.03 * d, xytext=p[0], arrowprops={"arrowstyle": "->", "color": colors[tr["direction"]], "lw": 1.5})
+        ax.annotate("", xy=p[0] + 0.015 * d, xytext=p[0], arrowprops={"arrowstyle": "->", "color": colors[tr["direction"]], "lw": 1.5})
     ax.set_xlabel("y [m]")
     ax.set_ylabel("z [m]")
     ax.invert_xaxis()  # seen from the front of the robot
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2)
     impulse = np.linalg.norm(trials[0]["push"].impulse) if trials else 0.0
-    ax.set_title(f"the Snake drawn by Talos on MuJoCo (front view), HSMM states;\npushes of {impulse:.2g} N·s on the hand (arrows)")
+    ax.set_title(f"the Snake drawn by Talos on MuJoCo (front view), HSMM states;\n"
+                 f"pushes of {impulse:.2g} N·s on the hand (arrows), the hand's excursion from the unpushed run")  # fmt: skip
     ax = fig.add_subplot(gs[0, 1])
     cmap = plt.cm.viridis(np.linspace(0, 0.9, max(1, len(trials) // 2)))
     for i, tr in enumerate(trials):

@@ -259,14 +259,8 @@ def run(
         return r.embed(12, list(range(6)))
 
     stage("2/4 TP-GMM Reference for the object's pose; MPC built once in CasADi")
-    mpc_options = dict(horizon=horizon, R=1e-4, u_min=-A_MAX, u_max=A_MAX, x_min=np.r_[np.full(6, -np.inf), np.full(6, -V_MAX)],
-                       x_max=np.r_[np.full(6, np.inf), np.full(6, V_MAX)], solver=solver)  # fmt: skip
-    mpc = oc.control.MPC(system, **mpc_options, on_failure="raise" if plant == "kinematic" else "previous")
-    schedule = [(0.0, reference_for(pose_a)), (t_move * DT, reference_for(pose_b))]
-    # under physics a push can leave the measured velocities beyond the bounds (the hard QP is then infeasible):
-    # those steps are solved again with the velocity bounds soft (exact penalty)
-    soft = None if plant == "kinematic" else lambda: oc.control.MPC(system, **mpc_options, soft=(1e2, 1e4))
-    policy = oc.loops.MPCPolicy(mpc, schedule, stiffness=hand_stiffness, fallback=soft and soft())
+    schedule = [(0.0, reference_for(pose_a)), (t_move * DT, reference_for(pose_b))]  # the object moves at t_move
+    policy = _mpc_policy(system, horizon, solver, plant, schedule, hand_stiffness)
     unpushed = None
     if plant == "kinematic":
         stage("3/4 closed loop: MPC replans every step, strict IK moves Talos")
@@ -278,11 +272,22 @@ def run(
         if compare_unpushed:
             stage("    the same run without the push (a fresh MPC of the same build)")
             mujoco.reset()
-            again = oc.loops.MPCPolicy(oc.control.MPC(system, **mpc_options, on_failure="previous"), schedule, stiffness=hand_stiffness,
-                                       fallback=soft())  # fmt: skip
+            again = _mpc_policy(system, horizon, solver, plant, schedule, hand_stiffness)
             unpushed = _physical(robot, mujoco, again, (steps + settle) * DT, None, hand_stiffness)
             unpushed.err_goal = _goal_errors(unpushed.hands, unpushed.t, t_move * DT, pose_a, pose_b)
     return _outputs(out_dir, k, policy, robot, demos, pose_a, pose_b, t_move, t_push, fit_time, html, plant, unpushed)
+
+
+def _mpc_policy(system: Any, horizon: int, solver: str, plant: str, schedule: list, stiffness: float) -> Any:
+    """The MPC (bounded accelerations and velocities, built once) as a policy. Under physics a
+    push can leave the measured velocities beyond the bounds, where the hard QP is
+    infeasible: those steps are solved again with the velocity bounds soft (exact penalty)."""
+    options = dict(horizon=horizon, R=1e-4, u_min=-A_MAX, u_max=A_MAX, x_min=np.r_[np.full(6, -np.inf), np.full(6, -V_MAX)],
+                   x_max=np.r_[np.full(6, np.inf), np.full(6, V_MAX)], solver=solver)  # fmt: skip
+    if plant == "kinematic":
+        return oc.loops.MPCPolicy(oc.control.MPC(system, **options), schedule, stiffness=stiffness)
+    return oc.loops.MPCPolicy(oc.control.MPC(system, **options, on_failure="previous"), schedule, stiffness=stiffness,
+                              fallback=oc.control.MPC(system, **options, soft=(1e2, 1e4)))  # fmt: skip
 
 
 def _outputs(out_dir: Path, k: Any, policy: Any, robot: Any, demos: Any, pose_a: Any, pose_b: Any, t_move: int, t_push: int, fit_time: float,

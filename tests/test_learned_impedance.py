@@ -48,12 +48,13 @@ def test_gains_are_the_lqt_feedback_gains_mapped(lqt):
     tm = plane_map()
     imp = LearnedImpedance(sol, tm, normal_stiffness=50.0, normal_damping=7.0)
     N = tm.complement @ tm.complement.T
+    robot = oc.robots.load("talos")
     for j in (0, 17, 64, sol.T - 2):
         r = imp(j * sol.system.dt + 1e-4)
         np.testing.assert_allclose(r.stiffness, PLANE @ sol.K[j][:, :2] @ PLANE.T + 50.0 * N, atol=1e-12)
         np.testing.assert_allclose(r.damping, PLANE @ sol.K[j][:, 2:] @ PLANE.T + 7.0 * N, atol=1e-12)
         # what an acceleration task takes from it is those matrices, unchanged
-        task = AccelerationTask(FrameTask(oc.robots.load("talos"), "right_hand", mask="position"))
+        task = AccelerationTask(FrameTask(robot, "right_hand", mask="position"))
         task.set_gains(r.stiffness, r.damping)
         np.testing.assert_array_equal(task.stiffness, r.stiffness)
         np.testing.assert_array_equal(task.damping, r.damping)
@@ -181,3 +182,4 @@ def test_bad_input(lqt):
         LearnedImpedance(sol, TaskMap.identity(3))
     with pytest.raises(InputError, match="time"):
         LearnedImpedance(sol)(-1.0)
+    assert LearnedImpedance(sol)(-1e-10).t0 == 0.0  # rounding below a phase start stays on step 0

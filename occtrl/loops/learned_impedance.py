@@ -88,7 +88,7 @@ class LearnedImpedance:
         """LQT step whose interval holds ``t`` (seconds), ``T - 1`` after the horizon."""
         if not np.isfinite(t) or t < -1e-9:
             raise InputError(f"LearnedImpedance: time must be >= 0 s, got {t!r}")
-        return min(int(np.floor(t / self.dt + 1e-9)), self.T - 1)
+        return min(max(int(np.floor(t / self.dt + 1e-9)), 0), self.T - 1)
 
     def __call__(self, t: float, x: np.ndarray | None = None) -> TaskReference:
         j = self.step_at(t)

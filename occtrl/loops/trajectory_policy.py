@@ -71,7 +71,7 @@ class TrajectoryPolicy:
         if not np.isfinite(t) or t < -1e-9:
             raise InputError(f"TrajectoryPolicy: time must be >= 0 s, got {t!r}")
         last = len(self.positions) - 1
-        j = min(int(np.floor(t / self.dt + 1e-9)), last)
+        j = min(max(int(np.floor(t / self.dt + 1e-9)), 0), last)
         if j == last:
             return TaskReference(j * self.dt, np.inf, self.positions[-1], None, None, self.stiffness, self.damping)
         return TaskReference(j * self.dt, (j + 1) * self.dt, self.positions[j], self._v[j], self._a[j], self.stiffness, self.damping)
