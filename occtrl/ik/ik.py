@@ -202,7 +202,8 @@ class IK:
     def _check_q(self, q: np.ndarray) -> tuple[np.ndarray, bool]:
         robot = self.robot
         last = self.workspace.ff_q
-        self._continuing = last is not None and np.array_equal(q, last)
+        self._continuing = last is not None and isinstance(q, np.ndarray) and q.dtype == last.dtype and q.shape == last.shape \
+            and q.tobytes() == last.tobytes()
         if self._continuing:  # the configuration our last step returned: checked already
             return last.copy(), False
         q = np.array(q, dtype=float)  # copy: never touch the caller's array
@@ -454,7 +455,7 @@ class IK:
             dq, ok = np.zeros_like(dq), False
         # solver tolerances (1e-9) must not push a joint past its limit (the pinned and
         # cascade routes return dq clipped already)
-        if route not in ("pinned", "cascade") and ((dq < lo).any() or (dq > hi).any()):
+        if route not in ("pinned", "cascade") and np.logical_or.reduce((dq < lo) | (dq > hi)):
             np.minimum(np.maximum(dq, lo, out=dq), hi, out=dq)
             residuals = None
         q_next = pin.integrate(self.robot.model, q, dq)
@@ -465,7 +466,7 @@ class IK:
         if residuals is None:
             residuals = [lv.residual(dq) for lv in rows]
         tol = 1e-9
-        active = tuple(np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist())
+        active = tuple(((dq <= lo + tol) | (dq >= hi - tol)).nonzero()[0].tolist())
         active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
         if relaxed is None or route == "daqp_hierarchical":
             relaxed = [lv.violation(dq) > 1e-7 for lv in rows]

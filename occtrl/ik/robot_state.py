@@ -45,7 +45,7 @@ class RobotState:
     def update(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Recompute kinematics at ``q`` (nq,) and, when given, velocity ``v`` (nv,) (nothing
         to do when both are the current ones)."""
-        if self.step and q.shape == self.q.shape and np.array_equal(q, self.q) and (
+        if self.step and q.shape == self.q.shape and q.tobytes() == self.q.tobytes() and (
                 v is None if self.v is None else (v is not None and np.array_equal(v, self.v))):  # fmt: skip
             return
         self.q = q

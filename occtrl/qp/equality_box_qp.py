@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import lapack
+
+# the C reductions themselves (ndarray.max/.any go through Python wrappers: 2x slower here)
+_max = np.maximum.reduce
+_any = np.logical_or.reduce
 
 
 class EqualityBoxQP:
@@ -95,7 +101,7 @@ class EqualityBoxQP:
         """Buffers ``M = [E; I_B]``, ``HM = H^-1 M'`` for the working set B (the I_B rows and
         H^-1 columns are rewritten only when B changes)."""
         m, k = E.shape[0], B.size
-        if self._B is None or not np.array_equal(B, self._B) or self._M.shape[0] != m + k:
+        if self._B is None or self._M.shape[0] != m + k or B.tobytes() != self._B.tobytes():
             self._M = np.zeros((m + k, self.n))
             self._M[m:] = self._eye[B]
             self._HM = np.empty((self.n, m + k))
@@ -112,7 +118,7 @@ class EqualityBoxQP:
         ``H_key``: any hashable that changes when H does (the caller's version of it), to skip
         comparing H itself. A warm start that fails is retried once from the empty working
         set (a stale working set must not stick), and a failure leaves the set empty."""
-        warm = bool(self.side.any())
+        warm = self.side.nonzero()[0].size > 0
         x = self._solve(H, g, E, f, lb, ub, H_key)
         if x is None and warm:
             self.side[:] = 0
@@ -130,22 +136,22 @@ class EqualityBoxQP:
         u = Hinv @ g
         HE = (E @ Hinv).T  # H^-1 E' (H^-1 symmetric; a transposed right operand is slower)
         fu = f + E @ u
-        ftol = tol * (1.0 + np.abs(f).max(initial=0.0))
+        ftol = tol * (1.0 + (_max(np.abs(f)) if m else 0.0))
         backup: np.ndarray | None = None  # the working set before a multi-bound addition
         x_prev = np.zeros(self.n)  # the iterate that addition came from
         for it in range(1, self.max_iter + 1):
             self.iterations = it
-            B = np.flatnonzero(side)
+            B = side.nonzero()[0]
             if B.size:  # the working set's bounds as rows x_B = bound
                 sB = side[B]
                 fB = np.where(sB < 0, lb[B], ub[B])
-                if not np.isfinite(fB).all():  # a bound that disappeared frees its variable
+                if not math.isfinite(fB.sum()):  # a bound that disappeared frees its variable
                     side[B[~np.isfinite(fB)]] = 0
                     continue
                 self._rows(B, E, HE, Hinv)
                 M, HM, rhs = self._M, self._HM, self._rhs
                 rhs[:m] = fu
-                rhs[m:] = fB + u[B]
+                np.add(fB, u[B], out=rhs[m:])
             else:
                 M, HM, rhs = E, HE, fu
             if M.shape[0] == 0:  # no row: the unconstrained minimiser
@@ -157,32 +163,36 @@ class EqualityBoxQP:
                     lam, c = self._pinv_solve(S, rhs), None
                 x = HM @ lam
                 x -= u
-            r = rhs - M @ (x + u)  # = fa - M x
-            if m and np.abs(r).max() > 0.1 * ftol:  # iterative refinement (ill-conditioned H)
-                dlam = lapack.dpotrs(c, r, lower=1)[0] if c is not None else self._pinv_solve(S, r)
-                x += HM @ dlam
-                lam += dlam
-                if np.abs(rhs - M @ (x + u)).max() > ftol:
-                    if backup is None:
-                        return None  # infeasible rows: let a general solver decide
-                    side[:], backup = backup, None  # too many bounds at once: one at a time
-                    self._add_worst(x_prev, lb, ub)
-                    continue
+                r = rhs - M @ (x + u)  # = fa - M x
+                if _max(np.abs(r)) > 0.1 * ftol:  # iterative refinement (ill-conditioned H)
+                    dlam = lapack.dpotrs(c, r, lower=1)[0] if c is not None else self._pinv_solve(S, r)
+                    x += HM @ dlam
+                    lam += dlam
+                    if _max(np.abs(rhs - M @ (x + u))) > ftol:
+                        if backup is None:
+                            return None  # infeasible rows: let a general solver decide
+                        side[:], backup = backup, None  # too many bounds at once: one at a time
+                        self._add_worst(x_prev, lb, ub)
+                        continue
             # primal-dual active-set update (Hintermueller, Ito & Kunisch 2002, "The primal-dual
             # active set strategy as a semismooth Newton method", SIAM J. Optim. 13(3)): fix the
             # free variables outside their bounds and release the fixed ones whose multiplier
             # z_B = -lam_B has the wrong sign (>= 0 at an upper bound, <= 0 at a lower one),
             # both at once; no change means the KKT conditions hold
-            out_lo, out_hi = x < lb - tol, x > ub + tol
-            changed = bool(out_lo.any() or out_hi.any())
+            changed = _max(np.maximum(lb - x, x - ub)) > tol
+            if changed:
+                out_lo, out_hi = x < lb - tol, x > ub + tol
             if B.size:
                 wrong = sB * lam[m:] > tol
-                if wrong.any():
+                if _any(wrong):
                     side[B[wrong]] = 0
+                    if not changed:
+                        out_lo = out_hi = None
                     changed = True
             if changed:
                 backup, x_prev = side.copy(), x.copy()
-                side[out_lo], side[out_hi] = -1, 1
+                if out_lo is not None:
+                    side[out_lo], side[out_hi] = -1, 1
                 continue
             if self._well:
                 return x
@@ -190,7 +200,7 @@ class EqualityBoxQP:
             res = H @ x + g
             if M.shape[0]:
                 res -= M.T @ lam
-            if np.abs(res).max() > 1e-8 * (1.0 + np.abs(g).max()):
+            if _max(np.abs(res)) > 1e-8 * (1.0 + _max(np.abs(g))):
                 return None
             return x
         return None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,10 @@ from ...exceptions import InputError
 
 def as_position(value: Any, name: str) -> np.ndarray:
     """A finite (3,) position in metres (copied)."""
+    if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:  # the per-step case
+        if not math.isfinite(value.sum()):
+            raise InputError(f"{name}: target position has non-finite entries {value}")
+        return value.copy()
     p = np.array(value, dtype=float).reshape(-1) if np.ndim(value) else None
     if p is None or p.shape != (3,):
         raise InputError(f"{name}: expected a (3,) position, got shape {np.shape(value)}")
@@ -34,6 +39,8 @@ def as_rotation(value: Any, name: str) -> np.ndarray:
 
 def split_target(value: Any, name: str) -> tuple[np.ndarray | None, np.ndarray | None]:
     """(position or None, rotation or None) from an SE3, a (4, 4) pose or a (3,) position."""
+    if type(value) is np.ndarray and value.shape == (3,):
+        return as_position(value, name), None
     if isinstance(value, pin.SE3):
         return as_position(value.translation, name), as_rotation(value.rotation, name)
     shape = np.shape(value)
