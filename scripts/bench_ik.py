@@ -10,9 +10,10 @@ Scenes (same tasks for both, 10 ms steps, BLAS on one thread):
 - arms (planar 7-link arm nv 7, Panda nv 9): the hand on a 10 cm circle, posture (weight
   1e-2); ours two levels (hand + limits > posture), pink the same weighted.
 
-Ours and pink run interleaved, ``--repeats`` times ``--steps`` steps each from the start
-pose, so that load changes on a shared machine hit both alike; the times are medians of the
-per-step wall time (kinematics + solve + integration) over all repeats.
+Ours and pink run in lockstep (one step of each in turn), ``--repeats`` times ``--steps``
+steps from the start pose, so that load changes on a shared machine hit both alike; the
+times are medians of the per-step wall time (target update + kinematics + solve +
+integration) over all repeats.
 
 Run: ``PYTHONPATH=$PWD python scripts/bench_ik.py [--steps 200] [--repeats 5] [--quick]``
 """
@@ -71,6 +72,7 @@ def scenes(names: list[str]) -> list[Scene]:
 
 
 def make_ours(sc: Scene, solver: str = "daqp", mode: str = "strict", **options):
+    """(reset, step, finish) of our IK on the scene: ``step(k, steps)`` returns its wall time."""
     r = sc.robot
     held = [FrameTask(r, f) for f in sc.held]
     hands = [FrameTask(r, h, mask=(*sc.mask, 0, 0, 0)) for h in sc.hands]
@@ -78,26 +80,33 @@ def make_ours(sc: Scene, solver: str = "daqp", mode: str = "strict", **options):
     limits = [JointPositionLimit(r), JointVelocityLimit(r)]
     levels = [held + limits, mid, [PostureTask(r, weight=POSTURE_WEIGHT)]] if held else [mid + limits, [PostureTask(r, weight=POSTURE_WEIGHT)]]
     ik = IK(r, levels=levels, mode=mode, solver=solver, **options)
+    st: dict = {}
 
-    def run(steps: int, times: list[float], record: dict) -> None:
-        q = r.q0.copy()
-        for k in range(steps):
-            targets = sc.targets(k + 1, steps)
-            t0 = time.perf_counter()
-            for h, p in zip(hands, targets):
-                h.set_target(p)
-            q_prev = q
-            q, _ = ik.step(q, DT)
-            times.append(time.perf_counter() - t0)
-            if k % 10 == 0:  # largest held-frame motion in one step (sampled: frame_placement costs)
-                record["held_step"] = max([record.get("held_step", 0.0)] + [np.linalg.norm(r.frame_placement(q, f).translation
-                                          - r.frame_placement(q_prev, f).translation) for f in sc.held])  # fmt: skip
-        record["hand_err"] = max(np.linalg.norm(np.asarray(sc.mask) * (r.frame_placement(q, h).translation - p)) for h, p in zip(sc.hands, targets))
+    def reset() -> None:
+        st["q"] = r.q0.copy()
 
-    return run
+    def step(k: int, steps: int, record: dict) -> float:
+        q = st["q"]
+        targets = sc.targets(k + 1, steps)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        for h, p in zip(hands, targets):
+            h.set_target(p)
+        q_next, _ = ik.step(q, DT)
+        dt = (time.perf_counter() - t0, time.thread_time() - c0)
+        st["q"] = q_next
+        if k % 10 == 0:  # largest held-frame motion in one step (sampled: frame_placement costs)
+            record["held_step"] = max([record.get("held_step", 0.0)] + [np.linalg.norm(r.frame_placement(q_next, f).translation
+                                      - r.frame_placement(q, f).translation) for f in sc.held])  # fmt: skip
+        if k == steps - 1:
+            record["hand_err"] = max(np.linalg.norm(np.asarray(sc.mask) * (r.frame_placement(q_next, h).translation - p))
+                                     for h, p in zip(sc.hands, targets))  # fmt: skip
+        return dt
+
+    return reset, step
 
 
 def make_pink(sc: Scene):
+    """(reset, step) of pink's ``solve_ik`` on the same scene."""
     import pink
     from pink.limits import ConfigurationLimit, VelocityLimit
     from pink.tasks import ComTask as PinkCom
@@ -106,8 +115,9 @@ def make_pink(sc: Scene):
 
     r = sc.robot
     model = r.model
+    st: dict = {}
 
-    def run(steps: int, times: list[float], record: dict) -> None:
+    def reset() -> None:
         conf = pink.Configuration(model, model.createData(), r.q0.copy())
         names = {n: r.frame_name(n) for n in sc.held + sc.hands}
         held = [PinkFrame(names[n], position_cost=1.0, orientation_cost=1.0) for n in sc.held]
@@ -117,34 +127,42 @@ def make_pink(sc: Scene):
         for t in held + hands + extra:
             t.set_target_from_configuration(conf)
         posture.set_target(r.q0)
-        limits = [ConfigurationLimit(model), VelocityLimit(model)]
-        tasks = [*held, *hands, *extra, posture]
-        for k in range(steps):
-            targets = sc.targets(k + 1, steps)
-            t0 = time.perf_counter()
-            for h, p in zip(hands, targets):
-                T = h.transform_target_to_world.copy()
-                T.translation = p
-                h.set_target(T)
-            v = pink.solve_ik(conf, tasks, DT, solver="daqp", limits=limits, safety_break=False)
-            conf.integrate_inplace(v, DT)
-            times.append(time.perf_counter() - t0)
-        q = conf.q
-        record["hand_err"] = max(np.linalg.norm(np.asarray(sc.mask) * (r.frame_placement(q, h).translation - p)) for h, p in zip(sc.hands, targets))
-        if sc.held:
-            record["held_drift"] = max(np.linalg.norm(r.frame_placement(q, f).translation - r.frame_placement(r.q0, f).translation) for f in sc.held)
+        st.update(conf=conf, hands=hands, tasks=[*held, *hands, *extra, posture], limits=[ConfigurationLimit(model), VelocityLimit(model)])
 
-    return run
+    def step(k: int, steps: int, record: dict) -> float:
+        conf, hands = st["conf"], st["hands"]
+        targets = sc.targets(k + 1, steps)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        for h, p in zip(hands, targets):
+            T = h.transform_target_to_world.copy()
+            T.translation = p
+            h.set_target(T)
+        v = pink.solve_ik(conf, st["tasks"], DT, solver="daqp", limits=st["limits"], safety_break=False)
+        conf.integrate_inplace(v, DT)
+        dt = (time.perf_counter() - t0, time.thread_time() - c0)
+        if k == steps - 1:
+            q = conf.q
+            record["hand_err"] = max(np.linalg.norm(np.asarray(sc.mask) * (r.frame_placement(q, h).translation - p)) for h, p in zip(sc.hands, targets))
+            if sc.held:
+                record["held_drift"] = max(np.linalg.norm(r.frame_placement(q, f).translation - r.frame_placement(r.q0, f).translation) for f in sc.held)
+        return dt
+
+    return reset, step
 
 
-def interleaved(runs: list, steps: int, repeats: int) -> list[tuple[float, dict]]:
-    """Median step time of each run, the runs alternating ``repeats`` times."""
-    times: list[list[float]] = [[] for _ in runs]
+def interleaved(runs: list, steps: int, repeats: int) -> list[tuple[float, float, dict]]:
+    """Median wall and CPU (thread) time per step of each run; the runs advance in lockstep,
+    one step each in turn, so that load changes on a shared machine hit them alike;
+    ``repeats`` passes from the start."""
+    times: list[list[tuple[float, float]]] = [[] for _ in runs]
     records: list[dict] = [{} for _ in runs]
     for _ in range(repeats):
-        for run, t, rec in zip(runs, times, records):
-            run(steps, t, rec)
-    return [(statistics.median(t), rec) for t, rec in zip(times, records)]
+        for reset, _ in runs:
+            reset()
+        for k in range(steps):
+            for (_, step), t, rec in zip(runs, times, records):
+                t.append(step(k, steps, rec))
+    return [(statistics.median(w for w, _ in t), statistics.median(c for _, c in t), rec) for t, rec in zip(times, records)]
 
 
 def note(rec: dict) -> str:
@@ -163,15 +181,17 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="the scaling table only (no Talos variants)")
     args = ap.parse_args()
     all_scenes = scenes(["planar_arm", "panda", "talos", "romeo"])
-    rows, peer_talos = [], None
+    rows, cpu_rows, peer_talos = [], [], None
     for sc in all_scenes:
         print(f"{sc.name}: nv {sc.robot.nv} ...", flush=True)
-        (ours, rec_o), (peer, rec_p) = interleaved([make_ours(sc), make_pink(sc)], args.steps, args.repeats)
+        (ours, ours_cpu, rec_o), (peer, peer_cpu, rec_p) = interleaved([make_ours(sc), make_pink(sc)], args.steps, args.repeats)
         rows.append((f"{sc.name} (nv {sc.robot.nv}), strict", ours, peer, f"ours: {note(rec_o)}; pink: {note(rec_p)}"))
+        cpu_rows.append((f"{sc.name} (nv {sc.robot.nv}), strict", ours_cpu, peer_cpu, "thread CPU time"))
         if sc.name == "talos":
             peer_talos = peer
     title = f"IK step vs DoF: ours strict (feet held exactly) vs pink solve_ik + daqp (weighted); median of {args.repeats} x {args.steps} steps"
-    _bench.table(rows, title + ", interleaved")
+    _bench.table(rows, title + ", lockstep, wall time")
+    _bench.table(cpu_rows, "the same steps, CPU time of the thread (preemption by other processes excluded)")
     if args.quick:
         return
     talos = next(sc for sc in all_scenes if sc.name == "talos")
@@ -185,9 +205,9 @@ def main() -> None:
     ]
     runs = [make_ours(talos, solver, mode, **opt) for _, solver, mode, opt in cases] + [make_pink(talos)]
     res = interleaved(runs, args.steps, max(1, args.repeats // 2))
-    peer, _ = res[-1]
-    variants = [(label, t, peer, note(rec)) for (label, *_), (t, rec) in zip(cases, res[:-1])]
-    _bench.table(variants, f"Talos variants (same scene; peer pink in the same run, {1e3 * peer:.3f} ms; first table {1e3 * peer_talos:.3f} ms)")
+    peer = res[-1][0]
+    variants = [(label, t, peer, note(rec)) for (label, *_), (t, _, rec) in zip(cases, res[:-1])]
+    _bench.table(variants, f"Talos variants (same scene, lockstep with pink: {1e3 * peer:.3f} ms; first table {1e3 * peer_talos:.3f} ms)")
 
 
 if __name__ == "__main__":

@@ -224,6 +224,27 @@ def test_rows_follow_weight_changes_between_steps(robot):
             np.testing.assert_allclose(lv.b, b, atol=1e-12)
 
 
+def test_a_level_whose_size_changes_between_steps(robot):
+    """The support polygon's row count follows its contacts (double -> single support and
+    back): the rows are re-laid and the feet (equalities of the same level) stay held."""
+    feet, hand = feet_and_hand(robot)
+    poly = SupportPolygonTask(robot)
+    ik = IK(robot, levels=[feet + [poly], [hand], [PostureTask(robot)]], mode="strict")
+    q = robot.q0.copy()
+    hand.set_target(robot.frame_placement(q, "right_hand").translation + np.array([0.05, -0.05, 0.0]))
+    sizes = []
+    # a hand "in contact" (a frame ahead of the feet) makes a hull with more edges
+    for contacts in (["left_foot", "right_foot"], ["left_foot", "right_foot", "right_hand"], ["left_foot", "right_foot"]):
+        poly.set_contacts(contacts)
+        for _ in range(3):
+            f0 = foot_positions(robot, q)
+            q, info = ik.step(q, 0.01)
+            assert info.ok and np.abs(foot_positions(robot, q) - f0).max() < 1e-6
+        sizes.append(ik.workspace.rows[0].n_in)
+        assert ik.workspace.rows[0].n_in == poly.dim
+    assert sizes[0] != sizes[1] and sizes[0] == sizes[2]
+
+
 def test_weighted_mode_tracks_and_respects_limits(robot):
     feet, hand = feet_and_hand(robot)
     ik = IK(robot, levels=[feet, [hand], [PostureTask(robot)]], mode="weighted")

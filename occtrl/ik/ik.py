@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from ..exceptions import InputError, JointLimitWarning, UnknownNameError
 from ..qp import QPProblem, make_solver
-from ..qp.level_rows import LevelRows
+from ..qp.level_rows import LevelRows, new_version
 from ..robots.robot import Robot
 from .ik_info import IKInfo
 from .ik_workspace import IKWorkspace, slot_kind
@@ -236,20 +236,42 @@ class IK:
         st = ws.state
         oMf, model, data = st.data.oMf, st.model, st.data
         errors = []
-        for k, tasks in enumerate(self.levels):
-            plan = ws.plans[k]
+        for tasks in self.levels:
             for t in tasks:
                 t.prepare(st)  # targets captured, hulls rebuilt: the sizes are known after it
-            if plan is None or any(sl.A.shape[0] != sl.task.dim for sl in plan if sl.kind == 0):
-                plan = ws.plan(k, tasks)
+        stale = ws.plans[0] is None
+        if not stale:
+            for sl in ws.varying:  # the slots of tasks whose size may change
+                if sl.A.shape[0] != sl.task.dim:
+                    stale = True
+                    break
+        if stale:
+            ws.plans_for(self.levels)  # a size changed: every level's rows re-laid in one block
+        reuse = self._continuing and ws.e_next_valid  # level 0's errors at this q: measured by the last step
+        ws.e_next_valid = False
+        e1 = ws.e_next
+        for k, plan in enumerate(ws.plans):
             errs = []
             lm = 0.0
+            r0 = 0
+            a_changed = False
             for sl in plan:
                 t = sl.task
                 if sl.version != t.weight_version:
                     sl.kind, sl.version = slot_kind(t), t.weight_version
                 A, b = sl.A, sl.b
-                if sl.kind == 1:  # b = p* - p, A = world-aligned linear Jacobian (the masked rows)
+                m = A.shape[0]
+                if k == 0 and t.equality:
+                    r0 += m
+                if sl.kind:
+                    a_changed = True
+                if reuse and k == 0 and sl.kind == 2 and sl.target is t._T_target:
+                    M = oMf[t.frame_id]
+                    J = st.local_jacobian(t.frame_id)
+                    np.matmul(M.rotation, J[:3], out=A[:3])
+                    np.matmul(pin.Jlog3(sl.R_err), J[3:], out=A[3:])
+                    np.negative(e1[r0 - 6 : r0], out=b)
+                elif sl.kind == 1:  # b = p* - p, A = world-aligned linear Jacobian (the masked rows)
                     rows = t._rows
                     if rows.size == 3:
                         np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
@@ -266,8 +288,12 @@ class IK:
                     np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
                     b[3:] = pin.log3(R_err)
                     np.negative(b[3:], out=b[3:])
+                elif t.constant_rows and t.equality and sl.rows_version == t.weight_version:
+                    t.write_rhs(st, b)  # A holds the constant rows written before
                 else:
+                    a_changed = True
                     t.write_rows(st, A, b)
+                    sl.rows_version = t.weight_version if t.constant_rows else -1
                     if not t.equality:
                         errs.append(max(0.0, -float(b.min(initial=0.0))) / t.gain)  # worst violation
                         continue
@@ -277,7 +303,10 @@ class IK:
                 errs.append(math.sqrt(e2))
                 if t.lm_damping:
                     lm += t.lm_damping * e2
-            ws.rows[k].damping = lm
+            lv = ws.rows[k]
+            lv.damping = lm
+            if a_changed or lv.A_version is None:  # constant rows (a posture level) keep their stamp
+                lv.A_version = new_version()
             errors.append(tuple(errs))
         return ws.rows, tuple(errors)
 
@@ -310,6 +339,7 @@ class IK:
                         r += m
                 ws.top_signature, ws.top_gain1 = sig, bool((ws.top_gains == 1.0).all())
                 ws.top_sizes = [(sl.kind, sl.A.shape[0]) for sl in ws.plans[0] if sl.task.equality]
+                ws.top_all_pose = all(k == 2 for k, _ in ws.top_sizes)
                 ws.top_generic = any(k == 0 for k, _ in sig)
             if ws.top_gain1:
                 np.negative(ws.rows[0].b, out=e)
@@ -326,16 +356,19 @@ class IK:
             m = sl.A.shape[0]
             if sl.kind == 0:
                 e[r : r + m] = t.compute_error(st)
-            elif not start:
+            elif not start:  # kept for the next step's rows (valid while the target is the same)
                 M = oMf[t.frame_id]
                 if sl.kind == 2:
+                    sl.target = t._target_se3()
+                    sl.R_err = sl.target.actInv(M).rotation
                     np.subtract(M.translation, t._p_target, out=e[r : r + 3])
-                    e[r + 3 : r + 6] = pin.log3(t._target_se3().actInv(M).rotation)
+                    e[r + 3 : r + 6] = pin.log3(sl.R_err)
                 else:
+                    sl.target = t._p_target
                     e[r : r + m] = (M.translation - t._p_target)[t._rows]
             r += m
 
-    def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows) -> np.ndarray:
+    def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows, pinned: bool = False) -> np.ndarray:
         """Keep the level-0 equality tasks where the step put them, to ``top_level_tol``.
 
         The step is linearised: e(q (+) dq) = e + J dq + rho, rho the second-order and higher
@@ -353,20 +386,32 @@ class IK:
         self._top_errors(e1, start=False)
         miss = e1 if ws.top_gain1 else e1 - (1.0 - ws.top_gains) * e0
         sq = miss * miss
-        worst, r = 0.0, 0
-        for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
-            if kind == 2:
-                w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
-            else:
-                w = math.sqrt(sq[r : r + m].sum())
-            if w > worst:
-                worst = w
-            r += m
+        if ws.top_all_pose:  # per task |position| + 0.1 m |orientation|, vectorized
+            blocks = np.sqrt(np.add.reduce(sq.reshape(-1, 3), axis=1))
+            worst = float(np.maximum.reduce(blocks[0::2] + 0.1 * blocks[1::2]))
+        else:
+            worst, r = 0.0, 0
+            for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
+                if kind == 2:
+                    w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
+                else:
+                    w = math.sqrt(sq[r : r + m].sum())
+                if w > worst:
+                    worst = w
+                r += m
         rho = ws.ff_next  # rho = e1 - e0 - J dq on the unit-weight frame rows (J dq = A dq there)
-        np.subtract(e1, e0, out=rho)
-        rho -= top.A @ dq
-        rho *= ws.top_plain
-        if worst > self.top_level_tol:
+        if pinned and ws.top_gain1 and not ws.top_generic:
+            # the rows held exactly: J dq = -e0 - (the anticipation used), so rho = e1 + it
+            if self._continuing:
+                rho += e1
+            else:
+                rho[...] = e1
+        else:
+            np.subtract(e1, e0, out=rho)
+            rho -= top.A @ dq
+            rho *= ws.top_plain
+        ws.e_next_valid = worst <= self.top_level_tol  # the next step may start from e1
+        if not ws.e_next_valid:
             q_next = self._project_top_level(q_next)
         ws.ff_q = q_next.copy()
         return q_next
@@ -462,7 +507,7 @@ class IK:
         pl = self._position_limit
         q_next[pl.sel_q] = np.minimum(np.maximum(q_next[pl.sel_q], pl.q_lower), pl.q_upper)
         if hold:
-            q_next = self._hold_top_level(q_next, dq, top)
+            q_next = self._hold_top_level(q_next, dq, top, pinned=route == "pinned")
         if residuals is None:
             residuals = [lv.residual(dq) for lv in rows]
         tol = 1e-9

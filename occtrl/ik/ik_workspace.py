@@ -26,6 +26,8 @@ class RowSlot:
         kind: 2 a unit-weight full-pose frame task, 1 a unit-weight position frame task (both
             written inline by the IK), 0 any other task (its ``write_rows``).
         version: the task's ``weight_version`` when ``kind`` was decided.
+        target, R_err: a level-0 frame task's target and rotation error measured at the end of
+            the last step (the next step starts there: its rows reuse them).
     """
 
     task: Task
@@ -33,6 +35,9 @@ class RowSlot:
     b: np.ndarray
     kind: int
     version: int
+    rows_version: int = -1  # the weight_version of constant rows already in A (-1: none)
+    target: object = None  # the target the errors below were measured for (level 0)
+    R_err: np.ndarray | None = None  # R*' R at the last step's end (level-0 pose tasks)
 
 
 def slot_kind(task: Task) -> int:
@@ -82,6 +87,9 @@ class IKWorkspace:
     top_generic: bool = False
     top_signature: tuple = ()
     top_sizes: list = field(default_factory=list)
+    e_next_valid: bool = False
+    varying: list = field(default_factory=list)
+    top_all_pose: bool = False
 
     @classmethod
     def create(cls, robot: Robot, n_levels: int, solver: str, pinned_first: bool) -> IKWorkspace:
@@ -105,6 +113,16 @@ class IKWorkspace:
         if lv.n_eq != me or lv.n_in != mi:
             lv = self.rows[k] = LevelRows.empty(self.state.nv, me, mi)
         return lv
+
+    def plans_for(self, levels: list[list[Task]]) -> None:
+        """Every level's slots for the tasks' current sizes (``prepare`` has been called): the
+        rows are views of the hierarchy workspace's stacked block (see
+        :meth:`~occtrl.qp.hierarchy.HierarchyWorkspace.level_rows`)."""
+        sizes = [(sum(t.dim for t in ts if t.equality), sum(t.dim for t in ts if not t.equality)) for ts in levels]
+        self.rows = list(self.qps.level_rows(self.state.nv, sizes))
+        for k, tasks in enumerate(levels):
+            self.plan(k, tasks)
+        self.varying = [sl for p in self.plans for sl in p if not sl.task.fixed_dim]
 
     def plan(self, k: int, tasks: list[Task]) -> list[RowSlot]:
         """Level k's slots for the tasks' current sizes (``prepare`` has been called)."""

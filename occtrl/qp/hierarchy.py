@@ -30,7 +30,7 @@ import numpy as np
 
 from .equality_box_qp import EqualityBoxQP
 from .hard_constraints import HardConstraints
-from .level_rows import LevelRows
+from .level_rows import LevelRows, StackedRows
 from .problem import QPProblem
 from .registry import make_solver
 from .solver import TIME_LIMIT, QPSolver
@@ -128,7 +128,16 @@ class HierarchyWorkspace:
     pinned_first: bool = True
     boxes: dict[tuple, EqualityBoxQP] = field(default_factory=dict, repr=False)
     box_iterations: int = 0
+    stack: StackedRows | None = field(default=None, repr=False)
     _qps: dict[tuple, _LevelQP] = field(default_factory=dict, repr=False)
+
+    def level_rows(self, n: int, sizes: list[tuple[int, int]]) -> list[LevelRows]:
+        """Level row buffers of ``(me, mi)`` rows, views of one stacked block (kept while the
+        sizes hold): a caller that writes its levels there saves the pinned route its copies
+        and gets every residual from one product."""
+        if self.stack is None or self.stack.A.shape[1] != n or self.stack.sizes != list(sizes):
+            self.stack = StackedRows.allocate(n, list(sizes))
+        return self.stack.levels
 
     def make(self, problem: QPProblem, warm_start: bool = True) -> QPSolver:
         """A solver of this workspace's kind for ``problem``."""
@@ -145,7 +154,7 @@ class HierarchyWorkspace:
 def _fill_cost(qp: _LevelQP, lv: LevelRows, n: int, mu: float, metric: np.ndarray) -> None:
     """``H = A'A + mu M`` and ``g = -A'b`` of a level (x block only); H is recomputed only
     when A, mu or M changed (a constant posture level: the same H every step)."""
-    key = (lv.A.tobytes(), mu, id(metric))
+    key = (lv.A.tobytes() if lv.A_version is None else lv.A_version, mu, id(metric))
     if key != qp.cost_key:
         np.matmul(lv.A.T, lv.A, out=qp.H[:n, :n])
         qp.H[:n, :n] += mu * metric
@@ -168,6 +177,27 @@ def _fill_hard(qp: _LevelQP, hard: HardConstraints, n: int, bounds: bool = True)
     if bounds:
         qp.lb[:n] = hard.lb
         qp.ub[:n] = hard.ub
+
+
+def _solve_pinned_stacked(stack: StackedRows, hard, n, damping, metric, ws) -> tuple[np.ndarray, int] | None:
+    """The pinned route on stacked rows without hard equalities or rows: the box QP on the
+    higher levels' block (a slice, no copy), accepted when every inequality row holds
+    (else None: the general route decides)."""
+    levels = stack.levels
+    last = levels[-1]
+    qp = ws.level(("pinned cost",), n, 0, 0, 0)
+    _fill_cost(qp, last, n, damping + last.damping, metric)
+    box = ws.boxes.get(("pinned",))
+    if box is None or box.n != n:
+        box = ws.boxes[("pinned",)] = EqualityBoxQP(n)
+    me = stack.eq[-2]
+    x = box.solve(qp.H, qp.g, stack.A[:me], stack.b[:me], hard.lb, hard.ub, H_key=(id(qp), qp.H_version))
+    if x is None:
+        return None
+    np.minimum(np.maximum(x, hard.lb, out=x), hard.ub, out=x)  # within tol: make them exact
+    if stack.G.shape[0] and np.maximum.reduce(stack.G @ x - stack.h) > 1e-9:
+        return None  # an inequality (pinned, or the last level's: nonzero slack) is violated
+    return x, box.iterations
 
 
 def _solve_pinned(levels, hard, n, damping, metric, ws) -> tuple[np.ndarray, int] | None:
@@ -346,17 +376,28 @@ def solve_hierarchy(
     t0 = time.perf_counter()
     n = hard.n
     metric = np.eye(n) if metric is None else metric
+    stack = workspace.stack if workspace.stack is not None and workspace.stack.owns(levels) else None
     route, pinned = "cascade", None
     if workspace.pinned_first and len(levels) > 1:
-        pinned = _solve_pinned(levels, hard, n, damping, metric, workspace)
+        if stack is not None and not (hard.n_eq or hard.n_in):
+            pinned = _solve_pinned_stacked(stack, hard, n, damping, metric, workspace)
+        if pinned is None:
+            pinned = _solve_pinned(levels, hard, n, damping, metric, workspace)
     if pinned is not None:
         x, iters = pinned
-        route, status = "pinned", "solved"
-        relaxed = [lv.violation(x) > slack_tol for lv in levels]
+        route, status, relaxed = "pinned", "solved", None
     else:
         x, relaxed, status, iters = _cascade(levels, hard, n, damping, metric, workspace, slack_tol)
-    return HierarchyResult(_readonly(x), tuple(lv.residual(x) for lv in levels), tuple(relaxed), status, route, iters,
-                           time.perf_counter() - t0)  # fmt: skip
+    if stack is not None:
+        residuals, v = stack.residuals(x)
+        if relaxed is None:
+            relaxed = [bool(c > a and np.maximum.reduce(v[a:c]) > slack_tol) for a, c in zip(stack.ineq[:-1], stack.ineq[1:])]
+    else:
+        residuals = [lv.residual(x) for lv in levels]
+        if relaxed is None:
+            relaxed = [lv.violation(x) > slack_tol for lv in levels]
+    x.flags.writeable = False
+    return HierarchyResult(x, tuple(residuals), tuple(relaxed), status, route, iters, time.perf_counter() - t0)
 
 
 def _readonly(x: np.ndarray) -> np.ndarray:

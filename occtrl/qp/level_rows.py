@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+
+_versions = itertools.count(1)
+
+
+def new_version() -> int:
+    """A stamp never handed out before (for :attr:`LevelRows.A_version`)."""
+    return next(_versions)
 
 
 @dataclass
@@ -19,6 +27,9 @@ class LevelRows:
         G: (mi, n) inequality rows.
         h: (mi,) right-hand sides.
         damping: extra Tikhonov weight of this level on ``||x||^2_M`` (units of b^2 / x^2).
+        A_version: optional stamp that a writer changes whenever it changes A (a fresh value
+            from :func:`new_version`); solvers then skip recomputing what depends on A alone
+            (None: they compare A itself).
     """
 
     A: np.ndarray
@@ -26,6 +37,7 @@ class LevelRows:
     G: np.ndarray
     h: np.ndarray
     damping: float = 0.0
+    A_version: int | None = None
 
     @classmethod
     def empty(cls, n: int, me: int = 0, mi: int = 0) -> LevelRows:
@@ -54,3 +66,60 @@ class LevelRows:
         if not self.G.shape[0]:
             return 0.0
         return max(float(np.max(self.G @ x - self.h)), 0.0)
+
+
+@dataclass(eq=False)
+class StackedRows:
+    """The rows of a hierarchy's levels as views of one equality block ``A, b`` and one
+    inequality block ``G, h`` in level order, so that "every level above k" is one slice
+    (no copy) and every level's residual one product.
+
+    Attributes:
+        A, b: (sum me, n), (sum me,) equality rows of all levels.
+        G, h: (sum mi, n), (sum mi,) inequality rows of all levels.
+        eq, ineq: (L + 1,) row offsets of each level in A and G.
+        levels: the levels (:class:`LevelRows` whose arrays are the views).
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    G: np.ndarray
+    h: np.ndarray
+    eq: list[int]
+    ineq: list[int]
+    levels: list[LevelRows]
+
+    @classmethod
+    def allocate(cls, n: int, sizes: list[tuple[int, int]]) -> StackedRows:
+        """Zero blocks for levels of ``(me, mi)`` rows, and their views."""
+        eq, ineq = [0], [0]
+        for me, mi in sizes:
+            eq.append(eq[-1] + me)
+            ineq.append(ineq[-1] + mi)
+        A, b, G, h = np.zeros((eq[-1], n)), np.zeros(eq[-1]), np.zeros((ineq[-1], n)), np.zeros(ineq[-1])
+        levels = [LevelRows(A[eq[k] : eq[k + 1]], b[eq[k] : eq[k + 1]], G[ineq[k] : ineq[k + 1]], h[ineq[k] : ineq[k + 1]])
+                  for k in range(len(sizes))]  # fmt: skip
+        return cls(A, b, G, h, eq, ineq, levels)
+
+    @property
+    def sizes(self) -> list[tuple[int, int]]:
+        return [(self.eq[k + 1] - self.eq[k], self.ineq[k + 1] - self.ineq[k]) for k in range(len(self.levels))]
+
+    def owns(self, levels) -> bool:
+        """True when ``levels`` are exactly these views, in order."""
+        return len(levels) == len(self.levels) and all(a is b for a, b in zip(levels, self.levels))
+
+    def residuals(self, x: np.ndarray) -> tuple[list[float], np.ndarray]:
+        """Per level, :meth:`LevelRows.residual` at x, and the inequality violations (sum mi,)."""
+        r = self.A @ x
+        r -= self.b
+        r *= r
+        v = np.maximum(self.G @ x - self.h, 0.0) if self.G.shape[0] else self.h
+        out = []
+        for k in range(len(self.levels)):
+            s = float(np.add.reduce(r[self.eq[k] : self.eq[k + 1]]))
+            a, c = self.ineq[k], self.ineq[k + 1]
+            if c > a:
+                s += float(v[a:c] @ v[a:c])
+            out.append(math.sqrt(s))
+        return out, v

@@ -35,5 +35,6 @@ class JointVelocityLimit(Limit):
     def write_bounds(self, state: RobotState, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         if dt != self._dt:  # the bounds of a step depend on dt only
             self._dt, self._d = dt, self.velocity_limit * dt
+            self._neg_d = -self._d
         np.minimum(upper, self._d, out=upper)
-        np.maximum(lower, -self._d, out=lower)
+        np.maximum(lower, self._neg_d, out=lower)

@@ -25,6 +25,8 @@ class ComTask(Task):
         weight, gain, lm_damping: as :class:`Task`.
     """
 
+    fixed_dim = True  # its number of rows never changes
+
     def __init__(self, robot: Robot, target: np.ndarray | None = None, mask: Any = (1, 1, 1),
                  weight: float | np.ndarray = 1.0, gain: float = 1.0, lm_damping: float = 0.0) -> None:
         super().__init__(weight, gain, lm_damping)

@@ -92,6 +92,8 @@ class FrameTask(Task):
         UnknownNameError: unknown frame (lists close names).
     """
 
+    fixed_dim = True  # its number of rows (the mask) never changes
+
     def __init__(
         self,
         robot: Robot,
@@ -165,7 +167,7 @@ class FrameTask(Task):
         return pin.SE3(self.R_target, self.p_target)
 
     def prepare(self, state: RobotState) -> None:
-        if self.p_target is None or self.R_target is None:
+        if self._p_target is None or self._R_target is None:
             M = state.placement(self.frame_id)
             if self.p_target is None:
                 self.p_target = M.translation.copy()

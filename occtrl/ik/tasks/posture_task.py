@@ -23,6 +23,8 @@ class PostureTask(Task):
             free-flyer robot).
     """
 
+    fixed_dim = True  # its number of rows never changes
+
     def __init__(self, robot: Robot, target: np.ndarray | None = None, weight: float | np.ndarray = 1.0,
                  gain: float = 1.0) -> None:
         super().__init__(weight, gain)
@@ -58,6 +60,13 @@ class PostureTask(Task):
             self._SJ = self._J if self._unit_weight else self.weight_sqrt @ self._J
             self._SJ_version = self.weight_version
         A[...] = self._SJ
+        self.write_rhs(state, b)
+
+    #: the rows S [0 | I] do not depend on q: a caller that keeps its buffer may write only b
+    constant_rows = True
+
+    def write_rhs(self, state: RobotState, b: np.ndarray) -> None:
+        """Only the right-hand side ``b`` of :meth:`write_rows` (the rows are constant)."""
         e = pin.difference(self.model, self.target, state.q)[self._start :]
         if self._unit_weight:
             np.multiply(e, -self.gain, out=b)

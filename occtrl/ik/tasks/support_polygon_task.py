@@ -14,7 +14,9 @@ from .task import Task
 
 def convex_hull_2d(points: np.ndarray) -> np.ndarray:
     """Vertices (H, 2) of the convex hull of ``points`` (N, 2), counter-clockwise
-    (Andrew's monotone chain; collinear points dropped)."""
+    (Andrew's monotone chain; collinear points dropped: a turn whose cross product is below
+    1e-10 m^2, e.g. a corner 1 nm off a 10 cm edge, or 1e-8 rad out of line, makes no vertex, so that
+    the number of edges does not flicker with round-off motion of the feet)."""
     pts = points[np.lexsort((points[:, 1], points[:, 0]))]
 
     def half(seq: np.ndarray) -> list[np.ndarray]:
@@ -22,7 +24,7 @@ def convex_hull_2d(points: np.ndarray) -> np.ndarray:
         for p in seq:
             while len(out) >= 2:
                 a, b = out[-2], out[-1]
-                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) > 1e-12:
+                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) > 1e-10:
                     break
                 out.pop()
             out.append(p)

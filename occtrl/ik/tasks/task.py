@@ -64,6 +64,10 @@ class Task(abc.ABC):
     """
 
     equality: bool = True
+    #: True when the rows A do not depend on q (only b does): see :meth:`write_rhs`
+    constant_rows: bool = False
+    #: True when ``dim`` never changes (callers then skip checking it every step)
+    fixed_dim: bool = False
 
     def __init__(self, weight: float | np.ndarray = 1.0, gain: float = 1.0, lm_damping: float = 0.0) -> None:
         if not 0.0 < float(gain) <= 1.0:
@@ -155,6 +159,11 @@ class Task(abc.ABC):
         Ar, br = self.rows(state)
         A[...] = Ar
         b[...] = br
+
+    def write_rhs(self, state: RobotState, b: np.ndarray) -> None:
+        """Only ``b`` of :meth:`write_rows`, for tasks with ``constant_rows`` whose A the
+        caller kept from an earlier write with the same ``weight_version``."""
+        self.write_rows(state, np.empty((self.dim, state.nv)), b)
 
     def __repr__(self) -> str:
         kind = "equality" if self.equality else "inequality"
