@@ -582,8 +582,8 @@ class MPC:
             lam_w0 = self._last.z_box[qp.shift_w]
             lam_c0 = self._last.z[qp.shift_c]
         t1 = time.perf_counter()
-        if qp.dense_P:
-            self._backend.update(P=self._Px, q=self._q, l=lc, u=uc)
+        if qp.dense_P:  # the Hessian buffer is CasADi's output, rewritten before the next solve only
+            self._backend.update(P=self._Px, q=self._q, l=lc, u=uc, copy=False)
         else:
             self._backend.update(Px=self._Px, q=self._q, l=lc, u=uc)
         res = self._backend.solve(w0, None, lam_c0, lam_w0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -154,19 +155,26 @@ class QPProblem:
         return float(0.5 * x @ (self.dense_P() @ x) + self.q @ x)
 
 
-def primal_violation(x, A, b, C, l, u, lb, ub) -> float:
+def primal_violation(x, A, b, C, l, u, lb, ub, scale: bool = False):
     """Largest violation of ``A x = b``, ``l <= C x <= u`` and ``lb <= x <= ub`` (inf when x
-    is not finite)."""
-    if not np.all(np.isfinite(x)):
-        return float("inf")
-    r = 0.0
+    is not finite); with ``scale``, also ``max(|x|, |A x|, |C x|)`` (the size the violation is
+    relative to), as a pair."""
+    if not math.isfinite(float(np.add.reduce(x))):
+        return (float("inf"), 1.0) if scale else float("inf")
+    r, s = 0.0, 0.0
     if A.shape[0]:
-        r = float(np.abs(A @ x - b).max())
+        Ax = A @ x
+        r = float(np.maximum.reduce(np.abs(Ax - b)))
+        s = float(np.maximum.reduce(np.abs(Ax)))
     if C.shape[0]:
         Cx = C @ x
-        r = max(r, float(np.max(Cx - u)), float(np.max(l - Cx)))
-    r = max(r, float(np.max(x - ub, initial=0.0)), float(np.max(lb - x, initial=0.0)))
-    return max(r, 0.0)
+        r = max(r, float(np.maximum.reduce(Cx - u)), float(np.maximum.reduce(l - Cx)))
+        if scale:
+            s = max(s, float(np.maximum.reduce(np.abs(Cx))))
+    r = max(r, float(np.maximum.reduce(x - ub)), float(np.maximum.reduce(lb - x)), 0.0)
+    if scale:
+        return r, max(s, float(np.maximum.reduce(np.abs(x))))
+    return r
 
 
 def dense_from_upper(pattern: sp.spmatrix, values: np.ndarray) -> np.ndarray:

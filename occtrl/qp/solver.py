@@ -20,6 +20,13 @@ from .result import STATUSES, QPResult, frozen
 TIME_LIMIT = 1.0
 
 
+def clamp(v: np.ndarray, limit: float, out: np.ndarray | None = None) -> np.ndarray:
+    """``v`` clipped to ``[-limit, limit]`` (a backend's infinity), into ``out`` when given
+    (np.clip costs ten times more than this on these small vectors)."""
+    out = np.maximum(v, -limit, out=out)
+    return np.minimum(out, limit, out=out)
+
+
 class QPSolver(abc.ABC):
     """A QP solver bound to one problem structure (:class:`QPProblem`), solved many times.
 
@@ -32,7 +39,7 @@ class QPSolver(abc.ABC):
 
     Every solve is bounded in iterations (``max_iter``) and, where the solver supports it,
     in time (``time_limit``); its answer is checked: a result the solver calls optimal
-    whose primal residual exceeds ``feasibility_tol`` (relative to the size of the bounds)
+    whose primal residual exceeds ``feasibility_tol`` (relative to the size of x and its rows)
     is reported ``"inaccurate"``, beyond ``sqrt(feasibility_tol)`` (or a non-finite x)
     ``"failed"`` (qrqp has claimed success 0.24 away from its rows).
 
@@ -43,7 +50,7 @@ class QPSolver(abc.ABC):
         time_limit: time bound per solve in seconds (:data:`TIME_LIMIT`; ``math.inf`` for
             none); solvers without one (ProxQP) are bounded by iterations only.
         feasibility_tol: primal residual above which an "optimal" answer is not trusted,
-            relative: ``feasibility_tol * (1 + largest finite bound)``.
+            relative: ``feasibility_tol * (1 + max(|x|, |A x|, |C x|))``.
         options: settings passed to the solver, in its own names (they override ours).
 
     Raises:
@@ -124,6 +131,7 @@ class QPSolver(abc.ABC):
         u: np.ndarray | None = None,
         lb: np.ndarray | None = None,
         ub: np.ndarray | None = None,
+        copy: bool = True,
     ) -> None:
         """New values on the same structure (omitted ones are kept).
 
@@ -133,8 +141,14 @@ class QPSolver(abc.ABC):
             q, b, l, u, lb, ub: vectors as in :class:`QPProblem` (``±inf`` allowed in bounds).
             A, C: matrices of the shapes given at construction (dense, or sparse with the
                 same pattern for sparse backends).
+            copy: False lets a dense backend use a dense float64 ``P`` in place instead of
+                copying it (the caller must not change it before :meth:`solve`; the MPC's
+                condensed Hessian, rewritten by CasADi every step, saves a copy).
         """
-        if P is not None or Px is not None:
+        if P is not None and not copy and self.dense and type(P) is np.ndarray and P.dtype == np.float64 and P.shape == (self.n, self.n):
+            self._P = P
+            self._changed.add("P")
+        elif P is not None or Px is not None:
             self._set_P(P, Px)
         if q is not None:
             self._set("q", q, self.n)
@@ -204,9 +218,9 @@ class QPSolver(abc.ABC):
         self._changed.clear()
         if status == "max_iter" and elapsed >= self.time_limit:
             status = "time_limit"
-        r = self.violation(x)
+        r, size = self._violation_and_size(x)
         if status in ("solved", "inaccurate"):
-            scale = 1.0 + self._bound_scale()
+            scale = 1.0 + size
             if not math.isfinite(r) or r > math.sqrt(self.feasibility_tol) * scale:
                 status = "failed"  # claimed optimal (or usable), misses the rows grossly
             elif status == "solved" and r > self.feasibility_tol * scale:
@@ -218,19 +232,13 @@ class QPSolver(abc.ABC):
         """Primal residual of ``x`` for the current values."""
         return primal_violation(x, self._A, self._b, self._C, self._l, self._u, self._lb, self._ub)
 
-    def _bound_scale(self) -> float:
-        """Largest finite |bound| (rows and variables): the scale of the primal tolerance."""
-        s = 0.0
-        for v in (self._b, self._l, self._u, self._lb, self._ub):
-            if v.size:
-                f = np.abs(v[np.abs(v) < self.infinity])
-                if f.size:
-                    s = max(s, float(f.max()))
-        return s
+    def _violation_and_size(self, x: np.ndarray) -> tuple[float, float]:
+        """Primal residual of x and ``max(|x|, |A x|, |C x|)``, the size it is relative to."""
+        return primal_violation(x, self._A, self._b, self._C, self._l, self._u, self._lb, self._ub, scale=True)
 
     def _clip_inf(self, v: np.ndarray) -> np.ndarray:
         """``v`` with ±inf (and beyond-infinity values) written as ± the solver's infinity."""
-        return np.clip(v, -self.infinity, self.infinity)
+        return clamp(v, self.infinity)
 
     def _check_options(self, target: Any, names: dict[str, Any]) -> None:
         for k, v in names.items():

@@ -113,6 +113,9 @@ class HpipmSolver(ConicSolver):
     def violation(self, x: np.ndarray) -> float:
         return super().violation(np.asarray(x)[self._vp])
 
+    def _violation_and_size(self, x: np.ndarray) -> tuple[float, float]:
+        return super()._violation_and_size(np.asarray(x)[self._vp])
+
     def _solve(self, x0, y0, z0, z_box0):
         s = self._sign
         x, y, z, zb, status, raw, it = super()._solve(

@@ -12,7 +12,7 @@ import scipy.sparse as sp
 
 from ...exceptions import InputError
 from ..problem import QPProblem, upper_triangle
-from ..solver import QPSolver
+from ..solver import QPSolver, clamp
 
 _LIBC = ctypes.CDLL(None)
 #: OSQP 1.x ``status_val``
@@ -118,10 +118,10 @@ class OsqpSolver(QPSolver):
         kl, ku = self._kl, self._ku
         kl[:me] = self._b
         ku[:me] = self._b
-        np.clip(self._l, -inf, inf, out=kl[me : me + mi])
-        np.clip(self._u, -inf, inf, out=ku[me : me + mi])
-        np.clip(self._lb[self._bounded], -inf, inf, out=kl[me + mi :])
-        np.clip(self._ub[self._bounded], -inf, inf, out=ku[me + mi :])
+        clamp(self._l, inf, kl[me : me + mi])
+        clamp(self._u, inf, ku[me : me + mi])
+        clamp(self._lb[self._bounded], inf, kl[me + mi :])
+        clamp(self._ub[self._bounded], inf, ku[me + mi :])
         unbounded = np.ones(self.n, bool)
         unbounded[self._bounded] = False
         if unbounded.any() and (np.isfinite(self._lb[unbounded]).any() or np.isfinite(self._ub[unbounded]).any()):

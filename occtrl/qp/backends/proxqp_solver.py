@@ -7,7 +7,7 @@ from proxsuite import proxqp
 
 from ...exceptions import InputError
 from ..problem import QPProblem
-from ..solver import QPSolver
+from ..solver import QPSolver, clamp
 
 _OUT = proxqp.QPSolverOutput
 _STATUS = {
@@ -61,8 +61,8 @@ class ProxqpSolver(QPSolver):
         return dict(
             H=self._P, g=self._q,
             A=self._A if me else None, b=self._b if me else None,
-            C=self._C if mi else None, l=np.clip(self._l, -inf, inf) if mi else None, u=np.clip(self._u, -inf, inf) if mi else None,
-            l_box=np.clip(self._lb, -inf, inf), u_box=np.clip(self._ub, -inf, inf),
+            C=self._C if mi else None, l=clamp(self._l, inf) if mi else None, u=clamp(self._u, inf) if mi else None,
+            l_box=clamp(self._lb, inf), u_box=clamp(self._ub, inf),
         )  # fmt: skip
 
     def _solve(self, x0, y0, z0, z_box0):
