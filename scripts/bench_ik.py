@@ -10,12 +10,13 @@ Scenes (same tasks for both, 10 ms steps, BLAS on one thread):
 - arms (planar 7-link arm nv 7, Panda nv 9): the hand on a 10 cm circle, posture (weight
   1e-2); ours two levels (hand + limits > posture), pink the same weighted.
 
-Ours and pink run in lockstep (one step of each in turn), ``--repeats`` times ``--steps``
-steps from the start pose, so that load changes on a shared machine hit both alike; the
-times are medians of the per-step wall time (target update + kinematics + solve +
-integration) over all repeats.
+Ours and pink run ``--repeats`` times ``--steps`` steps from the start pose, in two
+protocols: passes alternating (each code's caches warm, as in a loop that runs only the IK)
+and lockstep (one step of each in turn: load changes hit both alike, caches cold). The times
+are medians of the per-step wall time (target update + kinematics + solve + integration)
+over all repeats; the notes give the CPU-time ratio of the thread too.
 
-Run: ``PYTHONPATH=$PWD python scripts/bench_ik.py [--steps 200] [--repeats 5] [--quick]``
+Run: ``PYTHONPATH=$PWD python scripts/bench_ik.py [--steps 500] [--repeats 3] [--quick]``
 """
 
 from __future__ import annotations
@@ -150,18 +151,26 @@ def make_pink(sc: Scene):
     return reset, step
 
 
-def interleaved(runs: list, steps: int, repeats: int) -> list[tuple[float, float, dict]]:
-    """Median wall and CPU (thread) time per step of each run; the runs advance in lockstep,
-    one step each in turn, so that load changes on a shared machine hit them alike;
-    ``repeats`` passes from the start."""
+def interleaved(runs: list, steps: int, repeats: int, lockstep: bool) -> list[tuple[float, float, dict]]:
+    """Median wall and CPU (thread) time per step of each run over ``repeats`` passes from the
+    start. ``lockstep``: the runs advance one step each in turn (load changes hit them alike,
+    and each step finds its caches cold: the other run ran in between); else each run does
+    its whole pass, the runs alternating pass by pass (caches warm, as in a loop that only
+    runs the IK)."""
     times: list[list[tuple[float, float]]] = [[] for _ in runs]
     records: list[dict] = [{} for _ in runs]
     for _ in range(repeats):
-        for reset, _ in runs:
-            reset()
-        for k in range(steps):
-            for (_, step), t, rec in zip(runs, times, records):
-                t.append(step(k, steps, rec))
+        if lockstep:
+            for reset, _ in runs:
+                reset()
+            for k in range(steps):
+                for (_, step), t, rec in zip(runs, times, records):
+                    t.append(step(k, steps, rec))
+        else:
+            for (reset, step), t, rec in zip(runs, times, records):
+                reset()
+                for k in range(steps):
+                    t.append(step(k, steps, rec))
     return [(statistics.median(w for w, _ in t), statistics.median(c for _, c in t), rec) for t, rec in zip(times, records)]
 
 
@@ -176,22 +185,24 @@ def note(rec: dict) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=200)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=500)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="the scaling table only (no Talos variants)")
     args = ap.parse_args()
     all_scenes = scenes(["planar_arm", "panda", "talos", "romeo"])
-    rows, cpu_rows, peer_talos = [], [], None
+    tables: dict[str, list] = {"passes": [], "lockstep": []}
+    peer_talos = None
     for sc in all_scenes:
         print(f"{sc.name}: nv {sc.robot.nv} ...", flush=True)
-        (ours, ours_cpu, rec_o), (peer, peer_cpu, rec_p) = interleaved([make_ours(sc), make_pink(sc)], args.steps, args.repeats)
-        rows.append((f"{sc.name} (nv {sc.robot.nv}), strict", ours, peer, f"ours: {note(rec_o)}; pink: {note(rec_p)}"))
-        cpu_rows.append((f"{sc.name} (nv {sc.robot.nv}), strict", ours_cpu, peer_cpu, "thread CPU time"))
-        if sc.name == "talos":
-            peer_talos = peer
+        for protocol, lock in (("passes", False), ("lockstep", True)):
+            (ours, ours_cpu, rec_o), (peer, peer_cpu, rec_p) = interleaved([make_ours(sc), make_pink(sc)], args.steps, args.repeats, lock)
+            tables[protocol].append((f"{sc.name} (nv {sc.robot.nv}), strict", ours, peer,
+                                     f"CPU {ours_cpu / peer_cpu:.2f}; ours: {note(rec_o)}; pink: {note(rec_p)}"))  # fmt: skip
+            if sc.name == "talos" and not lock:
+                peer_talos = peer
     title = f"IK step vs DoF: ours strict (feet held exactly) vs pink solve_ik + daqp (weighted); median of {args.repeats} x {args.steps} steps"
-    _bench.table(rows, title + ", lockstep, wall time")
-    _bench.table(cpu_rows, "the same steps, CPU time of the thread (preemption by other processes excluded)")
+    _bench.table(tables["passes"], title + "; passes alternating (warm caches), wall time, CPU-time ratio in the note")
+    _bench.table(tables["lockstep"], "the same in lockstep (one step of each in turn: cold caches, load hits both alike)")
     if args.quick:
         return
     talos = next(sc for sc in all_scenes if sc.name == "talos")
@@ -204,10 +215,10 @@ def main() -> None:
         ("weighted (one QP, like pink), daqp", "daqp", "weighted", {}),
     ]
     runs = [make_ours(talos, solver, mode, **opt) for _, solver, mode, opt in cases] + [make_pink(talos)]
-    res = interleaved(runs, args.steps, max(1, args.repeats // 2))
+    res = interleaved(runs, args.steps, max(1, args.repeats // 2), lockstep=False)
     peer = res[-1][0]
     variants = [(label, t, peer, note(rec)) for (label, *_), (t, _, rec) in zip(cases, res[:-1])]
-    _bench.table(variants, f"Talos variants (same scene, lockstep with pink: {1e3 * peer:.3f} ms; first table {1e3 * peer_talos:.3f} ms)")
+    _bench.table(variants, f"Talos variants (same scene, passes alternating with pink: {1e3 * peer:.3f} ms; first table {1e3 * peer_talos:.3f} ms)")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from ..qp import QPProblem, make_solver
 from ..qp.level_rows import LevelRows, new_version
 from ..robots.robot import Robot
 from .ik_info import IKInfo
-from .ik_workspace import IKWorkspace, slot_kind
+from .ik_workspace import IKWorkspace, slot_kind, write_frame_rows
 from .limits import JointPositionLimit, JointVelocityLimit, Limit
 from .solvers import HIERARCHIES, solve_nullspace, solve_strict, solve_weighted
 from .tasks import Task
@@ -228,17 +228,14 @@ class IK:
             clamped = True
         return q, clamped
 
-    def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
-        """Linearise every task into its level's preallocated rows (one slot per task, views
-        of the level's buffers; rebuilt when a task's size changes). Unit-weight frame tasks
-        are written inline: the hot path of a step."""
+    def _prepare_plans(self) -> None:
+        """Call every task's ``prepare`` (targets captured, hulls rebuilt) and re-lay the rows
+        when a task's size changed."""
         ws = self.workspace
         st = ws.state
-        oMf, model, data = st.data.oMf, st.model, st.data
-        errors = []
         for tasks in self.levels:
             for t in tasks:
-                t.prepare(st)  # targets captured, hulls rebuilt: the sizes are known after it
+                t.prepare(st)
         stale = ws.plans[0] is None
         if not stale:
             for sl in ws.varying:  # the slots of tasks whose size may change
@@ -246,59 +243,42 @@ class IK:
                     stale = True
                     break
         if stale:
-            ws.plans_for(self.levels)  # a size changed: every level's rows re-laid in one block
+            ws.plans_for(self.levels)  # every level's rows re-laid in one block
+
+    def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
+        """Linearise every task into its level's preallocated rows (one slot per task, views
+        of the level's buffers). Unit-weight frame tasks are written inline
+        (:func:`~occtrl.ik.ik_workspace.write_frame_rows`): the hot path of a step."""
+        self._prepare_plans()
+        ws = self.workspace
+        st = ws.state
         reuse = self._continuing and ws.e_next_valid  # level 0's errors at this q: measured by the last step
         ws.e_next_valid = False
-        e1 = ws.e_next
+        errors = []
         for k, plan in enumerate(ws.plans):
             errs = []
-            lm = 0.0
-            r0 = 0
-            a_changed = False
+            lm, r0, a_changed = 0.0, 0, False
             for sl in plan:
                 t = sl.task
                 if sl.version != t.weight_version:
                     sl.kind, sl.version = slot_kind(t), t.weight_version
-                A, b = sl.A, sl.b
-                m = A.shape[0]
+                b = sl.b
                 if k == 0 and t.equality:
-                    r0 += m
+                    r0 += b.shape[0]
                 if sl.kind:
                     a_changed = True
-                if reuse and k == 0 and sl.kind == 2 and sl.target is t._T_target:
-                    M = oMf[t.frame_id]
-                    J = st.local_jacobian(t.frame_id)
-                    np.matmul(M.rotation, J[:3], out=A[:3])
-                    np.matmul(pin.Jlog3(sl.R_err), J[3:], out=A[3:])
-                    np.negative(e1[r0 - 6 : r0], out=b)
-                elif sl.kind == 1:  # b = p* - p, A = world-aligned linear Jacobian (the masked rows)
-                    rows = t._rows
-                    if rows.size == 3:
-                        np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
-                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
-                    else:
-                        b[...] = (t._p_target - oMf[t.frame_id].translation)[rows]
-                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[rows]
-                elif sl.kind == 2:  # pose_error_jacobian, in place
-                    M = oMf[t.frame_id]
-                    J = st.local_jacobian(t.frame_id)
-                    np.subtract(t._p_target, M.translation, out=b[:3])
-                    np.matmul(M.rotation, J[:3], out=A[:3])
-                    R_err = t._target_se3().actInv(M).rotation
-                    np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
-                    b[3:] = pin.log3(R_err)
-                    np.negative(b[3:], out=b[3:])
+                    write_frame_rows(sl, st, ws.e_next[r0 - 6 : r0] if reuse and k == 0 else None)
+                    if t.gain != 1.0:
+                        b *= t.gain
                 elif t.constant_rows and t.equality and sl.rows_version == t.weight_version:
                     t.write_rhs(st, b)  # A holds the constant rows written before
                 else:
                     a_changed = True
-                    t.write_rows(st, A, b)
+                    t.write_rows(st, sl.A, b)
                     sl.rows_version = t.weight_version if t.constant_rows else -1
                     if not t.equality:
                         errs.append(max(0.0, -float(b.min(initial=0.0))) / t.gain)  # worst violation
                         continue
-                if sl.kind and t.gain != 1.0:
-                    b *= t.gain
                 e2 = float(b @ b) / (t.gain * t.gain)
                 errs.append(math.sqrt(e2))
                 if t.lm_damping:
@@ -328,8 +308,15 @@ class IK:
         st = ws.state
         oMf = st.data.oMf
         if start:
-            sig = tuple((sl.kind, sl.task.gain) for sl in ws.plans[0] if sl.task.equality)
-            if sig != ws.top_signature:  # which rows are plain frame rows, their gains
+            sig = ws.top_signature
+            same = len(sig) == len(ws.top_slots)
+            if same:
+                for sl, (kind, gain) in zip(ws.top_slots, sig):
+                    if sl.kind != kind or sl.task.gain != gain:
+                        same = False
+                        break
+            if not same:  # which rows are plain frame rows, their gains
+                sig = tuple((sl.kind, sl.task.gain) for sl in ws.top_slots)
                 r = 0
                 for sl in ws.plans[0]:
                     if sl.task.equality:

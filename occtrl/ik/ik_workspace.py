@@ -49,6 +49,39 @@ def slot_kind(task: Task) -> int:
     return 0
 
 
+def write_frame_rows(sl: RowSlot, st: RobotState, e_measured: np.ndarray | None) -> None:
+    """A unit-weight frame task's rows, in place (gain 1; the caller scales b by the gain).
+
+    Position (kind 1): ``A`` the world-aligned linear Jacobian rows, ``b = p* - p``. Pose
+    (kind 2): :func:`~occtrl.ik.tasks.frame_task.pose_error_jacobian` written into the slot;
+    with ``e_measured`` (the pose error the last step measured at this configuration, for the
+    same target) its error and rotation error are reused."""
+    t, A, b = sl.task, sl.A, sl.b
+    oMf = st.data.oMf
+    if sl.kind == 1:
+        rows = t._rows
+        J = pin.getFrameJacobian(st.model, st.data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        if rows.size == 3:
+            np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
+            A[...] = J[:3]
+        else:
+            b[...] = (t._p_target - oMf[t.frame_id].translation)[rows]
+            A[...] = J[rows]
+        return
+    M = oMf[t.frame_id]
+    J = st.local_jacobian(t.frame_id)
+    np.matmul(M.rotation, J[:3], out=A[:3])
+    if e_measured is not None and sl.target is t._T_target:
+        np.matmul(pin.Jlog3(sl.R_err), J[3:], out=A[3:])
+        np.negative(e_measured, out=b)
+        return
+    R_err = t._target_se3().actInv(M).rotation
+    np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
+    np.subtract(t._p_target, M.translation, out=b[:3])
+    b[3:] = pin.log3(R_err)
+    np.negative(b[3:], out=b[3:])
+
+
 @dataclass(eq=False)
 class IKWorkspace:
     """Preallocated, typed state of one :class:`~occtrl.ik.IK` (rebuilt only on size changes).
@@ -89,6 +122,7 @@ class IKWorkspace:
     top_sizes: list = field(default_factory=list)
     e_next_valid: bool = False
     varying: list = field(default_factory=list)
+    top_slots: list = field(default_factory=list)
     top_all_pose: bool = False
 
     @classmethod
@@ -123,6 +157,8 @@ class IKWorkspace:
         for k, tasks in enumerate(levels):
             self.plan(k, tasks)
         self.varying = [sl for p in self.plans for sl in p if not sl.task.fixed_dim]
+        self.top_slots = [sl for sl in self.plans[0] if sl.task.equality]
+        self.top_signature = ()
 
     def plan(self, k: int, tasks: list[Task]) -> list[RowSlot]:
         """Level k's slots for the tasks' current sizes (``prepare`` has been called)."""

@@ -41,9 +41,20 @@ where the solver has one (all but ProxQP, bounded by its outer and inner iterati
 **Hierarchies** (:mod:`occtrl.qp.hierarchy`): strict (lexicographic) priorities over
 levels of :class:`LevelRows` (equalities and inequalities minimised in least squares, then
 frozen) under :class:`HardConstraints` that hold at every level (equalities, two-sided rows,
-bounds): :func:`solve_hierarchy` (a cascade of QPs on any backend, exact, with a
-:class:`HierarchyWorkspace` kept between calls) and :func:`solve_hierarchy_daqp` (DAQP's
-native hierarchical QP, one call). Both return a :class:`HierarchyResult`.
+bounds): :func:`solve_hierarchy` (exact, with a :class:`HierarchyWorkspace` kept between
+calls) and :func:`solve_hierarchy_daqp` (DAQP's native hierarchical QP, one call). Both
+return a :class:`HierarchyResult`. :func:`solve_hierarchy` first tries one QP, the last
+level's with every higher level pinned (exact when they are feasible), then a cascade of one
+QP per level; each of these QPs goes first to
+:class:`~occtrl.qp.equality_box_qp.EqualityBoxQP` (a warm-started primal-dual active set on
+the bounds, exact, KKT-checked; it declines what it cannot certify) and else to the
+workspace's solver. Callers that write their levels into
+:meth:`HierarchyWorkspace.level_rows` (one stacked block) save the pinned route its copies::
+
+    ws = HierarchyWorkspace("daqp")
+    levels = ws.level_rows(n, [(me0, mi0), (me1, mi1), (me2, 0)])    # write A, b, G, h in place
+    res = solve_hierarchy(levels, HardConstraints(n, A=Ad, b=bd, lb=lb, ub=ub), ws, damping=1e-6)
+    res.x, res.residuals, res.relaxed, res.route
 """
 
 from .hierarchy import (

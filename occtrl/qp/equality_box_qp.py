@@ -163,8 +163,8 @@ class EqualityBoxQP:
                     lam, c = self._pinv_solve(S, rhs), None
                 x = HM @ lam
                 x -= u
-                r = rhs - M @ (x + u)  # = fa - M x
-                if _max(np.abs(r)) > 0.1 * ftol:  # iterative refinement (ill-conditioned H)
+                r = rhs - S @ lam  # = fa - M x (M x = S lam - M u), on the small system
+                if _max(np.abs(r)) > 0.1 * ftol:  # iterative refinement (ill-conditioned S)
                     dlam = lapack.dpotrs(c, r, lower=1)[0] if c is not None else self._pinv_solve(S, r)
                     x += HM @ dlam
                     lam += dlam
@@ -183,9 +183,9 @@ class EqualityBoxQP:
             if changed:
                 out_lo, out_hi = x < lb - tol, x > ub + tol
             if B.size:
-                wrong = sB * lam[m:] > tol
-                if _any(wrong):
-                    side[B[wrong]] = 0
+                signed = sB * lam[m:]
+                if _max(signed) > tol:
+                    side[B[signed > tol]] = 0
                     if not changed:
                         out_lo = out_hi = None
                     changed = True

@@ -166,9 +166,13 @@ class FrameTask(Task):
             return None
         return pin.SE3(self.R_target, self.p_target)
 
+    def _pose(self, state: RobotState) -> pin.SE3:
+        """The pose the task drives (the frame's; a relative task's is relative)."""
+        return state.placement(self.frame_id)
+
     def prepare(self, state: RobotState) -> None:
         if self._p_target is None or self._R_target is None:
-            M = state.placement(self.frame_id)
+            M = self._pose(state)
             if self.p_target is None:
                 self.p_target = M.translation.copy()
             if self.R_target is None:

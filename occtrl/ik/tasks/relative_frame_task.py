@@ -37,13 +37,7 @@ class RelativeFrameTask(FrameTask):
     def _relative(self, state: RobotState):
         return state.placement(self.reference_id).actInv(state.placement(self.frame_id))
 
-    def prepare(self, state: RobotState) -> None:
-        if self.p_target is None or self.R_target is None:
-            M = self._relative(state)
-            if self.p_target is None:
-                self.p_target = M.translation.copy()
-            if self.R_target is None:
-                self.R_target = M.rotation.copy()
+    _pose = _relative  # the target captured by FrameTask.prepare is the relative pose
 
     def _full(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         self.prepare(state)
