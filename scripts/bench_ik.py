@@ -208,9 +208,10 @@ def main() -> None:
     talos = next(sc for sc in all_scenes if sc.name == "talos")
     cases = [
         ("strict, daqp, cascade only (no pinned route)", "daqp", "strict", {"pin_feasible": False}),
+        ("strict, daqp only (no EqualityBoxQP)", "daqp", "strict", {"box_first": False}),
         ("strict, DAQP's native hierarchy", "daqp", "strict", {"hierarchy": "daqp"}),
-        ("strict, proxqp", "proxqp", "strict", {}),
-        ("strict, osqp", "osqp", "strict", {}),
+        ("strict, proxqp only (no EqualityBoxQP)", "proxqp", "strict", {"box_first": False}),
+        ("strict, osqp only (no EqualityBoxQP)", "osqp", "strict", {"box_first": False}),
         ("strict, no top-level hold", "daqp", "strict", {"correct_top_level": False}),
         ("weighted (one QP, like pink), daqp", "daqp", "weighted", {}),
     ]

@@ -15,13 +15,14 @@ def random_levels(rng, n, sizes, h_shift=1.0):
                       rng.standard_normal(mi) + h_shift) for me, mi in sizes]  # fmt: skip
 
 
-@pytest.mark.parametrize("solver", ["daqp", "proxqp", "osqp"])
+@pytest.mark.parametrize("solver,box", [("daqp", False), ("proxqp", False), ("osqp", False), ("daqp", True)])
 @pytest.mark.parametrize("pinned_first", [True, False])
-def test_equality_hierarchy_matches_nested_nullspace_reference(solver, pinned_first):
+def test_equality_hierarchy_matches_nested_nullspace_reference(solver, box, pinned_first):
     rng = np.random.default_rng(10)
     n = 10
     levels = random_levels(rng, n, [(4, 0), (8, 0), (5, 0)])  # level 1 infeasible in part: 4 + 8 > 10
-    res = solve_hierarchy(levels, HardConstraints(n), HierarchyWorkspace(solver, pinned_first=pinned_first), damping=1e-12)
+    ws = HierarchyWorkspace(solver, pinned_first=pinned_first, equality_box=box)
+    res = solve_hierarchy(levels, HardConstraints(n), ws, damping=1e-12)
     ref = lexicographic_reference([lv.A for lv in levels], [lv.b for lv in levels], n)
     assert res.ok and res.route == "cascade"  # the pinned route declines: level 1 is infeasible
     tol = 1e-5 if solver == "osqp" else 1e-7  # OSQP's ADMM tolerance is 1e-6
@@ -37,8 +38,8 @@ def hard_rows(rng, n):
 
 
 @pytest.mark.parametrize("seed", range(4))
-@pytest.mark.parametrize("solver", ["daqp", "proxqp"])
-def test_final_solution_is_lexicographic_under_hard_constraints(seed, solver):
+@pytest.mark.parametrize("solver,box", [("daqp", False), ("proxqp", False), ("daqp", True)])
+def test_final_solution_is_lexicographic_under_hard_constraints(seed, solver, box):
     """Equalities and inequalities at every level, level 1 infeasible with level 0; hard
     equalities, two-sided rows and bounds: no point keeps a higher level as good and does
     better at a lower one (SLSQP certificate on the final x), and the hard rows hold."""
@@ -48,7 +49,7 @@ def test_final_solution_is_lexicographic_under_hard_constraints(seed, solver):
     levels[1].h -= 3.0  # level 1's inequalities conflict with level 0's: relaxed
     hard = hard_rows(rng, n)
     options = {"eps_abs": 1e-11} if solver == "proxqp" else {}  # a lower level amplifies a higher one's tolerance
-    res = solve_hierarchy(levels, hard, HierarchyWorkspace(solver, options=options), damping=1e-12)
+    res = solve_hierarchy(levels, hard, HierarchyWorkspace(solver, options=options, equality_box=box), damping=1e-12)
     assert res.ok and hard.violation(res.x) < 1e-7
     gaps = lexicographic_gaps(levels, hard, res.x)
     # bar: the certificate may exploit a higher level's solver tolerance (1e-10 in cost) times

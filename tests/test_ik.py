@@ -116,10 +116,10 @@ def test_lower_levels_do_not_change_higher_residuals(robot):
         [feet, [hand], [com], [posture]],
         [feet, [hand], [posture], [com]],
     ]
-    for solver in ("daqp", "proxqp"):
+    for solver, box in (("daqp", False), ("proxqp", False), ("daqp", True)):
         res = []
         for levels in stacks:
-            ik = IK(robot, levels=levels, mode="strict", solver=solver)
+            ik = IK(robot, levels=levels, mode="strict", solver=solver, box_first=box)
             _, info = ik.step(q, 0.05)
             res.append(info.residuals[:2])
         res = np.array(res)
@@ -188,16 +188,17 @@ def test_continuous_priority_has_no_velocity_jump(robot):
 def test_solvers_and_daqp_hierarchical_agree(robot):
     q = robot.q0.copy()
     dqs = {}
-    for solver, hierarchy in (("daqp", "cascade"), ("proxqp", "cascade"), ("osqp", "cascade"), ("daqp", "daqp")):
+    for solver, hierarchy, box in (("daqp", "cascade", False), ("proxqp", "cascade", False), ("osqp", "cascade", False),
+                                   ("daqp", "daqp", False), ("daqp", "cascade", True)):  # fmt: skip
         feet, hand = feet_and_hand(robot)
         hand.set_target(robot.frame_placement(q, "right_hand").translation + np.array([0.05, -0.03, 0.02]))
         poly = SupportPolygonTask(robot)
         ik = IK(robot, levels=[feet + [poly], [hand, ComTask(robot, mask=(1, 1, 0))], [PostureTask(robot)]],
-                mode="strict", solver=solver, hierarchy=hierarchy, damping=1e-8)
+                mode="strict", solver=solver, hierarchy=hierarchy, damping=1e-8, box_first=box)
         _, info = ik.step(q, 0.01)
         assert info.ok
-        dqs[solver if hierarchy == "cascade" else "daqp_hierarchical"] = info.dq
-    for b in ("proxqp", "osqp"):
+        dqs["box" if box else solver if hierarchy == "cascade" else "daqp_hierarchical"] = info.dq
+    for b in ("proxqp", "osqp", "box"):  # every solver itself (box_first=False), and the box route
         np.testing.assert_allclose(dqs[b], dqs["daqp"], atol=1e-5)
     np.testing.assert_allclose(dqs["daqp_hierarchical"], dqs["daqp"], atol=1e-3)  # implicit damping 1e-8 of DAQP's HQP
 

@@ -119,6 +119,10 @@ class IK:
         pin_feasible: strict mode: first try one QP, the last level's, with every higher
             level pinned to zero residual; when it is feasible it is the strict answer (each
             higher level achieves its best), else the cascade runs level by level.
+        box_first: strict mode: give each QP first to the exact
+            :class:`~occtrl.qp.equality_box_qp.EqualityBoxQP` (equalities and bounds; it
+            declines what it cannot certify), ``solver`` only then; False sends every QP to
+            ``solver``.
 
     Raises:
         InputError, UnknownNameError: bad levels, mode, solver or hierarchy.
@@ -140,6 +144,7 @@ class IK:
         fast_path: bool = False,
         pin_feasible: bool = True,
         hierarchy: str = "cascade",
+        box_first: bool = True,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
@@ -171,7 +176,7 @@ class IK:
         self.fast_steps = 0  # steps answered by the closed form (diagnostics)
         self._continuing = False  # this step starts where the last one ended
         self._floating_base = robot.floating_base
-        self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible))
+        self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible), box_first=bool(box_first))
 
     @property
     def state(self):

@@ -126,11 +126,11 @@ class IKWorkspace:
     top_all_pose: bool = False
 
     @classmethod
-    def create(cls, robot: Robot, n_levels: int, solver: str, pinned_first: bool) -> IKWorkspace:
+    def create(cls, robot: Robot, n_levels: int, solver: str, pinned_first: bool, box_first: bool = True) -> IKWorkspace:
         nv = robot.nv
         hard = HardConstraints.bounds(np.full(nv, -np.inf), np.full(nv, np.inf))
         return cls(RobotState(robot), [LevelRows.empty(nv) for _ in range(n_levels)], [None] * n_levels, hard,
-                   HierarchyWorkspace(solver, options=solver_options(solver), pinned_first=pinned_first),
+                   HierarchyWorkspace(solver, options=solver_options(solver), pinned_first=pinned_first, equality_box=box_first),
                    drift_data=robot.model.createData(), zero_v=np.zeros(nv))  # fmt: skip
 
     def prepare_top(self, me: int) -> None:

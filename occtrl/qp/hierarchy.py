@@ -119,6 +119,8 @@ class HierarchyWorkspace:
         options: solver settings in its own names.
         max_iter, time_limit: bounds of every QP (see :class:`~occtrl.qp.QPSolver`).
         pinned_first: try the one-QP pinned route before the cascade.
+        equality_box: give each QP first to :class:`EqualityBoxQP` (exact when it answers;
+            False: every QP goes to ``solver``).
     """
 
     solver: str = "daqp"
@@ -126,6 +128,7 @@ class HierarchyWorkspace:
     max_iter: int | None = None
     time_limit: float = TIME_LIMIT
     pinned_first: bool = True
+    equality_box: bool = True
     boxes: dict[tuple, EqualityBoxQP] = field(default_factory=dict, repr=False)
     box_iterations: int = 0
     stack: StackedRows | None = field(default=None, repr=False)
@@ -244,6 +247,8 @@ def _box_level(qp: _LevelQP, hard: HardConstraints, n: int, ws: HierarchyWorkspa
     """A level's QP by :class:`EqualityBoxQP` (its equalities and the bounds, slacks at zero)
     when its answer also satisfies every inequality row (hard, pinned, and the level's own,
     whose slack is then zero): the optimum of a relaxation that is feasible is the optimum."""
+    if not ws.equality_box:
+        return None
     box = ws.boxes.get(key)
     if box is None or box.n != n:
         box = ws.boxes[key] = EqualityBoxQP(n)
@@ -379,7 +384,7 @@ def solve_hierarchy(
     stack = workspace.stack if workspace.stack is not None and workspace.stack.owns(levels) else None
     route, pinned = "cascade", None
     if workspace.pinned_first and len(levels) > 1:
-        if stack is not None and not (hard.n_eq or hard.n_in):
+        if stack is not None and workspace.equality_box and not (hard.n_eq or hard.n_in):
             pinned = _solve_pinned_stacked(stack, hard, n, damping, metric, workspace)
         if pinned is None:
             pinned = _solve_pinned(levels, hard, n, damping, metric, workspace)
