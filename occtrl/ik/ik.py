@@ -19,10 +19,10 @@ import pinocchio as pin
 
 from ..exceptions import InputError, JointLimitWarning, UnknownNameError
 from ..qp import QPProblem, make_solver
-from ..qp.level_rows import LevelRows
+from ..qp.level_rows import LevelRows, new_version
 from ..robots.robot import Robot
 from .ik_info import IKInfo
-from .ik_workspace import IKWorkspace, slot_kind
+from .ik_workspace import IKWorkspace, slot_kind, write_frame_rows
 from .limits import JointPositionLimit, JointVelocityLimit, Limit
 from .solvers import HIERARCHIES, solve_nullspace, solve_strict, solve_weighted
 from .tasks import Task
@@ -119,6 +119,10 @@ class IK:
         pin_feasible: strict mode: first try one QP, the last level's, with every higher
             level pinned to zero residual; when it is feasible it is the strict answer (each
             higher level achieves its best), else the cascade runs level by level.
+        box_first: strict mode: give each QP first to the exact
+            :class:`~occtrl.qp.equality_box_qp.EqualityBoxQP` (equalities and bounds; it
+            declines what it cannot certify), ``solver`` only then; False sends every QP to
+            ``solver``.
 
     Raises:
         InputError, UnknownNameError: bad levels, mode, solver or hierarchy.
@@ -140,6 +144,7 @@ class IK:
         fast_path: bool = False,
         pin_feasible: bool = True,
         hierarchy: str = "cascade",
+        box_first: bool = True,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
@@ -171,7 +176,7 @@ class IK:
         self.fast_steps = 0  # steps answered by the closed form (diagnostics)
         self._continuing = False  # this step starts where the last one ended
         self._floating_base = robot.floating_base
-        self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible))
+        self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible), box_first=bool(box_first))
 
     @property
     def state(self):
@@ -202,7 +207,8 @@ class IK:
     def _check_q(self, q: np.ndarray) -> tuple[np.ndarray, bool]:
         robot = self.robot
         last = self.workspace.ff_q
-        self._continuing = last is not None and np.array_equal(q, last)
+        self._continuing = last is not None and isinstance(q, np.ndarray) and q.dtype == last.dtype and q.shape == last.shape \
+            and q.tobytes() == last.tobytes()
         if self._continuing:  # the configuration our last step returned: checked already
             return last.copy(), False
         q = np.array(q, dtype=float)  # copy: never touch the caller's array
@@ -227,56 +233,65 @@ class IK:
             clamped = True
         return q, clamped
 
-    def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
-        """Linearise every task into its level's preallocated rows (one slot per task, views
-        of the level's buffers; rebuilt when a task's size changes). Unit-weight frame tasks
-        are written inline: the hot path of a step."""
+    def _prepare_plans(self) -> None:
+        """Call every task's ``prepare`` (targets captured, hulls rebuilt) and re-lay the rows
+        when a task's size changed."""
         ws = self.workspace
         st = ws.state
-        oMf, model, data = st.data.oMf, st.model, st.data
-        errors = []
-        for k, tasks in enumerate(self.levels):
-            plan = ws.plans[k]
+        for tasks in self.levels:
             for t in tasks:
-                t.prepare(st)  # targets captured, hulls rebuilt: the sizes are known after it
-            if plan is None or any(sl.A.shape[0] != sl.task.dim for sl in plan if sl.kind == 0):
-                plan = ws.plan(k, tasks)
+                t.prepare(st)
+        stale = ws.plans[0] is None
+        if not stale:
+            for sl in ws.varying:  # the slots of tasks whose size may change
+                if sl.A.shape[0] != sl.task.dim:
+                    stale = True
+                    break
+        if stale:
+            ws.plans_for(self.levels)  # every level's rows re-laid in one block
+
+    def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
+        """Linearise every task into its level's preallocated rows (one slot per task, views
+        of the level's buffers). Unit-weight frame tasks are written inline
+        (:func:`~occtrl.ik.ik_workspace.write_frame_rows`): the hot path of a step."""
+        self._prepare_plans()
+        ws = self.workspace
+        st = ws.state
+        reuse = self._continuing and ws.e_next_valid  # level 0's errors at this q: measured by the last step
+        ws.e_next_valid = False
+        errors = []
+        for k, plan in enumerate(ws.plans):
             errs = []
-            lm = 0.0
+            lm, r0, a_changed = 0.0, 0, False
             for sl in plan:
                 t = sl.task
                 if sl.version != t.weight_version:
                     sl.kind, sl.version = slot_kind(t), t.weight_version
-                A, b = sl.A, sl.b
-                if sl.kind == 1:  # b = p* - p, A = world-aligned linear Jacobian (the masked rows)
-                    rows = t._rows
-                    if rows.size == 3:
-                        np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
-                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
-                    else:
-                        b[...] = (t._p_target - oMf[t.frame_id].translation)[rows]
-                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[rows]
-                elif sl.kind == 2:  # pose_error_jacobian, in place
-                    M = oMf[t.frame_id]
-                    J = st.local_jacobian(t.frame_id)
-                    np.subtract(t._p_target, M.translation, out=b[:3])
-                    np.matmul(M.rotation, J[:3], out=A[:3])
-                    R_err = t._target_se3().actInv(M).rotation
-                    np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
-                    b[3:] = pin.log3(R_err)
-                    np.negative(b[3:], out=b[3:])
+                b = sl.b
+                if k == 0 and t.equality:
+                    r0 += b.shape[0]
+                if sl.kind:
+                    a_changed = True
+                    write_frame_rows(sl, st, ws.e_next[r0 - 6 : r0] if reuse and k == 0 else None)
+                    if t.gain != 1.0:
+                        b *= t.gain
+                elif t.constant_rows and t.equality and sl.rows_version == t.weight_version:
+                    t.write_rhs(st, b)  # A holds the constant rows written before
                 else:
-                    t.write_rows(st, A, b)
+                    a_changed = True
+                    t.write_rows(st, sl.A, b)
+                    sl.rows_version = t.weight_version if t.constant_rows else -1
                     if not t.equality:
                         errs.append(max(0.0, -float(b.min(initial=0.0))) / t.gain)  # worst violation
                         continue
-                if sl.kind and t.gain != 1.0:
-                    b *= t.gain
                 e2 = float(b @ b) / (t.gain * t.gain)
                 errs.append(math.sqrt(e2))
                 if t.lm_damping:
                     lm += t.lm_damping * e2
-            ws.rows[k].damping = lm
+            lv = ws.rows[k]
+            lv.damping = lm
+            if a_changed or lv.A_version is None:  # constant rows (a posture level) keep their stamp
+                lv.A_version = new_version()
             errors.append(tuple(errs))
         return ws.rows, tuple(errors)
 
@@ -298,8 +313,15 @@ class IK:
         st = ws.state
         oMf = st.data.oMf
         if start:
-            sig = tuple((sl.kind, sl.task.gain) for sl in ws.plans[0] if sl.task.equality)
-            if sig != ws.top_signature:  # which rows are plain frame rows, their gains
+            sig = ws.top_signature
+            same = len(sig) == len(ws.top_slots)
+            if same:
+                for sl, (kind, gain) in zip(ws.top_slots, sig):
+                    if sl.kind != kind or sl.task.gain != gain:
+                        same = False
+                        break
+            if not same:  # which rows are plain frame rows, their gains
+                sig = tuple((sl.kind, sl.task.gain) for sl in ws.top_slots)
                 r = 0
                 for sl in ws.plans[0]:
                     if sl.task.equality:
@@ -309,6 +331,7 @@ class IK:
                         r += m
                 ws.top_signature, ws.top_gain1 = sig, bool((ws.top_gains == 1.0).all())
                 ws.top_sizes = [(sl.kind, sl.A.shape[0]) for sl in ws.plans[0] if sl.task.equality]
+                ws.top_all_pose = all(k == 2 for k, _ in ws.top_sizes)
                 ws.top_generic = any(k == 0 for k, _ in sig)
             if ws.top_gain1:
                 np.negative(ws.rows[0].b, out=e)
@@ -325,16 +348,19 @@ class IK:
             m = sl.A.shape[0]
             if sl.kind == 0:
                 e[r : r + m] = t.compute_error(st)
-            elif not start:
+            elif not start:  # kept for the next step's rows (valid while the target is the same)
                 M = oMf[t.frame_id]
                 if sl.kind == 2:
+                    sl.target = t._target_se3()
+                    sl.R_err = sl.target.actInv(M).rotation
                     np.subtract(M.translation, t._p_target, out=e[r : r + 3])
-                    e[r + 3 : r + 6] = pin.log3(t._target_se3().actInv(M).rotation)
+                    e[r + 3 : r + 6] = pin.log3(sl.R_err)
                 else:
+                    sl.target = t._p_target
                     e[r : r + m] = (M.translation - t._p_target)[t._rows]
             r += m
 
-    def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows) -> np.ndarray:
+    def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows, pinned: bool = False) -> np.ndarray:
         """Keep the level-0 equality tasks where the step put them, to ``top_level_tol``.
 
         The step is linearised: e(q (+) dq) = e + J dq + rho, rho the second-order and higher
@@ -352,20 +378,32 @@ class IK:
         self._top_errors(e1, start=False)
         miss = e1 if ws.top_gain1 else e1 - (1.0 - ws.top_gains) * e0
         sq = miss * miss
-        worst, r = 0.0, 0
-        for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
-            if kind == 2:
-                w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
-            else:
-                w = math.sqrt(sq[r : r + m].sum())
-            if w > worst:
-                worst = w
-            r += m
+        if ws.top_all_pose:  # per task |position| + 0.1 m |orientation|, vectorized
+            blocks = np.sqrt(np.add.reduce(sq.reshape(-1, 3), axis=1))
+            worst = float(np.maximum.reduce(blocks[0::2] + 0.1 * blocks[1::2]))
+        else:
+            worst, r = 0.0, 0
+            for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
+                if kind == 2:
+                    w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
+                else:
+                    w = math.sqrt(sq[r : r + m].sum())
+                if w > worst:
+                    worst = w
+                r += m
         rho = ws.ff_next  # rho = e1 - e0 - J dq on the unit-weight frame rows (J dq = A dq there)
-        np.subtract(e1, e0, out=rho)
-        rho -= top.A @ dq
-        rho *= ws.top_plain
-        if worst > self.top_level_tol:
+        if pinned and ws.top_gain1 and not ws.top_generic:
+            # the rows held exactly: J dq = -e0 - (the anticipation used), so rho = e1 + it
+            if self._continuing:
+                rho += e1
+            else:
+                rho[...] = e1
+        else:
+            np.subtract(e1, e0, out=rho)
+            rho -= top.A @ dq
+            rho *= ws.top_plain
+        ws.e_next_valid = worst <= self.top_level_tol  # the next step may start from e1
+        if not ws.e_next_valid:
             q_next = self._project_top_level(q_next)
         ws.ff_q = q_next.copy()
         return q_next
@@ -454,18 +492,18 @@ class IK:
             dq, ok = np.zeros_like(dq), False
         # solver tolerances (1e-9) must not push a joint past its limit (the pinned and
         # cascade routes return dq clipped already)
-        if route not in ("pinned", "cascade") and ((dq < lo).any() or (dq > hi).any()):
+        if route not in ("pinned", "cascade") and np.logical_or.reduce((dq < lo) | (dq > hi)):
             np.minimum(np.maximum(dq, lo, out=dq), hi, out=dq)
             residuals = None
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
         q_next[pl.sel_q] = np.minimum(np.maximum(q_next[pl.sel_q], pl.q_lower), pl.q_upper)
         if hold:
-            q_next = self._hold_top_level(q_next, dq, top)
+            q_next = self._hold_top_level(q_next, dq, top, pinned=route == "pinned")
         if residuals is None:
             residuals = [lv.residual(dq) for lv in rows]
         tol = 1e-9
-        active = tuple(np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist())
+        active = tuple(((dq <= lo + tol) | (dq >= hi - tol)).nonzero()[0].tolist())
         active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
         if relaxed is None or route == "daqp_hierarchical":
             relaxed = [lv.violation(dq) > 1e-7 for lv in rows]

@@ -26,6 +26,8 @@ class RowSlot:
         kind: 2 a unit-weight full-pose frame task, 1 a unit-weight position frame task (both
             written inline by the IK), 0 any other task (its ``write_rows``).
         version: the task's ``weight_version`` when ``kind`` was decided.
+        target, R_err: a level-0 frame task's target and rotation error measured at the end of
+            the last step (the next step starts there: its rows reuse them).
     """
 
     task: Task
@@ -33,6 +35,9 @@ class RowSlot:
     b: np.ndarray
     kind: int
     version: int
+    rows_version: int = -1  # the weight_version of constant rows already in A (-1: none)
+    target: object = None  # the target the errors below were measured for (level 0)
+    R_err: np.ndarray | None = None  # R*' R at the last step's end (level-0 pose tasks)
 
 
 def slot_kind(task: Task) -> int:
@@ -42,6 +47,39 @@ def slot_kind(task: Task) -> int:
     if isinstance(task, FrameTask) and task._plain:
         return 1 if task._position_only else 2
     return 0
+
+
+def write_frame_rows(sl: RowSlot, st: RobotState, e_measured: np.ndarray | None) -> None:
+    """A unit-weight frame task's rows, in place (gain 1; the caller scales b by the gain).
+
+    Position (kind 1): ``A`` the world-aligned linear Jacobian rows, ``b = p* - p``. Pose
+    (kind 2): :func:`~occtrl.ik.tasks.frame_task.pose_error_jacobian` written into the slot;
+    with ``e_measured`` (the pose error the last step measured at this configuration, for the
+    same target) its error and rotation error are reused."""
+    t, A, b = sl.task, sl.A, sl.b
+    oMf = st.data.oMf
+    if sl.kind == 1:
+        rows = t._rows
+        J = pin.getFrameJacobian(st.model, st.data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        if rows.size == 3:
+            np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
+            A[...] = J[:3]
+        else:
+            b[...] = (t._p_target - oMf[t.frame_id].translation)[rows]
+            A[...] = J[rows]
+        return
+    M = oMf[t.frame_id]
+    J = st.local_jacobian(t.frame_id)
+    np.matmul(M.rotation, J[:3], out=A[:3])
+    if e_measured is not None and sl.target is t._T_target:
+        np.matmul(pin.Jlog3(sl.R_err), J[3:], out=A[3:])
+        np.negative(e_measured, out=b)
+        return
+    R_err = t._target_se3().actInv(M).rotation
+    np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
+    np.subtract(t._p_target, M.translation, out=b[:3])
+    b[3:] = pin.log3(R_err)
+    np.negative(b[3:], out=b[3:])
 
 
 @dataclass(eq=False)
@@ -82,13 +120,17 @@ class IKWorkspace:
     top_generic: bool = False
     top_signature: tuple = ()
     top_sizes: list = field(default_factory=list)
+    e_next_valid: bool = False
+    varying: list = field(default_factory=list)
+    top_slots: list = field(default_factory=list)
+    top_all_pose: bool = False
 
     @classmethod
-    def create(cls, robot: Robot, n_levels: int, solver: str, pinned_first: bool) -> IKWorkspace:
+    def create(cls, robot: Robot, n_levels: int, solver: str, pinned_first: bool, box_first: bool = True) -> IKWorkspace:
         nv = robot.nv
         hard = HardConstraints.bounds(np.full(nv, -np.inf), np.full(nv, np.inf))
         return cls(RobotState(robot), [LevelRows.empty(nv) for _ in range(n_levels)], [None] * n_levels, hard,
-                   HierarchyWorkspace(solver, options=solver_options(solver), pinned_first=pinned_first),
+                   HierarchyWorkspace(solver, options=solver_options(solver), pinned_first=pinned_first, equality_box=box_first),
                    drift_data=robot.model.createData(), zero_v=np.zeros(nv))  # fmt: skip
 
     def prepare_top(self, me: int) -> None:
@@ -105,6 +147,18 @@ class IKWorkspace:
         if lv.n_eq != me or lv.n_in != mi:
             lv = self.rows[k] = LevelRows.empty(self.state.nv, me, mi)
         return lv
+
+    def plans_for(self, levels: list[list[Task]]) -> None:
+        """Every level's slots for the tasks' current sizes (``prepare`` has been called): the
+        rows are views of the hierarchy workspace's stacked block (see
+        :meth:`~occtrl.qp.hierarchy.HierarchyWorkspace.level_rows`)."""
+        sizes = [(sum(t.dim for t in ts if t.equality), sum(t.dim for t in ts if not t.equality)) for ts in levels]
+        self.rows = list(self.qps.level_rows(self.state.nv, sizes))
+        for k, tasks in enumerate(levels):
+            self.plan(k, tasks)
+        self.varying = [sl for p in self.plans for sl in p if not sl.task.fixed_dim]
+        self.top_slots = [sl for sl in self.plans[0] if sl.task.equality]
+        self.top_signature = ()
 
     def plan(self, k: int, tasks: list[Task]) -> list[RowSlot]:
         """Level k's slots for the tasks' current sizes (``prepare`` has been called)."""
