@@ -84,12 +84,13 @@ def lexicographic_gaps(levels, hard, x, tol=1e-12, starts=3, seed=0, feasible_to
     cons = []
     if hard.n_eq:
         cons.append({"type": "eq", "fun": lambda y: hard.A @ y - hard.b, "jac": lambda y: hard.A})
-    for i in range(hard.n_in):
-        c = hard.C[i]
-        if np.isfinite(hard.u[i]):
-            cons.append({"type": "ineq", "fun": lambda y, c=c, u=hard.u[i]: u - c @ y, "jac": lambda y, c=c: -c[None]})
-        if np.isfinite(hard.l[i]):
-            cons.append({"type": "ineq", "fun": lambda y, c=c, l=hard.l[i]: c @ y - l, "jac": lambda y, c=c: c[None]})
+    up, lo = np.isfinite(hard.u), np.isfinite(hard.l)  # all rows in one vector constraint each (fast)
+    if up.any():
+        Cu, u = hard.C[up], hard.u[up]
+        cons.append({"type": "ineq", "fun": lambda y, Cu=Cu, u=u: u - Cu @ y, "jac": lambda y, Cu=Cu: -Cu})
+    if lo.any():
+        Cl, l = hard.C[lo], hard.l[lo]
+        cons.append({"type": "ineq", "fun": lambda y, Cl=Cl, l=l: Cl @ y - l, "jac": lambda y, Cl=Cl: Cl})
     gaps = []
     for lv in levels:
         def grad(y, lv=lv):

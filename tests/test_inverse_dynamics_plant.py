@@ -4,6 +4,7 @@ a hand tracking a moving target with the feet flat, the torques applied as asked
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from occtrl.ik import ComTask, FrameTask, PostureTask
@@ -75,3 +76,46 @@ def test_stands_still_two_seconds(plant):
     measured = tr.contact_forces[settled:]
     assert np.abs(planned[:, :, :3] - measured[:, :, :3]).max() < 1.0  # N, of ~440 N per foot
     assert np.abs(planned[:, :, 2].sum(1) - plant.mass * 9.81).max() < 1.0
+
+
+def test_hand_tracks_a_moving_target_with_the_feet_flat(plant):
+    """The right hand follows a 5 cm circle at 0.5 Hz (position, velocity and acceleration
+    references) within 2 mm RMS while the CoM and torso hold; the soles stay flat on the
+    ground after settling: all four corners of each sole box touch the ground at every step,
+    the soles sink and tilt only as MuJoCo's soft contact does under the moving load (height
+    within 0.2 mm, roll and pitch within 2 mrad) and its soft friction lets them slide 0.8 mm
+    (measured; within 2 mm); the torques stay within the limits."""
+    plant.reset()
+    wbc, hand = standing_wbc(plant, hand_stiffness=400.0)
+    p0 = plant.robot.frame_placement(plant.q0, "right_hand").translation.copy()
+    w, r = 2 * np.pi * 0.5, 0.05
+
+    def reference(t):
+        c, s = np.cos(w * t), np.sin(w * t)
+        return p0 + r * np.array([0.0, c - 1.0, s]), r * w * np.array([0.0, -s, c]), -r * w * w * np.array([0.0, c, s])
+
+    geoms = [s.geoms[0] for s in plant.plant_model.soles]
+    corners = []
+
+    def before(t):
+        hand.set_reference(*reference(t))
+        g = plant.data.contact.geom[: plant.data.ncon]
+        corners.append([int(np.sum((g == k).any(axis=1))) for k in geoms])  # contacts of each sole box
+
+    ctrl = Recorder(wbc, before=before)
+    tr = run(plant, ctrl, 2.0)
+    assert not tr.fell
+    settled = 200
+    err = [np.linalg.norm(plant.robot.frame_placement(q, "right_hand").translation - reference(t)[0]) for t, q in zip(tr.t[settled:], tr.q[settled:])]
+    rms = float(np.sqrt(np.mean(np.square(err))))
+    assert rms < 2e-3, rms
+    for k in range(settled, len(tr.t), 100):
+        for M0, M1 in zip(feet(plant, tr.q[settled]), feet(plant, tr.q[k])):
+            d = M1.translation - M0.translation
+            assert abs(d[2]) < 2e-4 and np.linalg.norm(d[:2]) < 2e-3
+            assert np.abs(pin.log3(M0.rotation.T @ M1.rotation)[:2]).max() < 2e-3
+    assert np.all(np.array(corners[settled:]) == 4)
+    tau = np.array([i.tau for i in ctrl.infos])
+    assert np.all(np.abs(tau) <= wbc.effort_limit)
+    np.testing.assert_array_equal(tr.tau, tau)
+    assert all(i.ok for i in ctrl.infos) and max(i.dynamics_residual for i in ctrl.infos) < 1e-8

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InputError, UnknownNameError
-from ..ik.ik_workspace import solver_options
+from ..ik.ik_workspace import solver_options as ik_solver_options
 from ..ik.limits import JointPositionLimit, JointVelocityLimit
 from ..qp.hierarchy import HierarchyResult, HierarchyWorkspace, solve_hierarchy
 from ..robots.robot import Robot
@@ -34,10 +34,25 @@ from .sole_contact import SoleContact
 from .step_data import StepData
 
 FORMULATIONS: dict[str, type[Formulation]] = {"nullspace": NullspaceFormulation, "reduced": ReducedFormulation, "full": FullFormulation}
-#: QP solvers of the hierarchy (dense; names of occtrl.qp)
-SOLVERS = ("daqp", "proxqp", "osqp", "qpoases", "highs")
+#: QP solvers of the hierarchy (names of occtrl.qp), those measured to give the cascade's
+#: answer on demanding Talos states (tests/test_inverse_dynamics.py): DAQP (~2 ms a cascade
+#: here) and qpOASES (~55 ms). HiGHS missed by 4 N m once, OSQP failed most levels, ProxQP
+#: once took 577 s on a degenerate pinned level (bounded by iterations only).
+SOLVERS = ("daqp", "qpoases")
+#: largest share of a joint's effort its modelled Coulomb friction may take
+COULOMB_SHARE = 0.5
 #: hard groups relaxed, in this order, when the hard constraints cannot all hold
 RELAX_ORDER = ("joint_limits", "torque_limits")
+
+
+def solver_options(solver: str) -> dict:
+    """The hierarchy's settings per solver. The rows are in N, N m and rad/s², where 1e-8 is
+    far below any physical effect; DAQP at 1e-9 (the IK's) declares the cascade's lower
+    levels infeasible when their pins and the active cone or limit rows leave no freedom
+    (pinned at an answer that holds those rows to 1e-9 only)."""
+    if solver == "daqp":
+        return {"primal_tol": 1e-8}
+    return ik_solver_options(solver)
 
 
 def _split_levels(levels) -> list[list[AccelerationTask]]:
@@ -83,8 +98,11 @@ class InverseDynamics:
         robot: a floating-base robot (the plant's twin for a simulation).
         contacts: the soles (:class:`SoleContact`), all active at the start.
         levels: highest priority first, each a list of :class:`AccelerationTask`.
-        formulation: ``"nullspace"`` (default: equalities eliminated, fastest), ``"reduced"``
-            (v̇, f) or ``"full"`` (v̇, f, τ); the same answer.
+        formulation: variables of the QPs (when the closed form does not answer):
+            ``"reduced"`` (default: v̇, f; the joint limits are bounds, which the cascade
+            keeps exactly), ``"nullspace"`` (the equalities eliminated: no equality left) or
+            ``"full"`` (v̇, f, τ); the same answer. The closed form always runs on the
+            nullspace formulation.
         solver: QP solver of the hierarchy (:data:`SOLVERS`).
         damping: weight on ``||v̇||²`` at every level (Tikhonov; units of the task rows²
             per (rad/s²)²): bounded accelerations in directions no task fixes.
@@ -93,6 +111,15 @@ class InverseDynamics:
         torque_length: metres that make a torque comparable to a force in that norm.
         limit_horizon: seconds over which the joint limits are kept in acceleration form.
         effort_limit: (na,) torque limits (N m); default the URDF's.
+        joint_friction: add the URDF's joint damping ``D v`` and Coulomb friction
+            ``F tanh(v / friction_velocity)`` (``<dynamics damping friction>``, which MuJoCo's
+            plant applies too; F capped at :data:`COULOMB_SHARE` of the effort) to the
+            nonlinear effects h. Measured on the MuJoCo Talos: a hand tracking a 5 cm circle
+            at 0.5 Hz (K_p = 400) errs by 5.4 mm RMS without, 3.6 mm with the damping only,
+            1.0 mm with both.
+        friction_velocity: rad/s (> 0) over which the Coulomb friction is smoothed: its
+            slope F / friction_velocity is a negative damping near rest; at 0.01-0.05 rad/s
+            the arms chatter and the soles creep (30 um in 3 s), at 0.1 they hold (3 um).
         fast_path: first try the closed form of the pinned route (exact when the higher
             levels are achievable and no inequality is active), then the QPs.
         feasibility_tol: a level whose residual exceeds ``feasibility_tol (1 + |b|)`` is
@@ -107,13 +134,15 @@ class InverseDynamics:
         robot: Robot,
         contacts: Sequence[SoleContact],
         levels: Sequence[Sequence[AccelerationTask]],
-        formulation: str = "nullspace",
+        formulation: str = "reduced",
         solver: str = "daqp",
         damping: float = 1e-6,
         wrench_damping: float = 1e-6,
         torque_length: float = 0.1,
         limit_horizon: float = 0.1,
         effort_limit: np.ndarray | None = None,
+        joint_friction: bool = True,
+        friction_velocity: float = 0.1,
         fast_path: bool = True,
         feasibility_tol: float = 1e-6,
     ) -> None:
@@ -124,7 +153,7 @@ class InverseDynamics:
         if solver not in SOLVERS:
             raise UnknownNameError("inverse-dynamics solver", solver, SOLVERS)
         for key, value in dict(damping=damping, wrench_damping=wrench_damping, torque_length=torque_length,
-                               limit_horizon=limit_horizon, feasibility_tol=feasibility_tol).items():  # fmt: skip
+                               limit_horizon=limit_horizon, feasibility_tol=feasibility_tol, friction_velocity=friction_velocity).items():  # fmt: skip
             if not (np.isfinite(value) and value > 0):
                 raise InputError(f"InverseDynamics: {key} must be > 0, got {value!r}")
         self.robot = robot
@@ -147,6 +176,12 @@ class InverseDynamics:
         effort[~(effort > 0)] = 0.0  # (the plant applies no torque there either)
         effort.setflags(write=False)
         self.effort_limit = effort
+        self.joint_friction, self.friction_velocity = bool(joint_friction), float(friction_velocity)
+        self._viscous = np.array(robot.model.damping[6:], dtype=float)
+        # the Coulomb term at most half the effort: a joint whose friction is as large as its
+        # actuator (Talos's grippers: 1 N m each) keeps authority for its tasks (else the hard
+        # rows of such a joint cannot hold and the step relaxes them, measured)
+        self._coulomb = np.minimum(np.array(robot.model.friction[6:], dtype=float), COULOMB_SHARE * self.effort_limit)
         self._position_limit, self._velocity_limit = JointPositionLimit(robot), JointVelocityLimit(robot)
         lo, hi = self._position_limit.idx_v, np.flatnonzero(np.isfinite(robot.velocity_limit))
         self._limited = np.union1d(lo, hi)
@@ -168,8 +203,8 @@ class InverseDynamics:
             self.workspace.contact_poses[i] = None
         self.active[i] = bool(active)
 
-    def _build(self, active: tuple[bool, ...]) -> tuple[StepData, Formulation]:
-        """Buffers and formulation of a contact set."""
+    def _build(self, active: tuple[bool, ...]) -> tuple[StepData, Formulation, Formulation]:
+        """Buffers and formulations of a contact set: the closed form's (nullspace) and the QPs'."""
         nv = self.robot.nv
         on = [c for c, a in zip(self.contacts, active) if a]
         nf = 6 * len(on)
@@ -183,9 +218,10 @@ class InverseDynamics:
         dims = [sum(t.dim for t in level) for level in self.levels]
         data = StepData(np.zeros((nv, nv)), np.zeros(nv), np.zeros((nf, nv)), np.zeros(nf), [np.zeros((m, nv)) for m in dims],
                         [np.zeros(m) for m in dims], np.zeros(nv), np.zeros(nv), self.effort_limit)  # fmt: skip
-        form = FORMULATIONS[self.formulation](nv, cone, cone_l, cone_u, dims, self._limited, self.torque_length,
-                                              self.wrench_damping / self.damping)  # fmt: skip
-        return data, form
+        args = (nv, cone, cone_l, cone_u, dims, self._limited, self.torque_length, self.wrench_damping / self.damping)
+        qp_form = FORMULATIONS[self.formulation](*args)
+        fast_form = qp_form if isinstance(qp_form, NullspaceFormulation) else NullspaceFormulation(*args)
+        return data, fast_form, qp_form
 
     # ------------------------------------------------------------------ step
     def _check(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -201,7 +237,11 @@ class InverseDynamics:
         """The step's data from the state: dynamics, contacts, tasks, joint bounds."""
         ws = self.workspace
         st = ws.state
-        d.M, d.h = st.M, st.h
+        d.M = st.M
+        d.h[:] = st.h
+        if self.joint_friction:
+            va = st.v[6:]
+            d.h[6:] += self._viscous * va + self._coulomb * np.tanh(va / self.friction_velocity)
         r = 0
         for i, (c, fid) in enumerate(zip(self.contacts, self._contact_ids)):
             if not self.active[i]:
@@ -231,23 +271,31 @@ class InverseDynamics:
         d.lo, d.hi = joint_acceleration_bounds(st, self._position_limit, self._velocity_limit, self.limit_horizon)
         return tuple(errors)
 
-    def _solve(self, form: Formulation) -> tuple[HierarchyResult, tuple[str, ...]]:
-        """The hierarchy (closed form, then QPs), relaxing hard groups when they cannot hold."""
+    def _solve(self, d: StepData, fast: Formulation, form: Formulation) -> tuple[HierarchyResult, tuple[str, ...], Formulation]:
+        """The hierarchy: the closed form on the nullspace formulation, else the QPs on the
+        chosen formulation, relaxing hard groups when they cannot all hold."""
         ws = self.workspace
-        res = None
         if self.fast_path:
-            res, ws.working_set = solve_pinned_closed_form(form.levels, form.hard, self.damping, form.metric, working_set=ws.working_set)
-        if res is None:
-            res = solve_hierarchy(form.levels, form.hard, ws.qps, self.damping, form.metric)
+            fast.assemble(d)
+            res, ws.working_set = solve_pinned_closed_form(fast.levels, fast.hard, self.damping, fast.metric, working_set=ws.working_set)
+            if res is not None:
+                return res, (), fast
+        if form is not fast or not self.fast_path:
+            form.assemble(d)
+        res = solve_hierarchy(form.levels, form.hard, ws.qps, self.damping, form.metric)
         if res.ok:
-            return res, ()
+            return res, (), form
+        if res.status != "infeasible":  # a level QP failed: the cascade kept the higher levels' answer
+            if form.hard.violation(res.x) <= 1e-6 * (1.0 + np.abs(form.hard.u[np.isfinite(form.hard.u)]).max(initial=0.0)):
+                return HierarchyResult(res.x, res.residuals, res.relaxed, "inaccurate", res.route, res.iterations, res.solve_time), (), form
+            return res, (), form
         for k in range(1, len(RELAX_ORDER) + 1):
             names = RELAX_ORDER[:k]
             kept, soft = form.softened(names)
             alt = solve_hierarchy([soft, *form.levels], kept, ws.fallback_qps, self.damping, form.metric)
             if alt.ok:
-                return HierarchyResult(alt.x, alt.residuals[1:], alt.relaxed[1:], alt.status, alt.route, alt.iterations, alt.solve_time), names
-        return res, ()
+                return HierarchyResult(alt.x, alt.residuals[1:], alt.relaxed[1:], alt.status, alt.route, alt.iterations, alt.solve_time), names, form
+        return res, (), form
 
     def step(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, InverseDynamicsInfo]:
         """Torques (na,) for the state (q (nq,), v (nv,)), and the step's report.
@@ -260,12 +308,11 @@ class InverseDynamics:
         ws = self.workspace
         ws.state.update(q, v)
         active = tuple(self.active)
-        d, form = ws.step(active, self._build)
+        d, fast, form = ws.step(active, self._build)
         errors = self._fill(d)
         t1 = time.perf_counter()
         try:
-            form.assemble(d)
-            res, hard_relaxed = self._solve(form)
+            res, hard_relaxed, form = self._solve(d, fast, form)
         except SingularContactError:
             res, hard_relaxed = None, ()
         t2 = time.perf_counter()
@@ -278,8 +325,9 @@ class InverseDynamics:
         if res is not None and res.ok and np.isfinite(res.x).all():
             dv, f, tau = form.recover(res.x)
             status = "relaxed_hard" if hard_relaxed else res.status
-            if "torque_limits" in hard_relaxed:
-                tau = np.clip(tau, -self.effort_limit, self.effort_limit)
+            # within the solver's tolerance at an active limit (1e-8), or beyond it when the
+            # torque limits were relaxed: the plant gets no more than the limits either way
+            tau = np.clip(tau, -self.effort_limit, self.effort_limit)
             residual = d.M @ dv + d.h - d.Jc.T @ f
             residual[6:] -= tau
             dyn = float(np.abs(residual).max())
@@ -299,11 +347,11 @@ class InverseDynamics:
                 R = ws.state.placement(fid).rotation
                 world[i, :3], world[i, 3:] = R @ local[i, :3], R @ local[i, 3:]
                 r += 6
-        tau = np.array(tau)
+        tau, dv = np.array(tau), np.array(dv)
         ws.last_tau = tau.copy()
         for a in (tau, dv, local, world):
             a.flags.writeable = False
-        info = InverseDynamicsInfo(tau, np.array(dv), world, local, tuple(c.name for c in self.contacts), active, tuple(residuals), errors,
+        info = InverseDynamicsInfo(tau, dv, world, local, tuple(c.name for c in self.contacts), active, tuple(residuals), errors,
                                    relaxed, hard_relaxed, dyn, status, route, solve_time, time.perf_counter() - t0)  # fmt: skip
         return tau, info
 

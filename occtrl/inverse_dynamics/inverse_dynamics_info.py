@@ -30,8 +30,10 @@ class InverseDynamicsInfo:
             squares above every level (``"joint_limits"``, then ``"torque_limits"``: the
             torques are then clipped to the limits); empty normally.
         dynamics_residual: max |M v̇ + h - Sᵀτ - J_cᵀ f| (N, N m) of the answer.
-        status: ``"solved"``, ``"inaccurate"``, ``"relaxed_hard"`` (hard_relaxed not empty)
-            or ``"failed"`` (no usable answer: the previous torques were returned).
+        status: ``"solved"``, ``"inaccurate"`` (a QP of the hierarchy was inaccurate, or a
+            lower level's QP failed and the answer keeps what the higher levels achieved:
+            the hard constraints hold), ``"relaxed_hard"`` (hard_relaxed not empty) or
+            ``"failed"`` (no usable answer: the previous torques were returned).
         route: ``"closed_form"``, ``"pinned"``, ``"cascade"`` or ``"failed"``.
         solve_time: seconds in the hierarchy solve; step_time: seconds for the whole step.
     """

@@ -14,6 +14,9 @@ from .dynamics_state import DynamicsState
 from .formulation import Formulation
 from .step_data import StepData
 
+#: a contact set's step data, the closed form's formulation and the QPs'
+Built = tuple[StepData, Formulation, Formulation]
+
 
 @dataclass(eq=False)
 class InverseDynamicsWorkspace:
@@ -23,8 +26,8 @@ class InverseDynamicsWorkspace:
         state: kinematics and dynamics of the current (q, v) (one Pinocchio pass per step).
         qps: persistent QP solvers and buffers of the hierarchy.
         fallback_qps: those of the hierarchy with relaxed hard groups (rarely used).
-        steps: per set of active contacts (a tuple of bools), its (StepData, Formulation),
-            built on first use.
+        steps: per set of active contacts (a tuple of bools), its StepData and formulations
+            (the closed form's, the QPs'), built on first use.
         contact_poses: per contact, its pose when it was activated (None: taken at the next step).
         last_tau: the last torques returned (what a failed step returns again).
         working_set: the closed form's active rows at the last step (its next start).
@@ -35,10 +38,10 @@ class InverseDynamicsWorkspace:
     fallback_qps: HierarchyWorkspace
     contact_poses: list[pin.SE3 | None]
     last_tau: np.ndarray
-    steps: dict[tuple[bool, ...], tuple[StepData, Formulation]] = field(default_factory=dict)
+    steps: dict[tuple[bool, ...], Built] = field(default_factory=dict)
     working_set: dict[int, int] = field(default_factory=dict)
 
-    def step(self, active: tuple[bool, ...], build: Callable[[tuple[bool, ...]], tuple[StepData, Formulation]]) -> tuple[StepData, Formulation]:
+    def step(self, active: tuple[bool, ...], build: Callable[[tuple[bool, ...]], Built]) -> Built:
         """The buffers and formulation of a contact set (``build`` makes them the first time)."""
         got = self.steps.get(active)
         if got is None:

@@ -16,8 +16,8 @@ class StepData:
     its LOCAL axes), S = [0 | I] (na, nv) the actuation matrix.
 
     Attributes:
-        M: (nv, nv) joint-space inertia; h: (nv,) nonlinear effects:
-            ``M v̇ + h = Sᵀτ + J_cᵀ f`` (floating-base dynamics).
+        M: (nv, nv) joint-space inertia; h: (nv,) nonlinear effects (Pinocchio's, plus the
+            joint friction when modelled): ``M v̇ + h = Sᵀτ + J_cᵀ f`` (floating-base dynamics).
         Jc: (nf, nv) LOCAL Jacobians of the active contact frames, stacked.
         ac: (nf,) ``J_c v̇ = ac``: the contacts' desired spatial accelerations minus their
             drift ``J̇_c v`` (rigid contacts).
