@@ -64,6 +64,10 @@ class Task(abc.ABC):
     """
 
     equality: bool = True
+    #: True when the rows A do not depend on q (only b does): see :meth:`write_rhs`
+    constant_rows: bool = False
+    #: True when ``dim`` never changes (callers then skip checking it every step)
+    fixed_dim: bool = False
 
     def __init__(self, weight: float | np.ndarray = 1.0, gain: float = 1.0, lm_damping: float = 0.0) -> None:
         if not 0.0 < float(gain) <= 1.0:
@@ -75,6 +79,7 @@ class Task(abc.ABC):
         self.name = type(self).__name__
         self._weight: float | np.ndarray = weight
         self._sqrt: np.ndarray | None = None
+        self.weight_version = 0  # counts set_weight calls (caches of weighted rows key on it)
 
     # ------------------------------------------------------------------ interface
     @property
@@ -118,6 +123,7 @@ class Task(abc.ABC):
         """Set the weight (scalar, (dim,) or full (dim, dim) precision, e.g. ``ref.Q[t]``)."""
         self._sqrt = weight_sqrt(value, self.dim, self.name)
         self._weight = value
+        self.weight_version += 1
 
     @property
     def _unit_weight(self) -> bool:
@@ -145,6 +151,19 @@ class Task(abc.ABC):
             S = self.weight_sqrt
             return S @ J, -self.gain * (S @ e)
         return J, -self.gain * e
+
+    def write_rows(self, state: RobotState, A: np.ndarray, b: np.ndarray) -> None:
+        """:meth:`rows` written into ``A`` (dim, nv) and ``b`` (dim,), views of a level's
+        preallocated buffers (the IK's hot path; subclasses write without temporaries).
+        :meth:`prepare` has been called for this state."""
+        Ar, br = self.rows(state)
+        A[...] = Ar
+        b[...] = br
+
+    def write_rhs(self, state: RobotState, b: np.ndarray) -> None:
+        """Only ``b`` of :meth:`write_rows`, for tasks with ``constant_rows`` whose A the
+        caller kept from an earlier write with the same ``weight_version``."""
+        self.write_rows(state, np.empty((self.dim, state.nv)), b)
 
     def __repr__(self) -> str:
         kind = "equality" if self.equality else "inequality"
