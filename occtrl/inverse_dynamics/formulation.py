@@ -119,6 +119,13 @@ class Formulation(abc.ABC):
         Q2 = D[:, None] * Fy
         return self.wrench_ratio * (D[:, None] * (Q2 @ Q2.T)) * D[None, :]
 
+    def fresh_metric(self) -> np.ndarray:
+        """A new metric array for a step whose metric changes (the hierarchy solver caches
+        a level's Hessian by the metric's identity): the previous one is kept alive, so the
+        new one never reuses its id."""
+        self._previous_metric = self.metric
+        return np.diag(self._metric_diag)
+
     def softened(self, names: Sequence[str]) -> tuple[HardConstraints, LevelRows]:
         """The hard constraints without the groups ``names``, and those groups as
         inequality rows ``G x <= h`` of a level (to be put above the others)."""

@@ -49,6 +49,7 @@ class FullFormulation(Formulation):
         for lv, Ak, bk in zip(self.levels, d.task_A, d.task_b):
             lv.A[:, :nv] = Ak
             lv.b[:] = bk
+        self.metric = self.fresh_metric()
         self.metric[nv : nv + nf, nv : nv + nf] = self.internal_wrench_metric(d) + EPSILON * np.eye(nf)
 
     def recover(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -55,6 +55,7 @@ class ReducedFormulation(Formulation):
         for lv, Ak, bk in zip(self.levels, d.task_A, d.task_b):
             lv.A[:, :nv] = Ak
             lv.b[:] = bk
+        self.metric = self.fresh_metric()
         self.metric[nv:, nv:] = self.internal_wrench_metric(d) + EPSILON * np.eye(nf)
         self._M_a, self._h_a, self._JcaT = d.M[6:], d.h[6:], d.Jc[:, 6:].T
 
