@@ -1,6 +1,19 @@
-"""Benchmark: balance on the physical plant (Talos on MuJoCo, 1 kHz) under the push protocol.
+"""Benchmark: whole-body inverse dynamics on Talos, and balance on the physical plant
+(Talos on MuJoCo, 1 kHz) under the push protocol.
 
-Every controller is measured on the same ``occtrl.sim.MujocoPlant`` with the same
+1. The WBC step (``occtrl.inverse_dynamics.InverseDynamics``: both soles in rigid contact,
+   levels [CoM, torso orientation] > [right hand position] > [posture]) replayed on the
+   states of a MuJoCo run (standing, the hand on a 5 cm circle, a 30 N·s torso push at
+   0.5 s: steps where the cones bind and the QPs answer), per formulation and route;
+   CPU time per step (``time.thread_time``: what the step costs on a core of its own) and
+   wall time, medians over the steps of each of ``--repeat`` interleaved replays, then the
+   median over replays; the 1 ms budget of a 1 kHz loop is the reference.
+2. The loop ``occtrl.sim.run`` (sim 1 kHz + WBC 1 kHz) against the same loop with
+   ``StandingPD`` (interleaved repeats): realtime factor = simulated s / wall s, and
+   simulated s / CPU s.
+3. The push protocol below (``--push``).
+
+Every controller of the push protocol is measured on the same ``occtrl.sim.MujocoPlant`` with the same
 ``occtrl.sim.PushProtocol`` (torso push, +x, 0.1 s, after 0.5 s standing, 2.5 s to recover;
 impulses 10, 20, ... N·s until a fall, then bisection to 1 N·s):
 
@@ -10,11 +23,10 @@ impulses 10, 20, ... N·s until a fall, then bisection to 1 N·s):
   10 ms, FDDP warm-started, 1 iteration per step) — the peer, in its own virtual
   environment (``scripts/peers/make_crocoddyl_venv.sh``), run as a subprocess of this
   script (``scripts/peers/crocoddyl_balance.py``) on this checkout's plant. Its MPC step is
-  far slower than 10 ms here, so its simulation is paused while it computes.
+  far slower than 10 ms here, so its simulation is paused while it computes;
+- our WBC with a fixed-gain CoM PD (no MPC: the baseline a balance MPC must beat).
 
-Our whole-body controller (inverse dynamics QP + balance MPC) joins this table when it lands.
-
-Run: ``PYTHONPATH=$PWD python scripts/bench_wbc.py [--peer-python PATH] [--skip-peer]``
+Run: ``PYTHONPATH=$PWD python scripts/bench_wbc.py [--repeat 5] [--push] [--peer-python PATH] [--skip-peer]``
 """
 
 from __future__ import annotations
@@ -28,14 +40,156 @@ import json  # noqa: E402
 import os  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
+import time  # noqa: E402
+from collections import Counter  # noqa: E402
 
 import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
+import numpy as np  # noqa: E402
 
 import occtrl as oc  # noqa: E402
-from occtrl.sim import MujocoPlant, PushProtocol, StandingPD, run  # noqa: E402
+from occtrl.ik import ComTask, FrameTask, PostureTask  # noqa: E402
+from occtrl.inverse_dynamics import AccelerationTask, InverseDynamics, SoleContact  # noqa: E402
+from occtrl.sim import MujocoPlant, Push, PushProtocol, StandingPD, run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PEER = Path(os.environ.get("OCCTRL_PEERS", Path.home() / ".cache" / "occtrl" / "peers")) / "crocoddyl" / "bin" / "python"
+
+
+def wbc_stack(plant: MujocoPlant, **options) -> tuple[InverseDynamics, AccelerationTask]:
+    """Both soles, [CoM, torso orientation] > [right hand position] > [posture]; the hand task."""
+    robot = plant.robot
+    soles = [SoleContact.from_sole(s, friction=0.5) for s in plant.plant_model.soles]
+    com = AccelerationTask(ComTask(robot), stiffness=100.0)
+    torso = AccelerationTask(FrameTask(robot, "torso_2_link", mask="orientation"), stiffness=100.0)
+    hand = AccelerationTask(FrameTask(robot, "right_hand", mask="position"), stiffness=400.0)
+    posture = AccelerationTask(PostureTask(robot, plant.q0), stiffness=100.0)
+    return InverseDynamics(robot, soles, [[com, torso], [hand], [posture]], **options), hand
+
+
+def hand_circle(plant: MujocoPlant, hand: AccelerationTask, radius: float = 0.05, hz: float = 0.5):
+    """``before(t)``: the hand's reference on a circle in the y-z plane from where it is."""
+    p0 = plant.robot.frame_placement(plant.q0, "right_hand").translation.copy()
+    w = 2 * np.pi * hz
+
+    def before(t: float) -> None:
+        c, s = np.cos(w * t), np.sin(w * t)
+        hand.set_reference(p0 + radius * np.array([0.0, c - 1.0, s]), radius * w * np.array([0.0, -s, c]), -radius * w * w * np.array([0.0, c, s]))
+
+    return before
+
+
+def recorded_states(plant: MujocoPlant, duration: float, impulse: float) -> tuple[np.ndarray, np.ndarray]:
+    """(t, x) of a run: hand circle, a torso push of ``impulse`` N·s at 0.5 s."""
+    plant.reset()
+    wbc, hand = wbc_stack(plant)
+    before = hand_circle(plant, hand)
+
+    def ctrl(t, x):
+        before(t)
+        return wbc(t, x)
+
+    tr = run(plant, ctrl, duration, [Push("torso", [impulse, 0.0, 0.0], 0.1, 0.5)])
+    if tr.fell:
+        raise SystemExit(f"bench_wbc: the recording run fell ({tr.fall_reason})")
+    return tr.t, np.hstack([tr.q, tr.v])
+
+
+def replay(plant: MujocoPlant, options: dict, t: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, Counter]:
+    """Per-step CPU and wall seconds of a fresh WBC stepping through the recorded states."""
+    wbc, hand = wbc_stack(plant, **options)
+    before = hand_circle(plant, hand)
+    cpu, wall, routes = np.empty(len(t)), np.empty(len(t)), Counter()
+    for k, (tk, x) in enumerate(zip(t, X)):
+        before(tk)
+        c0, w0 = time.thread_time(), time.perf_counter()
+        wbc(tk, x)
+        cpu[k], wall[k] = time.thread_time() - c0, time.perf_counter() - w0
+        routes[wbc.info.route] += 1
+    return cpu, wall, routes
+
+
+VARIANTS = {
+    "closed form + QPs on (v, f) (default)": {},
+    "QPs only, on (v, f)": {"fast_path": False},
+    "QPs only, nullspace (z, 32 variables)": {"formulation": "nullspace", "fast_path": False},
+    "QPs only, on (v, f, tau)": {"formulation": "full", "fast_path": False},
+}
+
+
+def step_table(plant: MujocoPlant, repeat: int) -> dict:
+    t, X = recorded_states(plant, 1.5, 30.0)
+    per = {name: {"cpu": [], "wall": [], "p90": [], "routes": Counter()} for name in VARIANTS}
+    for r in range(repeat):
+        for name, options in VARIANTS.items():
+            cpu, wall, routes = replay(plant, options, t, X)
+            per[name]["cpu"].append(np.median(cpu))
+            per[name]["wall"].append(np.median(wall))
+            per[name]["p90"].append(np.percentile(cpu, 90))
+            per[name]["routes"] = routes
+        print(f"  replay {r + 1}/{repeat}", file=sys.stderr, flush=True)
+    print(f"\nWBC step on Talos (2 soles, 3 levels: [CoM, torso] > [hand] > [posture]), {len(t)} recorded states, "
+          f"median of {repeat} replays; budget 1 ms (1 kHz)")  # fmt: skip
+    print(f"{'variant':40s} {'CPU [ms]':>9s} {'p90 CPU':>8s} {'wall [ms]':>10s} {'CPU/budget':>11s}  routes")
+    out = {}
+    for name, p in per.items():
+        cpu, wall, p90 = statistics.median(p["cpu"]), statistics.median(p["wall"]), statistics.median(p["p90"])
+        print(f"{name:40s} {1e3 * cpu:9.3f} {1e3 * p90:8.3f} {1e3 * wall:10.3f} {cpu / 1e-3:11.2f}  {dict(p['routes'])}")
+        out[name] = {"cpu_ms": 1e3 * cpu, "p90_cpu_ms": 1e3 * p90, "wall_ms": 1e3 * wall, "routes": dict(p["routes"])}
+    return out
+
+
+def loop_table(plant: MujocoPlant, repeat: int, duration: float = 2.0) -> dict:
+    """Realtime factors of run(plant, WBC) and run(plant, StandingPD), interleaved."""
+    res = {"wbc": {"wall": [], "cpu": []}, "pd": {"wall": [], "cpu": []}}
+    for _ in range(repeat):
+        for name in ("wbc", "pd"):
+            plant.reset()
+            if name == "wbc":
+                wbc, hand = wbc_stack(plant)
+                before = hand_circle(plant, hand)
+
+                def ctrl(t, x, wbc=wbc, before=before):
+                    before(t)
+                    return wbc(t, x)
+            else:
+                ctrl = StandingPD(plant.robot)
+            c0, w0 = time.process_time(), time.perf_counter()
+            tr = run(plant, ctrl, duration)
+            cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+            assert not tr.fell, tr.fall_reason
+            res[name]["wall"].append(duration / wall)
+            res[name]["cpu"].append(duration / cpu)
+    print(f"\nloop sim 1 kHz + controller 1 kHz on Talos, {duration} s simulated, median of {repeat} interleaved runs")
+    print(f"{'controller':40s} {'RTF (wall)':>11s} {'RTF (CPU)':>10s}")
+    out = {}
+    for name, label in (("wbc", "WBC (hand circle)"), ("pd", "StandingPD (plant's reference)")):
+        w, c = statistics.median(res[name]["wall"]), statistics.median(res[name]["cpu"])
+        print(f"{label:40s} {w:11.3f} {c:10.3f}")
+        out[name] = {"realtime_factor": w, "realtime_factor_cpu": c}
+    print(f"{'ratio WBC / PD':40s} {out['wbc']['realtime_factor'] / out['pd']['realtime_factor']:11.3f} "
+          f"{out['wbc']['realtime_factor_cpu'] / out['pd']['realtime_factor_cpu']:10.3f}")  # fmt: skip
+    return out
+
+
+def ours_wbc_push(robot: str, protocol: PushProtocol) -> dict:
+    """The push protocol on the WBC with the fixed-gain CoM PD (no MPC), a fresh WBC a trial."""
+    plant = MujocoPlant(robot)
+    rtf = []
+
+    def recovers(impulse: float) -> bool:
+        wbc, _ = wbc_stack(plant)
+        tr = protocol.trial(plant, wbc, impulse)
+        rtf.append(tr.realtime_factor)
+        return not tr.fell
+
+    best, trials = protocol.largest_recovered(recovers, progress=True)
+    plant.reset()
+    wbc, _ = wbc_stack(plant)
+    com0 = plant.com()
+    standing = run(plant, wbc, 5.0, record_every=10)
+    drift = float(((plant.com() - com0)[:2] ** 2).sum() ** 0.5)
+    return {"largest_impulse_Ns": best, "trials": trials, "realtime_factor_median": statistics.median(rtf),
+            "standing_drift_m": drift, "fell_standing": standing.fell}  # fmt: skip
 
 
 def ours_pd(robot: str, protocol: PushProtocol) -> dict:
@@ -70,22 +224,28 @@ def peer(python: Path, robot: str, protocol: PushProtocol, timeout: float) -> di
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="talos")
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--push", action="store_true", help="also the push protocol (PD, our WBC, the Crocoddyl peer)")
     parser.add_argument("--peer-python", type=Path, default=DEFAULT_PEER)
     parser.add_argument("--skip-peer", action="store_true")
     parser.add_argument("--peer-timeout", type=float, default=5400.0, help="seconds")
     args = parser.parse_args()
-    protocol = PushProtocol()
-    rows = [("StandingPD (ours, baseline)", ours_pd(args.robot, protocol))]
-    if not args.skip_peer:
-        if not args.peer_python.is_file():
-            raise SystemExit(f"bench_wbc: no peer interpreter at {args.peer_python}; run scripts/peers/make_crocoddyl_venv.sh first")
-        rows.append(("Crocoddyl MPC (peer, sim paused)", peer(args.peer_python, args.robot, protocol, args.peer_timeout)))
-    print(f"\nbalance on {args.robot} (MuJoCo plant, 1 kHz), push protocol: {protocol}")
-    print(f"{'controller':36s} {'largest push [N·s]':>19s} {'MPC step [ms]':>14s} {'realtime factor':>16s}")
-    for name, r in rows:
-        step = f"{r['mpc_step_ms_median']:.1f}" if "mpc_step_ms_median" in r else "-"
-        print(f"{name:36s} {r['largest_impulse_Ns']:19.2f} {step:>14s} {r['realtime_factor_median']:16.3f}")
-    print("\n" + json.dumps({name: r for name, r in rows}))
+    plant = MujocoPlant(args.robot)
+    report = {"step": step_table(plant, args.repeat), "loop": loop_table(plant, args.repeat)}
+    if args.push:
+        protocol = PushProtocol()
+        rows = [("StandingPD (ours, baseline)", ours_pd(args.robot, protocol)), ("WBC + CoM PD, no MPC (ours)", ours_wbc_push(args.robot, protocol))]
+        if not args.skip_peer:
+            if not args.peer_python.is_file():
+                raise SystemExit(f"bench_wbc: no peer interpreter at {args.peer_python}; run scripts/peers/make_crocoddyl_venv.sh first")
+            rows.append(("Crocoddyl MPC (peer, sim paused)", peer(args.peer_python, args.robot, protocol, args.peer_timeout)))
+        print(f"\nbalance on {args.robot} (MuJoCo plant, 1 kHz), push protocol: {protocol}")
+        print(f"{'controller':36s} {'largest push [N·s]':>19s} {'MPC step [ms]':>14s} {'realtime factor':>16s}")
+        for name, r in rows:
+            step = f"{r['mpc_step_ms_median']:.1f}" if "mpc_step_ms_median" in r else "-"
+            print(f"{name:36s} {r['largest_impulse_Ns']:19.2f} {step:>14s} {r['realtime_factor_median']:16.3f}")
+        report["push"] = {name: r for name, r in rows}
+    print("\n" + json.dumps(report))
 
 
 if __name__ == "__main__":

@@ -58,6 +58,7 @@ from .inverse_dynamics_workspace import InverseDynamicsWorkspace
 from .joint_acceleration_bounds import joint_acceleration_bounds
 from .nullspace_formulation import NullspaceFormulation
 from .pinned_closed_form import solve_pinned_closed_form
+from .primal_cascade import solve_primal_cascade
 from .reduced_formulation import ReducedFormulation
 from .sole_contact import SoleContact
 from .step_data import StepData
@@ -83,4 +84,5 @@ __all__ = [
     "critical_damping",
     "joint_acceleration_bounds",
     "solve_pinned_closed_form",
+    "solve_primal_cascade",
 ]

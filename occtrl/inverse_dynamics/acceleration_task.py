@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -74,6 +75,8 @@ class AccelerationTask:
         self.name = f"AccelerationTask({task.name})"
         self.velocity = np.zeros(task.dim)
         self.acceleration = np.zeros(task.dim)
+        self._J = np.zeros((task.dim, 0))  # the task's rows, written in place (sized on first use)
+        self._b = np.zeros(task.dim)
         self.set_gains(stiffness, damping)
 
     @property
@@ -104,22 +107,33 @@ class AccelerationTask:
         return v
 
     def rows(self, state: RobotState) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(S J, S (a_des - J̇v), |e|)`` at ``state`` (which holds q and v): rows (dim, nv),
-        right-hand side (dim,) in the task's acceleration units, and the error norm."""
+        """``(S J, S (a_des - J̇v), |e|)`` at ``state`` (which holds q and v): rows (dim, nv)
+        (a buffer of this task, valid until its next call), right-hand side (dim,) in the
+        task's acceleration units, and the error norm."""
         t = self.task
         t.prepare(state)
-        e = t.compute_error(state)
-        J = t.compute_jacobian(state)
-        edot = J @ state.v - self.velocity
+        w = t.weight
+        unit = isinstance(w, (int, float)) and float(w) == 1.0
+        if unit:  # one kinematics pass: the task's own rows are (J, -gain e) at unit weight
+            if self._J.shape != (t.dim, state.nv):
+                self._J, self._b = np.zeros((t.dim, state.nv)), np.zeros(t.dim)
+            J, b = self._J, self._b
+            t.write_rows(state, J, b)
+            e = b * (-1.0 / t.gain)
+        else:
+            e = t.compute_error(state)
+            J = t.compute_jacobian(state)
+        edot = J @ state.v
+        edot -= self.velocity
         kp, kd = self.stiffness, self.damping
         b = self.acceleration - t.compute_drift(state)
         b -= kp * e if kp.ndim == 1 else kp @ e
         b -= kd * edot if kd.ndim == 1 else kd @ edot
-        w = t.weight
-        if isinstance(w, (int, float)) and float(w) == 1.0:
-            return J, b, float(np.sqrt(e @ e))
+        enorm = math.sqrt(e @ e)
+        if unit:
+            return J, b, enorm
         S = t.weight_sqrt
-        return S @ J, S @ b, float(np.sqrt(e @ e))
+        return S @ J, S @ b, enorm
 
     def __repr__(self) -> str:
         return f"{self.name}(dim={self.dim})"

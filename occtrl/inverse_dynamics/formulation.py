@@ -10,7 +10,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..qp.hard_constraints import HardConstraints
-from ..qp.level_rows import LevelRows
+from ..qp.level_rows import LevelRows, new_version
 from ._linalg import complete_qr, solve_upper_transposed, triangular_rank_ok
 from .step_data import StepData
 
@@ -119,12 +119,12 @@ class Formulation(abc.ABC):
         Q2 = D[:, None] * Fy
         return self.wrench_ratio * (D[:, None] * (Q2 @ Q2.T)) * D[None, :]
 
-    def fresh_metric(self) -> np.ndarray:
-        """A new metric array for a step whose metric changes (the hierarchy solver caches
-        a level's Hessian by the metric's identity): the previous one is kept alive, so the
-        new one never reuses its id."""
-        self._previous_metric = self.metric
-        return np.diag(self._metric_diag)
+    def stamp_levels(self) -> None:
+        """New version stamps on the levels' rows (called by every :meth:`assemble`): the
+        hierarchy solver then recomputes each level's Hessian, which depends on the rows and
+        on a metric that may change in place, without comparing the rows themselves."""
+        for lv in self.levels:
+            lv.A_version = new_version()
 
     def softened(self, names: Sequence[str]) -> tuple[HardConstraints, LevelRows]:
         """The hard constraints without the groups ``names``, and those groups as

@@ -49,8 +49,8 @@ class FullFormulation(Formulation):
         for lv, Ak, bk in zip(self.levels, d.task_A, d.task_b):
             lv.A[:, :nv] = Ak
             lv.b[:] = bk
-        self.metric = self.fresh_metric()
         self.metric[nv : nv + nf, nv : nv + nf] = self.internal_wrench_metric(d) + EPSILON * np.eye(nf)
+        self.stamp_levels()
 
     def recover(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         nv, nf = self.nv, self.nf

@@ -9,6 +9,7 @@ preallocated rows per contact set, persistent QP solvers) and a result
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 
@@ -29,6 +30,7 @@ from .inverse_dynamics_workspace import InverseDynamicsWorkspace
 from .joint_acceleration_bounds import joint_acceleration_bounds
 from .nullspace_formulation import NullspaceFormulation
 from .pinned_closed_form import solve_pinned_closed_form
+from .primal_cascade import solve_primal_cascade
 from .reduced_formulation import ReducedFormulation
 from .sole_contact import SoleContact
 from .step_data import StepData
@@ -99,10 +101,10 @@ class InverseDynamics:
         contacts: the soles (:class:`SoleContact`), all active at the start.
         levels: highest priority first, each a list of :class:`AccelerationTask`.
         formulation: variables of the QPs (when the closed form does not answer):
-            ``"reduced"`` (default: v̇, f; the joint limits are bounds, which the cascade
-            keeps exactly), ``"nullspace"`` (the equalities eliminated: no equality left) or
-            ``"full"`` (v̇, f, τ); the same answer. The closed form always runs on the
-            nullspace formulation.
+            ``"nullspace"`` (default: the equalities eliminated, 32 variables on Talos and
+            no equality: measured 2.2x faster than (v̇, f) and 5x faster than (v̇, f, τ) in
+            scripts/bench_wbc.py), ``"reduced"`` (v̇, f) or ``"full"`` (v̇, f, τ); the same
+            answer. The closed form always runs on the nullspace formulation.
         solver: QP solver of the hierarchy (:data:`SOLVERS`).
         damping: weight on ``||v̇||²`` at every level (Tikhonov; units of the task rows²
             per (rad/s²)²): bounded accelerations in directions no task fixes.
@@ -121,7 +123,9 @@ class InverseDynamics:
             slope F / friction_velocity is a negative damping near rest; at 0.01-0.05 rad/s
             the arms chatter and the soles creep (30 um in 3 s), at 0.1 they hold (3 um).
         fast_path: first try the closed form of the pinned route (exact when the higher
-            levels are achievable and no inequality is active), then the QPs.
+            levels are achievable: :func:`solve_pinned_closed_form`), then level 0 by a QP
+            and the lower levels by a primal active set (:func:`solve_primal_cascade`),
+            then every level by the QPs of :func:`occtrl.qp.solve_hierarchy`.
         feasibility_tol: a level whose residual exceeds ``feasibility_tol (1 + |b|)`` is
             reported relaxed.
 
@@ -134,7 +138,7 @@ class InverseDynamics:
         robot: Robot,
         contacts: Sequence[SoleContact],
         levels: Sequence[Sequence[AccelerationTask]],
-        formulation: str = "reduced",
+        formulation: str = "nullspace",
         solver: str = "daqp",
         damping: float = 1e-6,
         wrench_damping: float = 1e-6,
@@ -165,6 +169,7 @@ class InverseDynamics:
         if len(set(names)) != len(names):
             raise InputError(f"InverseDynamics: contact names must be unique, got {names}")
         self._contact_ids = [robot.frame_id(c.frame) for c in self.contacts]
+        self._contact_names = tuple(names)
         self.levels = _split_levels(levels)
         self.formulation, self.solver = formulation, solver
         self.damping, self.wrench_damping, self.torque_length = float(damping), float(wrench_damping), float(torque_length)
@@ -176,6 +181,7 @@ class InverseDynamics:
         effort[~(effort > 0)] = 0.0  # (the plant applies no torque there either)
         effort.setflags(write=False)
         self.effort_limit = effort
+        self._neg_effort = -effort
         self.joint_friction, self.friction_velocity = bool(joint_friction), float(friction_velocity)
         self._viscous = np.array(robot.model.damping[6:], dtype=float)
         # the Coulomb term at most half the effort: a joint whose friction is as large as its
@@ -189,7 +195,7 @@ class InverseDynamics:
         options = solver_options(solver)
         self.workspace = InverseDynamicsWorkspace(DynamicsState(robot), HierarchyWorkspace(solver, options=options),
                                                   HierarchyWorkspace(solver, options=options, pinned_first=False),
-                                                  [None] * len(self.contacts), np.zeros(na))  # fmt: skip
+                                                  HierarchyWorkspace(solver, options=options), [None] * len(self.contacts), np.zeros(na))  # fmt: skip
         self.info: InverseDynamicsInfo | None = None
 
     # ------------------------------------------------------------------ contacts
@@ -272,8 +278,9 @@ class InverseDynamics:
         return tuple(errors)
 
     def _solve(self, d: StepData, fast: Formulation, form: Formulation) -> tuple[HierarchyResult, tuple[str, ...], Formulation]:
-        """The hierarchy: the closed form on the nullspace formulation, else the QPs on the
-        chosen formulation, relaxing hard groups when they cannot all hold."""
+        """The hierarchy: the closed form on the nullspace formulation, else the QPs of
+        occtrl.qp on the chosen formulation (the primal cascade when one of their lower
+        levels fails), relaxing hard groups when they cannot all hold."""
         ws = self.workspace
         if self.fast_path:
             fast.assemble(d)
@@ -282,20 +289,33 @@ class InverseDynamics:
                 return res, (), fast
         if form is not fast or not self.fast_path:
             form.assemble(d)
+        # a relaxed level at the last step: most likely again, skip the QP that pins every level
+        ws.qps.pinned_first = ws.last_route not in ("cascade", "primal_cascade")
         res = solve_hierarchy(form.levels, form.hard, ws.qps, self.damping, form.metric)
         if res.ok:
             return res, (), form
-        if res.status != "infeasible":  # a level QP failed: the cascade kept the higher levels' answer
-            if form.hard.violation(res.x) <= 1e-6 * (1.0 + np.abs(form.hard.u[np.isfinite(form.hard.u)]).max(initial=0.0)):
-                return HierarchyResult(res.x, res.residuals, res.relaxed, "inaccurate", res.route, res.iterations, res.solve_time), (), form
-            return res, (), form
+        if res.status != "infeasible":  # a lower level's QP failed (pins at a degenerate vertex)
+            return self._rescue(form.levels, form.hard, form, res), (), form
         for k in range(1, len(RELAX_ORDER) + 1):
             names = RELAX_ORDER[:k]
             kept, soft = form.softened(names)
             alt = solve_hierarchy([soft, *form.levels], kept, ws.fallback_qps, self.damping, form.metric)
-            if alt.ok:
-                return HierarchyResult(alt.x, alt.residuals[1:], alt.relaxed[1:], alt.status, alt.route, alt.iterations, alt.solve_time), names, form
+            if alt.status != "infeasible":
+                alt = alt if alt.ok else self._rescue([soft, *form.levels], kept, form, alt)
+                if alt.ok:
+                    return HierarchyResult(alt.x, alt.residuals[1:], alt.relaxed[1:], alt.status, alt.route, alt.iterations, alt.solve_time), names, form
         return res, (), form
+
+    def _rescue(self, levels: list, hard, form: Formulation, res: HierarchyResult) -> HierarchyResult:
+        """A cascade whose lower level failed: the primal cascade (nullspace formulation),
+        else the higher levels' answer (``"inaccurate"``) when it satisfies the hard rows."""
+        alt = solve_primal_cascade(levels, hard, self.workspace.top_qps, self.damping, form.metric)
+        if alt is not None:
+            return alt
+        bound = np.abs(hard.u[np.isfinite(hard.u)]).max(initial=0.0)
+        if hard.violation(res.x) <= 1e-6 * (1.0 + bound):
+            return HierarchyResult(res.x, res.residuals, res.relaxed, "inaccurate", res.route, res.iterations, res.solve_time)
+        return res
 
     def step(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, InverseDynamicsInfo]:
         """Torques (na,) for the state (q (nq,), v (nv,)), and the step's report.
@@ -320,39 +340,39 @@ class InverseDynamics:
 
     def _report(self, d, form, res, hard_relaxed, errors, active, t0, solve_time) -> tuple[np.ndarray, InverseDynamicsInfo]:
         ws, nv = self.workspace, self.robot.nv
-        n_c = len(self.contacts)
         L = len(self.levels)
         if res is not None and res.ok and np.isfinite(res.x).all():
             dv, f, tau = form.recover(res.x)
             status = "relaxed_hard" if hard_relaxed else res.status
             # within the solver's tolerance at an active limit (1e-8), or beyond it when the
             # torque limits were relaxed: the plant gets no more than the limits either way
-            tau = np.clip(tau, -self.effort_limit, self.effort_limit)
-            residual = d.M @ dv + d.h - d.Jc.T @ f
+            tau = np.minimum(np.maximum(tau, self._neg_effort), self.effort_limit)
+            residual = d.M @ dv
+            residual += d.h
+            residual -= d.Jc.T @ f
             residual[6:] -= tau
             dyn = float(np.abs(residual).max())
             residuals, route = res.residuals, res.route
-            relaxed = tuple(bool(rx or rs > self.feasibility_tol * (1.0 + np.sqrt(b @ b)))
-                            for rx, rs, b in zip(res.relaxed, residuals, d.task_b))  # fmt: skip
+            tol = self.feasibility_tol
+            relaxed = tuple(bool(rx or rs > tol * (1.0 + math.sqrt(b @ b))) for rx, rs, b in zip(res.relaxed, residuals, d.task_b))
         else:
             tau, dv, f = ws.last_tau.copy(), np.zeros(nv), np.zeros(form.nf)
             status, route, dyn = "failed", "failed", float("nan")
             residuals, relaxed = (float("nan"),) * L, (True,) * L
-        local = np.zeros((n_c, 6))
-        world = np.zeros((n_c, 6))
+        n_c = len(self.contacts)
+        local, world = np.zeros((n_c, 6)), np.zeros((n_c, 6))
         r = 0
+        data = ws.state.data
         for i, fid in enumerate(self._contact_ids):
             if active[i]:
                 local[i] = f[r : r + 6]
-                R = ws.state.placement(fid).rotation
-                world[i, :3], world[i, 3:] = R @ local[i, :3], R @ local[i, 3:]
+                world[i] = (data.oMf[fid].rotation @ f[r : r + 6].reshape(2, 3).T).T.ravel()  # force, torque rotated
                 r += 6
-        tau, dv = np.array(tau), np.array(dv)
-        ws.last_tau = tau.copy()
         for a in (tau, dv, local, world):
             a.flags.writeable = False
-        info = InverseDynamicsInfo(tau, dv, world, local, tuple(c.name for c in self.contacts), active, tuple(residuals), errors,
-                                   relaxed, hard_relaxed, dyn, status, route, solve_time, time.perf_counter() - t0)  # fmt: skip
+        ws.last_tau, ws.last_route = tau, route
+        info = InverseDynamicsInfo(tau, dv, world, local, self._contact_names, active, tuple(residuals), errors, relaxed, hard_relaxed, dyn,
+                                   status, route, solve_time, time.perf_counter() - t0)  # fmt: skip
         return tau, info
 
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:

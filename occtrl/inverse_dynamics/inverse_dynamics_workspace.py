@@ -26,20 +26,24 @@ class InverseDynamicsWorkspace:
         state: kinematics and dynamics of the current (q, v) (one Pinocchio pass per step).
         qps: persistent QP solvers and buffers of the hierarchy.
         fallback_qps: those of the hierarchy with relaxed hard groups (rarely used).
+        top_qps: the level-0 QP of the primal cascade.
         steps: per set of active contacts (a tuple of bools), its StepData and formulations
             (the closed form's, the QPs'), built on first use.
         contact_poses: per contact, its pose when it was activated (None: taken at the next step).
         last_tau: the last torques returned (what a failed step returns again).
         working_set: the closed form's active rows at the last step (its next start).
+        last_route: the route of the last step (a cascade then skips the pinned QP next).
     """
 
     state: DynamicsState
     qps: HierarchyWorkspace
     fallback_qps: HierarchyWorkspace
+    top_qps: HierarchyWorkspace
     contact_poses: list[pin.SE3 | None]
     last_tau: np.ndarray
     steps: dict[tuple[bool, ...], Built] = field(default_factory=dict)
     working_set: dict[int, int] = field(default_factory=dict)
+    last_route: str = ""
 
     def step(self, active: tuple[bool, ...], build: Callable[[tuple[bool, ...]], Built]) -> Built:
         """The buffers and formulation of a contact set (``build`` makes them the first time)."""

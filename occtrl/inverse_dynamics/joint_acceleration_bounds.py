@@ -29,13 +29,14 @@ def joint_acceleration_bounds(
     """
     T = horizon
     v = state.v
-    dq_lo, dq_hi = position_limit.compute_bounds(state, 1.0)
-    dv = velocity_limit.compute_bounds(state, 1.0)[1]
-    with np.errstate(invalid="ignore"):  # inf - inf never happens: v is finite
-        lo_p = 2.0 * (dq_lo - v * T) / (T * T)
-        hi_p = 2.0 * (dq_hi - v * T) / (T * T)
-        lo_v = (-dv - v) / T
-        hi_v = (dv - v) / T
-    lo = np.minimum(np.maximum(lo_p, lo_v), hi_p)
-    hi = np.maximum(np.minimum(hi_p, hi_v), lo_p)
+    iv = position_limit.idx_v
+    dq_lo, dq_hi = position_limit.compute_bounds(state, 1.0)  # (nv,) displacement bounds, ±inf where none
+    vb = v[iv]
+    k = 2.0 / (T * T)
+    lo_p, hi_p = k * (dq_lo[iv] - vb * T), k * (dq_hi[iv] - vb * T)
+    vmax = velocity_limit.velocity_limit
+    with np.errstate(invalid="ignore"):  # (inf - v is inf: v is finite)
+        lo, hi = (-vmax - v) / T, (vmax - v) / T
+    lo[iv] = np.minimum(np.maximum(lo[iv], lo_p), hi_p)
+    hi[iv] = np.maximum(np.minimum(hi[iv], hi_p), lo_p)
     return lo, hi

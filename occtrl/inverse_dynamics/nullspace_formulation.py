@@ -23,7 +23,7 @@ class NullspaceFormulation(Formulation):
 
     Variables ``z = (u, y)``: nv - nf + nf - 6 = nv - 6 of them with contacts (32 on Talos,
     whatever the number of feet down). Every hard constraint becomes a two-sided row on z
-    (cones, torque limits, joint limits) and no equality is left. The particular solution
+    (cones, torque limits, joint limits; scaled to unit norm) and no equality is left. The particular solution
     is the damping metric's least-norm one and the basis is orthonormal in it, so the
     damping of the physical variables is exactly ``||u||² + wrench_ratio ||y||²``.
     """
@@ -82,6 +82,7 @@ class NullspaceFormulation(Formulation):
         else:
             self.f0 = np.zeros(0)
         self._fill_rows(d)
+        self.stamp_levels()
 
     def _fill_rows(self, d: StepData) -> None:
         nu = self.nu
@@ -103,6 +104,15 @@ class NullspaceFormulation(Formulation):
         C[rj, :nu] = N[lim]
         np.subtract(d.lo[lim], vp[lim], out=l[rj])
         np.subtract(d.hi[lim], vp[lim], out=u[rj])
+        # unit rows: cone rows in N, torque rows in N m with inertia-sized coefficients, joint
+        # rows in rad/s² differ by orders of magnitude, which the dual active set pays for
+        # (measured: level-0 QPs declared infeasible on pushed Talos states)
+        s = np.sqrt(np.einsum("ij,ij->i", C, C))
+        s[s < 1e-12] = 1.0
+        np.reciprocal(s, out=s)
+        C *= s[:, None]
+        l *= s
+        u *= s
 
     def recover(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.vp + self.N @ x[: self.nu], self.f0 + self.Zf @ x, self.tau0 + self.T @ x

@@ -55,8 +55,8 @@ class ReducedFormulation(Formulation):
         for lv, Ak, bk in zip(self.levels, d.task_A, d.task_b):
             lv.A[:, :nv] = Ak
             lv.b[:] = bk
-        self.metric = self.fresh_metric()
         self.metric[nv:, nv:] = self.internal_wrench_metric(d) + EPSILON * np.eye(nf)
+        self.stamp_levels()
         self._M_a, self._h_a, self._JcaT = d.M[6:], d.h[6:], d.Jc[:, 6:].T
 
     def recover(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
