@@ -50,6 +50,7 @@ class FullFormulation(Formulation):
             lv.A[:, :nv] = Ak
             lv.b[:] = bk
         self.metric[nv : nv + nf, nv : nv + nf] = self.internal_wrench_metric(d) + EPSILON * np.eye(nf)
+        self.stamp_levels()
 
     def recover(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         nv, nf = self.nv, self.nf
