@@ -87,7 +87,7 @@ def _controller(plant: Any, m: SimpleNamespace, normal_stiffness: float, approac
     hand = Acc(oc.ik.FrameTask(robot, "right_hand", mask="position"), stiffness=normal_stiffness)
     levels = [[Acc(oc.ik.ComTask(robot), stiffness=100.0), Acc(oc.ik.FrameTask(robot, "torso_2_link", mask="orientation"), stiffness=100.0)],
               [hand], [Acc(oc.ik.PostureTask(robot, plant.q0), stiffness=30.0)]]  # fmt: skip
-    wbc = oc.inverse_dynamics.InverseDynamics(robot, soles, levels)
+    wbc = oc.inverse_dynamics.InverseDynamics(robot, soles, levels, joint_friction=False)
     return SimpleNamespace(plane=plane, impedance=impedance, policy=policy, loop=oc.loops.PhysicalLoop(plant, wbc, [hand]),
                            hand_start=hand_start, t_plan=settle + approach)  # fmt: skip
 

@@ -180,7 +180,7 @@ def _physical(robot: Any, plant: Any, policy: Any, duration: float, push: Any, s
     levels = [[Acc(oc.ik.ComTask(robot), stiffness=100.0), Acc(oc.ik.FrameTask(robot, "torso_2_link", mask="orientation"), stiffness=100.0)],
               hands, [Acc(oc.ik.PostureTask(robot, plant.q0), stiffness=30.0)]]  # fmt: skip
     soles = [oc.inverse_dynamics.SoleContact.from_sole(s, friction=0.5) for s in plant.plant_model.soles]
-    loop = oc.loops.PhysicalLoop(plant, oc.inverse_dynamics.InverseDynamics(robot, soles, levels), hands)
+    loop = oc.loops.PhysicalLoop(plant, oc.inverse_dynamics.InverseDynamics(robot, soles, levels, joint_friction=False), hands)
     run, _ = loop.run(policy, duration, pushes=[push] if push is not None else [], progress=True)
     k = np.floor(run.t / DT + 1e-9).astype(int)  # the control step of each plant row
     steps = np.unique(k)

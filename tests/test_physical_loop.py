@@ -13,7 +13,7 @@ import occtrl as oc
 from occtrl.exceptions import InputError
 from occtrl.ik import ComTask, FrameTask, PostureTask
 from occtrl.inverse_dynamics import AccelerationTask, InverseDynamics, SoleContact
-from occtrl.loops import LearnedImpedance, PhysicalLoop, TaskMap, TrajectoryPolicy, push_response, tracking_rms
+from occtrl.loops import JointFriction, LearnedImpedance, PhysicalLoop, TaskMap, TrajectoryPolicy, push_response, tracking_rms
 from occtrl.sim import MujocoPlant, Push
 
 PLANE = np.array([[0.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])
@@ -45,7 +45,7 @@ def setup():
     hand = AccelerationTask(FrameTask(robot, "right_hand", mask="position"), stiffness=100.0)
     levels = [[AccelerationTask(ComTask(robot), stiffness=100.0), AccelerationTask(FrameTask(robot, "torso_2_link", mask="orientation"))],
               [hand], [AccelerationTask(PostureTask(robot, plant.q0), stiffness=30.0)]]  # fmt: skip
-    loop = PhysicalLoop(plant, InverseDynamics(robot, soles, levels), [hand])
+    loop = PhysicalLoop(plant, InverseDynamics(robot, soles, levels, joint_friction=False), [hand])
     plant.reset()
     nominal, snaps = loop.run(imp, 1.2, snapshot_at=[0.4])
     return plant, loop, imp, hand, nominal, snaps[0]
@@ -121,5 +121,8 @@ def test_bad_input(setup):
     plant, loop, imp, hand, _, _ = setup
     with pytest.raises(InputError, match="not an AccelerationTask"):
         PhysicalLoop(plant, loop.wbc, [AccelerationTask(FrameTask(plant.robot, "left_hand", mask="position"))])
+    with pytest.raises(InputError, match="already models the joint friction"):
+        PhysicalLoop(plant, InverseDynamics(plant.robot, loop.wbc.contacts, loop.wbc.levels), [hand], friction=JointFriction(plant.robot))
+    assert PhysicalLoop(plant, InverseDynamics(plant.robot, loop.wbc.contacts, loop.wbc.levels), [hand]).friction is None  # "auto"
     with pytest.raises(InputError, match="dimension"):
         loop.run(TrajectoryPolicy(np.zeros((1, 2)), 0.1), 0.01)

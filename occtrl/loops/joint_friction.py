@@ -20,8 +20,10 @@ class JointFriction:
     ``h`` (the measured velocity alone chatters around rest and, once stuck, never asks
     for the compensation), within a linear band of half-width ``ε``: at rest with no motion
     asked, nothing is added and the friction holds. Measured on Talos drawing the Snake
-    with the learned impedance (problem ``hsmm_wbc_talos``): hand RMS error 13 mm with
-    ``h = 1 ms``, 3 mm with ``h = 50 ms``, 0.5 mm on a plant without friction.
+    with the learned impedance (problem ``hsmm_wbc_talos``, first 3 s of the drawing): hand
+    RMS error 3.9 mm with ``h = 50 ms``, 11.9 mm with the inverse dynamics' own model on
+    the measured velocity (``InverseDynamics(joint_friction=True)``), 0.5 mm on a plant
+    without friction.
 
     Args:
         robot: the robot (its URDF damping and friction).

@@ -98,21 +98,29 @@ class PhysicalLoop:
     At every plant step (1 kHz) the driven tasks get the policy's reference at that time
     (the policy is asked again, from the measured frame positions and ``J v``, when its
     reference expires: at its own rate) and the inverse dynamics computes the torques the
-    plant applies, plus the compensation of the URDF's joint damping and dry friction
-    (:class:`JointFriction`, which the plant simulates and ``M v̇ + h`` leaves out), within
-    the torque limits; pushes act on the plant, falls end the run (:func:`occtrl.sim.run`).
+    plant applies, plus, when the inverse dynamics does not model them
+    (``InverseDynamics(joint_friction=False)``), the compensation of the URDF's joint damping
+    and dry friction (:class:`JointFriction`, with a look-ahead on the motion the inverse
+    dynamics asks for), within the torque limits; pushes act on the plant, falls end the
+    run (:func:`occtrl.sim.run`). For compliant tasks the look-ahead matters: Talos drawing
+    the Snake with the learned impedance (``hsmm_wbc_talos``) tracks to 3.9 mm RMS with it,
+    11.9 mm with the inverse dynamics' own friction model (measured velocity only).
 
     Args:
         plant: the :class:`~occtrl.sim.MujocoPlant`.
         wbc: the :class:`~occtrl.inverse_dynamics.InverseDynamics` on ``plant.robot``.
         tasks: the driven :class:`~occtrl.inverse_dynamics.AccelerationTask` (each wrapping
             a FrameTask with mask ``"position"``), in the order of the policy's task space.
-        friction: a :class:`JointFriction` (default ``"urdf"``: the robot's, default
-            look-ahead), or None for none.
+        friction: ``"auto"`` (the robot's :class:`JointFriction` unless the inverse dynamics
+            models the friction itself), a :class:`JointFriction`, or None for none.
+
+    Raises:
+        InputError: a plant/inverse dynamics mismatch, tasks not in the hierarchy, or the
+            friction compensated twice (a JointFriction and ``wbc.joint_friction``).
     """
 
     def __init__(self, plant: MujocoPlant, wbc: InverseDynamics, tasks: Sequence[AccelerationTask],
-                 friction: JointFriction | None | str = "urdf") -> None:  # fmt: skip
+                 friction: JointFriction | None | str = "auto") -> None:  # fmt: skip
         if not isinstance(plant, MujocoPlant) or not isinstance(wbc, InverseDynamics):
             raise InputError("PhysicalLoop: expected an occtrl.sim.MujocoPlant and an occtrl.inverse_dynamics.InverseDynamics")
         if wbc.robot is not plant.robot:
@@ -126,9 +134,15 @@ class PhysicalLoop:
         self.points = FramePoints(plant.robot, self.frames)
         self.slices = [slice(3 * i, 3 * i + 3) for i in range(len(self.tasks))]
         self.driven_levels = driven_levels(wbc.levels, self.tasks)
-        self.friction = JointFriction(plant.robot) if friction == "urdf" else friction
-        if isinstance(self.friction, str) or not (self.friction is None or isinstance(self.friction, JointFriction)):
-            raise InputError(f"PhysicalLoop: friction must be 'urdf', a JointFriction or None, got {friction!r}")
+        modelled = bool(getattr(wbc, "joint_friction", False))
+        if friction == "auto":
+            friction = None if modelled else JointFriction(plant.robot)
+        if not (friction is None or isinstance(friction, JointFriction)):
+            raise InputError(f"PhysicalLoop: friction must be 'auto', a JointFriction or None, got {friction!r}")
+        if friction is not None and modelled:
+            raise InputError("PhysicalLoop: the inverse dynamics already models the joint friction (joint_friction=True); "
+                             "pass friction=None or build it with joint_friction=False")  # fmt: skip
+        self.friction = friction
 
     def check_gains(self, ref: TaskReference) -> None:
         """A reference's gains must not couple two driven tasks (each task holds its own block)."""
