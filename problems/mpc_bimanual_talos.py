@@ -38,7 +38,7 @@ from occtrl.viz.plots import plt, save_figure
 from ._domains import POSITIVE, SEED
 
 NAME = "mpc_bimanual_talos"
-DESCRIPTION = "TP-GMM Reference -> task-space MPC replanning every step -> strict IK on Talos; moving object, torso push"
+DESCRIPTION = "TP-GMM Reference -> task-space MPC replanning every step -> inverse dynamics on MuJoCo Talos (or strict IK); moving object, torso push"
 
 DT = 0.02  # control step, s
 HALF_WIDTH = 0.20  # half the box width: grasp points at ±HALF_WIDTH on the object's y axis, m
