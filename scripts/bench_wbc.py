@@ -41,7 +41,6 @@ import os  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import time  # noqa: E402
-from collections import Counter  # noqa: E402
 
 import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
 import numpy as np  # noqa: E402
@@ -94,47 +93,55 @@ def recorded_states(plant: MujocoPlant, duration: float, impulse: float) -> tupl
     return tr.t, np.hstack([tr.q, tr.v])
 
 
-def replay(plant: MujocoPlant, options: dict, t: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, Counter]:
-    """Per-step CPU and wall seconds of a fresh WBC stepping through the recorded states."""
+def replay(plant: MujocoPlant, options: dict, t: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Per-step CPU and wall seconds of a fresh WBC stepping through the recorded states,
+    and each step's route."""
     wbc, hand = wbc_stack(plant, **options)
     before = hand_circle(plant, hand)
-    cpu, wall, routes = np.empty(len(t)), np.empty(len(t)), Counter()
+    cpu, wall, routes = np.empty(len(t)), np.empty(len(t)), []
     for k, (tk, x) in enumerate(zip(t, X)):
         before(tk)
         c0, w0 = time.thread_time(), time.perf_counter()
         wbc(tk, x)
         cpu[k], wall[k] = time.thread_time() - c0, time.perf_counter() - w0
-        routes[wbc.info.route] += 1
+        routes.append(wbc.info.route)
     return cpu, wall, routes
 
 
 VARIANTS = {
-    "closed form + QPs on (v, f) (default)": {},
-    "QPs only, on (v, f)": {"fast_path": False},
-    "QPs only, nullspace (z, 32 variables)": {"formulation": "nullspace", "fast_path": False},
+    "default: closed form, QPs on z": {},
+    "QPs only, on z (nullspace, 32 variables)": {"fast_path": False},
+    "QPs only, on (v, f)": {"formulation": "reduced", "fast_path": False},
     "QPs only, on (v, f, tau)": {"formulation": "full", "fast_path": False},
+    "closed form, QPs on (v, f)": {"formulation": "reduced"},
 }
 
 
 def step_table(plant: MujocoPlant, repeat: int) -> dict:
     t, X = recorded_states(plant, 1.5, 30.0)
-    per = {name: {"cpu": [], "wall": [], "p90": [], "routes": Counter()} for name in VARIANTS}
+    per = {name: {"cpu": [], "wall": [], "p90": [], "by_route": {}} for name in VARIANTS}
     for r in range(repeat):
         for name, options in VARIANTS.items():
             cpu, wall, routes = replay(plant, options, t, X)
-            per[name]["cpu"].append(np.median(cpu))
-            per[name]["wall"].append(np.median(wall))
-            per[name]["p90"].append(np.percentile(cpu, 90))
-            per[name]["routes"] = routes
+            p = per[name]
+            p["cpu"].append(np.median(cpu))
+            p["wall"].append(np.median(wall))
+            p["p90"].append(np.percentile(cpu, 90))
+            routes = np.array(routes)
+            for route in np.unique(routes):
+                p["by_route"].setdefault(str(route), []).append((int(np.sum(routes == route)), float(np.median(cpu[routes == route]))))
         print(f"  replay {r + 1}/{repeat}", file=sys.stderr, flush=True)
-    print(f"\nWBC step on Talos (2 soles, 3 levels: [CoM, torso] > [hand] > [posture]), {len(t)} recorded states, "
-          f"median of {repeat} replays; budget 1 ms (1 kHz)")  # fmt: skip
-    print(f"{'variant':40s} {'CPU [ms]':>9s} {'p90 CPU':>8s} {'wall [ms]':>10s} {'CPU/budget':>11s}  routes")
+    print(f"\nWBC step on Talos (2 soles, 3 levels: [CoM, torso] > [hand] > [posture]), {len(t)} recorded states "
+          f"(0.5 s standing, then a 30 N·s push), median of {repeat} replays; budget 1 ms (1 kHz)")  # fmt: skip
+    print(f"{'variant':42s} {'CPU [ms]':>9s} {'p90 CPU':>8s} {'wall [ms]':>10s} {'CPU/budget':>11s}  steps x median CPU [ms] per route")
     out = {}
     for name, p in per.items():
         cpu, wall, p90 = statistics.median(p["cpu"]), statistics.median(p["wall"]), statistics.median(p["p90"])
-        print(f"{name:40s} {1e3 * cpu:9.3f} {1e3 * p90:8.3f} {1e3 * wall:10.3f} {cpu / 1e-3:11.2f}  {dict(p['routes'])}")
-        out[name] = {"cpu_ms": 1e3 * cpu, "p90_cpu_ms": 1e3 * p90, "wall_ms": 1e3 * wall, "routes": dict(p["routes"])}
+        routes = {k: (v[-1][0], 1e3 * statistics.median(c for _, c in v)) for k, v in p["by_route"].items()}
+        note = ", ".join(f"{k} {n} x {c:.3f}" for k, (n, c) in sorted(routes.items(), key=lambda kv: -kv[1][0]))
+        print(f"{name:42s} {1e3 * cpu:9.3f} {1e3 * p90:8.3f} {1e3 * wall:10.3f} {cpu / 1e-3:11.2f}  {note}")
+        by_route = {k: {"steps": n, "cpu_ms": c} for k, (n, c) in routes.items()}
+        out[name] = {"cpu_ms": 1e3 * cpu, "p90_cpu_ms": 1e3 * p90, "wall_ms": 1e3 * wall, "routes": by_route}
     return out
 
 

@@ -43,6 +43,11 @@ FORMULATIONS: dict[str, type[Formulation]] = {"nullspace": NullspaceFormulation,
 SOLVERS = ("daqp", "qpoases")
 #: largest share of a joint's effort its modelled Coulomb friction may take
 COULOMB_SHARE = 0.5
+#: a level whose residual exceeds this share of its right-hand side is taken as relaxed when
+#: choosing the next step's route (the cascade's damping leaves ~1e-4 on achievable levels)
+RELAXED_CLEARLY = 1e-3
+#: while a higher level is relaxed, the routes that pin every level are still tried once in so many steps
+PROBE_EVERY = 20
 #: hard groups relaxed, in this order, when the hard constraints cannot all hold
 RELAX_ORDER = ("joint_limits", "torque_limits")
 
@@ -123,9 +128,12 @@ class InverseDynamics:
             slope F / friction_velocity is a negative damping near rest; at 0.01-0.05 rad/s
             the arms chatter and the soles creep (30 um in 3 s), at 0.1 they hold (3 um).
         fast_path: first try the closed form of the pinned route (exact when the higher
-            levels are achievable: :func:`solve_pinned_closed_form`), then level 0 by a QP
-            and the lower levels by a primal active set (:func:`solve_primal_cascade`),
-            then every level by the QPs of :func:`occtrl.qp.solve_hierarchy`.
+            levels are achievable: :func:`solve_pinned_closed_form`; skipped for a few steps
+            after a step with a relaxed higher level), then the QPs of
+            :func:`occtrl.qp.solve_hierarchy` (rescued by :func:`solve_primal_cascade` when a
+            lower level's QP fails). Measured on pushed Talos states: the QP cascade 1.3 ms
+            a step, the primal cascade after the relaxed levels' QPs 3.3 ms (Python active
+            set), so the latter only rescues.
         feasibility_tol: a level whose residual exceeds ``feasibility_tol (1 + |b|)`` is
             reported relaxed.
 
@@ -282,15 +290,21 @@ class InverseDynamics:
         occtrl.qp on the chosen formulation (the primal cascade when one of their lower
         levels fails), relaxing hard groups when they cannot all hold."""
         ws = self.workspace
-        if self.fast_path:
+        # a higher level clearly relaxed at the last step is most likely relaxed again: then
+        # skip the routes that pin every higher level (closed form, pinned QP), which would
+        # fail, but for one step in PROBE_EVERY
+        ws.probe = (ws.probe + 1) % PROBE_EVERY
+        pin_all = not ws.last_relaxed_above or ws.probe == 0
+        if self.fast_path and pin_all:
             fast.assemble(d)
             res, ws.working_set = solve_pinned_closed_form(fast.levels, fast.hard, self.damping, fast.metric, working_set=ws.working_set)
             if res is not None:
                 return res, (), fast
-        if form is not fast or not self.fast_path:
+        elif form is fast:
+            fast.assemble(d)
+        if form is not fast:
             form.assemble(d)
-        # a relaxed level at the last step: most likely again, skip the QP that pins every level
-        ws.qps.pinned_first = ws.last_route not in ("cascade", "primal_cascade")
+        ws.qps.pinned_first = pin_all
         res = solve_hierarchy(form.levels, form.hard, ws.qps, self.damping, form.metric)
         if res.ok:
             return res, (), form
@@ -370,7 +384,9 @@ class InverseDynamics:
                 r += 6
         for a in (tau, dv, local, world):
             a.flags.writeable = False
-        ws.last_tau, ws.last_route = tau, route
+        ws.last_tau = tau
+        ws.last_relaxed_above = route != "failed" and any(
+            rs > RELAXED_CLEARLY * (1.0 + math.sqrt(b @ b)) for rs, b in zip(residuals[:-1], d.task_b))  # fmt: skip
         info = InverseDynamicsInfo(tau, dv, world, local, self._contact_names, active, tuple(residuals), errors, relaxed, hard_relaxed, dyn,
                                    status, route, solve_time, time.perf_counter() - t0)  # fmt: skip
         return tau, info

@@ -34,8 +34,8 @@ class InverseDynamicsInfo:
             lower level's QP failed and the answer keeps what the higher levels achieved:
             the hard constraints hold), ``"relaxed_hard"`` (hard_relaxed not empty) or
             ``"failed"`` (no usable answer: the previous torques were returned).
-        route: ``"closed_form"``, ``"primal_cascade"`` (level 0 by a QP, the rest by a
-            primal active set), ``"pinned"``, ``"cascade"`` (QPs) or ``"failed"``.
+        route: ``"closed_form"``, ``"primal_cascade"`` (the relaxed top levels by QPs, the
+            rest by a primal active set), ``"pinned"``, ``"cascade"`` (QPs) or ``"failed"``.
         solve_time: seconds in the hierarchy solve; step_time: seconds for the whole step.
     """
 

@@ -26,13 +26,15 @@ class InverseDynamicsWorkspace:
         state: kinematics and dynamics of the current (q, v) (one Pinocchio pass per step).
         qps: persistent QP solvers and buffers of the hierarchy.
         fallback_qps: those of the hierarchy with relaxed hard groups (rarely used).
-        top_qps: the level-0 QP of the primal cascade.
+        top_qps: the top levels' QPs of the primal cascade.
         steps: per set of active contacts (a tuple of bools), its StepData and formulations
             (the closed form's, the QPs'), built on first use.
         contact_poses: per contact, its pose when it was activated (None: taken at the next step).
         last_tau: the last torques returned (what a failed step returns again).
         working_set: the closed form's active rows at the last step (its next start).
-        last_route: the route of the last step (a cascade then skips the pinned QP next).
+        last_relaxed_above: whether a level above the last was relaxed at the last step (the
+            next step then goes to the cascade directly); probe: steps since the last try
+            of the routes that pin every level.
     """
 
     state: DynamicsState
@@ -43,7 +45,8 @@ class InverseDynamicsWorkspace:
     last_tau: np.ndarray
     steps: dict[tuple[bool, ...], Built] = field(default_factory=dict)
     working_set: dict[int, int] = field(default_factory=dict)
-    last_route: str = ""
+    last_relaxed_above: bool = False
+    probe: int = 0
 
     def step(self, active: tuple[bool, ...], build: Callable[[tuple[bool, ...]], Built]) -> Built:
         """The buffers and formulation of a contact set (``build`` makes them the first time)."""

@@ -103,3 +103,4 @@ def solve_pinned_closed_form(levels: Sequence[LevelRows], hard: HardConstraints,
         res = HierarchyResult(x, tuple(lv.residual(x) for lv in levels), (False,) * k, "solved", "closed_form", 0, time.perf_counter() - t0)
         return res, W
     return None, {}
+

@@ -2,8 +2,9 @@
 level starts where the higher levels left the point, so it stays feasible by construction.
 
 The rescue of a cascade whose lower level a dual active set declared infeasible (pins at a
-degenerate vertex); measured 2.3x slower than the QP cascade on pushed Talos states
-(scripts/bench_wbc.py), so not the first route."""
+degenerate vertex); measured 2.4x slower than the QP cascade on pushed Talos states even
+with the relaxed levels by QPs (scripts/bench_wbc.py: its active set is Python, DAQP's is
+C), so not the first route."""
 
 from __future__ import annotations
 
@@ -76,9 +77,9 @@ def _level(H: np.ndarray, g: np.ndarray, P: np.ndarray, G: np.ndarray, lo: np.nd
 
 
 def solve_primal_cascade(levels: Sequence[LevelRows], hard: HardConstraints, workspace: HierarchyWorkspace, damping: float,
-                         metric: np.ndarray, tol: float = 1e-9) -> HierarchyResult | None:  # fmt: skip
-    """Level 0 by the QPs of :func:`occtrl.qp.solve_hierarchy`, each lower level by a primal
-    active set from the point the levels above reached, or None.
+                         metric: np.ndarray, tol: float = 1e-9, split: int = 1) -> HierarchyResult | None:  # fmt: skip
+    """Levels ``[0, split)`` by the QPs of :func:`occtrl.qp.solve_hierarchy`, each lower
+    level by a primal active set from the point the levels above reached, or None.
 
     Level k minimises ``1/2 ||A_k x - b_k||² + 1/2 (mu + mu_k) ||x||²_M`` with every higher
     level's rows pinned at their values there (each one's optimum, unique in its rows) and
@@ -90,26 +91,28 @@ def solve_primal_cascade(levels: Sequence[LevelRows], hard: HardConstraints, wor
     of its working set or level 0's QP fails; the caller then solves every level by QPs.
 
     Args:
-        levels: the hierarchy (highest first; inequality rows only in level 0, which the
-            lower levels then keep at the slack level 0 reached).
+        levels: the hierarchy (highest first; inequality rows only in the top levels, which
+            the lower levels then keep at the slack reached).
         hard: hard constraints (no equalities: the nullspace formulation's).
         workspace: level 0's persistent QP solver.
         damping, metric: as :func:`occtrl.qp.solve_hierarchy`.
         tol: rows within ``tol (1 + |bound|)`` of a bound are active.
+        split: the number of top levels solved by QPs (1 <= split < len(levels); the
+            relaxed ones: the primal active set pays for every row it meets on its way).
     """
     t0 = time.perf_counter()
-    if hard.n_eq or any(lv.n_in for lv in levels[1:]):
+    if hard.n_eq or any(lv.n_in for lv in levels[split:]):
         return None
-    top = solve_hierarchy(levels[:1], hard, workspace, damping, metric)
+    top = solve_hierarchy(levels[:split], hard, workspace, damping, metric)
     if not top.ok:
         return None
     x = np.array(top.x)
     G, lo, up = _rows(hard, ())
-    if levels[0].n_in:  # level 0's inequalities keep the slack they reached
-        top_G = levels[0].G
-        G, lo, up = np.vstack([G, top_G]), np.r_[lo, np.full(top_G.shape[0], -np.inf)], np.r_[up, np.maximum(levels[0].h, top_G @ x)]
-    pins = [levels[0].A]
-    for lv in levels[1:]:
+    for lv in levels[:split]:  # the top levels' inequalities keep the slack they reached
+        if lv.n_in:
+            G, lo, up = np.vstack([G, lv.G]), np.r_[lo, np.full(lv.n_in, -np.inf)], np.r_[up, np.maximum(lv.h, lv.G @ x)]
+    pins = [lv.A for lv in levels[:split]]
+    for lv in levels[split:]:
         H = lv.A.T @ lv.A
         H += (damping + lv.damping) * metric
         P = np.vstack(pins)
