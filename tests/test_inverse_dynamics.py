@@ -270,3 +270,20 @@ def test_bad_input(robot):
     v[4] = np.nan
     with pytest.raises(InputError, match="non-finite"):
         wbc.step(robot.q0, v)
+
+
+def test_knows_robots_tasks_and_qp_only():
+    """The package imports occtrl.robots, occtrl.ik and occtrl.qp, never the simulator, the
+    models or the controllers (the sole geometry arrives as data)."""
+    import ast
+    from pathlib import Path
+
+    import occtrl.inverse_dynamics as pkg
+
+    for path in Path(pkg.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 2 and node.module:
+                assert node.module.split(".")[0] in ("ik", "qp", "robots", "exceptions", "_validation"), (path.name, node.module)
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names] + [getattr(node, "module", None) or ""]
+                assert not any(n.startswith(("occtrl.sim", "occtrl.models", "occtrl.control", "mujoco")) for n in names), path.name

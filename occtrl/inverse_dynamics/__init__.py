@@ -42,10 +42,16 @@ API (stable)::
 ``local_wrenches``, per-level ``residuals`` and ``relaxed`` flags, ``hard_relaxed``,
 ``dynamics_residual``, ``status``, ``route``, ``solve_time`` and ``step_time``.
 
-Formulations (``formulation=``): ``"nullspace"`` (default; the contact and base-dynamics
-equalities eliminated by an orthonormal basis, τ by the actuated rows: 32 variables on
-Talos and no equality in the QPs), ``"reduced"`` (v̇, f with the equalities in the QPs) and
-``"full"`` (v̇, f, τ): the same answer, compared in ``scripts/bench_wbc.py``.
+Routes and formulations: a closed form answers while every level above the last is
+achievable (:func:`solve_pinned_closed_form`: the contact and base-dynamics equalities
+eliminated by an orthonormal nullspace basis, 32 variables on Talos, an active set of the
+inequality rows); otherwise the strict hierarchy of QPs of :func:`occtrl.qp.solve_hierarchy`
+on ``formulation=`` ``"nullspace"`` (default; the same 32 variables, no equality),
+``"reduced"`` (v̇, f) or ``"full"`` (v̇, f, τ), the same answer; a degenerate lower level
+that the dual active set declares infeasible is solved by a primal active set
+(:func:`solve_primal_cascade`). Measured in ``scripts/bench_wbc.py`` (CPU per step, Talos,
+pushed): closed form 0.48 ms, QPs on the nullspace 1.4 ms, on (v̇, f) 2.5 ms, on (v̇, f, τ)
+6.7 ms: fewer variables and no equality rows for the dense dual active set.
 """
 
 from .acceleration_task import AccelerationTask, critical_damping
