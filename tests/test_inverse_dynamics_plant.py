@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from test_inverse_dynamics import equations_of_motion
 
 from occtrl.ik import ComTask, FrameTask, PostureTask
 from occtrl.inverse_dynamics import AccelerationTask, InverseDynamics, SoleContact
@@ -65,6 +66,9 @@ def test_stands_still_two_seconds(plant):
     infos = ctrl.infos
     assert all(i.status == "solved" for i in infos)
     assert max(i.dynamics_residual for i in infos) < 1e-8
+    for k in range(0, len(infos), 50):  # the equations of motion recomputed by crba / rnea (with the URDF's friction)
+        dyn, contact = equations_of_motion(plant.robot, tr.q[k], tr.v[k], infos[k])
+        assert np.abs(dyn).max() < 1e-8 and np.abs(contact).max() < 1e-8
     tau = np.array([i.tau for i in infos])
     assert np.all(np.abs(tau) <= wbc.effort_limit + 1e-12)
     np.testing.assert_array_equal(tr.tau, tau)  # the plant applied exactly what was asked
