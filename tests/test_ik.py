@@ -59,8 +59,15 @@ def test_lead_path_feet_polygon_hand_posture(robot):
 
 def test_strictness_unreachable_hand(robot):
     """Hand target 2 m away: the feet do not move (< 1e-6 m per step) and the hand ends as
-    close as the body allows (SLSQP from the final pose cannot improve it)."""
-    feet, hand = feet_and_hand(robot)
+    close as the body allows (SLSQP from the final pose cannot improve it).
+
+    The hand task has Levenberg-Marquardt damping, the IK's remedy for targets out of reach:
+    without it the full Gauss-Newton step enters a period-2 cycle at the workspace boundary
+    (dq flips sign at the velocity limits) wherever the trajectory first reaches it, which
+    rounding decides (measured: 0.493 m from the target with LAPACK's Cholesky in the QP,
+    0.518 m with the compiled kernel's; SLSQP's local optimum 0.492 m)."""
+    feet = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot")]
+    hand = FrameTask(robot, "right_hand", mask="position", lm_damping=0.1)
     ik = IK(robot, levels=[feet, [hand], [PostureTask(robot)]], mode="strict")
     q = robot.q0.copy()
     target = robot.frame_placement(q, "right_hand").translation + np.array([1.5, -1.0, 0.5])

@@ -21,8 +21,9 @@ from ..exceptions import InputError, JointLimitWarning, UnknownNameError
 from ..qp import QPProblem, make_solver
 from ..qp.level_rows import LevelRows, new_version
 from ..robots.robot import Robot
-from .ik_info import IKInfo
-from .ik_workspace import IKWorkspace, slot_kind, write_frame_rows
+from .frame_rows import POSE
+from .ik_info import IKInfo, StepRecord
+from .ik_workspace import IKWorkspace, slot_kind
 from .limits import JointPositionLimit, JointVelocityLimit, Limit
 from .solvers import HIERARCHIES, solve_nullspace, solve_strict, solve_weighted
 from .tasks import Task
@@ -235,7 +236,7 @@ class IK:
 
     def _prepare_plans(self) -> None:
         """Call every task's ``prepare`` (targets captured, hulls rebuilt) and re-lay the rows
-        when a task's size changed."""
+        when a task's size, or whether it is written by the frame rows, changed."""
         ws = self.workspace
         st = ws.state
         for tasks in self.levels:
@@ -247,53 +248,52 @@ class IK:
                 if sl.A.shape[0] != sl.task.dim:
                     stale = True
                     break
+            for sl in ws.slots:  # a weight set since: is the task still plain?
+                t = sl.task
+                if sl.version != t.weight_version:
+                    sl.version = t.weight_version
+                    if slot_kind(t) != sl.kind:
+                        stale = True
         if stale:
             ws.plans_for(self.levels)  # every level's rows re-laid in one block
 
-    def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
+    def _rows(self) -> list[LevelRows]:
         """Linearise every task into its level's preallocated rows (one slot per task, views
-        of the level's buffers). Unit-weight frame tasks are written inline
-        (:func:`~occtrl.ik.ik_workspace.write_frame_rows`): the hot path of a step."""
+        of the stacked block): the plain frame and CoM tasks in one pass
+        (:class:`~occtrl.ik.frame_rows.FrameRows`), the others by their ``write_rows``."""
         self._prepare_plans()
         ws = self.workspace
         st = ws.state
-        reuse = self._continuing and ws.e_next_valid  # level 0's errors at this q: measured by the last step
-        ws.e_next_valid = False
-        errors = []
-        for k, plan in enumerate(ws.plans):
-            errs = []
-            lm, r0, a_changed = 0.0, 0, False
-            for sl in plan:
+        ws.frames.write()
+        changed = list(ws.frame_levels)
+        for sl in ws.generic:
+            t = sl.task
+            if t.constant_rows and t.equality and sl.rows_version == t.weight_version:
+                t.write_rhs(st, sl.b)  # A holds the constant rows written before
+            else:
+                changed[sl.level] = True
+                t.write_rows(st, sl.A, sl.b)
+                sl.rows_version = t.weight_version if t.constant_rows else -1
+        if ws.lm_slots:  # Levenberg-Marquardt: lm_damping ||S e||^2 per task, summed per level
+            for lv in ws.rows:
+                lv.damping = 0.0
+            for sl in ws.lm_slots:
                 t = sl.task
-                if sl.version != t.weight_version:
-                    sl.kind, sl.version = slot_kind(t), t.weight_version
-                b = sl.b
-                if k == 0 and t.equality:
-                    r0 += b.shape[0]
-                if sl.kind:
-                    a_changed = True
-                    write_frame_rows(sl, st, ws.e_next[r0 - 6 : r0] if reuse and k == 0 else None)
-                    if t.gain != 1.0:
-                        b *= t.gain
-                elif t.constant_rows and t.equality and sl.rows_version == t.weight_version:
-                    t.write_rhs(st, b)  # A holds the constant rows written before
-                else:
-                    a_changed = True
-                    t.write_rows(st, sl.A, b)
-                    sl.rows_version = t.weight_version if t.constant_rows else -1
-                    if not t.equality:
-                        errs.append(max(0.0, -float(b.min(initial=0.0))) / t.gain)  # worst violation
-                        continue
-                e2 = float(b @ b) / (t.gain * t.gain)
-                errs.append(math.sqrt(e2))
-                if t.lm_damping:
-                    lm += t.lm_damping * e2
-            lv = ws.rows[k]
-            lv.damping = lm
-            if a_changed or lv.A_version is None:  # constant rows (a posture level) keep their stamp
+                ws.rows[sl.level].damping += t.lm_damping * float(sl.b @ sl.b) / (t.gain * t.gain)
+        for k, lv in enumerate(ws.rows):
+            if changed[k] or lv.A_version is None:  # constant rows (a posture level) keep their stamp
                 lv.A_version = new_version()
-            errors.append(tuple(errs))
-        return ws.rows, tuple(errors)
+        return ws.rows
+
+    def _record(self, lo: np.ndarray, hi: np.ndarray) -> StepRecord:
+        """What the lazy reports of :class:`IKInfo` need, copied (before the level-0 rows are
+        shifted by the anticipated remainder)."""
+        ws = self.workspace
+        stack = ws.qps.stack
+        gains = tuple(tuple(t.gain for t in tasks) for tasks in self.levels)
+        b, h = stack.b.copy(), stack.h.copy()
+        b.flags.writeable = h.flags.writeable = False
+        return StepRecord(b, h, ws.layout, gains, lo, hi)
 
     def _bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The joint limits of this step as bounds on dq, written into the workspace."""
@@ -307,58 +307,31 @@ class IK:
 
     def _top_errors(self, e: np.ndarray, start: bool) -> None:
         """The level-0 equality tasks' errors into ``e`` (their rows' order): at the step's
-        start from the rows themselves where they are unit-weight frame rows (b = -gain e),
-        else (and at the end) from the kinematics of the current state."""
+        start from the rows themselves where the tasks are plain (b = -gain e), at the end
+        from the frame rows' pass at the new state (they write into ``e_next``); other tasks
+        from their ``compute_error``."""
         ws = self.workspace
-        st = ws.state
-        oMf = st.data.oMf
         if start:
-            sig = ws.top_signature
-            same = len(sig) == len(ws.top_slots)
-            if same:
-                for sl, (kind, gain) in zip(ws.top_slots, sig):
-                    if sl.kind != kind or sl.task.gain != gain:
-                        same = False
-                        break
-            if not same:  # which rows are plain frame rows, their gains
-                sig = tuple((sl.kind, sl.task.gain) for sl in ws.top_slots)
+            gains = [sl.task.gain for sl in ws.top_slots]
+            if gains != ws.top_gain_list:  # the rows' gains (fixed in most controllers)
                 r = 0
-                for sl in ws.plans[0]:
-                    if sl.task.equality:
-                        m = sl.A.shape[0]
-                        ws.top_plain[r : r + m] = sl.kind > 0
-                        ws.top_gains[r : r + m] = sl.task.gain
-                        r += m
-                ws.top_signature, ws.top_gain1 = sig, bool((ws.top_gains == 1.0).all())
-                ws.top_sizes = [(sl.kind, sl.A.shape[0]) for sl in ws.plans[0] if sl.task.equality]
-                ws.top_all_pose = all(k == 2 for k, _ in ws.top_sizes)
-                ws.top_generic = any(k == 0 for k, _ in sig)
+                for (_, m), g in zip(ws.top_sizes, gains):
+                    ws.top_gains[r : r + m] = g
+                    r += m
+                ws.top_gain_list, ws.top_gain1 = gains, all(g == 1.0 for g in gains)
             if ws.top_gain1:
                 np.negative(ws.rows[0].b, out=e)
             else:
                 np.divide(ws.rows[0].b, ws.top_gains, out=e)
                 np.negative(e, out=e)
-            if not ws.top_generic:
-                return
-        r = 0
-        for sl in ws.plans[0]:
-            t = sl.task
-            if not t.equality:
-                continue
-            m = sl.A.shape[0]
-            if sl.kind == 0:
-                e[r : r + m] = t.compute_error(st)
-            elif not start:  # kept for the next step's rows (valid while the target is the same)
-                M = oMf[t.frame_id]
-                if sl.kind == 2:
-                    sl.target = t._target_se3()
-                    sl.R_err = sl.target.actInv(M).rotation
-                    np.subtract(M.translation, t._p_target, out=e[r : r + 3])
-                    e[r + 3 : r + 6] = pin.log3(sl.R_err)
-                else:
-                    sl.target = t._p_target
-                    e[r : r + m] = (M.translation - t._p_target)[t._rows]
-            r += m
+        else:
+            ws.frames.errors()
+        if ws.top_generic:
+            r = 0
+            for sl, (kind, m) in zip(ws.top_slots, ws.top_sizes):
+                if not kind:
+                    e[r : r + m] = sl.task.compute_error(ws.state)
+                r += m
 
     def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows, pinned: bool = False) -> np.ndarray:
         """Keep the level-0 equality tasks where the step put them, to ``top_level_tol``.
@@ -368,9 +341,9 @@ class IK:
         at q_next (one kinematics pass, the one the next step starts from); where they miss the
         step's aim ``(1 - gain) e`` by more than the tolerance at a point 10 cm from a frame
         (position + 0.1 m x orientation error; task units for other tasks), q_next is
-        projected back by Gauss-Newton. The measured remainder rho of the unit-weight frame
-        tasks is also kept: the next step's rows anticipate it (``J dq = -gain e - rho``), so
-        held frames move at third order and the projection is rarely needed.
+        projected back by Gauss-Newton. The measured remainder rho of the plain tasks is also
+        kept: the next step's rows anticipate it (``J dq = -gain e - rho``), so held frames
+        move at third order and the projection is rarely needed.
         """
         ws = self.workspace
         e0, e1 = ws.e_start, ws.e_next
@@ -384,14 +357,14 @@ class IK:
         else:
             worst, r = 0.0, 0
             for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
-                if kind == 2:
+                if kind == POSE:
                     w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
                 else:
                     w = math.sqrt(sq[r : r + m].sum())
                 if w > worst:
                     worst = w
                 r += m
-        rho = ws.ff_next  # rho = e1 - e0 - J dq on the unit-weight frame rows (J dq = A dq there)
+        rho = ws.ff_next  # rho = e1 - e0 - J dq on the plain rows (J dq = A dq there)
         if pinned and ws.top_gain1 and not ws.top_generic:
             # the rows held exactly: J dq = -e0 - (the anticipation used), so rho = e1 + it
             if self._continuing:
@@ -402,8 +375,7 @@ class IK:
             np.subtract(e1, e0, out=rho)
             rho -= top.A @ dq
             rho *= ws.top_plain
-        ws.e_next_valid = worst <= self.top_level_tol  # the next step may start from e1
-        if not ws.e_next_valid:
+        if worst > self.top_level_tol:
             q_next = self._project_top_level(q_next)
         ws.ff_q = q_next.copy()
         return q_next
@@ -470,21 +442,21 @@ class IK:
             JointLimitWarning: q outside the limits (it is clamped first).
         """
         t0 = time.perf_counter()
-        if not (isinstance(dt, numbers.Real) and dt > 0 and math.isfinite(dt)):
+        if not (type(dt) is float or isinstance(dt, numbers.Real)) or not (dt > 0 and math.isfinite(dt)):
             raise InputError(f"IK.step: dt must be a positive number of seconds, got {dt!r}")
         q, clamped = self._check_q(q)
         ws = self.workspace
         ws.state.update(q)
-        rows, errors = self._rows()
+        rows = self._rows()
         top = rows[0]
+        lo, hi = self._bounds(dt)
+        record = self._record(lo.copy(), hi.copy())
         hold = self.correct_top_level and top.n_eq > 0
         if hold:
-            ws.prepare_top(top.n_eq)
             self._top_errors(ws.e_start, start=True)
             # anticipate the remainder measured at the last step, when this step continues it
             if self._continuing:
                 top.b -= ws.ff_next
-        lo, hi = self._bounds(dt)
         t1 = time.perf_counter()
         dq, residuals, relaxed, ok, route = self._solve(rows, lo, hi)
         t2 = time.perf_counter()
@@ -502,14 +474,11 @@ class IK:
             q_next = self._hold_top_level(q_next, dq, top, pinned=route == "pinned")
         if residuals is None:
             residuals = [lv.residual(dq) for lv in rows]
-        tol = 1e-9
-        active = tuple(((dq <= lo + tol) | (dq >= hi - tol)).nonzero()[0].tolist())
         active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
         if relaxed is None or route == "daqp_hierarchical":
             relaxed = [lv.violation(dq) > 1e-7 for lv in rows]
         dq.flags.writeable = False
-        info = IKInfo(tuple(residuals), errors, tuple(relaxed), active, active_in, t2 - t1, time.perf_counter() - t0, ok, dq,
-                      clamped, route)  # fmt: skip
+        info = IKInfo(tuple(residuals), tuple(relaxed), active_in, t2 - t1, time.perf_counter() - t0, ok, dq, clamped, route, record)
         return q_next, info
 
     def __repr__(self) -> str:

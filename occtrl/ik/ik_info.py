@@ -2,19 +2,44 @@
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 
 @dataclass(frozen=True, eq=False)
+class StepRecord:
+    """What a step keeps for the reports computed on first request (copies: the IK's
+    buffers change at the next step).
+
+    Attributes:
+        b, h: the stacked equality and inequality right-hand sides of the levels (before the
+            level-0 remainder anticipation), read-only.
+        layout: per level, per task ``(equality, start, stop)`` rows in ``b`` or ``h``.
+        gains: per level, per task, its gain at the step.
+        lower, upper: the bounds on dq of the step, read-only.
+    """
+
+    b: np.ndarray
+    h: np.ndarray
+    layout: tuple[tuple[tuple[bool, int, int], ...], ...]
+    gains: tuple[tuple[float, ...], ...]
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class IKInfo:
-    """Report of :meth:`IK.step` (immutable: tuples and a read-only ``dq``).
+    """Report of :meth:`IK.step` (immutable: tuples and read-only arrays; ``task_errors`` and
+    ``active_bounds`` are computed on first access from the step's record).
 
     Attributes:
         residuals: per level, norm of its weighted equality error plus inequality violation
             after the step's linearised solve (units of the task errors).
-        task_errors: per level, the error norm of each task *before* the step.
+        task_errors: per level, the error norm of each task *before* the step (the weighted
+            error ``||S e||`` of an equality task, the worst violation of an inequality task).
         relaxed: per level, True when its constraints could not all hold and were relaxed
             in least squares.
         active_bounds: tangent indices whose joint bound (position or velocity) is active.
@@ -30,9 +55,7 @@ class IKInfo:
     """
 
     residuals: tuple[float, ...]
-    task_errors: tuple[tuple[float, ...], ...]
     relaxed: tuple[bool, ...]
-    active_bounds: tuple[int, ...]
     active_inequalities: tuple[tuple[int, ...], ...]
     solve_time: float
     step_time: float
@@ -40,3 +63,24 @@ class IKInfo:
     dq: np.ndarray = field(repr=False)
     clamped: bool = False
     route: str = ""
+    record: StepRecord | None = field(default=None, repr=False)
+
+    @functools.cached_property
+    def task_errors(self) -> tuple[tuple[float, ...], ...]:
+        rec = self.record
+        out = []
+        for level, gains in zip(rec.layout, rec.gains):
+            errs = []
+            for (equality, a, c), gain in zip(level, gains):
+                if equality:
+                    v = rec.b[a:c]
+                    errs.append(math.sqrt(float(v @ v)) / gain)
+                else:  # worst violation of G dq <= h at dq = 0
+                    errs.append(max(0.0, -float(rec.h[a:c].min(initial=0.0))) / gain)
+            out.append(tuple(errs))
+        return tuple(out)
+
+    @functools.cached_property
+    def active_bounds(self) -> tuple[int, ...]:
+        rec, dq, tol = self.record, self.dq, 1e-9
+        return tuple(((dq <= rec.lower + tol) | (dq >= rec.upper - tol)).nonzero()[0].tolist())

@@ -5,13 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from ..qp.hard_constraints import HardConstraints
 from ..qp.hierarchy import HierarchyWorkspace
 from ..qp.level_rows import LevelRows
 from ..qp.solver import QPSolver
 from ..robots.robot import Robot
+from .frame_rows import COM, POSE, POSITION, FrameRows
 from .robot_state import RobotState
 from .tasks.task import Task
 
@@ -23,11 +23,13 @@ class RowSlot:
     Attributes:
         task: the task.
         A, b: views (dim, nv), (dim,) of the level's equality (or inequality) rows.
-        kind: 2 a unit-weight full-pose frame task, 1 a unit-weight position frame task (both
-            written inline by the IK), 0 any other task (its ``write_rows``).
+        kind: 2 a unit-weight full-pose frame task, 1 a unit-weight position frame task, 3 a
+            unit-weight centre-of-mass task (written together by :class:`FrameRows`), 0 any
+            other task (its ``write_rows``).
         version: the task's ``weight_version`` when ``kind`` was decided.
-        target, R_err: a level-0 frame task's target and rotation error measured at the end of
-            the last step (the next step starts there: its rows reuse them).
+        rows_version: the ``weight_version`` of constant rows already in A (-1: none).
+        level: the level's index.
+        row0: its first row in the stacked equality (or inequality) block.
     """
 
     task: Task
@@ -35,51 +37,20 @@ class RowSlot:
     b: np.ndarray
     kind: int
     version: int
-    rows_version: int = -1  # the weight_version of constant rows already in A (-1: none)
-    target: object = None  # the target the errors below were measured for (level 0)
-    R_err: np.ndarray | None = None  # R*' R at the last step's end (level-0 pose tasks)
+    rows_version: int = -1
+    level: int = 0
+    row0: int = 0  # its first row in the stacked equality (or inequality) block
 
 
 def slot_kind(task: Task) -> int:
-    """2 / 1 for the frame tasks the IK writes inline (pose / position), else 0."""
-    from .tasks import FrameTask
+    """The :class:`FrameRows` kind of a task (2 pose, 1 position, 3 centre of mass), else 0."""
+    from .tasks import ComTask, FrameTask
 
     if isinstance(task, FrameTask) and task._plain:
-        return 1 if task._position_only else 2
+        return POSITION if task._position_only else POSE
+    if type(task) is ComTask and task._unit_weight:
+        return COM
     return 0
-
-
-def write_frame_rows(sl: RowSlot, st: RobotState, e_measured: np.ndarray | None) -> None:
-    """A unit-weight frame task's rows, in place (gain 1; the caller scales b by the gain).
-
-    Position (kind 1): ``A`` the world-aligned linear Jacobian rows, ``b = p* - p``. Pose
-    (kind 2): :func:`~occtrl.ik.tasks.frame_task.pose_error_jacobian` written into the slot;
-    with ``e_measured`` (the pose error the last step measured at this configuration, for the
-    same target) its error and rotation error are reused."""
-    t, A, b = sl.task, sl.A, sl.b
-    oMf = st.data.oMf
-    if sl.kind == 1:
-        rows = t._rows
-        J = pin.getFrameJacobian(st.model, st.data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        if rows.size == 3:
-            np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
-            A[...] = J[:3]
-        else:
-            b[...] = (t._p_target - oMf[t.frame_id].translation)[rows]
-            A[...] = J[rows]
-        return
-    M = oMf[t.frame_id]
-    J = st.local_jacobian(t.frame_id)
-    np.matmul(M.rotation, J[:3], out=A[:3])
-    if e_measured is not None and sl.target is t._T_target:
-        np.matmul(pin.Jlog3(sl.R_err), J[3:], out=A[3:])
-        np.negative(e_measured, out=b)
-        return
-    R_err = t._target_se3().actInv(M).rotation
-    np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
-    np.subtract(t._p_target, M.translation, out=b[:3])
-    b[3:] = pin.log3(R_err)
-    np.negative(b[3:], out=b[3:])
 
 
 @dataclass(eq=False)
@@ -93,13 +64,17 @@ class IKWorkspace:
         hard: the joint limits of the step as bounds on dq (arrays rewritten in place).
         qps: persistent QP solvers and buffers of the strict and weighted modes.
         projector: the bounded QP of the top-level projection (set up on first use).
-        drift_data: Pinocchio data of the second-order motion estimate.
+        frames: the rows of the plain frame and CoM tasks of every level (one pass).
+        generic: the other slots, level by level.
+        lm_slots: the slots of tasks with Levenberg-Marquardt damping.
         ff_next: level-0 right-hand-side correction anticipating the held frames' second-order
             motion (rows of level 0), measured at the last step.
         ff_q: the configuration the last step returned (the correction applies from there).
-        e_start, e_next: the level-0 equality errors at the start and the end of a step.
-        top_gains, top_plain: per level-0 row, its task's gain, and 1 for unit-weight frame
-            rows (where the remainder is anticipated), else 0.
+        e_start, e_next: the level-0 equality errors at the start and the end of a step
+            (``frames`` writes the end errors of the plain level-0 slots into ``e_next``).
+        top_gains, top_plain: per level-0 row, its task's gain, and 1 for the rows of plain
+            tasks (where the remainder is anticipated), else 0.
+        top_slots, top_sizes: the level-0 equality slots, their ``(kind, rows)``.
     """
 
     state: RobotState
@@ -108,8 +83,10 @@ class IKWorkspace:
     hard: HardConstraints
     qps: HierarchyWorkspace
     projector: QPSolver | None = None
-    drift_data: pin.Data | None = None
-    zero_v: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    frames: FrameRows | None = None
+    generic: list[RowSlot] = field(default_factory=list)
+    lm_slots: list[RowSlot] = field(default_factory=list)
+    frame_levels: tuple[bool, ...] = ()
     ff_next: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ff_q: np.ndarray | None = None
     e_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -118,63 +95,72 @@ class IKWorkspace:
     top_plain: np.ndarray = field(default_factory=lambda: np.zeros(0))
     top_gain1: bool = True
     top_generic: bool = False
-    top_signature: tuple = ()
+    top_gain_list: list[float] = field(default_factory=list)
     top_sizes: list = field(default_factory=list)
-    e_next_valid: bool = False
-    varying: list = field(default_factory=list)
     top_slots: list = field(default_factory=list)
     top_all_pose: bool = False
+    varying: list = field(default_factory=list)
+    slots: list = field(default_factory=list)
+    layout: tuple = ()
 
     @classmethod
     def create(cls, robot: Robot, n_levels: int, solver: str, pinned_first: bool, box_first: bool = True) -> IKWorkspace:
         nv = robot.nv
         hard = HardConstraints.bounds(np.full(nv, -np.inf), np.full(nv, np.inf))
         return cls(RobotState(robot), [LevelRows.empty(nv) for _ in range(n_levels)], [None] * n_levels, hard,
-                   HierarchyWorkspace(solver, options=solver_options(solver), pinned_first=pinned_first, equality_box=box_first),
-                   drift_data=robot.model.createData(), zero_v=np.zeros(nv))  # fmt: skip
-
-    def prepare_top(self, me: int) -> None:
-        """Size the level-0 buffers for ``me`` equality rows (kept while the size holds)."""
-        if self.e_start.shape != (me,):
-            self.ff_next, self.e_start, self.e_next = np.zeros(me), np.zeros(me), np.zeros(me)
-            self.top_gains, self.top_plain = np.ones(me), np.zeros(me)
-            self.ff_q = None
-            self.top_signature = ()
-
-    def level_rows(self, k: int, me: int, mi: int) -> LevelRows:
-        """Level k's rows sized (me, mi) (reallocated only when a size changes)."""
-        lv = self.rows[k]
-        if lv.n_eq != me or lv.n_in != mi:
-            lv = self.rows[k] = LevelRows.empty(self.state.nv, me, mi)
-        return lv
+                   HierarchyWorkspace(solver, options=solver_options(solver), pinned_first=pinned_first, equality_box=box_first))  # fmt: skip
 
     def plans_for(self, levels: list[list[Task]]) -> None:
-        """Every level's slots for the tasks' current sizes (``prepare`` has been called): the
-        rows are views of the hierarchy workspace's stacked block (see
-        :meth:`~occtrl.qp.hierarchy.HierarchyWorkspace.level_rows`)."""
+        """Every level's slots for the tasks' current sizes and kinds (``prepare`` has been
+        called): the rows are views of the hierarchy workspace's stacked block (see
+        :meth:`~occtrl.qp.hierarchy.HierarchyWorkspace.level_rows`), the plain tasks written
+        by one :class:`FrameRows`, the level-0 error buffers sized."""
         sizes = [(sum(t.dim for t in ts if t.equality), sum(t.dim for t in ts if not t.equality)) for ts in levels]
         self.rows = list(self.qps.level_rows(self.state.nv, sizes))
         for k, tasks in enumerate(levels):
-            self.plan(k, tasks)
-        self.varying = [sl for p in self.plans for sl in p if not sl.task.fixed_dim]
-        self.top_slots = [sl for sl in self.plans[0] if sl.task.equality]
-        self.top_signature = ()
+            self.plans[k] = self._plan(k, tasks)
+        self.slots = [sl for p in self.plans for sl in p]
+        self.varying = [sl for sl in self.slots if not sl.task.fixed_dim]
+        self.generic = [sl for sl in self.slots if not sl.kind]
+        self.lm_slots = [sl for sl in self.slots if sl.task.lm_damping and sl.task.equality]
+        self.frame_levels = tuple(any(sl.kind for sl in p) for p in self.plans)
+        self.layout = tuple(tuple((sl.task.equality, sl.row0, sl.row0 + sl.b.shape[0]) for sl in p) for p in self.plans)
+        for lv in self.rows:
+            lv.damping = 0.0
+        self._plan_top()
 
-    def plan(self, k: int, tasks: list[Task]) -> list[RowSlot]:
+    def _plan_top(self) -> None:
+        """The level-0 buffers (errors, gains, anticipated remainder) and the frame rows
+        (whose level-0 slots write their end-of-step errors into ``e_next``)."""
+        me = self.rows[0].n_eq
+        if self.e_start.shape != (me,):
+            self.ff_next, self.e_start, self.e_next = np.zeros(me), np.zeros(me), np.zeros(me)
+            self.ff_q = None
+        self.top_gains, self.top_plain = np.ones(me), np.zeros(me)
+        self.top_slots = [sl for sl in self.plans[0] if sl.task.equality]
+        self.top_sizes = [(sl.kind, sl.A.shape[0]) for sl in self.top_slots]
+        self.top_all_pose = bool(self.top_sizes) and all(k == POSE for k, _ in self.top_sizes)
+        self.top_generic = any(k == 0 for k, _ in self.top_sizes)
+        self.top_gain_list = []  # gains not read yet (see IK._top_gains)
+        errors, r = {}, 0
+        for sl, (kind, m) in zip(self.top_slots, self.top_sizes):
+            self.top_plain[r : r + m] = kind > 0
+            errors[id(sl)] = self.e_next[r : r + m]
+            r += m
+        self.frames = FrameRows(self.state, [(sl.kind, sl.task, sl.A, sl.b, errors.get(id(sl))) for sl in self.slots if sl.kind])
+
+    def _plan(self, k: int, tasks: list[Task]) -> list[RowSlot]:
         """Level k's slots for the tasks' current sizes (``prepare`` has been called)."""
-        me = sum(t.dim for t in tasks if t.equality)
-        mi = sum(t.dim for t in tasks if not t.equality)
-        lv = self.level_rows(k, me, mi)
+        lv, stack = self.rows[k], self.qps.stack
         slots, re, ri = [], 0, 0
         for t in tasks:
             m = t.dim
             if t.equality:
-                slots.append(RowSlot(t, lv.A[re : re + m], lv.b[re : re + m], slot_kind(t), t.weight_version))
+                slots.append(RowSlot(t, lv.A[re : re + m], lv.b[re : re + m], slot_kind(t), t.weight_version, level=k, row0=stack.eq[k] + re))
                 re += m
             else:
-                slots.append(RowSlot(t, lv.G[ri : ri + m], lv.h[ri : ri + m], 0, t.weight_version))
+                slots.append(RowSlot(t, lv.G[ri : ri + m], lv.h[ri : ri + m], 0, t.weight_version, level=k, row0=stack.ineq[k] + ri))
                 ri += m
-        self.plans[k] = slots
         return slots
 
 

@@ -36,9 +36,21 @@ class ComTask(Task):
         self._rows = np.flatnonzero(m)
         r = self._rows
         self._sel = slice(int(r[0]), int(r[-1]) + 1) if np.all(np.diff(r) == 1) else r  # a view when contiguous
-        self.target: np.ndarray | None = None
+        self._target: np.ndarray | None = None
         if target is not None:
             self.set_target(target)
+
+    @property
+    def target(self) -> np.ndarray | None:
+        """Target (3,) in metres (None until set or captured; read-only: set a new one)."""
+        return self._target
+
+    @target.setter
+    def target(self, value: np.ndarray | None) -> None:
+        if value is not None:
+            value = np.array(value, dtype=float)
+            value.flags.writeable = False
+        self._target = value
 
     @property
     def dim(self) -> int:
@@ -46,11 +58,13 @@ class ComTask(Task):
 
     def set_target(self, target: Any) -> None:
         """New (3,) target position in metres (non-finite raises ``InputError``)."""
-        self.target = as_position(target, self.name)
+        p = as_position(target, self.name)  # a copy
+        p.flags.writeable = False
+        self._target = p
 
     def prepare(self, state: RobotState) -> None:
-        if self.target is None:
-            self.target = state.com().copy()
+        if self._target is None:
+            self.target = state.com()
 
     def compute_error(self, state: RobotState) -> np.ndarray:
         self.prepare(state)

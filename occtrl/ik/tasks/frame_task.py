@@ -73,6 +73,16 @@ def pose_drift(R: np.ndarray, R_target: np.ndarray, V: np.ndarray, a: np.ndarray
     return out
 
 
+def _frozen(value: np.ndarray | None) -> np.ndarray | None:
+    """A read-only float copy of a target (None stays None): the IK copies a target into its
+    own buffers only when it is a new array."""
+    if value is None:
+        return None
+    out = np.array(value, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
 class FrameTask(Task):
     """Drive a frame to a target pose; without a target, hold the pose it has at the first step.
 
@@ -123,21 +133,22 @@ class FrameTask(Task):
 
     @property
     def p_target(self) -> np.ndarray | None:
-        """Target position (3,) in metres (None until set or captured)."""
+        """Target position (3,) in metres (None until set or captured; a read-only array:
+        a new target is set, not written into the old one)."""
         return self._p_target
 
     @p_target.setter
     def p_target(self, value: np.ndarray | None) -> None:
-        self._p_target, self._T_target = value, None
+        self._p_target, self._T_target = _frozen(value), None
 
     @property
     def R_target(self) -> np.ndarray | None:
-        """Target rotation (3, 3) (None until set or captured)."""
+        """Target rotation (3, 3) (None until set or captured; read-only)."""
         return self._R_target
 
     @R_target.setter
     def R_target(self, value: np.ndarray | None) -> None:
-        self._R_target, self._T_target = value, None
+        self._R_target, self._T_target = _frozen(value), None
 
     def _target_se3(self) -> pin.SE3:
         """The target as a ``pinocchio.SE3`` (built once per change: SE3 algebra in C++ is
@@ -153,11 +164,13 @@ class FrameTask(Task):
     def set_target(self, target: Any) -> None:
         """New target: ``pinocchio.SE3`` / (4, 4) pose, (3,) position (orientation target kept)
         or (3, 3) rotation (position target kept). Non-finite values raise ``InputError``."""
-        p, R = split_target(target, self.name)
+        p, R = split_target(target, self.name)  # copies of the caller's arrays
         if p is not None:
-            self.p_target = p
+            p.flags.writeable = False
+            self._p_target, self._T_target = p, None
         if R is not None:
-            self.R_target = R
+            R.flags.writeable = False
+            self._R_target, self._T_target = R, None
 
     @property
     def target(self) -> pin.SE3 | None:
@@ -174,9 +187,9 @@ class FrameTask(Task):
         if self._p_target is None or self._R_target is None:
             M = self._pose(state)
             if self.p_target is None:
-                self.p_target = M.translation.copy()
+                self.p_target = M.translation  # the setter copies
             if self.R_target is None:
-                self.R_target = M.rotation.copy()
+                self.R_target = M.rotation
 
     def _full(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         self.prepare(state)

@@ -12,26 +12,39 @@ from ..robot_state import RobotState
 from .task import Task
 
 
-def convex_hull_2d(points: np.ndarray) -> np.ndarray:
-    """Vertices (H, 2) of the convex hull of ``points`` (N, 2), counter-clockwise
-    (Andrew's monotone chain; collinear points dropped: a turn whose cross product is below
-    1e-10 m^2, e.g. a corner 1 nm off a 10 cm edge, or 1e-8 rad out of line, makes no vertex, so that
-    the number of edges does not flicker with round-off motion of the feet)."""
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """z of (a - o) x (b - o): > 0 for a left (counter-clockwise) turn o -> a -> b."""
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def convex_hull_2d(points: np.ndarray, turn_tol: float = 1e-10) -> np.ndarray:
+    """Vertices (H, 2) of the convex hull of ``points`` (N, 2), counter-clockwise.
+
+    Andrew's monotone chain, exact (any strict left turn is kept, so points whose x differ
+    by round-off only are still chained correctly), then the vertices whose turn is below
+    ``turn_tol`` (m^2: a corner 1 nm off a 10 cm edge, or 1e-8 rad out of line) are dropped
+    one by one, so that the number of edges does not flicker with round-off motion of the feet.
+    """
     pts = points[np.lexsort((points[:, 1], points[:, 0]))]
 
     def half(seq: np.ndarray) -> list[np.ndarray]:
         out: list[np.ndarray] = []
         for p in seq:
-            while len(out) >= 2:
-                a, b = out[-2], out[-1]
-                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) > 1e-10:
-                    break
+            while len(out) >= 2 and _cross(out[-2], out[-1], p) <= 0.0:
                 out.pop()
             out.append(p)
         return out
 
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+    hull = half(pts)[:-1] + half(pts[::-1])[:-1]
+    dropped = True
+    while dropped and len(hull) > 3:
+        dropped = False
+        for i in range(len(hull)):
+            if _cross(hull[i - 1], hull[i], hull[(i + 1) % len(hull)]) <= turn_tol:
+                del hull[i]
+                dropped = True
+                break
+    return np.array(hull)
 
 
 class SupportPolygonTask(Task):
