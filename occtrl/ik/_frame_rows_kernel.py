@@ -15,7 +15,8 @@ addresses do not change while the ``Data`` lives):
   ``A = [J_v; Jlog3(R*' R) R' J_w]``, ``b = -gain [p - p*, log3(R*' R)]``;
 - centre-of-mass rows (kind 3): ``A = J_com[rows]``, ``b = gain (c* - c)[rows]``;
 
-and, for the hold check of the top level, the errors ``e`` themselves. ``log3`` and ``Jlog3``
+and, for the hold check of the top level, the errors ``e`` themselves and the largest miss
+of the step's aim. ``log3`` and ``Jlog3``
 are Pinocchio's (``spatial/log.hxx`` of pinocchio 3/4: the rotation renormalized first, the
 antisymmetric formula with its Taylor series below ``eps^(1/3)``, the three-axis formula
 near pi; ``Jlog3`` with its series below ``eps^(1/4)``), checked against ``pinocchio.log3``
@@ -45,6 +46,7 @@ typedef struct {
     double gain;
     double *A, *b;        /* rows (nrows x nv, row-major), right-hand sides (nrows) */
     double *e;            /* the error (nrows) for occtrl_frame_errors, or NULL */
+    const double *e0;     /* with e: the error at the step's start (nrows) */
 } frame_slot;
 
 typedef struct {
@@ -161,8 +163,11 @@ void occtrl_frame_rows(const frame_args *a) {
     for (int k = 0; k < a->n; ++k) slot_rows(a, a->slot + k);
 }
 
-/* The errors e = [p - p*, log3(R*' R)] (kind 2) or (p - p*)[rows] of the slots with e. */
-void occtrl_frame_errors(const frame_args *a) {
+/* The errors e = [p - p*, log3(R*' R)] (kind 2) or (p - p*)[rows] of the slots with e, and
+   the largest miss of the step's aim (1 - gain) e0 over them: |position| + 0.1 m |orientation|
+   for a pose, |e| otherwise (NaN when an error is NaN). */
+double occtrl_frame_errors(const frame_args *a) {
+    double worst = 0.0;
     for (int k = 0; k < a->n; ++k) {
         const frame_slot *s = a->slot + k;
         if (!s->e) continue;
@@ -174,7 +179,13 @@ void occtrl_frame_errors(const frame_args *a) {
         } else {
             for (int r = 0; r < s->nrows; ++r) s->e[r] = s->p[s->rows[r]] - s->pt[s->rows[r]];
         }
+        const double c = 1.0 - s->gain;
+        double sq[2] = {0.0, 0.0};
+        for (int r = 0; r < s->nrows; ++r) { const double m = s->e[r] - c * s->e0[r]; sq[s->kind == 2 && r >= 3] += m * m; }
+        const double w = sqrt(sq[0]) + 0.1 * sqrt(sq[1]);
+        if (w > worst || w != w) worst = w;
     }
+    return worst;
 }
 
 /* log3 and Jlog3 of a row-major rotation (the self-test's entry) */
@@ -193,7 +204,7 @@ class FrameSlot(ctypes.Structure):
         ("kind", ctypes.c_int), ("nrows", ctypes.c_int), ("rows", ctypes.c_int * 3), ("ncols", ctypes.c_int),
         ("cols", ctypes.c_void_p), ("p", ctypes.c_void_p), ("R", ctypes.c_void_p), ("pt", ctypes.c_void_p),
         ("Rt", ctypes.c_void_p), ("gain", ctypes.c_double), ("A", ctypes.c_void_p), ("b", ctypes.c_void_p),
-        ("e", ctypes.c_void_p),
+        ("e", ctypes.c_void_p), ("e0", ctypes.c_void_p),
     ]  # fmt: skip
 
 
@@ -204,9 +215,9 @@ class FrameArgs(ctypes.Structure):
 
 
 def declare(lib: ctypes.CDLL) -> None:
-    for name in ("occtrl_frame_rows", "occtrl_frame_errors"):
-        fn = getattr(lib, name)
-        fn.restype = None
+    lib.occtrl_frame_rows.restype = None
+    lib.occtrl_frame_errors.restype = ctypes.c_double
+    for fn in (lib.occtrl_frame_rows, lib.occtrl_frame_errors):
         fn.argtypes = [ctypes.c_void_p]  # the address of a FrameArgs
     lib.occtrl_log3_jlog3.restype = None
     lib.occtrl_log3_jlog3.argtypes = [ctypes.c_void_p] * 3

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -53,6 +54,14 @@ def error_numpy(kind: int, task, st: RobotState, e: np.ndarray) -> None:
         e[...] = (M.translation - task._p_target)[task._rows]
 
 
+def miss_measure(kind: int, miss: np.ndarray) -> float:
+    """How far a top-level task misses its aim: ``|position| + 0.1 m |orientation|`` for a
+    pose (a point 10 cm from the frame), ``|miss|`` otherwise (task units)."""
+    if kind == POSE:
+        return math.sqrt(float(miss[:3] @ miss[:3])) + 0.1 * math.sqrt(float(miss[3:] @ miss[3:]))
+    return math.sqrt(float(miss @ miss))
+
+
 class FrameRows:
     """Writes the rows of every plain frame and centre-of-mass task of an IK in one pass.
 
@@ -64,10 +73,11 @@ class FrameRows:
 
     Args:
         state: the IK's kinematics (the kernel reads its ``data`` in place).
-        slots: ``(kind, task, A, b, e)`` per task: kind 1 (position), 2 (pose), 3 (CoM); A, b
-            the views (rows, nv), (rows,) of the level's stacked rows it writes; e a (rows,)
-            view where :meth:`errors` writes its error (level 0), or None. The views must stay
-            valid while this object is used (the IK rebuilds it with its rows).
+        slots: ``(kind, task, A, b, e, e0)`` per task: kind 1 (position), 2 (pose), 3 (CoM);
+            A, b the views (rows, nv), (rows,) of the level's stacked rows it writes; e a
+            (rows,) view where :meth:`errors` writes its error (level 0), e0 the view of the
+            error at the step's start, or both None. The views must stay valid while this
+            object is used (the IK rebuilds it with its rows).
         kernel: use the compiled kernel when it is available.
     """
 
@@ -85,9 +95,10 @@ class FrameRows:
         st.com_jacobian()  # data.Jcom and data.com exist (their addresses are fixed)
         self._keep: list = [data.J]  # the arrays whose addresses the block holds
         self._pt, self._Rt = np.zeros((n, 3)), np.tile(np.eye(3), (n, 1, 1))
-        self._src: list = [[None, None] for _ in range(n)]  # the target arrays copied last
         self._cslots = (_k.FrameSlot * n)()
-        for i, (kind, task, A, b, e) in enumerate(self.slots):
+        self._items = [(i, kind, task, [None, None]) for i, (kind, task, *_) in enumerate(self.slots)]  # last copied targets
+        self._gains = [task.gain for _, task, *_ in self.slots]
+        for i, (kind, task, A, b, e, e0) in enumerate(self.slots):
             s = self._cslots[i]
             s.kind, s.nrows, s.gain = kind, b.shape[0], task.gain
             if kind == COM:
@@ -103,41 +114,40 @@ class FrameRows:
                 c = np.array(sorted(cols), dtype=np.intc)
                 s.ncols, s.cols = c.size, c.ctypes.data
                 self._keep.append(c)
-            rows = task._rows if kind != POSE else range(6)
-            for r, i_row in enumerate(rows):
-                if r < 3:
+            if kind != POSE:
+                for r, i_row in enumerate(task._rows):
                     s.rows[r] = int(i_row)
             s.p, s.R = p.ctypes.data, R.ctypes.data
             s.pt, s.Rt = self._pt[i].ctypes.data, self._Rt[i].ctypes.data
             s.A, s.b = A.ctypes.data, b.ctypes.data
-            s.e = e.ctypes.data if e is not None else None
-            self._keep += [p, R, A, b, e]
+            if e is not None:
+                s.e, s.e0 = e.ctypes.data, e0.ctypes.data
+            self._keep += [p, R, A, b, e, e0]
         self._com = any(kind == COM for kind, *_ in self.slots)
-        self._com_error = any(kind == COM and e is not None for kind, _, _, _, e in self.slots)
+        self._com_error = any(kind == COM and e is not None for kind, _, _, _, e, _ in self.slots)
         self._args = _k.FrameArgs(nv=model.nv, n=n, J=data.J.ctypes.data, slot=ctypes.addressof(self._cslots))
         self._address = ctypes.addressof(self._args)
-        self._sync()
 
     def _sync(self) -> None:
         """Copy the targets that are new arrays since the last step, and the gains."""
-        pt, Rt, src, cs = self._pt, self._Rt, self._src, self._cslots
-        for i, (kind, task, *_) in enumerate(self.slots):
-            s = src[i]
-            p = task.target if kind == COM else task._p_target
-            if p is not s[0]:
-                pt[i] = p
-                s[0] = p
-            if kind == POSE and task._R_target is not s[1]:
-                Rt[i] = s[1] = task._R_target
+        pt, Rt, cs, gains = self._pt, self._Rt, self._cslots, self._gains
+        for i, kind, task, last in self._items:
+            p = task._target if kind == COM else task._p_target
+            if p is not last[0]:
+                pt[i] = last[0] = p
+            if kind == POSE:
+                R = task._R_target
+                if R is not last[1]:
+                    Rt[i] = last[1] = R
             g = task.gain
-            if cs[i].gain != g:
-                cs[i].gain = g
+            if g != gains[i]:
+                gains[i] = cs[i].gain = g
 
     def write(self) -> None:
         """Every slot's rows at the state's configuration (tasks prepared: targets set)."""
         if self._lib is None:
             st = self.state
-            for kind, task, A, b, _ in self.slots:
+            for kind, task, A, b, _, _ in self.slots:
                 rows_numpy(kind, task, st, A, b)
             return
         self._sync()
@@ -145,18 +155,22 @@ class FrameRows:
             self.state._ensure_com()
         self._lib.occtrl_frame_rows(self._address)
 
-    def errors(self) -> None:
-        """The errors of the slots that have an error view, at the state's configuration."""
-        if self._lib is None:
-            st = self.state
-            for kind, task, _, _, e in self.slots:
-                if e is not None:
-                    error_numpy(kind, task, st, e)
-            return
-        self._sync()
-        if self._com_error:
-            self.state._ensure_com()
-        self._lib.occtrl_frame_errors(self._address)
+    def errors(self) -> float:
+        """The errors of the slots with an error view at the state's configuration (for the
+        targets and gains of the last :meth:`write`), and their largest :func:`miss_measure`
+        of the step's aim ``(1 - gain) e0`` (NaN when an error is)."""
+        if self._lib is not None:
+            if self._com_error:
+                self.state._ensure_com()
+            return self._lib.occtrl_frame_errors(self._address)
+        st, worst = self.state, 0.0
+        for kind, task, _, _, e, e0 in self.slots:
+            if e is not None:
+                error_numpy(kind, task, st, e)
+                w = miss_measure(kind, e - (1.0 - task.gain) * e0)
+                if w > worst or w != w:
+                    worst = w
+        return worst
 
 
 def _self_test_rows(lib: ctypes.CDLL, rng: np.random.Generator) -> bool:
@@ -184,18 +198,21 @@ def _self_test_rows(lib: ctypes.CDLL, rng: np.random.Generator) -> bool:
             tasks[0].set_target(pin.SE3(st.data.oMf[tasks[0].frame_id].rotation @ pin.exp3(np.array([0.0, 0.0, np.pi - 1e-6])), rng.standard_normal(3)))
             tasks[1].set_target(pin.exp3(rng.standard_normal(3)))
             tasks[2].set_target(rng.standard_normal(3))
-        A, b, e = np.zeros((off[-1], model.nv)), np.zeros(off[-1]), np.zeros(off[-1])
-        slots = [(k, t, A[off[i] : off[i + 1]], b[off[i] : off[i + 1]], e[off[i] : off[i + 1]]) for i, (k, t) in enumerate(zip(kinds, tasks))]
+        A, b, e, e0 = np.zeros((off[-1], model.nv)), np.zeros(off[-1]), np.zeros(off[-1]), rng.standard_normal(off[-1]) * 1e-3
+        slots = [(k, t, A[off[i] : off[i + 1]], b[off[i] : off[i + 1]], e[off[i] : off[i + 1]], e0[off[i] : off[i + 1]])
+                 for i, (k, t) in enumerate(zip(kinds, tasks))]  # fmt: skip
         fr = FrameRows(st, slots, kernel=False)
         fr._lib = lib
         fr._bind()
         fr.write()
-        fr.errors()
+        worst = fr.errors()
         A2, b2, e2 = np.zeros_like(A), np.zeros_like(b), np.zeros_like(e)
         for i, (k, t) in enumerate(zip(kinds, tasks)):
             rows_numpy(k, t, st, A2[off[i] : off[i + 1]], b2[off[i] : off[i + 1]])
             error_numpy(k, t, st, e2[off[i] : off[i + 1]])
-        if not (np.allclose(A, A2, rtol=1e-11, atol=1e-11) and np.allclose(b, b2, rtol=1e-11, atol=1e-11) and np.allclose(e, e2, rtol=1e-11, atol=1e-11)):
+        worst2 = max(miss_measure(k, e2[off[i] : off[i + 1]] - (1.0 - t.gain) * e0[off[i] : off[i + 1]]) for i, (k, t) in enumerate(zip(kinds, tasks)))
+        close = [np.allclose(x, y, rtol=1e-11, atol=1e-11) for x, y in ((A, A2), (b, b2), (e, e2), (worst, worst2))]
+        if not all(close):
             return False
     return True
 

@@ -21,7 +21,7 @@ from ..exceptions import InputError, JointLimitWarning, UnknownNameError
 from ..qp import QPProblem, make_solver
 from ..qp.level_rows import LevelRows, new_version
 from ..robots.robot import Robot
-from .frame_rows import POSE
+from .frame_rows import miss_measure
 from .ik_info import IKInfo, StepRecord
 from .ik_workspace import IKWorkspace, slot_kind
 from .limits import JointPositionLimit, JointVelocityLimit, Limit
@@ -290,10 +290,13 @@ class IK:
         shifted by the anticipated remainder)."""
         ws = self.workspace
         stack = ws.qps.stack
-        gains = tuple(tuple(t.gain for t in tasks) for tasks in self.levels)
-        b, h = stack.b.copy(), stack.h.copy()
-        b.flags.writeable = h.flags.writeable = False
-        return StepRecord(b, h, ws.layout, gains, lo, hi)
+        b = stack.b.copy()
+        b.flags.writeable = False
+        h = stack.h
+        if h.shape[0]:
+            h = h.copy()
+            h.flags.writeable = False
+        return StepRecord(b, h, ws.layout, tuple([t.gain for t in ws.tasks]), lo, hi, len(ws.rows))
 
     def _bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The joint limits of this step as bounds on dq, written into the workspace."""
@@ -305,33 +308,39 @@ class IK:
             lim.write_bounds(self.workspace.state, dt, lo, hi)
         return lo, hi
 
-    def _top_errors(self, e: np.ndarray, start: bool) -> None:
-        """The level-0 equality tasks' errors into ``e`` (their rows' order): at the step's
-        start from the rows themselves where the tasks are plain (b = -gain e), at the end
-        from the frame rows' pass at the new state (they write into ``e_next``); other tasks
-        from their ``compute_error``."""
+    def _start_errors(self) -> None:
+        """The level-0 equality tasks' errors at the step's start into ``e_start`` (their rows'
+        order): from the rows themselves where the tasks are plain (b = -gain e), else from
+        their ``compute_error``."""
         ws = self.workspace
-        if start:
-            gains = [sl.task.gain for sl in ws.top_slots]
-            if gains != ws.top_gain_list:  # the rows' gains (fixed in most controllers)
-                r = 0
-                for (_, m), g in zip(ws.top_sizes, gains):
-                    ws.top_gains[r : r + m] = g
-                    r += m
-                ws.top_gain_list, ws.top_gain1 = gains, all(g == 1.0 for g in gains)
-            if ws.top_gain1:
-                np.negative(ws.rows[0].b, out=e)
-            else:
-                np.divide(ws.rows[0].b, ws.top_gains, out=e)
-                np.negative(e, out=e)
-        else:
-            ws.frames.errors()
-        if ws.top_generic:
+        e = ws.e_start
+        gains = [sl.task.gain for sl in ws.top_slots]
+        if gains != ws.top_gain_list:  # the rows' gains (fixed in most controllers)
             r = 0
-            for sl, (kind, m) in zip(ws.top_slots, ws.top_sizes):
-                if not kind:
-                    e[r : r + m] = sl.task.compute_error(ws.state)
+            for (_, m), g in zip(ws.top_sizes, gains):
+                ws.top_gains[r : r + m] = g
                 r += m
+            ws.top_gain_list, ws.top_gain1 = gains, all(g == 1.0 for g in gains)
+        if ws.top_gain1:
+            np.negative(ws.rows[0].b, out=e)
+        else:
+            np.divide(ws.rows[0].b, ws.top_gains, out=e)
+            np.negative(e, out=e)
+        if ws.top_generic:
+            self._generic_top_errors(e)
+
+    def _generic_top_errors(self, e: np.ndarray, e0: np.ndarray | None = None) -> float:
+        """The errors of the level-0 tasks that are not plain into ``e``; with ``e0``, their
+        largest miss of the step's aim ``(1 - gain) e0`` (task units)."""
+        ws = self.workspace
+        worst, r = 0.0, 0
+        for sl, (kind, m) in zip(ws.top_slots, ws.top_sizes):
+            if not kind:
+                e[r : r + m] = sl.task.compute_error(ws.state)
+                if e0 is not None:
+                    worst = max(worst, miss_measure(0, e[r : r + m] - (1.0 - sl.task.gain) * e0[r : r + m]))
+            r += m
+        return worst
 
     def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows, pinned: bool = False) -> np.ndarray:
         """Keep the level-0 equality tasks where the step put them, to ``top_level_tol``.
@@ -348,22 +357,9 @@ class IK:
         ws = self.workspace
         e0, e1 = ws.e_start, ws.e_next
         ws.state.update(q_next)
-        self._top_errors(e1, start=False)
-        miss = e1 if ws.top_gain1 else e1 - (1.0 - ws.top_gains) * e0
-        sq = miss * miss
-        if ws.top_all_pose:  # per task |position| + 0.1 m |orientation|, vectorized
-            blocks = np.sqrt(np.add.reduce(sq.reshape(-1, 3), axis=1))
-            worst = float(np.maximum.reduce(blocks[0::2] + 0.1 * blocks[1::2]))
-        else:
-            worst, r = 0.0, 0
-            for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
-                if kind == POSE:
-                    w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
-                else:
-                    w = math.sqrt(sq[r : r + m].sum())
-                if w > worst:
-                    worst = w
-                r += m
+        worst = ws.frames.errors()  # the plain tasks' errors into e1, and their worst miss
+        if ws.top_generic:
+            worst = max(worst, self._generic_top_errors(e1, e0))
         rho = ws.ff_next  # rho = e1 - e0 - J dq on the plain rows (J dq = A dq there)
         if pinned and ws.top_gain1 and not ws.top_generic:
             # the rows held exactly: J dq = -e0 - (the anticipation used), so rho = e1 + it
@@ -375,7 +371,7 @@ class IK:
             np.subtract(e1, e0, out=rho)
             rho -= top.A @ dq
             rho *= ws.top_plain
-        if worst > self.top_level_tol:
+        if not worst <= self.top_level_tol:  # (NaN projects too)
             q_next = self._project_top_level(q_next)
         ws.ff_q = q_next.copy()
         return q_next
@@ -426,7 +422,8 @@ class IK:
         if self.mode == "strict":
             res = solve_strict(rows, ws.hard, ws.qps, self.damping, self._metric, self.hierarchy, self.fast_path)
             self.fast_steps += res.route == "closed_form"
-            return res.x.copy(), res.residuals, res.relaxed, res.ok, res.route
+            # the pinned and cascade answers lie within the bounds: step() never writes into them
+            return res.x if res.route in ("pinned", "cascade") else res.x.copy(), res.residuals, res.relaxed, res.ok, res.route
         if self.mode == "weighted":
             dq, ok = solve_weighted(rows, self.level_weights, ws.hard, ws.qps, self.damping, self._metric)
             return dq, None, None, ok, "weighted"
@@ -453,7 +450,7 @@ class IK:
         record = self._record(lo.copy(), hi.copy())
         hold = self.correct_top_level and top.n_eq > 0
         if hold:
-            self._top_errors(ws.e_start, start=True)
+            self._start_errors()
             # anticipate the remainder measured at the last step, when this step continues it
             if self._continuing:
                 top.b -= ws.ff_next
@@ -474,7 +471,7 @@ class IK:
             q_next = self._hold_top_level(q_next, dq, top, pinned=route == "pinned")
         if residuals is None:
             residuals = [lv.residual(dq) for lv in rows]
-        active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
+        active_in = ws.no_inequalities or tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
         if relaxed is None or route == "daqp_hierarchical":
             relaxed = [lv.violation(dq) > 1e-7 for lv in rows]
         dq.flags.writeable = False

@@ -17,17 +17,20 @@ class StepRecord:
     Attributes:
         b, h: the stacked equality and inequality right-hand sides of the levels (before the
             level-0 remainder anticipation), read-only.
-        layout: per level, per task ``(equality, start, stop)`` rows in ``b`` or ``h``.
-        gains: per level, per task, its gain at the step.
+        layout: per task, level by level, ``(level, equality, start, stop)``: its rows in
+            ``b`` or ``h``.
+        gains: per task, in the same order, its gain at the step.
         lower, upper: the bounds on dq of the step, read-only.
+        n_levels: the number of levels.
     """
 
     b: np.ndarray
     h: np.ndarray
-    layout: tuple[tuple[tuple[bool, int, int], ...], ...]
-    gains: tuple[tuple[float, ...], ...]
+    layout: tuple[tuple[int, bool, int, int], ...]
+    gains: tuple[float, ...]
     lower: np.ndarray
     upper: np.ndarray
+    n_levels: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,17 +71,14 @@ class IKInfo:
     @functools.cached_property
     def task_errors(self) -> tuple[tuple[float, ...], ...]:
         rec = self.record
-        out = []
-        for level, gains in zip(rec.layout, rec.gains):
-            errs = []
-            for (equality, a, c), gain in zip(level, gains):
-                if equality:
-                    v = rec.b[a:c]
-                    errs.append(math.sqrt(float(v @ v)) / gain)
-                else:  # worst violation of G dq <= h at dq = 0
-                    errs.append(max(0.0, -float(rec.h[a:c].min(initial=0.0))) / gain)
-            out.append(tuple(errs))
-        return tuple(out)
+        out: list[list[float]] = [[] for _ in range(rec.n_levels)]
+        for (level, equality, a, c), gain in zip(rec.layout, rec.gains):
+            if equality:
+                v = rec.b[a:c]
+                out[level].append(math.sqrt(float(v @ v)) / gain)
+            else:  # worst violation of G dq <= h at dq = 0
+                out[level].append(max(0.0, -float(rec.h[a:c].min(initial=0.0))) / gain)
+        return tuple(tuple(e) for e in out)
 
     @functools.cached_property
     def active_bounds(self) -> tuple[int, ...]:

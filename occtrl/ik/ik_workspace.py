@@ -98,10 +98,11 @@ class IKWorkspace:
     top_gain_list: list[float] = field(default_factory=list)
     top_sizes: list = field(default_factory=list)
     top_slots: list = field(default_factory=list)
-    top_all_pose: bool = False
     varying: list = field(default_factory=list)
     slots: list = field(default_factory=list)
     layout: tuple = ()
+    tasks: list = field(default_factory=list)
+    no_inequalities: tuple | None = None
 
     @classmethod
     def create(cls, robot: Robot, n_levels: int, solver: str, pinned_first: bool, box_first: bool = True) -> IKWorkspace:
@@ -116,7 +117,7 @@ class IKWorkspace:
         :meth:`~occtrl.qp.hierarchy.HierarchyWorkspace.level_rows`), the plain tasks written
         by one :class:`FrameRows`, the level-0 error buffers sized."""
         sizes = [(sum(t.dim for t in ts if t.equality), sum(t.dim for t in ts if not t.equality)) for ts in levels]
-        self.rows = list(self.qps.level_rows(self.state.nv, sizes))
+        self.rows = self.qps.level_rows(self.state.nv, sizes)  # the stack's own list (never changed here)
         for k, tasks in enumerate(levels):
             self.plans[k] = self._plan(k, tasks)
         self.slots = [sl for p in self.plans for sl in p]
@@ -124,7 +125,9 @@ class IKWorkspace:
         self.generic = [sl for sl in self.slots if not sl.kind]
         self.lm_slots = [sl for sl in self.slots if sl.task.lm_damping and sl.task.equality]
         self.frame_levels = tuple(any(sl.kind for sl in p) for p in self.plans)
-        self.layout = tuple(tuple((sl.task.equality, sl.row0, sl.row0 + sl.b.shape[0]) for sl in p) for p in self.plans)
+        self.layout = tuple((sl.level, sl.task.equality, sl.row0, sl.row0 + sl.b.shape[0]) for sl in self.slots)
+        self.tasks = [sl.task for sl in self.slots]
+        self.no_inequalities = tuple(() for _ in self.plans) if not self.qps.stack.G.shape[0] else None
         for lv in self.rows:
             lv.damping = 0.0
         self._plan_top()
@@ -139,15 +142,14 @@ class IKWorkspace:
         self.top_gains, self.top_plain = np.ones(me), np.zeros(me)
         self.top_slots = [sl for sl in self.plans[0] if sl.task.equality]
         self.top_sizes = [(sl.kind, sl.A.shape[0]) for sl in self.top_slots]
-        self.top_all_pose = bool(self.top_sizes) and all(k == POSE for k, _ in self.top_sizes)
         self.top_generic = any(k == 0 for k, _ in self.top_sizes)
         self.top_gain_list = []  # gains not read yet (see IK._top_gains)
         errors, r = {}, 0
         for sl, (kind, m) in zip(self.top_slots, self.top_sizes):
             self.top_plain[r : r + m] = kind > 0
-            errors[id(sl)] = self.e_next[r : r + m]
+            errors[id(sl)] = (self.e_next[r : r + m], self.e_start[r : r + m])
             r += m
-        self.frames = FrameRows(self.state, [(sl.kind, sl.task, sl.A, sl.b, errors.get(id(sl))) for sl in self.slots if sl.kind])
+        self.frames = FrameRows(self.state, [(sl.kind, sl.task, sl.A, sl.b, *errors.get(id(sl), (None, None))) for sl in self.slots if sl.kind])
 
     def _plan(self, k: int, tasks: list[Task]) -> list[RowSlot]:
         """Level k's slots for the tasks' current sizes (``prepare`` has been called)."""

@@ -163,8 +163,9 @@ def _fill_cost(qp: _LevelQP, lv: LevelRows, n: int, mu: float, metric: np.ndarra
         qp.H[:n, :n] += mu * metric
         qp.cost_key = key
         qp.H_version += 1
-    np.matmul(lv.A.T, lv.b, out=qp.g[:n])
-    np.negative(qp.g[:n], out=qp.g[:n])
+    g = qp.g if qp.g.shape[0] == n else qp.g[:n]
+    np.matmul(lv.b, lv.A, out=g)  # b'A = (A'b)'
+    np.negative(g, out=g)
 
 
 def _fill_hard(qp: _LevelQP, hard: HardConstraints, n: int, bounds: bool = True) -> None:
@@ -195,9 +196,8 @@ def _solve_pinned_stacked(stack: StackedRows, hard, n, damping, metric, ws) -> t
         box = ws.boxes[("pinned",)] = EqualityBoxQP(n)
     me = stack.eq[-2]
     x = box.solve(qp.H, qp.g, stack.A[:me], stack.b[:me], hard.lb, hard.ub, H_key=(id(qp), qp.H_version))
-    if x is None:
+    if x is None:  # (an answer lies within the bounds exactly)
         return None
-    np.minimum(np.maximum(x, hard.lb, out=x), hard.ub, out=x)  # within tol: make them exact
     if stack.G.shape[0] and np.maximum.reduce(stack.G @ x - stack.h) > 1e-9:
         return None  # an inequality (pinned, or the last level's: nonzero slack) is violated
     return x, box.iterations
@@ -254,9 +254,8 @@ def _box_level(qp: _LevelQP, hard: HardConstraints, n: int, ws: HierarchyWorkspa
         box = ws.boxes[key] = EqualityBoxQP(n)
     x = box.solve(qp.H[:n, :n], qp.g[:n], qp.A[:, :n], qp.b, hard.lb, hard.ub, H_key=(id(qp), qp.H_version))
     ws.box_iterations = box.iterations
-    if x is None:
+    if x is None:  # (an answer lies within the bounds exactly)
         return None
-    np.minimum(np.maximum(x, hard.lb, out=x), hard.ub, out=x)  # within tol: make them exact
     if qp.C.shape[0]:
         Cx = qp.C[:, :n] @ x
         if np.any(Cx > qp.u + 1e-9) or np.any(Cx < qp.l - 1e-9):
@@ -396,7 +395,8 @@ def solve_hierarchy(
     if stack is not None:
         residuals, v = stack.residuals(x)
         if relaxed is None:
-            relaxed = [bool(c > a and np.maximum.reduce(v[a:c]) > slack_tol) for a, c in zip(stack.ineq[:-1], stack.ineq[1:])]
+            relaxed = ((False,) * len(levels) if not v.shape[0] else
+                       [bool(c > a and np.maximum.reduce(v[a:c]) > slack_tol) for a, c in zip(stack.ineq[:-1], stack.ineq[1:])])  # fmt: skip
     else:
         residuals = [lv.residual(x) for lv in levels]
         if relaxed is None:

@@ -107,19 +107,38 @@ class StackedRows:
 
     def owns(self, levels) -> bool:
         """True when ``levels`` are exactly these views, in order."""
+        if levels is self.levels:
+            return True
         return len(levels) == len(self.levels) and all(a is b for a, b in zip(levels, self.levels))
 
+    def _segments(self) -> tuple:
+        """Per block (equalities, inequalities): the levels with rows and their first rows
+        (for ``np.add.reduceat``, which needs non-empty segments)."""
+        seg = self.__dict__.get("_seg")
+        if seg is None:
+            L = len(self.levels)
+            eq = [k for k in range(L) if self.eq[k + 1] > self.eq[k]]
+            ineq = [k for k in range(L) if self.ineq[k + 1] > self.ineq[k]]
+            seg = self._seg = (eq, np.array([self.eq[k] for k in eq], dtype=np.intp), len(eq) == L,
+                               ineq, np.array([self.ineq[k] for k in ineq], dtype=np.intp))  # fmt: skip
+        return seg
+
     def residuals(self, x: np.ndarray) -> tuple[list[float], np.ndarray]:
-        """Per level, :meth:`LevelRows.residual` at x, and the inequality violations (sum mi,)."""
+        """Per level, :meth:`LevelRows.residual` at x, and the inequality violations (sum mi,):
+        one product per block, each level's sum of squares over its own rows."""
+        eq, eq_starts, every, ineq, ineq_starts = self._segments()
         r = self.A @ x
         r -= self.b
         r *= r
-        v = np.maximum(self.G @ x - self.h, 0.0) if self.G.shape[0] else self.h
-        out = []
-        for k in range(len(self.levels)):
-            s = float(np.add.reduce(r[self.eq[k] : self.eq[k + 1]]))
-            a, c = self.ineq[k], self.ineq[k + 1]
-            if c > a:
-                s += float(v[a:c] @ v[a:c])
-            out.append(math.sqrt(s))
-        return out, v
+        if every:
+            s = np.add.reduceat(r, eq_starts) if r.size else np.zeros(len(self.levels))
+        else:
+            s = np.zeros(len(self.levels))
+            if eq:
+                s[eq] = np.add.reduceat(r, eq_starts)
+        if self.G.shape[0]:
+            v = np.maximum(self.G @ x - self.h, 0.0)
+            s[ineq] += np.add.reduceat(v * v, ineq_starts)
+        else:
+            v = self.h
+        return np.sqrt(s, out=s).tolist(), v
