@@ -1,8 +1,13 @@
-"""EqualityBoxQP (the pinned route's exact QP) against qpsolvers' ProxQP and DAQP."""
+"""EqualityBoxQP (the pinned route's exact QP) against qpsolvers' ProxQP, and its C loop against its numpy loop."""
+
+import shutil
 
 import numpy as np
+import pytest
 import qpsolvers
 
+from occtrl.exceptions import InputError
+from occtrl.qp import _equality_box_kernel as _k
 from occtrl.qp.equality_box_qp import EqualityBoxQP
 
 
@@ -75,3 +80,29 @@ def test_a_stale_working_set_does_not_stick():
     box.side[:] = 1  # every variable "at its upper bound": inconsistent with the rows
     x = box.solve(H, g, E, f, lb, ub)
     np.testing.assert_allclose(x, reference(H, g, E, f, lb, ub), atol=1e-7)
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+def test_the_c_loop_agrees_with_the_numpy_loop():
+    """The compiled loop and the numpy loop on the kernel's four problem families (active
+    bounds, dependent rows, undone multi-bound additions, an ill-conditioned H), cold then
+    warm: the same answers (to rounding) or the same refusals, the same working sets; every
+    answer within the box and equal to a general solver's."""
+    for case in range(40):
+        rng = np.random.default_rng(100 + case)
+        H, g, E, f, lb, ub = _k.problem(rng, case % 4)
+        c, p = EqualityBoxQP(len(g), backend="c"), EqualityBoxQP(len(g), backend="numpy")
+        for g_k in (g, g + 0.05 * rng.standard_normal(len(g))):
+            xc, xp = c.solve(H, g_k, E, f, lb, ub), p.solve(H, g_k, E, f, lb, ub)
+            assert (xc is None) == (xp is None)
+            np.testing.assert_array_equal(c.side, p.side)
+            if xc is not None:
+                np.testing.assert_allclose(xc, xp, atol=1e-11)
+                assert np.all(xc >= lb) and np.all(xc <= ub)
+                if case % 4 != 3:  # (family 3: H too ill-conditioned for the reference's 1e-7)
+                    np.testing.assert_allclose(xc, reference(H, g_k, E, f, lb, ub), atol=1e-7)
+
+
+def test_a_bad_backend_is_named():
+    with pytest.raises(InputError, match="backend"):
+        EqualityBoxQP(3, backend="fortran")

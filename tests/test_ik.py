@@ -232,6 +232,19 @@ def test_rows_follow_weight_changes_between_steps(robot):
             np.testing.assert_allclose(lv.b, b, atol=1e-12)
 
 
+def test_a_configuration_edited_in_place_is_seen(robot):
+    """The caller edits the returned q in place and steps from it: the step linearises at the
+    edited configuration (the kinematics cache holds its own copy, not the caller's array)."""
+    feet, hand = feet_and_hand(robot)
+    ik = IK(robot, levels=[feet, [hand], [PostureTask(robot)]])
+    q, _ = ik.step(robot.q0.copy(), 0.01)
+    q[20] += 0.3
+    _, info = ik.step(q, 0.01)
+    true = np.linalg.norm(robot.frame_placement(q, "right_hand").translation - hand.p_target)
+    assert true > 0.05
+    assert info.task_errors[1][0] == pytest.approx(true, rel=1e-9)
+
+
 def test_a_level_whose_size_changes_between_steps(robot):
     """The support polygon's row count follows its contacts (double -> single support and
     back): the rows are re-laid and the feet (equalities of the same level) stay held."""

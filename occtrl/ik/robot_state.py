@@ -24,7 +24,7 @@ class RobotState:
         robot: the robot; the state owns its own ``pinocchio.Data``.
 
     Attributes:
-        q: configuration (nq,) of the last ``update`` (read-only view).
+        q: configuration (nq,) of the last ``update`` (a read-only copy).
         v: velocity (nv,) of the last ``update`` (None when none was given).
         model, data: Pinocchio model and this state's data buffer.
     """
@@ -48,6 +48,8 @@ class RobotState:
         if self.step and q.shape == self.q.shape and q.tobytes() == self.q.tobytes() and (
                 v is None if self.v is None else (v is not None and np.array_equal(v, self.v))):  # fmt: skip
             return
+        q = np.array(q, dtype=float)  # our own copy: a caller may edit its array in place later
+        q.flags.writeable = False
         self.q = q
         self.v = None if v is None else np.array(v, dtype=float)
         if v is not None:
