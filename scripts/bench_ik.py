@@ -16,7 +16,12 @@ and lockstep (one step of each in turn: load changes hit both alike, caches cold
 are medians of the per-step wall time (target update + kinematics + solve + integration)
 over all repeats; the notes give the CPU-time ratio of the thread too.
 
-Run: ``PYTHONPATH=$PWD python scripts/bench_ik.py [--steps 500] [--repeats 3] [--quick]``
+Our step runs two compiled kernels (:mod:`occtrl.ik.frame_rows`, the active-set loop of
+:mod:`occtrl.qp.equality_box_qp`); ``OCCTRL_NO_KERNEL=1`` runs their numpy code instead.
+``--count`` prints what the interpreter runs per step of ours (lines, calls): a measure of
+the Python overhead that the load of the machine does not change.
+
+Run: ``PYTHONPATH=$PWD python scripts/bench_ik.py [--steps 500] [--repeats 3] [--quick] [--count]``
 """
 
 from __future__ import annotations
@@ -174,6 +179,46 @@ def interleaved(runs: list, steps: int, repeats: int, lockstep: bool) -> list[tu
     return [(statistics.median(w for w, _ in t), statistics.median(c for _, c in t), rec) for t, rec in zip(times, records)]
 
 
+def work_per_step(sc: Scene, steps: int = 500, n: int = 20) -> str:
+    """What the interpreter executes in one of our ``IK.step`` calls on the scene (load-free):
+    Python lines, Python calls and C-function calls (numpy's ufuncs and Pinocchio's
+    functions are neither), averaged over ``n`` steps of a warmed-up run."""
+    reset, step = make_ours(sc)
+    reset()
+    rec: dict = {}
+    for k in range(50):
+        step(k, steps, rec)
+    counts = {"lines": 0, "calls": 0, "c_calls": 0}
+
+    def trace(frame, event, arg):
+        if event == "line":
+            counts["lines"] += 1
+        return trace
+
+    def profile(frame, event, arg):
+        if event in ("call", "c_call"):
+            counts["calls" if event == "call" else "c_calls"] += 1
+
+    original = IK.step
+
+    def counted(self, q, dt, hook=None):
+        hook_set, hook_fn = hook
+        hook_set(hook_fn)
+        try:
+            return original(self, q, dt)
+        finally:
+            hook_set(None)
+
+    for i, hook in enumerate(((sys.settrace, trace), (sys.setprofile, profile))):
+        IK.step = lambda self, q, dt, hook=hook: counted(self, q, dt, hook)
+        try:
+            for k in range(50 + i * n, 50 + (i + 1) * n):  # the motion continues
+                step(k, steps, rec)
+        finally:
+            IK.step = original
+    return f"{counts['lines'] / n:.0f} Python lines, {counts['calls'] / n:.0f} Python calls, {counts['c_calls'] / n:.0f} C-function calls"
+
+
 def note(rec: dict) -> str:
     out = f"hand err {1e3 * rec['hand_err']:.3f} mm"
     if "held_step" in rec:
@@ -188,6 +233,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="the scaling table only (no Talos variants)")
+    ap.add_argument("--count", action="store_true", help="also count what the interpreter runs per step of ours (lines, calls)")
     args = ap.parse_args()
     all_scenes = scenes(["planar_arm", "panda", "talos", "romeo"])
     tables: dict[str, list] = {"passes": [], "lockstep": []}
@@ -203,9 +249,15 @@ def main() -> None:
     title = f"IK step vs DoF: ours strict (feet held exactly) vs pink solve_ik + daqp (weighted); median of {args.repeats} x {args.steps} steps"
     _bench.table(tables["passes"], title + "; passes alternating (warm caches), wall time, CPU-time ratio in the note")
     _bench.table(tables["lockstep"], "the same in lockstep (one step of each in turn: cold caches, load hits both alike)")
-    if args.quick:
-        return
-    talos = next(sc for sc in all_scenes if sc.name == "talos")
+    if not args.quick:
+        talos_variants(next(sc for sc in all_scenes if sc.name == "talos"), args, peer_talos)
+    if args.count:  # last: code run under a trace hook stays slower afterwards (CPython 3.11)
+        for sc in all_scenes:
+            print(f"{sc.name}: per IK.step {work_per_step(sc)}", flush=True)
+
+
+def talos_variants(talos: Scene, args, peer_talos: float) -> None:
+    """Our strict step on Talos with each route or solver switched, against pink in the same run."""
     cases = [
         ("strict, daqp, cascade only (no pinned route)", "daqp", "strict", {"pin_feasible": False}),
         ("strict, daqp only (no EqualityBoxQP)", "daqp", "strict", {"box_first": False}),

@@ -4,7 +4,9 @@ Laid out by role, as pink: :mod:`~occtrl.ik.tasks` (an error e(q), its Jacobian 
 drift J'v, one class per file), :mod:`~occtrl.ik.limits` (hard bounds on dq),
 :mod:`~occtrl.ik.solvers` (strict, weighted, nullspace projection: plain functions; the
 strict hierarchy runs on :mod:`occtrl.qp`), and :class:`IK`, the problem, with its
-:class:`IKWorkspace` and per-step :class:`IKInfo`::
+:class:`IKWorkspace` and per-step :class:`IKInfo`. The rows of the plain frame and
+centre-of-mass tasks (unit weight, full position or pose) are written by one compiled pass
+over Pinocchio's buffers (:class:`~occtrl.ik.frame_rows.FrameRows`; numpy without a compiler)::
 
     feet = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot")]   # held where they are
     hand = FrameTask(robot, "right_hand", mask="position"); hand.set_target(p)

@@ -47,8 +47,8 @@ return a :class:`HierarchyResult`. :func:`solve_hierarchy` first tries one QP, t
 level's with every higher level pinned (exact when they are feasible), then a cascade of one
 QP per level; each of these QPs goes first to
 :class:`~occtrl.qp.equality_box_qp.EqualityBoxQP` (a warm-started primal-dual active set on
-the bounds, exact, KKT-checked; it declines what it cannot certify) and else to the
-workspace's solver. Callers that write their levels into
+the bounds, exact, KKT-checked, its loop compiled; it declines what it cannot certify) and
+else to the workspace's solver. Callers that write their levels into
 :meth:`HierarchyWorkspace.level_rows` (one stacked block) save the pinned route its copies::
 
     ws = HierarchyWorkspace("daqp")
