@@ -187,6 +187,7 @@ class EqualityBoxQP:
             c = self._c = _CBuffers(self, m)
             self._key = None  # the new buffers need H
         if self._inverse(H, H_key) is None:
+            self.side[:] = 0
             return None
         c.E[...] = E
         if self._dinv is not None:
