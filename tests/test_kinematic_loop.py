@@ -56,7 +56,7 @@ def test_mpc_policy_is_the_loop_written_out(robot):
         return pin.integrate(robot.model, q, dv)
 
     ik, hand = make_ik(robot)
-    mpc = oc.control.MPC(system, horizon=15, R=1e-4, solver="osqp", **bounds)
+    mpc = oc.control.MPC(system, horizon=15, R=1e-4, solver="daqp", **bounds)
     q, x, qs, us = q0.copy(), np.r_[start, np.zeros(3)], [q0.copy()], []
     for k in range(steps):
         if k == push_at:
@@ -70,10 +70,13 @@ def test_mpc_policy_is_the_loop_written_out(robot):
         us.append(res.u)
 
     ik, hand = make_ik(robot)
-    policy = MPCPolicy(oc.control.MPC(system, horizon=15, R=1e-4, solver="osqp", **bounds), ref)
+    policy = MPCPolicy(oc.control.MPC(system, horizon=15, R=1e-4, solver="daqp", **bounds), ref)
     run = KinematicLoop(ik, [hand], DT).run(q0, policy, steps, disturbances={push_at: push})
     np.testing.assert_allclose(run.q[-1], qs[-1], atol=1e-10)
-    np.testing.assert_allclose(np.array([r.u for r in policy.results]), np.array(us), atol=1e-10)
+    # the policy's targets come from the reference's exact ZOH reconstruction, the hand loop's
+    # from the plan: equal to round-off; the MPC's piecewise-linear (active-set) map after the
+    # push amplifies that round-off to ~1e-8 in the commands (m/s^2)
+    np.testing.assert_allclose(np.array([r.u for r in policy.results]), np.array(us), atol=1e-7)
 
 
 def test_mpc_schedule_switches(robot):
