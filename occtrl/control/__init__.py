@@ -1,8 +1,12 @@
-"""Controllers that track a :class:`~occtrl.reference.Reference` (LQT, LQR, MPC) and inverse optimal control."""
+"""Controllers that track a :class:`~occtrl.reference.Reference` (LQT, LQR, MPC), inverse optimal control,
+and balance: the LIPM, the support polygon and the balance MPC."""
 
 from ..reference import Reference
+from .balance_mpc import BalanceMPC
+from .balance_plan import BalancePlan
 from .ioc import IOCResult, demo_controls, ioc_bilevel, ioc_kkt, ioc_variability, kkt_residual
 from .linear_constraint import LinearConstraint
+from .lipm import LIPM
 from .lqr import LQRSolution, finite_horizon_lqr, lqr, lqr_continuous, solve_care, solve_dare
 from .lqt import LQTSolution, augmented_precision, lifted, lqt
 from .mpc import MPC, integrator_limits
@@ -22,10 +26,15 @@ from .simulation import (
     metrics,
     simulate,
 )
+from .support_polygon import SupportPolygon
 from .system import Integrator, LinearSystem
 
 __all__ = [
     "ActuatorLimits",
+    "BalanceMPC",
+    "BalancePlan",
+    "LIPM",
+    "SupportPolygon",
     "Controller",
     "Delay",
     "LQTController",

@@ -6,30 +6,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..._geometry import convex_hull_2d
 from ...exceptions import InputError
 from ...robots.robot import Robot
 from ..robot_state import RobotState
 from .task import Task
 
-
-def convex_hull_2d(points: np.ndarray) -> np.ndarray:
-    """Vertices (H, 2) of the convex hull of ``points`` (N, 2), counter-clockwise
-    (Andrew's monotone chain; collinear points dropped)."""
-    pts = points[np.lexsort((points[:, 1], points[:, 0]))]
-
-    def half(seq: np.ndarray) -> list[np.ndarray]:
-        out: list[np.ndarray] = []
-        for p in seq:
-            while len(out) >= 2:
-                a, b = out[-2], out[-1]
-                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) > 1e-12:
-                    break
-                out.pop()
-            out.append(p)
-        return out
-
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+__all__ = ["SupportPolygonTask", "convex_hull_2d"]
 
 
 class SupportPolygonTask(Task):
