@@ -4,7 +4,6 @@ and balance: the LIPM, the support polygon and the balance MPC."""
 from ..reference import Reference
 from .balance_mpc import BalanceMPC
 from .balance_plan import BalancePlan
-from .flywheel_lipm import FlywheelLIPM
 from .ioc import IOCResult, demo_controls, ioc_bilevel, ioc_kkt, ioc_variability, kkt_residual
 from .linear_constraint import LinearConstraint
 from .lipm import LIPM
@@ -34,7 +33,6 @@ __all__ = [
     "ActuatorLimits",
     "BalanceMPC",
     "BalancePlan",
-    "FlywheelLIPM",
     "LIPM",
     "SupportPolygon",
     "Controller",
