@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 import occtrl as oc
 from occtrl.models import DMP
+from occtrl.options import Range
 from occtrl.viz.plots import plot_band, plot_gaussians, plt, save_figure
+
+from ._domains import N_LASA_DEMOS, SHAPE
 
 NAME = "dmp_gmr"
 DESCRIPTION = "Fig. 3: DMP with GMR forcing terms (GMM on phase and forcing), against LWR forcing with as many RBFs"
-OPTIONS = {"shape": str, "n_demos": int, "n_components": int, "T": int}
 
 
 def _forcing_targets(dmp: DMP, demos: oc.data.Demos) -> tuple[np.ndarray, np.ndarray]:
@@ -29,10 +31,74 @@ def _forcing_targets(dmp: DMP, demos: oc.data.Demos) -> tuple[np.ndarray, np.nda
     return np.concatenate(S), np.vstack(F)
 
 
-def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, n_components: int = 8, T: int = 300) -> dict[str, Any]:
+def _figure(
+    out_dir: Path, *, demos: Any, f: Any, fc: Any, fm: Any, gdmp: Any, gx: Any, ldmp: Any, lx: Any, n_components: Any, new_goal: Any, s: Any, shape:
+    Any, sq: Any, xn: Any,
+) -> None:
+    """Fig. 3: reproductions, the forcing-term GMM and its GMR against the LWR forcing, per dimension."""
+    fig, axes = plt.subplots(1, 4, figsize=(19, 4.4), gridspec_kw={"width_ratios": [1.25, 1, 1, 1]})
+    ax = axes[0]
+    for i, d in enumerate(demos):
+        ax.plot(d.x[:, 0], d.x[:, 1], color="0.6", lw=2.5, alpha=0.7, label="demonstrations" if i == 0 else None)
+        ax.plot(lx[i][:, 0], lx[i][:, 1], color="tab:blue", lw=1, ls="--", label=f"DMP, LWR forcing (K = {ldmp.n_basis})" if i == 0 else None)
+        ax.plot(gx[i][:, 0], gx[i][:, 1], color="tab:red", lw=1.3, label=f"DMP, GMR forcing (K = {n_components})" if i == 0 else None)
+    ax.plot(xn[:, 0], xn[:, 1], color="tab:purple", lw=1.3, label="GMR DMP, new goal")
+    ax.plot(*new_goal, "*", color="tab:purple", ms=12)
+    ax.set_xlabel("x1 [mm]")
+    ax.set_ylabel("x2 [mm]")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"LASA {shape}: reproductions from each demo's start", fontsize=9)
+    for j in range(2):
+        ax = axes[1 + j]
+        ax.plot(s, f[:, j], ".", color="0.6", ms=2, label="targets of eq. (12)")
+        plot_gaussians(ax, gdmp.gmm_.means_, gdmp.gmm_.full_covariances_, dims=(0, 1 + j), color="tab:green", alpha=0.3, label="GMM on [s, f]")
+        plot_band(ax, sq, fm[:, j], np.sqrt(fc[:, j, j]), color="tab:red", label="GMR f(s), 1 s.d.")
+        ax.set_xlabel("phase s [-]")
+        ax.set_ylabel(f"forcing f{j + 1} [-] (normalized)")
+        lo, hi = np.percentile(f[:, j], [0.5, 99.5])  # finite differences spike at the ends
+        ax.set_ylim(lo - 0.15 * (hi - lo), hi + 0.15 * (hi - lo))
+        ax.invert_xaxis()  # time runs left to right
+        ax.grid(alpha=0.3)
+        ax.set_title(f"forcing term of x{j + 1} against the phase", fontsize=9)
+        if j == 0:
+            ax.legend(fontsize=7, loc="best")
+    ax = axes[3]
+    tt = demos[0].t
+    sp = gdmp.phase(tt - tt[0], demos[0].duration)
+    mu_s, var_s = gdmp.gmm_.means_[:, 0], gdmp.gmm_.full_covariances_[:, 0, 0]
+    h = gdmp.gmm_.weights_ * np.exp(-0.5 * (sp[:, None] - mu_s) ** 2 / var_s) / np.sqrt(var_s)
+    h /= h.sum(axis=1, keepdims=True)
+    colors = plt.cm.viridis(np.linspace(0, 0.9, n_components))
+    for k in range(n_components):
+        ax.plot(tt, h[:, k], color=colors[k], lw=1.3)
+    ax.plot(tt, sp, "k--", lw=1.2, label="phase s(t)")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(r"activation $h_k(s(t))$, phase [-]")
+    ax.set_title("GMR weights: RBFs placed and sized by EM", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save_figure(fig, out_dir / "dmp_gmr.png")
+
+
+def run(
+    out_dir: Path,
+    shape: Annotated[str, SHAPE] = "Snake",
+    n_demos: Annotated[int, N_LASA_DEMOS] = 5,
+    n_components: Annotated[int, Range(1, 50)] = 8,
+    T: Annotated[int, Range(20, 2000)] = 300,
+) -> dict[str, Any]:
     """GMR-forcing DMP (``n_components`` Gaussians) and LWR-forcing DMP (as many RBFs) on
     ``n_demos`` LASA demos resampled to ``T`` samples; rollouts from every demo's start
-    to the common goal."""
+    to the common goal.
+
+    Args:
+        shape: LASA shape.
+        n_demos: number of LASA demonstrations used.
+        n_components: Gaussians of the forcing-term GMM (and RBFs of the LWR DMP).
+        T: samples per demo.
+    """
     demos = oc.data.lasa(shape)[:n_demos].resample(T)
     gdmp = DMP(forcing="gmr", n_components=n_components).fit(demos)
     ldmp = DMP(n_basis=max(2, n_components)).fit(demos)
@@ -55,50 +121,10 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, n_components: int
     fm, fc = gdmp.gmm_.regress(sq[:, None], in_dims=[0], out_dims=[1, 2])
     fit_rmse = float(np.sqrt(np.mean((gdmp.gmm_.regress(s[:, None], in_dims=[0], out_dims=[1, 2])[0] - f) ** 2)))
 
-    fig, axes = plt.subplots(1, 4, figsize=(19, 4.4), gridspec_kw={"width_ratios": [1.25, 1, 1, 1]})
-    ax = axes[0]
-    for i, d in enumerate(demos):
-        ax.plot(d.x[:, 0], d.x[:, 1], color="0.6", lw=2.5, alpha=0.7, label="demonstrations" if i == 0 else None)
-        ax.plot(lx[i][:, 0], lx[i][:, 1], color="tab:blue", lw=1, ls="--", label=f"DMP, LWR forcing (K = {ldmp.n_basis})" if i == 0 else None)
-        ax.plot(gx[i][:, 0], gx[i][:, 1], color="tab:red", lw=1.3, label=f"DMP, GMR forcing (K = {n_components})" if i == 0 else None)
-    ax.plot(xn[:, 0], xn[:, 1], color="tab:purple", lw=1.3, label="GMR DMP, new goal")
-    ax.plot(*new_goal, "*", color="tab:purple", ms=12)
-    ax.set_xlabel("x1 [mm]")
-    ax.set_ylabel("x2 [mm]")
-    ax.set_aspect("equal")
-    ax.legend(fontsize=7, loc="best")
-    ax.set_title(f"LASA {shape}: reproductions from each demo's start", fontsize=9)
-    for j in range(2):
-        ax = axes[1 + j]
-        ax.plot(s, f[:, j], ".", color="0.6", ms=2, label="targets of eq. (12)")
-        plot_gaussians(ax, gdmp.gmm_.means_, gdmp.gmm_.full_covariances, dims=(0, 1 + j), color="tab:green", alpha=0.3, label="GMM on [s, f]")
-        plot_band(ax, sq, fm[:, j], np.sqrt(fc[:, j, j]), color="tab:red", label="GMR f(s), 1 s.d.")
-        ax.set_xlabel("phase s [-]")
-        ax.set_ylabel(f"forcing f{j + 1} [-] (normalized)")
-        lo, hi = np.percentile(f[:, j], [0.5, 99.5])  # finite differences spike at the ends
-        ax.set_ylim(lo - 0.15 * (hi - lo), hi + 0.15 * (hi - lo))
-        ax.invert_xaxis()  # time runs left to right
-        ax.grid(alpha=0.3)
-        ax.set_title(f"forcing term of x{j + 1} against the phase", fontsize=9)
-        if j == 0:
-            ax.legend(fontsize=7, loc="best")
-    ax = axes[3]
-    tt = demos[0].t
-    sp = gdmp.phase(tt - tt[0], demos[0].duration)
-    mu_s, var_s = gdmp.gmm_.means_[:, 0], gdmp.gmm_.full_covariances[:, 0, 0]
-    h = gdmp.gmm_.weights_ * np.exp(-0.5 * (sp[:, None] - mu_s) ** 2 / var_s) / np.sqrt(var_s)
-    h /= h.sum(axis=1, keepdims=True)
-    colors = plt.cm.viridis(np.linspace(0, 0.9, n_components))
-    for k in range(n_components):
-        ax.plot(tt, h[:, k], color=colors[k], lw=1.3)
-    ax.plot(tt, sp, "k--", lw=1.2, label="phase s(t)")
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel(r"activation $h_k(s(t))$, phase [-]")
-    ax.set_title("GMR weights: RBFs placed and sized by EM", fontsize=9)
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    save_figure(fig, out_dir / "dmp_gmr.png")
+    _figure(
+        out_dir, demos=demos, f=f, fc=fc, fm=fm, gdmp=gdmp, gx=gx, ldmp=ldmp, lx=lx, n_components=n_components, new_goal=new_goal, s=s, shape=shape,
+        sq=sq, xn=xn,
+    )
     return {
         "gmr_rmse_mm": g_rmse,
         "lwr_rmse_mm": l_rmse,

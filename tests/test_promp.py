@@ -86,7 +86,7 @@ def test_passes_through_every_via_point_within_3_std():
         # and its own spread there is no larger than the via-point's
         assert np.linalg.eigvalsh(covs[j] - cov[j]).min() > -1e-9
     # samples of the conditioned ProMP go through the via-point too
-    S = c.sample(200, z, rng=0)
+    S = c.sample(200, z, random_state=0)
     assert np.abs(S[:, 1] - X[1]).max() < 3 * np.sqrt(1e-4) * 3
 
 
@@ -121,7 +121,7 @@ def test_infinitely_wide_via_point_returns_the_prior(promp):
 
 
 def test_sampling_statistics(promp):
-    S = promp.sample(4000, 30, rng=1)
+    S = promp.sample(4000, 30, random_state=1)
     m, v = promp.mean_var(30, noise=False)
     np.testing.assert_allclose(S.mean(0), m, atol=4 * np.sqrt(v.max() / 4000))
     np.testing.assert_allclose(S.var(0), v, rtol=0.15, atol=1e-4)
@@ -153,12 +153,20 @@ def test_no_user_array_modified():
     np.testing.assert_array_equal(cv, 1e-3 * np.eye(2))
 
 
-def test_the_peer_does_modify_time_arrays():
-    mp = pytest.importorskip("movement_primitives.promp")
+def test_time_arrays_read_only_and_phase_invariant():
+    """The phase is computed from a copy of each demo's time stamps: read-only (M, T) time
+    arrays in any units and with any offset give the same weights as the same demos on
+    [0, 1] (the peer normalizes the caller's array in place instead)."""
     Ts = np.array([d.t for d in SNAKE[:3]])
+    Xs = np.array([d.x for d in SNAKE[:3]])
+    Ts.setflags(write=False)
     before = Ts.copy()
-    mp.ProMP(n_dims=2, n_weights_per_dim=10).imitate(Ts, np.array([d.x for d in SNAKE[:3]]))
-    assert not np.array_equal(Ts, before)  # what we guard against
+    a = ProMP(10).fit(list(zip(Ts, Xs)))
+    np.testing.assert_array_equal(Ts, before)
+    unit = (Ts - Ts[:, :1]) / (Ts[:, -1:] - Ts[:, :1])
+    b = ProMP(10).fit(list(zip(5.0 + 1e3 * unit, Xs)))  # in ms, starting at 5 ms
+    np.testing.assert_allclose(a.weights_, b.weights_, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(b.duration_, 1e3, rtol=1e-12)
 
 
 def test_bad_input(promp):
@@ -186,3 +194,44 @@ def test_save_load(tmp_path, promp):
     np.testing.assert_allclose(p.mean(50), promp.mean(50))
     np.testing.assert_allclose(p.condition(0.5, [20.0, 10.0], 1e-4 * np.eye(2)).mean_w,
                                promp.condition(0.5, [20.0, 10.0], 1e-4 * np.eye(2)).mean_w)
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ("abc", "got a string"),
+        (["abc", "def"], "demo 0: expected an array .* got a string"),
+        ([np.array([["a", "b"]] * 10)], "demo 0: cannot be read as a numeric array"),
+        ([[[1.0, 2.0], [3.0]]], "demo 0: cannot be read as a numeric array"),
+        ([(np.linspace(0, 1, 3), [[1.0, 2.0], [3.0], [4.0, 5.0]])], "demo 0 x: cannot be read as a numeric array"),
+        (None, "expected demonstrations"),
+    ],
+)
+def test_strings_and_ragged_demos_rejected_clearly(bad, match):
+    with pytest.raises(InputError, match=match):
+        ProMP(5).fit(bad)
+
+
+def test_settings_validated():
+    for kwargs, match in [({"n_basis": 2.5}, "n_basis must be an integer >= 2"), ({"n_basis": None}, "n_basis"),
+                          ({"ridge": -1.0}, "ridge"), ({"noise": np.nan}, "noise"), ({"overlap": 1.0}, "overlap")]:  # fmt: skip
+        with pytest.raises(InputError, match=match):
+            ProMP(**kwargs)
+
+
+def test_scale_equivariant_and_out_of_range_rejected():
+    """ProMP is linear in the data: fitted on a x + b it gives a mu_w + b and a^2 Sigma_w
+    (with the eigenvalue floor and the noise in the same squared units)."""
+    demos = [(d.t, d.x) for d in SNAKE[:4]]
+    a, b = 2.0**30, 1e9
+    ref = ProMP(10, min_eigenvalue=1e-6).fit(demos)
+    big = ProMP(10, min_eigenvalue=1e-6 * a**2).fit([(t, a * x + b) for t, x in demos])
+    np.testing.assert_allclose((big.mean_w - b) / a, ref.mean_w, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(big.cov_w / a**2, ref.cov_w, rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(big.reference(50).Q * a**2, ref.reference(50).Q, rtol=1e-5)
+    with pytest.raises(InputError, match="spread over .* rescale"):
+        ProMP(10).fit([(t, 1e160 * x) for t, x in demos])
+    with pytest.raises(InputError, match="n must be an integer"):
+        ref.sample(2.5)
+    with pytest.raises(InputError, match="T must be an integer >= 2"):
+        ref.reference(1)

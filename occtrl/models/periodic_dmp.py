@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite, check_real
 from .._validation import finite_vector as _vec
+from ..data.demo import check_time_stamps
 from ..exceptions import InputError
 from ..reference import Reference
 from ._trajectories import as_demos
@@ -36,8 +37,18 @@ def estimate_period(t: np.ndarray, x: np.ndarray) -> float:
 
     Peak of the summed power spectrum (mean removed, zero-padded 8x), refined by a
     parabola through the three bins around the peak.
+
+    Raises:
+        InputError: non-finite values, time stamps that are not strictly increasing,
+            ``len(t) != len(x)``, fewer than 4 samples, or no oscillation.
     """
-    x = np.asarray(x, dtype=float)
+    x = as_array(x, "estimate_period: x")
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2:
+        raise InputError(f"estimate_period: x must be (T, D), got shape {x.shape}")
+    t = check_time_stamps(t, x.shape[0], "estimate_period", min_samples=4)
+    check_finite(x, "estimate_period: x")
     x = x - x.mean(axis=0)
     T = x.shape[0]
     dt = (t[-1] - t[0]) / (T - 1)
@@ -48,7 +59,7 @@ def estimate_period(t: np.ndarray, x: np.ndarray) -> float:
     a, b, c = np.log(P[k - 1] + 1e-300), np.log(P[k] + 1e-300), np.log(P[k + 1] + 1e-300)
     delta = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
     freq = (k + delta) / (n * dt)
-    if not freq > 0:
+    if not (freq > 0 and P[k] > 0):
         raise InputError("estimate_period: no oscillation found; give the period")
     return float(1.0 / freq)
 
@@ -72,11 +83,10 @@ class PeriodicDMP(Model):
 
     def __init__(self, n_basis: int = 30, stiffness: float = 156.25, damping: float | None = None,
                  overlap: float = 0.5, regression: str = "global", ridge: float = 1e-10) -> None:
-        if int(n_basis) != n_basis or n_basis < 2:
-            raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
+        n_basis = check_count(n_basis, "n_basis", minimum=2)
         if not (np.isfinite(stiffness) and stiffness > 0):
             raise InputError(f"stiffness must be positive, got {stiffness}")
-        damping = 2.0 * np.sqrt(stiffness) if damping is None else float(damping)
+        damping = 2.0 * np.sqrt(stiffness) if damping is None else check_real(damping, "damping", strict=True)
         if regression not in ("lwr", "global"):
             raise InputError(f"regression must be 'lwr' or 'global', got {regression!r}")
         self.n_basis, self.stiffness, self.damping = int(n_basis), float(stiffness), float(damping)
@@ -165,9 +175,7 @@ class PeriodicDMP(Model):
             positions (T, D), or ``(t, x, dx)``.
         """
         self._check_fitted()
-        if int(T) != T or T < 2:
-            raise InputError(f"T must be an integer >= 2, got {T}")
-        T = int(T)
+        T = check_count(T, "T", minimum=2)
         period = self.period_ if period is None else float(period)
         duration = 5.0 * period if duration is None else float(duration)
         if not (np.isfinite(period) and period > 0 and np.isfinite(duration) and duration > 0):
@@ -185,11 +193,24 @@ class PeriodicDMP(Model):
         x, v = _sd_rollout(self.stiffness, self.damping, duration / (T - 1) / tau, u, x0, v0)
         return (t, x, v / tau) if full else x
 
-    def reference(self, T: int, duration: float | None = None, order: int = 1, precision: float = 1.0) -> Reference:
-        """The rollout as a Reference with constant precision (1/units^2); order 2 adds dx."""
-        t, x, v = self.rollout(T, duration, full=True)  # type: ignore[misc]
+    def reference(
+        self, T: int, *, dt: float | None = None, period: float | None = None, order: int = 1, precision: float = 1.0
+    ) -> Reference:
+        """The rollout as a Reference with constant precision.
+
+        Args:
+            T: number of steps (>= 2).
+            dt: time step in s (default: 5 periods over the horizon).
+            period: cycle duration in s (default: the learned one).
+            order: 1 for positions, 2 adds the velocities (per s).
+            precision: the constant precision, 1/units^2.
+        """
         if order not in (1, 2):
-            raise InputError(f"order must be 1 or 2, got {order}")
+            raise InputError(f"order must be 1 or 2, got {order!r}")
+        T = check_count(T, "T", minimum=2)
+        precision = check_real(precision, "precision", unit="1/units^2")
+        duration = None if dt is None else check_real(dt, "dt", strict=True, unit="s") * (T - 1)
+        t, x, v = self.rollout(T, duration, period=period, full=True)  # type: ignore[misc]
         mu = x if order == 1 else np.hstack([x, v])
         n = mu.shape[1]
         return Reference(mu, np.broadcast_to(precision * np.eye(n), (T, n, n)), dt=float(t[1] - t[0]))
