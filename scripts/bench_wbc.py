@@ -12,9 +12,18 @@ impulses 10, 20, ... N·s until a fall, then bisection to 1 N·s):
   script (``scripts/peers/crocoddyl_balance.py``) on this checkout's plant. Its MPC step is
   far slower than 10 ms here, so its simulation is paused while it computes.
 
-Our whole-body controller (inverse dynamics QP + balance MPC) joins this table when it lands.
+- balance MPC + WBC (ours): ``occtrl.control.BalanceMPC`` (LIPM, CoP in the support
+  polygon, capture constraint, 1.6 s horizon, replanned at 100 Hz from the measured CoM)
+  feeding the CoM task of ``occtrl.inverse_dynamics.InverseDynamics`` (1 kHz,
+  ``[CoM, torso] > [posture]``) — the whole loop sim 1 kHz + WBC 1 kHz + MPC 100 Hz in
+  Python, its realtime factor measured with the controller's time included;
+- CoM PD + WBC (ours, the baseline to beat): the same WBC, its CoM task at the standing CoM.
 
-Run: ``PYTHONPATH=$PWD python scripts/bench_wbc.py [--peer-python PATH] [--skip-peer]``
+Both balance controllers' CoM gains come from the same grid (``--tune``: stiffness 30, 100,
+200, 400 1/s², critically damped; the MPC's weights fixed): without ``--tune`` the problem
+``balance_push_talos``'s defaults (each one's best on that grid) are run.
+
+Run: ``PYTHONPATH=$PWD python scripts/bench_wbc.py [--tune] [--peer-python PATH] [--skip-peer]``
 """
 
 from __future__ import annotations
@@ -33,6 +42,11 @@ import _bench  # noqa: E402,F401  (pins BLAS threads before numpy)
 
 import occtrl as oc  # noqa: E402
 from occtrl.sim import MujocoPlant, PushProtocol, StandingPD, run  # noqa: E402
+from problems._balance import ComPDBalance, MPCBalance  # noqa: E402
+from problems.balance_push_talos import run as balance_problem  # noqa: E402
+
+#: CoM-task stiffness grid of --tune (1/s^2), the same for the MPC and the baseline
+GRID = (30.0, 100.0, 200.0, 400.0)
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PEER = Path(os.environ.get("OCCTRL_PEERS", Path.home() / ".cache" / "occtrl" / "peers")) / "crocoddyl" / "bin" / "python"
@@ -57,6 +71,44 @@ def ours_pd(robot: str, protocol: PushProtocol) -> dict:
             "standing_drift_m": drift, "fell_standing": standing.fell}  # fmt: skip
 
 
+def problem_default(name: str) -> float:
+    """A default of the problem's run() (the tuned gains)."""
+    import inspect
+
+    return float(inspect.signature(balance_problem).parameters[name].default)
+
+
+def ours_balance(kind: str, stiffness: float, protocol: PushProtocol) -> dict:
+    """Push search of the MPC + WBC (``kind="mpc"``) or the CoM PD + WBC (``"pd"``)."""
+    plant = MujocoPlant("talos")
+    rtf, mpc_steps, ratio = [], [], 0.0
+
+    def make():
+        if kind == "pd":
+            return ComPDBalance(plant, stiffness)
+        return MPCBalance(plant, stiffness)
+
+    def recovers(impulse: float) -> bool:
+        nonlocal ratio
+        ctrl = make()
+        tr = protocol.trial(plant, ctrl, impulse)
+        rtf.append(tr.realtime_factor)
+        ratio = max(ratio, ctrl.report()["torque_ratio_max"])
+        mpc_steps.extend(1e3 * r[5] for r in getattr(ctrl, "log", ()))
+        return not tr.fell
+
+    best, trials = protocol.largest_recovered(recovers, progress=True)
+    plant.reset()
+    com0 = plant.com()
+    standing = run(plant, make(), 5.0, record_every=10)
+    out = {"largest_impulse_Ns": best, "trials": trials, "realtime_factor_median": statistics.median(rtf), "stiffness": stiffness,
+           "standing_drift_m": float(((plant.com() - com0)[:2] ** 2).sum() ** 0.5), "fell_standing": standing.fell,
+           "standing_realtime_factor": standing.realtime_factor, "torque_ratio_max": ratio}  # fmt: skip
+    if mpc_steps:
+        out["mpc_step_ms_median"] = statistics.median(mpc_steps)
+    return out
+
+
 def peer(python: Path, robot: str, protocol: PushProtocol, timeout: float) -> dict:
     env = dict(os.environ, PYTHONPATH=str(ROOT), OCCTRL_ROBOTS_DIR=str(oc.robots.robots_dir()), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     cmd = [str(python), str(ROOT / "scripts" / "peers" / "crocoddyl_balance.py"), "--robot", robot,
@@ -73,18 +125,24 @@ def main() -> None:
     parser.add_argument("--peer-python", type=Path, default=DEFAULT_PEER)
     parser.add_argument("--skip-peer", action="store_true")
     parser.add_argument("--peer-timeout", type=float, default=5400.0, help="seconds")
+    parser.add_argument("--tune", action="store_true", help=f"search both balance controllers over the CoM stiffness grid {GRID}")
     args = parser.parse_args()
     protocol = PushProtocol()
-    rows = [("StandingPD (ours, baseline)", ours_pd(args.robot, protocol))]
+    rows = []
+    if args.robot == "talos":  # the balance controllers are set up for Talos's stack
+        for kind, label, option in (("mpc", "balance MPC + WBC (ours)", "mpc_stiffness"), ("pd", "CoM PD + WBC (ours, baseline)", "baseline_stiffness")):
+            for k in GRID if args.tune else (problem_default(option),):
+                rows.append((f"{label}, K_p {k:g}", ours_balance(kind, k, protocol)))
+    rows.append(("StandingPD (joint PD, sim's reference)", ours_pd(args.robot, protocol)))
     if not args.skip_peer:
         if not args.peer_python.is_file():
             raise SystemExit(f"bench_wbc: no peer interpreter at {args.peer_python}; run scripts/peers/make_crocoddyl_venv.sh first")
         rows.append(("Crocoddyl MPC (peer, sim paused)", peer(args.peer_python, args.robot, protocol, args.peer_timeout)))
     print(f"\nbalance on {args.robot} (MuJoCo plant, 1 kHz), push protocol: {protocol}")
-    print(f"{'controller':36s} {'largest push [N·s]':>19s} {'MPC step [ms]':>14s} {'realtime factor':>16s}")
+    print(f"{'controller':44s} {'largest push [N·s]':>19s} {'MPC step [ms]':>14s} {'realtime factor':>16s}")
     for name, r in rows:
-        step = f"{r['mpc_step_ms_median']:.1f}" if "mpc_step_ms_median" in r else "-"
-        print(f"{name:36s} {r['largest_impulse_Ns']:19.2f} {step:>14s} {r['realtime_factor_median']:16.3f}")
+        step = f"{r['mpc_step_ms_median']:.2f}" if "mpc_step_ms_median" in r else "-"
+        print(f"{name:44s} {r['largest_impulse_Ns']:19.2f} {step:>14s} {r['realtime_factor_median']:16.3f}")
     print("\n" + json.dumps({name: r for name, r in rows}))
 
 

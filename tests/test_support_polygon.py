@@ -85,3 +85,17 @@ def test_bad_input_is_named():
         SupportPolygon(np.array([[0, 0], [1, 0], [0, 1.0]])).shrunk(0.5)
     with pytest.raises(InputError, match="half sizes"):
         SupportPolygon.from_rectangles(np.zeros((1, 3)), np.eye(3)[None], np.array([[0.1, -0.1]]))
+
+
+def test_hull_of_rectangles_with_rounding_noise():
+    """Sole corners through a rotation differ by ~1e-17 m in x: the hull is still the
+    rectangle (regression: the noise ordered the back corners and dropped one)."""
+    rng = np.random.default_rng(5)
+    centers = np.array([[-0.0142, 0.0866, 3e-4], [-0.0142, -0.0835, 0.0]])
+    hs = np.array([[0.1056, 0.0621]] * 2)
+    for _ in range(50):
+        pts = SupportPolygon.from_rectangles(centers, np.stack([np.eye(3)] * 2), hs).vertices
+        noisy = np.vstack([pts, pts[::-1]]) + rng.normal(scale=1e-17, size=(8, 2))
+        poly = SupportPolygon(noisy)
+        assert poly.n_edges == 4
+        np.testing.assert_allclose(np.sort(poly.vertices[:, 0]), [-0.1198] * 2 + [0.0914] * 2, atol=1e-12)

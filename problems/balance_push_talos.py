@@ -1,0 +1,210 @@
+"""Push recovery on the physical plant: Talos stands in MuJoCo and takes torso pushes of
+increasing impulse (``occtrl.sim.PushProtocol``: +x at the torso for 0.1 s after 0.5 s of
+standing, 2.5 s to recover; 5, 10, ... N·s until a fall, then bisection).
+
+Two controllers on the same whole-body inverse dynamics (1 kHz, ``[CoM, torso orientation] >
+[posture]``, sole wrench cones, torque and joint limits hard): the balance MPC (LIPM, CoP in
+the support polygon from the plant's sole rectangles, capture constraint, 1.6 s horizon,
+replanned at 100 Hz from the measured CoM) feeding the CoM task, against the baseline of a
+fixed-gain CoM PD at the standing CoM. The CoM task gains of both were tuned on the same grid
+(``scripts/bench_wbc.py --tune``); the defaults are each one's best there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+
+import occtrl as oc
+from occtrl.exceptions import InputError
+from occtrl.options import Range
+from occtrl.progress import stage
+from occtrl.sim import MujocoPlant, PushProtocol, Trajectory
+from occtrl.sim import run as run_plant
+from occtrl.viz.plots import plt, save_figure
+
+from ._balance import ComPDBalance, MPCBalance, centroidal_path, support_polygon
+
+NAME = "balance_push_talos"
+DESCRIPTION = "Talos on MuJoCo, torso pushes of increasing impulse: balance MPC (LIPM, CoP polygon, capture point) + whole-body QP vs a CoM PD"
+
+
+def _impulse_list(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"option impulses: expected comma-separated numbers of N·s, got {text!r}") from None
+    if any(not (np.isfinite(v) and v > 0) for v in values):
+        raise InputError(f"option impulses: every impulse must be > 0 N·s, got {text!r}")
+    return values
+
+
+def _trials(plant: MujocoPlant, protocol: PushProtocol, make: Callable[[], Any], impulses: list[float], label: str) -> dict[str, Any]:
+    """Push trials of one controller: the protocol's search, or the given impulses."""
+    runs: dict[float, tuple[Trajectory, Any]] = {}
+
+    def recovers(impulse: float) -> bool:
+        ctrl = make()
+        tr = protocol.trial(plant, ctrl, impulse, record_every=10)
+        runs[impulse] = (tr, ctrl)
+        stage(f"{label}: {impulse:.2f} N·s {'fell (' + tr.fall_reason + ')' if tr.fell else 'recovered'}, realtime factor {tr.realtime_factor:.2f}")
+        return not tr.fell
+
+    if impulses:
+        trials = [(J, recovers(J)) for J in impulses]
+        best = max([J for J, ok in trials if ok], default=0.0)
+    else:
+        best, trials = protocol.largest_recovered(recovers)
+    return {"best": best, "trials": trials, "runs": runs}
+
+
+def _physics(result: dict[str, Any]) -> dict[str, float]:
+    """Physical checks over every trial: torques asked of the plant (over the limits), sole
+    normal forces measured in MuJoCo and planned by the WBC."""
+    runs = result["runs"].values()
+    return {"torque_ratio_max": max(c.report()["torque_ratio_max"] for _, c in runs),
+            "min_normal_force_N": min(float(tr.contact_forces[..., 2].min()) for tr, _ in runs),
+            "wbc_min_normal_force_N": min(c.report()["wbc_min_normal_force_N"] for _, c in runs)}  # fmt: skip
+
+
+def run(
+    out_dir: Path,
+    step: Annotated[float, Range(0.5, 100.0)] = 5.0,
+    resolution: Annotated[float, Range(0.1, 50.0)] = 1.0,
+    max_impulse: Annotated[float, Range(1.0, 500.0)] = 80.0,
+    impulses: str = "",
+    observe: Annotated[float, Range(0.3, 10.0)] = 2.5,
+    horizon: Annotated[float, Range(0.2, 5.0)] = 1.6,
+    mpc_dt: Annotated[float, Range(0.005, 0.2)] = 0.02,
+    replan: Annotated[float, Range(0.001, 0.1)] = 0.01,
+    mpc_stiffness: Annotated[float, Range(0.0, 1e4)] = 100.0,
+    baseline_stiffness: Annotated[float, Range(0.0, 1e4)] = 200.0,
+    standing: Annotated[float, Range(0.1, 60.0)] = 5.0,
+    html: bool = True,
+) -> dict[str, Any]:
+    """Largest torso push recovered by the balance MPC + WBC and by the CoM-PD baseline.
+
+    Args:
+        step: impulse increment of the search (N·s).
+        resolution: final bisection width (N·s).
+        max_impulse: largest impulse tried (N·s).
+        impulses: comma-separated impulses (N·s) to try instead of the search (e.g. 28,60).
+        observe: seconds after a push to recover in.
+        horizon: MPC horizon (s).
+        mpc_dt: MPC interval (s).
+        replan: seconds between MPC steps (0.01: 100 Hz).
+        mpc_stiffness: CoM task stiffness about the MPC plan (1/s², critical damping).
+        baseline_stiffness: CoM task stiffness of the PD baseline (1/s², critical damping).
+        standing: seconds of unpushed standing (MPC + WBC) for the drift.
+        html: write the Meshcat replay of the MPC's largest recovered push.
+    """
+    if mpc_dt > horizon:
+        raise InputError(f"options mpc_dt={mpc_dt:g} s, horizon={horizon:g} s: the horizon must hold one MPC interval")
+    given = _impulse_list(impulses)
+    plant = MujocoPlant("talos")
+    protocol = PushProtocol(step=step, resolution=resolution, max_impulse=max_impulse, observe=observe)
+
+    def make_mpc() -> MPCBalance:
+        return MPCBalance(plant, mpc_stiffness, replan=replan, horizon=horizon, dt=mpc_dt)
+
+    stage(f"1/4 balance MPC + WBC under {protocol}")
+    mpc = _trials(plant, protocol, make_mpc, given, "MPC + WBC")
+    stage("2/4 baseline: the same WBC with a fixed-gain CoM PD")
+    base = _trials(plant, protocol, lambda: ComPDBalance(plant, baseline_stiffness), given, "CoM PD + WBC")
+
+    stage(f"3/4 standing {standing:g} s unpushed (MPC + WBC)")
+    plant.reset()
+    c0 = plant.com()
+    still = run_plant(plant, make_mpc(), standing, record_every=10)
+    drift = float(np.linalg.norm((plant.com() - c0)[:2]))
+
+    stage("4/4 figure and replay")
+    shown = mpc["best"] if mpc["best"] > 0 else min(mpc["runs"])
+    if shown not in base["runs"]:  # the baseline at the impulse the figure shows
+        ctrl = ComPDBalance(plant, baseline_stiffness)
+        base["runs"][shown] = (protocol.trial(plant, ctrl, shown, record_every=10), ctrl)
+    fig = _figure(plant, protocol, shown, mpc, base)
+    save_figure(fig, out_dir / "balance_push.png")
+    tr_mpc, ctrl_mpc = mpc["runs"][shown]
+    tr_mpc.save(out_dir / "trajectory.npz")
+    if html:
+        with oc.viz.MeshcatViewer(plant.robot) as viewer:
+            viewer.save_html(out_dir / "balance_push.html", *tr_mpc.frames(), com=True)
+    rtf = [tr.realtime_factor for tr, _ in mpc["runs"].values()]
+    report = ctrl_mpc.report()
+    return {
+        "max_impulse_Ns": mpc["best"],
+        "max_impulse_baseline_Ns": base["best"],
+        "standing_drift_m": drift,
+        "realtime_factor": float(np.median(rtf)),
+        "standing_fell": still.fell,
+        "trials_mpc": mpc["trials"],
+        "trials_baseline": base["trials"],
+        "falls_mpc": {f"{J:g}": tr.fall_reason for J, (tr, _) in mpc["runs"].items() if tr.fell},
+        "falls_baseline": {f"{J:g}": tr.fall_reason for J, (tr, _) in base["runs"].items() if tr.fell},
+        "physics_mpc": _physics(mpc),
+        "physics_baseline": _physics(base),
+        "shown_impulse_Ns": shown,
+        "shown_mpc": report,
+        "mpc_step_ms_median": report["mpc_step_ms_median"],
+        "protocol": {"frame": protocol.frame, "direction": list(protocol.direction), "duration_s": protocol.duration,
+                     "settle_s": protocol.settle, "observe_s": protocol.observe, "step_Ns": step, "resolution_Ns": resolution},
+    }  # fmt: skip
+
+
+def _figure(plant: MujocoPlant, protocol: PushProtocol, impulse: float, mpc: dict[str, Any], base: dict[str, Any]) -> Any:
+    """Top view and sagittal time series of CoM, capture point and CoP against the support
+    polygon for one push under both controllers, and recovered vs impulse."""
+    poly = support_polygon(plant)
+    omega = np.sqrt(9.81 / plant.robot.com(plant.q0)[2])
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [1.0, 1.6, 1.1]})
+    V = np.vstack([poly.vertices, poly.vertices[:1]])
+    axes[0].plot(V[:, 1], V[:, 0], "k-", lw=1.2, label="support polygon")
+    for s in plant.plant_model.soles:
+        c = plant.robot.frame_placement(plant.q0, s.frame).act(np.array([*s.center[:2], 0.0]))
+        hx, hy = s.half_size
+        axes[0].add_patch(plt.Rectangle((c[1] - hy, c[0] - hx), 2 * hy, 2 * hx, fc="0.9", ec="0.6", zorder=0))
+    t0, t1 = protocol.settle, protocol.settle + protocol.duration
+    for (name, res), color in ((("MPC + WBC", mpc), "tab:blue"), (("CoM PD + WBC", base), "tab:red")):
+        tr, _ = res["runs"][impulse]
+        com, vcom, cop = centroidal_path(plant, tr)
+        xi = com[:, 0] + vcom[:, 0] / omega
+        end = " (fell)" if tr.fell else ""
+        axes[0].plot(com[:, 1], com[:, 0], color=color, lw=2, label=f"{name}: CoM{end}")
+        axes[0].plot(cop[:, 1], cop[:, 0], ".", color=color, ms=2, alpha=0.5, label=f"{name}: CoP (measured)")
+        axes[1].plot(tr.t, com[:, 0], color=color, lw=2, label=f"{name}: CoM x{end}")
+        axes[1].plot(tr.t, xi, "--", color=color, lw=1, label=f"{name}: capture point x")
+        axes[1].plot(tr.t, cop[:, 0], ":", color=color, lw=1, label=f"{name}: CoP x (measured)")
+    log = mpc["runs"][impulse][1].log
+    axes[1].step([r[0] for r in log], [r[3][0] for r in log], where="post", color="tab:cyan", lw=0.8, label="MPC: planned CoP x")
+    for x in (poly.vertices[:, 0].min(), poly.vertices[:, 0].max()):
+        axes[1].axhline(x, color="k", lw=0.8)
+    axes[1].axvspan(t0, t1, color="orange", alpha=0.25, label="push")
+    axes[1].set_ylim(poly.vertices[:, 0].min() - 0.05, poly.vertices[:, 0].max() + 0.12)
+    axes[0].set_xlabel("y [m]")
+    axes[0].set_ylabel("x [m] (push direction)")
+    axes[0].invert_xaxis()
+    axes[0].set_aspect("equal", "datalim")
+    axes[0].set_title(f"top view, {impulse:.1f} N·s torso push")
+    axes[0].legend(fontsize=7, loc="lower left")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_ylabel("x [m]")
+    axes[1].set_title("sagittal: CoM, capture point, CoP; black: polygon edges")
+    axes[1].legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.13))
+    for k, ((name, res), color) in enumerate(((("MPC + WBC", mpc), "tab:blue"), (("CoM PD + WBC", base), "tab:red"))):
+        J = np.array([j for j, _ in res["trials"]])
+        ok = np.array([o for _, o in res["trials"]], dtype=bool)
+        y = np.full(len(J), 1.0 - 0.1 * k)
+        axes[2].scatter(J[ok], y[ok], color=color, marker="o", label=f"{name}: recovered (max {res['best']:.1f} N·s)")
+        axes[2].scatter(J[~ok], y[~ok] - 1.0, color=color, marker="x", label=f"{name}: fell")
+        axes[2].axvline(res["best"], color=color, lw=0.8, ls="--")
+    axes[2].set_yticks([-0.05, 0.95], ["fell", "recovered"])
+    axes[2].set_ylim(-0.5, 1.5)
+    axes[2].set_xlabel("torso impulse [N·s]")
+    axes[2].set_title("recovered vs impulse")
+    axes[2].legend(fontsize=7, loc="center left")
+    fig.tight_layout()
+    return fig
