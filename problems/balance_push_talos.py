@@ -1,6 +1,7 @@
 """Push recovery on the physical plant: Talos stands in MuJoCo and takes torso pushes of
 increasing impulse (``occtrl.sim.PushProtocol``: +x at the torso for 0.1 s after 0.5 s of
-standing, 2.5 s to recover; 5, 10, ... N·s until a fall, then bisection).
+standing, 2.5 s to recover; 10, 20, ... N·s until a fall, then bisection to 1 N·s: the
+protocol the Crocoddyl peer of ``scripts/bench_wbc.py`` is measured with).
 
 Two controllers on the same whole-body inverse dynamics (1 kHz, ``[CoM, torso orientation] >
 [posture]``, sole wrench cones, torque and joint limits hard): the balance MPC (LIPM, CoP in
@@ -72,15 +73,15 @@ def _physics(result: dict[str, Any]) -> dict[str, float]:
 
 def run(
     out_dir: Path,
-    step: Annotated[float, Range(0.5, 100.0)] = 5.0,
+    step: Annotated[float, Range(0.5, 100.0)] = 10.0,
     resolution: Annotated[float, Range(0.1, 50.0)] = 1.0,
-    max_impulse: Annotated[float, Range(1.0, 500.0)] = 80.0,
+    max_impulse: Annotated[float, Range(1.0, 500.0)] = 300.0,
     impulses: str = "",
     observe: Annotated[float, Range(0.3, 10.0)] = 2.5,
     horizon: Annotated[float, Range(0.2, 5.0)] = 1.6,
     mpc_dt: Annotated[float, Range(0.005, 0.2)] = 0.02,
     replan: Annotated[float, Range(0.001, 0.1)] = 0.01,
-    mpc_stiffness: Annotated[float, Range(0.0, 1e4)] = 100.0,
+    mpc_stiffness: Annotated[float, Range(0.0, 1e4)] = 200.0,
     baseline_stiffness: Annotated[float, Range(0.0, 1e4)] = 200.0,
     standing: Annotated[float, Range(0.1, 60.0)] = 5.0,
     html: bool = True,

@@ -81,7 +81,7 @@ def problem_default(name: str) -> float:
 def ours_balance(kind: str, stiffness: float, protocol: PushProtocol) -> dict:
     """Push search of the MPC + WBC (``kind="mpc"``) or the CoM PD + WBC (``"pd"``)."""
     plant = MujocoPlant("talos")
-    rtf, mpc_steps, ratio = [], [], 0.0
+    rtf, mpc_steps, wbc_steps, ratio = [], [], [], 0.0
 
     def make():
         if kind == "pd":
@@ -93,7 +93,9 @@ def ours_balance(kind: str, stiffness: float, protocol: PushProtocol) -> dict:
         ctrl = make()
         tr = protocol.trial(plant, ctrl, impulse)
         rtf.append(tr.realtime_factor)
-        ratio = max(ratio, ctrl.report()["torque_ratio_max"])
+        report = ctrl.report()
+        ratio = max(ratio, report["torque_ratio_max"])
+        wbc_steps.append(report["wbc_step_ms_mean"])
         mpc_steps.extend(1e3 * r[5] for r in getattr(ctrl, "log", ()))
         return not tr.fell
 
@@ -103,7 +105,8 @@ def ours_balance(kind: str, stiffness: float, protocol: PushProtocol) -> dict:
     standing = run(plant, make(), 5.0, record_every=10)
     out = {"largest_impulse_Ns": best, "trials": trials, "realtime_factor_median": statistics.median(rtf), "stiffness": stiffness,
            "standing_drift_m": float(((plant.com() - com0)[:2] ** 2).sum() ** 0.5), "fell_standing": standing.fell,
-           "standing_realtime_factor": standing.realtime_factor, "torque_ratio_max": ratio}  # fmt: skip
+           "standing_realtime_factor": standing.realtime_factor, "torque_ratio_max": ratio,
+           "wbc_step_ms_median_of_trial_means": statistics.median(wbc_steps)}  # fmt: skip
     if mpc_steps:
         out["mpc_step_ms_median"] = statistics.median(mpc_steps)
     return out
@@ -139,10 +142,11 @@ def main() -> None:
             raise SystemExit(f"bench_wbc: no peer interpreter at {args.peer_python}; run scripts/peers/make_crocoddyl_venv.sh first")
         rows.append(("Crocoddyl MPC (peer, sim paused)", peer(args.peer_python, args.robot, protocol, args.peer_timeout)))
     print(f"\nbalance on {args.robot} (MuJoCo plant, 1 kHz), push protocol: {protocol}")
-    print(f"{'controller':44s} {'largest push [N·s]':>19s} {'MPC step [ms]':>14s} {'realtime factor':>16s}")
+    print(f"{'controller':44s} {'largest push [N·s]':>19s} {'MPC step [ms]':>14s} {'WBC step [ms]':>14s} {'realtime factor':>16s}")
     for name, r in rows:
         step = f"{r['mpc_step_ms_median']:.2f}" if "mpc_step_ms_median" in r else "-"
-        print(f"{name:44s} {r['largest_impulse_Ns']:19.2f} {step:>14s} {r['realtime_factor_median']:16.3f}")
+        wbc = f"{r['wbc_step_ms_median_of_trial_means']:.2f}" if "wbc_step_ms_median_of_trial_means" in r else "-"
+        print(f"{name:44s} {r['largest_impulse_Ns']:19.2f} {step:>14s} {wbc:>14s} {r['realtime_factor_median']:16.3f}")
     print("\n" + json.dumps({name: r for name, r in rows}))
 
 

@@ -33,6 +33,13 @@ matrix-vector products and one warm-started solve of a persistent :mod:`occtrl.q
 (bounded iterations and time, status checked). The measured CoP is not used: the CoP is the
 model's input, not its state; the plan starts from the measured CoM position and velocity
 alone.
+
+The model is the LIPM by measurement: on Talos in MuJoCo (``balance_push_talos``, torso
+pushes of 0.1 s) a LIPM-plus-flywheel variant of this QP (centroidal angular momentum as a
+bounded state, its rate as an input, the flywheel at rest at the end), with the whole-body QP
+tracking its CoM and, in a second test, its angular momentum, recovered 17-22.5 N·s where
+this LIPM MPC recovers 26-30 N·s with the same whole-body QP (git history: "BalanceMPC
+generalized to the LIPM plus flywheel").
 """
 
 from __future__ import annotations

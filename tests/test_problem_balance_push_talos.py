@@ -1,0 +1,37 @@
+"""balance_push_talos in a reduced setting (given impulses, shorter observation): the balance
+MPC + WBC recovers a push near the ankle strategy's reach, a push far beyond it ends the run
+cleanly with the fall and the metric recorded, the torques the WBC asks are within the URDF
+limits, and the sole normal forces (MuJoCo's and the WBC's) push."""
+
+import json
+
+import numpy as np
+import pytest
+
+from occtrl import catalog
+from occtrl.exceptions import InputError
+
+
+def test_push_recovered_fall_recorded_physics_kept(tmp_path):
+    m = catalog.get("balance_push_talos").run(tmp_path, impulses="26,60", observe=1.2, standing=0.5, html=False)
+    assert [tuple(t) for t in m["trials_mpc"]] == [(26.0, True), (60.0, False)]
+    assert m["max_impulse_Ns"] == 26.0
+    assert (60.0, False) in [tuple(t) for t in m["trials_baseline"]]
+    assert "60" in m["falls_mpc"] and "60" in m["falls_baseline"] and m["falls_mpc"]["60"]  # why it fell
+    for key in ("physics_mpc", "physics_baseline"):
+        p = m[key]
+        assert p["torque_ratio_max"] <= 1.0 + 1e-6  # |tau| <= effort (solver tolerance)
+        assert p["min_normal_force_N"] >= 0.0  # MuJoCo: the ground only pushes
+        assert p["wbc_min_normal_force_N"] >= -1e-6
+    assert not m["standing_fell"] and m["standing_drift_m"] < 1e-3
+    assert m["shown_mpc"]["mpc_infeasible_steps"] == 0  # 26 N·s stays capturable by the ankle
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(saved) >= {"max_impulse_Ns", "max_impulse_baseline_Ns", "standing_drift_m", "realtime_factor"}
+    assert np.isfinite(saved["realtime_factor"]) and saved["realtime_factor"] > 0
+    assert (tmp_path / "balance_push.png").stat().st_size > 20_000
+    assert (tmp_path / "trajectory.npz").is_file()
+
+
+def test_bad_impulses_are_named(tmp_path):
+    with pytest.raises(InputError, match="impulses"):
+        catalog.get("balance_push_talos").run(tmp_path, impulses="20,abc")
