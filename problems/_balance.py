@@ -32,8 +32,9 @@ FRICTION = 0.5
 #: the balance MPC's settings. Gentle weights (the CoP moves little for small errors): the
 #: capture constraint, not the cost, puts the CoP on the polygon's edge when the state needs
 #: it; no margin: the WBC already holds each sole's CoP in its rectangle by hard rows, and a
-#: margin is taken off the distance the CoP can reach (measured with the push protocol:
-#: weights (100, 10, 1) recovered 25-27 N·s, (1, 1, 10) 30-31 N·s).
+#: margin is taken off the distance the CoP can reach. Measured with the push protocol and
+#: K_p = 200: weights (w_c, w_v, w_p) = (1, 1, 10) 30.0 N·s, (10, 1, 1) 30.0, (100, 10, 1)
+#: 30.6: equal within the search's last bisection step; the gentle ones were kept.
 MPC_SETTINGS = {"horizon": 1.6, "dt": 0.02, "com_weight": 1.0, "velocity_weight": 1.0, "cop_weight": 10.0, "margin": 0.0}
 
 

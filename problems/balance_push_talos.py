@@ -127,21 +127,25 @@ def run(
     if shown not in base["runs"]:  # the baseline at the impulse the figure shows
         ctrl = ComPDBalance(plant, baseline_stiffness)
         base["runs"][shown] = (protocol.trial(plant, ctrl, shown, record_every=10), ctrl)
-    fig = _figure(plant, protocol, shown, mpc, base)
-    save_figure(fig, out_dir / "balance_push.png")
+    save_figure(_figure(plant, protocol, shown, mpc, base), out_dir / "balance_push.png")
     tr_mpc, ctrl_mpc = mpc["runs"][shown]
     tr_mpc.save(out_dir / "trajectory.npz")
     if html:
         with oc.viz.MeshcatViewer(plant.robot) as viewer:
             viewer.save_html(out_dir / "balance_push.html", *tr_mpc.frames(), com=True)
+    return _metrics(mpc, base, drift, still.fell, shown, ctrl_mpc.report(), protocol)
+
+
+def _metrics(mpc: dict[str, Any], base: dict[str, Any], drift: float, standing_fell: bool, shown: float, report: dict[str, Any],
+             protocol: PushProtocol) -> dict[str, Any]:
+    """metrics.json: the interface keys first, then what explains them."""
     rtf = [tr.realtime_factor for tr, _ in mpc["runs"].values()]
-    report = ctrl_mpc.report()
     return {
         "max_impulse_Ns": mpc["best"],
         "max_impulse_baseline_Ns": base["best"],
         "standing_drift_m": drift,
         "realtime_factor": float(np.median(rtf)),
-        "standing_fell": still.fell,
+        "standing_fell": standing_fell,
         "trials_mpc": mpc["trials"],
         "trials_baseline": base["trials"],
         "falls_mpc": {f"{J:g}": tr.fall_reason for J, (tr, _) in mpc["runs"].items() if tr.fell},
@@ -152,7 +156,8 @@ def run(
         "shown_mpc": report,
         "mpc_step_ms_median": report["mpc_step_ms_median"],
         "protocol": {"frame": protocol.frame, "direction": list(protocol.direction), "duration_s": protocol.duration,
-                     "settle_s": protocol.settle, "observe_s": protocol.observe, "step_Ns": step, "resolution_Ns": resolution},
+                     "settle_s": protocol.settle, "observe_s": protocol.observe, "step_Ns": protocol.step,
+                     "resolution_Ns": protocol.resolution},
     }  # fmt: skip
 
 
