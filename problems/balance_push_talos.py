@@ -20,7 +20,6 @@ from typing import Annotated, Any
 import numpy as np
 
 import occtrl as oc
-from occtrl.exceptions import InputError
 from occtrl.options import Range
 from occtrl.progress import stage
 from occtrl.sim import MujocoPlant, PushProtocol, Trajectory
@@ -33,18 +32,8 @@ NAME = "balance_push_talos"
 DESCRIPTION = "Talos on MuJoCo, torso pushes of increasing impulse: balance MPC (LIPM, CoP polygon, capture point) + whole-body QP vs a CoM PD"
 
 
-def _impulse_list(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(f"option impulses: expected comma-separated numbers of N·s, got {text!r}") from None
-    if any(not (np.isfinite(v) and v > 0) for v in values):
-        raise InputError(f"option impulses: every impulse must be > 0 N·s, got {text!r}")
-    return values
-
-
-def _trials(plant: MujocoPlant, protocol: PushProtocol, make: Callable[[], Any], impulses: list[float], label: str) -> dict[str, Any]:
-    """Push trials of one controller: the protocol's search, or the given impulses."""
+def _trials(plant: MujocoPlant, protocol: PushProtocol, make: Callable[[], Any], label: str) -> dict[str, Any]:
+    """Push trials of one controller: the protocol's search for the largest recovered impulse."""
     runs: dict[float, tuple[Trajectory, Any]] = {}
 
     def recovers(impulse: float) -> bool:
@@ -54,11 +43,7 @@ def _trials(plant: MujocoPlant, protocol: PushProtocol, make: Callable[[], Any],
         stage(f"{label}: {impulse:.2f} N·s {'fell (' + tr.fall_reason + ')' if tr.fell else 'recovered'}, realtime factor {tr.realtime_factor:.2f}")
         return not tr.fell
 
-    if impulses:
-        trials = [(J, recovers(J)) for J in impulses]
-        best = max([J for J, ok in trials if ok], default=0.0)
-    else:
-        best, trials = protocol.largest_recovered(recovers)
+    best, trials = protocol.largest_recovered(recovers)
     return {"best": best, "trials": trials, "runs": runs}
 
 
@@ -76,7 +61,6 @@ def run(
     step: Annotated[float, Range(0.5, 100.0)] = 10.0,
     resolution: Annotated[float, Range(0.1, 50.0)] = 1.0,
     max_impulse: Annotated[float, Range(1.0, 500.0)] = 300.0,
-    impulses: str = "",
     observe: Annotated[float, Range(0.3, 10.0)] = 2.5,
     horizon: Annotated[float, Range(0.2, 5.0)] = 1.6,
     mpc_dt: Annotated[float, Range(0.005, 0.2)] = 0.02,
@@ -92,7 +76,6 @@ def run(
         step: impulse increment of the search (N·s).
         resolution: final bisection width (N·s).
         max_impulse: largest impulse tried (N·s).
-        impulses: comma-separated impulses (N·s) to try instead of the search (e.g. 28,60).
         observe: seconds after a push to recover in.
         horizon: MPC horizon (s).
         mpc_dt: MPC interval (s).
@@ -102,9 +85,6 @@ def run(
         standing: seconds of unpushed standing (MPC + WBC) for the drift.
         html: write the Meshcat replay of the MPC's largest recovered push.
     """
-    if mpc_dt > horizon:
-        raise InputError(f"options mpc_dt={mpc_dt:g} s, horizon={horizon:g} s: the horizon must hold one MPC interval")
-    given = _impulse_list(impulses)
     plant = MujocoPlant("talos")
     protocol = PushProtocol(step=step, resolution=resolution, max_impulse=max_impulse, observe=observe)
 
@@ -112,9 +92,9 @@ def run(
         return MPCBalance(plant, mpc_stiffness, replan=replan, horizon=horizon, dt=mpc_dt)
 
     stage(f"1/4 balance MPC + WBC under {protocol}")
-    mpc = _trials(plant, protocol, make_mpc, given, "MPC + WBC")
+    mpc = _trials(plant, protocol, make_mpc, "MPC + WBC")
     stage("2/4 baseline: the same WBC with a fixed-gain CoM PD")
-    base = _trials(plant, protocol, lambda: ComPDBalance(plant, baseline_stiffness), given, "CoM PD + WBC")
+    base = _trials(plant, protocol, lambda: ComPDBalance(plant, baseline_stiffness), "CoM PD + WBC")
 
     stage(f"3/4 standing {standing:g} s unpushed (MPC + WBC)")
     plant.reset()

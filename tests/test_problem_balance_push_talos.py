@@ -1,23 +1,22 @@
-"""balance_push_talos in a reduced setting (given impulses, shorter observation): the balance
-MPC + WBC recovers a push near the ankle strategy's reach, a push far beyond it ends the run
-cleanly with the fall and the metric recorded, the torques the WBC asks are within the URDF
-limits, and the sole normal forces (MuJoCo's and the WBC's) push."""
+"""balance_push_talos in a reduced setting (a two-trial search: 26 N·s, then 52 N·s, and the
+bisection stops; shorter observation): the balance MPC + WBC recovers a push near the ankle
+strategy's reach, a push far beyond it ends the run cleanly with the fall and the metric
+recorded, the torques the WBC asks are within the URDF limits, and the sole normal forces
+(MuJoCo's and the WBC's) push."""
 
 import json
 
 import numpy as np
-import pytest
 
 from occtrl import catalog
-from occtrl.exceptions import InputError
 
 
 def test_push_recovered_fall_recorded_physics_kept(tmp_path):
-    m = catalog.get("balance_push_talos").run(tmp_path, impulses="26,60", observe=1.2, standing=0.5, html=False)
-    assert [tuple(t) for t in m["trials_mpc"]] == [(26.0, True), (60.0, False)]
+    m = catalog.get("balance_push_talos").run(tmp_path, step=26.0, max_impulse=60.0, resolution=30.0, observe=1.2, standing=0.5, html=False)
+    assert [tuple(t) for t in m["trials_mpc"]] == [(26.0, True), (52.0, False)]
     assert m["max_impulse_Ns"] == 26.0
-    assert (60.0, False) in [tuple(t) for t in m["trials_baseline"]]
-    assert "60" in m["falls_mpc"] and "60" in m["falls_baseline"] and m["falls_mpc"]["60"]  # why it fell
+    assert (52.0, False) in [tuple(t) for t in m["trials_baseline"]]
+    assert "52" in m["falls_mpc"] and "52" in m["falls_baseline"] and m["falls_mpc"]["52"]  # why it fell
     for key in ("physics_mpc", "physics_baseline"):
         p = m[key]
         assert p["torque_ratio_max"] <= 1.0 + 1e-6  # |tau| <= effort (solver tolerance)
@@ -31,7 +30,3 @@ def test_push_recovered_fall_recorded_physics_kept(tmp_path):
     assert (tmp_path / "balance_push.png").stat().st_size > 20_000
     assert (tmp_path / "trajectory.npz").is_file()
 
-
-def test_bad_impulses_are_named(tmp_path):
-    with pytest.raises(InputError, match="impulses"):
-        catalog.get("balance_push_talos").run(tmp_path, impulses="20,abc")
