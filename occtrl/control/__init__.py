@@ -5,12 +5,19 @@ an :class:`LQTSolution`, an :class:`LQRSolution`, an :class:`LQTController` or a
 :class:`MPCController`. Problem, workspace, result: :func:`lqt` returns an immutable
 :class:`LQTSolution`; an :class:`MPC` is built once (QP structure, solver, preallocated
 data) and :meth:`MPC.solve` returns an immutable :class:`MPCResult`.
+
+Balance: the LIPM (:class:`LIPM`), the support polygon (:class:`SupportPolygon`) and the
+balance MPC (:class:`BalanceMPC`, built once; :meth:`BalanceMPC.solve` returns an immutable
+:class:`BalancePlan`).
 """
 
 from ..reference import Reference
+from .balance_mpc import BalanceMPC
+from .balance_plan import BalancePlan
 from .controller import Controller, LQTController, MPCController
 from .ioc import IOCResult, demo_controls, ioc_bilevel, ioc_kkt, ioc_variability, kkt_residual
 from .linear_constraint import LinearConstraint
+from .lipm import LIPM
 from .lqr import LQRSolution, finite_horizon_lqr, lqr, lqr_continuous, solve_care, solve_dare
 from .lqt import augmented_precision, lifted, lqt
 from .lqt_solution import LQTSolution
@@ -29,10 +36,15 @@ from .simulation import (
     metrics,
     simulate,
 )
+from .support_polygon import SupportPolygon
 from .system import Integrator, LinearSystem
 
 __all__ = [
     "ActuatorLimits",
+    "BalanceMPC",
+    "BalancePlan",
+    "LIPM",
+    "SupportPolygon",
     "Controller",
     "Delay",
     "LQTController",
