@@ -35,7 +35,7 @@ def run(out_dir: Path, shape: str = "Snake", n_demos: int = 5, n_components: int
     to the common goal."""
     demos = oc.data.lasa(shape)[:n_demos].resample(T)
     gdmp = DMP(forcing="gmr", n_components=n_components).fit(demos)
-    ldmp = DMP(n_basis=max(2, n_components)).fit(demos)
+    ldmp = DMP(n_basis=max(2, n_components), regression="lwr").fit(demos)
     s, f = _forcing_targets(gdmp, demos)
 
     def reproduce(dmp: DMP) -> tuple[list[np.ndarray], float, float]:

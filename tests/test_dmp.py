@@ -35,9 +35,82 @@ def test_reproduces_snake_demo0(dmp):
     assert _rmse(y, SNAKE[0].x) <= 0.75  # mm
 
 
-def test_global_regression_variant_is_tighter():
+def test_global_regression_is_tighter_than_lwr():
     y = DMP(n_basis=50, regression="global").fit(SNAKE[:1]).rollout(T=1000)
     assert _rmse(y, SNAKE[0].x) <= 0.05
+    y_lwr = DMP(n_basis=50, regression="lwr").fit(SNAKE[:1]).rollout(T=1000)
+    assert _rmse(y_lwr, SNAKE[0].x) > 5 * _rmse(y, SNAKE[0].x)
+
+
+@pytest.mark.parametrize("regression", ["global", "lwr"])
+def test_ends_at_the_goal_at_the_end_of_the_movement(regression):
+    # issue 15 item 18: rolled out for the demo's duration, the DMP is at the demo's goal and
+    # at a moved goal (before: 0.77 / 0.86 mm off; movement-primitives: 0.009 mm)
+    m = DMP(n_basis=50, regression=regression).fit(SNAKE[:1])
+    d = SNAKE[0]
+    for goal in (d.x[-1], d.x[-1] + np.array([5.0, -5.0])):
+        r = m.rollout(T=d.T, goal=goal, full=True)
+        assert r.t[-1] == pytest.approx(d.duration)
+        np.testing.assert_allclose(r.x[-1], goal, atol=1e-6)  # mm
+        # and the forcing has vanished there: the acceleration is the spring-damper's alone
+        f_end = m.forcing_term(r.s[-1:])[0]
+        np.testing.assert_allclose(f_end, 0.0, atol=1e-9 * np.abs(m.forcing_term(r.s)).max())
+
+
+def test_after_the_movement_the_spring_damper_alone_settles(dmp):
+    # closed form of the critically damped attractor from the state at tau (no forcing after
+    # tau): x(t) = g + (e + (v + w e) u) exp(-w u), u = t - tau, w = sqrt(kp) / tau
+    d = SNAKE[0]
+    r = dmp.rollout(T=3 * d.T - 2, duration=3 * d.duration, full=True)
+    k = d.T - 1
+    assert r.t[k] == pytest.approx(d.duration)
+    w = np.sqrt(dmp.stiffness) / dmp.tau_
+    assert dmp.damping == pytest.approx(2 * np.sqrt(dmp.stiffness))
+    e, v = r.x[k] - dmp.goal_, r.dx[k]
+    u = (r.t[k:] - r.t[k])[:, None]
+    x_cf = dmp.goal_ + (e + (v + w * e) * u) * np.exp(-w * u)
+    np.testing.assert_allclose(r.x[k:], x_cf, atol=1e-9)
+    assert np.linalg.norm(r.x[-1] - dmp.goal_) < 1e-6 and np.linalg.norm(r.dx[-1]) < 1e-5
+
+
+def test_end_rest_converges_at_tau_and_free_is_the_plain_regression():
+    d = SNAKE[0]
+    rest = DMP(n_basis=50).fit(SNAKE[:1], end="rest").rollout(T=d.T, full=True)
+    np.testing.assert_allclose(rest.x[-1], d.x[-1], atol=1e-6)
+    np.testing.assert_allclose(rest.dx[-1], 0.0, atol=1e-6)  # mm/s: converged at tau
+    assert _rmse(rest.x, d.x) < 1.0  # the demo arrives at 6.7 mm/s: its end is bent
+    # "free": the unconstrained least squares on the blended design, solved here by lstsq
+    free = DMP(n_basis=50).fit(SNAKE[:1], end="free")
+    tau = d.duration
+    dx, ddx = d.derivative(1, given=False) * tau, d.derivative(2, given=False) * tau**2
+    a = d.x[-1] - d.x[0]
+    f = (ddx - free.stiffness * (d.x[-1] - d.x) + free.damping * dx) / a
+    s = free.phase(d.t - d.t[0])
+    Psi = free.basis(s) * s[:, None]
+    F = np.linalg.lstsq(Psi, f, rcond=None)[0]
+    np.testing.assert_allclose(free.forcing_term(s), Psi @ F, atol=1e-6 * np.abs(f).max())
+    with pytest.raises(InputError, match="end must be"):
+        DMP(n_basis=5).fit(SNAKE[:1], end="stop")
+    with pytest.raises(InputError, match="3 end constraints"):
+        DMP(n_basis=3).fit(SNAKE[:1], end="rest")
+
+
+PEER_SHAPES = ["Snake", "Sharpc", "Angle", "GShape", "Leaf_1", "JShape", "Khamesh", "Sine"]
+
+
+@pytest.mark.parametrize("shape", PEER_SHAPES)
+def test_at_least_as_accurate_as_movement_primitives(shape):
+    # issue 15 item 18: same demo, same basis count (50 per dimension), same duration
+    from movement_primitives.dmp import DMP as PeerDMP
+
+    d = oc.data.lasa(shape)[0]
+    peer = PeerDMP(n_dims=2, execution_time=float(d.t[-1] - d.t[0]), dt=float(d.t[1] - d.t[0]), n_weights_per_dim=50)
+    peer.imitate(d.t - d.t[0], d.x.copy())
+    peer.configure(start_y=d.x[0], goal_y=d.x[-1])
+    yp = peer.open_loop()[1][: d.T]  # the peer's sample T - 1 is at t = tau
+    y = DMP(n_basis=50).fit(oc.data.lasa(shape)[:1]).rollout(T=d.T)
+    assert _rmse(y, d.x) <= _rmse(yp, d.x)
+    assert np.linalg.norm(y[-1] - d.x[-1]) <= np.linalg.norm(yp[-1] - d.x[-1])
 
 
 def test_converges_to_new_goal(dmp):
@@ -144,7 +217,9 @@ def test_weights_vector_and_batch_rollout(dmp):
 def test_several_demos():
     one = DMP(n_basis=50).fit(SNAKE[:1])
     twice = DMP(n_basis=50).fit([SNAKE[0], SNAKE[0]])
-    np.testing.assert_allclose(twice.weights, one.weights, rtol=1e-7)
+    # the same data twice is the same least-squares problem: the same forcing term (the
+    # weights of 50 overlapping RBFs are ill-conditioned, so compare what they produce)
+    np.testing.assert_allclose(twice.rollout(), one.rollout(), atol=1e-6)
     many = DMP(n_basis=50).fit(SNAKE[:4])
     errs = [_rmse(many.rollout(T=1000, start=d.x[0], goal=d.x[-1]), d.x) for d in SNAKE[:4]]
     assert max(errs) < 4.0  # mm: one shared forcing term for four demos

@@ -15,6 +15,17 @@ shape would be scaled by zero): fitting such a demo, or asking for such a rollou
 :class:`~occtrl.exceptions.InputError` and ``scaling="none"`` (forcing term in absolute
 units, the goal only moves the attractor) is the way to learn or replay it.
 
+The movement ends at ``t = tau``, where the phase has decayed to ``s_tau = exp(-alpha)``.
+There the fitted DMP is at the goal, and its forcing term has vanished (``fit(end="goal")``,
+the default: the regression is constrained so that the rollout of the fit reaches ``g`` at
+``t = tau`` with ``f(s_tau) = 0``); after ``tau`` the forcing is zero and the spring-damper
+alone drives the system (critically damped: it settles on ``g`` without oscillating, as the
+chapter's DMP converges to its attractor point). A demo that reaches its goal still moving
+(every LASA demo does, at 0-50 mm/s) is reproduced moving too; ``fit(end="rest")`` also
+asks for zero velocity at ``tau``: the transformation system has then converged at the end
+of the movement, at the cost of bending the demo's last part. ``end="free"`` is the plain
+regression of eq. (12).
+
 Rollouts integrate the linear transformation system exactly
 (:mod:`occtrl.models.spring_damper`), vectorized over steps, dimensions and parameter
 vectors; phase stopping (the phase slows down while the robot lags behind,
@@ -42,6 +53,7 @@ from .spring_damper import discretize
 from .spring_damper import rollout as _sd_rollout
 
 Scaling = Literal["amplitude", "none"]
+End = Literal["goal", "rest", "free"]
 
 
 @dataclass(frozen=True)
@@ -65,9 +77,10 @@ class DMP(Model):
         alpha: phase decay; default ``log(100)``: the phase reaches 0.01 at ``t = tau``.
         overlap: value of an RBF at its neighbour's centre, in (0, 1).
         scaling: "amplitude" (forcing times ``g - x0``, see module docstring) or "none".
-        regression: "lwr": K independent local regressions (eq. 12, the chapter's LWR);
-            "global": one least squares on the blended design ``phi_k(s) s`` (the fit
-            movement-primitives uses; lower residual for few basis functions).
+        regression: "global" (default): one least squares on the blended design
+            ``phi_k(s) s`` (the fit movement-primitives uses; 3-30x lower reproduction error
+            than "lwr" on LASA at 50 basis functions); "lwr": K independent local
+            regressions (eq. 12, the chapter's LWR).
         ridge: Tikhonov term of the regression (units of s^2 x weight), >= 0.
         forcing: "lwr" (eq. 12) or "gmr" (Fig. 3; needs :class:`~occtrl.models.GMM`).
         n_components: GMM components of the GMR forcing.
@@ -93,7 +106,7 @@ class DMP(Model):
         alpha: float | None = None,
         overlap: float = 0.5,
         scaling: Scaling = "amplitude",
-        regression: str = "lwr",
+        regression: str = "global",
         ridge: float = 1e-10,
         forcing: str = "lwr",
         n_components: int = 10,
@@ -132,10 +145,16 @@ class DMP(Model):
         tau = self.tau_ if tau is None else tau
         return np.exp(-self.alpha * np.asarray(t, dtype=float) / tau)
 
+    @property
+    def phase_end(self) -> float:
+        """Phase at the end of the movement ``t = tau``: ``s_tau = exp(-alpha)``; the forcing
+        term is zero for ``s < s_tau`` (after the movement)."""
+        return float(np.exp(-self.alpha))
+
     def _design(self, s: np.ndarray) -> np.ndarray:
-        """``Psi[t, k] = phi_k(s_t) s_t`` (eq. 11), shape (T, K)."""
+        """``Psi[t, k] = phi_k(s_t) s_t`` (eq. 11) during the movement, 0 after it, shape (T, K)."""
         P = self.basis(s)
-        P *= s[:, None]
+        P *= np.where(s >= self.phase_end * (1.0 - 1e-9), s, 0.0)[:, None]
         return P
 
     def _rollout_design(self, T: int, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -197,7 +216,7 @@ class DMP(Model):
         return self.n_basis * self.D_
 
     # ------------------------------------------------------------------ fit
-    def fit(self, demos: Any) -> DMP:
+    def fit(self, demos: Any, end: End = "goal") -> DMP:
         """Learn the forcing term from one or several demos (eq. 12).
 
         Each demo gives targets ``(x'' - kp (g - x) + kv x') / a`` in normalized time
@@ -205,11 +224,20 @@ class DMP(Model):
 
         Args:
             demos: :class:`~occtrl.data.Demos`, a ``Demo``, (t, x) pairs, or (T, D) arrays.
+            end: what the fitted DMP does at ``t = tau`` (the default rollout from the first
+                demo's start state, on the demos' grid; the amplitude scaling carries it to
+                every goal): "goal": it is at the goal and the forcing has vanished,
+                ``f(s_tau) = 0``; "rest": also at zero velocity (converged); "free": the
+                unconstrained regression. The constraints are exact (least squares on the
+                null space of the constraint rows); LWR weights are projected onto them with
+                the least change of the fitted forcing. Ignored by the GMR forcing.
 
         Raises:
-            InputError: NaN, too few samples, or (amplitude scaling) a demo whose goal equals
-                its start in some dimension.
+            InputError: NaN, too few samples, (amplitude scaling) a demo whose goal equals
+                its start in some dimension, or an unknown ``end``.
         """
+        if end not in ("goal", "rest", "free"):
+            raise InputError(f"end must be 'goal', 'rest' or 'free', got {end!r}")
         demos = as_demos(demos)
         self.D_ = demos.D
         S, Fs = [], []
@@ -240,8 +268,44 @@ class DMP(Model):
             self.F_ = weighted_least_squares(self._design(s), f, ridge=self.ridge, form="left")
         if self.forcing != "gmr":
             self.F_ = np.asarray(self.F_).reshape(self.n_basis, self.D_)
+            if end != "free":
+                self.F_ = self._constrain_end(self._design(s), self.F_, end == "rest")
         self._mark_fitted()
         return self
+
+    def _constrain_end(self, Psi_fit: np.ndarray, F0: np.ndarray, rest: bool) -> np.ndarray:
+        """The weights closest to ``F0`` in the fitted forcing's metric,
+        ``min |Psi_fit (F - F0)|^2``, whose default rollout ends at the goal with
+        ``f(s_tau) = 0`` (and ``x'(tau) = 0`` when ``rest``), per dimension.
+
+        The rollout is linear in F: ``x(tau) = x_free(tau) + a X_tau F`` with ``X_tau`` the
+        response of the spring-damper to each basis column. With ``C = Q R`` (QR of the
+        constraint rows' transpose), ``F = F_p + N z``: ``F_p`` meets the constraints, N spans
+        their null space, z is the least-squares fit (global regression: the constrained
+        least squares of eq. 12 itself).
+        """
+        T, K = self.T_, self.n_basis
+        h = 1.0 / (T - 1)
+        Psi = self._rollout_design(T, h)[1]
+        X, V = _sd_rollout(self.stiffness, self.damping, h, np.array(Psi), np.zeros(K), np.zeros(K))
+        a = self._amplitude(self.start_, self.goal_)
+        xf, vf = _sd_rollout(self.stiffness, self.damping, h, np.broadcast_to(self.stiffness * self.goal_, (T, self.D_)).copy(),
+                             self.start_, self._v0)
+        rows = [X[-1], Psi[-1]] + ([V[-1]] if rest else [])
+        C = np.vstack(rows)  # (r, K)
+        if K <= C.shape[0]:
+            raise InputError(f"fit(end=...): {C.shape[0]} end constraints need more than {K} basis functions")
+        Q, R = np.linalg.qr(C.T, mode="complete")
+        r = C.shape[0]
+        N = Q[:, r:]
+        A = Psi_fit @ N
+        F = np.empty_like(F0)
+        for d in range(self.D_):
+            rhs = np.array([(self.goal_[d] - xf[-1, d]) / a[d], 0.0] + ([-vf[-1, d] / a[d]] if rest else []))
+            Fp = Q[:, :r] @ np.linalg.solve(R[:r].T, rhs)
+            z = np.linalg.lstsq(A, Psi_fit @ (F0[:, d] - Fp), rcond=None)[0]
+            F[:, d] = Fp + N @ z
+        return F
 
     def _amplitude(self, x0: np.ndarray, g: np.ndarray, extent: np.ndarray | None = None, what: str = "rollout") -> np.ndarray:
         if self.scaling == "none":
@@ -373,7 +437,11 @@ class DMP(Model):
 
         cpl = np.zeros((T, D)) if coupling is None else coupling
 
+        s_end = self.phase_end * (1.0 - 1e-9)
+
         def u_of(sk: float) -> np.ndarray:
+            if F is not None and sk < s_end:  # the movement is over: no forcing
+                return kp * g
             if F is None:
                 f = self._gmr_forcing(np.array([sk]))[0][0]
             else:  # eq. (8) and (11) inlined for one phase value: this runs every step
