@@ -3,8 +3,10 @@
     python scripts/bench_refine.py [--updates 50] [--seeds 10] [--out results/bench_refine]
 
 Prints, per method, the median final cost of the mean and the rollouts needed to bring the
-median cost of the mean to 1.1 x 0.0522 (the threshold of the issue), with the ratio of
+median cost of the mean to 1.1 x 0.0522 (issue 9's threshold: pycma's median final cost
+after 500 rollouts, measured on dmpbbo's current task, J* = 0.026732), with the ratio of
 rollouts against pycma's CMA-ES in the same run; writes a learning-curve figure.
+``--gating 2018`` runs dmpbbo's earlier task (J* = 0.026262) instead.
 """
 
 from __future__ import annotations
@@ -29,13 +31,14 @@ def main() -> None:
     ap.add_argument("--updates", type=int, default=50)
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--out", default="results/bench_refine")
+    ap.add_argument("--gating", choices=["current", "2018"], default="current", help="dmpbbo's gating: current (for_gating) or 2018")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    _, jstar = ViapointTask(1).optimum()
-    print(f"exact optimum of the 1-D task (convex solve): J* = {jstar:.5f}")
+    _, jstar = ViapointTask(1, gating=args.gating).optimum()
+    print(f"exact optimum of the 1-D task ({args.gating} gating, convex solve): J* = {jstar:.6f}")
     for n_dims in (1, 2):
-        curves = learning_curves(n_dims, seeds=args.seeds, n_updates=args.updates)
+        curves = learning_curves(n_dims, seeds=args.seeds, n_updates=args.updates, gating=args.gating)
         peer = curves["CMA-ES (pycma)"]
         peer_hit = rollouts_to_reach(peer["rollouts"], peer["costs"], THRESHOLD)
         print(f"\n{n_dims}-D via-point task, {args.seeds} seeds, {args.updates * 10} rollouts")

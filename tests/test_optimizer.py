@@ -73,3 +73,26 @@ def test_state_round_trip_reproduces_run():
     optimize(a, quad, 2, vectorized=True, progress=False)
     optimize(b, quad, 2, vectorized=True, progress=False)
     np.testing.assert_array_equal(a.mean, b.mean)
+
+
+def test_pi2_update_is_eq65_by_explicit_loops():
+    # eq. (65) written out with loops over t and n: per-step weights from the cost-to-go
+    # (exponentiated, range-normalized per step), per-step means and covariances, averaged
+    # with w_t = (T - t) / sum_s (T - s), t = 1..T
+    rng = np.random.default_rng(3)
+    N, T, P, h = 6, 5, 3, 4.0
+    mean0 = rng.normal(size=P)
+    opt = PI2(mean0, 1.0, eliteness=h, n_samples=N, covariance=CovarianceUpdate("adapt", learning_rate=1.0, floor=1e-12))
+    S = mean0 + rng.normal(size=(N, P))
+    C = rng.uniform(size=(N, T))
+    opt.tell(S, C)
+    mu, Sig = np.zeros(P), np.zeros((P, P))
+    for t in range(T):
+        go = np.array([sum(C[n, s] for s in range(t, T)) for n in range(N)])
+        r = np.exp(-h * (go - go.min()) / (go.max() - go.min()))
+        w = r / r.sum()
+        wt = (T - (t + 1)) / sum(T - s for s in range(1, T + 1))
+        mu += wt * sum(w[n] * S[n] for n in range(N))
+        Sig += wt * sum(w[n] * np.outer(S[n] - mean0, S[n] - mean0) for n in range(N))
+    np.testing.assert_allclose(opt.mean, mu, rtol=1e-12)
+    np.testing.assert_allclose(opt.cov, Sig, rtol=1e-10)

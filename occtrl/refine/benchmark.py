@@ -40,9 +40,9 @@ def default_methods(task: ViapointTask) -> dict[str, Callable[[np.ndarray, np.nd
     }
 
 
-def _one(args: tuple[int, str, int, int]) -> tuple[str, int, list[int], list[float]]:
-    n_dims, name, seed, n_updates = args
-    task = ViapointTask(n_dims)
+def _one(args: tuple[int, str, int, int, str]) -> tuple[str, int, list[int], list[float]]:
+    n_dims, name, seed, n_updates, gating = args
+    task = ViapointTask(n_dims, gating=gating)  # type: ignore[arg-type]
     make = default_methods(task)[name]
     opt = make(np.zeros(task.n_params), 1000.0 * np.eye(task.n_params), seed)
     cost = task.step_costs if opt.needs_step_costs else task.cost
@@ -57,14 +57,22 @@ def learning_curves(
     n_updates: int = 50,
     executor: cf.Executor | None = None,
     progress: bool = True,
+    gating: str = "current",
 ) -> dict[str, dict[str, Any]]:
     """Cost of the mean against rollouts for each method and seed.
+
+    Args:
+        n_dims, gating: the :class:`ViapointTask` (1-D or 2-D; dmpbbo's current gating or "2018").
+        methods: names from :func:`default_methods` (default: all).
+        seeds, n_updates: runs per method and updates per run (10 rollouts each).
+        executor: a ``concurrent.futures.Executor`` (default: a process pool).
+        progress: print progress lines.
 
     Returns:
         ``{method: {"rollouts": (U,), "costs": (seeds, U)}}``.
     """
     names = methods or list(default_methods(ViapointTask(n_dims)))
-    jobs = [(n_dims, n, s, n_updates) for n in names for s in range(seeds)]
+    jobs = [(n_dims, n, s, n_updates, gating) for n in names for s in range(seeds)]
     own = executor is None
     pool = cf.ProcessPoolExecutor() if own else executor
     out: dict[str, dict[str, Any]] = {n: {"rollouts": None, "costs": np.empty((seeds, n_updates))} for n in names}

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .optimizer import Optimizer
-from .weights import cem_weights
+from .weights import cem_weights, check_count
 
 
 class CEM(Optimizer):
@@ -20,7 +20,8 @@ class CEM(Optimizer):
 
     def __init__(self, mean: np.ndarray, cov: Any, n_elite: int = 5, **kwargs: Any) -> None:
         super().__init__(mean, cov, **kwargs)
-        self.n_elite = int(n_elite)
+        self.n_elite = check_count(n_elite, "n_elite (elites among n_samples)", 1, self.n_samples)
 
     def _update(self, samples: np.ndarray, costs: np.ndarray) -> None:
-        self._weighted_step(samples, cem_weights(costs, self.n_elite))
+        # rollouts with non-finite cost were dropped by tell(): the elites are among the rest
+        self._weighted_step(samples, cem_weights(costs, min(self.n_elite, len(costs))))

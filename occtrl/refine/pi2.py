@@ -17,7 +17,8 @@ class PI2(Optimizer):
     ``tell`` takes per-time-step costs (N, T). At every step t the cost-to-go
     ``S_{n,t}`` gives weights ``w_{n,t}`` (exponentiated, normalized); the per-step
     mean ``μ_t = Σ_n w_{n,t} θ_n`` and covariance ``Σ_t`` are averaged over time with
-    ``w_t ∝ T - t`` (earlier steps influence more of the motion).
+    ``w_t = (T - t) / Σ_s (T - s)``, t = 1..T (:func:`~occtrl.refine.weights.time_weights`:
+    earlier steps influence more of the motion, the last step none).
 
     Args:
         eliteness: h of the exponential weighting.

@@ -7,11 +7,19 @@ phase [0, 1], neighbours intersecting at 0.9), Euler-integrated with dt = 0.01 s
 The 2-D variant starts at (1.8, 2.0), ends at (4.0, 3.0) and must pass within 0.1 of
 (3, 3) at any time.
 
+The gating of the forcing term is dmpbbo's current one (``SigmoidSystem.for_gating(τ, 0.1)``,
+since January 2023: a logistic from 1 with carrying capacity ``1 + D``, ``D = 1e-6``, whose
+rate puts it at 0.1 at ``t = τ``); ``gating="2018"`` gives the earlier
+``SigmoidSystem(τ, 1, -15, 0.85)`` (0.2455 at ``t = τ``), which changes the optimum
+(``J*`` 0.026732 current, 0.026262 earlier).
+
 Because y is linear in the weights θ, the cost is convex: its exact optimum
 (:meth:`ViapointTask.optimum`) is found by a convex solve, which checks the rollout too.
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 import scipy.optimize
@@ -25,6 +33,8 @@ class ViapointTask:
     Args:
         n_dims: 1 (via-point at t = 0.3 s) or 2 (closest approach at any time).
         n_basis: RBF weights per dimension.
+        gating: "current" (dmpbbo's ``for_gating(τ, 0.1)``) or "2018" (its earlier
+            ``SigmoidSystem(τ, 1, -15, 0.85)``).
 
     Attributes:
         n_params: ``n_basis * n_dims``; ``ts`` (76,) time stamps [s].
@@ -34,15 +44,19 @@ class ViapointTask:
     dt = 0.01
     alpha = 20.0  # spring-damper damping; stiffness alpha^2 / 4 (critically damped)
     alpha_goal = 15.0
-    gating_rate = -15.0
-    gating_inflection = 0.85
+    gating_at_tau = 0.1  # for_gating(tau, 0.1): the gate is 0.1 at t = tau
+    gating_capacity = 1e-6  # D of for_gating: carrying capacity 1 + D
     viapoint_radius = 0.1
     acceleration_weight = 5e-5
 
-    def __init__(self, n_dims: int = 1, n_basis: int = 10) -> None:
+    def __init__(self, n_dims: int = 1, n_basis: int = 10, gating: Literal["current", "2018"] = "current") -> None:
         if n_dims not in (1, 2):
             raise InputError(f"n_dims must be 1 or 2, got {n_dims}")
-        self.n_dims, self.n_basis = n_dims, n_basis
+        if gating not in ("current", "2018"):
+            raise InputError(f"gating must be 'current' or '2018', got {gating!r}")
+        if int(n_basis) != n_basis or n_basis < 2:
+            raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
+        self.n_dims, self.n_basis, self.gating_version = n_dims, int(n_basis), gating
         self.y_init = np.linspace(1.8, 2.0, n_dims)
         self.y_attr = np.linspace(4.0, 3.0, n_dims)
         self.viapoint = np.full(n_dims, 3.0)
@@ -53,10 +67,20 @@ class ViapointTask:
         c = np.linspace(0.0, 1.0, n_basis)
         w = np.sqrt((c[1] - c[0]) ** 2 / (-8.0 * np.log(0.9)))
         self.psi = np.exp(-0.5 * (phase[:, None] - c[None]) ** 2 / w**2)  # (T, B)
-        K = 1.0 + 1.0 / np.exp(-self.gating_rate * self.gating_inflection * self.tau)
-        self.gating = K / (1.0 + (K - 1.0) * np.exp(-self.gating_rate * self.ts))  # (T,)
+        self.gating = self._gating(self.ts)  # (T,)
         self.goal = self.y_attr + (self.y_init - self.y_attr) * np.exp(-self.alpha_goal * self.ts / self.tau)[:, None]
         self.i_via = int(np.argmax(self.ts >= 0.3)) if self.viapoint_time is not None else None
+
+    def _gating(self, t: np.ndarray) -> np.ndarray:
+        """dmpbbo's SigmoidSystem from 1: ``K / (1 + (K - 1) exp(-r t))``, ``K = 1 + exp(r t_infl)``."""
+        if self.gating_version == "2018":
+            rate, t_infl = -15.0, 0.85 * self.tau
+        else:  # for_gating: K = 1 + D, rate such that the gate is gating_at_tau at t = tau
+            D = self.gating_capacity
+            rate = -np.log(((1.0 + D) / self.gating_at_tau - 1.0) / D) / self.tau
+            t_infl = -np.log(1.0 / D) / rate
+        K = 1.0 + 1.0 / np.exp(-rate * t_infl)
+        return K / (1.0 + (K - 1.0) * np.exp(-rate * t))
 
     @property
     def n_params(self) -> int:

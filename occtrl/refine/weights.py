@@ -18,15 +18,33 @@ def _finite(costs: np.ndarray) -> np.ndarray:
     return ok
 
 
+def check_count(value: object, name: str, low: int, high: float = np.inf) -> int:
+    """``value`` as an int in ``[low, high]``, or an InputError naming it (no silent ``int()``)."""
+    ok = isinstance(value, (int, np.integer, float, np.floating)) and not isinstance(value, bool)
+    if not (ok and np.isfinite(value) and int(value) == value and low <= value <= high):  # type: ignore[arg-type]
+        span = f"[{low}, {int(high)}]" if np.isfinite(high) else f"[{low}, inf)"
+        raise InputError(f"{name} must be an integer in {span}, got {value!r}")
+    return int(value)  # type: ignore[arg-type]
+
+
 def cem_weights(costs: np.ndarray, n_elite: int) -> np.ndarray:
-    """CEM: ``w_n = 1/N_e`` for the ``N_e`` lowest costs, 0 otherwise."""
+    """CEM: ``w_n = 1/N_e`` for the ``N_e`` lowest costs, 0 otherwise (per column for (N, T)).
+
+    Ties are broken by sample order. When fewer than ``N_e`` costs are finite, the finite
+    ones share the weight.
+
+    Raises:
+        InputError: ``n_elite`` not an integer in ``[1, N]``, or no finite cost.
+    """
     costs = np.asarray(costs, dtype=float)
+    N = costs.shape[0] if costs.ndim else 0
+    n_elite = check_count(n_elite, "n_elite (elites among the samples)", 1, N)
     ok = _finite(costs)
-    order = np.argsort(np.where(ok, costs, np.inf), kind="stable")
-    n_elite = int(min(max(1, n_elite), ok.sum()))
-    w = np.zeros_like(costs)
-    w[order[:n_elite]] = 1.0 / n_elite
-    return w
+    order = np.argsort(np.where(ok, costs, np.inf), axis=0, kind="stable")
+    rank = np.empty_like(order)
+    np.put_along_axis(rank, order, np.arange(N).reshape((N,) + (1,) * (costs.ndim - 1)), axis=0)
+    n_e = np.minimum(n_elite, ok.sum(axis=0))
+    return np.where(rank < n_e, 1.0 / n_e, 0.0)
 
 
 def pibb_weights(costs: np.ndarray, eliteness: float = 10.0) -> np.ndarray:
@@ -55,9 +73,16 @@ def power_weights(costs: np.ndarray, eliteness: float = 10.0) -> np.ndarray:
 
 
 def time_weights(T: int) -> np.ndarray:
-    """PI^2's averaging over time steps: ``w_t = (T - t) / sum_s (T - s)`` (eq. 65), t = 0..T-1."""
-    w = np.arange(T, 0, -1, dtype=float)
-    return w / w.sum()
+    """PI^2's averaging over time steps (eq. 65): ``w_t = (T - t) / sum_{s=1}^{T} (T - s)``
+    for ``t = 1..T``, returned as ``w[t - 1]``, shape (T,).
+
+    Earlier steps weigh more; the last step gets weight 0 (its update influences no later
+    step). For ``T = 1`` the sum is 0: the single step gets weight 1 (PI^2 is then PI^BB).
+    """
+    T = check_count(T, "T (time steps)", 1)
+    if T == 1:
+        return np.ones(1)
+    return np.arange(T - 1, -1, -1, dtype=float) / (0.5 * T * (T - 1))
 
 
 def cost_to_go(step_costs: np.ndarray) -> np.ndarray:
