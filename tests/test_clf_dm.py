@@ -56,3 +56,50 @@ def test_rollouts_from_random_starts_in_a_box_converge(fitted):
     run = m.rollout(x0, 0.01, 20000, tol=1.0)
     assert run.converged.all()
     np.testing.assert_allclose(m.f(m.attractor), 0.0)
+
+
+@pytest.fixture(scope="module")
+def sharpc():
+    from occtrl.ds.benchmark import make_policy
+
+    d = oc.data.lasa("Sharpc")
+    return d, make_policy("clf_dm").fit(d[:4])
+
+
+def test_sharpc_settles_with_plain_euler_without_freezing(sharpc):
+    # issue 15 item 18d: before, a plain Euler rollout without freezing ended 3.4-3.6 mm from
+    # the target, still moving at 4.6 mm/s, from every one of the benchmark's 55 starts
+    from occtrl.ds.metrics import perturbed_starts
+
+    d, m = sharpc
+    starts = np.array([x.x[0] for x in d])
+    allx = np.vstack([x.x for x in d])
+    diag = float(np.linalg.norm(allx.max(0) - allx.min(0)))
+    x0 = np.vstack([perturbed_starts(starts, 12, 0.01, 0.02, diag, 0), perturbed_starts(starts, 36, 0.05, 0.0625, diag, 1), starts])
+    dt = float(np.mean([x.duration / (x.T - 1) for x in d]))
+    run = m.rollout(x0, dt, 30 * 1000, tol=1.0, stop=False, max_substeps=1, speed_tol=1.0)
+    assert run.converged.all()
+    assert run.final_distance.max() < 1e-6 and run.final_speed.max() < 1e-5
+
+
+def test_target_is_an_equilibrium_of_the_corrected_field_near_it(sharpc):
+    _, m = sharpc
+    assert np.linalg.norm(m.mixture_(m.attractor[None])) > 1.0  # the GMR alone does not vanish there
+    np.testing.assert_allclose(m.f(m.attractor), 0.0)
+    a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    dirs = np.column_stack([np.cos(a), np.sin(a)])
+    # the field is O(|x - x*|): within sigma it is the linear system -k (x - x*) (+ a descent correction)
+    for r in (1e-2, 1e-4, 1e-6):
+        x = m.attractor + r * dirs
+        f = m.f(x)
+        ratio = np.linalg.norm(f, axis=1) / r
+        assert ratio.max() < 3 * m.settle_gain_ and ratio.min() > 0.5 * m.settle_gain_
+        assert (np.einsum("nd,nd->n", f, x - m.attractor) < 0).all()  # pointing inwards
+    # without the blend (the original method) the corrected field tends to a non-zero limit
+    from occtrl.ds import CLFDM
+
+    raw = CLFDM(**{**m._config(), "settle_radius": 0.0})
+    raw.__dict__.update({k: v for k, v in m.__dict__.items() if k.endswith("_") or k == "attractor"})
+    raw.settle_sigma_, raw.settle_gain_ = 0.0, 0.0
+    raw._mark_fitted()
+    assert np.linalg.norm(raw.f(m.attractor + 1e-6 * dirs), axis=1).min() > 1.0  # mm/s at 1 nm from the target

@@ -89,3 +89,45 @@ def test_unfitted_policy_raises():
 
     with pytest.raises(NotFittedError):
         Empty().f(np.zeros(2))
+
+
+class Orbit(Policy):
+    """A stable focus with a limit cycle: xdot = (1 - r^2 / R^2) x + w J x around the origin.
+    States inside r = R spiral out to the circle of radius R and circle on it at speed w R."""
+
+    def __init__(self, R=0.5, w=4.0):
+        self.R, self.w = R, w
+        self.attractor = np.zeros(2)
+        self._mark_fitted()
+
+    def _config(self):
+        return {"R": self.R, "w": self.w}
+
+    def _velocity(self, x):
+        r2 = (x**2).sum(1, keepdims=True)
+        return (1 - r2 / self.R**2) * x + self.w * np.column_stack([-x[:, 1], x[:, 0]])
+
+
+def test_settled_means_inside_the_ball_and_slow_at_the_end():
+    # issue 15 item 18d: entering the ball is not convergence. On the limit cycle r = 0.5 the
+    # state stays inside the 1 mm ball forever but moves at w R = 2 mm/s
+    p = Orbit()
+    x0 = np.array([[0.3, 0.0], [2.0, 0.0]])
+    frozen = p.rollout(x0, 0.001, 20000, tol=1.0)
+    assert frozen.converged[0]  # "entered the ball": the old, frozen definition
+    run = p.rollout(x0, 0.001, 20000, tol=1.0, stop=False, speed_tol=1.0)
+    assert run.x.shape[0] == 20001  # no freezing, no early stop
+    # Euler's invariant circle: |1 + dt g + i w dt| = 1 with g = 1 - r^2 / R^2
+    dt, R, w = 0.001, 0.5, 4.0
+    g = (np.sqrt(1 - (w * dt) ** 2) - 1) / dt
+    r_cycle = R * np.sqrt(1 - g)
+    np.testing.assert_allclose(run.final_distance, r_cycle, rtol=1e-9)
+    np.testing.assert_allclose(run.final_speed, r_cycle * np.hypot(g, w), rtol=1e-9)  # about w R = 2 mm/s
+    assert not run.converged.any()
+    assert p.rollout(x0, 0.001, 20000, tol=1.0, stop=False, speed_tol=3.0).converged.all()
+    # a truly stable system settles, and its final speed is the closed form a |x_T - x*|
+    lin = Linear(a=2.0)
+    r = lin.rollout(np.array([[3.0, 4.0]]), 0.01, 3000, tol=1.0, stop=False, speed_tol=1.0)
+    assert r.converged[0] and r.final_speed[0] == pytest.approx(2.0 * r.final_distance[0], rel=1e-12)
+    with pytest.raises(InputError, match="speed_tol"):
+        lin.rollout(np.zeros((1, 2)), 0.01, 10, speed_tol=0.0)

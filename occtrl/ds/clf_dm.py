@@ -12,6 +12,20 @@ Three steps, as in the chapter:
 
    whose solution is closed form: ``u = -max(0, grad V^T f_hat + rho) grad V / |grad V|^2``,
    with ``rho(r) = rho0 (1 - exp(-kappa0 r))``.
+
+The GMR does not vanish at the target (on LASA ``f_hat(x*)`` is the speed at which the demos
+arrive, up to 40 mm/s), so the corrected field alone tends to a non-zero, direction-dependent
+limit there: ``x*`` is not an equilibrium of it in any neighbourhood, and a fixed-step
+rollout circles the target instead of settling on it. Before the correction, ``f_hat`` is
+therefore blended into the stable linear system ``-k (x - x*)`` near the target,
+
+    f_hat <- (1 - w) f_hat - w k (x - x*),    w = exp(-|x - x*|^2 / (2 sigma^2)),
+
+with ``sigma`` the settling radius and ``k = |f_hat(x*)| / sigma`` (the arrival speed is kept
+at ``|x - x*| = sigma``). The linear term descends V everywhere (for the WSAQF,
+``grad V(x)^T (x - x*) > 0`` for ``x != x*``), the correction still enforces
+``Vdot <= -rho``, and the field is now continuous with ``f(x*) = 0``: the target is a locally
+exponentially stable equilibrium (rate ``k`` near it).
 """
 
 from __future__ import annotations
@@ -47,6 +61,9 @@ class CLFDM(Policy):
         trace_max: bound on the traces of the asymmetric terms' matrices (normalized units).
         lyapunov_subsample: further subsampling of the training points for the Lyapunov
             learning (its cost is linear in the points).
+        settle_radius: ``sigma`` of the blend into the linear system near the target (module
+            docstring), as a fraction of the data's RMS distance to the target; 0 turns the
+            blend off (the original method: no equilibrium near the target).
     """
 
     has_energy = True
@@ -64,9 +81,13 @@ class CLFDM(Policy):
         max_iter: int = 300,
         trace_max: float = 5.0,
         lyapunov_subsample: int = 4,
+        settle_radius: float = 0.05,
     ) -> None:
         if rho_margin <= 0 or kappa0 <= 0:
             raise InputError(f"rho_margin and kappa0 must be > 0, got {rho_margin}, {kappa0}")
+        if not (np.isfinite(settle_radius) and settle_radius >= 0):
+            raise InputError(f"settle_radius must be >= 0 (fraction of the RMS distance to the target), got {settle_radius}")
+        self.settle_radius = float(settle_radius)
         self.n_components, self.n_asym, self.rho_margin, self.kappa0 = int(n_components), int(n_asym), float(rho_margin), float(kappa0)
         self.w, self.reg, self.subsample, self.random_state, self.max_iter = float(w), float(reg), int(subsample), random_state, int(max_iter)
         self.trace_max, self.lyapunov_subsample = float(trace_max), int(lyapunov_subsample)
@@ -74,18 +95,20 @@ class CLFDM(Policy):
     def _config(self) -> dict[str, Any]:
         return dict(n_components=self.n_components, n_asym=self.n_asym, rho_margin=self.rho_margin, kappa0=self.kappa0,
                     w=self.w, reg=self.reg, subsample=self.subsample, random_state=self.random_state, max_iter=self.max_iter,
-                    trace_max=self.trace_max, lyapunov_subsample=self.lyapunov_subsample)
+                    trace_max=self.trace_max, lyapunov_subsample=self.lyapunov_subsample, settle_radius=self.settle_radius)
 
     def _state(self) -> dict[str, np.ndarray]:
         m = self.mixture_
         return dict(attractor=self.attractor, priors=m.priors, means=m.means, covariances=m.covariances, A=m.A, b=m.b,
-                    P=self.lyapunov_.P, mu=self.lyapunov_.mu, scale=np.array(self.scale_), rho0=np.array(self.rho0_))
+                    P=self.lyapunov_.P, mu=self.lyapunov_.mu, scale=np.array(self.scale_), rho0=np.array(self.rho0_),
+                    settle=np.array([self.settle_sigma_, self.settle_gain_]))
 
     def _set_state(self, s: dict[str, np.ndarray]) -> None:
         self.attractor = s["attractor"]
         self.mixture_ = LinearMixture(s["priors"], s["means"], s["covariances"], s["A"], s["b"])
         self.lyapunov_ = WSAQF(s["P"], s["mu"])
         self.scale_, self.rho0_ = float(s["scale"]), float(s["rho0"])
+        self.settle_sigma_, self.settle_gain_ = (float(v) for v in s["settle"])
 
     def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> CLFDM:
         """Learn V (normalized coordinates), then the GMR (see :func:`training_data`)."""
@@ -101,8 +124,20 @@ class CLFDM(Policy):
         self.attractor = tgt
         speeds = np.linalg.norm(data.xdot, axis=1)
         self.rho0_ = self.rho_margin * float(np.median(speeds))
+        self.settle_sigma_ = self.settle_radius * self.scale_
+        arrival = float(np.linalg.norm(self.mixture_(tgt[None])[0]))
+        self.settle_gain_ = max(arrival, self.rho0_) / self.settle_sigma_ if self.settle_sigma_ > 0 else 0.0
         self._mark_fitted()
         return self
+
+    def _blended(self, x: np.ndarray) -> np.ndarray:
+        """``f_hat`` blended into ``-k (x - x*)`` within ``sigma`` of the target (module docstring)."""
+        f = self.mixture_(x)
+        if self.settle_sigma_ <= 0:
+            return f
+        e = x - self.attractor
+        w = np.exp(-0.5 * (e * e).sum(1) / self.settle_sigma_**2)[:, None]
+        return (1.0 - w) * f - (w * self.settle_gain_) * e
 
     def rho(self, x: np.ndarray) -> np.ndarray:
         """Minimal speed ``rho_v(|x - x*|)`` along ``-grad V`` (velocity units), shape (N,)."""
@@ -110,12 +145,13 @@ class CLFDM(Policy):
         return self.rho0_ * (1.0 - np.exp(-self.kappa0 * r))
 
     def unstable_velocity(self, x: np.ndarray) -> np.ndarray:
-        """The GMR estimate ``f_hat(x)`` before correction, (N, D)."""
+        """The field the correction acts on, (N, D): the GMR estimate ``f_hat(x)``, blended into
+        ``-k (x - x*)`` within ``sigma`` of the target (the GMR itself beyond a few ``sigma``)."""
         arr, _ = self._states(x)
-        return self.mixture_(arr)
+        return self._blended(arr)
 
     def _velocity(self, x: np.ndarray) -> np.ndarray:
-        f = self.mixture_(x)
+        f = self._blended(x)
         _, g = self.lyapunov_.value_and_gradient((x - self.attractor) / self.scale_)
         g = g / self.scale_  # gradient in data units
         gg = (g * g).sum(1)

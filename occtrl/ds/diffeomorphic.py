@@ -305,4 +305,4 @@ class DiffeomorphicDS(Policy):
         steps = np.minimum(steps, S)
         final = np.linalg.norm(xs[-1] - self.attractor, axis=1)
         converged = done.copy() if stop else final < tol
-        return Rollout(dt * np.arange(S + 1), xs, converged, steps, final)
+        return Rollout(dt * np.arange(S + 1), xs, converged, steps, final, np.full(N0, np.nan))

@@ -94,9 +94,10 @@ class LinearMixture:
 
 
 def fit_joint_gmm(
-    data: TrainingData, n_components: int, reg: float, random_state: int | None, max_iter: int = 200
+    data: TrainingData, n_components: int, reg: float, random_state: int | None, max_iter: int = 200, init: str = "kbins"
 ) -> GMM:
-    """EM on the per-demo ``[x, xdot]`` sequences with a time-split (k-bins) start.
+    """EM on the per-demo ``[x, xdot]`` sequences, from a time-split (``"kbins"``) or a
+    k-means++ (``"kmeans++"``, seeded by ``random_state``) start.
 
     ``reg`` is added to the covariances' diagonals in squared data units (mm^2, (mm/s)^2).
     """
@@ -104,7 +105,7 @@ def fit_joint_gmm(
     N = sum(s.shape[0] for s in seqs)
     if N < n_components:
         raise InputError(f"{N} training samples for {n_components} components")
-    return GMM(n_components, "full", reg=reg, init="kbins", max_iter=max_iter, random_state=random_state).fit(seqs)
+    return GMM(n_components, "full", reg=reg, init=init, max_iter=max_iter, random_state=random_state).fit(seqs)
 
 
 class GMRDS(Policy):

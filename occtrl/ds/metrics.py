@@ -38,17 +38,24 @@ def velocity_rmse(pred: np.ndarray, true: np.ndarray) -> float:
     return float(np.mean(np.sqrt(np.mean((p - t) ** 2, axis=1))))
 
 
-def cosine_error(pred: np.ndarray, true: np.ndarray, eps: float = 1e-12) -> float:
+def cosine_error(pred: np.ndarray, true: np.ndarray, eps: float = 1e-12, zero: str = "orthogonal") -> float:
     """``mean_n |1 - f_n . xdot_n / (|f_n| |xdot_n|)|`` (0 = same directions, up to 2).
 
     Args:
         pred: predicted velocities, shape (N, D).
         true: demonstrated velocities, shape (N, D).
-        eps: added to the norms' product (a zero velocity counts as orthogonal).
+        eps: added to the norms' product.
+        zero: a zero velocity (either one) counts as "orthogonal" (error 1) or, as ds-opt's
+            ``edot_error`` does with its NaN, as "agreeing" (error 0).
     """
+    if zero not in ("orthogonal", "agreeing"):
+        raise InputError(f"zero must be 'orthogonal' or 'agreeing', got {zero!r}")
     p, t = _pair(pred, true, "pred", "true")
-    cos = np.einsum("nd,nd->n", p, t) / (np.linalg.norm(p, axis=1) * np.linalg.norm(t, axis=1) + eps)
-    return float(np.mean(np.abs(1.0 - cos)))
+    norms = np.linalg.norm(p, axis=1) * np.linalg.norm(t, axis=1)
+    err = np.abs(1.0 - np.einsum("nd,nd->n", p, t) / (norms + eps))
+    if zero == "agreeing":
+        err = np.where(norms > 0, err, 0.0)
+    return float(np.mean(err))
 
 
 def dtw(a: np.ndarray, b: np.ndarray) -> float:

@@ -25,10 +25,15 @@ class Rollout:
 
     Attributes:
         t: time stamps in s, shape (S,), ``t[0] = 0``.
-        x: states, shape (S, N0, D); a start that has converged keeps its last state.
-        converged: start reached the ``tol`` ball around the attractor, shape (N0,).
+        x: states, shape (S, N0, D); with ``stop=True`` a start that entered the ball keeps
+            its state from there on (frozen), with ``stop=False`` every start is integrated
+            to the end.
+        converged: with ``stop=True``: the start entered the ``tol`` ball; with ``stop=False``:
+            it has settled, i.e. it is inside the ball at the end and slower than
+            ``speed_tol`` there, shape (N0,).
         steps: index of the first sample inside the ball (``S - 1`` when it never did), (N0,).
         final_distance: distance to the attractor at the end in the state's unit, (N0,).
+        final_speed: ``|f(x)|`` at the last state, in state units per second, (N0,).
     """
 
     t: np.ndarray
@@ -36,6 +41,7 @@ class Rollout:
     converged: np.ndarray
     steps: np.ndarray
     final_distance: np.ndarray
+    final_speed: np.ndarray
 
     def path(self, i: int) -> np.ndarray:
         """Trajectory of start ``i`` up to its convergence, shape (steps[i] + 1, D)."""
@@ -107,6 +113,7 @@ class Policy(Model):
         stop: bool = True,
         method: str = "euler",
         max_substeps: int = 16,
+        speed_tol: float = np.inf,
     ) -> Rollout:
         """Integrate ``xdot = f(x)`` from many starts at once.
 
@@ -116,6 +123,11 @@ class Policy(Model):
             T: maximum number of steps.
             tol: radius of the convergence ball around the attractor (state units, e.g. mm).
             stop: stop when every start is inside the ball (converged starts are frozen).
+                ``stop=False`` integrates every start for T steps and counts a start as
+                converged when it has settled (inside the ball at the end, slower than
+                ``speed_tol``).
+            speed_tol: the speed (state units per second) below which a start inside the
+                ball counts as settled (``stop=False``).
             method: ``"euler"`` (explicit, as in the SEDS reference code) or ``"rk4"``.
             max_substeps: for a policy with a Lyapunov function, a step that does not
                 decrease ``V`` is redone as 2, 4, ... up to ``max_substeps`` sub-steps of the
@@ -134,8 +146,13 @@ class Policy(Model):
             raise InputError(f"rollout: method must be 'euler' or 'rk4', got {method!r}")
         if int(max_substeps) != max_substeps or max_substeps < 1:
             raise InputError(f"rollout: max_substeps must be an integer >= 1, got {max_substeps}")
+        if not (tol >= 0 and speed_tol > 0):
+            raise InputError(f"rollout: need tol >= 0 and speed_tol > 0, got {tol}, {speed_tol}")
         self._max_substeps = int(max_substeps)
-        return self._integrate(x, float(dt), int(T), float(tol), stop, method)
+        run = self._integrate(x, float(dt), int(T), float(tol), stop, method)
+        speed = np.linalg.norm(self._velocity(run.x[-1]), axis=1)
+        converged = run.converged if stop else run.converged & (speed < speed_tol)
+        return Rollout(run.t, run.x, converged, run.steps, run.final_distance, speed)
 
     def _step(self, x: np.ndarray, dt: float, method: str) -> np.ndarray:
         x1 = self._plain_step(x, dt, method)
@@ -143,7 +160,7 @@ class Policy(Model):
         if not self.has_energy or n_max <= 1:
             return x1
         e0 = self._energy(x)
-        bad = self._energy(x1) >= e0
+        bad = (self._energy(x1) >= e0) & (e0 > 0)  # at the equilibrium itself there is nothing to decrease
         n = 2
         while bad.any() and n <= n_max:
             idx = np.flatnonzero(bad)
@@ -187,4 +204,4 @@ class Policy(Model):
         steps = np.minimum(steps, s)
         final = np.linalg.norm(xs[-1] - self.attractor, axis=1)
         converged = done.copy() if stop else final < tol  # without stop: inside the ball at the end
-        return Rollout(dt * np.arange(s + 1), xs, converged, steps, final)
+        return Rollout(dt * np.arange(s + 1), xs, converged, steps, final, np.full(N0, np.nan))

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..data import Demo, Demos
 from ..exceptions import ConvergenceWarning, InputError
+from .component_selection import select_n_components
 from .gmr_ds import LinearMixture, fit_joint_gmm
 from .policy import Policy
 from .training_data import training_data
@@ -86,7 +87,9 @@ class SEDS(Policy):
     """Stable GMR dynamical system, optimized by IPOPT under the SEDS constraints.
 
     Args:
-        n_components: K.
+        n_components: K, or ``"bic"``: selected at ``fit`` as ds-opt does for its published
+            SEDS statistics (:mod:`occtrl.ds.component_selection`: the elbow of the BIC curve
+            of joint GMMs on every second training sample, K = 1..``k_max``).
         objective: ``"mse"`` (velocity error, the more accurate) or ``"likelihood"``.
         eps: stability margin in 1/s: eigenvalues of ``A_k + A_k^T`` are ``<= -2 eps``.
         reg: covariance regularization of the EM warm start, in squared data units.
@@ -100,13 +103,21 @@ class SEDS(Policy):
             component into an infinitely wide "explain-away" term).
         jit: compile the NLP to C (CasADi ``jit``, about 4x faster iterations, compiled
             once per process and problem size); ``"auto"`` when a C compiler is on PATH.
+        k_max: largest K tried by ``n_components="bic"``.
+        n_init: optimizations from different warm starts (the first from EM on equal time
+            segments of the demos, the others from EM with k-means++ seeds); the lowest
+            objective is kept. SEDS is non-convex: on LASA single starts land 2-3x apart in
+            test error.
+
+    Attributes (after ``fit``):
+        n_components_: the K used; ``bic_``: the BIC curve (K = 1..k_max) when selected.
     """
 
     has_energy = True
 
     def __init__(
         self,
-        n_components: int = 8,
+        n_components: int | str = 8,
         objective: str = "mse",
         eps: float = 1e-3,
         reg: float = 1e-3,
@@ -116,6 +127,8 @@ class SEDS(Policy):
         random_state: int | None = 0,
         log_var_bounds: float = 4.0,
         jit: bool | str = "auto",
+        k_max: int = 15,
+        n_init: int = 1,
     ) -> None:
         if objective not in OBJECTIVES:
             raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
@@ -123,7 +136,17 @@ class SEDS(Policy):
             raise InputError(f"eps must be > 0 (1/s), got {eps}")
         if hessian not in ("limited-memory", "exact"):
             raise InputError(f"hessian must be 'limited-memory' or 'exact', got {hessian!r}")
-        self.n_components, self.objective, self.eps, self.reg = int(n_components), objective, float(eps), float(reg)
+        if n_components != "bic" and (isinstance(n_components, (str, bool)) or int(n_components) != n_components or n_components < 1):
+            raise InputError(f"n_components must be a positive integer or 'bic', got {n_components!r}")
+        if int(k_max) != k_max or k_max < 2:
+            raise InputError(f"k_max must be an integer >= 2, got {k_max!r}")
+        self.n_components = n_components if n_components == "bic" else int(n_components)
+        self.n_components_ = None if n_components == "bic" else int(n_components)
+        self.k_max = int(k_max)
+        if int(n_init) != n_init or n_init < 1:
+            raise InputError(f"n_init must be an integer >= 1, got {n_init!r}")
+        self.n_init = int(n_init)
+        self.objective, self.eps, self.reg = objective, float(eps), float(reg)
         self.subsample, self.max_iter, self.hessian, self.random_state = int(subsample), int(max_iter), hessian, random_state
         self.log_var_bounds = float(log_var_bounds)
         self.jit = jit
@@ -131,7 +154,7 @@ class SEDS(Policy):
     def _config(self) -> dict[str, Any]:
         return dict(n_components=self.n_components, objective=self.objective, eps=self.eps, reg=self.reg,
                     subsample=self.subsample, max_iter=self.max_iter, hessian=self.hessian,
-                    random_state=self.random_state, log_var_bounds=self.log_var_bounds, jit=self.jit)
+                    random_state=self.random_state, log_var_bounds=self.log_var_bounds, jit=self.jit, k_max=self.k_max, n_init=self.n_init)
 
     def _state(self) -> dict[str, np.ndarray]:
         m = self.mixture_
@@ -140,6 +163,7 @@ class SEDS(Policy):
 
     def _set_state(self, s: dict[str, np.ndarray]) -> None:
         self.attractor, self.cond_cov_ = s["attractor"], s["cond_cov"]
+        self.n_components_ = int(s["priors"].shape[0])
         self.mixture_ = LinearMixture(s["priors"], s["means"], s["covariances"], s["A"], -s["A"] @ s["attractor"])
 
     # -- parameter layout: per component [logit, mu (D), Wx (D(D+1)/2), B (D(D+1)/2), S (D(D-1)/2), Wc (D(D+1)/2)]
@@ -151,7 +175,7 @@ class SEDS(Policy):
         sizes = self._sizes(D)
         n = sum(sizes)
         comps = []
-        for k in range(self.n_components):
+        for k in range(self.n_components_):
             q = p[k * n : (k + 1) * n]
             off = np.cumsum([0, *sizes])
             part = [q[int(off[i]) : int(off[i + 1])] for i in range(len(sizes))]
@@ -167,7 +191,7 @@ class SEDS(Policy):
         """Project an EM fit (normalized units) onto the stable set and pack it."""
         lin = LinearMixture.from_joint(priors, means, covs)
         out = []
-        for k in range(self.n_components):
+        for k in range(self.n_components_):
             A = lin.A[k]
             sym, skew = 0.5 * (A + A.T), 0.5 * (A - A.T)
             lam, U = np.linalg.eigh(sym)
@@ -181,7 +205,7 @@ class SEDS(Policy):
         return np.concatenate(out)
 
     def _solver(self, D: int, N: int) -> tuple[Any, Any, np.ndarray, np.ndarray]:
-        key = (D, N, self.n_components, self.objective, self.eps, self.max_iter, self.hessian, self.log_var_bounds, self._use_jit())
+        key = (D, N, self.n_components_, self.objective, self.eps, self.max_iter, self.hessian, self.log_var_bounds, self._use_jit())
         if key not in _SOLVERS:
             _SOLVERS[key] = self._build_solver(D, N, key[-1])
         return _SOLVERS[key]
@@ -194,7 +218,7 @@ class SEDS(Policy):
     def _build_solver(self, D: int, N: int, jit: bool) -> tuple[Any, Any, np.ndarray, np.ndarray]:
         """The NLP with the data as parameter (so one solver serves every data set of N
         points): one data point in SX, mapped over the N points (a compact graph)."""
-        K = self.n_components
+        K = self.n_components_
         n_p = K * sum(self._sizes(D))
         ps, xs, vs = ca.SX.sym("p", n_p), ca.SX.sym("x", D), ca.SX.sym("v", D)
         comps = self._unpack(ps, D)
@@ -258,36 +282,45 @@ class SEDS(Policy):
 
     def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> SEDS:
         """Warm start by EM, then IPOPT on the chosen objective (see :func:`training_data`
-        for the input checks). A solver failure warns (:class:`ConvergenceWarning`) and keeps
-        the last iterate, which satisfies the constraints by construction."""
+        for the input checks), from ``n_init`` starts; the lowest objective is kept. A solver
+        failure warns (:class:`ConvergenceWarning`) and keeps the last iterate, which
+        satisfies the constraints by construction."""
         data = training_data(demos, target, subsample=self.subsample, shift=shift)
-        D, K, tgt = data.D, self.n_components, data.target
+        if self.n_components == "bic":
+            sel = training_data(demos, target, subsample=2, shift=shift)
+            self.n_components_, self.bic_ = select_n_components(np.hstack([sel.x, sel.xdot]), self.k_max, random_state=self.random_state)
+        D, tgt = data.D, data.target
         s = float(np.sqrt(np.mean((data.x - tgt) ** 2)))  # one isotropic scale keeps A's sign structure
         xn, vn = (data.x - tgt) / s, data.xdot / s  # normalized positions, velocities in 1/s
         norm = type(data)(xn, vn, np.zeros(D), [(x - tgt) / s for x in data.trajectories], [v / s for v in data.velocities], data.dt)
-        gmm = fit_joint_gmm(norm, K, self.reg / s**2, self.random_state)
-        p0 = self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances, D)
-        N = xn.shape[0]
-        solver, Jf, lb, ub = self._solver(D, N)
-        p0 = np.clip(p0, lb + 1e-9, ub - 1e-9)
         data_p = np.vstack([xn.T, vn.T]).ravel(order="F")  # column-major (2D, N)
-        sol = solver(x0=p0, lbx=lb, ubx=ub, p=data_p)
-        stats = solver.stats()
-        self.solver_status_ = str(stats.get("return_status", ""))
-        self.n_solver_iter_ = int(stats.get("iter_count", -1))
-        popt = np.asarray(sol["x"]).ravel()
-        if not np.all(np.isfinite(popt)):
-            warnings.warn(f"SEDS: IPOPT returned non-finite parameters ({self.solver_status_}); keeping the warm start",
-                          ConvergenceWarning, stacklevel=2)
-            popt = p0
-        elif not stats.get("success", False) and self.solver_status_ != "Maximum_Iterations_Exceeded":
-            warnings.warn(f"SEDS: IPOPT stopped with {self.solver_status_}; keeping its last iterate (stable by construction)",
-                          ConvergenceWarning, stacklevel=2)
-        self.objective_ = float(Jf(popt, data_p))
-        self.objective_init_ = float(Jf(p0, data_p))
+        seed = 0 if self.random_state is None else int(self.random_state)
+        runs = [self._solve(norm, data_p, s, "kbins" if r == 0 else "kmeans++", seed + r) for r in range(self.n_init)]
+        popt, J, J0, self.solver_status_, self.n_solver_iter_ = min(runs, key=lambda r: r[1])
+        self.objectives_ = np.array([r[1] for r in runs])
+        self.objective_, self.objective_init_ = J, J0
         self._from_params(popt, D, s, tgt)
         self._mark_fitted()
         return self
+
+    def _solve(self, norm: Any, data_p: np.ndarray, s: float, init: str, seed: int) -> tuple[np.ndarray, float, float, str, int]:
+        """One start: EM warm start (``init``: "kbins" time segments or "kmeans++" with ``seed``)
+        projected onto the stable set, then IPOPT. Returns (parameters, objective, initial
+        objective, solver status, iterations)."""
+        D, K = norm.D, self.n_components_
+        gmm = fit_joint_gmm(norm, K, self.reg / s**2, seed, init=init)
+        solver, Jf, lb, ub = self._solver(D, norm.x.shape[0])
+        p0 = np.clip(self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances, D), lb + 1e-9, ub - 1e-9)
+        sol = solver(x0=p0, lbx=lb, ubx=ub, p=data_p)
+        stats = solver.stats()
+        status, n_iter = str(stats.get("return_status", "")), int(stats.get("iter_count", -1))
+        popt = np.asarray(sol["x"]).ravel()
+        if not np.all(np.isfinite(popt)):
+            warnings.warn(f"SEDS: IPOPT returned non-finite parameters ({status}); keeping the warm start", ConvergenceWarning, stacklevel=3)
+            popt = p0
+        elif not stats.get("success", False) and status != "Maximum_Iterations_Exceeded":
+            warnings.warn(f"SEDS: IPOPT stopped with {status}; keeping its last iterate (stable by construction)", ConvergenceWarning, stacklevel=3)
+        return popt, float(Jf(popt, data_p)), float(Jf(p0, data_p)), status, n_iter
 
     def _from_params(self, popt: np.ndarray, D: int, s: float, tgt: np.ndarray) -> None:
         """Numeric parameters back in data units."""
