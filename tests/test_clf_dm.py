@@ -84,7 +84,7 @@ def test_sharpc_settles_with_plain_euler_without_freezing(sharpc):
 
 def test_target_is_an_equilibrium_of_the_corrected_field_near_it(sharpc):
     _, m = sharpc
-    assert np.linalg.norm(m.mixture_(m.attractor[None])) > 1.0  # the GMR alone does not vanish there
+    assert m.scale_ * np.linalg.norm(m.mixture_(np.zeros((1, 2)))) > 1.0  # the GMR alone does not vanish there (mm/s)
     np.testing.assert_allclose(m.f(m.attractor), 0.0)
     a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
     dirs = np.column_stack([np.cos(a), np.sin(a)])

@@ -131,3 +131,29 @@ def test_settled_means_inside_the_ball_and_slow_at_the_end():
     assert r.converged[0] and r.final_speed[0] == pytest.approx(2.0 * r.final_distance[0], rel=1e-12)
     with pytest.raises(InputError, match="speed_tol"):
         lin.rollout(np.zeros((1, 2)), 0.01, 10, speed_tol=0.0)
+
+
+@pytest.mark.parametrize("scale", [1e12, 1e160, 1e-12, 1e-150])
+@pytest.mark.parametrize("name", ["SEDS", "GMRDS", "DiffeomorphicDS", "CLFDM"])
+def test_methods_are_scale_equivariant_from_1e_150_to_1e160(name, scale):
+    # issue 15 item 13: data at 1e12 gave obscure errors, at 1e160 NaN. The methods are
+    # equivariant to a change of length unit (with reg = 0, the one absolute parameter):
+    # fitted on c x they give c f(x), to round-off, and stay finite
+    import occtrl as oc
+    from occtrl import ds
+    from occtrl.data import Demo
+
+    kw = {"SEDS": dict(n_components=3, subsample=25, max_iter=40, jit=False, reg=0.0), "GMRDS": dict(n_components=3, reg=0.0),
+          "DiffeomorphicDS": dict(n_iter=20), "CLFDM": dict(n_components=3, max_iter=30, reg=0.0)}[name]
+    base = oc.data.lasa("Angle")[:4]
+    demos = lambda c: [Demo(d.t, d.x * c) for d in base]  # noqa: E731  (finite-difference velocities, scaled alike)
+    ref = getattr(ds, name)(**kw).fit(demos(1.0))
+    m = getattr(ds, name)(**kw).fit(demos(scale))
+    x = base[0].x[::25]
+    f = m.f(x * scale)
+    assert np.isfinite(f).all()
+    np.testing.assert_allclose(f / scale, ref.f(x), rtol=1e-9, atol=1e-9 * np.abs(ref.f(x)).max())
+    if m.has_energy:  # CLF-DM's V is IPOPT's 30th iterate: round-off of the data moves it by ~1e-5
+        np.testing.assert_allclose(m.energy(x * scale), ref.energy(x), rtol=1e-4 if name == "CLFDM" else 1e-9)
+    run = m.rollout(x[:2] * scale, 0.01, 50, tol=1e-3 * scale, stop=False, speed_tol=np.inf)
+    np.testing.assert_allclose(run.final_distance / scale, ref.rollout(x[:2], 0.01, 50, tol=1e-3, stop=False).final_distance, rtol=1e-8)

@@ -4,6 +4,7 @@ from scipy.stats import multivariate_normal
 
 import occtrl as oc
 from occtrl.ds import SEDS, training_data
+from occtrl.exceptions import InputError
 
 FAST = dict(n_components=3, subsample=25, max_iter=60, jit=False)
 
@@ -18,8 +19,15 @@ def test_stability_constraints_hold_at_the_optimum(fitted):
     d, m = fitted
     for A in m.A:
         assert np.linalg.eigvalsh(A + A.T).max() <= -2 * m.eps * (1 - 1e-9)
-    np.testing.assert_allclose(m.mixture_.b, -np.einsum("kij,j->ki", m.A, m.attractor), atol=1e-12)
+    np.testing.assert_allclose(m.mixture_.b, 0.0, atol=0)  # b_k = -A_k x* with x* = 0 in normalized units
     np.testing.assert_allclose(m.f(m.attractor), 0.0, atol=1e-12)
+    # f(x) = sum_k h_k(x) A_k (x - x*) with h_k from the data-unit GMM (eq. 45)
+    pri, mu, cov = m.joint_gmm()
+    x = np.vstack([t.x[::97] for t in d[:4]])
+    logp = np.array([np.log(p) + multivariate_normal(mu[k, :2], cov[k, :2, :2]).logpdf(x) for k, p in enumerate(pri)]).T
+    h = np.exp(logp - logp.max(1, keepdims=True))
+    h /= h.sum(1, keepdims=True)
+    np.testing.assert_allclose(m.f(x), np.einsum("nk,kij,nj->ni", h, m.A, x - m.attractor), rtol=1e-9, atol=1e-9)
     # V = |x - x*|^2 decreases along f on a grid around the data
     allx = np.vstack([x.x for x in d])
     g = np.stack(np.meshgrid(*[np.linspace(a - 20, b + 20, 40) for a, b in zip(allx.min(0), allx.max(0))]), -1).reshape(-1, 2)
@@ -60,3 +68,21 @@ def test_likelihood_objective_is_the_joint_log_likelihood():
     assert np.mean(np.log(dens)) == pytest.approx(-m.objective_ - 4 * np.log(s), rel=1e-7)
     for A in m.A:
         assert np.linalg.eigvalsh(A + A.T).max() < 0
+
+
+def test_multi_start_keeps_the_lowest_objective_and_bic_selects_k():
+    from occtrl.ds.component_selection import elbow
+
+    d = oc.data.lasa("Angle")
+    one = SEDS(**FAST).fit(d[:4])
+    many = SEDS(**{**FAST, "n_init": 3}).fit(d[:4])
+    assert many.objectives_.shape == (3,)
+    assert many.objectives_[0] == pytest.approx(one.objective_, rel=1e-9)  # start 0 is the single start
+    assert many.objective_ == many.objectives_.min() <= one.objective_ + 1e-12
+    sel = SEDS(**{**FAST, "n_components": "bic", "k_max": 8}).fit(d[:4])
+    assert sel.n_components_ == elbow(sel.bic_) and sel.bic_.shape == (8,)
+    assert sel.A.shape[0] == sel.n_components_ == sel.mixture_.priors.size
+    with pytest.raises(InputError, match="n_components"):
+        SEDS(n_components="aic")
+    with pytest.raises(InputError, match="n_init"):
+        SEDS(n_init=0)

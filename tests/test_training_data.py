@@ -68,3 +68,23 @@ def test_input_demos_not_modified():
         training_data(d, shift=True)
     for x, b in zip(d, before):
         np.testing.assert_array_equal(x.x, b)
+
+
+def test_demos_that_do_not_move_are_a_clear_error():
+    # issue 15 item 13: identical points gave ZeroDivisionError / zero-size reductions
+    from occtrl.ds import GMRDS, SEDS, DiffeomorphicDS
+
+    still = [Demo(np.linspace(0, 1, 50), np.full((50, 2), 3.0)) for _ in range(3)]
+    for cls in (SEDS, GMRDS, DiffeomorphicDS):
+        with pytest.raises(InputError, match="do not move"):
+            cls().fit(still)
+
+
+def test_normalized_units_overflow_free():
+    big = [Demo(d.t, d.x * 1e160) for d in oc.data.lasa("Angle")[:2]]
+    data = training_data(big)
+    norm, s = data.normalized()
+    assert np.isfinite(s) and 1e159 < s < 1e162
+    np.testing.assert_allclose(np.sqrt(np.mean(norm.x**2)), 1.0, rtol=1e-12)  # RMS distance to the target is 1
+    np.testing.assert_allclose(norm.x * s + data.target, data.x, rtol=1e-12)
+    np.testing.assert_allclose(norm.xdot * s, data.xdot, rtol=1e-12)

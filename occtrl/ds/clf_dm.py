@@ -37,6 +37,7 @@ import numpy as np
 
 from ..data import Demo, Demos
 from ..exceptions import InputError
+from ._norms import norms
 from .gmr_ds import LinearMixture, fit_joint_gmm
 from .lyapunov import WSAQF
 from .policy import Policy
@@ -113,54 +114,52 @@ class CLFDM(Policy):
     def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> CLFDM:
         """Learn V (normalized coordinates), then the GMR (see :func:`training_data`)."""
         data = training_data(demos, target, subsample=self.subsample, shift=shift)
-        tgt = data.target
-        self.scale_ = float(np.sqrt(np.mean((data.x - tgt) ** 2)))
-        xn = (data.x - tgt) / self.scale_
+        norm, self.scale_ = data.normalized()  # V and the GMR live in these units
         q = self.lyapunov_subsample
-        self.lyapunov_ = WSAQF.fit(xn[::q], data.xdot[::q] / self.scale_, self.n_asym, self.w, max_iter=self.max_iter,
-                                   trace_max=self.trace_max)
-        gmm = fit_joint_gmm(data, self.n_components, self.reg, self.random_state)
+        self.lyapunov_ = WSAQF.fit(norm.x[::q], norm.xdot[::q], self.n_asym, self.w, max_iter=self.max_iter, trace_max=self.trace_max)
+        gmm = fit_joint_gmm(norm, self.n_components, self.reg * (1.0 / self.scale_) ** 2, self.random_state)
         self.mixture_ = LinearMixture.from_joint(gmm.weights_, gmm.means_, gmm.full_covariances)
-        self.attractor = tgt
-        speeds = np.linalg.norm(data.xdot, axis=1)
-        self.rho0_ = self.rho_margin * float(np.median(speeds))
+        self.attractor = data.target
+        self.rho0_ = self.rho_margin * float(np.median(norms(data.xdot, axis=1)))
         self.settle_sigma_ = self.settle_radius * self.scale_
-        arrival = float(np.linalg.norm(self.mixture_(tgt[None])[0]))
+        arrival = self.scale_ * float(norms(self.mixture_(np.zeros((1, data.D)))[0]))
         self.settle_gain_ = max(arrival, self.rho0_) / self.settle_sigma_ if self.settle_sigma_ > 0 else 0.0
         self._mark_fitted()
         return self
 
-    def _blended(self, x: np.ndarray) -> np.ndarray:
-        """``f_hat`` blended into ``-k (x - x*)`` within ``sigma`` of the target (module docstring)."""
-        f = self.mixture_(x)
+    def _blended(self, z: np.ndarray) -> np.ndarray:
+        """``f_hat`` blended into ``-k (x - x*)`` within ``sigma`` of the target (module
+        docstring), in normalized units: ``z = (x - x*) / s``, velocities over ``s``."""
+        f = self.mixture_(z)
         if self.settle_sigma_ <= 0:
             return f
-        e = x - self.attractor
-        w = np.exp(-0.5 * (e * e).sum(1) / self.settle_sigma_**2)[:, None]
-        return (1.0 - w) * f - (w * self.settle_gain_) * e
+        w = np.exp(-0.5 * (z * z).sum(1) / self.settle_radius**2)[:, None]
+        return (1.0 - w) * f - (w * self.settle_gain_) * z
 
     def rho(self, x: np.ndarray) -> np.ndarray:
         """Minimal speed ``rho_v(|x - x*|)`` along ``-grad V`` (velocity units), shape (N,)."""
-        r = np.linalg.norm(np.asarray(x, float) - self.attractor, axis=-1) / self.scale_
+        r = norms(np.asarray(x, float) - self.attractor, axis=-1) / self.scale_
         return self.rho0_ * (1.0 - np.exp(-self.kappa0 * r))
 
     def unstable_velocity(self, x: np.ndarray) -> np.ndarray:
         """The field the correction acts on, (N, D): the GMR estimate ``f_hat(x)``, blended into
         ``-k (x - x*)`` within ``sigma`` of the target (the GMR itself beyond a few ``sigma``)."""
         arr, _ = self._states(x)
-        return self._blended(arr)
+        return self.scale_ * self._blended((arr - self.attractor) / self.scale_)
 
     def _velocity(self, x: np.ndarray) -> np.ndarray:
-        f = self._blended(x)
-        _, g = self.lyapunov_.value_and_gradient((x - self.attractor) / self.scale_)
-        g = g / self.scale_  # gradient in data units
+        # the correction in normalized units z = (x - x*) / s, where grad_x V = grad_z V / s and
+        # Vdot <= -rho |grad_x V| reads grad_z V . f_z <= -(rho / s) |grad_z V|
+        z = (x - self.attractor) / self.scale_
+        f = self._blended(z)
+        _, g = self.lyapunov_.value_and_gradient(z)
         gg = (g * g).sum(1)
-        viol = np.einsum("nd,nd->n", g, f) + self.rho(x) * np.sqrt(gg)
+        viol = np.einsum("nd,nd->n", g, f) + self.rho(x) / self.scale_ * np.sqrt(gg)
         at_target = gg <= 1e-300
         coef = np.where(at_target, 0.0, np.maximum(viol, 0.0) / np.where(at_target, 1.0, gg))
         out = f - coef[:, None] * g
         out[at_target] = 0.0  # x = x*: the equilibrium
-        return out
+        return self.scale_ * out
 
     def _energy(self, x: np.ndarray) -> np.ndarray:
         return self.lyapunov_.value_and_gradient((x - self.attractor) / self.scale_)[0]

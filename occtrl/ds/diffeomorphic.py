@@ -35,6 +35,7 @@ import numpy as np
 
 from ..data import Demo, Demos
 from ..exceptions import InputError
+from ._norms import norms
 from .policy import Policy, Rollout
 from .training_data import training_data
 
@@ -92,17 +93,29 @@ class DiffeomorphicDS(Policy):
     def _state(self) -> dict[str, np.ndarray]:
         return dict(attractor=self.attractor, centers=self.centers_, vectors=self.vectors_, rhos=self.rhos_,
                     direction=self.direction_, speed_w=self.speed_w_, speed_c=self.speed_c_, speed_h=np.array(self.speed_h_),
-                    reference=self.reference_, speed_log_range=self.speed_log_range_)
+                    reference=self.reference_, speed_log_range=self.speed_log_range_, scale=np.array(self.scale_))
 
     def _set_state(self, s: dict[str, np.ndarray]) -> None:
         self.attractor, self.centers_, self.vectors_, self.rhos_ = s["attractor"], s["centers"], s["vectors"], s["rhos"]
         self.direction_, self.speed_w_, self.speed_c_ = s["direction"], s["speed_w"], s["speed_c"]
         self.speed_h_, self.reference_ = float(s["speed_h"]), s["reference"]
         self.speed_log_range_ = s["speed_log_range"]
+        self.scale_ = float(s["scale"])
 
-    # -- the diffeomorphism
+    # -- the diffeomorphism: public in data units relative to the target, stored normalized
     def forward(self, z: np.ndarray, jacobian: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """``Phi(z)`` for points relative to the target, shape (N, D) [and ``J_Phi`` (N, D, D)]."""
+        self._check_fitted()
+        out = self._forward_n(np.asarray(z, dtype=float) / self.scale_, jacobian)
+        return (out[0] * self.scale_, out[1]) if jacobian else out * self.scale_
+
+    def inverse(self, y: np.ndarray, iters: int = 50) -> np.ndarray:
+        """``Phi^{-1}(y)`` for points relative to the target, shape (N, D)."""
+        self._check_fitted()
+        return self._inverse_n(np.asarray(y, dtype=float) / self.scale_, iters) * self.scale_
+
+    def _forward_n(self, z: np.ndarray, jacobian: bool = False) -> Any:
+        """``Phi`` in normalized units (lengths over ``scale_``)."""
         y = np.array(z, dtype=float)
         J = np.broadcast_to(np.eye(y.shape[1]), (y.shape[0], y.shape[1], y.shape[1])).copy() if jacobian else None
         for c, v, rho in zip(self.centers_, self.vectors_, self.rhos_):
@@ -114,8 +127,8 @@ class DiffeomorphicDS(Policy):
             y = y + k[:, None] * v
         return (y, J) if jacobian else y
 
-    def inverse(self, y: np.ndarray, iters: int = 50) -> np.ndarray:
-        """``Phi^{-1}(y)`` for points relative to the target, shape (N, D).
+    def _inverse_n(self, y: np.ndarray, iters: int = 50) -> np.ndarray:
+        """``Phi^{-1}`` in normalized units.
 
         Each translation is inverted along its direction: ``z = y - t v`` with ``t`` the
         unique root in [0, 1] of ``t = k(y - t v)`` (monotone since ``rho |v| < sqrt(e/2)``),
@@ -161,16 +174,17 @@ class DiffeomorphicDS(Policy):
         """
         data = training_data(demos, target, shift=shift)
         tgt = data.target
+        norm, self.scale_ = data.normalized()  # the matching runs on lengths near 1
         demos = [demos] if isinstance(demos, Demo) else list(demos)
-        # mean demonstration, time-normalised, relative to the target
-        Y = np.mean([d.resample(self.n_points).x - (d.x[-1] - tgt if shift else 0.0) for d in demos], axis=0) - tgt
+        # mean demonstration, time-normalised, relative to the target, normalized
+        Y = np.mean([(d.resample(self.n_points).x - (d.x[-1] - tgt if shift else 0.0) - tgt) / self.scale_ for d in demos], axis=0)
         Y[-1] = 0.0
         seg = np.linalg.norm(np.diff(Y, axis=0), axis=1)
         s = np.r_[0.0, np.cumsum(seg)] / max(seg.sum(), 1e-300)
-        if np.linalg.norm(Y[0]) < 1e-9 * data.scale:
+        scale = norm.scale
+        if np.linalg.norm(Y[0]) < 1e-9 * scale:
             raise InputError("DiffeomorphicDS: the mean demonstration starts at the target")
         X = Y[0][None] * (1.0 - s)[:, None]  # the line, with the demo's arc-length spacing
-        scale = data.scale
         centers, vectors, rhos = [], [], []
         for _ in range(self.n_iter):
             err = Y - X
@@ -191,20 +205,21 @@ class DiffeomorphicDS(Policy):
         self.vectors_ = np.array(vectors).reshape(-1, data.D)
         self.rhos_ = np.array(rhos)
         # keep the target fixed: Phi(0) = 0 by one last, very local translation
-        p0 = self.forward(np.zeros((1, data.D)))[0]
+        p0 = self._forward_n(np.zeros((1, data.D)))[0]
         if np.linalg.norm(p0) > 1e-12 * scale:
             v = -p0
             self.centers_ = np.vstack([self.centers_, p0])
             self.vectors_ = np.vstack([self.vectors_, v])
             self.rhos_ = np.r_[self.rhos_, self.safety * _SQRT_E_2 / np.linalg.norm(v)]
         self.direction_ = Y[0] / np.linalg.norm(Y[0])
-        self.reference_ = Y + tgt
-        self._fit_speed(data)
+        self.reference_ = Y * self.scale_ + tgt
+        self._fit_speed(norm, float(np.linalg.norm(Y[0])))
         self._mark_fitted()
         return self
 
-    def _fit_speed(self, data: Any) -> None:
-        """Radial rate sigma(|z|) > 0 in 1/s fitted on the demos' velocities.
+    def _fit_speed(self, data: Any, r0: float) -> None:
+        """Radial rate sigma(|z|) > 0 in 1/s fitted on the demos' velocities (normalized
+        ``data``; ``r0``: the normalized distance of the mean demo's start).
 
         With ``a_n = J_Phi(z_n) z_n`` the model's velocity is ``-sigma a_n``; on bins of
         ``r = |z|`` the least-squares rate is ``sum -a.xdot / sum a.a``, then ``log sigma`` is
@@ -214,12 +229,11 @@ class DiffeomorphicDS(Policy):
         """
         x = data.x - data.target
         keep = np.linalg.norm(x, axis=1) > 1e-3 * data.scale
-        z = self.inverse(x[keep])
-        _, J = self.forward(z, jacobian=True)
+        z = self._inverse_n(x[keep])
+        _, J = self._forward_n(z, jacobian=True)
         a = np.einsum("nij,nj->ni", J, z)
         num, den = -(a * data.xdot[keep]).sum(1), (a * a).sum(1)
         r = np.linalg.norm(z, axis=1)
-        r0 = float(np.linalg.norm(self.reference_[0] - data.target))
         rmax = 1.05 * max(r0, float(r.max()))
         if self.speed == "constant":
             self.speed_c_, self.speed_h_ = np.zeros(0), 1.0
@@ -248,26 +262,27 @@ class DiffeomorphicDS(Policy):
 
     # -- policy
     def _velocity(self, x: np.ndarray) -> np.ndarray:
-        z = self.inverse(x - self.attractor)
-        _, J = self.forward(z, jacobian=True)
-        return np.einsum("nij,nj->ni", J, self._zdot(z))
+        z = self._inverse_n((x - self.attractor) / self.scale_)
+        _, J = self._forward_n(z, jacobian=True)
+        return self.scale_ * np.einsum("nij,nj->ni", J, self._zdot(z))
 
     def _energy(self, x: np.ndarray) -> np.ndarray:
-        z = self.inverse(x - self.attractor)
+        """``V = |Phi^{-1}(x - x*)|^2`` in normalized units (lengths over ``scale_``)."""
+        z = self._inverse_n((x - self.attractor) / self.scale_)
         return (z**2).sum(1)
 
     def jacobian_determinant(self, z: np.ndarray) -> np.ndarray:
         """``det J_Phi(z)`` at points relative to the target (N, D) -> (N,)."""
         self._check_fitted()
-        return np.linalg.det(self.forward(np.asarray(z, float), jacobian=True)[1])
+        return np.linalg.det(self._forward_n(np.asarray(z, float) / self.scale_, jacobian=True)[1])
 
     def _integrate(self, x: np.ndarray, dt: float, T: int, tol: float, stop: bool, method: str) -> Rollout:
         """Integrate in z (one inverse at the start, no inverse per step), map with Phi."""
         N0, D = x.shape
-        z = self.inverse(x - self.attractor)
+        z = self._inverse_n((x - self.attractor) / self.scale_)
         xs = np.empty((T + 1, N0, D))
         xs[0] = x
-        dist = np.linalg.norm(x - self.attractor, axis=1)
+        dist = norms(x - self.attractor, axis=1)
         done = dist < tol
         steps = np.where(done, 0, T)
         s, chunk = 0, 50
@@ -284,8 +299,8 @@ class DiffeomorphicDS(Policy):
                     k4 = self._zdot(z + dt * k3)
                     z = z + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
                 zs[i] = z
-            xc = self.forward(zs.reshape(-1, D)).reshape(n, N0, D) + self.attractor
-            d = np.linalg.norm(xc - self.attractor, axis=2)  # (n, N0)
+            xc = self._forward_n(zs.reshape(-1, D)).reshape(n, N0, D) * self.scale_ + self.attractor
+            d = norms(xc - self.attractor, axis=2)  # (n, N0)
             inside = d < tol
             for i in range(n):  # freeze the starts that have converged (cheap: n x N0 flags)
                 if stop:
@@ -303,6 +318,6 @@ class DiffeomorphicDS(Policy):
             xs = xs[: s + 1]
         S = xs.shape[0] - 1
         steps = np.minimum(steps, S)
-        final = np.linalg.norm(xs[-1] - self.attractor, axis=1)
+        final = norms(xs[-1] - self.attractor, axis=1)
         converged = done.copy() if stop else final < tol
         return Rollout(dt * np.arange(S + 1), xs, converged, steps, final, np.full(N0, np.nan))

@@ -99,7 +99,8 @@ def fit_joint_gmm(
     """EM on the per-demo ``[x, xdot]`` sequences, from a time-split (``"kbins"``) or a
     k-means++ (``"kmeans++"``, seeded by ``random_state``) start.
 
-    ``reg`` is added to the covariances' diagonals in squared data units (mm^2, (mm/s)^2).
+    ``reg`` is added to the covariances' diagonals, in squared units of ``data`` (normalized units
+    when ``data`` comes from :meth:`TrainingData.normalized`).
     """
     seqs = [np.hstack([x, v]) for x, v in zip(data.trajectories, data.velocities)]
     N = sum(s.shape[0] for s in seqs)
@@ -111,11 +112,19 @@ def fit_joint_gmm(
 class GMRDS(Policy):
     """GMR on a GMM of ``[x, xdot]`` (eq. 45), with no stability guarantee.
 
+    The GMM is fitted in the units of :meth:`TrainingData.normalized` (positions relative to
+    the target over their RMS distance ``s``, velocities over ``s``), so that EM sees numbers
+    near 1 whatever the data's scale; GMR is equivariant to that change of units.
+
     Args:
         n_components: K.
         reg: covariance regularization in squared data units (mm^2 and (mm/s)^2 on LASA).
         subsample: keep every ``subsample``-th sample of each demo.
         random_state: seed of the GMM fit.
+
+    Attributes (after ``fit``):
+        priors_, means_, covariances_: the GMM on ``[x, xdot]`` in data units.
+        mixture_: eq. 45 in normalized units; ``scale_``: ``s``.
     """
 
     def __init__(self, n_components: int = 8, reg: float = 1e-3, subsample: int = 5, random_state: int | None = 0) -> None:
@@ -125,22 +134,41 @@ class GMRDS(Policy):
         return dict(n_components=self.n_components, reg=self.reg, subsample=self.subsample, random_state=self.random_state)
 
     def _state(self) -> dict[str, np.ndarray]:
-        return dict(attractor=self.attractor, priors=self.priors_, means=self.means_, covariances=self.covariances_)
+        return dict(attractor=self.attractor, priors=self._joint[0], means=self._joint[1], covariances=self._joint[2],
+                    scale=np.array(self.scale_))
 
     def _set_state(self, s: dict[str, np.ndarray]) -> None:
-        self._set_mixture(s["priors"], s["means"], s["covariances"], s["attractor"])
+        self._set_mixture(s["priors"], s["means"], s["covariances"], s["attractor"], float(s["scale"]))
 
-    def _set_mixture(self, priors: np.ndarray, means: np.ndarray, covs: np.ndarray, target: np.ndarray) -> None:
-        self.priors_, self.means_, self.covariances_, self.attractor = priors, means, covs, np.asarray(target, float)
+    def _set_mixture(self, priors: np.ndarray, means: np.ndarray, covs: np.ndarray, target: np.ndarray, scale: float) -> None:
+        """The joint GMM in normalized units (target at 0, positions and velocities over ``scale``)."""
+        self._joint = (priors, means, covs)
+        self.attractor, self.scale_ = np.asarray(target, float), float(scale)
         self.mixture_ = LinearMixture.from_joint(priors, means, covs)
+
+    @property
+    def priors_(self) -> np.ndarray:
+        return self._joint[0]
+
+    @property
+    def means_(self) -> np.ndarray:
+        """Means of ``[x, xdot]`` in data units, (K, 2D)."""
+        D = self.attractor.size
+        return self._joint[1] * self.scale_ + np.r_[self.attractor, np.zeros(D)]
+
+    @property
+    def covariances_(self) -> np.ndarray:
+        """Covariances of ``[x, xdot]`` in squared data units, (K, 2D, 2D)."""
+        return self._joint[2] * self.scale_ * self.scale_
 
     def fit(self, demos: Demos | Sequence[Demo], target: np.ndarray | None = None, shift: bool = False) -> GMRDS:
         """Fit the GMM on ``[x, xdot]`` of the demos (see :func:`training_data` for the checks)."""
         data = training_data(demos, target, subsample=self.subsample, shift=shift)
-        gmm = fit_joint_gmm(data, self.n_components, self.reg, self.random_state)
-        self._set_mixture(gmm.weights_, gmm.means_, gmm.full_covariances, data.target)
+        norm, s = data.normalized()
+        gmm = fit_joint_gmm(norm, self.n_components, self.reg * (1.0 / s) ** 2, self.random_state)
+        self._set_mixture(gmm.weights_, gmm.means_, gmm.full_covariances, data.target, s)
         self._mark_fitted()
         return self
 
     def _velocity(self, x: np.ndarray) -> np.ndarray:
-        return self.mixture_(x)
+        return self.scale_ * self.mixture_((x - self.attractor) / self.scale_)

@@ -17,6 +17,7 @@ import numpy as np
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
 from ..models.base import Model
+from ._norms import norms
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,7 @@ class Policy(Model):
             raise InputError(f"rollout: need tol >= 0 and speed_tol > 0, got {tol}, {speed_tol}")
         self._max_substeps = int(max_substeps)
         run = self._integrate(x, float(dt), int(T), float(tol), stop, method)
-        speed = np.linalg.norm(self._velocity(run.x[-1]), axis=1)
+        speed = norms(self._velocity(run.x[-1]), axis=1)
         converged = run.converged if stop else run.converged & (speed < speed_tol)
         return Rollout(run.t, run.x, converged, run.steps, run.final_distance, speed)
 
@@ -185,7 +186,7 @@ class Policy(Model):
         N0 = x.shape[0]
         xs = np.empty((T + 1, N0, x.shape[1]))
         xs[0] = x
-        dist = np.linalg.norm(x - self.attractor, axis=1)
+        dist = norms(x - self.attractor, axis=1)
         done = dist < tol
         steps = np.where(done, 0, T)
         s = 0
@@ -194,7 +195,7 @@ class Policy(Model):
             xs[s] = xs[s - 1]
             if active.any():
                 xs[s, active] = self._step(xs[s - 1, active], dt, method)
-            dist = np.linalg.norm(xs[s] - self.attractor, axis=1)
+            dist = norms(xs[s] - self.attractor, axis=1)
             new = (dist < tol) & ~done
             steps[new] = s
             done |= new
@@ -202,6 +203,6 @@ class Policy(Model):
                 break
         xs = xs[: s + 1]
         steps = np.minimum(steps, s)
-        final = np.linalg.norm(xs[-1] - self.attractor, axis=1)
+        final = norms(xs[-1] - self.attractor, axis=1)
         converged = done.copy() if stop else final < tol  # without stop: inside the ball at the end
         return Rollout(dt * np.arange(s + 1), xs, converged, steps, final, np.full(N0, np.nan))

@@ -159,12 +159,12 @@ class SEDS(Policy):
     def _state(self) -> dict[str, np.ndarray]:
         m = self.mixture_
         return dict(attractor=self.attractor, priors=m.priors, means=m.means, covariances=m.covariances, A=m.A,
-                    cond_cov=self.cond_cov_)
+                    cond_cov=self.cond_cov_, scale=np.array(self.scale_))
 
     def _set_state(self, s: dict[str, np.ndarray]) -> None:
-        self.attractor, self.cond_cov_ = s["attractor"], s["cond_cov"]
+        self.attractor, self.cond_cov_, self.scale_ = s["attractor"], s["cond_cov"], float(s["scale"])
         self.n_components_ = int(s["priors"].shape[0])
-        self.mixture_ = LinearMixture(s["priors"], s["means"], s["covariances"], s["A"], -s["A"] @ s["attractor"])
+        self.mixture_ = LinearMixture(s["priors"], s["means"], s["covariances"], s["A"], np.zeros(s["means"].shape))
 
     # -- parameter layout: per component [logit, mu (D), Wx (D(D+1)/2), B (D(D+1)/2), S (D(D-1)/2), Wc (D(D+1)/2)]
     def _sizes(self, D: int) -> list[int]:
@@ -290,9 +290,8 @@ class SEDS(Policy):
             sel = training_data(demos, target, subsample=2, shift=shift)
             self.n_components_, self.bic_ = select_n_components(np.hstack([sel.x, sel.xdot]), self.k_max, random_state=self.random_state)
         D, tgt = data.D, data.target
-        s = float(np.sqrt(np.mean((data.x - tgt) ** 2)))  # one isotropic scale keeps A's sign structure
-        xn, vn = (data.x - tgt) / s, data.xdot / s  # normalized positions, velocities in 1/s
-        norm = type(data)(xn, vn, np.zeros(D), [(x - tgt) / s for x in data.trajectories], [v / s for v in data.velocities], data.dt)
+        norm, s = data.normalized()  # one isotropic scale keeps A's sign structure
+        xn, vn = norm.x, norm.xdot  # normalized positions, velocities in 1/s
         data_p = np.vstack([xn.T, vn.T]).ravel(order="F")  # column-major (2D, N)
         seed = 0 if self.random_state is None else int(self.random_state)
         runs = [self._solve(norm, data_p, s, "kbins" if r == 0 else "kmeans++", seed + r) for r in range(self.n_init)]
@@ -308,7 +307,7 @@ class SEDS(Policy):
         projected onto the stable set, then IPOPT. Returns (parameters, objective, initial
         objective, solver status, iterations)."""
         D, K = norm.D, self.n_components_
-        gmm = fit_joint_gmm(norm, K, self.reg / s**2, seed, init=init)
+        gmm = fit_joint_gmm(norm, K, self.reg * (1.0 / s) ** 2, seed, init=init)
         solver, Jf, lb, ub = self._solver(D, norm.x.shape[0])
         p0 = np.clip(self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances, D), lb + 1e-9, ub - 1e-9)
         sol = solver(x0=p0, lbx=lb, ubx=ub, p=data_p)
@@ -323,7 +322,7 @@ class SEDS(Policy):
         return popt, float(Jf(popt, data_p)), float(Jf(p0, data_p)), status, n_iter
 
     def _from_params(self, popt: np.ndarray, D: int, s: float, tgt: np.ndarray) -> None:
-        """Numeric parameters back in data units."""
+        """Numeric parameters, kept in normalized units (target at 0, lengths over ``s``)."""
         evalf = lambda e: np.asarray(ca.Function("e", [self._psym], [e])(popt))  # noqa: E731
         self._psym = ca.SX.sym("p", popt.size)
         comps = self._unpack(self._psym, D)
@@ -333,15 +332,15 @@ class SEDS(Policy):
         mus, covs, As, ccs = [], [], [], []
         for _, mu, Wx, _, A, Wc, _ in comps:
             W = evalf(Wx)
-            covs.append(s**2 * np.linalg.inv(W.T @ W))
-            mus.append(tgt + s * evalf(mu).ravel())
+            covs.append(np.linalg.inv(W.T @ W))
+            mus.append(evalf(mu).ravel())
             As.append(evalf(A))
             Wcn = evalf(Wc)
-            ccs.append(s**2 * np.linalg.inv(Wcn.T @ Wcn))
+            ccs.append(np.linalg.inv(Wcn.T @ Wcn))
         A = np.array(As)
-        self.attractor = tgt
+        self.attractor, self.scale_ = tgt, float(s)
         self.cond_cov_ = np.array(ccs)
-        self.mixture_ = LinearMixture(pri, np.array(mus), np.array(covs), A, -np.einsum("kij,j->ki", A, tgt))
+        self.mixture_ = LinearMixture(pri, np.array(mus), np.array(covs), A, np.zeros((len(As), D)))
         del self._psym
 
     @property
@@ -351,12 +350,17 @@ class SEDS(Policy):
         return self.mixture_.A
 
     def joint_gmm(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The fitted GMM on ``[x, xdot]``: priors (K,), means (K, 2D), covariances (K, 2D, 2D)."""
+        """The fitted GMM on ``[x, xdot]`` in data units: priors (K,), means (K, 2D),
+        covariances (K, 2D, 2D)."""
         self._check_fitted()
-        return self.mixture_.joint(self.cond_cov_)
+        pri, mu, cov = self.mixture_.joint(self.cond_cov_)
+        D = self.attractor.size
+        return pri, mu * self.scale_ + np.r_[self.attractor, np.zeros(D)], cov * self.scale_ * self.scale_
 
     def _velocity(self, x: np.ndarray) -> np.ndarray:
-        return self.mixture_(x)
+        return self.scale_ * self.mixture_((x - self.attractor) / self.scale_)
 
     def _energy(self, x: np.ndarray) -> np.ndarray:
-        return ((x - self.attractor) ** 2).sum(1)  # the quadratic Lyapunov function of SEDS
+        """The quadratic Lyapunov function of SEDS, ``|x - x*|^2 / s^2`` (normalized units: no
+        overflow on data at 1e160)."""
+        return (((x - self.attractor) / self.scale_) ** 2).sum(1)

@@ -16,6 +16,7 @@ import numpy as np
 from .._validation import as_array, check_finite
 from ..data import Demo, Demos
 from ..exceptions import DegenerateDataWarning, InputError
+from ._norms import norms
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,24 @@ class TrainingData:
     def scale(self) -> float:
         """Diagonal of the bounding box of the positions (with the target), in state units."""
         pts = np.vstack([self.x, self.target[None]])
-        return float(np.linalg.norm(pts.max(0) - pts.min(0)))
+        return float(norms(pts.max(0) - pts.min(0)))
+
+    def normalized(self) -> tuple[TrainingData, float]:
+        """The same data in units of ``s``, the RMS distance of the positions to the target:
+        positions ``(x - x*) / s`` (target at 0), velocities ``xdot / s`` (in 1/s). A DS
+        ``zdot = g(z)`` fitted on them is ``xdot = s g((x - x*) / s)`` in data units, so every
+        computation stays near 1 whatever the data's scale (1e-12 or 1e160 alike).
+
+        Returns:
+            ``(normalized data, s)``.
+        """
+        tgt = self.target
+        # the RMS distance, computed on values divided by their largest magnitude (no overflow)
+        d = self.x - tgt
+        m = float(np.abs(d).max())
+        s = m * float(np.sqrt(np.mean((d / m) ** 2)))
+        return TrainingData((self.x - tgt) / s, self.xdot / s, np.zeros_like(tgt), [(x - tgt) / s for x in self.trajectories],
+                            [v / s for v in self.velocities], self.dt), s
 
 
 def training_data(
@@ -95,7 +113,7 @@ def training_data(
         raise InputError(f"training_data: demos of different dimensions {[x.shape[1] for x in xs]}")
     allx = np.vstack(xs)
     lo, hi = allx.min(0), allx.max(0)
-    diag = float(np.linalg.norm(hi - lo)) or 1.0
+    diag = float(norms(hi - lo)) or 1.0
     ends = np.array([x[-1] for x in xs])
     if target is None:
         tgt = ends.mean(0)
@@ -111,7 +129,13 @@ def training_data(
                 f"target {tgt.tolist()} is outside the bounding box of the data "
                 f"[{lo.tolist()}, {hi.tolist()}] (dimension {k})"
             )
-    gaps = np.linalg.norm(ends - tgt, axis=1)
+    span = np.abs(allx - tgt).max()
+    if not span > 0 or not np.isfinite(span):
+        raise InputError(
+            f"training_data: the demonstrations do not move: every position equals the target {tgt.tolist()} "
+            "(a dynamical system needs motion towards the target to learn from)"
+        )
+    gaps = norms(ends - tgt, axis=1)
     worst = int(np.argmax(gaps))
     if gaps[worst] > end_tol * diag:
         msg = (
