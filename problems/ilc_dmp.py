@@ -127,6 +127,5 @@ def run(out_dir: Path, trials: int = 10, n_steps: int = 200) -> dict[str, Any]:
         "rms_last_mm": 1e3 * rms[-1],
         "reduction": rms[0] / rms[-1],
         "monotone": bool(np.all(np.diff(rms) < 0)),
-        "threshold_reduction": 10.0,
         "trials": trials,
     }

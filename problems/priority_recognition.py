@@ -94,6 +94,4 @@ def run(out_dir: Path, n_steps: int = 100, seed: int = 0) -> dict[str, Any]:
     fig = plot_priority_recognition(NAMES, [0, *TRUE], results, known=[0])
     save_figure(fig, out_dir / "priority_recognition.png")
     metrics["steps_outside_limits"] = d["steps_outside_limits"]
-    metrics["residual_threshold"] = 1e-2
-    metrics["mismatch_threshold"] = 0.05
     return metrics

@@ -72,7 +72,6 @@ def run(out_dir: Path, updates: int = 20, n_steps: int = 50, seed: int = 0, robo
         "cost_learned": j_learned,
         **{f"cost_{k}": v for k, v in j_const.items()},
         "ratio_to_best_constant": j_learned / best_const,
-        "threshold_ratio": 0.1,
         "alpha_mean_before_switch": float(a[: t1 - 3].mean()),
         "alpha_mean_after_switch": float(a[t1 + 8 :].mean()),
         "alpha_min_after_switch": float(a[t1:].min()),

@@ -35,11 +35,25 @@ def test_joint_round_trip():
     np.testing.assert_allclose(c2, cov, atol=1e-9)
 
 
-def test_far_queries_do_not_give_nan():
+def test_far_queries_regress_on_the_nearest_component():
+    # far from the data the activations are a hard assignment to the component of largest
+    # log pi_k + log N(x | mu_k, S_k) (scipy's log-density, a separate computation), and the
+    # regression is that component's linear system A_k x + b_k (eq. 45) -- no NaN, no blend
+    from scipy.special import softmax
+    from scipy.stats import multivariate_normal
+
     pri, mu, cov = _random_joint()
     lin = LinearMixture.from_joint(pri, mu, cov)
-    v = lin(np.array([[1e4, -1e4], [1e6, 0.0]]))
-    assert np.all(np.isfinite(v))
+    x = np.array([[1e4, -1e4], [1e6, 0.0], [-3e5, 2e5], [40.0, 40.0]])
+    logw = np.array([np.log(p) + multivariate_normal(mu[k, :2], cov[k, :2, :2]).logpdf(x) for k, p in enumerate(pri)]).T
+    h = softmax(logw, axis=1)
+    np.testing.assert_allclose(lin.weights(x), h, atol=1e-12)
+    k = np.argmax(logw, axis=1)
+    assert (h[np.arange(3), k[:3]] == 1.0).all()  # the three far queries: one component each
+    A = cov[:, 2:, :2] @ np.linalg.inv(cov[:, :2, :2])
+    b = mu[:, 2:] - np.einsum("kij,kj->ki", A, mu[:, :2])
+    expected = np.einsum("nk,kij,nj->ni", h, A, x) + h @ b
+    np.testing.assert_allclose(lin(x), expected, rtol=1e-9)
 
 
 def test_gmr_ds_fits_lasa_and_matches_the_gmm_regression():

@@ -142,3 +142,30 @@ def test_task_rows_along_matches_finite_differences():
             np.testing.assert_allclose(A[0][t][:, j], 2.0 * fd, atol=1e-5)
     with pytest.raises(InputError, match="targets"):
         task_rows_along(robot, [task], qs, [targets[:1]])
+
+
+def test_scores_and_residuals_match_an_independent_projection():
+    # level 1 written with numpy's pseudo-inverse: the mismatch of candidate k is
+    # sum_t || P_k dq_t - A_k^+ b_k ||^2 / sum_t ||dq_t||^2 with P_k = A_k^+ A_k, and once the
+    # selected task is cancelled the residual is sum_t ||(I - P_sel) dq_t||^2 / sum ||dq||^2
+    A, b = _chain_candidates()
+    dq = _demonstrate(A, b, [0, 1, 2], damping=0.0)
+    r = recognize_priorities(dq, A, b, damping=0.0)
+    energy = np.sum(dq**2)
+    for k in range(4):
+        pinv = np.linalg.pinv(A[k])  # (T, nv, m)
+        P = pinv @ A[k]
+        d = np.einsum("tij,tj->ti", P, dq) - np.einsum("tij,tj->ti", pinv, b[k])
+        assert r.scores[0, k] == pytest.approx(np.sum(d**2) / energy, rel=1e-8, abs=1e-14)
+    assert r.order[0] == 0 and r.scores[0, 0] < 1e-20  # the top task is exactly explained
+    P0 = np.linalg.pinv(A[0]) @ A[0]
+    res1 = dq - np.einsum("tij,tj->ti", P0, dq)
+    assert r.residual[1] == pytest.approx(np.sum(res1**2) / energy, rel=1e-10)
+    # and the second level: candidates against the motion left in the top task's nullspace
+    N = np.eye(8) - P0
+    for k in (1, 2):
+        M = A[k] @ N
+        Mp = np.linalg.pinv(M)
+        expl = np.einsum("tij,tj->ti", np.linalg.pinv(A[0]), b[0])  # dq_1: the top level's motion
+        d = np.einsum("tij,tj->ti", Mp @ M, dq - expl) - np.einsum("tij,tjk,tk->ti", N, Mp, b[k] - np.einsum("tij,tj->ti", A[k], expl))
+        assert r.scores[1, k] == pytest.approx(np.sum(d**2) / energy, rel=1e-6, abs=1e-14)
