@@ -157,3 +157,24 @@ def test_methods_are_scale_equivariant_from_1e_150_to_1e160(name, scale):
         np.testing.assert_allclose(m.energy(x * scale), ref.energy(x), rtol=1e-4 if name == "CLFDM" else 1e-9)
     run = m.rollout(x[:2] * scale, 0.01, 50, tol=1e-3 * scale, stop=False, speed_tol=np.inf)
     np.testing.assert_allclose(run.final_distance / scale, ref.rollout(x[:2], 0.01, 50, tol=1e-3, stop=False).final_distance, rtol=1e-8)
+
+
+def test_settle_is_the_rollout_verdict_without_the_trajectories():
+    import occtrl as oc
+    from occtrl.ds import DiffeomorphicDS
+
+    p = Orbit()
+    x0 = np.array([[0.3, 0.0], [2.0, 0.0]])
+    run = p.rollout(x0, 0.001, 5000, tol=1.0, stop=False, max_substeps=1, speed_tol=3.0)
+    ok, dist, speed = p.settle(x0, 0.001, 5000, tol=1.0, speed_tol=3.0)
+    np.testing.assert_array_equal(ok, run.converged)
+    np.testing.assert_allclose(dist, run.final_distance, rtol=1e-12)
+    np.testing.assert_allclose(speed, run.final_speed, rtol=1e-12)
+    # the diffeomorphic DS integrates in z and maps back once: the same final states
+    d = oc.data.lasa("Angle")
+    m = DiffeomorphicDS(n_iter=20).fit(d[:4])
+    x0 = np.array([x.x[0] for x in d[4:]])
+    run = m.rollout(x0, 0.01, 400, tol=1.0, stop=False, speed_tol=1.0)
+    ok, dist, speed = m.settle(x0, 0.01, 400)
+    np.testing.assert_array_equal(ok, run.converged)
+    np.testing.assert_allclose(dist, run.final_distance, rtol=1e-9, atol=1e-12)

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..data import lasa, lasa_names, multi_model_names
 from ..exceptions import InputError
-from ..progress import Progress
+from ..progress import stage
 from .clf_dm import CLFDM
 from .diffeomorphic import DiffeomorphicDS
 from .gmr_ds import GMRDS
@@ -128,8 +128,7 @@ def evaluate(
         starts,
     ])
     dt = float(np.mean([d.duration / (d.T - 1) for d in demos]))
-    run = policy.rollout(x0, dt, int(horizon * demos[0].T), tol=tol, stop=False, speed_tol=speed_tol, **EULER)
-    conv = run.converged
+    conv = policy.settle(x0, dt, int(horizon * demos[0].T), tol=tol, speed_tol=speed_tol)[0]
     return {
         "shape": shape,
         "method": method,
@@ -230,7 +229,7 @@ def run_benchmark(
         executor: any ``concurrent.futures.Executor`` (e.g. ``client.get_executor()``); by
             default a ``ProcessPoolExecutor(max_workers)`` created and shut down here.
         max_workers: size of the default process pool.
-        progress: progress bar on stderr.
+        progress: one line per finished task on stderr.
         **kw: passed to :func:`evaluate` (``horizon``, ``tol``, ``seed``, ``n_train``).
 
     Returns:
@@ -247,11 +246,13 @@ def run_benchmark(
     try:
         futures = {ex.submit(_evaluate_task, t): i for i, t in enumerate(tasks)}
         results: list[dict[str, Any] | None] = [None] * len(tasks)
-        bar = Progress(cf.as_completed(futures), "LASA DS benchmark", total=len(tasks), enabled=progress)
-        for fut in bar:
+        t0 = time.perf_counter()
+        for n, fut in enumerate(cf.as_completed(futures), 1):
             r = fut.result()
             results[futures[fut]] = r
-            bar.info = f"{r['shape']} {r['method']}"
+            what = f"error: {r['error'][:80]}" if "error" in r else f"RMSE {r['rmse']:.2f} mm/s, settled {r['n_conv']}/48"
+            stage(f"LASA DS benchmark {n}/{len(tasks)} ({time.perf_counter() - t0:.0f} s): {r['shape']} {METHODS[r['method']][2]}: {what}",
+                  progress)
     finally:
         if own:
             ex.shutdown()

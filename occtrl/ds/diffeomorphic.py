@@ -276,6 +276,22 @@ class DiffeomorphicDS(Policy):
         self._check_fitted()
         return np.linalg.det(self._forward_n(np.asarray(z, float) / self.scale_, jacobian=True)[1])
 
+    def _zstep(self, z: np.ndarray, dt: float, method: str) -> np.ndarray:
+        if method == "euler":
+            return z + dt * self._zdot(z)
+        k1 = self._zdot(z)
+        k2 = self._zdot(z + 0.5 * dt * k1)
+        k3 = self._zdot(z + 0.5 * dt * k2)
+        k4 = self._zdot(z + dt * k3)
+        return z + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def _final_state(self, x: np.ndarray, dt: float, T: int, method: str) -> np.ndarray:
+        """Integrated in z like :meth:`rollout`, mapped back once at the end."""
+        z = self._inverse_n((x - self.attractor) / self.scale_)
+        for _ in range(T):
+            z = self._zstep(z, dt, method)
+        return self._forward_n(z) * self.scale_ + self.attractor
+
     def _integrate(self, x: np.ndarray, dt: float, T: int, tol: float, stop: bool, method: str) -> Rollout:
         """Integrate in z (one inverse at the start, no inverse per step), map with Phi."""
         N0, D = x.shape
@@ -290,14 +306,7 @@ class DiffeomorphicDS(Policy):
             n = min(chunk, T - s)
             zs = np.empty((n, N0, D))
             for i in range(n):
-                if method == "euler":
-                    z = z + dt * self._zdot(z)
-                else:
-                    k1 = self._zdot(z)
-                    k2 = self._zdot(z + 0.5 * dt * k1)
-                    k3 = self._zdot(z + 0.5 * dt * k2)
-                    k4 = self._zdot(z + dt * k3)
-                    z = z + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+                z = self._zstep(z, dt, method)
                 zs[i] = z
             xc = self._forward_n(zs.reshape(-1, D)).reshape(n, N0, D) * self.scale_ + self.attractor
             d = norms(xc - self.attractor, axis=2)  # (n, N0)

@@ -155,6 +155,31 @@ class Policy(Model):
         converged = run.converged if stop else run.converged & (speed < speed_tol)
         return Rollout(run.t, run.x, converged, run.steps, run.final_distance, speed)
 
+    def settle(self, x0: np.ndarray, dt: float, T: int, tol: float = 1.0, speed_tol: float = 1.0,
+               method: str = "euler") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Whether rollouts from ``x0`` have settled after ``T`` fixed steps (no freezing, no
+        energy sub-steps): inside the ``tol`` ball and slower than ``speed_tol`` at the end.
+        The same verdict as ``rollout(..., stop=False, max_substeps=1).converged``, without
+        keeping the trajectories.
+
+        Returns:
+            ``(settled (N0,), final distance (N0,), final speed (N0,))`` in state units and
+            state units per second.
+        """
+        x, _ = self._states(x0, "x0")
+        if not dt > 0 or int(T) != T or T < 1 or method not in ("euler", "rk4"):
+            raise InputError(f"settle: need dt > 0, an integer T >= 1 and method 'euler' or 'rk4', got {dt}, {T}, {method!r}")
+        xf = self._final_state(x, float(dt), int(T), method)
+        dist = norms(xf - self.attractor, axis=1)
+        speed = norms(self._velocity(xf), axis=1)
+        return (dist < tol) & (speed < speed_tol), dist, speed
+
+    def _final_state(self, x: np.ndarray, dt: float, T: int, method: str) -> np.ndarray:
+        """State after T plain fixed steps (overridden where a cheaper path exists)."""
+        for _ in range(T):
+            x = self._plain_step(x, dt, method)
+        return x
+
     def _step(self, x: np.ndarray, dt: float, method: str) -> np.ndarray:
         x1 = self._plain_step(x, dt, method)
         n_max = getattr(self, "_max_substeps", 1)
