@@ -53,8 +53,8 @@ from .seds import SEDS
 #: name -> (class, default keyword arguments, label in tables)
 METHODS: dict[str, tuple[type[Policy], dict[str, Any], str]] = {
     "gmr_ds": (GMRDS, {"n_components": 8, "reg": 1.0}, "GMR-DS"),
-    "seds": (SEDS, {"n_components": "bic", "objective": "mse", "subsample": 2, "n_init": 5}, "SEDS"),
-    "seds_ll": (SEDS, {"n_components": "bic", "objective": "likelihood", "subsample": 2, "n_init": 5}, "SEDS-lik"),
+    "seds": (SEDS, {"n_components": "bic", "objective": "mse", "subsample": 4, "n_init": 5}, "SEDS"),
+    "seds_ll": (SEDS, {"n_components": "bic", "objective": "likelihood", "subsample": 4, "n_init": 5}, "SEDS-lik"),
     "clf_dm": (CLFDM, {"n_components": 8, "reg": 10.0}, "CLF-DM"),
     "diffeo": (DiffeomorphicDS, {}, "Diffeo"),
 }

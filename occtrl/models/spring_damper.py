@@ -18,7 +18,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.signal import lfilter
 
 
 def _expm(M: np.ndarray) -> np.ndarray:
@@ -72,6 +71,8 @@ def rollout(kp: float, kv: float, h: float, u: np.ndarray, x0: np.ndarray, v0: n
     Returns:
         ``(x (T, C), v (T, C))``.
     """
+    from scipy.signal import lfilter  # scipy.signal takes ~1 s to import: not with occtrl.models
+
     Ad, B0, B1 = discretize(float(kp), float(kv), float(h))
     T = u.shape[0]
     x = np.empty_like(u)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import cma
 import numpy as np
 
 from .optimizer import Optimizer
@@ -22,6 +21,8 @@ class CMAES(Optimizer):
     """
 
     def __init__(self, mean: np.ndarray, cov: Any, options: dict[str, Any] | None = None, **kwargs: Any) -> None:
+        import cma  # pycma pulls scipy.stats (seconds): imported when a CMA-ES is made, not with occtrl.refine
+
         super().__init__(mean, cov, **kwargs)
         sigma0 = float(np.sqrt(np.linalg.eigvalsh(self.cov).max()))
         opts: dict[str, Any] = {"popsize": self.n_samples, "verbose": -9, "seed": int(self.rng.integers(1, 2**31 - 1))}
