@@ -75,19 +75,21 @@ def accuracy(shapes: list[str]) -> None:
 
 
 def main() -> None:
-    from movement_primitives.promp import ProMP as PeerProMP
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shapes", default="all", help="'all' (the 30 LASA shapes) or a comma-separated list")
     args = ap.parse_args()
     shapes = oc.data.lasa_names() if args.shapes == "all" else args.shapes.split(",")
     accuracy(shapes)
+    dmp_timing()
+    promp_timing()
 
+
+def dmp_timing() -> None:
+    """DMP fit + rollout times on Snake demo 0, ours and the peer's."""
     demos = oc.data.lasa("Snake")
     d0 = demos[0]
     Y0 = d0.x.copy()
 
-    # ---------------------------------------------------------------- DMP timing
     def ours(regression: str, rest: bool = False):  # type: ignore[no-untyped-def]
         def run() -> np.ndarray:
             m = DMP(n_basis=50, regression=regression).fit(demos[:1])
@@ -119,6 +121,12 @@ def main() -> None:
     rows.append(("DMP rollout per parameter vector, batch 100", t_batch, t_peer, "weights=(100, 100)"))
     _bench.table(rows, "DMP on LASA Snake demo 0, 50 basis functions/dim, 1000 steps (peer: movement-primitives DMP fit+rollout)")
 
+
+def promp_timing() -> None:
+    """ProMP fit and conditioning times on Snake, ours and the peer's."""
+    from movement_primitives.promp import ProMP as PeerProMP
+
+    demos = oc.data.lasa("Snake")
     # ---------------------------------------------------------------- ProMP
     five = demos[:5]
     Ts = np.array([d.t for d in five])

@@ -36,7 +36,7 @@ import numpy as np
 from ..data import Demo, Demos
 from ..exceptions import InputError
 from ._norms import norms
-from .policy import Policy, Rollout
+from .policy import Policy, Rollout, ode_step
 from .training_data import training_data
 
 _SQRT_E_2 = float(np.sqrt(np.e / 2.0))  # invertibility bound on rho |v|
@@ -277,13 +277,7 @@ class DiffeomorphicDS(Policy):
         return np.linalg.det(self._forward_n(np.asarray(z, float) / self.scale_, jacobian=True)[1])
 
     def _zstep(self, z: np.ndarray, dt: float, method: str) -> np.ndarray:
-        if method == "euler":
-            return z + dt * self._zdot(z)
-        k1 = self._zdot(z)
-        k2 = self._zdot(z + 0.5 * dt * k1)
-        k3 = self._zdot(z + 0.5 * dt * k2)
-        k4 = self._zdot(z + dt * k3)
-        return z + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ode_step(self._zdot, z, dt, method)
 
     def _final_state(self, x: np.ndarray, dt: float, T: int, method: str) -> np.ndarray:
         """Integrated in z like :meth:`rollout`, mapped back once at the end."""

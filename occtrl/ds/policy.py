@@ -9,6 +9,7 @@ integrates many starts at once and stops when they have all converged.
 from __future__ import annotations
 
 from abc import abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,6 +19,17 @@ from .._validation import as_array, check_finite
 from ..exceptions import InputError
 from ..models.base import Model
 from ._norms import norms
+
+
+def ode_step(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, dt: float, method: str) -> np.ndarray:
+    """One explicit Euler or classical RK4 step of ``xdot = f(x)`` for states (N, D)."""
+    if method == "euler":
+        return x + dt * f(x)
+    k1 = f(x)
+    k2 = f(x + 0.5 * dt * k1)
+    k3 = f(x + 0.5 * dt * k2)
+    k4 = f(x + dt * k3)
+    return x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 @dataclass(frozen=True)
@@ -199,13 +211,7 @@ class Policy(Model):
         return x1
 
     def _plain_step(self, x: np.ndarray, dt: float, method: str) -> np.ndarray:
-        if method == "euler":
-            return x + dt * self._velocity(x)
-        k1 = self._velocity(x)
-        k2 = self._velocity(x + 0.5 * dt * k1)
-        k3 = self._velocity(x + 0.5 * dt * k2)
-        k4 = self._velocity(x + dt * k3)
-        return x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ode_step(self._velocity, x, dt, method)
 
     def _integrate(self, x: np.ndarray, dt: float, T: int, tol: float, stop: bool, method: str) -> Rollout:
         N0 = x.shape[0]

@@ -67,6 +67,14 @@ class TrainingData:
                             [v / s for v in self.velocities], self.dt), s
 
 
+def _check_motion(x: np.ndarray, target: np.ndarray) -> None:
+    if not np.abs(x - target).max() > 0:
+        raise InputError(
+            f"training_data: the demonstrations do not move: every position equals the target {target.tolist()} "
+            "(a dynamical system needs motion towards the target to learn from)"
+        )
+
+
 def training_data(
     demos: Demos | Sequence[Demo],
     target: np.ndarray | None = None,
@@ -129,12 +137,7 @@ def training_data(
                 f"target {tgt.tolist()} is outside the bounding box of the data "
                 f"[{lo.tolist()}, {hi.tolist()}] (dimension {k})"
             )
-    span = np.abs(allx - tgt).max()
-    if not span > 0 or not np.isfinite(span):
-        raise InputError(
-            f"training_data: the demonstrations do not move: every position equals the target {tgt.tolist()} "
-            "(a dynamical system needs motion towards the target to learn from)"
-        )
+    _check_motion(allx, tgt)
     gaps = norms(ends - tgt, axis=1)
     worst = int(np.argmax(gaps))
     if gaps[worst] > end_tol * diag:
