@@ -60,9 +60,12 @@ class CLFDM(Policy):
         random_state: seed of the GMM.
         max_iter: IPOPT iterations of the Lyapunov learning.
         trace_max: bound on the traces of the asymmetric terms' matrices (normalized units).
-            Larger bounds let V grow narrow valleys that a fixed-step Euler rollout bounces
-            across (a 3-cycle 3 mm from the target on LASA Angle with 5; none with 3 on 12
-            shapes, for the same velocity error).
+            Larger bounds let V grow narrow valleys (creases where an asymmetric term
+            switches on) that a fixed-step Euler rollout bounces across instead of sliding
+            down: 2- to 5-cycles 3-12 mm from the target. Measured on the 30 LASA shapes
+            (55 starts each, the demos' step, 30 demo lengths): every start settles on 29
+            shapes with 1 (Khamesh 48/55), on 27 with 2, Leaf_2 0/55 with 3; the test
+            velocity error is the same to 1 %.
         lyapunov_subsample: further subsampling of the training points for the Lyapunov
             learning (its cost is linear in the points).
         settle_radius: ``sigma`` of the blend into the linear system near the target (module
@@ -83,7 +86,7 @@ class CLFDM(Policy):
         subsample: int = 5,
         random_state: int | None = 0,
         max_iter: int = 300,
-        trace_max: float = 3.0,
+        trace_max: float = 1.0,
         lyapunov_subsample: int = 4,
         settle_radius: float = 0.05,
     ) -> None:
