@@ -59,8 +59,15 @@ def test_lead_path_feet_polygon_hand_posture(robot):
 
 def test_strictness_unreachable_hand(robot):
     """Hand target 2 m away: the feet do not move (< 1e-6 m per step) and the hand ends as
-    close as the body allows (SLSQP from the final pose cannot improve it)."""
-    feet, hand = feet_and_hand(robot)
+    close as the body allows (SLSQP from the final pose cannot improve it).
+
+    The hand task has Levenberg-Marquardt damping, the IK's remedy for targets out of reach:
+    without it the full Gauss-Newton step enters a period-2 cycle at the workspace boundary
+    (dq flips sign at the velocity limits) wherever the trajectory first reaches it, which
+    rounding decides (measured: 0.493 m from the target with LAPACK's Cholesky in the QP,
+    0.518 m with the compiled kernel's; SLSQP's local optimum 0.492 m)."""
+    feet = [FrameTask(robot, "left_foot"), FrameTask(robot, "right_foot")]
+    hand = FrameTask(robot, "right_hand", mask="position", lm_damping=0.1)
     ik = IK(robot, levels=[feet, [hand], [PostureTask(robot)]], mode="strict")
     q = robot.q0.copy()
     target = robot.frame_placement(q, "right_hand").translation + np.array([1.5, -1.0, 0.5])
@@ -116,10 +123,10 @@ def test_lower_levels_do_not_change_higher_residuals(robot):
         [feet, [hand], [com], [posture]],
         [feet, [hand], [posture], [com]],
     ]
-    for solver in ("daqp", "proxqp"):
+    for solver, box in (("daqp", False), ("proxqp", False), ("daqp", True)):
         res = []
         for levels in stacks:
-            ik = IK(robot, levels=levels, mode="strict", solver=solver)
+            ik = IK(robot, levels=levels, mode="strict", solver=solver, box_first=box)
             _, info = ik.step(q, 0.05)
             res.append(info.residuals[:2])
         res = np.array(res)
@@ -188,16 +195,17 @@ def test_continuous_priority_has_no_velocity_jump(robot):
 def test_solvers_and_daqp_hierarchical_agree(robot):
     q = robot.q0.copy()
     dqs = {}
-    for solver, hierarchy in (("daqp", "cascade"), ("proxqp", "cascade"), ("osqp", "cascade"), ("daqp", "daqp")):
+    for solver, hierarchy, box in (("daqp", "cascade", False), ("proxqp", "cascade", False), ("osqp", "cascade", False),
+                                   ("daqp", "daqp", False), ("daqp", "cascade", True)):  # fmt: skip
         feet, hand = feet_and_hand(robot)
         hand.set_target(robot.frame_placement(q, "right_hand").translation + np.array([0.05, -0.03, 0.02]))
         poly = SupportPolygonTask(robot)
         ik = IK(robot, levels=[feet + [poly], [hand, ComTask(robot, mask=(1, 1, 0))], [PostureTask(robot)]],
-                mode="strict", solver=solver, hierarchy=hierarchy, damping=1e-8)
+                mode="strict", solver=solver, hierarchy=hierarchy, damping=1e-8, box_first=box)
         _, info = ik.step(q, 0.01)
         assert info.ok
-        dqs[solver if hierarchy == "cascade" else "daqp_hierarchical"] = info.dq
-    for b in ("proxqp", "osqp"):
+        dqs["box" if box else solver if hierarchy == "cascade" else "daqp_hierarchical"] = info.dq
+    for b in ("proxqp", "osqp", "box"):  # every solver itself (box_first=False), and the box route
         np.testing.assert_allclose(dqs[b], dqs["daqp"], atol=1e-5)
     np.testing.assert_allclose(dqs["daqp_hierarchical"], dqs["daqp"], atol=1e-3)  # implicit damping 1e-8 of DAQP's HQP
 
@@ -222,6 +230,40 @@ def test_rows_follow_weight_changes_between_steps(robot):
             b = np.concatenate([t.rows(st)[1] for t in tasks])
             np.testing.assert_allclose(lv.A, A, atol=1e-12)
             np.testing.assert_allclose(lv.b, b, atol=1e-12)
+
+
+def test_a_configuration_edited_in_place_is_seen(robot):
+    """The caller edits the returned q in place and steps from it: the step linearises at the
+    edited configuration (the kinematics cache holds its own copy, not the caller's array)."""
+    feet, hand = feet_and_hand(robot)
+    ik = IK(robot, levels=[feet, [hand], [PostureTask(robot)]])
+    q, _ = ik.step(robot.q0.copy(), 0.01)
+    q[20] += 0.3
+    _, info = ik.step(q, 0.01)
+    true = np.linalg.norm(robot.frame_placement(q, "right_hand").translation - hand.p_target)
+    assert true > 0.05
+    assert info.task_errors[1][0] == pytest.approx(true, rel=1e-9)
+
+
+def test_a_level_whose_size_changes_between_steps(robot):
+    """The support polygon's row count follows its contacts (double -> single support and
+    back): the rows are re-laid and the feet (equalities of the same level) stay held."""
+    feet, hand = feet_and_hand(robot)
+    poly = SupportPolygonTask(robot)
+    ik = IK(robot, levels=[feet + [poly], [hand], [PostureTask(robot)]], mode="strict")
+    q = robot.q0.copy()
+    hand.set_target(robot.frame_placement(q, "right_hand").translation + np.array([0.05, -0.05, 0.0]))
+    sizes = []
+    # a hand "in contact" (a frame ahead of the feet) makes a hull with more edges
+    for contacts in (["left_foot", "right_foot"], ["left_foot", "right_foot", "right_hand"], ["left_foot", "right_foot"]):
+        poly.set_contacts(contacts)
+        for _ in range(3):
+            f0 = foot_positions(robot, q)
+            q, info = ik.step(q, 0.01)
+            assert info.ok and np.abs(foot_positions(robot, q) - f0).max() < 1e-6
+        sizes.append(ik.workspace.rows[0].n_in)
+        assert ik.workspace.rows[0].n_in == poly.dim
+    assert sizes[0] != sizes[1] and sizes[0] == sizes[2]
 
 
 def test_weighted_mode_tracks_and_respects_limits(robot):

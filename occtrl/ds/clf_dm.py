@@ -124,7 +124,7 @@ class CLFDM(Policy):
         q = self.lyapunov_subsample
         self.lyapunov_ = WSAQF.fit(norm.x[::q], norm.xdot[::q], self.n_asym, self.w, max_iter=self.max_iter, trace_max=self.trace_max)
         gmm = fit_joint_gmm(norm, self.n_components, self.reg * (1.0 / self.scale_) ** 2, self.random_state)
-        self.mixture_ = LinearMixture.from_joint(gmm.weights_, gmm.means_, gmm.full_covariances)
+        self.mixture_ = LinearMixture.from_joint(gmm.weights_, gmm.means_, gmm.full_covariances_)
         self.attractor = data.target
         self.rho0_ = self.rho_margin * float(np.median(norms(data.xdot, axis=1)))
         self.settle_sigma_ = self.settle_radius * self.scale_

@@ -166,7 +166,7 @@ class GMRDS(Policy):
         data = training_data(demos, target, subsample=self.subsample, shift=shift)
         norm, s = data.normalized()
         gmm = fit_joint_gmm(norm, self.n_components, self.reg * (1.0 / s) ** 2, self.random_state)
-        self._set_mixture(gmm.weights_, gmm.means_, gmm.full_covariances, data.target, s)
+        self._set_mixture(gmm.weights_, gmm.means_, gmm.full_covariances_, data.target, s)
         self._mark_fitted()
         return self
 

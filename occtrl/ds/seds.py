@@ -309,7 +309,7 @@ class SEDS(Policy):
         D, K = norm.D, self.n_components_
         gmm = fit_joint_gmm(norm, K, self.reg * (1.0 / s) ** 2, seed, init=init)
         solver, Jf, lb, ub = self._solver(D, norm.x.shape[0])
-        p0 = np.clip(self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances, D), lb + 1e-9, ub - 1e-9)
+        p0 = np.clip(self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances_, D), lb + 1e-9, ub - 1e-9)
         sol = solver(x0=p0, lbx=lb, ubx=ub, p=data_p)
         stats = solver.stats()
         status, n_iter = str(stats.get("return_status", "")), int(stats.get("iter_count", -1))

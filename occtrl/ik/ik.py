@@ -19,9 +19,10 @@ import pinocchio as pin
 
 from ..exceptions import InputError, JointLimitWarning, UnknownNameError
 from ..qp import QPProblem, make_solver
-from ..qp.level_rows import LevelRows
+from ..qp.level_rows import LevelRows, new_version
 from ..robots.robot import Robot
-from .ik_info import IKInfo
+from .frame_rows import miss_measure
+from .ik_info import IKInfo, StepRecord
 from .ik_workspace import IKWorkspace, slot_kind
 from .limits import JointPositionLimit, JointVelocityLimit, Limit
 from .solvers import HIERARCHIES, solve_nullspace, solve_strict, solve_weighted
@@ -119,6 +120,10 @@ class IK:
         pin_feasible: strict mode: first try one QP, the last level's, with every higher
             level pinned to zero residual; when it is feasible it is the strict answer (each
             higher level achieves its best), else the cascade runs level by level.
+        box_first: strict mode: give each QP first to the exact
+            :class:`~occtrl.qp.equality_box_qp.EqualityBoxQP` (equalities and bounds; it
+            declines what it cannot certify), ``solver`` only then; False sends every QP to
+            ``solver``.
 
     Raises:
         InputError, UnknownNameError: bad levels, mode, solver or hierarchy.
@@ -140,6 +145,7 @@ class IK:
         fast_path: bool = False,
         pin_feasible: bool = True,
         hierarchy: str = "cascade",
+        box_first: bool = True,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("IK mode", mode, MODES)
@@ -171,7 +177,7 @@ class IK:
         self.fast_steps = 0  # steps answered by the closed form (diagnostics)
         self._continuing = False  # this step starts where the last one ended
         self._floating_base = robot.floating_base
-        self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible))
+        self.workspace = IKWorkspace.create(robot, L, solver, pinned_first=bool(pin_feasible), box_first=bool(box_first))
 
     @property
     def state(self):
@@ -202,7 +208,8 @@ class IK:
     def _check_q(self, q: np.ndarray) -> tuple[np.ndarray, bool]:
         robot = self.robot
         last = self.workspace.ff_q
-        self._continuing = last is not None and np.array_equal(q, last)
+        self._continuing = last is not None and isinstance(q, np.ndarray) and q.dtype == last.dtype and q.shape == last.shape \
+            and q.tobytes() == last.tobytes()
         if self._continuing:  # the configuration our last step returned: checked already
             return last.copy(), False
         q = np.array(q, dtype=float)  # copy: never touch the caller's array
@@ -227,58 +234,69 @@ class IK:
             clamped = True
         return q, clamped
 
-    def _rows(self) -> tuple[list[LevelRows], tuple[tuple[float, ...], ...]]:
-        """Linearise every task into its level's preallocated rows (one slot per task, views
-        of the level's buffers; rebuilt when a task's size changes). Unit-weight frame tasks
-        are written inline: the hot path of a step."""
+    def _prepare_plans(self) -> None:
+        """Call every task's ``prepare`` (targets captured, hulls rebuilt) and re-lay the rows
+        when a task's size, or whether it is written by the frame rows, changed."""
         ws = self.workspace
         st = ws.state
-        oMf, model, data = st.data.oMf, st.model, st.data
-        errors = []
-        for k, tasks in enumerate(self.levels):
-            plan = ws.plans[k]
+        for tasks in self.levels:
             for t in tasks:
-                t.prepare(st)  # targets captured, hulls rebuilt: the sizes are known after it
-            if plan is None or any(sl.A.shape[0] != sl.task.dim for sl in plan if sl.kind == 0):
-                plan = ws.plan(k, tasks)
-            errs = []
-            lm = 0.0
-            for sl in plan:
+                t.prepare(st)
+        stale = ws.plans[0] is None
+        if not stale:
+            for sl in ws.varying:  # the slots of tasks whose size may change
+                if sl.A.shape[0] != sl.task.dim:
+                    stale = True
+                    break
+            for sl in ws.slots:  # a weight set since: is the task still plain?
                 t = sl.task
                 if sl.version != t.weight_version:
-                    sl.kind, sl.version = slot_kind(t), t.weight_version
-                A, b = sl.A, sl.b
-                if sl.kind == 1:  # b = p* - p, A = world-aligned linear Jacobian (the masked rows)
-                    rows = t._rows
-                    if rows.size == 3:
-                        np.subtract(t._p_target, oMf[t.frame_id].translation, out=b)
-                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
-                    else:
-                        b[...] = (t._p_target - oMf[t.frame_id].translation)[rows]
-                        A[...] = pin.getFrameJacobian(model, data, t.frame_id, pin.LOCAL_WORLD_ALIGNED)[rows]
-                elif sl.kind == 2:  # pose_error_jacobian, in place
-                    M = oMf[t.frame_id]
-                    J = st.local_jacobian(t.frame_id)
-                    np.subtract(t._p_target, M.translation, out=b[:3])
-                    np.matmul(M.rotation, J[:3], out=A[:3])
-                    R_err = t._target_se3().actInv(M).rotation
-                    np.matmul(pin.Jlog3(R_err), J[3:], out=A[3:])
-                    b[3:] = pin.log3(R_err)
-                    np.negative(b[3:], out=b[3:])
-                else:
-                    t.write_rows(st, A, b)
-                    if not t.equality:
-                        errs.append(max(0.0, -float(b.min(initial=0.0))) / t.gain)  # worst violation
-                        continue
-                if sl.kind and t.gain != 1.0:
-                    b *= t.gain
-                e2 = float(b @ b) / (t.gain * t.gain)
-                errs.append(math.sqrt(e2))
-                if t.lm_damping:
-                    lm += t.lm_damping * e2
-            ws.rows[k].damping = lm
-            errors.append(tuple(errs))
-        return ws.rows, tuple(errors)
+                    sl.version = t.weight_version
+                    if slot_kind(t) != sl.kind:
+                        stale = True
+        if stale:
+            ws.plans_for(self.levels)  # every level's rows re-laid in one block
+
+    def _rows(self) -> list[LevelRows]:
+        """Linearise every task into its level's preallocated rows (one slot per task, views
+        of the stacked block): the plain frame and CoM tasks in one pass
+        (:class:`~occtrl.ik.frame_rows.FrameRows`), the others by their ``write_rows``."""
+        self._prepare_plans()
+        ws = self.workspace
+        st = ws.state
+        ws.frames.write()
+        changed = list(ws.frame_levels)
+        for sl in ws.generic:
+            t = sl.task
+            if t.constant_rows and t.equality and sl.rows_version == t.weight_version:
+                t.write_rhs(st, sl.b)  # A holds the constant rows written before
+            else:
+                changed[sl.level] = True
+                t.write_rows(st, sl.A, sl.b)
+                sl.rows_version = t.weight_version if t.constant_rows else -1
+        if ws.lm_slots:  # Levenberg-Marquardt: lm_damping ||S e||^2 per task, summed per level
+            for lv in ws.rows:
+                lv.damping = 0.0
+            for sl in ws.lm_slots:
+                t = sl.task
+                ws.rows[sl.level].damping += t.lm_damping * float(sl.b @ sl.b) / (t.gain * t.gain)
+        for k, lv in enumerate(ws.rows):
+            if changed[k] or lv.A_version is None:  # constant rows (a posture level) keep their stamp
+                lv.A_version = new_version()
+        return ws.rows
+
+    def _record(self, lo: np.ndarray, hi: np.ndarray) -> StepRecord:
+        """What the lazy reports of :class:`IKInfo` need, copied (before the level-0 rows are
+        shifted by the anticipated remainder)."""
+        ws = self.workspace
+        stack = ws.qps.stack
+        b = stack.b.copy()
+        b.flags.writeable = False
+        h = stack.h
+        if h.shape[0]:
+            h = h.copy()
+            h.flags.writeable = False
+        return StepRecord(b, h, ws.layout, tuple([t.gain for t in ws.tasks]), lo, hi, len(ws.rows))
 
     def _bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The joint limits of this step as bounds on dq, written into the workspace."""
@@ -290,51 +308,41 @@ class IK:
             lim.write_bounds(self.workspace.state, dt, lo, hi)
         return lo, hi
 
-    def _top_errors(self, e: np.ndarray, start: bool) -> None:
-        """The level-0 equality tasks' errors into ``e`` (their rows' order): at the step's
-        start from the rows themselves where they are unit-weight frame rows (b = -gain e),
-        else (and at the end) from the kinematics of the current state."""
+    def _start_errors(self) -> None:
+        """The level-0 equality tasks' errors at the step's start into ``e_start`` (their rows'
+        order): from the rows themselves where the tasks are plain (b = -gain e), else from
+        their ``compute_error``."""
         ws = self.workspace
-        st = ws.state
-        oMf = st.data.oMf
-        if start:
-            sig = tuple((sl.kind, sl.task.gain) for sl in ws.plans[0] if sl.task.equality)
-            if sig != ws.top_signature:  # which rows are plain frame rows, their gains
-                r = 0
-                for sl in ws.plans[0]:
-                    if sl.task.equality:
-                        m = sl.A.shape[0]
-                        ws.top_plain[r : r + m] = sl.kind > 0
-                        ws.top_gains[r : r + m] = sl.task.gain
-                        r += m
-                ws.top_signature, ws.top_gain1 = sig, bool((ws.top_gains == 1.0).all())
-                ws.top_sizes = [(sl.kind, sl.A.shape[0]) for sl in ws.plans[0] if sl.task.equality]
-                ws.top_generic = any(k == 0 for k, _ in sig)
-            if ws.top_gain1:
-                np.negative(ws.rows[0].b, out=e)
-            else:
-                np.divide(ws.rows[0].b, ws.top_gains, out=e)
-                np.negative(e, out=e)
-            if not ws.top_generic:
-                return
-        r = 0
-        for sl in ws.plans[0]:
-            t = sl.task
-            if not t.equality:
-                continue
-            m = sl.A.shape[0]
-            if sl.kind == 0:
-                e[r : r + m] = t.compute_error(st)
-            elif not start:
-                M = oMf[t.frame_id]
-                if sl.kind == 2:
-                    np.subtract(M.translation, t._p_target, out=e[r : r + 3])
-                    e[r + 3 : r + 6] = pin.log3(t._target_se3().actInv(M).rotation)
-                else:
-                    e[r : r + m] = (M.translation - t._p_target)[t._rows]
-            r += m
+        e = ws.e_start
+        gains = [sl.task.gain for sl in ws.top_slots]
+        if gains != ws.top_gain_list:  # the rows' gains (fixed in most controllers)
+            r = 0
+            for (_, m), g in zip(ws.top_sizes, gains):
+                ws.top_gains[r : r + m] = g
+                r += m
+            ws.top_gain_list, ws.top_gain1 = gains, all(g == 1.0 for g in gains)
+        if ws.top_gain1:
+            np.negative(ws.rows[0].b, out=e)
+        else:
+            np.divide(ws.rows[0].b, ws.top_gains, out=e)
+            np.negative(e, out=e)
+        if ws.top_generic:
+            self._generic_top_errors(e)
 
-    def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows) -> np.ndarray:
+    def _generic_top_errors(self, e: np.ndarray, e0: np.ndarray | None = None) -> float:
+        """The errors of the level-0 tasks that are not plain into ``e``; with ``e0``, their
+        largest miss of the step's aim ``(1 - gain) e0`` (task units)."""
+        ws = self.workspace
+        worst, r = 0.0, 0
+        for sl, (kind, m) in zip(ws.top_slots, ws.top_sizes):
+            if not kind:
+                e[r : r + m] = sl.task.compute_error(ws.state)
+                if e0 is not None:
+                    worst = max(worst, miss_measure(0, e[r : r + m] - (1.0 - sl.task.gain) * e0[r : r + m]))
+            r += m
+        return worst
+
+    def _hold_top_level(self, q_next: np.ndarray, dq: np.ndarray, top: LevelRows, pinned: bool = False) -> np.ndarray:
         """Keep the level-0 equality tasks where the step put them, to ``top_level_tol``.
 
         The step is linearised: e(q (+) dq) = e + J dq + rho, rho the second-order and higher
@@ -342,30 +350,28 @@ class IK:
         at q_next (one kinematics pass, the one the next step starts from); where they miss the
         step's aim ``(1 - gain) e`` by more than the tolerance at a point 10 cm from a frame
         (position + 0.1 m x orientation error; task units for other tasks), q_next is
-        projected back by Gauss-Newton. The measured remainder rho of the unit-weight frame
-        tasks is also kept: the next step's rows anticipate it (``J dq = -gain e - rho``), so
-        held frames move at third order and the projection is rarely needed.
+        projected back by Gauss-Newton. The measured remainder rho of the plain tasks is also
+        kept: the next step's rows anticipate it (``J dq = -gain e - rho``), so held frames
+        move at third order and the projection is rarely needed.
         """
         ws = self.workspace
         e0, e1 = ws.e_start, ws.e_next
         ws.state.update(q_next)
-        self._top_errors(e1, start=False)
-        miss = e1 if ws.top_gain1 else e1 - (1.0 - ws.top_gains) * e0
-        sq = miss * miss
-        worst, r = 0.0, 0
-        for kind, m in ws.top_sizes:  # per task: |position| + 0.1 m |orientation| (or |e|)
-            if kind == 2:
-                w = math.sqrt(sq[r : r + 3].sum()) + 0.1 * math.sqrt(sq[r + 3 : r + 6].sum())
+        worst = ws.frames.errors()  # the plain tasks' errors into e1, and their worst miss
+        if ws.top_generic:
+            worst = max(worst, self._generic_top_errors(e1, e0))
+        rho = ws.ff_next  # rho = e1 - e0 - J dq on the plain rows (J dq = A dq there)
+        if pinned and ws.top_gain1 and not ws.top_generic:
+            # the rows held exactly: J dq = -e0 - (the anticipation used), so rho = e1 + it
+            if self._continuing:
+                rho += e1
             else:
-                w = math.sqrt(sq[r : r + m].sum())
-            if w > worst:
-                worst = w
-            r += m
-        rho = ws.ff_next  # rho = e1 - e0 - J dq on the unit-weight frame rows (J dq = A dq there)
-        np.subtract(e1, e0, out=rho)
-        rho -= top.A @ dq
-        rho *= ws.top_plain
-        if worst > self.top_level_tol:
+                rho[...] = e1
+        else:
+            np.subtract(e1, e0, out=rho)
+            rho -= top.A @ dq
+            rho *= ws.top_plain
+        if not worst <= self.top_level_tol:  # (NaN projects too)
             q_next = self._project_top_level(q_next)
         ws.ff_q = q_next.copy()
         return q_next
@@ -416,7 +422,8 @@ class IK:
         if self.mode == "strict":
             res = solve_strict(rows, ws.hard, ws.qps, self.damping, self._metric, self.hierarchy, self.fast_path)
             self.fast_steps += res.route == "closed_form"
-            return res.x.copy(), res.residuals, res.relaxed, res.ok, res.route
+            # the pinned and cascade answers lie within the bounds: step() never writes into them
+            return res.x if res.route in ("pinned", "cascade") else res.x.copy(), res.residuals, res.relaxed, res.ok, res.route
         if self.mode == "weighted":
             dq, ok = solve_weighted(rows, self.level_weights, ws.hard, ws.qps, self.damping, self._metric)
             return dq, None, None, ok, "weighted"
@@ -432,21 +439,21 @@ class IK:
             JointLimitWarning: q outside the limits (it is clamped first).
         """
         t0 = time.perf_counter()
-        if not (isinstance(dt, numbers.Real) and dt > 0 and math.isfinite(dt)):
+        if not (type(dt) is float or isinstance(dt, numbers.Real)) or not (dt > 0 and math.isfinite(dt)):
             raise InputError(f"IK.step: dt must be a positive number of seconds, got {dt!r}")
         q, clamped = self._check_q(q)
         ws = self.workspace
         ws.state.update(q)
-        rows, errors = self._rows()
+        rows = self._rows()
         top = rows[0]
+        lo, hi = self._bounds(dt)
+        record = self._record(lo.copy(), hi.copy())
         hold = self.correct_top_level and top.n_eq > 0
         if hold:
-            ws.prepare_top(top.n_eq)
-            self._top_errors(ws.e_start, start=True)
+            self._start_errors()
             # anticipate the remainder measured at the last step, when this step continues it
             if self._continuing:
                 top.b -= ws.ff_next
-        lo, hi = self._bounds(dt)
         t1 = time.perf_counter()
         dq, residuals, relaxed, ok, route = self._solve(rows, lo, hi)
         t2 = time.perf_counter()
@@ -454,24 +461,21 @@ class IK:
             dq, ok = np.zeros_like(dq), False
         # solver tolerances (1e-9) must not push a joint past its limit (the pinned and
         # cascade routes return dq clipped already)
-        if route not in ("pinned", "cascade") and ((dq < lo).any() or (dq > hi).any()):
+        if route not in ("pinned", "cascade") and np.logical_or.reduce((dq < lo) | (dq > hi)):
             np.minimum(np.maximum(dq, lo, out=dq), hi, out=dq)
             residuals = None
         q_next = pin.integrate(self.robot.model, q, dq)
         pl = self._position_limit
         q_next[pl.sel_q] = np.minimum(np.maximum(q_next[pl.sel_q], pl.q_lower), pl.q_upper)
         if hold:
-            q_next = self._hold_top_level(q_next, dq, top)
+            q_next = self._hold_top_level(q_next, dq, top, pinned=route == "pinned")
         if residuals is None:
             residuals = [lv.residual(dq) for lv in rows]
-        tol = 1e-9
-        active = tuple(np.flatnonzero((dq <= lo + tol) | (dq >= hi - tol)).tolist())
-        active_in = tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
+        active_in = ws.no_inequalities or tuple(tuple(np.flatnonzero(lv.G @ dq >= lv.h - 1e-8).tolist()) if lv.n_in else () for lv in rows)
         if relaxed is None or route == "daqp_hierarchical":
             relaxed = [lv.violation(dq) > 1e-7 for lv in rows]
         dq.flags.writeable = False
-        info = IKInfo(tuple(residuals), errors, tuple(relaxed), active, active_in, t2 - t1, time.perf_counter() - t0, ok, dq,
-                      clamped, route)  # fmt: skip
+        info = IKInfo(tuple(residuals), tuple(relaxed), active_in, t2 - t1, time.perf_counter() - t0, ok, dq, clamped, route, record)
         return q_next, info
 
     def __repr__(self) -> str:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import logging
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
@@ -12,12 +15,36 @@ from .fall_detector import FallDetector
 from .plant_model import GROUND, build_plant_model
 from .push import Push
 
+_LOG = logging.getLogger("occtrl.sim")
+
+
+def _log_mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings go to the ``occtrl.sim`` logger. Its default handler appends them to
+    ``MUJOCO_LOG.TXT`` in the working directory; the plant reports what they mean itself
+    (a diverging step is a fall)."""
+    _LOG.warning("MuJoCo: %s", message)
+
+
+if mujoco.get_mju_user_warning() is None:  # a handler the user installed is kept
+    mujoco.set_mju_user_warning(_log_mujoco_warning)
+
 _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
 }
 _DIVERGED = np.array([mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL], dtype=int)
+
+
+@dataclass(frozen=True, eq=False)
+class PlantSnapshot:
+    """A :class:`MujocoPlant`'s state at one step (:meth:`MujocoPlant.snapshot`)."""
+
+    state: np.ndarray
+    step_index: int
+    tau: np.ndarray
+    fall_reason: str | None
+    fall_time: float | None
 
 
 class MujocoPlant:
@@ -105,6 +132,26 @@ class MujocoPlant:
         self.fall_reason: str | None = None
         self.fall_time: float | None = None
         self.standing_height = float(self.q0[2])
+
+    def snapshot(self) -> PlantSnapshot:
+        """The plant's whole state now (MuJoCo's integration state, warm start included,
+        plant time, last torques, fall state): :meth:`restore` continues from it exactly as
+        the plant would have. Scheduled pushes are not part of it."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, state, spec)
+        state.setflags(write=False)
+        return PlantSnapshot(state, self.step_index, self.tau.copy(), self.fall_reason, self.fall_time)
+
+    def restore(self, snapshot: PlantSnapshot) -> None:
+        """Return to a :meth:`snapshot` of this plant; no push is scheduled after it."""
+        if not isinstance(snapshot, PlantSnapshot) or snapshot.state.shape != (mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION),):
+            raise InputError("restore: expected a snapshot taken from this plant")
+        mujoco.mj_setState(self.model, self.data, snapshot.state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.model, self.data)
+        self.step_index, self.tau = snapshot.step_index, snapshot.tau.copy()
+        self.fall_reason, self.fall_time = snapshot.fall_reason, snapshot.fall_time
+        self._pushes = []
 
     @staticmethod
     def _vector(x: np.ndarray, n: int, name: str) -> np.ndarray:
