@@ -101,7 +101,7 @@ def run(
     """
     demos = oc.data.lasa(shape)[:n_demos].resample(T)
     gdmp = DMP(forcing="gmr", n_components=n_components).fit(demos)
-    ldmp = DMP(n_basis=max(2, n_components)).fit(demos)
+    ldmp = DMP(n_basis=max(2, n_components), regression="lwr").fit(demos)
     s, f = _forcing_targets(gdmp, demos)
 
     def reproduce(dmp: DMP) -> tuple[list[np.ndarray], float, float]:

@@ -107,6 +107,4 @@ def run(
     fig = plot_priority_recognition(NAMES, [0, *TRUE], results, known=[0])
     save_figure(fig, out_dir / "priority_recognition.png")
     metrics["steps_outside_limits"] = d["steps_outside_limits"]
-    metrics["residual_threshold"] = 1e-2
-    metrics["mismatch_threshold"] = 0.05
     return metrics

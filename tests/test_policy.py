@@ -89,3 +89,97 @@ def test_unfitted_policy_raises():
 
     with pytest.raises(NotFittedError):
         Empty().f(np.zeros(2))
+
+
+class Orbit(Policy):
+    """A stable focus with a limit cycle: xdot = (1 - r^2 / R^2) x + w J x around the origin.
+    States inside r = R spiral out to the circle of radius R and circle on it at speed w R."""
+
+    def __init__(self, R=0.5, w=4.0):
+        self.R, self.w = R, w
+        self.attractor = np.zeros(2)
+        self._mark_fitted()
+
+    def _config(self):
+        return {"R": self.R, "w": self.w}
+
+    def _velocity(self, x):
+        r2 = (x**2).sum(1, keepdims=True)
+        return (1 - r2 / self.R**2) * x + self.w * np.column_stack([-x[:, 1], x[:, 0]])
+
+
+def test_settled_means_inside_the_ball_and_slow_at_the_end():
+    # issue 15 item 18d: entering the ball is not convergence. On the limit cycle r = 0.5 the
+    # state stays inside the 1 mm ball forever but moves at w R = 2 mm/s
+    p = Orbit()
+    x0 = np.array([[0.3, 0.0], [2.0, 0.0]])
+    frozen = p.rollout(x0, 0.001, 20000, tol=1.0)
+    assert frozen.converged[0]  # "entered the ball": the old, frozen definition
+    run = p.rollout(x0, 0.001, 20000, tol=1.0, stop=False, speed_tol=1.0)
+    assert run.x.shape[0] == 20001  # no freezing, no early stop
+    # Euler's invariant circle: |1 + dt g + i w dt| = 1 with g = 1 - r^2 / R^2
+    dt, R, w = 0.001, 0.5, 4.0
+    g = (np.sqrt(1 - (w * dt) ** 2) - 1) / dt
+    r_cycle = R * np.sqrt(1 - g)
+    np.testing.assert_allclose(run.final_distance, r_cycle, rtol=1e-9)
+    np.testing.assert_allclose(run.final_speed, r_cycle * np.hypot(g, w), rtol=1e-9)  # about w R = 2 mm/s
+    assert not run.converged.any()
+    assert p.rollout(x0, 0.001, 20000, tol=1.0, stop=False, speed_tol=3.0).converged.all()
+    # a truly stable system settles, and its final speed is the closed form a |x_T - x*|
+    lin = Linear(a=2.0)
+    r = lin.rollout(np.array([[3.0, 4.0]]), 0.01, 3000, tol=1.0, stop=False, speed_tol=1.0)
+    assert r.converged[0] and r.final_speed[0] == pytest.approx(2.0 * r.final_distance[0], rel=1e-12)
+    with pytest.raises(InputError, match="speed_tol"):
+        lin.rollout(np.zeros((1, 2)), 0.01, 10, speed_tol=0.0)
+
+
+@pytest.mark.parametrize("scale", [1e12, 1e160, 1e-12, 1e-150])
+@pytest.mark.parametrize("name", ["SEDS", "GMRDS", "DiffeomorphicDS", "CLFDM"])
+def test_methods_are_scale_equivariant_from_1e_150_to_1e160(name, scale):
+    # issue 15 item 13: data at 1e12 gave obscure errors, at 1e160 NaN. The methods are
+    # equivariant to a change of length unit (with reg = 0, the one absolute parameter):
+    # fitted on c x they give c f(x), to round-off, and stay finite
+    import occtrl as oc
+    from occtrl import ds
+    from occtrl.data import Demo
+
+    kw = {"SEDS": dict(n_components=3, subsample=25, max_iter=40, jit=False, reg=0.0), "GMRDS": dict(n_components=3, reg=0.0),
+          "DiffeomorphicDS": dict(n_iter=20), "CLFDM": dict(n_components=3, max_iter=30, reg=0.0)}[name]
+    base = oc.data.lasa("Angle")[:4]
+    demos = lambda c: [Demo(d.t, d.x * c) for d in base]  # noqa: E731  (finite-difference velocities, scaled alike)
+    ref = getattr(ds, name)(**kw).fit(demos(1.0))
+    m = getattr(ds, name)(**kw).fit(demos(scale))
+    if name == "CLFDM":
+        # V is learned by IPOPT on a non-convex objective: the round-off of the scaled data
+        # sends it to another iterate. V lives in normalized units, so the same V serves both
+        assert np.isfinite(m.lyapunov_.P).all()
+        m.lyapunov_ = ref.lyapunov_
+    x = base[0].x[::25]
+    f = m.f(x * scale)
+    assert np.isfinite(f).all()
+    np.testing.assert_allclose(f / scale, ref.f(x), rtol=1e-9, atol=1e-9 * np.abs(ref.f(x)).max())
+    if m.has_energy:
+        np.testing.assert_allclose(m.energy(x * scale), ref.energy(x), rtol=1e-9)
+    run = m.rollout(x[:2] * scale, 0.01, 50, tol=1e-3 * scale, stop=False, speed_tol=np.inf)
+    np.testing.assert_allclose(run.final_distance / scale, ref.rollout(x[:2], 0.01, 50, tol=1e-3, stop=False).final_distance, rtol=1e-8)
+
+
+def test_settle_is_the_rollout_verdict_without_the_trajectories():
+    import occtrl as oc
+    from occtrl.ds import DiffeomorphicDS
+
+    p = Orbit()
+    x0 = np.array([[0.3, 0.0], [2.0, 0.0]])
+    run = p.rollout(x0, 0.001, 5000, tol=1.0, stop=False, max_substeps=1, speed_tol=3.0)
+    ok, dist, speed = p.settle(x0, 0.001, 5000, tol=1.0, speed_tol=3.0)
+    np.testing.assert_array_equal(ok, run.converged)
+    np.testing.assert_allclose(dist, run.final_distance, rtol=1e-12)
+    np.testing.assert_allclose(speed, run.final_speed, rtol=1e-12)
+    # the diffeomorphic DS integrates in z and maps back once: the same final states
+    d = oc.data.lasa("Angle")
+    m = DiffeomorphicDS(n_iter=20).fit(d[:4])
+    x0 = np.array([x.x[0] for x in d[4:]])
+    run = m.rollout(x0, 0.01, 400, tol=1.0, stop=False, speed_tol=1.0)
+    ok, dist, speed = m.settle(x0, 0.01, 400)
+    np.testing.assert_array_equal(ok, run.converged)
+    np.testing.assert_allclose(dist, run.final_distance, rtol=1e-9, atol=1e-12)

@@ -9,6 +9,7 @@ integrates many starts at once and stops when they have all converged.
 from __future__ import annotations
 
 from abc import abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +18,18 @@ import numpy as np
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
 from ..models.base import Model
+from ._norms import norms
+
+
+def ode_step(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, dt: float, method: str) -> np.ndarray:
+    """One explicit Euler or classical RK4 step of ``xdot = f(x)`` for states (N, D)."""
+    if method == "euler":
+        return x + dt * f(x)
+    k1 = f(x)
+    k2 = f(x + 0.5 * dt * k1)
+    k3 = f(x + 0.5 * dt * k2)
+    k4 = f(x + dt * k3)
+    return x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 @dataclass(frozen=True)
@@ -25,10 +38,15 @@ class Rollout:
 
     Attributes:
         t: time stamps in s, shape (S,), ``t[0] = 0``.
-        x: states, shape (S, N0, D); a start that has converged keeps its last state.
-        converged: start reached the ``tol`` ball around the attractor, shape (N0,).
+        x: states, shape (S, N0, D); with ``stop=True`` a start that entered the ball keeps
+            its state from there on (frozen), with ``stop=False`` every start is integrated
+            to the end.
+        converged: with ``stop=True``: the start entered the ``tol`` ball; with ``stop=False``:
+            it has settled, i.e. it is inside the ball at the end and slower than
+            ``speed_tol`` there, shape (N0,).
         steps: index of the first sample inside the ball (``S - 1`` when it never did), (N0,).
         final_distance: distance to the attractor at the end in the state's unit, (N0,).
+        final_speed: ``|f(x)|`` at the last state, in state units per second, (N0,).
     """
 
     t: np.ndarray
@@ -36,6 +54,7 @@ class Rollout:
     converged: np.ndarray
     steps: np.ndarray
     final_distance: np.ndarray
+    final_speed: np.ndarray
 
     def path(self, i: int) -> np.ndarray:
         """Trajectory of start ``i`` up to its convergence, shape (steps[i] + 1, D)."""
@@ -107,6 +126,7 @@ class Policy(Model):
         stop: bool = True,
         method: str = "euler",
         max_substeps: int = 16,
+        speed_tol: float = np.inf,
     ) -> Rollout:
         """Integrate ``xdot = f(x)`` from many starts at once.
 
@@ -116,6 +136,11 @@ class Policy(Model):
             T: maximum number of steps.
             tol: radius of the convergence ball around the attractor (state units, e.g. mm).
             stop: stop when every start is inside the ball (converged starts are frozen).
+                ``stop=False`` integrates every start for T steps and counts a start as
+                converged when it has settled (inside the ball at the end, slower than
+                ``speed_tol``).
+            speed_tol: the speed (state units per second) below which a start inside the
+                ball counts as settled (``stop=False``).
             method: ``"euler"`` (explicit, as in the SEDS reference code) or ``"rk4"``.
             max_substeps: for a policy with a Lyapunov function, a step that does not
                 decrease ``V`` is redone as 2, 4, ... up to ``max_substeps`` sub-steps of the
@@ -134,8 +159,38 @@ class Policy(Model):
             raise InputError(f"rollout: method must be 'euler' or 'rk4', got {method!r}")
         if int(max_substeps) != max_substeps or max_substeps < 1:
             raise InputError(f"rollout: max_substeps must be an integer >= 1, got {max_substeps}")
+        if not (tol >= 0 and speed_tol > 0):
+            raise InputError(f"rollout: need tol >= 0 and speed_tol > 0, got {tol}, {speed_tol}")
         self._max_substeps = int(max_substeps)
-        return self._integrate(x, float(dt), int(T), float(tol), stop, method)
+        run = self._integrate(x, float(dt), int(T), float(tol), stop, method)
+        speed = norms(self._velocity(run.x[-1]), axis=1)
+        converged = run.converged if stop else run.converged & (speed < speed_tol)
+        return Rollout(run.t, run.x, converged, run.steps, run.final_distance, speed)
+
+    def settle(self, x0: np.ndarray, dt: float, T: int, tol: float = 1.0, speed_tol: float = 1.0,
+               method: str = "euler") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Whether rollouts from ``x0`` have settled after ``T`` fixed steps (no freezing, no
+        energy sub-steps): inside the ``tol`` ball and slower than ``speed_tol`` at the end.
+        The same verdict as ``rollout(..., stop=False, max_substeps=1).converged``, without
+        keeping the trajectories.
+
+        Returns:
+            ``(settled (N0,), final distance (N0,), final speed (N0,))`` in state units and
+            state units per second.
+        """
+        x, _ = self._states(x0, "x0")
+        if not dt > 0 or int(T) != T or T < 1 or method not in ("euler", "rk4"):
+            raise InputError(f"settle: need dt > 0, an integer T >= 1 and method 'euler' or 'rk4', got {dt}, {T}, {method!r}")
+        xf = self._final_state(x, float(dt), int(T), method)
+        dist = norms(xf - self.attractor, axis=1)
+        speed = norms(self._velocity(xf), axis=1)
+        return (dist < tol) & (speed < speed_tol), dist, speed
+
+    def _final_state(self, x: np.ndarray, dt: float, T: int, method: str) -> np.ndarray:
+        """State after T plain fixed steps (overridden where a cheaper path exists)."""
+        for _ in range(T):
+            x = self._plain_step(x, dt, method)
+        return x
 
     def _step(self, x: np.ndarray, dt: float, method: str) -> np.ndarray:
         x1 = self._plain_step(x, dt, method)
@@ -143,7 +198,7 @@ class Policy(Model):
         if not self.has_energy or n_max <= 1:
             return x1
         e0 = self._energy(x)
-        bad = self._energy(x1) >= e0
+        bad = (self._energy(x1) >= e0) & (e0 > 0)  # at the equilibrium itself there is nothing to decrease
         n = 2
         while bad.any() and n <= n_max:
             idx = np.flatnonzero(bad)
@@ -156,19 +211,13 @@ class Policy(Model):
         return x1
 
     def _plain_step(self, x: np.ndarray, dt: float, method: str) -> np.ndarray:
-        if method == "euler":
-            return x + dt * self._velocity(x)
-        k1 = self._velocity(x)
-        k2 = self._velocity(x + 0.5 * dt * k1)
-        k3 = self._velocity(x + 0.5 * dt * k2)
-        k4 = self._velocity(x + dt * k3)
-        return x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ode_step(self._velocity, x, dt, method)
 
     def _integrate(self, x: np.ndarray, dt: float, T: int, tol: float, stop: bool, method: str) -> Rollout:
         N0 = x.shape[0]
         xs = np.empty((T + 1, N0, x.shape[1]))
         xs[0] = x
-        dist = np.linalg.norm(x - self.attractor, axis=1)
+        dist = norms(x - self.attractor, axis=1)
         done = dist < tol
         steps = np.where(done, 0, T)
         s = 0
@@ -177,7 +226,7 @@ class Policy(Model):
             xs[s] = xs[s - 1]
             if active.any():
                 xs[s, active] = self._step(xs[s - 1, active], dt, method)
-            dist = np.linalg.norm(xs[s] - self.attractor, axis=1)
+            dist = norms(xs[s] - self.attractor, axis=1)
             new = (dist < tol) & ~done
             steps[new] = s
             done |= new
@@ -185,6 +234,6 @@ class Policy(Model):
                 break
         xs = xs[: s + 1]
         steps = np.minimum(steps, s)
-        final = np.linalg.norm(xs[-1] - self.attractor, axis=1)
+        final = norms(xs[-1] - self.attractor, axis=1)
         converged = done.copy() if stop else final < tol  # without stop: inside the ball at the end
-        return Rollout(dt * np.arange(s + 1), xs, converged, steps, final)
+        return Rollout(dt * np.arange(s + 1), xs, converged, steps, final, np.full(N0, np.nan))
