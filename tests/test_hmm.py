@@ -9,7 +9,7 @@ from hmmlearn.hmm import GaussianHMM
 from occtrl.exceptions import InputError, NotFittedError
 from occtrl.models import HMM, Reference
 from occtrl.models.gaussian import logsumexp
-from occtrl.models.hmm import forward_backward
+from occtrl.models.hmm import forward_backward, kernel_lib
 
 TYPES = ["full", "diag", "spherical", "tied"]
 
@@ -259,11 +259,14 @@ def test_left_right_start_far_from_state_zero_is_exact():
 
 
 def test_flushing_denormals_changes_nothing_and_is_undone(monkeypatch):
-    """The recursion runs with denormals flushed to zero when the compiled helper exists:
-    the same numbers as without it to far below any result's resolution (log-likelihoods
-    to 1e-12 relative; probabilities, which lie in [0, 1], to 1e-60 absolute: a posterior
-    of 1e-82 may become 0), and the caller's floating-point mode is restored afterwards."""
-    from occtrl.models import _hsmm_kernel
+    """The numpy block scan runs with denormals flushed to zero when the compiled helper
+    exists: the same numbers as without it to far below any result's resolution
+    (log-likelihoods to 1e-12 relative; probabilities, which lie in [0, 1], to 1e-60
+    absolute: a posterior of 1e-82 may become 0), and the caller's floating-point mode is
+    restored afterwards."""
+    from occtrl.models import _hsmm_kernel, hmm
+
+    monkeypatch.setattr(hmm, "kernel_lib", lambda: None)  # the numpy scan, not the C loop
 
     rng = np.random.default_rng(3)
     log_b = -900.0 * rng.random((3, 200, 5))  # ratios far beyond the denormal range
@@ -279,3 +282,58 @@ def test_flushing_denormals_changes_nothing_and_is_undone(monkeypatch):
     np.testing.assert_allclose(flushed[0], plain[0], rtol=1e-12)
     for a, b in zip(flushed[1:], plain[1:]):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-60)
+
+
+def test_the_kernel_is_built_and_used():
+    assert kernel_lib() is not None  # a C compiler is here: the self-test must pass
+
+
+@pytest.mark.parametrize("scale", [1.0, 900.0])
+def test_kernel_equals_numpy_block_scan(monkeypatch, scale):
+    """The compiled recursion against the numpy block scan (a second algorithm: block
+    products and chains), on sequences of different lengths (1 included), a forbidden
+    transition and, at scale 900, emissions far beyond the denormal range."""
+    from occtrl.models import hmm
+
+    rng = np.random.default_rng(8)
+    K = 5
+    log_b = -scale * rng.random((4, 300, K))
+    A = rng.dirichlet(np.ones(K), size=K)
+    A[1, 3] = 0.0
+    A /= A.sum(1, keepdims=True)
+    args = (log_b, np.array([300, 1, 170, 2]), rng.dirichlet(np.ones(K)), A)
+    fast = forward_backward(*args)
+    monkeypatch.setattr(hmm, "kernel_lib", lambda: None)
+    ref = forward_backward(*args)
+    np.testing.assert_allclose(fast[0], ref[0], rtol=1e-12)
+    valid = np.arange(300)[None] < args[1][:, None]
+    np.testing.assert_allclose(fast[1], ref[1], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fast[2], ref[2], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(fast[3][valid], ref[3][valid], rtol=1e-9, atol=1e-12)
+    assert np.all(fast[1][~valid] == 0.0)
+
+
+def test_kernel_falls_back_to_log_domain_like_the_scan(monkeypatch):
+    """A left-right chain forced through a state 1e4 nats below the best one: the scaled
+    pass collapses in both implementations and the log-domain redo gives the same numbers
+    (here against the plain log-domain recursion of the test above)."""
+    from occtrl.models import hmm
+
+    rng = np.random.default_rng(2)
+    T, K = 50, 3
+    log_b = np.zeros((2, T, K))
+    log_b[:, :, 0] = -1e4  # state 0, where the chain must start, is very unlikely
+    log_b[:, 1:] += -rng.random((2, T - 1, K))
+    A = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.0, 0.0, 1.0]])
+    args = (log_b, np.array([T, 30]), np.array([1.0, 0.0, 0.0]), A)
+    fast = forward_backward(*args)
+    monkeypatch.setattr(hmm, "kernel_lib", lambda: None)
+    ref = forward_backward(*args)
+    for a, b in zip(fast, ref):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+    with np.errstate(divide="ignore"):
+        for m, n in enumerate((T, 30)):
+            la = np.log(args[2]) + log_b[m, 0]
+            for t in range(1, n):
+                la = logsumexp(la[:, None] + np.log(A), axis=0) + log_b[m, t]
+            np.testing.assert_allclose(fast[0][m], logsumexp(la, axis=0), rtol=1e-12)

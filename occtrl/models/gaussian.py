@@ -61,9 +61,17 @@ def estimate_covariances(
         covariances in the native shape of ``covariance_type``.
     """
     K, D = means.shape
+    # one component at a time on (N, D) buffers: a (K, N, D) block of centered samples is
+    # several times slower to build and reduce (memory traffic) than K passes over X
+    r = np.ascontiguousarray(resp.T)  # (K, N)
+    d = np.empty_like(X, dtype=float)
     if covariance_type in ("full", "tied"):
-        diff = X[None] - means[:, None]  # (K, N, D), centered on each component
-        cov = np.matmul(np.swapaxes(diff * resp.T[..., None], 1, 2), diff)  # one batched GEMM
+        cov = np.empty((K, D, D))
+        w = np.empty_like(d)
+        for k in range(K):
+            np.subtract(X, means[k], out=d)
+            np.multiply(d, r[k][:, None], out=w)
+            np.matmul(w.T, d, out=cov[k])
         if covariance_type == "tied":
             cov = cov.sum(0) / nk.sum()
             cov = 0.5 * (cov + cov.T)
@@ -72,8 +80,12 @@ def estimate_covariances(
         cov /= nk[:, None, None]
         cov[:, np.arange(D), np.arange(D)] += reg
         return cov
-    diff = X[None] - means[:, None]
-    diag = np.matmul(resp.T[:, None, :], diff * diff)[:, 0] / nk[:, None]
+    diag = np.empty((K, D))
+    for k in range(K):
+        np.subtract(X, means[k], out=d)
+        np.multiply(d, d, out=d)
+        np.matmul(r[k], d, out=diag[k])
+    diag /= nk[:, None]
     diag += reg
     if covariance_type == "diag":
         return diag

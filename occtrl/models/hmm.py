@@ -25,11 +25,15 @@ emission likelihoods.
 
 from __future__ import annotations
 
+import ctypes
 from typing import Any
 
 import numpy as np
 
+from .. import _kernel
 from ..exceptions import InputError
+from . import _hmm_kernel
+from ._hmm_kernel import forward_backward_c
 from ._hsmm_kernel import flush_denormals
 from .gaussian import logsumexp, max_last
 from .init import as_rng
@@ -148,6 +152,10 @@ def forward_backward(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Scaled forward-backward of a batch of sequences (Rabiner's alpha-beta recursion).
 
+    Runs in the compiled kernel (:mod:`occtrl.models._hmm_kernel`) when it is available,
+    else as the numpy block scan of this module's docstring; both give the same numbers to
+    rounding.
+
     Args:
         log_b: log emission likelihoods ``log p(x_t | s_t = k)``, shape (M, T_max, K), any
             value after a sequence's end.
@@ -161,13 +169,58 @@ def forward_backward(
         expected transition counts summed over sequences and time, filtered
         ``p(s_t | x_{1:t})``.
     """
-    with flush_denormals():  # see occtrl.models._hsmm_kernel.flush_denormals
-        return _forward_backward(log_b, lengths, startprob, np.asarray(transmat, dtype=float))
+    A = np.asarray(transmat, dtype=float)
+    lengths = np.asarray(lengths)
+    lib = kernel_lib()
+    if lib is not None:
+        valid = np.arange(log_b.shape[1])[None] < lengths[:, None]
+        bt, off = scaled_emissions(log_b, valid)
+        log_c, alpha, gamma, xi_sum, bad = forward_backward_c(lib, bt, lengths, startprob, A)
+        log_lik = log_c + off.sum(1)
+    else:
+        with flush_denormals():  # see occtrl.models._hsmm_kernel.flush_denormals
+            log_lik, gamma, xi_sum, alpha, bad = _forward_backward(log_b, lengths, startprob, A)
+    # the scaled emissions underflow for states more than 700 nats below the best one;
+    # when the chain has to go through such a state (e.g. a left-right model whose first
+    # sample is far from state 0) the scaled pass collapses: redo those sequences exactly
+    # in the log domain
+    for m in np.flatnonzero(bad):
+        k = int(lengths[m])
+        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :k], startprob, A)
+        xi_sum += xi_m
+        log_lik[m], gamma[m, :k], alpha[m, :k] = ll_m, g_m, a_m
+    return log_lik, gamma, xi_sum, alpha
+
+
+def _self_test(lib: ctypes.CDLL) -> bool:
+    """The kernel against the numpy block scan on a small batch (different lengths, a
+    forbidden transition, emissions hundreds of nats apart): a wrong or stale build fails."""
+    rng = np.random.default_rng(11)
+    M, T, K = 3, 23, 4
+    log_b = -300.0 * rng.random((M, T, K))
+    lengths = np.array([T, 9, 1])
+    A = rng.dirichlet(np.ones(K), size=K)
+    A[0, 2] = 0.0
+    A /= A.sum(1, keepdims=True)
+    pi = rng.dirichlet(np.ones(K))
+    valid = np.arange(T)[None] < lengths[:, None]
+    bt, off = scaled_emissions(log_b, valid)
+    log_c, alpha, gamma, xi, bad = forward_backward_c(lib, bt, lengths, pi, A)
+    ll, g_ref, xi_ref, a_ref, bad_ref = _forward_backward(log_b, lengths, pi, A)
+    close = lambda a, b: np.allclose(a, b, rtol=1e-10, atol=1e-13)  # noqa: E731
+    return not bad.any() and not bad_ref.any() and close(log_c + off.sum(1), ll) and close(gamma, g_ref) and close(xi, xi_ref) and close(alpha[valid], a_ref[valid])
+
+
+def kernel_lib() -> ctypes.CDLL | None:
+    """The compiled forward-backward, or None (numpy then runs; see :mod:`occtrl._kernel`)."""
+    return _kernel.load("hmm", _hmm_kernel.C_SOURCE, _hmm_kernel.declare, _self_test)
 
 
 def _forward_backward(
     log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, A: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The numpy block scan (module docstring): ``forward_backward``'s results and the
+    (M,) mask of sequences whose scaled pass collapsed (left for the log domain)."""
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]  # (M, T)
     bt, off = scaled_emissions(log_b, valid)
@@ -200,17 +253,13 @@ def _forward_backward(
     # xi_t(i, j) ~ alpha_t(i) a_ij beta'_{t+1}(j), normalized by z_t = alpha_t . beta_t
     w = alpha[:, :-1] * (inv_z[:, :-1] * valid[:, 1:, None])  # the step t -> t+1 exists where t+1 is valid
     xi_sum = A * (w.reshape(-1, K).T @ bprime[:, :n].reshape(-1, K))
-    # the scaled emissions underflow for states more than 700 nats below the best one;
-    # when the chain has to go through such a state (e.g. a left-right model whose first
-    # sample is far from state 0) the scaled pass collapses: redo those sequences exactly
-    # in the log domain
+    # sequences whose scaled pass collapsed (see forward_backward): their share of xi_sum
+    # is taken out here, the caller redoes them in the log domain
     bad = ~np.isfinite(log_lik) | ((z[..., 0] <= _TINY) & valid).any(1)
     for m in np.flatnonzero(bad):
         k = int(lengths[m])
-        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :k], startprob, A)
-        xi_sum += xi_m - A * (w[m, : k - 1].T @ bprime[m, : k - 1])
-        log_lik[m], gamma[m, :k], alpha[m, :k] = ll_m, g_m, a_m
-    return log_lik, gamma, xi_sum, alpha
+        xi_sum -= A * (w[m, : k - 1].T @ bprime[m, : k - 1])
+    return log_lik, gamma, xi_sum, alpha, bad
 
 
 def _forward_backward_log(
