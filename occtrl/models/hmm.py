@@ -208,7 +208,8 @@ def _self_test(lib: ctypes.CDLL) -> bool:
     log_c, alpha, gamma, xi, bad = forward_backward_c(lib, bt, lengths, pi, A)
     ll, g_ref, xi_ref, a_ref, bad_ref = _forward_backward(log_b, lengths, pi, A)
     close = lambda a, b: np.allclose(a, b, rtol=1e-10, atol=1e-13)  # noqa: E731
-    return not bad.any() and not bad_ref.any() and close(log_c + off.sum(1), ll) and close(gamma, g_ref) and close(xi, xi_ref) and close(alpha[valid], a_ref[valid])
+    same = close(log_c + off.sum(1), ll) and close(gamma, g_ref) and close(xi, xi_ref) and close(alpha[valid], a_ref[valid])
+    return same and not bad.any() and not bad_ref.any()
 
 
 def kernel_lib() -> ctypes.CDLL | None:
