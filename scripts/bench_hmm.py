@@ -1,25 +1,31 @@
-"""Benchmark: HMM and HSMM EM on LASA handwriting data ([x, dx], 4-D), same run, BLAS 1 thread.
+"""Benchmark: HMM and HSMM EM on LASA handwriting data, same run, BLAS 1 thread.
 
-1. HMM EM, 50 iterations from the same initial parameters: ours vs hmmlearn's
-   ``GaussianHMM(implementation="scaling")`` (equal log-likelihood required), over several
-   cases (shapes, numbers of states, covariance types). Goal: ratio <= 0.8.
+1. HMM EM from the same initial parameters (k-bins, given to both), the same number of
+   iterations (tol off) and the plain maximum-likelihood M-step (``reg=0``,
+   ``covars_prior=0``): ours vs hmmlearn's ``GaussianHMM(implementation="scaling")``, with
+   both final log-likelihoods. First the issue's case (Snake, 5 x 1000 samples of
+   ``[x, dx]``, K = 6 full), then the grid: covariance types full / diag / spherical,
+   K in {3, 6, 10}, data 5 x 200 (resampled), 5 x 1000 and 20 x 1000 (demos of Snake,
+   Sshape and Angle), dimensions 2 (``x``) and 6 (``[x, dx, ddx]``). Goal: ratio <= 0.8.
 2. HSMM EM (explicit durations, lognormal, left-right), K = 6, 50 iterations on LASA Snake
    (5 x 1000 samples) vs our HMM EM on the same data. Goal: ratio <= 3.
 3. The data-chosen duration cap (``max_duration=None``) against the full cap (the longest
    sequence, 1000 steps): time and the difference of the fitted models.
 4. HSMM cost against T: one E-step on Snake resampled to T samples per demo (durations grow
    with T, so the cost grows like T x the duration support, i.e. ~T^2), with our HMM E-step
-   (linear in T). This table is in CPU time (``time.process_time``): steadier than wall
-   time for these short calls on a shared machine.
+   (linear in T).
 
-Times are medians of ``--repeat`` interleaved runs (ours and the peer alternately).
+Times are medians of ``--repeat`` interleaved runs (ours and the peer alternately), in CPU
+time of this process (``time.process_time``; BLAS runs on one thread, so it equals the wall
+time of an idle machine and is steadier than it on a shared one).
 
-Usage: ``PYTHONPATH=. python scripts/bench_hmm.py [--repeat N] [--quick]``
+Usage: ``PYTHONPATH=. python scripts/bench_hmm.py [--repeat N] [--n-iter N] [--quick]``
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import sys
 import time
@@ -35,9 +41,21 @@ from hmmlearn.hmm import GaussianHMM  # noqa: E402
 import occtrl as oc  # noqa: E402
 from occtrl.models import HMM, HSMM  # noqa: E402
 
+CPU = time.process_time
+TYPES = ("full", "diag", "spherical")
+N_STATES = (3, 6, 10)
+SIZES = ((5, 200), (5, 1000), (20, 1000))  # demos x samples per demo
+ORDERS = {2: 0, 4: 1, 6: 2}  # dimension -> derivative order of [x, dx, ...] (LASA is planar)
+GOAL = 0.8
 
-def hmm_case(shape: str, K: int, ct: str, repeat: int, n_iter: int = 50) -> tuple:
-    seqs = oc.data.lasa(shape)[:5].features(order=1)
+
+def lasa_sequences(n_demos: int, T: int, D: int) -> list[np.ndarray]:
+    """``n_demos`` LASA demos (Snake, then Sshape, then Angle; 7 each) on T samples, D features."""
+    demos = [d for shape in ("Snake", "Sshape", "Angle") for d in oc.data.lasa(shape)][:n_demos]
+    return [(d if d.T == T else d.resample(T)).features(ORDERS[D]) for d in demos]
+
+
+def hmm_case(seqs: list[np.ndarray], K: int, ct: str, repeat: int, n_iter: int, label: str) -> tuple:
     X, lengths = np.vstack(seqs), [len(s) for s in seqs]
     m0 = HMM(K, covariance_type=ct, max_iter=0).fit(seqs)  # k-bins start, shared by both
     init = {"means": m0.means_, "covariances": m0.covariances_, "startprob": m0.startprob_, "transmat": m0.transmat_}
@@ -52,11 +70,32 @@ def hmm_case(shape: str, K: int, ct: str, repeat: int, n_iter: int = 50) -> tupl
         h.means_, h.covars_ = m0.means_.copy(), m0.covariances_.copy()
         return h.fit(X, lengths)
 
-    a, b = ours(), peer()
-    ll_ours, ll_peer = a.score(seqs), b.score(X, lengths)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # degenerate-data notes of either library
+        a, b = ours(), peer()
+        ll_ours, ll_peer = a.score(seqs), b.score(X, lengths)
+        t_ours, t_peer = _bench.interleaved(ours, peer, repeat=repeat, clock=CPU)
     rel = abs(ll_ours - ll_peer) / abs(ll_peer)
-    t_ours, t_peer = _bench.interleaved(ours, peer, repeat=repeat)
-    return (f"HMM EM {shape} K={K} {ct}, {n_iter} it", t_ours, t_peer, f"log-lik {ll_ours:.6f} vs {ll_peer:.6f} (rel {rel:.1e})")
+    return (label, t_ours, t_peer, f"log-lik {ll_ours:.8g} vs {ll_peer:.8g} (rel {rel:.1e})")
+
+
+def hmm_grid(repeat: int, n_iter: int, quick: bool) -> list[tuple]:
+    """The issue's case, then every (type, K, size, D) of the grid (a corner of it with --quick)."""
+    rows = [hmm_case(oc.data.lasa("Snake")[:5].features(order=1), 6, "full", repeat, n_iter, "Snake K=6 full D=4 5x1000 (issue)")]
+    grid = itertools.product(TYPES, N_STATES, SIZES, (2, 6))
+    if quick:
+        grid = itertools.product(TYPES, (3, 10), ((5, 200), (20, 1000)), (2,))
+    for ct, K, (M, T), D in grid:
+        rows.append(hmm_case(lasa_sequences(M, T, D), K, ct, repeat, n_iter, f"{ct} K={K} D={D} {M}x{T}"))
+    return rows
+
+
+def summary(rows: list[tuple]) -> None:
+    ratios = [ours / peer for _, ours, peer, _ in rows]
+    over = [(r[0], q) for r, q in zip(rows, ratios) if q > GOAL]
+    print(f"{sum(q <= GOAL for q in ratios)} of {len(rows)} cases at ratio <= {GOAL}; median ratio {np.median(ratios):.2f}, worst {max(ratios):.2f}")
+    for name, q in over:
+        print(f"  above {GOAL}: {name} ({q:.2f})")
 
 
 def hsmm_fit(seqs: list[np.ndarray], K: int, n_iter: int, max_duration: int | None = None) -> HSMM:
@@ -68,7 +107,7 @@ def hsmm_fit(seqs: list[np.ndarray], K: int, n_iter: int, max_duration: int | No
 def hsmm_vs_hmm(repeat: int, K: int = 6, n_iter: int = 50) -> tuple[tuple, HSMM, list[np.ndarray]]:
     seqs = oc.data.lasa("Snake")[:5].features(order=1)
     h = hsmm_fit(seqs, K, n_iter)
-    t_hsmm, t_hmm = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: HMM(K, max_iter=n_iter, tol=0.0).fit(seqs), repeat=repeat)
+    t_hsmm, t_hmm = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: HMM(K, max_iter=n_iter, tol=0.0).fit(seqs), repeat=repeat, clock=CPU)
     row = (f"HSMM EM Snake K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_hmm,
            f"cap {h.max_duration_} (data rule), log-lik {h.log_likelihood_history_[-1]:.2f}")  # fmt: skip
     return row, h, seqs
@@ -82,7 +121,7 @@ def cap_rule(h: HSMM, seqs: list[np.ndarray], repeat: int, K: int = 6, n_iter: i
     d_means = float(np.max(np.abs(h.means_ - full.means_) / extent))
     d_dur = float(np.max(np.abs(h.expected_durations_ - full.expected_durations_)))
     d_ll = abs(h.log_likelihood_history_[-1] - full.log_likelihood_history_[-1])
-    t_rule, t_full = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: hsmm_fit(seqs, K, n_iter, full_cap), repeat=max(3, repeat // 2))
+    t_rule, t_full = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: hsmm_fit(seqs, K, n_iter, full_cap), repeat=max(3, repeat // 2), clock=CPU)
     note = f"vs cap {full_cap}: means {d_means:.1e} of range, durations {d_dur:.1e} steps, log-lik {d_ll:.1e}"
     return (f"HSMM EM, data cap {h.max_duration_} vs full cap {full_cap}", t_rule, t_full, note)
 
@@ -98,18 +137,20 @@ def cost_vs_T(Ts: list[int], repeat: int, K: int = 6) -> list[tuple]:
             warnings.simplefilter("ignore")
             hm.fit(seqs)
         X, lengths = np.vstack(seqs), [len(s) for s in seqs]
-        t_hs, t_hm = _bench.interleaved(lambda: hs._em_e_step(X, lengths), lambda: hm._em_e_step(X, lengths), repeat=repeat, clock=time.process_time)  # noqa: B023
+        t_hs, t_hm = _bench.interleaved(lambda: hs._em_e_step(X, lengths), lambda: hm._em_e_step(X, lengths), repeat=repeat, clock=CPU)  # noqa: B023
         rows.append((f"E-step, 5 x T = {T} samples (HSMM vs HMM)", t_hs, t_hm, f"cap {hs.max_duration_}, {1e6 * t_hs / (5 * T):.2f} us per sample"))
     return rows
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--quick", action="store_true", help="the Snake K=6 cases only")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--n-iter", type=int, default=50, help="EM iterations of the HMM grid")
+    ap.add_argument("--quick", action="store_true", help="a corner of the HMM grid, the HSMM vs HMM row only")
     args = ap.parse_args()
-    cases = [("Snake", 6, "full")] + ([] if args.quick else [("Snake", 3, "diag"), ("Snake", 10, "full"), ("Angle", 6, "tied"), ("Sshape", 6, "spherical")])
-    _bench.table([hmm_case(*c, repeat=args.repeat) for c in cases], "HMM EM vs hmmlearn (scaling), LASA, 5 demos x 1000 samples, [x, dx]; BLAS 1 thread")
+    rows = hmm_grid(args.repeat, args.n_iter, args.quick)
+    _bench.table(rows, f"HMM EM vs hmmlearn (scaling), LASA, same init, {args.n_iter} it, CPU time, BLAS 1 thread")
+    summary(rows)
     row, h, seqs = hsmm_vs_hmm(args.repeat)
     rows = [row] + ([] if args.quick else [cap_rule(h, seqs, args.repeat)])
     _bench.table(rows, "HSMM EM vs our HMM EM (LASA Snake, 5 x 1000 samples); BLAS 1 thread")

@@ -61,17 +61,19 @@ def estimate_covariances(
         covariances in the native shape of ``covariance_type``.
     """
     K, D = means.shape
-    # one component at a time on (N, D) buffers: a (K, N, D) block of centered samples is
-    # several times slower to build and reduce (memory traffic) than K passes over X
+    # one component at a time on (D, N) buffers: a (K, N, D) block of centered samples is
+    # several times slower to build and reduce (memory traffic, and numpy's broadcasting
+    # over a short last axis), as is any (N, D) layout
+    XT = np.ascontiguousarray(X.T, dtype=float)
     r = np.ascontiguousarray(resp.T)  # (K, N)
-    d = np.empty_like(X, dtype=float)
+    d = np.empty_like(XT)
     if covariance_type in ("full", "tied"):
         cov = np.empty((K, D, D))
         w = np.empty_like(d)
         for k in range(K):
-            np.subtract(X, means[k], out=d)
-            np.multiply(d, r[k][:, None], out=w)
-            np.matmul(w.T, d, out=cov[k])
+            np.subtract(XT, means[k][:, None], out=d)
+            np.multiply(d, r[k], out=w)
+            np.matmul(w, d.T, out=cov[k])
         if covariance_type == "tied":
             cov = cov.sum(0) / nk.sum()
             cov = 0.5 * (cov + cov.T)
@@ -82,9 +84,9 @@ def estimate_covariances(
         return cov
     diag = np.empty((K, D))
     for k in range(K):
-        np.subtract(X, means[k], out=d)
+        np.subtract(XT, means[k][:, None], out=d)
         np.multiply(d, d, out=d)
-        np.matmul(r[k], d, out=diag[k])
+        np.matmul(d, r[k], out=diag[k])
     diag /= nk[:, None]
     diag += reg
     if covariance_type == "diag":
@@ -189,29 +191,46 @@ def log_gaussian(X: np.ndarray, means: np.ndarray, prec_chol: np.ndarray, covari
     N, D = X.shape
     K = means.shape[0]
     c = means.mean(axis=0)
-    X = X - c
+    # state-major (K, N) work: every elementwise step runs along the N samples (numpy's
+    # broadcasting over a short last axis of K or D is several times slower)
+    XT = np.subtract(X.T, c[:, None], out=np.empty((D, N)))
     means = means - c
+    ones = np.ones(D)
     if covariance_type == "full":
         log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
-        # one BLAS call for all components: X (N, D) @ [U_1 ... U_K] (D, K D)
-        U = np.swapaxes(prec_chol, 0, 1).reshape(D, K * D)
-        Y = (X @ U).reshape(N, K, D)
-        Y -= np.einsum("kd,kde->ke", means, prec_chol)[None]
-        maha = np.einsum("nkd,nkd->nk", Y, Y)
+        # one BLAS call for all components: [U_1 ... U_K]^T (K D, D) @ X^T (D, N)
+        W = np.swapaxes(prec_chol, 1, 2).reshape(K * D, D)
+        Y = W @ XT
+        Y -= np.einsum("kd,kde->ke", means, prec_chol).reshape(K * D, 1)
+        Y *= Y
+        maha = np.matmul(ones, Y.reshape(K, D, N))
     elif covariance_type == "tied":
         log_det = np.full(K, np.log(np.diag(prec_chol)).sum())
-        Y = X @ prec_chol
+        Y = prec_chol.T @ XT
         M = means @ prec_chol
-        maha = (Y * Y).sum(1)[:, None] - 2 * Y @ M.T + (M * M).sum(1)[None]
+        maha = M @ Y
+        maha *= -2.0
+        maha += (ones @ (Y * Y))[None]
+        maha += (M * M).sum(1)[:, None]
     elif covariance_type == "diag":
         log_det = np.log(prec_chol).sum(axis=1)
         P = prec_chol**2
-        maha = (X * X) @ P.T - 2 * X @ (means * P).T + (means**2 * P).sum(1)[None]
+        maha = (means * P) @ XT
+        maha *= -2.0
+        maha += P @ (XT * XT)
+        maha += (means**2 * P).sum(1)[:, None]
     else:
         log_det = D * np.log(prec_chol)
         P = prec_chol**2
-        maha = ((X * X).sum(1)[:, None] - 2 * X @ means.T + (means**2).sum(1)[None]) * P[None]
-    return -0.5 * (D * LOG_2PI + np.maximum(maha, 0.0)) + log_det[None]
+        maha = means @ XT
+        maha *= -2.0
+        maha += (ones @ (XT * XT))[None]
+        maha += (means**2).sum(1)[:, None]
+        maha *= P[:, None]
+    np.maximum(maha, 0.0, out=maha)
+    maha *= -0.5
+    maha += (log_det - 0.5 * D * LOG_2PI)[:, None]
+    return maha.T  # (N, K), a view of the state-major array
 
 
 def to_full(cov: np.ndarray, covariance_type: str, n_components: int, n_features: int) -> np.ndarray:

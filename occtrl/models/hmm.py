@@ -148,8 +148,8 @@ def scaled_emissions(log_b: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, 
 
 
 def forward_backward(
-    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, *, filtered: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """Scaled forward-backward of a batch of sequences (Rabiner's alpha-beta recursion).
 
     Runs in the compiled kernel (:mod:`occtrl.models._hmm_kernel`) when it is available,
@@ -162,6 +162,8 @@ def forward_backward(
         lengths: T_m of each sequence, shape (M,).
         startprob: initial distribution Pi (eq. 40), shape (K,).
         transmat: transition matrix A (eq. 39), shape (K, K), rows summing to one.
+        filtered: also return the filtered posteriors (False: ``alpha`` is None, which
+            saves a buffer, e.g. in EM).
 
     Returns:
         ``(log_lik (M,), gamma (M, T_max, K), xi_sum (K, K), alpha (M, T_max, K))``: per-sequence
@@ -175,7 +177,7 @@ def forward_backward(
     if lib is not None:
         valid = np.arange(log_b.shape[1])[None] < lengths[:, None]
         bt, off = scaled_emissions(log_b, valid)
-        log_c, alpha, gamma, xi_sum, bad = forward_backward_c(lib, bt, lengths, startprob, A)
+        log_c, alpha, gamma, xi_sum, bad = forward_backward_c(lib, bt, lengths, startprob, A, filtered)
         log_lik = log_c + off.sum(1)
     else:
         with flush_denormals():  # see occtrl.models._hsmm_kernel.flush_denormals
@@ -188,8 +190,10 @@ def forward_backward(
         k = int(lengths[m])
         ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :k], startprob, A)
         xi_sum += xi_m
-        log_lik[m], gamma[m, :k], alpha[m, :k] = ll_m, g_m, a_m
-    return log_lik, gamma, xi_sum, alpha
+        log_lik[m], gamma[m, :k] = ll_m, g_m
+        if filtered:
+            alpha[m, :k] = a_m
+    return log_lik, gamma, xi_sum, (alpha if filtered else None)
 
 
 def _self_test(lib: ctypes.CDLL) -> bool:
@@ -375,7 +379,7 @@ class HMM(MarkovModel):
 
     def _em_e_step(self, X: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
         log_b, padded = self._batch(lengths, X)
-        ll, gamma, xi_sum, _ = forward_backward(log_b, padded, self.startprob_, self.transmat_)
+        ll, gamma, xi_sum, _ = forward_backward(log_b, padded, self.startprob_, self.transmat_, filtered=False)
         return float(ll.sum()), (gamma, xi_sum, padded)
 
     def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
@@ -400,14 +404,14 @@ class HMM(MarkovModel):
         self._check_fitted()
         seqs = check_sequences(sequences, "HMM.score", self.n_features_)
         log_b, lengths = self._batch([len(s) for s in seqs], np.vstack(seqs))
-        return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[0]
+        return forward_backward(log_b, lengths, self.startprob_, self.transmat_, filtered=False)[0]
 
     def predict_proba(self, sequence: np.ndarray) -> np.ndarray:
         """State posteriors ``p(s_t | x_{1:T})`` of one sequence, shape (T, K)."""
         self._check_fitted()
         seqs = check_sequences([sequence], "HMM.predict_proba", self.n_features_)
         log_b, lengths = self._batch([len(seqs[0])], seqs[0])
-        return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[1][0]
+        return forward_backward(log_b, lengths, self.startprob_, self.transmat_, filtered=False)[1][0]
 
     def decode(self, sequence: np.ndarray) -> tuple[np.ndarray, float]:
         """Viterbi path of one sequence: ``(states (T,), log p(x, s*))``."""
