@@ -288,24 +288,29 @@ def test_the_kernel_is_built_and_used():
     assert kernel_lib() is not None  # a C compiler is here: the self-test must pass
 
 
-@pytest.mark.parametrize("scale", [1.0, 900.0])
-def test_kernel_equals_numpy_block_scan(monkeypatch, scale):
+@pytest.mark.parametrize(("K", "scale", "sink"), [(5, 1.0, False), (5, 900.0, False), (5, 0.01, True), (14, 30.0, False), (14, 0.01, True)])
+def test_kernel_equals_numpy_block_scan(monkeypatch, K, scale, sink):
     """The compiled recursion against the numpy block scan (a second algorithm: block
     products and chains), on sequences of different lengths (1 included), a forbidden
-    transition and, at scale 900, emissions far beyond the denormal range."""
+    transition; at scale 900 emissions far beyond the denormal range; with a sink (every
+    state goes to state 0 with probability 0.9) the backward vector grows ~K-fold per step
+    and must be rescaled; K = 14 runs the kernel's generic loop (K <= 12 are compiled
+    separately)."""
     from occtrl.models import hmm
 
     rng = np.random.default_rng(8)
-    K = 5
     log_b = -scale * rng.random((4, 300, K))
     A = rng.dirichlet(np.ones(K), size=K)
     A[1, 3] = 0.0
+    if sink:
+        A = 0.1 * A / A.sum(1, keepdims=True)
+        A[:, 0] += 0.9
     A /= A.sum(1, keepdims=True)
     args = (log_b, np.array([300, 1, 170, 2]), rng.dirichlet(np.ones(K)), A)
     fast = forward_backward(*args)
     monkeypatch.setattr(hmm, "kernel_lib", lambda: None)
     ref = forward_backward(*args)
-    np.testing.assert_allclose(fast[0], ref[0], rtol=1e-12)
+    np.testing.assert_allclose(fast[0], ref[0], rtol=1e-12, atol=1e-11)  # near-zero log-likelihoods: rounding of T steps
     valid = np.arange(300)[None] < args[1][:, None]
     np.testing.assert_allclose(fast[1], ref[1], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(fast[2], ref[2], rtol=1e-9, atol=1e-12)

@@ -187,6 +187,10 @@ def log_gaussian(X: np.ndarray, means: np.ndarray, prec_chol: np.ndarray, covari
         means: shape (K, D).
         prec_chol: from :func:`precision_cholesky`.
         covariance_type: one of :data:`COVARIANCE_TYPES`.
+
+    Returns:
+        shape (N, K): the transpose of a C-ordered (K, N) array (``.T`` gives it back
+        without a copy).
     """
     N, D = X.shape
     K = means.shape[0]

@@ -3,6 +3,10 @@
 Functional core: :func:`forward_backward` (scaled, batched over sequences) and
 :func:`viterbi`; :class:`HMM` is the thin EM (Baum-Welch) wrapper.
 
+:func:`forward_backward` runs Rabiner's scaled recursion as one compiled loop per sequence
+(:mod:`occtrl.models._hmm_kernel`) when a C compiler is available. The numpy fallback,
+and the second implementation the kernel is checked against, is a block scan:
+
 The scaled forward recursion ``alpha_t = (alpha_{t-1} A) * b_t`` is linear in ``alpha``: a
 chain of products with ``G_t = A diag(b_t)``; the backward one, ``beta_{t-1} = G_t beta_t``,
 is the same chain read the other way. Instead of ``T`` Python steps on K-vectors per
@@ -197,23 +201,26 @@ def forward_backward(
 
 
 def _self_test(lib: ctypes.CDLL) -> bool:
-    """The kernel against the numpy block scan on a small batch (different lengths, a
-    forbidden transition, emissions hundreds of nats apart): a wrong or stale build fails."""
+    """The kernel against the numpy block scan on small batches (different lengths, a
+    forbidden transition, emissions hundreds of nats apart; K = 4 takes a compiled-K path,
+    K = 13 the generic loop): a wrong or stale build fails."""
     rng = np.random.default_rng(11)
-    M, T, K = 3, 23, 4
-    log_b = -300.0 * rng.random((M, T, K))
-    lengths = np.array([T, 9, 1])
-    A = rng.dirichlet(np.ones(K), size=K)
-    A[0, 2] = 0.0
-    A /= A.sum(1, keepdims=True)
-    pi = rng.dirichlet(np.ones(K))
-    valid = np.arange(T)[None] < lengths[:, None]
-    bt, off = scaled_emissions(log_b, valid)
-    log_c, alpha, gamma, xi, bad = forward_backward_c(lib, bt, lengths, pi, A)
-    ll, g_ref, xi_ref, a_ref, bad_ref = _forward_backward(log_b, lengths, pi, A)
     close = lambda a, b: np.allclose(a, b, rtol=1e-10, atol=1e-13)  # noqa: E731
-    same = close(log_c + off.sum(1), ll) and close(gamma, g_ref) and close(xi, xi_ref) and close(alpha[valid], a_ref[valid])
-    return same and not bad.any() and not bad_ref.any()
+    for M, T, K in ((3, 23, 4), (2, 9, 13)):
+        log_b = -300.0 * rng.random((M, T, K))
+        lengths = np.array([T, 7, 1][:M])
+        A = rng.dirichlet(np.ones(K), size=K)
+        A[0, 2] = 0.0
+        A /= A.sum(1, keepdims=True)
+        pi = rng.dirichlet(np.ones(K))
+        valid = np.arange(T)[None] < lengths[:, None]
+        bt, off = scaled_emissions(log_b, valid)
+        log_c, alpha, gamma, xi, bad = forward_backward_c(lib, bt, lengths, pi, A)
+        ll, g_ref, xi_ref, a_ref, bad_ref = _forward_backward(log_b, lengths, pi, A)
+        same = close(log_c + off.sum(1), ll) and close(gamma, g_ref) and close(xi, xi_ref) and close(alpha[valid], a_ref[valid])
+        if not same or bad.any() or bad_ref.any():
+            return False
+    return True
 
 
 def kernel_lib() -> ctypes.CDLL | None:

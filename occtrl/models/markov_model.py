@@ -59,8 +59,9 @@ def pad_sequences(lengths: Sequence[int] | np.ndarray, values: np.ndarray) -> tu
         ``(padded, lengths)``: zeros after each sequence's end; lengths (M,) as an array.
     """
     lengths = np.asarray(lengths, dtype=int)
-    if (lengths == lengths[0]).all():  # equal lengths: a reshape
-        return values.reshape((len(lengths), lengths[0]) + values.shape[1:]).copy(), lengths
+    if (lengths == lengths[0]).all():  # equal lengths: a reshape (a copy unless it is a view)
+        out = values.reshape((len(lengths), lengths[0]) + values.shape[1:])
+        return (out.copy() if np.may_share_memory(out, values) else out), lengths
     out = np.zeros((len(lengths), lengths.max()) + values.shape[1:])
     mask = np.arange(lengths.max())[None] < lengths[:, None]
     out[mask] = values
