@@ -292,10 +292,10 @@ def test_the_kernel_is_built_and_used():
 def test_kernel_equals_numpy_block_scan(monkeypatch, K, scale, sink):
     """The compiled recursion against the numpy block scan (a second algorithm: block
     products and chains), on sequences of different lengths (1 included), a forbidden
-    transition; at scale 900 emissions far beyond the denormal range; with a sink (every
-    state goes to state 0 with probability 0.9) the backward vector grows ~K-fold per step
-    and must be rescaled; K = 14 runs the kernel's generic loop (K <= 12 are compiled
-    separately)."""
+    transition; at scale 900 emissions far beyond the denormal range (both vectors are
+    rescaled every few steps); with a sink (every state goes to state 0 with probability
+    0.9) column sums far from one; K = 14 runs the kernel's generic loop (K <= 12 are
+    compiled separately)."""
     from occtrl.models import hmm
 
     rng = np.random.default_rng(8)

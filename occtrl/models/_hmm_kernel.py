@@ -42,7 +42,7 @@ C_SOURCE = r"""
    sequence in the log domain). work: K * K + 2 K + T doubles. Returns the number of bad
    sequences.
 
-   The vectors are rescaled only when their sum leaves [1e-30, 1e30] (a division and a log
+   The vectors are rescaled only when their sum falls below 1e-30 (a division and a log
    every few dozen steps instead of one per step, off the critical path of the recursion):
    gamma_t and xi_t are normalized by z_t = alpha_t . beta_t and do not depend on the
    scales, log p(x) is the log of the last alpha's sum plus the logs of the rescalings. */
@@ -100,7 +100,7 @@ static inline __attribute__((always_inline)) int fb(
                 const double *restrict bt_ = b + (long)t * K;
                 double sb = 0.0;
                 for (int k = 0; k < K; ++k) { bp[k] = bt_[k] * beta[k]; sb += bp[k]; }
-                if (sb < 1e-30 || sb > 1e30) { /* column sums of A may exceed one: beta can grow */
+                if (sb < 1e-30 || sb > 1e30) { /* max beta cannot grow (A row-stochastic, b <= 1): the upper bound only guards other input */
                     if (!(sb >= DBL_MIN)) { ok = 0; break; }
                     const double ib = 1.0 / sb;
                     for (int k = 0; k < K; ++k) bp[k] *= ib;
