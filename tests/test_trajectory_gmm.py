@@ -63,7 +63,10 @@ def test_retrieval_equals_dense_weighted_least_squares(C, border):
     H = Phi.T @ W @ Phi
     x_ref = np.linalg.solve(H, Phi.T @ W @ means[states].reshape(-1))  # eq. 36
     np.testing.assert_allclose(x.reshape(-1), x_ref, rtol=1e-8, atol=1e-10)
-    np.testing.assert_allclose(full, 2.0 * np.linalg.inv(H), rtol=1e-8, atol=1e-12)
+    # the reference inverse itself carries a round-off of about cond(H) eps |H^-1|
+    full_ref = 2.0 * np.linalg.inv(H)
+    atol = 10.0 * np.linalg.cond(H) * np.finfo(float).eps * np.abs(full_ref).max()
+    np.testing.assert_allclose(full, full_ref, rtol=1e-8, atol=atol)
     np.testing.assert_allclose(blocks[4], full[8:10, 8:10])
 
 
