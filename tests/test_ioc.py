@@ -178,7 +178,7 @@ def test_bilevel_converges_on_noisy_demos_from_a_poor_kkt_start(seed):
     it the bilevel fit used to drift to weights 1e5 x too large (IPOPT's barrier towards the
     middle of [1e-10, 1e10]). It must reach the optimum: a mismatch no larger than that of
     the true weights, and weights close to them (the problem of problems/ioc_experiment.py)."""
-    from occtrl.control.ioc import _rollout_mismatch
+    from occtrl.control.ioc_bilevel import _rollout_mismatch
 
     seg = np.repeat([0, 1, 2], 20)
     Q3 = np.array([np.diag([1.0, 0.2, 0.05, 0.05]), np.diag([20.0, 50.0, 0.5, 0.2]), np.diag([100.0, 100.0, 5.0, 5.0])])
