@@ -40,6 +40,7 @@ def check_demos(X: Any, n: int | None = None) -> np.ndarray:
 
 
 def check_segments(segments: Any, T: int) -> np.ndarray:
+    """Segment labels (T,): integers 0 .. S-1 without gaps, -1 on free steps (default: all 0)."""
     if segments is None:
         return np.zeros(T, dtype=int)
     s = np.asarray(segments)
@@ -57,6 +58,7 @@ def check_segments(segments: Any, T: int) -> np.ndarray:
 
 
 def check_targets(mu: Any, T: int, n: int) -> np.ndarray | None:
+    """Targets (T, n) from (T, n), (n,) or a :class:`Reference` (its ``mu``); None stays None."""
     if mu is None:
         return None
     if isinstance(mu, Reference):

@@ -242,7 +242,7 @@ def _solve(
 
 
 def _weight_parameters(ca: Any, sym: Any, n: int, S: int, Q_form: str) -> tuple[Any, Any]:
-    """Decision variables and the basis coefficients of every ``Q_s`` (see :func:`_sym_basis`).
+    """Decision variables and the basis coefficients of every ``Q_s`` (see :func:`~occtrl.control._ioc_basis.sym_basis`).
 
     diag: ``Q_s[a, a] = exp(phi)`` (positive, and steps in phi are relative); full:
     ``Q_s = L_s L_s'`` with the lower-triangular entries of ``L_s`` as variables.

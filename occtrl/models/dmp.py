@@ -35,7 +35,6 @@ vectors; phase stopping (the phase slows down while the robot lags behind,
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -47,23 +46,14 @@ from ..reference import Reference
 from ._trajectories import as_demos
 from .base import Model
 from .basis import RadialBasis, widths_from_overlap
+from .dmp_rollout import DMPRollout
 from .least_squares import _check_ridge, weighted_least_squares
 from .lwr import LWR
-from .spring_damper import discretize
+from .phase_stopping import phase_stop_rollout
 from .spring_damper import rollout as _sd_rollout
 
 Scaling = Literal["amplitude", "none"]
 End = Literal["goal", "rest", "free"]
-
-
-@dataclass(frozen=True)
-class DMPRollout:
-    """A rollout: time (T,) in s, positions (T, D), velocities (T, D) per s, phase (T,)."""
-
-    t: np.ndarray
-    x: np.ndarray
-    dx: np.ndarray
-    s: np.ndarray
 
 
 class DMP(Model):
@@ -365,12 +355,42 @@ class DMP(Model):
             positions (T, D) (or (B, T, D) for a batch of weights), or a ``DMPRollout``.
         """
         self._check_fitted()
-        T = self.T_ if T is None else T
-        T = check_count(T, "T", minimum=2)
+        T = check_count(self.T_ if T is None else T, "T", minimum=2)
         tau = self.tau_ if tau is None else float(tau)
         duration = tau if duration is None else float(duration)
         if not (np.isfinite(tau) and tau > 0 and np.isfinite(duration) and duration > 0):
             raise InputError(f"tau and duration must be positive, got {tau}, {duration}")
+        x0, g, a, v0 = self._start_state(start, goal, start_velocity, tau)
+        h = duration / (T - 1) / tau  # step in normalized time
+        coupling = None if coupling is None else self._checked_coupling(coupling, T)
+        t = np.linspace(0.0, duration, T)
+        if disturbance is not None and phase_stop_gain > 0:
+            if weights is not None and np.ndim(weights) == 2:
+                raise InputError("phase stopping rolls out one parameter vector at a time")
+            return self._rollout_phase_stop(t, h, tau, x0, v0, g, a, weights, disturbance, float(phase_stop_gain), full,
+                                            coupling)
+        batch = None
+        if self.forcing == "gmr" and weights is None:
+            s = self.phase(t, tau)
+            f = self.forcing_term(s)
+        else:
+            s, Psi = self._rollout_design(T, h)
+            F = self._weights_matrix(weights)  # (K, D) or (B, K, D)
+            if F.ndim == 3:  # a batch of parameter vectors: one GEMM over all B * D channels
+                batch = F.shape[0]
+                f = Psi @ np.moveaxis(F, 0, 1).reshape(self.n_basis, batch * self.D_)  # (T, B * D)
+            else:
+                f = Psi @ F
+        x, v = self._transform(h, x0, v0, g, a, f, coupling, batch)
+        if full:
+            return DMPRollout(t, x, v / tau, s)
+        return x
+
+    def _start_state(
+        self, start: np.ndarray | None, goal: np.ndarray | None, start_velocity: np.ndarray | None, tau: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Start ``x0``, goal ``g``, amplitude ``a`` and initial velocity in normalized time
+        ``v0`` (each (D,)) of a rollout (see :meth:`rollout`)."""
         D = self.D_
         x0 = self.start_ if start is None else _vec(start, D, "start")
         g = self.goal_ if goal is None else _vec(goal, D, "goal")
@@ -380,60 +400,48 @@ class DMP(Model):
             v0 = self._v0 * (a / self._amplitude(self.start_, self.goal_))
         else:
             v0 = _vec(start_velocity, D, "start_velocity") * tau
-        h = duration / (T - 1) / tau  # step in normalized time
-        if coupling is not None:
-            coupling = as_array(coupling, "coupling")
-            if coupling.ndim == 1 and D == 1:
-                coupling = coupling[:, None]
-            if coupling.shape != (T, D):
-                raise InputError(f"coupling: expected shape ({T}, {D}), got {coupling.shape}")
-            check_finite(coupling, "coupling")
-        t = np.linspace(0.0, duration, T)
-        if disturbance is not None and phase_stop_gain > 0:
-            if weights is not None and np.ndim(weights) == 2:
-                raise InputError("phase stopping rolls out one parameter vector at a time")
-            return self._rollout_phase_stop(t, h, tau, x0, v0, g, a, weights, disturbance, float(phase_stop_gain), full,
-                                            coupling)
-        if self.forcing == "gmr" and weights is None:
-            s = self.phase(t, tau)
-            F = None
-            f = self.forcing_term(s)
-        else:
-            s, Psi = self._rollout_design(T, h)
-            F = self._weights_matrix(weights)  # (K, D) or (B, K, D)
-        if F is not None and F.ndim == 3:
-            # a batch of parameter vectors: one GEMM and one filter over all B * D channels
-            B = F.shape[0]
-            f = Psi @ np.moveaxis(F, 0, 1).reshape(self.n_basis, B * D)  # (T, B * D)
-            u = np.tile(self.stiffness * g, B) + np.tile(a, B) * f
-            if coupling is not None:
-                u = u + np.tile(coupling, (1, B))
-            x, v = _sd_rollout(self.stiffness, self.damping, h, u, np.tile(x0, B), np.tile(v0, B))
-            x = np.moveaxis(x.reshape(T, B, D), 1, 0)
-            v = np.moveaxis(v.reshape(T, B, D), 1, 0)
-        else:
-            if F is not None:
-                f = Psi @ F
+        return x0, g, a, v0
+
+    def _checked_coupling(self, coupling: np.ndarray, T: int) -> np.ndarray:
+        """The coupling term of :meth:`rollout` as a checked (T, D) array."""
+        D = self.D_
+        coupling = as_array(coupling, "coupling")
+        if coupling.ndim == 1 and D == 1:
+            coupling = coupling[:, None]
+        if coupling.shape != (T, D):
+            raise InputError(f"coupling: expected shape ({T}, {D}), got {coupling.shape}")
+        check_finite(coupling, "coupling")
+        return coupling
+
+    def _transform(
+        self, h: float, x0: np.ndarray, v0: np.ndarray, g: np.ndarray, a: np.ndarray, f: np.ndarray,
+        coupling: np.ndarray | None, batch: int | None,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """Positions and velocities (normalized time) of the transformation system (eq. 11)
+        driven by the forcing ``f`` (T, D), or (T, B D) for a ``batch`` of B parameter vectors
+        (one filter over all B D channels; results (B, T, D))."""
+        if batch is None:
             u = self.stiffness * g + a * f
             if coupling is not None:
                 u = u + coupling
-            x, v = _sd_rollout(self.stiffness, self.damping, h, u, x0, v0)
-        if full:
-            return DMPRollout(t, x, v / tau, s)
-        return x
+            return _sd_rollout(self.stiffness, self.damping, h, u, x0, v0)
+        T, D = f.shape[0], self.D_
+        u = np.tile(self.stiffness * g, batch) + np.tile(a, batch) * f
+        if coupling is not None:
+            u = u + np.tile(coupling, (1, batch))
+        x, v = _sd_rollout(self.stiffness, self.damping, h, u, np.tile(x0, batch), np.tile(v0, batch))
+        return np.moveaxis(x.reshape(T, batch, D), 1, 0), np.moveaxis(v.reshape(T, batch, D), 1, 0)
 
-    def _rollout_phase_stop(self, t, h, tau, x0, v0, g, a, weights, disturbance, gain, full, coupling=None):  # type: ignore[no-untyped-def]
-        T, D = t.size, self.D_
-        kp, kv = self.stiffness, self.damping
+    def _rollout_phase_stop(
+        self, t: np.ndarray, h: float, tau: float, x0: np.ndarray, v0: np.ndarray, g: np.ndarray, a: np.ndarray,
+        weights: np.ndarray | None, disturbance: Callable[[int, np.ndarray], np.ndarray], gain: float, full: bool,
+        coupling: np.ndarray | None,
+    ) -> np.ndarray | DMPRollout:  # fmt: skip
+        """The sequential rollout of :func:`~occtrl.models.phase_stopping.phase_stop_rollout`."""
+        kp = self.stiffness
         F = None if self.forcing == "gmr" else self._weights_matrix(weights)
-        x, v, s, slow = np.empty((T, D)), np.empty((T, D)), np.empty(T), np.ones(T)
-        x[0], v[0], s[0] = x0, v0, 1.0
-
         c_k = self.basis.centers[:, 0]
         w_k = self.basis.widths[:, 0]
-
-        cpl = np.zeros((T, D)) if coupling is None else coupling
-
         s_end = self.phase_end * (1.0 - 1e-9)
 
         def u_of(sk: float) -> np.ndarray:
@@ -447,19 +455,8 @@ class DMP(Model):
                 f = (sk / phi.sum()) * (phi @ F)
             return kp * g + a * f
 
-        uk = u_of(1.0) + cpl[0]
-        for k in range(T - 1):  # the phase depends on the state: sequential
-            err = np.asarray(disturbance(k, x[k].copy()), dtype=float) - x[k]
-            c = 1.0 + gain * float(err @ err)
-            slow[k] = c
-            he = h / c  # tau_eff = c tau: the whole system runs slower
-            s[k + 1] = s[k] * np.exp(-self.alpha * he)
-            un = u_of(s[k + 1]) + cpl[k + 1]
-            Ad, B0, B1 = discretize(kp, kv, float(he))
-            x[k + 1] = Ad[0, 0] * x[k] + Ad[0, 1] * v[k] + B0[0] * uk + B1[0] * un
-            v[k + 1] = Ad[1, 0] * x[k] + Ad[1, 1] * v[k] + B0[1] * uk + B1[1] * un
-            uk = un
-        slow[-1] = slow[-2]
+        cpl = np.zeros((t.size, self.D_)) if coupling is None else coupling
+        x, v, s, slow = phase_stop_rollout(kp, self.damping, self.alpha, h, x0, v0, u_of, cpl, disturbance, gain)
         if full:  # v is the derivative in nominal (phase) time: the real one is slower by c
             return DMPRollout(t, x, v / (tau * slow[:, None]), s)
         return x
