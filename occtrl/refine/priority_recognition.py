@@ -166,33 +166,69 @@ def recognize_priorities(
         raise InputError("dq: the demonstration has no motion (all joint displacements are zero)")
     N = np.broadcast_to(np.eye(nv), (T, nv, nv)).copy()  # projector of the selected levels, per step
     explained = np.zeros_like(dq)  # dq_{j-1}: motion of the selected levels
-    remaining = [k for k in range(K) if k not in known]
-
-    def level(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Row-space component of the residual, its prediction by candidate k, row bases."""
-        proj = np.empty_like(dq)
-        pred = np.empty_like(dq)
-        bases = []
-        for t in range(T):  # one SVD per step: sequential in the level, tight
-            M = As[k][t] @ N[t]
-            pinv, basis = damped_pinv_svd(M, damping)
-            if damping == 0.0:  # undamped: drop the numerically-zero singular directions
-                pinv = basis.T @ (basis @ pinv)
-            r = dq[t] - explained[t]
-            proj[t] = basis.T @ (basis @ r)
-            pred[t] = N[t] @ (pinv @ (bs[k][t] - As[k][t] @ explained[t]))
-            bases.append(basis)
-        return proj, pred, bases
-
-    def cancel(pred: np.ndarray, bases: list[np.ndarray]) -> None:
-        # the demonstrator's own update: dq_j = dq_{j-1} + N M^# (...), N_j = N_{j-1} - B^T B
-        explained[:] += pred
-        for t in range(T):
-            N[t] -= bases[t].T @ bases[t]
-
     for k in known:
-        _, pred, bases = level(k)
-        cancel(pred, bases)
+        _, pred, bases = _level(dq, As[k], bs[k], N, explained, damping)
+        _cancel(N, explained, pred, bases)
+    return _search(dq, As, bs, N, explained, names, known, energy, damping,
+                   residual_tol=residual_tol, mismatch_tol=mismatch_tol, min_explained=min_explained, tie_tol=tie_tol)  # fmt: skip
+
+
+def _level(
+    dq: np.ndarray, A_k: np.ndarray, b_k: np.ndarray, N: np.ndarray, explained: np.ndarray, damping: float
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Row-space component of the residual (T, nv), its prediction by the candidate of rows
+    ``A_k`` (T, m, nv), ``b_k`` (T, m) below the selected levels (projector ``N`` (T, nv, nv),
+    explained motion (T, nv)), and the orthonormal row bases of ``A_k N`` per step."""
+    proj = np.empty_like(dq)
+    pred = np.empty_like(dq)
+    bases = []
+    for t in range(dq.shape[0]):  # one SVD per step: sequential in the level, tight
+        M = A_k[t] @ N[t]
+        pinv, basis = damped_pinv_svd(M, damping)
+        if damping == 0.0:  # undamped: drop the numerically-zero singular directions
+            pinv = basis.T @ (basis @ pinv)
+        r = dq[t] - explained[t]
+        proj[t] = basis.T @ (basis @ r)
+        pred[t] = N[t] @ (pinv @ (b_k[t] - A_k[t] @ explained[t]))
+        bases.append(basis)
+    return proj, pred, bases
+
+
+def _cancel(N: np.ndarray, explained: np.ndarray, pred: np.ndarray, bases: list[np.ndarray]) -> None:
+    """Add a selected level to ``explained`` and ``N`` (both updated in place)."""
+    # the demonstrator's own update: dq_j = dq_{j-1} + N M^# (...), N_j = N_{j-1} - B^T B
+    explained[:] += pred
+    for t in range(N.shape[0]):
+        N[t] -= bases[t].T @ bases[t]
+
+
+def _scores(
+    dq: np.ndarray, As: list[np.ndarray], bs: list[np.ndarray], N: np.ndarray, explained: np.ndarray,
+    remaining: list[int], energy: float, damping: float, min_explained: float,
+) -> tuple[np.ndarray, dict[int, tuple[np.ndarray, list[np.ndarray]]]]:  # fmt: skip
+    """Mismatch energy of every remaining candidate at the next level (K,) (nan: not scored)
+    and, for the admissible ones, their predicted motion and row bases."""
+    scores = np.full(len(As), np.nan)
+    cache = {}
+    for k in remaining:
+        proj, pred, bases = _level(dq, As[k], bs[k], N, explained, damping)
+        if float(np.sum(proj * proj)) / energy < min_explained:
+            continue
+        d = proj - pred
+        scores[k] = float(np.sum(d * d)) / energy
+        cache[k] = (pred, bases)
+    return scores, cache
+
+
+def _search(
+    dq: np.ndarray, As: list[np.ndarray], bs: list[np.ndarray], N: np.ndarray, explained: np.ndarray,
+    names: list[str], known: Sequence[int], energy: float, damping: float, *, residual_tol: float,
+    mismatch_tol: float, min_explained: float, tie_tol: float,
+) -> PriorityRecognition:  # fmt: skip
+    """Select the best candidate level by level below the ``known`` ones (already cancelled
+    in ``N`` and ``explained``) until the residual is null or no candidate explains it."""
+    K = len(As)
+    remaining = [k for k in range(K) if k not in known]
     res = dq - explained
     residual = [float(np.sum(res * res)) / energy]
     order, mism, runner, score_rows, tied = [], [], [], [], []
@@ -201,15 +237,7 @@ def recognize_priorities(
         if residual[-1] <= residual_tol:
             stopped = "residual"
             break
-        scores = np.full(K, np.nan)
-        cache = {}
-        for k in remaining:
-            proj, pred, bases = level(k)
-            if float(np.sum(proj * proj)) / energy < min_explained:
-                continue
-            d = proj - pred
-            scores[k] = float(np.sum(d * d)) / energy
-            cache[k] = (pred, bases)
+        scores, cache = _scores(dq, As, bs, N, explained, remaining, energy, damping, min_explained)
         score_rows.append(scores)
         if not cache:
             stopped = "mismatch"
@@ -219,7 +247,7 @@ def recognize_priorities(
         if scores[best] > mismatch_tol:
             stopped = "mismatch"
             break
-        cancel(*cache[best])
+        _cancel(N, explained, *cache[best])
         order.append(best)
         mism.append(float(scores[best]))
         runner.append(float(scores[ranked[1]]) if len(ranked) > 1 else np.inf)

@@ -98,56 +98,71 @@ def optimize(
     if int(n_updates) != n_updates or n_updates < 0:
         raise InputError(f"n_updates must be a non-negative integer, got {n_updates}")
     result = result or OptimizationResult()
-    own = False
-    if vectorized or executor in (None, "serial"):
-        pool = None
-    elif executor == "process":
-        pool, own = cf.ProcessPoolExecutor(max_workers=max_workers or os.cpu_count()), True
-    elif isinstance(executor, cf.Executor):
-        pool = executor
-    else:
-        raise InputError(f"executor must be 'process', 'serial', None or a concurrent.futures.Executor, got {executor!r}")
-
-    def evaluate(thetas: np.ndarray) -> list[tuple[Any, str | None]]:
-        if vectorized:
-            try:
-                vals = np.asarray(cost(thetas), dtype=float)
-            except Exception as exc:
-                raise InputError(f"vectorized cost failed: {type(exc).__name__}: {exc}") from exc
-            return [(v, None) for v in vals]
-        if pool is None:
-            return [_call(cost, th) for th in thetas]
-        try:
-            futures = [pool.submit(_call, cost, th) for th in thetas]
-            return [f.result() for f in futures]
-        except Exception as exc:  # broken pool, lost worker, cancelled cluster
-            raise RolloutError(f"executor failed at update {optimizer.n_updates}: {type(exc).__name__}: {exc}", result) from exc
-
+    pool, own = _pool(executor, vectorized, max_workers)
     bar = Progress(range(int(n_updates)), f"{type(optimizer).__name__}", enabled=progress)
     try:
         for _ in bar:
             thetas = optimizer.ask()
-            outs = evaluate(thetas)
-            vals = []
-            for i, (v, err) in enumerate(outs):
-                if err is not None or v is None or not np.all(np.isfinite(v)):
-                    result.failures.append((optimizer.n_updates, i, err or "non-finite cost"))
-                    v = None
-                vals.append(v)
-            shapes = {np.shape(v) for v in vals if v is not None}
-            if len(shapes) > 1:
-                raise InputError(f"cost returned values of different shapes {shapes}")
-            shape = shapes.pop() if shapes else ()
-            costs = np.array([np.full(shape, np.nan) if v is None else v for v in vals])
-            if costs.ndim > 2:
-                raise InputError(f"cost must return a scalar or a 1-D array of step costs, got shape {shape}")
+            costs = _costs(_evaluate(cost, thetas, vectorized, pool, optimizer, result), optimizer.n_updates, result)
             optimizer.tell(thetas, costs)
             result.rollouts.append(optimizer.n_rollouts)
             if evaluate_mean:
-                result.cost_of_mean.append(_total(evaluate(optimizer.mean[None])[0][0]))
+                v = _evaluate(cost, optimizer.mean[None], vectorized, pool, optimizer, result)[0][0]
+                result.cost_of_mean.append(_total(v))
                 bar.info = f"cost(mean) {result.cost_of_mean[-1]:.4g}  tr(cov) {np.trace(optimizer.cov):.3g}"
     finally:
         if own and pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
         result.best_theta, result.best_cost, result.mean = optimizer.best_theta.copy(), optimizer.best_cost, optimizer.mean.copy()
     return result
+
+
+def _pool(executor: str | cf.Executor | None, vectorized: bool, max_workers: int | None) -> tuple[cf.Executor | None, bool]:
+    """The executor of the rollouts (None: in this process) and whether it is made here (to close)."""
+    if vectorized or executor in (None, "serial"):
+        return None, False
+    if executor == "process":
+        return cf.ProcessPoolExecutor(max_workers=max_workers or os.cpu_count()), True
+    if isinstance(executor, cf.Executor):
+        return executor, False
+    raise InputError(f"executor must be 'process', 'serial', None or a concurrent.futures.Executor, got {executor!r}")
+
+
+def _evaluate(
+    cost: Callable[[np.ndarray], Any], thetas: np.ndarray, vectorized: bool, pool: cf.Executor | None, optimizer: Optimizer,
+    result: OptimizationResult,
+) -> list[tuple[Any, str | None]]:  # fmt: skip
+    """``(cost, None)`` or ``(None, error message)`` of every parameter vector (N, P); raises
+    :class:`RolloutError` (holding ``result``) when the executor itself fails."""
+    if vectorized:
+        try:
+            vals = np.asarray(cost(thetas), dtype=float)
+        except Exception as exc:
+            raise InputError(f"vectorized cost failed: {type(exc).__name__}: {exc}") from exc
+        return [(v, None) for v in vals]
+    if pool is None:
+        return [_call(cost, th) for th in thetas]
+    try:
+        futures = [pool.submit(_call, cost, th) for th in thetas]
+        return [f.result() for f in futures]
+    except Exception as exc:  # broken pool, lost worker, cancelled cluster
+        raise RolloutError(f"executor failed at update {optimizer.n_updates}: {type(exc).__name__}: {exc}", result) from exc
+
+
+def _costs(outs: list[tuple[Any, str | None]], update: int, result: OptimizationResult) -> np.ndarray:
+    """Costs (N,) or step costs (N, T) of one update, NaN for the dropped rollouts (recorded
+    in ``result.failures``)."""
+    vals = []
+    for i, (v, err) in enumerate(outs):
+        if err is not None or v is None or not np.all(np.isfinite(v)):
+            result.failures.append((update, i, err or "non-finite cost"))
+            v = None
+        vals.append(v)
+    shapes = {np.shape(v) for v in vals if v is not None}
+    if len(shapes) > 1:
+        raise InputError(f"cost returned values of different shapes {shapes}")
+    shape = shapes.pop() if shapes else ()
+    costs = np.array([np.full(shape, np.nan) if v is None else v for v in vals])
+    if costs.ndim > 2:
+        raise InputError(f"cost must return a scalar or a 1-D array of step costs, got shape {shape}")
+    return costs
