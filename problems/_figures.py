@@ -46,8 +46,8 @@ def plot_ilc_dmp(t: np.ndarray, nominal: np.ndarray, paths: list[np.ndarray], rm
     return fig
 
 
-def plot_priority_weights(learned: dict, constants: dict, ideal: np.ndarray, rollouts: Any, cost_of_mean: Any,
-                          weights_a: np.ndarray, weights_b: np.ndarray) -> Any:
+def plot_priority_weights(learned: dict[str, np.ndarray], constants: dict[str, dict[str, np.ndarray]], ideal: np.ndarray, rollouts: list[int],
+                          cost_of_mean: list[float], weights_a: np.ndarray, weights_b: np.ndarray) -> Any:
     """Figure of a learned priority profile: alpha(t) against the ideal switch, task errors
     over time (learned vs constant priorities), learning curve.
 

@@ -32,8 +32,8 @@ def _forcing_targets(dmp: DMP, demos: oc.data.Demos) -> tuple[np.ndarray, np.nda
 
 
 def _figure(
-    out_dir: Path, *, demos: Any, f: Any, fc: Any, fm: Any, gdmp: Any, gx: Any, ldmp: Any, lx: Any, n_components: Any, new_goal: Any, s: Any, shape:
-    Any, sq: Any, xn: Any,
+    out_dir: Path, *, demos: oc.data.Demos, f: np.ndarray, fc: np.ndarray, fm: np.ndarray, gdmp: DMP, gx: list[np.ndarray], ldmp: DMP,
+    lx: list[np.ndarray], n_components: int, new_goal: np.ndarray, s: np.ndarray, shape: str, sq: np.ndarray, xn: np.ndarray,
 ) -> None:
     """Fig. 3: reproductions, the forcing-term GMM and its GMR against the LWR forcing, per dimension."""
     fig, axes = plt.subplots(1, 4, figsize=(19, 4.4), gridspec_kw={"width_ratios": [1.25, 1, 1, 1]})

@@ -22,7 +22,7 @@ from typing import Annotated, Any
 import numpy as np
 
 import occtrl as oc
-from occtrl.ds import CLFDM, SEDS, DiffeomorphicDS, dtw
+from occtrl.ds import CLFDM, SEDS, DiffeomorphicDS, Policy, dtw
 from occtrl.options import Range
 from occtrl.viz.flow import grid_2d, plot_flow_field, plt, speed
 from occtrl.viz.plots import save_figure
@@ -34,7 +34,7 @@ DESCRIPTION = "Chapter Fig. 4: Snake flow fields of DMP, LQT+HSMM, SEDS+GMR, CLF
 FRACS = (0.25, 0.5, 0.75, 1.0)
 
 
-def _dmp_panel(demos: Any, K: int, pts: np.ndarray) -> dict[str, Any] | None:
+def _dmp_panel(demos: oc.data.Demos, K: int, pts: np.ndarray) -> dict[str, Any] | None:
     DMP = getattr(oc.models, "DMP", None)
     if DMP is None:
         return None
@@ -50,7 +50,7 @@ def _dmp_panel(demos: Any, K: int, pts: np.ndarray) -> dict[str, Any] | None:
     return {"fields": fields, "path": r.x}
 
 
-def _hsmm_lqt_panel(demos: Any, K: int, pts: np.ndarray, every: int = 5) -> dict[str, Any] | None:
+def _hsmm_lqt_panel(demos: oc.data.Demos, K: int, pts: np.ndarray, every: int = 5) -> dict[str, Any] | None:
     HSMM = getattr(oc.models, "HSMM", None)
     lqt = getattr(oc.control, "lqt", None)
     if HSMM is None or lqt is None:
@@ -73,7 +73,7 @@ def _hsmm_lqt_panel(demos: Any, K: int, pts: np.ndarray, every: int = 5) -> dict
     return {"fields": fields, "path": sol.x[:, :2]}
 
 
-def _panel_rows(policy: Any, demos: Any, gx: np.ndarray, gy: np.ndarray, pts: np.ndarray) -> dict[str, Any]:
+def _panel_rows(policy: Policy, demos: oc.data.Demos, gx: np.ndarray, gy: np.ndarray, pts: np.ndarray) -> dict[str, Any]:
     vel = policy.f(pts)
     energy = policy.energy(pts) if policy.has_energy else None
     x0 = np.mean([d.x[0] for d in demos], axis=0)
@@ -83,7 +83,10 @@ def _panel_rows(policy: Any, demos: Any, gx: np.ndarray, gy: np.ndarray, pts: np
     return {"vel": vel, "energy": energy, "path": run.path(0), "steps": int(run.steps[0]), "converged": bool(run.converged[0])}
 
 
-def _figure(out_dir: Path, *, demos: Any, fracs: Any, gx: Any, gy: Any, n_demos: Any, panels: Any, shape: Any) -> None:
+def _figure(
+    out_dir: Path, *, demos: oc.data.Demos, fracs: tuple[float, ...], gx: np.ndarray, gy: np.ndarray, n_demos: int,
+    panels: dict[str, dict[str, Any]], shape: str,
+) -> None:
     """The grid of flow fields: one column per method, one row per time step, a speed colour bar per method."""
     fig, axs = plt.subplots(len(fracs), len(panels), figsize=(4.2 * len(panels), 4.3 * len(fracs)), squeeze=False, layout="constrained")
     for j, (name, p) in enumerate(panels.items()):

@@ -20,8 +20,9 @@ DESCRIPTION = "Fig. 8: GPR (confidence of the mean, diagonal) against GMR (varia
 
 
 def _figure(
-    out_dir: Path, *, X: Any, demos: Any, dur: Any, g_mean: Any, g_std: Any, gap_end: Any, gap_start: Any, gmm: Any, in_gap: Any, keep: Any, m_cov:
-    Any, m_mean: Any, m_std: Any, n_components: Any, n_demos: Any, shape: Any, t: Any, tq: Any,
+    out_dir: Path, *, X: np.ndarray, demos: oc.data.Demos, dur: float, g_mean: np.ndarray, g_std: np.ndarray, gap_end: float, gap_start: float,
+    gmm: GMM, in_gap: np.ndarray, keep: np.ndarray, m_cov: np.ndarray, m_mean: np.ndarray, m_std: np.ndarray, n_components: int, n_demos: int,
+    shape: str, t: np.ndarray, tq: np.ndarray,
 ) -> None:
     """Fig. 8: GPR and GMR over time per dimension (the gap shaded) and in the plane, with their covariances."""
     fig, axes = plt.subplots(2, 3, figsize=(15, 8.5), gridspec_kw={"width_ratios": [1, 1, 1.1]})

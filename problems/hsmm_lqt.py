@@ -28,7 +28,7 @@ NAME = "hsmm_lqt"
 DESCRIPTION = "Fig. 12/13: HSMM on [x, dx] -> step-wise Reference with full precisions -> LQT from perturbed starts"
 
 
-def _figure_12(out_dir: Path, demos: Any, hsmm: Any, ref: Any, xs: np.ndarray, dt: float, title: str) -> None:
+def _figure_12(out_dir: Path, demos: oc.data.Demos, hsmm: oc.models.HSMM, ref: oc.Reference, xs: np.ndarray, dt: float, title: str) -> None:
     """Fig. 12: demos, states and reproductions; transitions, durations, activation, and
     the step-wise reference over time."""
     n_states, T = len(hsmm.means_), len(ref.mu)
@@ -68,7 +68,9 @@ def _figure_12(out_dir: Path, demos: Any, hsmm: Any, ref: Any, xs: np.ndarray, d
 
 
 
-def _figure_13(out_dir: Path, ref: Any, sol: Any, mean_start: np.ndarray, dt: float, tight: int, loose: int, gain_ratio: float) -> None:
+def _figure_13(
+    out_dir: Path, ref: oc.Reference, sol: oc.control.LQTSolution, mean_start: np.ndarray, dt: float, tight: int, loose: int, gain_ratio: float
+) -> None:
     """Fig. 13: the precisions as shaded areas around the step-wise reference, LQT from two starts."""
     T = len(ref.mu)
     colors = state_colors(int(ref.states.max()) + 1)

@@ -67,7 +67,7 @@ def _model(n_states: int, T: int, n_demos: int, seed: int, R: float, precision: 
     return SimpleNamespace(X=X, dt=dt, hsmm=hsmm, ref=ref, sol=sol, extent=extent)
 
 
-def _controller(plant: Any, m: SimpleNamespace, normal_stiffness: float, approach: float, settle: float) -> SimpleNamespace:
+def _controller(plant: oc.sim.MujocoPlant, m: SimpleNamespace, normal_stiffness: float, approach: float, settle: float) -> SimpleNamespace:
     """The writing plane in front of Talos, the learned impedance, the phases of the hand's
     policy, and the inverse dynamics [CoM, torso orientation] > [right hand] > [posture]."""
     robot = plant.robot
@@ -106,7 +106,7 @@ def _direction(d: np.ndarray) -> np.ndarray:
     return d * np.sign(d[np.argmax(np.abs(d))])
 
 
-def _pushes(c: SimpleNamespace, nominal: Any, snapshots: list, phases: list[int], impulse: float, push_duration: float,
+def _pushes(c: SimpleNamespace, nominal: oc.loops.LoopRun, snapshots: list[oc.loops.LoopSnapshot], phases: list[int], impulse: float, push_duration: float,
             window: float) -> list[dict[str, Any]]:  # fmt: skip
     """Stage 5: from each phase's snapshot, the same push along the lowest- and the
     highest-precision direction; the response of each against the unpushed run."""
@@ -138,7 +138,7 @@ def _ratio(trials: list[dict[str, Any]], key: str = "peak") -> tuple[float, list
     return float(np.exp(np.mean(np.log(ratios)))), ratios
 
 
-def _figure(out_dir: Path, m: SimpleNamespace, c: SimpleNamespace, nominal: Any, trials: list[dict[str, Any]], ratio: float) -> None:
+def _figure(out_dir: Path, m: SimpleNamespace, c: SimpleNamespace, nominal: oc.loops.LoopRun, trials: list[dict[str, Any]], ratio: float) -> None:
     """Fig. 12-style: the drawing under physics over the HSMM states with the pushed runs;
     the deviation after each push; the learned stiffness along the two directions."""
     fig = plt.figure(figsize=(15, 8.5))
@@ -201,7 +201,7 @@ def _figure(out_dir: Path, m: SimpleNamespace, c: SimpleNamespace, nominal: Any,
     save_figure(fig, out_dir / "hsmm_wbc.png")
 
 
-def _figure_tracking(out_dir: Path, c: SimpleNamespace, nominal: Any) -> None:
+def _figure_tracking(out_dir: Path, c: SimpleNamespace, nominal: oc.loops.LoopRun) -> None:
     """The unpushed run: hand tracking error and the largest torque over its limit, in time."""
     tr = nominal.trajectory
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
@@ -222,7 +222,7 @@ def _figure_tracking(out_dir: Path, c: SimpleNamespace, nominal: Any) -> None:
     save_figure(fig, out_dir / "tracking.png")
 
 
-def _save(out_dir: Path, nominal: Any, trials: list[dict[str, Any]], html: bool, c: SimpleNamespace) -> None:
+def _save(out_dir: Path, nominal: oc.loops.LoopRun, trials: list[dict[str, Any]], html: bool, c: SimpleNamespace) -> None:
     """trajectory.npz (the unpushed run), pushes.npz (each pushed window), talos.html."""
     nominal.trajectory.save(out_dir / "trajectory.npz")
     arrays: dict[str, Any] = {}

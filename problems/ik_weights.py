@@ -11,7 +11,7 @@ import pinocchio as pin
 
 from occtrl.ik import IK, FrameTask
 from occtrl.options import Range
-from occtrl.robots import planar_arm
+from occtrl.robots import Robot, planar_arm
 from occtrl.viz.plots import plt, save_figure
 
 NAME = "ik_weights"
@@ -22,13 +22,13 @@ Q0 = np.array([-0.4, 1.2, 1.0])  # rad
 DT = 0.05  # s per IK step
 
 
-def _points(robot: Any, q: np.ndarray) -> np.ndarray:
+def _points(robot: Robot, q: np.ndarray) -> np.ndarray:
     """Base, joints and tool in the plane, shape (n + 2, 2) (m)."""
     names = [f"link{i + 1}" for i in range(robot.model.nq)] + ["tool"]
     return np.array([[0.0, 0.0]] + [robot.frame_placement(q, n).translation[:2] for n in names])
 
 
-def _jacobian(robot: Any, q: np.ndarray, frame: str) -> np.ndarray:
+def _jacobian(robot: Robot, q: np.ndarray, frame: str) -> np.ndarray:
     """Planar (x, y) Jacobian of a frame's position, (2, nq), in the world axes."""
     pin.computeJointJacobians(robot.model, robot.data, q)
     pin.framesForwardKinematics(robot.model, robot.data, q)
@@ -36,7 +36,7 @@ def _jacobian(robot: Any, q: np.ndarray, frame: str) -> np.ndarray:
     return J[:2]
 
 
-def _run(robot: Any, tasks: list[FrameTask], joint_weight: np.ndarray | None, steps: int) -> tuple[np.ndarray, np.ndarray]:
+def _run(robot: Robot, tasks: list[FrameTask], joint_weight: np.ndarray | None, steps: int) -> tuple[np.ndarray, np.ndarray]:
     ik = IK(robot, [tasks], mode="weighted", level_weights=[1.0], joint_weight=joint_weight, damping=1e-8,
             correct_top_level=False)  # no projection onto the (only) level: the weights alone decide
     q, qs = Q0.copy(), [Q0.copy()]
@@ -47,7 +47,7 @@ def _run(robot: Any, tasks: list[FrameTask], joint_weight: np.ndarray | None, st
     return np.array(qs), first
 
 
-def _draw_arm(ax: Any, robot: Any, qs: np.ndarray, color: Any, n_snap: int = 6) -> None:
+def _draw_arm(ax: Any, robot: Robot, qs: np.ndarray, color: str, n_snap: int = 6) -> None:
     for i, k in enumerate(np.linspace(0, len(qs) - 1, n_snap).astype(int)):
         p = _points(robot, qs[k])
         a = 0.15 + 0.85 * i / (n_snap - 1)
@@ -61,7 +61,7 @@ def _draw_arm(ax: Any, robot: Any, qs: np.ndarray, color: Any, n_snap: int = 6) 
     ax.grid(alpha=0.3)
 
 
-def _joint_space_weights(robot: Any, target: np.ndarray, steps: int, gain: float, out: dict[str, Any]) -> list[tuple[str, np.ndarray]]:
+def _joint_space_weights(robot: Robot, target: np.ndarray, steps: int, gain: float, out: dict[str, Any]) -> list[tuple[str, np.ndarray]]:
     """Fig. 16 middle: one reaching task under three joint-space weights; the first step
     against the weighted right pseudoinverse. Metrics go to ``out``; returns the runs."""
     joint_cases = [("W$^q$ = diag(1, 1, 1)", np.ones(3)), ("W$^q$ = diag(0.05, 1, 1)", np.array([0.05, 1.0, 1.0])),
@@ -89,7 +89,9 @@ def _joint_space_weights(robot: Any, target: np.ndarray, steps: int, gain: float
     return joint_runs
 
 
-def _task_space_weights(robot: Any, steps: int, gain: float, out: dict[str, Any]) -> tuple[list, np.ndarray, np.ndarray, list, list]:
+def _task_space_weights(
+    robot: Robot, steps: int, gain: float, out: dict[str, Any]
+) -> tuple[list[tuple[str, np.ndarray]], np.ndarray, np.ndarray, list[float], list[float]]:
     """Fig. 16 bottom: conflicting tool and joint-3 targets under three task-space weights;
     the first step against the weighted left pseudoinverse."""
     x0 = robot.frame_placement(Q0, "tool").translation
@@ -119,7 +121,10 @@ def _task_space_weights(robot: Any, steps: int, gain: float, out: dict[str, Any]
     return task_runs, tool_t, elbow_t, tool_err, elbow_err
 
 
-def _figure(out_dir: Path, robot: Any, target: np.ndarray, joint_runs: list, task: tuple) -> None:
+def _figure(
+    out_dir: Path, robot: Robot, target: np.ndarray, joint_runs: list[tuple[str, np.ndarray]],
+    task: tuple[list[tuple[str, np.ndarray]], np.ndarray, np.ndarray, list[float], list[float]],
+) -> None:
     """Fig. 16: the arm and its variables, the joint-space and the task-space weightings."""
     task_runs, tool_t, elbow_t, tool_err, elbow_err = task
     fig = plt.figure(figsize=(14, 13))

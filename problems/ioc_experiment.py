@@ -54,7 +54,9 @@ def scale_free_error(Q: np.ndarray, Q_true: np.ndarray) -> np.ndarray:
     return np.linalg.norm(alpha * Q - Q_true, axis=(1, 2)) / np.linalg.norm(Q_true, axis=(1, 2))
 
 
-def _fit_all(system: Any, ref: oc.Reference, X: np.ndarray, bilevel: bool) -> tuple[dict[str, Any], dict[str, float], dict[str, str]]:
+def _fit_all(
+    system: oc.control.LinearSystem, ref: oc.Reference, X: np.ndarray, bilevel: bool
+) -> tuple[dict[str, oc.control.IOCResult], dict[str, float], dict[str, str]]:
     """The three estimators on demos X; their fits, times and solver statuses (a bilevel
     solve that stops early is recorded, not printed as a raw warning)."""
     fits, timing, status = {}, {}, {}
@@ -98,7 +100,7 @@ def run(
     extent = float(np.ptp(clean[:, :, :2]))
     metrics: dict[str, Any] = {"Q_true_diag": [np.diag(q).tolist() for q in Q_true]}
     table = []
-    results: dict[tuple[str, float], Any] = {}
+    results: dict[tuple[str, float], oc.control.IOCResult] = {}
     for noise in Progress(NOISE_LEVELS, "IOC noise levels"):
         X = clean + noise * extent * rng.standard_normal(clean.shape)
         fits, timing, status = _fit_all(system, ref, X, bilevel)
@@ -127,8 +129,8 @@ def _table(rows: list[tuple]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _figure(results: dict, metrics: dict, Q_true: np.ndarray, system: Any, ref: oc.Reference, clean: np.ndarray, extent: float,
-            starts: list, seed: int, bilevel: bool, T: int) -> Any:
+def _figure(results: dict[tuple[str, float], oc.control.IOCResult], metrics: dict[str, Any], Q_true: np.ndarray, system: oc.control.LinearSystem,
+            ref: oc.Reference, clean: np.ndarray, extent: float, starts: list[np.ndarray], seed: int, bilevel: bool, T: int) -> Any:
     """Recovered against true diagonal entries, error against noise (hollow markers: the
     solver did not converge), and reproductions with the recovered weights."""
     methods = [m for m in ("variability", "kkt", "bilevel") if (m, 0.0) in results]

@@ -23,6 +23,7 @@ object moves (the Reference is regenerated from the TP-GMM) and the torso is pus
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Annotated, Any
@@ -44,6 +45,7 @@ DT = 0.02  # control step, s
 HALF_WIDTH = 0.20  # half the box width: grasp points at ±HALF_WIDTH on the object's y axis, m
 PREGRASP = 0.08  # pre-grasp distance behind the grasp points, m
 A_MAX, V_MAX = 2.0, 0.6
+Pose = tuple[np.ndarray, float]  # an object pose: position (3,) in m and yaw in rad
 
 
 def rot_z(yaw: float) -> np.ndarray:
@@ -82,8 +84,9 @@ def expert_demo(system: oc.control.Integrator, start: np.ndarray, p_obj: np.ndar
 
 
 def _figure(
-    out_dir: Path, *, demos: Any, err_goal: Any, final_err: Any, hand_log: Any, pose_a: Any, pose_b: Any, recovery: Any, solve_times: Any, t_all: Any,
-    t_move: Any, t_push: Any, track: Any, u_log: Any, v_log: Any, unpushed: Any = None, title: str = "",
+    out_dir: Path, *, demos: list[np.ndarray], err_goal: np.ndarray, final_err: float, hand_log: np.ndarray, pose_a: Pose, pose_b: Pose,
+    recovery: float, solve_times: list[float], t_all: np.ndarray, t_move: int, t_push: int, track: np.ndarray, u_log: np.ndarray, v_log: np.ndarray,
+    unpushed: SimpleNamespace | None = None, title: str = "",
 ) -> None:
     """Hands in the top view, errors over time with the events, planned speeds and commands
     against their limits; the unpushed run (physical plant) dotted."""
@@ -127,7 +130,10 @@ def _figure(
     save_figure(fig, out_dir / "mpc_bimanual.png")
 
 
-def _demonstrations(*, n_demos: Any, nominal: Any, rng: Any, start: Any, start_mid: Any, steps: Any, system: Any, t_axis: Any) -> Any:
+def _demonstrations(
+    *, n_demos: int, nominal: np.ndarray, rng: np.random.Generator, start: np.ndarray, start_mid: np.ndarray, steps: int,
+    system: oc.control.Integrator, t_axis: np.ndarray,
+) -> tuple[list[np.ndarray], list[oc.models.Frames]]:
     """Expert reaches (LQT through pre-grasp points, 3 mm noise) to random object poses, with their two frames (start, object)."""
     demos, frames = [], []
     for m in range(n_demos):
@@ -139,14 +145,14 @@ def _demonstrations(*, n_demos: Any, nominal: Any, rng: Any, start: Any, start_m
     return demos, frames
 
 
-def _goal_errors(hands: np.ndarray, t: np.ndarray, t_move: float, pose_a: Any, pose_b: Any) -> np.ndarray:
+def _goal_errors(hands: np.ndarray, t: np.ndarray, t_move: float, pose_a: Pose, pose_b: Pose) -> np.ndarray:
     """Per row, the larger of the two hands' distances to the grasp points of the pose the
     object has at ``t``."""
     goal = np.where((t < t_move - 1e-9)[:, None], grasp_points(*pose_a), grasp_points(*pose_b))
     return np.linalg.norm((hands - goal).reshape(-1, 2, 3), axis=2).max(axis=1)
 
 
-def _torso_turn(robot: Any) -> Any:
+def _torso_turn(robot: oc.robots.Robot) -> Callable[[np.ndarray], np.ndarray]:
     """The kinematic push: the torso's yaw joint turned by 0.12 rad within one step."""
     torso = robot.model.joints[robot.model.getJointId("torso_1_joint")].idx_v
 
@@ -158,7 +164,7 @@ def _torso_turn(robot: Any) -> Any:
     return push
 
 
-def _kinematic(robot: Any, policy: Any, steps: int, t_push: int) -> Any:
+def _kinematic(robot: oc.robots.Robot, policy: oc.loops.MPCPolicy, steps: int, t_push: int) -> SimpleNamespace:
     """The kinematic loop: MPC -> strict IK [feet + CoM polygon] > [both hands] > [posture].
     Logs per control step k: the measured hands and their distance to the plan's next state."""
     feet = [oc.ik.FrameTask(robot, "left_foot"), oc.ik.FrameTask(robot, "right_foot")]
@@ -170,7 +176,9 @@ def _kinematic(robot: Any, policy: Any, steps: int, t_push: int) -> Any:
     return SimpleNamespace(run=run, t=run.t[:-1], hands=hand_log, plan=plan_log, v=run.reference_velocity[1:], track=track, q_end=run.q[-1])
 
 
-def _physical(robot: Any, plant: Any, policy: Any, duration: float, push: Any, stiffness: float) -> Any:
+def _physical(
+    robot: oc.robots.Robot, plant: oc.sim.MujocoPlant, policy: oc.loops.MPCPolicy, duration: float, push: oc.sim.Push | None, stiffness: float
+) -> SimpleNamespace:
     """The physical loop: MPC -> inverse dynamics [CoM, torso orientation] > [both hands] >
     [posture] -> MuJoCo. Logs per control step: the measured hands, the largest distance of a
     hand to the MPC's plan over the step (zero at the replan, which starts from the
@@ -191,7 +199,7 @@ def _physical(robot: Any, plant: Any, policy: Any, duration: float, push: Any, s
                            track=track, q_end=run.q[-1])  # fmt: skip
 
 
-def _html(out_dir: Path, *, pose_a: Any, pose_b: Any, qs: Any, dt: float, robot: Any) -> None:
+def _html(out_dir: Path, *, pose_a: Pose, pose_b: Pose, qs: np.ndarray, dt: float, robot: oc.robots.Robot) -> None:
     """The Meshcat page: Talos's motion and the grasp points before and after the object moves."""
     with oc.viz.MeshcatViewer(robot, server=False) as viewer:
         for g, nm in ((grasp_points(*pose_a), "grasp_before"), (grasp_points(*pose_b), "grasp_after")):
@@ -254,7 +262,7 @@ def run(
     pose_b = (nominal + np.array([-0.04, 0.06, -0.03]), -0.10)
     t_move, t_push = int(1.0 / DT), int(1.6 / DT)
 
-    def reference_for(pose: tuple[np.ndarray, float]) -> oc.Reference:
+    def reference_for(pose: Pose) -> oc.Reference:
         r = tpgmm.reference(frames=frames_for(start_mid, *pose), x_in=t_axis, out_dims=list(range(1, 7)), dt=DT, method="gmr")
         return r.embed(12, list(range(6)))
 
@@ -278,7 +286,9 @@ def run(
     return _outputs(out_dir, k, policy, robot, demos, pose_a, pose_b, t_move, t_push, fit_time, html, plant, unpushed)
 
 
-def _mpc_policy(system: Any, horizon: int, solver: str, plant: str, schedule: list, stiffness: float) -> Any:
+def _mpc_policy(
+    system: oc.control.Integrator, horizon: int, solver: str, plant: str, schedule: list[tuple[float, oc.Reference]], stiffness: float
+) -> oc.loops.MPCPolicy:
     """The MPC (bounded accelerations and velocities, built once) as a policy. Under physics a
     push can leave the measured velocities beyond the bounds, where the hard QP is
     infeasible: those steps are solved again with the velocity bounds soft (exact penalty)."""
@@ -290,8 +300,9 @@ def _mpc_policy(system: Any, horizon: int, solver: str, plant: str, schedule: li
                               fallback=oc.control.MPC(system, **options, soft=(1e2, 1e4)))  # fmt: skip
 
 
-def _outputs(out_dir: Path, k: Any, policy: Any, robot: Any, demos: Any, pose_a: Any, pose_b: Any, t_move: int, t_push: int, fit_time: float,
-             html: bool, plant: str, unpushed: Any = None) -> dict[str, Any]:  # fmt: skip
+def _outputs(out_dir: Path, k: SimpleNamespace, policy: oc.loops.MPCPolicy, robot: oc.robots.Robot, demos: list[np.ndarray], pose_a: Pose,
+             pose_b: Pose, t_move: int, t_push: int, fit_time: float, html: bool, plant: str,
+             unpushed: SimpleNamespace | None = None) -> dict[str, Any]:  # fmt: skip
     """Stage 4: metrics, figure, Meshcat page, arrays."""
     stage("4/4 figure and Meshcat HTML")
     res = policy.results

@@ -19,8 +19,9 @@ DESCRIPTION = "ProMP conditioned on via-points -> Reference [x, dx] with full pr
 
 
 def _figure(
-    out_dir: Path, *, T: Any, demos: Any, held_out: Any, idx: Any, mu0: Any, mu1: Any, n_basis: Any, promp: Any, q: Any, samples0: Any, samples1: Any,
-    shape: Any, var0: Any, var1: Any, via: Any, x: Any,
+    out_dir: Path, *, T: int, demos: oc.data.Demos, held_out: np.ndarray, idx: np.ndarray, mu0: np.ndarray, mu1: np.ndarray, n_basis: int,
+    promp: ProMP, q: np.ndarray, samples0: np.ndarray, samples1: np.ndarray, shape: str, var0: np.ndarray, var1: np.ndarray,
+    via: np.ndarray, x: np.ndarray,
 ) -> None:
     """The conditioned ProMP in the plane and over time, its LQT tracking, and the Reference's precision (via-points dominate)."""
     t = np.linspace(0.0, promp.duration_, T)

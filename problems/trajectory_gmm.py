@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
+import scipy.sparse as sp
 
 import occtrl as oc
 from occtrl.models import TrajectoryGMM, dynamic_operator, trajectory_from_states
@@ -20,8 +21,8 @@ DESCRIPTION = "Fig. 9: trajectory-GMM from piecewise demos; step-wise states vs 
 
 
 def _figure(
-    out_dir: Path, *, Phi_s: Any, Sig_s: Any, T: Any, Ws: Any, c3: Any, demos: Any, dt: Any, full: Any, m3: Any, n_demos: Any, n_states: Any, pieces:
-    Any, shape: Any, ss: Any, step: Any, x3: Any,
+    out_dir: Path, *, Phi_s: sp.csr_matrix, Sig_s: np.ndarray, T: int, Ws: np.ndarray, c3: np.ndarray, demos: oc.data.Demos, dt: float, full: np.ndarray,
+    m3: TrajectoryGMM, n_demos: int, n_states: int, pieces: list[np.ndarray], shape: str, ss: np.ndarray, step: np.ndarray, x3: np.ndarray,
 ) -> None:
     """Fig. 9: the piecewise demos and GMM states, step-wise against C = 3 retrieval with its covariance, and the operators involved."""
     fig = plt.figure(figsize=(15, 9))
