@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import zipfile
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -140,7 +141,7 @@ def check_spread(X: np.ndarray, name: str) -> float:
 
 
 @contextlib.contextmanager
-def open_npz(path: Any, what: str) -> Iterator[Any]:
+def open_npz(path: str | Path, what: str) -> Iterator[Any]:
     """``numpy.load`` of an ``.npz`` archive (no pickle) whose failures name the file: a
     missing, corrupt or non-archive file, or a missing key read inside the block, raise
     :class:`~occtrl.exceptions.DataFileError` with ``path`` and ``what`` it should hold."""

@@ -22,6 +22,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -207,7 +208,7 @@ class SimulationLog:
     def steps(self) -> int:
         return self.u.shape[0]
 
-    def save(self, path: Any) -> None:
+    def save(self, path: str | Path) -> None:
         """Write the arrays to ``.npz`` (no pickle)."""
         np.savez(path, x=self.x, y=self.y, u=self.u, u_applied=self.u_applied, solve_time=self.solve_time,
                  status=np.array(self.status, dtype=str), iterations=self.iterations)  # fmt: skip

@@ -520,7 +520,7 @@ class DMP(Model):
         gate = np.minimum(1.0, s / self.s_min_)
         return mean * gate[:, None], cov * (gate**2)[:, None, None]
 
-    def _rollout_covariance(self, r: DMPRollout, goal: Any, start: Any, tau: Any, order: int) -> np.ndarray:
+    def _rollout_covariance(self, r: DMPRollout, goal: np.ndarray | None, start: np.ndarray | None, tau: float | None, order: int) -> np.ndarray:
         """Covariance of the rollout propagated from the GMR forcing covariance.
 
         The forcing is modelled as ``f_t = mu_t + L_t eps`` with ``L_t L_t^T`` the GMR

@@ -69,7 +69,7 @@ def warn_caller(message: str, category: type[Warning]) -> None:
     warnings.warn(message, category, stacklevel=level)
 
 
-def check_random_state(random_state: Any) -> Any:
+def check_random_state(random_state: Any) -> int | np.random.Generator | None:
     """None, a non-negative integer seed or a ``numpy.random.Generator``."""
     if random_state is None or isinstance(random_state, np.random.Generator):
         return random_state

@@ -17,7 +17,7 @@ Layout: ``zeta_t`` is derivative-major (``[x_t (D), dx_t (D), ...]``), matching
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from math import comb
 from typing import Any
 
@@ -236,7 +236,10 @@ class TrajectoryGMM(Model):
         self.max_iter, self.tol, self.random_state = gmm.max_iter, gmm.tol, gmm.random_state
 
     @staticmethod
-    def _gmm(n_components: Any, reg: Any, init: Any, max_iter: Any, tol: Any, random_state: Any) -> GMM:
+    def _gmm(
+        n_components: int, reg: float, init: str | Mapping[str, Any] | np.ndarray, max_iter: int, tol: float,
+        random_state: int | np.random.Generator | None,
+    ) -> GMM:
         return GMM(n_components, "full", reg, init, max_iter, tol, random_state)
 
     def fit(self, demos: Any, lengths: Sequence[int] | None = None) -> TrajectoryGMM:

@@ -18,7 +18,7 @@ class CEM(Optimizer):
         **kwargs: see :class:`Optimizer`.
     """
 
-    def __init__(self, mean: np.ndarray, cov: Any, n_elite: int = 5, **kwargs: Any) -> None:
+    def __init__(self, mean: np.ndarray, cov: np.ndarray | float, n_elite: int = 5, **kwargs: Any) -> None:
         super().__init__(mean, cov, **kwargs)
         self.n_elite = check_count(n_elite, "n_elite (elites among n_samples)", 1, self.n_samples)
 

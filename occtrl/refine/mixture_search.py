@@ -35,7 +35,7 @@ class MixtureSearch(Optimizer):
     def __init__(
         self,
         mean: np.ndarray,
-        cov: Any,
+        cov: np.ndarray | float,
         eliteness: float = 10.0,
         max_components: int = 4,
         spawn_distance: float = 2.0,

@@ -30,7 +30,7 @@ class PI2(Optimizer):
 
     needs_step_costs = True
 
-    def __init__(self, mean: np.ndarray, cov: Any, eliteness: float = 10.0, activations: np.ndarray | None = None, **kwargs: Any) -> None:
+    def __init__(self, mean: np.ndarray, cov: np.ndarray | float, eliteness: float = 10.0, activations: np.ndarray | None = None, **kwargs: Any) -> None:
         super().__init__(mean, cov, **kwargs)
         self.eliteness = float(eliteness)
         self.activations = None if activations is None else np.array(activations, dtype=float)

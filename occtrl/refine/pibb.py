@@ -20,7 +20,7 @@ class PIBB(Optimizer):
         **kwargs: see :class:`Optimizer`.
     """
 
-    def __init__(self, mean: np.ndarray, cov: Any, eliteness: float = 10.0, **kwargs: Any) -> None:
+    def __init__(self, mean: np.ndarray, cov: np.ndarray | float, eliteness: float = 10.0, **kwargs: Any) -> None:
         super().__init__(mean, cov, **kwargs)
         self.eliteness = float(eliteness)
 

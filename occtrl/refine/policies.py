@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
+from ..models.dmp import DMP
+from ..models.promp import ProMP
 
 
 class _Policy:
@@ -47,7 +49,7 @@ class DMPPolicy(_Policy):
         **rollout: arguments of ``dmp.rollout`` (``T``, ``goal``, ``start``, ``tau``, ...).
     """
 
-    def __init__(self, dmp: Any, cost: Callable[[np.ndarray], np.ndarray], **rollout: Any) -> None:
+    def __init__(self, dmp: DMP, cost: Callable[[np.ndarray], np.ndarray], **rollout: Any) -> None:
         super().__init__(cost)
         self.dmp, self.rollout_args = dmp, rollout
         self.theta0 = dmp.weights.copy()
@@ -67,7 +69,7 @@ class ProMPPolicy(_Policy):
             along the demonstrated variations (minimal intervention in parameter space).
     """
 
-    def __init__(self, promp: Any, cost: Callable[[np.ndarray], np.ndarray], T: int = 200) -> None:
+    def __init__(self, promp: ProMP, cost: Callable[[np.ndarray], np.ndarray], T: int = 200) -> None:
         super().__init__(cost)
         self.promp, self.T = promp, int(T)
         self.theta0 = np.array(promp.mean_w, dtype=float).ravel()

@@ -23,7 +23,7 @@ class PoWER(Optimizer):
         **kwargs: see :class:`Optimizer`.
     """
 
-    def __init__(self, mean: np.ndarray, cov: Any, eliteness: float = 10.0, n_best: int = 10, **kwargs: Any) -> None:
+    def __init__(self, mean: np.ndarray, cov: np.ndarray | float, eliteness: float = 10.0, n_best: int = 10, **kwargs: Any) -> None:
         super().__init__(mean, cov, **kwargs)
         self.eliteness = float(eliteness)
         self.n_best = int(n_best)

@@ -32,6 +32,7 @@ import pinocchio as pin
 
 from .._validation import as_array, check_finite
 from ..exceptions import InputError, OcctrlError
+from ..robots.robot import Robot
 from .keyframes import animation_command, continuous, quaternions_xyzw
 from .scene_recorder import synchronous_commands
 from .visual_geometry import visual_model
@@ -81,7 +82,7 @@ class MeshcatViewer:
             viewer.save_html("motion.html", qs, dt=0.01)
     """
 
-    def __init__(self, robot: Any, zmq_url: str | None = None, open: bool = False, collisions: bool = False,
+    def __init__(self, robot: Robot, zmq_url: str | None = None, open: bool = False, collisions: bool = False,
                  host: str = "127.0.0.1", server: bool = True) -> None:
         import meshcat
         from pinocchio.visualize import MeshcatVisualizer

@@ -16,11 +16,11 @@ import re
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Any
 
 import pinocchio as pin
 
 from ..exceptions import DataFileError
+from ..robots.robot import Robot
 
 _MESH = re.compile(r"(<mesh\b[^>]*?\bfilename\s*=\s*)([\"'])(.*?)\2", re.S)
 _PLACEHOLDER = "solid p\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid p\n"
@@ -48,7 +48,7 @@ def resolve_uri(uri: str, urdf: Path, package_dirs: list[str]) -> str:
     return str(path if path.is_absolute() else urdf.parent / path)
 
 
-def visual_model(robot: Any) -> pin.GeometryModel:
+def visual_model(robot: Robot) -> pin.GeometryModel:
     """The visual geometry of ``robot`` (an occtrl Robot with ``urdf`` and ``package_dirs``)
     with mesh paths, not meshes; an empty model for a robot without a URDF."""
     if getattr(robot, "urdf", None) is None:
