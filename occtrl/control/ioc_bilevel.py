@@ -175,7 +175,8 @@ def _condensed_problem(
     ca: Any, system: LinearSystem, X: np.ndarray, mu: np.ndarray, seg: np.ndarray, EQ: np.ndarray, Rm: np.ndarray,
     Q_form: str, Q0: np.ndarray, theta_init: np.ndarray, lb_theta: np.ndarray, ub_theta: np.ndarray,
 ) -> _OuterProblem:  # fmt: skip
-    """The outer problem on the condensed LQT (eq. 50): the weight parameters only (MX)."""
+    """The outer problem on the condensed LQT (eq. 50): the weight parameters only (MX).
+    ``Q0`` is not needed here; both builders take the same arguments."""
     theta, coeffs = _weight_parameters(ca, ca.MX, X.shape[2], int(seg.max()) + 1, Q_form)
     f = _condensed_mismatch(ca, system, X, mu, seg, EQ, Rm, coeffs)
     return _OuterProblem(theta, coeffs, lb_theta, ub_theta, theta, theta_init, lb_theta, ub_theta, f, None)
