@@ -17,9 +17,10 @@
 
 Times are medians of ``--repeat`` interleaved runs (ours and the peer alternately), in CPU
 time of this process (``time.process_time``; BLAS runs on one thread, so it equals the wall
-time of an idle machine and is steadier than it on a shared one).
+time of an idle machine and is steadier than it on a shared one), or wall time with
+``--wall``.
 
-Usage: ``PYTHONPATH=. python scripts/bench_hmm.py [--repeat N] [--n-iter N] [--quick]``
+Usage: ``PYTHONPATH=. python scripts/bench_hmm.py [--repeat N] [--n-iter N] [--quick] [--wall]``
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from hmmlearn.hmm import GaussianHMM  # noqa: E402
 import occtrl as oc  # noqa: E402
 from occtrl.models import HMM, HSMM  # noqa: E402
 
-CPU = time.process_time
+CLOCK = time.process_time  # --wall: time.perf_counter
 TYPES = ("full", "diag", "spherical")
 N_STATES = (3, 6, 10)
 SIZES = ((5, 200), (5, 1000), (20, 1000))  # demos x samples per demo
@@ -74,7 +75,7 @@ def hmm_case(seqs: list[np.ndarray], K: int, ct: str, repeat: int, n_iter: int, 
         warnings.simplefilter("ignore")  # degenerate-data notes of either library
         a, b = ours(), peer()
         ll_ours, ll_peer = a.score(seqs), b.score(X, lengths)
-        t_ours, t_peer = _bench.interleaved(ours, peer, repeat=repeat, clock=CPU)
+        t_ours, t_peer = _bench.interleaved(ours, peer, repeat=repeat, clock=CLOCK)
     rel = abs(ll_ours - ll_peer) / abs(ll_peer)
     return (label, t_ours, t_peer, f"log-lik {ll_ours:.8g} vs {ll_peer:.8g} (rel {rel:.1e})")
 
@@ -107,7 +108,7 @@ def hsmm_fit(seqs: list[np.ndarray], K: int, n_iter: int, max_duration: int | No
 def hsmm_vs_hmm(repeat: int, K: int = 6, n_iter: int = 50) -> tuple[tuple, HSMM, list[np.ndarray]]:
     seqs = oc.data.lasa("Snake")[:5].features(order=1)
     h = hsmm_fit(seqs, K, n_iter)
-    t_hsmm, t_hmm = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: HMM(K, max_iter=n_iter, tol=0.0).fit(seqs), repeat=repeat, clock=CPU)
+    t_hsmm, t_hmm = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: HMM(K, max_iter=n_iter, tol=0.0).fit(seqs), repeat=repeat, clock=CLOCK)
     row = (f"HSMM EM Snake K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_hmm,
            f"cap {h.max_duration_} (data rule), log-lik {h.log_likelihood_history_[-1]:.2f}")  # fmt: skip
     return row, h, seqs
@@ -121,7 +122,7 @@ def cap_rule(h: HSMM, seqs: list[np.ndarray], repeat: int, K: int = 6, n_iter: i
     d_means = float(np.max(np.abs(h.means_ - full.means_) / extent))
     d_dur = float(np.max(np.abs(h.expected_durations_ - full.expected_durations_)))
     d_ll = abs(h.log_likelihood_history_[-1] - full.log_likelihood_history_[-1])
-    t_rule, t_full = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: hsmm_fit(seqs, K, n_iter, full_cap), repeat=max(3, repeat // 2), clock=CPU)
+    t_rule, t_full = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: hsmm_fit(seqs, K, n_iter, full_cap), repeat=max(3, repeat // 2), clock=CLOCK)
     note = f"vs cap {full_cap}: means {d_means:.1e} of range, durations {d_dur:.1e} steps, log-lik {d_ll:.1e}"
     return (f"HSMM EM, data cap {h.max_duration_} vs full cap {full_cap}", t_rule, t_full, note)
 
@@ -137,7 +138,7 @@ def cost_vs_T(Ts: list[int], repeat: int, K: int = 6) -> list[tuple]:
             warnings.simplefilter("ignore")
             hm.fit(seqs)
         X, lengths = np.vstack(seqs), [len(s) for s in seqs]
-        t_hs, t_hm = _bench.interleaved(lambda: hs._em_e_step(X, lengths), lambda: hm._em_e_step(X, lengths), repeat=repeat, clock=CPU)  # noqa: B023
+        t_hs, t_hm = _bench.interleaved(lambda: hs._em_e_step(X, lengths), lambda: hm._em_e_step(X, lengths), repeat=repeat, clock=CLOCK)  # noqa: B023
         rows.append((f"E-step, 5 x T = {T} samples (HSMM vs HMM)", t_hs, t_hm, f"cap {hs.max_duration_}, {1e6 * t_hs / (5 * T):.2f} us per sample"))
     return rows
 
@@ -147,15 +148,19 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--n-iter", type=int, default=50, help="EM iterations of the HMM grid")
     ap.add_argument("--quick", action="store_true", help="a corner of the HMM grid, the HSMM vs HMM row only")
+    ap.add_argument("--wall", action="store_true", help="wall time instead of this process's CPU time")
     args = ap.parse_args()
+    global CLOCK
+    CLOCK = time.perf_counter if args.wall else time.process_time
+    clock = "wall time" if args.wall else "CPU time"
     rows = hmm_grid(args.repeat, args.n_iter, args.quick)
-    _bench.table(rows, f"HMM EM vs hmmlearn (scaling), LASA, same init, {args.n_iter} it, CPU time, BLAS 1 thread")
+    _bench.table(rows, f"HMM EM vs hmmlearn (scaling), LASA, same init, {args.n_iter} it, {clock}, BLAS 1 thread")
     summary(rows)
     row, h, seqs = hsmm_vs_hmm(args.repeat)
     rows = [row] + ([] if args.quick else [cap_rule(h, seqs, args.repeat)])
-    _bench.table(rows, "HSMM EM vs our HMM EM (LASA Snake, 5 x 1000 samples); BLAS 1 thread")
+    _bench.table(rows, f"HSMM EM vs our HMM EM (LASA Snake, 5 x 1000 samples), {clock}, BLAS 1 thread")
     if not args.quick:
-        _bench.table(cost_vs_T([100, 300, 1000, 3000, 10000], args.repeat), "Cost against T: one E-step, HSMM (ours) vs HMM (ours), CPU time")
+        _bench.table(cost_vs_T([100, 300, 1000, 3000, 10000], args.repeat), f"Cost against T: one E-step, HSMM (ours) vs HMM (ours), {clock}")
 
 
 if __name__ == "__main__":
