@@ -129,3 +129,21 @@ def test_daqp_native_hierarchy_matches_reference_and_keeps_hard_rows():
     exact = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp"), damping=1e-12)
     # level 0 is infeasible within the bounds: DAQP freezes an approximate slack (documented)
     assert exact.residuals[0] - 1e-9 <= res.residuals[0] <= 1.01 * exact.residuals[0]
+
+
+@pytest.mark.parametrize("pinned_first", [True, False])
+def test_metric_modified_in_place_is_not_served_from_the_cache(pinned_first):
+    """The Hessian cache is keyed on the metric's values: a metric array changed in place
+    between two solves gives the answer of a fresh workspace (oracle), not the old one."""
+    rng = np.random.default_rng(21)
+    n = 6
+    levels = random_levels(rng, n, [(2, 0), (2, 0)])  # the last level leaves 2 free directions
+    hard = HardConstraints.bounds(-10 * np.ones(n), 10 * np.ones(n))
+    metric = np.eye(n)
+    ws = HierarchyWorkspace("daqp", pinned_first=pinned_first)
+    first = solve_hierarchy(levels, hard, ws, damping=1e-2, metric=metric)
+    metric[...] = np.diag(np.linspace(0.1, 10.0, n))  # in place: same id, new values
+    again = solve_hierarchy(levels, hard, ws, damping=1e-2, metric=metric)
+    fresh = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=pinned_first), damping=1e-2, metric=metric.copy())
+    assert np.abs(first.x - fresh.x).max() > 1e-3  # the metric matters here
+    np.testing.assert_allclose(again.x, fresh.x, atol=1e-9)

@@ -156,8 +156,9 @@ class HierarchyWorkspace:
 
 def _fill_cost(qp: _LevelQP, lv: LevelRows, n: int, mu: float, metric: np.ndarray) -> None:
     """``H = A'A + mu M`` and ``g = -A'b`` of a level (x block only); H is recomputed only
-    when A, mu or M changed (a constant posture level: the same H every step)."""
-    key = (lv.A.tobytes() if lv.A_version is None else lv.A_version, mu, id(metric))
+    when A, mu or M changed (a constant posture level: the same H every step). The key
+    holds M's values, not its id: a metric changed in place is a new metric."""
+    key = (lv.A.tobytes() if lv.A_version is None else lv.A_version, mu, metric.tobytes())
     if key != qp.cost_key:
         np.matmul(lv.A.T, lv.A, out=qp.H[:n, :n])
         qp.H[:n, :n] += mu * metric
