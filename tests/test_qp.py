@@ -123,6 +123,8 @@ def test_infeasible_is_reported_within_the_iteration_bound(name):
     p = infeasible_mpc_qp()
     r = make_solver(name, p, max_iter=500).solve()
     assert r.status in ("infeasible", "max_iter"), (name, r.status)
+    if name in ("daqp", "osqp", "proxqp"):  # (ProxQP: by the Farkas certificate of its iterate)
+        assert r.status == "infeasible", (name, r.status, r.raw_status)
     if name == "proxqp":  # outer iterations bounded by max_iter, inner ones by max_iter_in (200)
         assert r.iterations <= 500 * 200
     elif r.iterations >= 0:
@@ -235,3 +237,45 @@ def test_no_import_cycle_in_the_package():
     for m in graph:
         if m not in state:
             visit(m, [m])
+
+
+def small_infeasible_qps():
+    """Infeasible by rows against bounds, by equalities against bounds, by inconsistent
+    equalities, by two-sided rows against each other."""
+    n, eye = 3, np.eye(3)
+    return {
+        "rows_vs_bounds": QPProblem(eye, np.zeros(n), C=np.array([[1.0, 1.0, 0.0]]), l=np.ones(1), ub=0.4 * np.ones(n)),
+        "equality_vs_bounds": QPProblem(eye, np.ones(n), A=np.ones((1, n)), b=[2.0], lb=-np.ones(n), ub=0.5 * np.ones(n)),
+        "inconsistent_equalities": QPProblem(eye, np.zeros(n), A=np.array([[1.0, 0, 0], [1.0, 0, 0]]), b=[0.0, 1.0]),
+        "rows_vs_rows": QPProblem(eye, np.zeros(n), C=np.array([[1.0, 0, 0], [-1.0, 0, 0]]), l=[1.0, -0.5], u=[np.inf, np.inf],
+                                  lb=-np.ones(n), ub=np.ones(n)),
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(small_infeasible_qps()))
+@pytest.mark.parametrize("name", ["daqp", "osqp", "proxqp"])
+def test_infeasible_qps_report_infeasible_within_the_bounds(name, case):
+    p = small_infeasible_qps()[case]
+    r = make_solver(name, p, max_iter=1000).solve()
+    assert r.status == "infeasible", (name, case, r.status, r.raw_status)
+    assert r.iterations <= (1000 * 200 if name == "proxqp" else 1000)  # (ProxQP: inner iterations)
+    assert not r.usable
+
+
+def test_proxqp_continues_across_chunks_and_stops_at_the_time_bound(monkeypatch):
+    """ProxQP's solve in chunks of one outer iteration gives the one-chunk answer (DAQP's),
+    and a time bound below one chunk stops it as "time_limit" after the first chunk."""
+    import occtrl.qp.backends.proxqp_solver as proxqp_module
+
+    rng = np.random.default_rng(1)
+    n, m = 50, 80
+    U, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    p = QPProblem((U * np.logspace(0, -8, n)) @ U.T, 100 * rng.standard_normal(n), C=rng.standard_normal((m, n)), l=-np.ones(m),
+                  u=np.ones(m), lb=-5 * np.ones(n), ub=5 * np.ones(n))  # fmt: skip
+    ref = make_solver("daqp", p).solve()
+    monkeypatch.setattr(proxqp_module, "CHUNK", 1)
+    r = make_solver("proxqp", p).solve()
+    assert r.status == "solved" and ref.status == "solved"
+    np.testing.assert_allclose(r.x, ref.x, atol=1e-6)
+    stopped = make_solver("proxqp", p, time_limit=1e-9).solve()
+    assert stopped.status == "time_limit" and stopped.iterations < r.iterations

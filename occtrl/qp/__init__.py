@@ -34,7 +34,8 @@ A solver is set up once for a structure and solved many times::
     solver.reset()                             # next solve cold
 
 Every solve is bounded: ``max_iter`` always, ``time_limit`` (default :data:`TIME_LIMIT` s)
-where the solver has one (all but ProxQP, bounded by its outer and inner iterations).
+the solver's own or, for ProxQP, checked between chunks of iterations; a solve stopped by a
+bound reports ``infeasible`` when its iterate carries a Farkas certificate.
 ``solver_class(name).dense`` says whether a solver wants dense matrices;
 :func:`solve_qp` is the one-shot call; :func:`solver_names` lists the names.
 

@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..exceptions import InputError
+from .infeasibility import certifies_infeasible
 from .problem import QPProblem, primal_violation
 from .result import STATUSES, QPResult, frozen
 
@@ -41,14 +42,15 @@ class QPSolver(abc.ABC):
     in time (``time_limit``); its answer is checked: a result the solver calls optimal
     whose primal residual exceeds ``feasibility_tol`` (relative to the size of x and its rows)
     is reported ``"inaccurate"``, beyond ``sqrt(feasibility_tol)`` (or a non-finite x)
-    ``"failed"`` (qrqp has claimed success 0.24 away from its rows).
+    ``"failed"`` (qrqp has claimed success 0.24 away from its rows); a solve stopped by a
+    bound whose iterate carries a Farkas certificate of infeasibility is ``"infeasible"``.
 
     Args:
         problem: the structure and the first values.
         warm_start: continue from the previous solve when no start is given.
         max_iter: iteration bound (the backend's own default when None).
         time_limit: time bound per solve in seconds (:data:`TIME_LIMIT`; ``math.inf`` for
-            none); solvers without one (ProxQP) are bounded by iterations only.
+            none): the solver's own, or (ProxQP) checked between chunks of iterations.
         feasibility_tol: primal residual above which an "optimal" answer is not trusted,
             relative: ``feasibility_tol * (1 + max(|x|, |A x|, |C x|))``.
         options: settings passed to the solver, in its own names (they override ours).
@@ -218,6 +220,8 @@ class QPSolver(abc.ABC):
         self._changed.clear()
         if status == "max_iter" and elapsed >= self.time_limit:
             status = "time_limit"
+        if status in ("max_iter", "time_limit") and certifies_infeasible(x, self._A, self._b, self._C, self._l, self._u, self._lb, self._ub):
+            status = "infeasible"  # stopped by a bound where a Farkas certificate says why
         r, size = self._violation_and_size(x)
         if status in ("solved", "inaccurate"):
             scale = 1.0 + size

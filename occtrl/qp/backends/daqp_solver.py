@@ -97,7 +97,7 @@ class DaqpSolver(QPSolver):
             self._ready = flag >= 0
             if not self._ready:
                 nan = np.full(n, np.nan)
-                return nan, np.zeros(me), np.zeros(self.n_in), np.zeros(n), "failed", f"setup exitflag {flag}", 0
+                return nan, np.zeros(me), np.zeros(self.n_in), np.zeros(n), self._setup_status(), f"setup exitflag {flag}", 0
         elif ch or not self.warm_start or self._cold:
             kw = {}
             if "P" in ch:
@@ -115,6 +115,16 @@ class DaqpSolver(QPSolver):
                 self._model.update(**kw)
         x, _, flag, info = self._model.solve()
         return self._out(x, flag, info)
+
+    def _setup_status(self) -> str:
+        """``"infeasible"`` when a failed setup has inconsistent equalities (their least-squares
+        residual r, with ``A'r = 0`` and ``b'r = |r|² > 0``, is a Farkas certificate), else
+        ``"failed"`` (DAQP rejects dependent ones too)."""
+        if not self.n_eq:
+            return "failed"
+        A, b = self._A, self._b
+        r = b - A @ np.linalg.lstsq(A, b, rcond=None)[0]
+        return "infeasible" if float(np.abs(r).max()) > self.feasibility_tol * (1.0 + float(np.abs(b).max())) else "failed"
 
     def _out(self, x, flag, info):
         n, me = self.n, self.n_eq
