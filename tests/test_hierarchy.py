@@ -147,3 +147,63 @@ def test_metric_modified_in_place_is_not_served_from_the_cache(pinned_first):
     fresh = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=pinned_first), damping=1e-2, metric=metric.copy())
     assert np.abs(first.x - fresh.x).max() > 1e-3  # the metric matters here
     np.testing.assert_allclose(again.x, fresh.x, atol=1e-9)
+
+
+def degenerate_vertex(seed, n, m, r0):
+    """``m`` hard rows through one vertex p (a cone around d: far more rows than variables
+    active there), level 0 pulling through p along d (relaxed, optimum at the vertex or on a
+    degenerate face of it), level 1 pulling elsewhere, level 2 a posture."""
+    rng = np.random.default_rng(seed)
+    p, d = rng.standard_normal(n), rng.standard_normal(n)
+    d /= np.linalg.norm(d)
+    a = 0.5 * rng.standard_normal((m, n))
+    a += np.outer(1.0 - a @ d, d)  # a_i'd = 1: -d points into the cone (a feasible interior)
+    a /= np.linalg.norm(a, axis=1)[:, None]
+    hard = HardConstraints(n, C=a, l=np.full(m, -np.inf), u=a @ p)
+    A0, A1 = rng.standard_normal((r0, n)), rng.standard_normal((2, n))
+    none = (np.zeros((0, n)), np.zeros(0))
+    levels = [LevelRows(A0, A0 @ (p + 3 * d), *none), LevelRows(A1, A1 @ (p + 3 * rng.standard_normal(n)), *none),
+              LevelRows(np.eye(n), np.zeros(n), *none)]  # fmt: skip
+    return levels, hard
+
+
+def damped_cost(lv, y, damping):
+    return level_cost(lv, y) + 0.5 * damping * float(y @ y)
+
+
+def slsqp_level_residual(lv, hard, damping, x0, A=None, b=None):
+    """Level ``lv``'s residual at the least damped cost over the hard rows (and ``A x = b``),
+    by SLSQP from x0 and from 0 (scipy's sequential quadratic programming: another algorithm
+    than the hierarchy's dual active set)."""
+    from scipy.optimize import minimize
+
+    cons = [{"type": "ineq", "fun": lambda y: hard.u - hard.C @ y, "jac": lambda y: -hard.C}]
+    if A is not None:
+        cons.append({"type": "eq", "fun": lambda y: A @ y - b, "jac": lambda y: A})
+    best, residual = np.inf, np.nan
+    for y0 in (x0, np.zeros_like(x0)):
+        sol = minimize(lambda y: damped_cost(lv, y, damping), y0, jac=lambda y: lv.A.T @ (lv.A @ y - lv.b) + damping * y,
+                       constraints=cons, method="SLSQP", options={"ftol": 1e-15, "maxiter": 2000})  # fmt: skip
+        ok = hard.violation(sol.x) < 1e-9 and (A is None or np.abs(A @ sol.x - b).max() < 1e-9)
+        if ok and damped_cost(lv, sol.x, damping) < best:
+            best, residual = damped_cost(lv, sol.x, damping), lv.residual(sol.x)
+    return residual
+
+
+@pytest.mark.parametrize("n,m,r0", [(6, 30, 2), (10, 60, 4)])
+def test_degenerate_vertices_are_never_falsely_infeasible_and_stay_strict(n, m, r0):
+    """At a vertex where many more hard rows are active than there are variables, a lower
+    level's QP (its pins plus the hard rows admit the higher level's answer) is solved, never
+    declared infeasible (the dual active set alone: 6-9 of these 30 "failed"); the final x
+    keeps the hard rows, level 0's least residual and, with level 0's rows where x has them,
+    level 1's (SLSQP, another algorithm)."""
+    mu = 1e-9
+    for seed in range(30):
+        levels, hard = degenerate_vertex(seed, n, m, r0)
+        res = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", options={"primal_tol": 1e-8}, pinned_first=False), damping=mu)
+        assert res.status == "solved", (seed, res.status)
+        assert hard.violation(res.x) < 1e-9
+        best0 = slsqp_level_residual(levels[0], hard, mu, res.x)
+        best1 = slsqp_level_residual(levels[1], hard, mu, res.x, levels[0].A, levels[0].A @ res.x)
+        assert res.residuals[0] == pytest.approx(best0, rel=1e-6, abs=1e-7), seed
+        assert res.residuals[1] == pytest.approx(best1, rel=1e-6, abs=1e-7), seed

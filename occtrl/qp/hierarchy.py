@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .active_face import solve_on_active_face, strong_rows
 from .equality_box_qp import EqualityBoxQP
 from .hard_constraints import HardConstraints
 from .level_rows import LevelRows, StackedRows
@@ -294,8 +295,63 @@ def _solve_frozen(qp: _LevelQP, n: int, x_prev: np.ndarray, ws: HierarchyWorkspa
     return x
 
 
+def _pin_higher_levels(qp: _LevelQP, prev: _LevelQP, lp: LevelRows, hard: HardConstraints, n: int, x: np.ndarray,
+                       w: np.ndarray, me_h: int, mi_h: int, m_hi: int, n_in_prev: int) -> None:  # fmt: skip
+    """Level k's rows of the higher levels: those of level k-1's QP plus level k-1 itself,
+    every one of them (hard rows included) admitting the latest answer x exactly."""
+    pme, pmh = prev.A.shape[0], prev.C.shape[0] - n_in_prev
+    qp.A[:pme, :n] = prev.A[:, :n]
+    qp.b[:pme] = prev.b
+    qp.C[:pmh, :n] = prev.C[:pmh, :n]
+    qp.l[:pmh] = prev.l[:pmh]
+    qp.u[:pmh] = prev.u[:pmh]
+    qp.lb[:n], qp.ub[:n] = prev.lb[:n], prev.ub[:n]
+    qp.A[pme:, :n] = lp.A
+    qp.C[pmh:m_hi, :n] = lp.G
+    qp.u[pmh:m_hi] = lp.h + w
+    # the pins at the latest answer: exactly consistent (each level moves the earlier pins
+    # by its solver tolerance only, and active-set solvers reject pins that are
+    # inconsistent by 1e-10 when bounds are active); the hard rows widened by what x misses
+    # them by (the solver's tolerance), so that x is a feasible point of this level
+    np.matmul(qp.A[me_h:, :n], x, out=qp.b[me_h:])
+    np.maximum(qp.u[mi_h:m_hi], qp.C[mi_h:m_hi, :n] @ x, out=qp.u[mi_h:m_hi])
+    if mi_h:
+        Cx = hard.C @ x
+        np.minimum(hard.l, Cx, out=qp.l[:mi_h])
+        np.maximum(hard.u, Cx, out=qp.u[:mi_h])
+
+
+def _solve_level(qp: _LevelQP, lv: LevelRows, hard: HardConstraints, n: int, k: int, x: np.ndarray, strong: tuple,
+                 ws: HierarchyWorkspace) -> tuple[np.ndarray | None, np.ndarray, np.ndarray, str, int]:  # fmt: skip
+    """One level's QP: the box QP, else the solver, else (k > 0: a degenerate vertex) on the
+    face of the higher levels' optimal set (:func:`~occtrl.qp.active_face.solve_on_active_face`),
+    else with the active bounds frozen. Returns (x and slacks or None, row multipliers,
+    bound multipliers, solver status, iterations)."""
+    nx, mi = qp.H.shape[0], qp.C.shape[0]
+    zc, zb = np.zeros(mi), np.zeros(nx)
+    sol = _box_level(qp, hard, n, ws, ("cascade", k))
+    if sol is not None:
+        return (np.concatenate([sol, np.zeros(lv.n_in)]) if lv.n_in else sol), zc, zb, "solved", ws.box_iterations
+    res = qp.solve(ws)
+    iters, status = max(res.iterations, 0), res.status
+    if res.usable:
+        return res.x, res.z, res.z_box, status, iters
+    if not k:
+        return None, zc, zb, status, iters
+    strong_c, strong_b = strong
+    x_bar = np.concatenate([x, np.maximum(lv.G @ x - lv.h, 0.0)])  # the slacks that make x feasible
+    face = solve_on_active_face(qp.problem(), x_bar, np.r_[strong_c, np.zeros(lv.n_in, bool)],
+                                np.r_[strong_b, np.zeros(lv.n_in, bool)], ws)  # fmt: skip
+    if face is not None:
+        return face[0], face[1], face[2], "solved", iters
+    frozen = _solve_frozen(qp, n, x, ws)
+    return frozen, zc, zb, status if frozen is None else "solved", iters
+
+
 def _cascade(levels, hard, n, damping, metric, ws, slack_tol) -> tuple[np.ndarray, list[bool], str, int]:
-    """One QP per level; returns x, relaxed flags, status, iterations."""
+    """One QP per level; returns x, relaxed flags, status, iterations. The rows each level
+    held with a positive multiplier (``strong``) are carried down: a lower level whose QP
+    fails at a degenerate vertex is solved on their face."""
     x = np.zeros(n)
     relaxed: list[bool] = []
     status, iters = "solved", 0
@@ -303,50 +359,32 @@ def _cascade(levels, hard, n, damping, metric, ws, slack_tol) -> tuple[np.ndarra
     me, m_hi = me_h, mi_h  # rows of the hard constraints and of the higher levels so far
     prev: _LevelQP | None = None
     w = np.zeros(0)
+    strong = (np.zeros(mi_h, bool), np.zeros(n, bool))
     for k, lv in enumerate(levels):
         qp = ws.level(("cascade", k), n, lv.n_in, me, m_hi + lv.n_in)
-        _fill_cost(qp, lv, n, damping + lv.damping, metric)
+        mu = damping + lv.damping
+        _fill_cost(qp, lv, n, mu, metric)
         if prev is None:
             _fill_hard(qp, hard, n)
-        else:  # the higher levels' rows: those of level k-1's QP plus level k-1 itself
-            pme, pmh = prev.A.shape[0], prev.C.shape[0] - levels[k - 1].n_in
-            qp.A[:pme, :n] = prev.A[:, :n]
-            qp.b[:pme] = prev.b
-            qp.C[:pmh, :n] = prev.C[:pmh, :n]
-            qp.l[:pmh] = prev.l[:pmh]
-            qp.u[:pmh] = prev.u[:pmh]
-            qp.lb[:n], qp.ub[:n] = prev.lb[:n], prev.ub[:n]
-            lp = levels[k - 1]
-            qp.A[pme:, :n] = lp.A
-            qp.C[pmh:m_hi, :n] = lp.G
-            qp.u[pmh:m_hi] = lp.h + w
-            # the pins at the latest answer: exactly consistent (each level moves the earlier
-            # pins by its solver tolerance only, and active-set solvers reject pins that are
-            # inconsistent by 1e-10 when bounds are active)
-            np.matmul(qp.A[me_h:, :n], x, out=qp.b[me_h:])
-            np.maximum(qp.u[mi_h:m_hi], qp.C[mi_h:m_hi, :n] @ x, out=qp.u[mi_h:m_hi])
+        else:
+            _pin_higher_levels(qp, prev, levels[k - 1], hard, n, x, w, me_h, mi_h, m_hi, levels[k - 1].n_in)
         qp.C[m_hi:, :n] = lv.G
         qp.u[m_hi:] = lv.h
-        sol = _box_level(qp, hard, n, ws, ("cascade", k))
-        if sol is not None:
-            iters += ws.box_iterations
-            sol = np.concatenate([sol, np.zeros(lv.n_in)]) if lv.n_in else sol
-        else:
-            res = qp.solve(ws)
-            iters += max(res.iterations, 0)
-            sol = res.x if res.usable else None
-            if res.status == "inaccurate" and status == "solved":
-                status = "inaccurate"
-        if sol is None and k:  # degenerate level (pinned rows + active bounds): frozen retry
-            sol = _solve_frozen(qp, n, x, ws)
+        sol, zc, zb, st, it = _solve_level(qp, lv, hard, n, k, x, strong, ws)
+        iters += it
+        if st == "inaccurate" and status == "solved":
+            status = "inaccurate"
         if sol is None:
-            if k == 0 and res.status == "infeasible":
+            if k == 0 and st == "infeasible":
                 return x, relaxed + [False] * (len(levels) - k), "infeasible", iters
             status = "failed"  # never pass NaN down: keep what the higher levels achieved
             sol = np.concatenate([x, np.zeros(lv.n_in)])
         # pin the next levels to a point exactly within the bounds (solver tolerance may
         # leave it 1e-9 outside, which ALM/ADMM solvers then report as infeasible)
         x = np.minimum(np.maximum(sol[:n], hard.lb), hard.ub)
+        at_bound = (x <= hard.lb) | (x >= hard.ub)
+        strong = (np.r_[strong[0], np.zeros(lv.n_in, bool)] | strong_rows(zc, mu, x),
+                  strong[1] | strong_rows(zb[:n], mu, x) | (at_bound if not zb.any() else False))  # fmt: skip
         w = np.maximum(lv.G @ x - lv.h, 0.0)
         relaxed.append(bool(w.max(initial=0.0) > slack_tol))
         me += lv.n_eq
