@@ -194,7 +194,7 @@ def slsqp_level_residual(lv, hard, damping, x0, A=None, b=None):
 def test_degenerate_vertices_are_never_falsely_infeasible_and_stay_strict(n, m, r0):
     """At a vertex where many more hard rows are active than there are variables, a lower
     level's QP (its pins plus the hard rows admit the higher level's answer) is solved, never
-    declared infeasible (the dual active set alone: 6-9 of these 30 "failed"); the final x
+    declared infeasible or failed (without the face and proximal retries: 7 and 6 of these 30); the final x
     keeps the hard rows, level 0's least residual and, with level 0's rows where x has them,
     level 1's (SLSQP, another algorithm)."""
     mu = 1e-9

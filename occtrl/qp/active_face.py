@@ -21,6 +21,7 @@ import numpy as np
 
 from .problem import QPProblem
 from .registry import make_solver
+from .result import QPResult
 
 if TYPE_CHECKING:
     from .hierarchy import HierarchyWorkspace
@@ -48,6 +49,12 @@ def _nullspace(E: np.ndarray, nx: int) -> np.ndarray:
     _, s, Vt = np.linalg.svd(E, full_matrices=True)
     rank = int(np.sum(s > 1e-9 * max(1.0, s.max(initial=0.0))))
     return Vt[rank:].T
+
+
+def solve_proximal(problem: QPProblem, ws: HierarchyWorkspace) -> QPResult:
+    """``problem`` solved cold by the workspace's solver, DAQP with :data:`PROXIMAL`."""
+    options = {**PROXIMAL, **ws.options} if ws.solver == "daqp" else ws.options
+    return make_solver(ws.solver, problem, warm_start=False, max_iter=ws.max_iter, time_limit=ws.time_limit, options=options).solve()
 
 
 def solve_on_active_face(problem: QPProblem, x_bar: np.ndarray, strong_c: np.ndarray, strong_b: np.ndarray,
@@ -81,8 +88,7 @@ def solve_on_active_face(problem: QPProblem, x_bar: np.ndarray, strong_c: np.nda
     hi = np.r_[u - C @ x_bar, ub[bounded] - x_bar[bounded]]
     keep = np.flatnonzero((np.linalg.norm(M, axis=1) > CONSTANT_ROW) & ~np.r_[strong_c, np.zeros(bounded.size, bool)])
     sub = QPProblem(N.T @ H @ N, N.T @ (g + H @ x_bar), C=M[keep], l=np.minimum(lo[keep], 0.0), u=np.maximum(hi[keep], 0.0))
-    options = {**PROXIMAL, **ws.options} if ws.solver == "daqp" else ws.options
-    res = make_solver(ws.solver, sub, warm_start=False, max_iter=ws.max_iter, time_limit=ws.time_limit, options=options).solve()
+    res = solve_proximal(sub, ws)
     if not res.usable:
         return None
     z_all = np.zeros(mi + bounded.size)

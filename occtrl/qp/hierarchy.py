@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .active_face import solve_on_active_face, strong_rows
+from .active_face import solve_on_active_face, solve_proximal, strong_rows
 from .equality_box_qp import EqualityBoxQP
 from .hard_constraints import HardConstraints
 from .level_rows import LevelRows, StackedRows
@@ -323,9 +323,9 @@ def _pin_higher_levels(qp: _LevelQP, prev: _LevelQP, lp: LevelRows, hard: HardCo
 
 def _solve_level(qp: _LevelQP, lv: LevelRows, hard: HardConstraints, n: int, k: int, x: np.ndarray, strong: tuple,
                  ws: HierarchyWorkspace) -> tuple[np.ndarray | None, np.ndarray, np.ndarray, str, int]:  # fmt: skip
-    """One level's QP: the box QP, else the solver, else (k > 0: a degenerate vertex) on the
-    face of the higher levels' optimal set (:func:`~occtrl.qp.active_face.solve_on_active_face`),
-    else with the active bounds frozen. Returns (x and slacks or None, row multipliers,
+    """One level's QP: the box QP, else the solver, else (a degenerate vertex) for k = 0 by
+    DAQP's proximal iterations, for k > 0 on the face of the higher levels' optimal set
+    (:func:`~occtrl.qp.active_face.solve_on_active_face`), else with the active bounds frozen. Returns (x and slacks or None, row multipliers,
     bound multipliers, solver status, iterations)."""
     nx, mi = qp.H.shape[0], qp.C.shape[0]
     zc, zb = np.zeros(mi), np.zeros(nx)
@@ -336,8 +336,10 @@ def _solve_level(qp: _LevelQP, lv: LevelRows, hard: HardConstraints, n: int, k: 
     iters, status = max(res.iterations, 0), res.status
     if res.usable:
         return res.x, res.z, res.z_box, status, iters
-    if not k:
-        return None, zc, zb, status, iters
+    if not k:  # the top level: the dual active set fails on ill-conditioned degenerate QPs
+        res = solve_proximal(qp.problem(), ws) if ws.solver == "daqp" else res
+        iters += max(res.iterations, 0)
+        return (res.x, res.z, res.z_box, res.status, iters) if res.usable else (None, zc, zb, res.status, iters)
     strong_c, strong_b = strong
     x_bar = np.concatenate([x, np.maximum(lv.G @ x - lv.h, 0.0)])  # the slacks that make x feasible
     face = solve_on_active_face(qp.problem(), x_bar, np.r_[strong_c, np.zeros(lv.n_in, bool)],
