@@ -20,6 +20,7 @@ from ..exceptions import InputError, UnknownNameError
 from ..ik.ik_workspace import solver_options as ik_solver_options
 from ..ik.limits import JointPositionLimit, JointVelocityLimit
 from ..qp.hierarchy import HierarchyResult, HierarchyWorkspace, solve_hierarchy
+from ..robots.joint_friction import JointFriction
 from ..robots.robot import Robot
 from .acceleration_task import AccelerationTask
 from .dynamics_state import DynamicsState
@@ -121,7 +122,8 @@ class InverseDynamics:
         joint_friction: add the URDF's joint damping ``D v`` and Coulomb friction
             ``F tanh(v / friction_velocity)`` (``<dynamics damping friction>``, which MuJoCo's
             plant applies too; F capped at :data:`COULOMB_SHARE` of the effort) to the
-            nonlinear effects h. Measured on the MuJoCo Talos: a hand tracking a 5 cm circle
+            nonlinear effects h: :attr:`friction`, the
+            :class:`~occtrl.robots.JointFriction` that the physical loop uses too. Measured on the MuJoCo Talos: a hand tracking a 5 cm circle
             at 0.5 Hz (K_p = 400) errs by 5.4 mm RMS without, 3.6 mm with the damping only,
             1.0 mm with both.
         friction_velocity: rad/s (> 0) over which the Coulomb friction is smoothed: its
@@ -191,11 +193,11 @@ class InverseDynamics:
         self.effort_limit = effort
         self._neg_effort = -effort
         self.joint_friction, self.friction_velocity = bool(joint_friction), float(friction_velocity)
-        self._viscous = np.array(robot.model.damping[6:], dtype=float)
         # the Coulomb term at most half the effort: a joint whose friction is as large as its
         # actuator (Talos's grippers: 1 N m each) keeps authority for its tasks (else the hard
         # rows of such a joint cannot hold and the step relaxes them, measured)
-        self._coulomb = np.minimum(np.array(robot.model.friction[6:], dtype=float), COULOMB_SHARE * self.effort_limit)
+        self.friction = JointFriction(robot, lookahead=0.0, band=self.friction_velocity, saturation="tanh",
+                                      coulomb_limit=COULOMB_SHARE * self.effort_limit)  # fmt: skip
         self._position_limit, self._velocity_limit = JointPositionLimit(robot), JointVelocityLimit(robot)
         lo, hi = self._position_limit.idx_v, np.flatnonzero(np.isfinite(robot.velocity_limit))
         self._limited = np.union1d(lo, hi)
@@ -254,8 +256,7 @@ class InverseDynamics:
         d.M = st.M
         d.h[:] = st.h
         if self.joint_friction:
-            va = st.v[6:]
-            d.h[6:] += self._viscous * va + self._coulomb * np.tanh(va / self.friction_velocity)
+            d.h[6:] += self.friction.torque(st.v)
         r = 0
         for i, (c, fid) in enumerate(zip(self.contacts, self._contact_ids)):
             if not self.active[i]:

@@ -33,8 +33,8 @@ Example::
     tracking_rms(run), run.trajectory.fell
 """
 
+from ..robots.joint_friction import JointFriction
 from .frame_points import FramePoints
-from .joint_friction import JointFriction
 from .kinematic_loop import KinematicLoop
 from .learned_impedance import LearnedImpedance
 from .loop_run import LoopRun

@@ -9,9 +9,9 @@ import numpy as np
 
 from ..exceptions import InputError
 from ..inverse_dynamics import AccelerationTask, InverseDynamics
+from ..robots.joint_friction import JointFriction
 from ..sim import MujocoPlant, PlantSnapshot, Push, run
 from .frame_points import FramePoints
-from .joint_friction import JointFriction
 from .kinematic_loop import driven_levels, position_frames
 from .loop_run import LoopRun
 from .task_policy import TaskPolicy

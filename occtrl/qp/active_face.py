@@ -15,7 +15,7 @@ programming: fast online humanoid-robot motion generation", IJRR 33(7)).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -23,8 +23,14 @@ from .problem import QPProblem
 from .registry import make_solver
 from .result import QPResult
 
-if TYPE_CHECKING:
-    from .hierarchy import HierarchyWorkspace
+
+class SolverSettings(Protocol):
+    """What the reduced QPs are solved with (a :class:`~occtrl.qp.HierarchyWorkspace`)."""
+
+    solver: str
+    options: dict[str, Any]
+    max_iter: int | None
+    time_limit: float
 
 #: DAQP's proximal-point iterations on the reduced QP: its Hessian has curvature only from the
 #: damping (1e-9-1e-6) in the directions the level's rows leave free, and the dual active set
@@ -51,14 +57,14 @@ def _nullspace(E: np.ndarray, nx: int) -> np.ndarray:
     return Vt[rank:].T
 
 
-def solve_proximal(problem: QPProblem, ws: HierarchyWorkspace) -> QPResult:
+def solve_proximal(problem: QPProblem, ws: SolverSettings) -> QPResult:
     """``problem`` solved cold by the workspace's solver, DAQP with :data:`PROXIMAL`."""
     options = {**PROXIMAL, **ws.options} if ws.solver == "daqp" else ws.options
     return make_solver(ws.solver, problem, warm_start=False, max_iter=ws.max_iter, time_limit=ws.time_limit, options=options).solve()
 
 
 def solve_on_active_face(problem: QPProblem, x_bar: np.ndarray, strong_c: np.ndarray, strong_b: np.ndarray,
-                         ws: HierarchyWorkspace) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:  # fmt: skip
+                         ws: SolverSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:  # fmt: skip
     """A level's QP restricted to the face through ``x_bar`` where the equality rows, the
     rows ``strong_c`` and the bounds ``strong_b`` keep their values at ``x_bar``.
 
