@@ -10,7 +10,7 @@ from test_inverse_dynamics import equations_of_motion
 
 from occtrl.ik import ComTask, FrameTask, PostureTask
 from occtrl.inverse_dynamics import AccelerationTask, InverseDynamics, SoleContact
-from occtrl.sim import MujocoPlant, run
+from occtrl.sim import MujocoPlant, Push, run
 
 
 @pytest.fixture(scope="module")
@@ -123,3 +123,66 @@ def test_hand_tracks_a_moving_target_with_the_feet_flat(plant):
     assert np.all(np.abs(tau) <= wbc.effort_limit)
     np.testing.assert_array_equal(tr.tau, tau)
     assert all(i.ok for i in ctrl.infos) and max(i.dynamics_residual for i in ctrl.infos) < 1e-8
+
+
+def sole_cop(plant, q, wrenches):
+    """Each loaded sole's centre of pressure (n_soles, 2) in its foot frame (NaN below 20 N):
+    the point of the sole's plane about which the measured ground wrench has no tangential
+    moment, the quantity the WBC's cone rows hold in the rectangle."""
+    out = np.full((len(plant.plant_model.soles), 2), np.nan)
+    for i, s in enumerate(plant.plant_model.soles):
+        R = plant.robot.frame_placement(q, s.frame).rotation
+        f, t = R.T @ wrenches[i, :3], R.T @ wrenches[i, 3:]  # about the foot frame's origin
+        if f[2] > 20.0:
+            z = s.center[2]
+            out[i] = [(z * f[0] - t[1]) / f[2], (t[0] + z * f[1]) / f[2]]
+    return out
+
+
+def test_sole_boxes_are_the_wbc_rectangles(plant):
+    """The plant's contact boxes have their bottom faces exactly on the rectangles the WBC's
+    SoleContact holds the centre of pressure in (box vertices from MuJoCo, foot frame)."""
+    import mujoco
+
+    m, d = plant.model, plant.data
+    plant.reset()
+    mujoco.mj_kinematics(m, d)
+    for s in plant.plant_model.soles:
+        c = SoleContact.from_sole(s)
+        g = s.geoms[0]
+        R, p, half = d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], m.geom_size[g]
+        bottom = np.array([[sx * half[0], sy * half[1], -half[2]] for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+        X = plant.robot.frame_placement(plant.q, s.frame)
+        local = (p + bottom @ R.T - X.translation) @ X.rotation
+        corners = c.center + np.array([[1, 1, 0], [-1, 1, 0], [-1, -1, 0], [1, -1, 0]]) * np.r_[c.half_size, 0.0]
+        np.testing.assert_allclose(local, corners, atol=1e-9)
+
+
+@pytest.mark.parametrize("impulse", [0.0, 20.0])
+def test_measured_cop_stays_in_the_sole(plant, impulse):
+    """Standing, and after a 20 N s torso push, the centre of pressure of MuJoCo's ground
+    wrench on each sole stays within its rectangle: to 0.1 mm standing (measured 0.06 mm, the
+    first steps), to 4 mm pushed (measured 3.6 mm with this stack, 0.7 mm with the hand at
+    K = 400). Not a geometry mismatch (the boxes are the rectangles, test above): the WBC
+    holds its planned wrench's CoP in the rectangle, at its edge when pushed, and the
+    plant's soft contact lets that sole roll on the edge and sink (its contact points then
+    lie up to 8 mm above the sole plane, and the tangential force times that height moves
+    the CoP out)."""
+    plant.reset()
+    wbc, _ = standing_wbc(plant)
+    soles = plant.plant_model.soles
+    worst = 0.0
+
+    def ctrl(t, x):
+        nonlocal worst
+        tau = wbc(t, x)
+        cop = sole_cop(plant, plant.q, plant.sole_wrenches())
+        for i, s in enumerate(soles):
+            if np.isfinite(cop[i]).all():
+                worst = max(worst, float((np.abs(cop[i] - s.center[:2]) - s.half_size).max()))
+        return tau
+
+    pushes = [Push("torso", [impulse, 0.0, 0.0], 0.1, 0.5)] if impulse else []
+    tr = run(plant, ctrl, 1.5, pushes)
+    assert not tr.fell
+    assert worst < (1e-4 if not impulse else 4e-3), worst
