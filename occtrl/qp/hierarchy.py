@@ -36,6 +36,8 @@ from .problem import QPProblem
 from .registry import make_solver
 from .solver import TIME_LIMIT, QPSolver
 
+#: after a level's box QP missed, it is tried again once in so many calls of that level
+BOX_PROBE = 10
 #: a pinned higher level whose rows miss by more than this (row units) rejects the pinned route
 PIN_TOL = 1e-7
 
@@ -132,6 +134,7 @@ class HierarchyWorkspace:
     equality_box: bool = True
     boxes: dict[tuple, EqualityBoxQP] = field(default_factory=dict, repr=False)
     box_iterations: int = 0
+    box_misses: dict[tuple, int] = field(default_factory=dict, repr=False)
     stack: StackedRows | None = field(default=None, repr=False)
     _qps: dict[tuple, _LevelQP] = field(default_factory=dict, repr=False)
 
@@ -248,20 +251,24 @@ def _solve_pinned(levels, hard, n, damping, metric, ws) -> tuple[np.ndarray, int
 def _box_level(qp: _LevelQP, hard: HardConstraints, n: int, ws: HierarchyWorkspace, key: tuple) -> np.ndarray | None:
     """A level's QP by :class:`EqualityBoxQP` (its equalities and the bounds, slacks at zero)
     when its answer also satisfies every inequality row (hard, pinned, and the level's own,
-    whose slack is then zero): the optimum of a relaxation that is feasible is the optimum."""
-    if not ws.equality_box:
+    whose slack is then zero): the optimum of a relaxation that is feasible is the optimum.
+    After a miss the next :data:`BOX_PROBE` - 1 calls of that key skip it (a pushed WBC's
+    levels miss 99 % of the time, 0.13 ms each)."""
+    ws.box_iterations = 0
+    misses = ws.box_misses.get(key, 0)
+    if not ws.equality_box or misses % BOX_PROBE:
+        ws.box_misses[key] = misses + 1
         return None
     box = ws.boxes.get(key)
     if box is None or box.n != n:
         box = ws.boxes[key] = EqualityBoxQP(n)
     x = box.solve(qp.H[:n, :n], qp.g[:n], qp.A[:, :n], qp.b, hard.lb, hard.ub, H_key=(id(qp), qp.H_version))
     ws.box_iterations = box.iterations
-    if x is None:  # (an answer lies within the bounds exactly)
-        return None
-    if qp.C.shape[0]:
+    if x is not None and qp.C.shape[0]:
         Cx = qp.C[:, :n] @ x
         if np.any(Cx > qp.u + 1e-9) or np.any(Cx < qp.l - 1e-9):
-            return None
+            x = None
+    ws.box_misses[key] = 0 if x is not None else misses + 1  # (x None: an answer lies within the bounds exactly)
     return x
 
 
