@@ -40,7 +40,8 @@ FORMULATIONS: dict[str, type[Formulation]] = {"nullspace": NullspaceFormulation,
 #: QP solvers of the hierarchy (names of occtrl.qp), those measured to give the cascade's
 #: answer on demanding Talos states (tests/test_inverse_dynamics.py): DAQP (~2 ms a cascade
 #: here) and qpOASES (~55 ms). HiGHS missed by 4 N m once, OSQP failed most levels, ProxQP
-#: once took 577 s on a degenerate pinned level (bounded by iterations only).
+#: once took 577 s on a degenerate pinned level (then bounded by iterations only; now by
+#: time_limit too, occtrl.qp.backends.proxqp_solver).
 SOLVERS = ("daqp", "qpoases")
 #: largest share of a joint's effort its modelled Coulomb friction may take
 COULOMB_SHARE = 0.5
@@ -135,7 +136,9 @@ class InverseDynamics:
             :func:`occtrl.qp.solve_hierarchy` (rescued by :func:`solve_primal_cascade` when a
             lower level's QP fails). Measured on pushed Talos states: the QP cascade 1.3 ms
             a step, the primal cascade after the relaxed levels' QPs 3.3 ms (Python active
-            set), so the latter only rescues.
+            set), so the latter only rescues; since the cascade solves a degenerate level
+            on the face of the higher levels' optimal set (occtrl.qp.active_face) it was
+            needed on none of 1000 pushed steps (127 before; scripts/bench_wbc.py states).
         feasibility_tol: a level whose residual exceeds ``feasibility_tol (1 + |b|)`` is
             reported relaxed.
 
