@@ -36,7 +36,7 @@ from .problem import QPProblem
 from .registry import make_solver
 from .solver import TIME_LIMIT, QPSolver
 
-#: after a level's box QP missed, it is tried again once in so many calls of that level
+#: after a level's box QP missed twice in a row, it is tried again once in so many calls of that level
 BOX_PROBE = 10
 #: a pinned higher level whose rows miss by more than this (row units) rejects the pinned route
 PIN_TOL = 1e-7
@@ -252,11 +252,12 @@ def _box_level(qp: _LevelQP, hard: HardConstraints, n: int, ws: HierarchyWorkspa
     """A level's QP by :class:`EqualityBoxQP` (its equalities and the bounds, slacks at zero)
     when its answer also satisfies every inequality row (hard, pinned, and the level's own,
     whose slack is then zero): the optimum of a relaxation that is feasible is the optimum.
-    After a miss the next :data:`BOX_PROBE` - 1 calls of that key skip it (a pushed WBC's
-    levels miss 99 % of the time, 0.13 ms each)."""
+    After two misses in a row, that key's calls skip it but for one in :data:`BOX_PROBE`
+    (a pushed WBC's levels miss 99 % of the time, 0.13 ms each; an IK's rare miss costs
+    nothing after)."""
     ws.box_iterations = 0
     misses = ws.box_misses.get(key, 0)
-    if not ws.equality_box or misses % BOX_PROBE:
+    if not ws.equality_box or (misses >= 2 and misses % BOX_PROBE):
         ws.box_misses[key] = misses + 1
         return None
     box = ws.boxes.get(key)
