@@ -207,3 +207,21 @@ def test_degenerate_vertices_are_never_falsely_infeasible_and_stay_strict(n, m, 
         best1 = slsqp_level_residual(levels[1], hard, mu, res.x, levels[0].A, levels[0].A @ res.x)
         assert res.residuals[0] == pytest.approx(best0, rel=1e-6, abs=1e-7), seed
         assert res.residuals[1] == pytest.approx(best1, rel=1e-6, abs=1e-7), seed
+
+
+def test_skipping_a_missed_box_qp_keeps_every_answer():
+    """A workspace whose levels' box QP misses (an inequality binds) and then would hit again
+    answers each problem of a sequence as a fresh workspace does (the skip changes the route
+    of a QP, never its answer)."""
+    rng = np.random.default_rng(30)
+    n = 8
+    base = random_levels(rng, n, [(2, 2), (3, 0), (8, 0)])
+    hard = HardConstraints.bounds(-np.ones(n), np.ones(n))
+    ws = HierarchyWorkspace("daqp", pinned_first=False)
+    for step in range(25):
+        levels = [LevelRows(lv.A, 0.05 * lv.b * (1.0 + 0.1 * step), lv.G, lv.h - (3.0 if step < 12 else -3.0)) for lv in base]
+        res = solve_hierarchy(levels, hard, ws, damping=1e-4)
+        fresh = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=False), damping=1e-4)
+        assert res.ok and fresh.ok
+        np.testing.assert_allclose(res.x, fresh.x, atol=1e-8, err_msg=f"step {step}")
+    assert ws.box_misses[("cascade", 0)] == 0  # the box QP was probed again and answered
