@@ -20,6 +20,7 @@ from ..exceptions import InputError, UnknownNameError
 from ..ik.ik_workspace import solver_options as ik_solver_options
 from ..ik.limits import JointPositionLimit, JointVelocityLimit
 from ..qp.hierarchy import HierarchyResult, HierarchyWorkspace, solve_hierarchy
+from ..robots.joint_friction import JointFriction
 from ..robots.robot import Robot
 from .acceleration_task import AccelerationTask
 from .dynamics_state import DynamicsState
@@ -39,7 +40,8 @@ FORMULATIONS: dict[str, type[Formulation]] = {"nullspace": NullspaceFormulation,
 #: QP solvers of the hierarchy (names of occtrl.qp), those measured to give the cascade's
 #: answer on demanding Talos states (tests/test_inverse_dynamics.py): DAQP (~2 ms a cascade
 #: here) and qpOASES (~55 ms). HiGHS missed by 4 N m once, OSQP failed most levels, ProxQP
-#: once took 577 s on a degenerate pinned level (bounded by iterations only).
+#: once took 577 s on a degenerate pinned level (then bounded by iterations only; now by
+#: time_limit too, occtrl.qp.backends.proxqp_solver).
 SOLVERS = ("daqp", "qpoases")
 #: largest share of a joint's effort its modelled Coulomb friction may take
 COULOMB_SHARE = 0.5
@@ -121,7 +123,8 @@ class InverseDynamics:
         joint_friction: add the URDF's joint damping ``D v`` and Coulomb friction
             ``F tanh(v / friction_velocity)`` (``<dynamics damping friction>``, which MuJoCo's
             plant applies too; F capped at :data:`COULOMB_SHARE` of the effort) to the
-            nonlinear effects h. Measured on the MuJoCo Talos: a hand tracking a 5 cm circle
+            nonlinear effects h: :attr:`friction`, the
+            :class:`~occtrl.robots.JointFriction` that the physical loop uses too. Measured on the MuJoCo Talos: a hand tracking a 5 cm circle
             at 0.5 Hz (K_p = 400) errs by 5.4 mm RMS without, 3.6 mm with the damping only,
             1.0 mm with both.
         friction_velocity: rad/s (> 0) over which the Coulomb friction is smoothed: its
@@ -133,7 +136,9 @@ class InverseDynamics:
             :func:`occtrl.qp.solve_hierarchy` (rescued by :func:`solve_primal_cascade` when a
             lower level's QP fails). Measured on pushed Talos states: the QP cascade 1.3 ms
             a step, the primal cascade after the relaxed levels' QPs 3.3 ms (Python active
-            set), so the latter only rescues.
+            set), so the latter only rescues; since the cascade solves a degenerate level
+            on the face of the higher levels' optimal set (occtrl.qp.active_face) it was
+            needed on none of 1000 pushed steps (127 before; scripts/bench_wbc.py states).
         feasibility_tol: a level whose residual exceeds ``feasibility_tol (1 + |b|)`` is
             reported relaxed.
 
@@ -191,11 +196,11 @@ class InverseDynamics:
         self.effort_limit = effort
         self._neg_effort = -effort
         self.joint_friction, self.friction_velocity = bool(joint_friction), float(friction_velocity)
-        self._viscous = np.array(robot.model.damping[6:], dtype=float)
         # the Coulomb term at most half the effort: a joint whose friction is as large as its
         # actuator (Talos's grippers: 1 N m each) keeps authority for its tasks (else the hard
         # rows of such a joint cannot hold and the step relaxes them, measured)
-        self._coulomb = np.minimum(np.array(robot.model.friction[6:], dtype=float), COULOMB_SHARE * self.effort_limit)
+        self.friction = JointFriction(robot, lookahead=0.0, band=self.friction_velocity, saturation="tanh",
+                                      coulomb_limit=COULOMB_SHARE * self.effort_limit)  # fmt: skip
         self._position_limit, self._velocity_limit = JointPositionLimit(robot), JointVelocityLimit(robot)
         lo, hi = self._position_limit.idx_v, np.flatnonzero(np.isfinite(robot.velocity_limit))
         self._limited = np.union1d(lo, hi)
@@ -254,8 +259,7 @@ class InverseDynamics:
         d.M = st.M
         d.h[:] = st.h
         if self.joint_friction:
-            va = st.v[6:]
-            d.h[6:] += self._viscous * va + self._coulomb * np.tanh(va / self.friction_velocity)
+            d.h[6:] += self.friction.torque(st.v)
         r = 0
         for i, (c, fid) in enumerate(zip(self.contacts, self._contact_ids)):
             if not self.active[i]:
