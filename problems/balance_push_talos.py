@@ -20,13 +20,12 @@ from typing import Annotated, Any
 import numpy as np
 
 import occtrl as oc
-from occtrl.options import Range
+from occtrl.loops import ComPDBalance, MPCBalance, centroidal_path, sole_polygon
+from occtrl.options import Choices, Range
 from occtrl.progress import stage
 from occtrl.sim import MujocoPlant, PushProtocol, Trajectory
 from occtrl.sim import run as run_plant
 from occtrl.viz.plots import plt, save_figure
-
-from ._balance import ComPDBalance, MPCBalance, centroidal_path, support_polygon
 
 NAME = "balance_push_talos"
 DESCRIPTION = "Talos on MuJoCo, torso pushes of increasing impulse: balance MPC (LIPM, CoP polygon, capture point) + whole-body QP vs a CoM PD"
@@ -144,7 +143,7 @@ def _metrics(mpc: dict[str, Any], base: dict[str, Any], drift: float, standing_f
 def _figure(plant: MujocoPlant, protocol: PushProtocol, impulse: float, mpc: dict[str, Any], base: dict[str, Any]) -> Any:
     """Top view and sagittal time series of CoM, capture point and CoP against the support
     polygon for one push under both controllers, and recovered vs impulse."""
-    poly = support_polygon(plant)
+    poly = sole_polygon(plant)
     omega = np.sqrt(9.81 / plant.robot.com(plant.q0)[2])
     fig, axes = plt.subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [1.0, 1.6, 1.1]})
     V = np.vstack([poly.vertices, poly.vertices[:1]])

@@ -58,11 +58,12 @@ def test_qp_numbers_are_the_symbolic_definition():
     rng = np.random.default_rng(1)
     x, p = rng.normal(scale=[0.02, 0.02, 0.2, 0.2]), rng.normal(scale=0.05, size=2 * mpc.N)
     poly = mpc.polygon
-    f = mpc.function(x=x, c_target=mpc.target, H=poly.normals, h=poly.offsets, p=p)
-    f0 = mpc.function(x=x, c_target=mpc.target, H=poly.normals, h=poly.offsets, p=np.zeros_like(p))
+    f = mpc.function(x=x, c_target=mpc.target, H=poly.normals, h=poly.offsets, u=p)
+    f0 = mpc.function(x=x, c_target=mpc.target, H=poly.normals, h=poly.offsets, u=np.zeros_like(p))
     d = mpc.qp_data(x)
     assert float(f["cost"] - f0["cost"]) == pytest.approx(0.5 * p @ d["P"] @ p + d["q"] @ p, rel=1e-12)
     np.testing.assert_allclose(np.array(f["upper"]).ravel() - np.array(f["rows"]).ravel(), d["u"] - d["C"] @ p, atol=1e-12)
+    np.testing.assert_allclose(np.array(f["lower"]).ravel() - np.array(f["rows"]).ravel(), d["l"] - d["C"] @ p, atol=1e-12)
     Sx, Su = lifted(mpc.A, mpc.B, mpc.N)
     np.testing.assert_allclose(np.array(f["states"]), Sx @ x + Su @ p, atol=1e-12)
 

@@ -6,7 +6,7 @@ an :class:`LQTSolution`, an :class:`LQRSolution`, an :class:`LQTController` or a
 :class:`LQTSolution`; an :class:`MPC` is built once (QP structure, solver, preallocated
 data) and :meth:`MPC.solve` returns an immutable :class:`MPCResult`.
 
-Balance: the LIPM (:class:`LIPM`), the support polygon (:class:`SupportPolygon`) and the
+Balance: the LIPM (:class:`LIPM`) and the LIPM plus flywheel (:class:`FlywheelLIPM`), the support polygon (:class:`SupportPolygon`) and the
 balance MPC (:class:`BalanceMPC`, built once; :meth:`BalanceMPC.solve` returns an immutable
 :class:`BalancePlan`).
 """
@@ -15,6 +15,7 @@ from ..reference import Reference
 from .balance_mpc import BalanceMPC
 from .balance_plan import BalancePlan
 from .controller import Controller, LQTController, MPCController
+from .flywheel_lipm import FlywheelLIPM
 from .ioc import IOCResult, demo_controls, ioc_bilevel, ioc_kkt, ioc_variability, kkt_residual
 from .linear_constraint import LinearConstraint
 from .lipm import LIPM
@@ -43,6 +44,7 @@ __all__ = [
     "ActuatorLimits",
     "BalanceMPC",
     "BalancePlan",
+    "FlywheelLIPM",
     "LIPM",
     "SupportPolygon",
     "Controller",

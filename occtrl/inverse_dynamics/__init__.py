@@ -55,6 +55,7 @@ pushed): closed form 0.48 ms, QPs on the nullspace 1.4 ms, on (v̇, f) 2.5 ms, o
 """
 
 from .acceleration_task import AccelerationTask, critical_damping
+from .centroidal_momentum_task import CentroidalMomentumTask
 from .dynamics_state import DynamicsState
 from .formulation import Formulation, SingularContactError
 from .full_formulation import FullFormulation
@@ -75,6 +76,7 @@ __all__ = [
     "RELAX_ORDER",
     "SOLVERS",
     "AccelerationTask",
+    "CentroidalMomentumTask",
     "DynamicsState",
     "Formulation",
     "FullFormulation",

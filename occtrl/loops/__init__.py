@@ -20,6 +20,12 @@ Two loops close a policy on a robot, with one result type (:class:`LoopRun`):
 - :class:`PhysicalLoop`: policy -> whole-body inverse dynamics (:mod:`occtrl.inverse_dynamics`)
   -> MuJoCo plant (:mod:`occtrl.sim`) at 1 kHz, pushes and falls included.
 
+Balance on the plant (``tau = controller(t, x)`` for :func:`occtrl.sim.run`), one inverse
+dynamics (:func:`standing_wbc`) for both: :class:`MPCBalance` (the balance MPC of
+:mod:`occtrl.control`, LIPM or LIPM plus flywheel, replanned from the measured centroidal
+state, its CoM and momentum references tracked) and the baseline :class:`ComPDBalance` (a
+fixed-gain CoM PD); :func:`centroidal_path` reads CoM and CoP off a recorded run.
+
 :mod:`~occtrl.loops.tracking_metrics` measures runs (tracking RMS, push response, recovery,
 joint-limit margins, drift). This package sits above control, ik, inverse_dynamics and sim
 and below the problems.
@@ -33,11 +39,16 @@ Example::
     tracking_rms(run), run.trajectory.fell
 """
 
+from .balance_controller import BalanceController
+from .balance_wbc import sole_polygon, standing_wbc
+from .centroidal_path import centroidal_path
+from .com_pd_balance import ComPDBalance
 from .frame_points import FramePoints
 from .joint_friction import JointFriction
 from .kinematic_loop import KinematicLoop
 from .learned_impedance import LearnedImpedance
 from .loop_run import LoopRun
+from .mpc_balance import MPCBalance
 from .mpc_policy import MPCPolicy
 from .physical_loop import LoopSnapshot, PhysicalLoop, TrackingController
 from .policy_sequence import PolicySequence
@@ -49,12 +60,15 @@ from .tracking_metrics import PushResponse, frame_drift, joint_limit_margins, pu
 from .trajectory_policy import TrajectoryPolicy
 
 __all__ = [
+    "BalanceController",
+    "ComPDBalance",
     "FramePoints",
     "JointFriction",
     "KinematicLoop",
     "LearnedImpedance",
     "LoopRun",
     "LoopSnapshot",
+    "MPCBalance",
     "MPCPolicy",
     "PhysicalLoop",
     "PolicySequence",
@@ -64,11 +78,14 @@ __all__ = [
     "TaskReference",
     "TrackingController",
     "TrajectoryPolicy",
+    "centroidal_path",
     "contact_inverse_inertia",
     "frame_drift",
     "joint_limit_margins",
     "push_response",
     "recovery_time",
     "rms",
+    "sole_polygon",
+    "standing_wbc",
     "tracking_rms",
 ]
