@@ -3,12 +3,21 @@ increasing impulse (``occtrl.sim.PushProtocol``: +x at the torso for 0.1 s after
 standing, 2.5 s to recover; 10, 20, ... N·s until a fall, then bisection to 1 N·s: the
 protocol the Crocoddyl peer of ``scripts/bench_wbc.py`` is measured with).
 
-Two controllers on the same whole-body inverse dynamics (1 kHz, ``[CoM, torso orientation] >
-[posture]``, sole wrench cones, torque and joint limits hard): the balance MPC (LIPM, CoP in
-the support polygon from the plant's sole rectangles, capture constraint, 1.6 s horizon,
-replanned at 100 Hz from the measured CoM) feeding the CoM task, against the baseline of a
-fixed-gain CoM PD at the standing CoM. The CoM task gains of both were tuned on the same grid
-(``scripts/bench_wbc.py --tune``); the defaults are each one's best there.
+Two controllers on the same whole-body inverse dynamics (:func:`occtrl.loops.standing_wbc`,
+1 kHz, sole wrench cones, torque and joint limits hard), by default with the levels
+``[CoM, centroidal angular momentum] > [torso orientation, posture]``:
+
+- balance MPC + WBC (:class:`occtrl.loops.MPCBalance`): the LIPM plus flywheel (the upper
+  body's angular momentum as a bounded reserve: the centroidal moment pivot may leave the
+  support polygon), CoP in the polygon of the plant's soles, capture constraint, 1.6 s
+  horizon in 40 intervals, replanned at 100 Hz from the measured CoM, momentum and torso
+  angle; its CoM and momentum references go to the WBC;
+- the baseline (:class:`occtrl.loops.ComPDBalance`): a fixed-gain CoM PD at the standing
+  CoM, the momentum damped to zero.
+
+``top_level=torso`` gives both the torso orientation at the top level instead (then the MPC
+plans on the LIPM). Besides the largest impulse, the metrics give the torso's tilt at the end
+of each recovered trial: how it was recovered.
 """
 
 from __future__ import annotations
@@ -18,6 +27,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
+import pinocchio as pin
 
 import occtrl as oc
 from occtrl.loops import ComPDBalance, MPCBalance, centroidal_path, sole_polygon
@@ -27,8 +37,12 @@ from occtrl.sim import MujocoPlant, PushProtocol, Trajectory
 from occtrl.sim import run as run_plant
 from occtrl.viz.plots import plt, save_figure
 
+#: the MPC interval (s) and the flywheel's settings (MPCBalance arguments): see the module docstring
+MPC_DT = 0.04
+FLYWHEEL = {"flywheel_limits": (40.0, 300.0, 10.0), "torso_inertia": 6.0, "offset_weight": 1.0}
+
 NAME = "balance_push_talos"
-DESCRIPTION = "Talos on MuJoCo, torso pushes of increasing impulse: balance MPC (LIPM, CoP polygon, capture point) + whole-body QP vs a CoM PD"
+DESCRIPTION = "Talos on MuJoCo, torso pushes of increasing impulse: balance MPC (LIPM + flywheel, CoP polygon, capture point) + whole-body QP vs a CoM PD"
 
 
 def _trials(plant: MujocoPlant, protocol: PushProtocol, make: Callable[[], Any], label: str) -> dict[str, Any]:
@@ -62,10 +76,13 @@ def run(
     max_impulse: Annotated[float, Range(1.0, 500.0)] = 300.0,
     observe: Annotated[float, Range(0.3, 10.0)] = 2.5,
     horizon: Annotated[float, Range(0.2, 5.0)] = 1.6,
-    mpc_dt: Annotated[float, Range(0.005, 0.2)] = 0.02,
+    mpc_dt: Annotated[float, Range(0.005, 0.2)] = MPC_DT,
     replan: Annotated[float, Range(0.001, 0.1)] = 0.01,
     mpc_stiffness: Annotated[float, Range(0.0, 1e4)] = 200.0,
     baseline_stiffness: Annotated[float, Range(0.0, 1e4)] = 200.0,
+    top_level: Annotated[str, Choices(("momentum", "torso"), what="top level")] = "momentum",
+    momentum_damping: Annotated[float, Range(0.0, 100.0)] = 5.0,
+    flywheel: bool = True,
     standing: Annotated[float, Range(0.1, 60.0)] = 5.0,
     html: bool = True,
 ) -> dict[str, Any]:
@@ -81,19 +98,28 @@ def run(
         replan: seconds between MPC steps (0.01: 100 Hz).
         mpc_stiffness: CoM task stiffness about the MPC plan (1/s², critical damping).
         baseline_stiffness: CoM task stiffness of the PD baseline (1/s², critical damping).
+        top_level: the WBC's top level beside the CoM, for both controllers: the centroidal
+            angular momentum ("momentum") or the torso orientation ("torso").
+        momentum_damping: the momentum task's rate (1/s), both controllers.
+        flywheel: the MPC plans on the LIPM plus flywheel (with top_level=momentum), else the LIPM.
         standing: seconds of unpushed standing (MPC + WBC) for the drift.
         html: write the Meshcat replay of the MPC's largest recovered push.
     """
     plant = MujocoPlant("talos")
     protocol = PushProtocol(step=step, resolution=resolution, max_impulse=max_impulse, observe=observe)
+    kd = None if top_level == "torso" else momentum_damping
+    fly = dict(flywheel=True, **FLYWHEEL) if flywheel and kd is not None else {}
 
     def make_mpc() -> MPCBalance:
-        return MPCBalance(plant, mpc_stiffness, replan=replan, horizon=horizon, dt=mpc_dt)
+        return MPCBalance(plant, mpc_stiffness, replan=replan, momentum_damping=kd, horizon=horizon, dt=mpc_dt, **fly)
+
+    def make_pd() -> ComPDBalance:
+        return ComPDBalance(plant, baseline_stiffness, momentum_damping=kd)
 
     stage(f"1/4 balance MPC + WBC under {protocol}")
     mpc = _trials(plant, protocol, make_mpc, "MPC + WBC")
     stage("2/4 baseline: the same WBC with a fixed-gain CoM PD")
-    base = _trials(plant, protocol, lambda: ComPDBalance(plant, baseline_stiffness), "CoM PD + WBC")
+    base = _trials(plant, protocol, make_pd, "CoM PD + WBC")
 
     stage(f"3/4 standing {standing:g} s unpushed (MPC + WBC)")
     plant.reset()
@@ -104,7 +130,7 @@ def run(
     stage("4/4 figure and replay")
     shown = mpc["best"] if mpc["best"] > 0 else min(mpc["runs"])
     if shown not in base["runs"]:  # the baseline at the impulse the figure shows
-        ctrl = ComPDBalance(plant, baseline_stiffness)
+        ctrl = make_pd()
         base["runs"][shown] = (protocol.trial(plant, ctrl, shown, record_every=10), ctrl)
     save_figure(_figure(plant, protocol, shown, mpc, base), out_dir / "balance_push.png")
     tr_mpc, ctrl_mpc = mpc["runs"][shown]
@@ -112,11 +138,20 @@ def run(
     if html:
         with oc.viz.MeshcatViewer(plant.robot) as viewer:
             viewer.save_html(out_dir / "balance_push.html", *tr_mpc.frames(), com=True)
-    return _metrics(mpc, base, drift, still.fell, shown, ctrl_mpc.report(), protocol)
+    return _metrics(plant, mpc, base, drift, still.fell, shown, ctrl_mpc.report(), protocol)
 
 
-def _metrics(mpc: dict[str, Any], base: dict[str, Any], drift: float, standing_fell: bool, shown: float, report: dict[str, Any],
-             protocol: PushProtocol) -> dict[str, Any]:
+def _final_tilt(plant: MujocoPlant, result: dict[str, Any]) -> dict[str, float]:
+    """Torso tilt from upright (rad) at the end of every recovered trial: how the push was
+    recovered (standing up again, or folded at the hips)."""
+    robot = plant.robot
+    R0 = robot.frame_placement(plant.q0, "torso_2_link").rotation
+    return {f"{J:g}": float(np.linalg.norm(pin.log3(robot.frame_placement(tr.q[-1], "torso_2_link").rotation @ R0.T)))
+            for J, (tr, _) in sorted(result["runs"].items()) if not tr.fell}  # fmt: skip
+
+
+def _metrics(plant: MujocoPlant, mpc: dict[str, Any], base: dict[str, Any], drift: float, standing_fell: bool, shown: float,
+             report: dict[str, Any], protocol: PushProtocol) -> dict[str, Any]:  # fmt: skip
     """metrics.json: the interface keys first, then what explains them."""
     rtf = [tr.realtime_factor for tr, _ in mpc["runs"].values()]
     return {
@@ -129,6 +164,8 @@ def _metrics(mpc: dict[str, Any], base: dict[str, Any], drift: float, standing_f
         "trials_baseline": base["trials"],
         "falls_mpc": {f"{J:g}": tr.fall_reason for J, (tr, _) in mpc["runs"].items() if tr.fell},
         "falls_baseline": {f"{J:g}": tr.fall_reason for J, (tr, _) in base["runs"].items() if tr.fell},
+        "final_torso_tilt_rad_mpc": _final_tilt(plant, mpc),
+        "final_torso_tilt_rad_baseline": _final_tilt(plant, base),
         "physics_mpc": _physics(mpc),
         "physics_baseline": _physics(base),
         "shown_impulse_Ns": shown,
@@ -165,10 +202,12 @@ def _figure(plant: MujocoPlant, protocol: PushProtocol, impulse: float, mpc: dic
         axes[1].plot(tr.t, cop[:, 0], ":", color=color, lw=1, label=f"{name}: CoP x (measured)")
     log = mpc["runs"][impulse][1].log
     axes[1].step([r[0] for r in log], [r[3][0] for r in log], where="post", color="tab:cyan", lw=0.8, label="MPC: planned CoP x")
+    if any(not np.allclose(r[7], r[3]) for r in log):
+        axes[1].step([r[0] for r in log], [r[7][0] for r in log], where="post", color="tab:purple", lw=0.8, label="MPC: planned CMP x")
     for x in (poly.vertices[:, 0].min(), poly.vertices[:, 0].max()):
         axes[1].axhline(x, color="k", lw=0.8)
     axes[1].axvspan(t0, t1, color="orange", alpha=0.25, label="push")
-    axes[1].set_ylim(poly.vertices[:, 0].min() - 0.05, poly.vertices[:, 0].max() + 0.12)
+    axes[1].set_ylim(poly.vertices[:, 0].min() - 0.05, poly.vertices[:, 0].max() + 0.25)
     axes[0].set_xlabel("y [m]")
     axes[0].set_ylabel("x [m] (push direction)")
     axes[0].invert_xaxis()

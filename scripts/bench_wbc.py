@@ -24,12 +24,15 @@ impulses 10, 20, ... N·s until a fall, then bisection to 1 N·s):
   environment (``scripts/peers/make_crocoddyl_venv.sh``), run as a subprocess of this
   script (``scripts/peers/crocoddyl_balance.py``) on this checkout's plant. Its MPC step is
   far slower than 10 ms here, so its simulation is paused while it computes;
-- balance MPC + WBC (ours): ``occtrl.control.BalanceMPC`` (LIPM, CoP in the support
-  polygon, capture constraint, 1.6 s horizon, replanned at 100 Hz from the measured CoM)
-  feeding the CoM task of ``occtrl.inverse_dynamics.InverseDynamics`` (1 kHz,
-  ``[CoM, torso] > [posture]``) — the whole loop sim 1 kHz + WBC 1 kHz + MPC 100 Hz in
-  Python, its realtime factor measured with the controller's time included;
-- CoM PD + WBC (ours, the baseline to beat): the same WBC, its CoM task at the standing CoM.
+- balance MPC + WBC (ours, ``occtrl.loops.MPCBalance``): ``occtrl.control.BalanceMPC`` (LIPM
+  plus flywheel, CoP in the support polygon, capture constraint, 1.6 s horizon, replanned at
+  100 Hz from the measured CoM, momentum and torso angle) feeding the CoM and centroidal
+  momentum tasks of ``occtrl.inverse_dynamics.InverseDynamics`` (1 kHz, ``[CoM, momentum] >
+  [torso, posture]``) — the whole loop sim 1 kHz + WBC 1 kHz + MPC 100 Hz in Python, its
+  realtime factor measured with the controller's time included;
+- CoM PD + WBC (ours, the baseline to beat, ``occtrl.loops.ComPDBalance``): the same WBC,
+  its CoM task at the standing CoM, the momentum damped to zero (the problem
+  ``balance_push_talos``'s settings).
 
 Both balance controllers' CoM gains come from the same grid (``--tune``: stiffness 30, 100,
 200, 400 1/s², critically damped; the MPC's weights fixed): without ``--tune`` the problem
@@ -67,8 +70,9 @@ import numpy as np  # noqa: E402
 import occtrl as oc  # noqa: E402
 from occtrl.ik import ComTask, FrameTask, PostureTask  # noqa: E402
 from occtrl.inverse_dynamics import AccelerationTask, InverseDynamics, SoleContact  # noqa: E402
+from occtrl.loops import ComPDBalance, MPCBalance  # noqa: E402
 from occtrl.sim import MujocoPlant, Push, PushProtocol, StandingPD, run  # noqa: E402
-from problems._balance import ComPDBalance, MPCBalance  # noqa: E402
+from problems.balance_push_talos import FLYWHEEL, MPC_DT  # noqa: E402
 from problems.balance_push_talos import run as balance_problem  # noqa: E402
 
 #: CoM-task stiffness grid of --tune (1/s^2), the same for the MPC and the baseline
@@ -222,7 +226,7 @@ def ours_pd(robot: str, protocol: PushProtocol) -> dict:
 
 
 def problem_default(name: str) -> float:
-    """A default of the problem's run() (the tuned gains)."""
+    """A default of the problem's run() (the tuned gains, the momentum task's rate)."""
     import inspect
 
     return float(inspect.signature(balance_problem).parameters[name].default)
@@ -233,10 +237,12 @@ def ours_balance(kind: str, stiffness: float, protocol: PushProtocol) -> dict:
     plant = MujocoPlant("talos")
     rtf, mpc_steps, wbc_steps, ratio = [], [], [], 0.0
 
+    kd = problem_default("momentum_damping")  # the problem's WBC: [CoM, momentum] > [torso, posture]
+
     def make():
         if kind == "pd":
-            return ComPDBalance(plant, stiffness)
-        return MPCBalance(plant, stiffness)
+            return ComPDBalance(plant, stiffness, momentum_damping=kd)
+        return MPCBalance(plant, stiffness, momentum_damping=kd, flywheel=True, dt=MPC_DT, **FLYWHEEL)
 
     def recovers(impulse: float) -> bool:
         nonlocal ratio

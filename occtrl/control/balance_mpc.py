@@ -91,6 +91,10 @@ class BalanceMPC:
             the LIPM. A large ``offset_weight`` keeps the flywheel a reserve.
         margin: distance kept from the polygon's edges by the CoP and the final capture
             point, m.
+        capture_weight: ``W`` (1/m^2) of the relaxed QP's extra cost ``W |xi_N - c*|^2``:
+            when the state is not capturable, its plan pulls the final capture point back as
+            far as the bounds allow (the CoP on the edge, the flywheel spent) instead of
+            trading the fall against the cost; 0: the relaxed QP has the cost of the full one.
         target: CoM target ``c*`` (2,) in metres (default: the polygon's centroid);
             :meth:`set_target` changes it.
         solver: an :mod:`occtrl.qp` solver name (the condensed QP is dense: active-set
@@ -114,6 +118,7 @@ class BalanceMPC:
         angle_weight: float = 1e3,
         offset_weight: float = 100.0,
         margin: float = 0.01,
+        capture_weight: float = 0.0,
         target: np.ndarray | None = None,
         solver: str = "daqp",
         max_iter: int = 500,
@@ -126,6 +131,7 @@ class BalanceMPC:
             raise InputError(f"BalanceMPC horizon: expected >= dt = {dt} s, got {horizon!r}")
         self.N = int(round(horizon / self.dt))
         self.model, self.margin = model, _positive(margin, "margin", strict=False)
+        self.capture_weight = _positive(capture_weight, "capture_weight", strict=False)
         self.flywheel = isinstance(model, FlywheelLIPM)
         names = ("com_weight", "velocity_weight", "cop_weight", "momentum_weight", "angle_weight", "offset_weight")
         w = dict(zip(names, (_positive(v, k) for k, v in zip(names, (com_weight, velocity_weight, cop_weight, momentum_weight, angle_weight, offset_weight)))))
@@ -201,6 +207,11 @@ class BalanceMPC:
         jac = [ca.jacobian(out["rows"], w), ca.jacobian(out["rows"], x0), out["lower"], out["upper"]]
         self._row_function = ca.Function("rows", [H, h], jac)
         m, N = self.model.m, self.N
+        E = np.zeros((2, n))  # xi = E x: c + c' / omega
+        E[:, :2], E[:, 2:4] = np.eye(2), np.eye(2) / self.model.omega
+        self._xi_x, self._xi_u = E @ self._Sx[-n:], E @ self._Su[-n:]  # xi_N = Xx x + Xu u
+        W = self.capture_weight
+        self._hess_relaxed = self._hess + 2.0 * W * self._xi_u.T @ self._xi_u
         self._lb, self._ub = np.full(m * N, -np.inf), np.full(m * N, np.inf)
         if self.flywheel:  # |delta_k| <= delta_max as simple bounds
             d = self.model.limits[1]
@@ -227,10 +238,11 @@ class BalanceMPC:
         # would spend momentum the upper body cannot hold), not the terminal rows
         self._n_stage_rows = (polygon.n_edges + 4 * self.flywheel) * self.N
         self._l, self._u, self._q = self._l0.copy(), self._u0.copy(), np.zeros(self.model.m * self.N)
+        self._q_relaxed = self._q.copy()
         kw = dict(max_iter=self.max_iter, time_limit=self.time_limit, warm_start=True)
         r = self._n_stage_rows
         full = QPProblem(self._hess, self._q, C=C, l=self._l, u=self._u, lb=self._lb, ub=self._ub)
-        relaxed = QPProblem(self._hess, self._q, C=C[:r], l=self._l[:r], u=self._u[:r], lb=self._lb, ub=self._ub)
+        relaxed = QPProblem(self._hess_relaxed, self._q_relaxed, C=C[:r], l=self._l[:r], u=self._u[:r], lb=self._lb, ub=self._ub)
         self._qp: QPSolver = make_solver(self.solver, full, **kw)
         self._relaxed: QPSolver = make_solver(self.solver, relaxed, **kw)
 
@@ -288,7 +300,8 @@ class BalanceMPC:
         if status != "infeasible":
             self._qp.reset()  # a stopped solve leaves no useful working set
         r = self._n_stage_rows
-        self._relaxed.update(q=self._q, l=self._l[:r], u=self._u[:r])
+        np.add(self._q, (2.0 * self.capture_weight) * (self._xi_u.T @ (self._xi_x @ x - self.target)), out=self._q_relaxed)
+        self._relaxed.update(q=self._q_relaxed, l=self._l[:r], u=self._u[:r])
         rel = self._relaxed.solve()
         if rel.usable:
             return rel.x, "relaxed", (rel.solve_time, rel.iterations)
