@@ -91,3 +91,4 @@ def test_flywheel_captures_beyond_the_polygon_by_at_most_the_bang_bang_bound():
     assert v_fly > v_lipm * 1.01
     T1 = 1.6
     assert -0.003 + v_fly / w - front <= MODEL.limits[1] * (1 - math.exp(-w * T1)) ** 2 + 1e-9
+

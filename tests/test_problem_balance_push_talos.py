@@ -1,8 +1,10 @@
 """balance_push_talos in a reduced setting (a two-trial search: 26 N·s, then 52 N·s, and the
-bisection stops; shorter observation): the balance MPC + WBC recovers a push near the ankle
+bisection stops; shorter observation), on the default WBC (CoM and centroidal momentum at
+the top level) and flywheel MPC: the balance MPC + WBC recovers a push near the ankle
 strategy's reach, a push far beyond it ends the run cleanly with the fall and the metric
 recorded, the torques the WBC asks are within the URDF limits, and the sole normal forces
-(MuJoCo's and the WBC's) push."""
+(MuJoCo's and the WBC's) push. (The upright recovery where the PD stays folded:
+tests/test_mpc_balance.py.)"""
 
 import json
 
@@ -23,7 +25,8 @@ def test_push_recovered_fall_recorded_physics_kept(tmp_path):
         assert p["min_normal_force_N"] >= 0.0  # MuJoCo: the ground only pushes
         assert p["wbc_min_normal_force_N"] >= -1e-6
     assert not m["standing_fell"] and m["standing_drift_m"] < 1e-3
-    assert m["shown_mpc"]["mpc_infeasible_steps"] == 0  # 26 N·s stays capturable by the ankle
+    assert m["shown_mpc"]["mpc_infeasible_steps"] == 0  # 26 N·s stays capturable (ankle and flywheel)
+    assert set(m["final_torso_tilt_rad_mpc"]) == {"26"} and 0.0 <= m["final_torso_tilt_rad_mpc"]["26"] < np.pi
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert set(saved) >= {"max_impulse_Ns", "max_impulse_baseline_Ns", "standing_drift_m", "realtime_factor"}
     assert np.isfinite(saved["realtime_factor"]) and saved["realtime_factor"] > 0

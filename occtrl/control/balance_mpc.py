@@ -28,9 +28,10 @@ measured capture point is in the (shrunk) polygon, capturability without a step,
 horizon. The flywheel enlarges that region by at most ``delta_max (1 - e^{-omega T_1})^2``
 along an edge normal (bang-bang flywheel of half-period ``T_1``, Pratt et al. 2006). An
 infeasible step is reported (``status = "infeasible"``) and the loop goes on with the plan
-of the same QP with the CoP rows only (no terminal rows, no flywheel bounds: always
-feasible); should no QP answer within its bounds, the CoP is the capture point projected onto
-the polygon, held.
+of the same QP without the terminal rows (the CoP rows and the flywheel's bounds kept:
+always feasible for the LIPM, and for the flywheel while the measured momentum and
+excursion are within their bounds); should no QP answer within its bounds, the CoP is the capture point projected
+onto the polygon, held, the flywheel idle.
 
 The QP is condensed (the inputs are the only variables, ``m N`` of them) and formulated
 ONCE in CasADi as a function of the parameters ``(x, c*, H, h)``; all of it is affine in
@@ -40,7 +41,17 @@ matrix-vector products and one warm-started solve of a persistent :mod:`occtrl.q
 (bounded iterations and time, status checked). The measured CoP is not an input of the
 MPC: the CoP is the model's input, not its state; the plan starts from the measured CoM
 position and velocity (and, with a flywheel, the measured centroidal angular momentum and
-its integral since the start).
+its excursion: its integral since the start, or the upper body's measured angle times its
+inertia, as the caller measures it).
+
+Measured on Talos in MuJoCo (``balance_push_talos``, torso pushes of 0.1 s, whole-body QP
+of :mod:`occtrl.loops`): with the torso held upright at the WBC's top level both the LIPM
+MPC and a CoM PD stop at the ankle's reach (30 and 31.25 N·s); with the centroidal momentum
+at the top level instead, the flywheel MPC recovers 36.25 N·s and ends upright, while the
+CoM PD with the momentum damped to zero recovers up to 41.25 N·s by folding at the hips
+and staying folded (its top level relaxed: the hip strategy emerges from the least-squares
+compromise between the CoM and momentum rows). The LIPM MPC on that WBC recovers less
+(28.75 N·s): its plan, tracked faithfully, asks for no more than the ankle gives.
 """
 
 from __future__ import annotations
@@ -91,10 +102,6 @@ class BalanceMPC:
             the LIPM. A large ``offset_weight`` keeps the flywheel a reserve.
         margin: distance kept from the polygon's edges by the CoP and the final capture
             point, m.
-        capture_weight: ``W`` (1/m^2) of the relaxed QP's extra cost ``W |xi_N - c*|^2``:
-            when the state is not capturable, its plan pulls the final capture point back as
-            far as the bounds allow (the CoP on the edge, the flywheel spent) instead of
-            trading the fall against the cost; 0: the relaxed QP has the cost of the full one.
         target: CoM target ``c*`` (2,) in metres (default: the polygon's centroid);
             :meth:`set_target` changes it.
         solver: an :mod:`occtrl.qp` solver name (the condensed QP is dense: active-set
@@ -118,7 +125,6 @@ class BalanceMPC:
         angle_weight: float = 1e3,
         offset_weight: float = 100.0,
         margin: float = 0.01,
-        capture_weight: float = 0.0,
         target: np.ndarray | None = None,
         solver: str = "daqp",
         max_iter: int = 500,
@@ -131,7 +137,6 @@ class BalanceMPC:
             raise InputError(f"BalanceMPC horizon: expected >= dt = {dt} s, got {horizon!r}")
         self.N = int(round(horizon / self.dt))
         self.model, self.margin = model, _positive(margin, "margin", strict=False)
-        self.capture_weight = _positive(capture_weight, "capture_weight", strict=False)
         self.flywheel = isinstance(model, FlywheelLIPM)
         names = ("com_weight", "velocity_weight", "cop_weight", "momentum_weight", "angle_weight", "offset_weight")
         w = dict(zip(names, (_positive(v, k) for k, v in zip(names, (com_weight, velocity_weight, cop_weight, momentum_weight, angle_weight, offset_weight)))))
@@ -207,11 +212,6 @@ class BalanceMPC:
         jac = [ca.jacobian(out["rows"], w), ca.jacobian(out["rows"], x0), out["lower"], out["upper"]]
         self._row_function = ca.Function("rows", [H, h], jac)
         m, N = self.model.m, self.N
-        E = np.zeros((2, n))  # xi = E x: c + c' / omega
-        E[:, :2], E[:, 2:4] = np.eye(2), np.eye(2) / self.model.omega
-        self._xi_x, self._xi_u = E @ self._Sx[-n:], E @ self._Su[-n:]  # xi_N = Xx x + Xu u
-        W = self.capture_weight
-        self._hess_relaxed = self._hess + 2.0 * W * self._xi_u.T @ self._xi_u
         self._lb, self._ub = np.full(m * N, -np.inf), np.full(m * N, np.inf)
         if self.flywheel:  # |delta_k| <= delta_max as simple bounds
             d = self.model.limits[1]
@@ -238,11 +238,10 @@ class BalanceMPC:
         # would spend momentum the upper body cannot hold), not the terminal rows
         self._n_stage_rows = (polygon.n_edges + 4 * self.flywheel) * self.N
         self._l, self._u, self._q = self._l0.copy(), self._u0.copy(), np.zeros(self.model.m * self.N)
-        self._q_relaxed = self._q.copy()
         kw = dict(max_iter=self.max_iter, time_limit=self.time_limit, warm_start=True)
         r = self._n_stage_rows
         full = QPProblem(self._hess, self._q, C=C, l=self._l, u=self._u, lb=self._lb, ub=self._ub)
-        relaxed = QPProblem(self._hess_relaxed, self._q_relaxed, C=C[:r], l=self._l[:r], u=self._u[:r], lb=self._lb, ub=self._ub)
+        relaxed = QPProblem(self._hess, self._q, C=C[:r], l=self._l[:r], u=self._u[:r], lb=self._lb, ub=self._ub)
         self._qp: QPSolver = make_solver(self.solver, full, **kw)
         self._relaxed: QPSolver = make_solver(self.solver, relaxed, **kw)
 
@@ -300,8 +299,7 @@ class BalanceMPC:
         if status != "infeasible":
             self._qp.reset()  # a stopped solve leaves no useful working set
         r = self._n_stage_rows
-        np.add(self._q, (2.0 * self.capture_weight) * (self._xi_u.T @ (self._xi_x @ x - self.target)), out=self._q_relaxed)
-        self._relaxed.update(q=self._q_relaxed, l=self._l[:r], u=self._u[:r])
+        self._relaxed.update(q=self._q, l=self._l[:r], u=self._u[:r])
         rel = self._relaxed.solve()
         if rel.usable:
             return rel.x, "relaxed", (rel.solve_time, rel.iterations)

@@ -33,8 +33,8 @@ class MPCBalance(BalanceController):
     dynamics every plant step. ``tau = controller(t, x)``.
 
     The model is the LIPM (state ``[c, c']``) or the LIPM plus flywheel (``[c, c', lambda,
-    phi]``: the measured centroidal angular momentum in CMP units and its integral since the
-    start). Between replans the CoM task follows the plan's CoM position, velocity and
+    phi]``: the measured centroidal angular momentum in CMP units and its excursion, see
+    ``torso_inertia``). Between replans the CoM task follows the plan's CoM position, velocity and
     acceleration (the model's exact flow) with its PD on the error, and, with a flywheel,
     the momentum task the plan's momentum and its rate.
 
@@ -46,6 +46,9 @@ class MPCBalance(BalanceController):
             task's rate, 1/s (:func:`~occtrl.loops.balance_wbc.standing_wbc`).
         flywheel: plan with the LIPM plus flywheel (needs ``momentum_damping``).
         flywheel_limits: ``(momentum N·m·s, torque N·m, angle N·m·s^2)`` per horizontal axis.
+        torso_inertia: kg·m^2: the flywheel's excursion is measured as this inertia times the
+            torso's rotation from standing (``phi = I [theta_y, -theta_x] / (m g)``), the
+            angle the hips can fold by; None: the integral of the measured momentum.
         **mpc: :class:`~occtrl.control.BalanceMPC` arguments overriding :data:`MPC_SETTINGS`
             (and :data:`FLYWHEEL_SETTINGS`).
 
