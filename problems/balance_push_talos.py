@@ -37,9 +37,9 @@ from occtrl.sim import MujocoPlant, PushProtocol, Trajectory
 from occtrl.sim import run as run_plant
 from occtrl.viz.plots import plt, save_figure
 
-#: the MPC interval (s) and the flywheel's settings (MPCBalance arguments): see the module docstring
+#: the MPC interval (s): 40 intervals over the 1.6 s horizon; the flywheel's settings: MPCBalance's defaults
 MPC_DT = 0.04
-FLYWHEEL = {"flywheel_limits": (40.0, 300.0, 10.0), "torso_inertia": 6.0, "offset_weight": 1.0}
+FLYWHEEL: dict[str, Any] = {}
 
 NAME = "balance_push_talos"
 DESCRIPTION = "Talos on MuJoCo, torso pushes of increasing impulse: balance MPC (LIPM + flywheel, CoP polygon, capture point) + whole-body QP vs a CoM PD"

@@ -61,7 +61,7 @@ def test_plan_in_the_polygon_and_references_tracked(plant, flywheel):
     inner = sole_polygon(plant).shrunk(ctrl.mpc.margin)
     assert len(ctrl.log) == 40  # 100 Hz
     assert all(inner.distance(r[3]) <= 1e-8 for r in ctrl.log)
-    assert max(r[3][0] for r in ctrl.log) > 0.05  # the push moved the planned CoP forward
+    assert max(r[7][0] for r in ctrl.log) > 0.05  # the push moved the planned CMP (= the CoP without a flywheel) forward
     rep = ctrl.report()
     assert rep["torque_ratio_max"] <= 1.0 + 1e-6 and rep["wbc_min_normal_force_N"] >= -1e-6
     assert (tr.contact_forces[..., 2] >= 0).all()

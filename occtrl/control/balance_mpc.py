@@ -46,7 +46,7 @@ inertia, as the caller measures it).
 
 Measured on Talos in MuJoCo (``balance_push_talos``, torso pushes of 0.1 s, whole-body QP
 of :mod:`occtrl.loops`): with the torso held upright at the WBC's top level both the LIPM
-MPC and a CoM PD stop at the ankle's reach (30 and 31.25 N·s); with the centroidal momentum
+MPC and a CoM PD stop at the ankle's reach (29.4 and 31.25 N·s); with the centroidal momentum
 at the top level instead, the flywheel MPC recovers 36.25 N·s and ends upright, while the
 CoM PD with the momentum damped to zero recovers up to 41.25 N·s by folding at the hips
 and staying folded (its top level relaxed: the hip strategy emerges from the least-squares

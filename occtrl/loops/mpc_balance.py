@@ -22,10 +22,14 @@ from .balance_wbc import sole_polygon
 #: weights are light (the momentum is a reserve the plan may spend, the terminal rows bring
 #: it back to rest).
 MPC_SETTINGS = {"horizon": 1.6, "dt": 0.02, "com_weight": 1.0, "velocity_weight": 1.0, "cop_weight": 10.0, "margin": 0.0}
-FLYWHEEL_SETTINGS = {"momentum_weight": 1.0, "angle_weight": 10.0, "offset_weight": 10.0}
-#: Talos's upper body as a flywheel: |L| <= 15 N·m·s, |L'| <= 100 N·m, |int L dt| <= 3 N·m·s^2
-#: per horizontal axis (about 0.5 rad of a 5 kg·m^2 upper body about the hips)
-FLYWHEEL_LIMITS = (15.0, 100.0, 3.0)
+FLYWHEEL_SETTINGS = {"momentum_weight": 1.0, "angle_weight": 10.0, "offset_weight": 1.0}
+#: Talos's upper body as a flywheel: |L| <= 40 N·m·s, |L'| <= 300 N·m, excursion <= 10 N·m·s^2
+#: per horizontal axis (with a 6 kg·m^2 upper body: 1.7 rad folded at the hips). Measured in
+#: balance_push_talos (CoM stiffness 100-400): (15, 100, 3) 32.5 N·s, (30, 250, 6) 33.75,
+#: (40, 300, 10) 35-36.25, (60, 400, 20) 37.5; the larger, the further it folds.
+FLYWHEEL_LIMITS = (40.0, 300.0, 10.0)
+#: the upper body's inertia about the hips, kg·m^2 (excursion = inertia x torso angle)
+TORSO_INERTIA = 6.0
 
 
 class MPCBalance(BalanceController):
@@ -62,7 +66,7 @@ class MPCBalance(BalanceController):
     """
 
     def __init__(self, plant: MujocoPlant, com_stiffness: float, replan: float = 0.01, momentum_damping: float | None = None,
-                 flywheel: bool = False, flywheel_limits: tuple[float, float, float] = FLYWHEEL_LIMITS, torso_inertia: float | None = None,
+                 flywheel: bool = False, flywheel_limits: tuple[float, float, float] = FLYWHEEL_LIMITS, torso_inertia: float | None = TORSO_INERTIA,
                  **mpc: Any) -> None:  # fmt: skip
         if flywheel and momentum_damping is None:
             raise InputError("MPCBalance: a flywheel plan needs the momentum task (give momentum_damping)")
