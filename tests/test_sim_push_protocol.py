@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from occtrl.exceptions import InputError
@@ -34,3 +37,25 @@ def test_push_and_trial():
     assert not tr.fell and tr.t[-1] == pytest.approx(proto.horizon - 10 * plant.dt)
     with pytest.raises(InputError, match="direction"):
         PushProtocol(direction=(1.0, 1.0, 0.0))
+
+
+def test_recovered_needs_upright_when_asked():
+    plant = MujocoPlant("talos")
+    proto = PushProtocol(upright_tilt=0.3)
+    tr = proto.trial(plant, StandingPD(plant.robot), 5.0)
+    assert proto.final_tilt(plant, tr) < 0.05 and proto.recovered(plant, tr)
+    # the same trajectory with the torso pitched by 0.5 rad at its last sample: not upright
+    # the same trajectory with the floating base (so the torso) pitched by 0.5 rad at its end
+    q = tr.q.copy()
+    R_end = plant.robot.frame_placement(q[-1], "torso").rotation
+    base = pin.XYZQUATToSE3(q[-1, :7])
+    base.rotation = pin.exp3(np.array([0.0, 0.5, 0.0])) @ base.rotation
+    q[-1, :7] = pin.SE3ToXYZQUAT(base)
+    bent = dataclasses.replace(tr, q=q)
+    pitched = np.linalg.norm(pin.log3(plant.robot.frame_placement(q[-1], "torso").rotation @ R_end.T))
+    assert pitched == pytest.approx(0.5, abs=1e-9)
+    assert proto.final_tilt(plant, bent) == pytest.approx(0.5, abs=0.05)  # it stood within 0.05 rad
+    assert not proto.recovered(plant, bent) and PushProtocol().recovered(plant, bent)
+    assert not proto.recovered(plant, dataclasses.replace(tr, fall_time=1.0, fall_reason="base height"))
+    with pytest.raises(InputError, match="upright_tilt"):
+        PushProtocol(upright_tilt=0.0)

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from ..exceptions import InputError
 from ..progress import stage
@@ -22,7 +23,10 @@ class PushProtocol:
     One trial: the plant is reset to its standing pose at rest; the controller holds it
     for ``settle`` s; a constant force along ``direction`` (world frame) acts at the
     origin of ``frame`` for ``duration`` s, delivering ``impulse`` N·s; the run goes on
-    for ``observe`` s. The push is recovered when the plant's fall detector never fires.
+    for ``observe`` s. The push is recovered when the plant's fall detector never fires and,
+    with ``upright_tilt`` set, the pushed frame ends the trial back within ``upright_tilt`` rad
+    of its standing orientation: a robot that stays folded at the hips has not fallen, but it
+    has not recovered its stance either.
 
     The largest recovered impulse: impulses ``step``, ``2 step``, ... up to ``max_impulse``
     until the first fall, then bisection between the last recovered and the first fallen
@@ -37,6 +41,8 @@ class PushProtocol:
         step: impulse increment (N·s) of the increasing sequence.
         resolution: final bisection width (N·s).
         max_impulse: largest impulse tried (N·s).
+        upright_tilt: largest tilt (rad) of ``frame`` from its standing orientation at the
+            end of a recovered trial; None: any posture that did not fall counts.
     """
 
     frame: str = "torso"
@@ -47,6 +53,7 @@ class PushProtocol:
     step: float = 10.0
     resolution: float = 1.0
     max_impulse: float = 300.0
+    upright_tilt: float | None = None
 
     def __post_init__(self) -> None:
         d = np.asarray(self.direction, dtype=float)
@@ -57,6 +64,8 @@ class PushProtocol:
                 raise InputError(f"PushProtocol {name}: expected > 0, got {getattr(self, name)!r}")
         if not (self.settle >= 0 and self.observe >= 0):
             raise InputError("PushProtocol settle and observe: expected >= 0 s")
+        if self.upright_tilt is not None and not 0 < self.upright_tilt <= np.pi:
+            raise InputError(f"PushProtocol upright_tilt: expected in (0, pi] rad or None, got {self.upright_tilt!r}")
 
     @property
     def horizon(self) -> float:
@@ -72,6 +81,20 @@ class PushProtocol:
         fresh one: a warm start or an integrator state is the caller's to reset)."""
         plant.reset()
         return run(plant, controller, self.horizon, [self.push(impulse)], record_every=record_every)
+
+    def final_tilt(self, plant: MujocoPlant, trajectory: Trajectory) -> float:
+        """Angle (rad) between the pushed frame's orientation at the end of ``trajectory``
+        and at the plant's standing configuration."""
+        R0 = plant.robot.frame_placement(plant.q0, self.frame).rotation
+        R = plant.robot.frame_placement(trajectory.q[-1], self.frame).rotation
+        return float(np.linalg.norm(pin.log3(R @ R0.T)))
+
+    def recovered(self, plant: MujocoPlant, trajectory: Trajectory) -> bool:
+        """Whether a trial on ``plant`` recovered: no fall, and upright at the end when
+        ``upright_tilt`` is set."""
+        if trajectory.fell:
+            return False
+        return self.upright_tilt is None or self.final_tilt(plant, trajectory) <= self.upright_tilt
 
     def largest_recovered(self, recovers: Callable[[float], bool], progress: bool = False) -> tuple[float, list[tuple[float, bool]]]:
         """Search the largest recovered impulse.
