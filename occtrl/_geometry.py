@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._validation import finite_array
+from .exceptions import InputError
+
 
 def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     """z of (a - o) x (b - o): > 0 for a left (counter-clockwise) turn o -> a -> b."""
@@ -17,7 +20,13 @@ def convex_hull_2d(points: np.ndarray, turn_tol: float = 1e-10) -> np.ndarray:
     by round-off only are still chained correctly), then the vertices whose turn is below
     ``turn_tol`` (m^2: a corner 1 nm off a 10 cm edge, or 1e-8 rad out of line) are dropped
     one by one, so that the number of edges does not flicker with round-off motion of the feet.
+
+    Raises:
+        InputError: ``points`` not a finite (N, 2) array with N >= 1.
     """
+    points = finite_array(points, "convex_hull_2d: points", ndim=2)
+    if points.shape[0] == 0 or points.shape[1] != 2:
+        raise InputError(f"convex_hull_2d: points: expected shape (N, 2) with N >= 1, got {points.shape}")
     pts = points[np.lexsort((points[:, 1], points[:, 0]))]
 
     def half(seq: np.ndarray) -> list[np.ndarray]:

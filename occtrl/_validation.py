@@ -74,31 +74,46 @@ def finite_vector(value: Any, size: int, name: str) -> np.ndarray:
     return arr
 
 
-def check_count(value: Any, name: str, minimum: int = 1) -> int:
+#: Largest count (a size, a number of steps or iterations) any setting accepts: arrays of
+#: more entries would not fit in memory and loops over them would not end.
+MAX_COUNT = 10**8
+
+
+def check_count(value: Any, name: str, minimum: int = 1, maximum: float = MAX_COUNT) -> int:
     """An integer setting (a number of components, iterations, basis functions ...).
 
     Accepts Python and numpy integers and integral floats (``3.0``); rejects booleans,
-    ``None``, strings, non-integral and non-finite numbers, and values below ``minimum``,
-    naming the setting. Never truncates: ``2.5`` is an error, not 2.
+    ``None``, strings, non-integral and non-finite numbers, and values outside
+    ``[minimum, maximum]`` (at most :data:`MAX_COUNT`), naming the setting. Never
+    truncates: ``2.5`` is an error, not 2.
     """
+    hi = min(maximum, MAX_COUNT)
+    span = f">= {minimum}" if hi == MAX_COUNT else f"in [{minimum}, {int(hi)}]"
+    message = f"{name} must be an integer {span}, got {value!r}"[:300]
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if not np.isfinite(value) or int(value) != value:
-        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        raise InputError(message)
+    if isinstance(value, (float, np.floating)) and (not np.isfinite(value) or int(value) != value):
+        raise InputError(message)
     if value < minimum:
-        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        raise InputError(message)
+    if value > hi:
+        raise InputError(message if hi != MAX_COUNT else f"{name} must be an integer in [{minimum}, {MAX_COUNT:.0e}], got {value!r}")
     return int(value)
 
 
-def check_real(value: Any, name: str, minimum: float = 0.0, strict: bool = False, unit: str = "") -> float:
-    """A finite real setting ``>= minimum`` (``> minimum`` when ``strict``); ``unit`` is
-    named in the message (e.g. "squared data units")."""
+def check_real(value: Any, name: str, minimum: float = 0.0, strict: bool = False, unit: str = "",
+               maximum: float = np.inf) -> float:
+    """A finite real setting ``>= minimum`` (``> minimum`` when ``strict``) and
+    ``<= maximum``; ``unit`` is named in the message (e.g. "squared data units")."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(f"{name} must be a finite number, got {value!r}")
-    ok = np.isfinite(value) and (value > minimum if strict else value >= minimum)
+        raise InputError(f"{name} must be a finite number, got {value!r}"[:300])
+    ok = np.isfinite(float(value)) and (value > minimum if strict else value >= minimum) and value <= maximum
     if not ok:
         rel = ">" if strict else ">="
-        raise InputError(f"{name} must be finite and {rel} {minimum:g}{f' ({unit})' if unit else ''}, got {value!r}")
+        top = f" and <= {maximum:g}" if np.isfinite(maximum) else ""
+        raise InputError(f"{name} must be finite and {rel} {minimum:g}{top}{f' ({unit})' if unit else ''}, got {value!r}")
     return float(value)
 
 
@@ -137,6 +152,19 @@ def check_spread(X: np.ndarray, name: str) -> float:
             f"covariances are squares of it and leave the float64 range outside [{lo:g}, {hi:g}]: rescale the data"
         )
     return spread
+
+
+def check_magnitude(arr: np.ndarray, name: str) -> None:
+    """Raise when an entry of ``arr`` exceeds :data:`SPREAD_RANGE`'s upper end in magnitude:
+    its square (a distance, a variance, a log-likelihood) would overflow float64."""
+    hi = SPREAD_RANGE[1]
+    big = np.abs(arr) > hi
+    if big.any():
+        idx = tuple(np.argwhere(big)[0])
+        raise InputError(
+            f"{name}: value {arr[idx]:.3g} at index {list(idx)} exceeds {hi:g} in magnitude; its square leaves "
+            "the float64 range: rescale the data"
+        )
 
 
 @contextlib.contextmanager

@@ -41,6 +41,10 @@ class UnknownNameError(OcctrlError, KeyError):
         return str(self.args[0])
 
 
+class OutOfRangeError(OcctrlError, IndexError):
+    """An index (a step of a horizon, a sample) is outside what it indexes, or is not an index."""
+
+
 class DataFileError(OcctrlError, FileNotFoundError):
     """A data file is missing, unreadable or malformed."""
 

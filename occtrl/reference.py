@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ._validation import as_array, check_count, check_dims, check_finite, check_real, open_npz
-from .exceptions import DataFileError, InputError
+from .exceptions import DataFileError, InputError, OutOfRangeError
 
 #: Default regularization added to covariances before inversion, in squared units of the
 #: reference's coordinates (for LASA data in mm, 1e-6 mm^2).
@@ -209,12 +209,12 @@ class Reference:
         or one step ``ref[3]``.
 
         Raises:
-            IndexError: a step outside the horizon, or a window without any step.
+            OutOfRangeError: (an IndexError) a step outside the horizon, or a window without any step.
         """
         if isinstance(index, (int, np.integer)):
             t = int(index)
             if not -self.T <= t < self.T:
-                raise IndexError(f"Reference: step {t} outside the horizon of T={self.T} steps")
+                raise OutOfRangeError(f"Reference: step {t} outside the horizon of T={self.T} steps")
             t %= self.T
             index = slice(t, t + 1)
         elif not isinstance(index, slice):
@@ -222,14 +222,14 @@ class Reference:
             if idx.dtype.kind == "b" and idx.shape == (self.T,):  # a mask over the steps
                 idx = np.flatnonzero(idx)
             if idx.dtype.kind not in "iu" or idx.ndim != 1:
-                raise IndexError(f"Reference: index with a slice, a step or a 1-D list of steps, got {index!r}")
+                raise OutOfRangeError(f"Reference: index with a slice, a step or a 1-D list of steps, got {index!r}")
             bad = np.flatnonzero((idx < -self.T) | (idx >= self.T))
             if bad.size:
-                raise IndexError(f"Reference: step {int(idx[bad[0]])} outside the horizon of T={self.T} steps")
+                raise OutOfRangeError(f"Reference: step {int(idx[bad[0]])} outside the horizon of T={self.T} steps")
             index = idx
         steps = np.arange(self.T)[index]
         if steps.size == 0:
-            raise IndexError(f"Reference: the window {index!r} holds no step of the horizon T={self.T}")
+            raise OutOfRangeError(f"Reference: the window {index!r} holds no step of the horizon T={self.T}")
         return Reference._unchecked(
             self.mu[index],
             self.Q[index],

@@ -75,7 +75,7 @@ def _as_demos(demos: Any) -> Any:
     return demos
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _fitted(kind: str) -> Any:
     """Fitted models shared by the cases of one worker (each call of the entry points
     under test must leave them as they are: they are compared too)."""
@@ -116,7 +116,7 @@ def _reference(T: int = 20, n: int = 4) -> Any:
     return oc.Reference(mu, Q)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _arm() -> Any:
     return oc.robots.planar_arm(3)
 

@@ -44,13 +44,12 @@ generalized to the LIPM plus flywheel").
 
 from __future__ import annotations
 
-import math
 import time
 
 import casadi as ca
 import numpy as np
 
-from .._validation import finite_vector
+from .._validation import check_count, check_real, finite_vector
 from ..exceptions import InputError
 from ..qp import QPProblem, QPSolver, make_solver, solver_class
 from .balance_plan import BalancePlan
@@ -60,10 +59,7 @@ from .support_polygon import SupportPolygon
 
 
 def _positive(value: float, name: str, strict: bool = True) -> float:
-    v = float(value)
-    if not (math.isfinite(v) and (v > 0 if strict else v >= 0)):
-        raise InputError(f"BalanceMPC {name}: expected a finite number {'>' if strict else '>='} 0, got {value!r}")
-    return v
+    return check_real(value, f"BalanceMPC {name}", strict=strict)
 
 
 class BalanceMPC:
@@ -115,9 +111,8 @@ class BalanceMPC:
         if not isinstance(polygon, SupportPolygon):
             raise InputError(f"BalanceMPC polygon: expected a SupportPolygon, got {type(polygon).__name__}")
         self.dt = _positive(dt, "dt")
-        if not (math.isfinite(horizon) and horizon >= dt):
-            raise InputError(f"BalanceMPC horizon: expected >= dt = {dt} s, got {horizon!r}")
-        self.N = int(round(horizon / self.dt))
+        horizon = check_real(horizon, "BalanceMPC horizon", minimum=self.dt, unit="s")
+        self.N = check_count(round(horizon / self.dt), "BalanceMPC horizon / dt (steps)", maximum=10**4)
         self.model, self.margin = model, _positive(margin, "margin", strict=False)
         w_c, w_v, w_p = (_positive(w, n) for w, n in ((com_weight, "com_weight"), (velocity_weight, "velocity_weight"), (cop_weight, "cop_weight")))
         solver_class(solver)  # an unknown name raises here, with the close ones

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from .._validation import check_real
 from ..exceptions import InputError
 from .system import LinearSystem
 
@@ -43,11 +44,9 @@ class LIPM:
     m = 2  # input p (2)
 
     def __init__(self, height: float, gravity: float = GRAVITY) -> None:
-        if not (math.isfinite(height) and height > 0):
-            raise InputError(f"LIPM height: expected a CoM height > 0 m, got {height!r}")
-        if not (math.isfinite(gravity) and gravity > 0):
-            raise InputError(f"LIPM gravity: expected > 0 m/s^2, got {gravity!r}")
-        self.height, self.gravity = float(height), float(gravity)
+        # below a millimetre the pendulum's rate sqrt(g / h) overflows its exponentials
+        self.height = check_real(height, "LIPM height (CoM height)", minimum=1e-3, unit="m")
+        self.gravity = check_real(gravity, "LIPM gravity", strict=True, unit="m/s^2")
         self.omega = math.sqrt(self.gravity / self.height)
 
     def matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -44,7 +44,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .._validation import as_array
+from .._validation import as_array, check_count
 from ..exceptions import InputError, SolverError
 from ..qp import QPProblem, QPResult, QPSolver, make_solver, solver_class
 from ..reference import Reference
@@ -169,11 +169,10 @@ class MPC:
             raise InputError(f"system: expected a LinearSystem, got {type(system).__name__}")
         if system.time_varying:
             raise InputError("MPC: the system must be time-invariant (one A, B)")
-        if int(horizon) != horizon or horizon < 2:
-            raise InputError(f"horizon must be an integer >= 2, got {horizon}")
+        horizon = check_count(horizon, "MPC: horizon (steps)", minimum=2, maximum=10**5)
         if on_failure not in ("raise", "previous"):
             raise InputError(f"on_failure must be 'raise' or 'previous', got {on_failure!r}")
-        self.system, self.horizon = system, int(horizon)
+        self.system, self.horizon = system, horizon
         self.R = control_weights(R, system.m, self.horizon)  # (m, m) or per window step (T-1, m, m)
         self.u_min, self.u_max, self.x_min, self.x_max = _box(system, u_min, u_max, x_min, x_max)
         self.soft = soft_weights(soft, "soft")

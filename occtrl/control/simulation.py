@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import finite_array
+from .._validation import check_count, finite_array
 from ..exceptions import InputError
 from ..reference import Reference
 from .linear_constraint import LinearConstraint
@@ -71,9 +71,7 @@ class Delay(PlantEffect):
     """The command reaches the plant ``steps`` steps late (zeros before the first arrives)."""
 
     def __init__(self, steps: int) -> None:
-        if int(steps) != steps or steps < 0:
-            raise InputError(f"Delay: steps must be a non-negative integer, got {steps}")
-        self.steps = int(steps)
+        self.steps = check_count(steps, "Delay: steps", minimum=0)
 
     def reset(self, n, m):
         self._queue: deque[np.ndarray] = deque([np.zeros(m)] * self.steps)
@@ -126,9 +124,7 @@ class Push(PlantEffect):
     (e.g. a velocity jump ``[0, 0, 0.5, 0]`` for a 2-D double integrator)."""
 
     def __init__(self, step: int, dx: np.ndarray) -> None:
-        if int(step) != step or step < 1:
-            raise InputError(f"Push: step must be an integer >= 1, got {step}")
-        self.step, self.dx = int(step), finite_array(dx, "Push.dx", ndim=1)
+        self.step, self.dx = check_count(step, "Push: step"), finite_array(dx, "Push.dx", ndim=1)
 
     def reset(self, n, m):
         if self.dx.shape != (n,):
@@ -235,8 +231,7 @@ def simulate(plant: Plant | LinearSystem, controller: Callable[[int, np.ndarray]
     x0 = finite_array(x0, "x0", ndim=1)
     if x0.shape != (n,):
         raise InputError(f"x0: expected shape ({n},), got {x0.shape}")
-    if int(steps) != steps or steps < 1:
-        raise InputError(f"steps must be a positive integer, got {steps}")
+    steps = check_count(steps, "simulate: steps")
     if not callable(controller):
         raise InputError(f"controller: expected a callable u = controller(t, x), got {type(controller).__name__}")
     rng = np.random.default_rng(seed)

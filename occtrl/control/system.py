@@ -11,7 +11,7 @@ from math import factorial
 import numpy as np
 import scipy.linalg
 
-from .._validation import as_array, check_finite, finite_array
+from .._validation import as_array, check_count, check_finite, check_real, finite_array
 from ..exceptions import InputError
 
 
@@ -38,7 +38,7 @@ class LinearSystem:
             raise InputError(f"A has {A.shape[0]} steps but B has {B.shape[0]}")
         A.setflags(write=False)
         B.setflags(write=False)
-        self._A, self._B, self.dt = A, B, dt
+        self._A, self._B, self.dt = A, B, None if dt is None else check_real(dt, "LinearSystem: dt (s)", strict=True)
 
     # time-invariant systems expose A, B directly; time-varying ones per step
     @property
@@ -153,12 +153,8 @@ class Integrator(LinearSystem):
     """
 
     def __init__(self, dim: int, order: int = 2, dt: float = 0.01) -> None:
-        if int(dim) != dim or dim < 1:
-            raise InputError(f"dim must be a positive integer, got {dim}")
-        if int(order) != order or order < 1:
-            raise InputError(f"order must be a positive integer, got {order}")
-        if not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"dt must be positive, got {dt}")
+        dim, order = check_count(dim, "Integrator: dim"), check_count(order, "Integrator: order", maximum=20)
+        dt = check_real(dt, "Integrator: dt (s)", strict=True)
         A1 = np.zeros((order, order))
         for i in range(order):
             for j in range(i, order):
@@ -166,7 +162,7 @@ class Integrator(LinearSystem):
         B1 = np.array([dt ** (order - i) / factorial(order - i) for i in range(order)])[:, None]
         eye = np.eye(dim)
         super().__init__(np.kron(A1, eye), np.kron(B1, eye), dt)
-        self.dim, self.order = int(dim), int(order)
+        self.dim, self.order = dim, order
 
     def position_dims(self) -> list[int]:
         """State indices of the positions (the first ``dim`` entries)."""

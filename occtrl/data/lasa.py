@@ -13,7 +13,7 @@ from pathlib import Path
 
 import scipy.io
 
-from ..exceptions import DataFileError, UnknownNameError
+from ..exceptions import DataFileError, InputError, UnknownNameError
 from .demo import Demo
 from .demos import Demos
 
@@ -58,6 +58,8 @@ def lasa(name: str) -> Demos:
         UnknownNameError: listing the nearest valid names.
     """
     names = lasa_names()
+    if not isinstance(name, str):
+        raise InputError(f"lasa: the shape name must be a string, got {type(name).__name__} {name!r}"[:200])
     if name not in names:
         lower = {n.lower(): n for n in names}
         if name.lower() in lower:

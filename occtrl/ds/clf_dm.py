@@ -35,8 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_count, check_real
 from ..data import Demo, Demos
-from ..exceptions import InputError
 from ._norms import norms
 from .gmr_ds import LinearMixture, fit_joint_gmm
 from .lyapunov import WSAQF
@@ -90,14 +90,14 @@ class CLFDM(Policy):
         lyapunov_subsample: int = 4,
         settle_radius: float = 0.05,
     ) -> None:
-        if rho_margin <= 0 or kappa0 <= 0:
-            raise InputError(f"rho_margin and kappa0 must be > 0, got {rho_margin}, {kappa0}")
-        if not (np.isfinite(settle_radius) and settle_radius >= 0):
-            raise InputError(f"settle_radius must be >= 0 (fraction of the RMS distance to the target), got {settle_radius}")
-        self.settle_radius = float(settle_radius)
-        self.n_components, self.n_asym, self.rho_margin, self.kappa0 = int(n_components), int(n_asym), float(rho_margin), float(kappa0)
-        self.w, self.reg, self.subsample, self.random_state, self.max_iter = float(w), float(reg), int(subsample), random_state, int(max_iter)
-        self.trace_max, self.lyapunov_subsample = float(trace_max), int(lyapunov_subsample)
+        rho_margin, kappa0 = check_real(rho_margin, "rho_margin", strict=True), check_real(kappa0, "kappa0", strict=True)
+        self.settle_radius = check_real(settle_radius, "settle_radius", unit="fraction of the RMS distance to the target")
+        self.n_components, self.n_asym = check_count(n_components, "n_components"), check_count(n_asym, "n_asym", minimum=0, maximum=50)
+        self.rho_margin, self.kappa0 = rho_margin, kappa0
+        self.w, self.reg, self.random_state = check_real(w, "w"), check_real(reg, "reg"), random_state
+        self.subsample, self.max_iter = check_count(subsample, "subsample"), check_count(max_iter, "max_iter", maximum=10**6)
+        self.trace_max = check_real(trace_max, "trace_max", strict=True)
+        self.lyapunov_subsample = check_count(lyapunov_subsample, "lyapunov_subsample")
 
     def _config(self) -> dict[str, Any]:
         return dict(n_components=self.n_components, n_asym=self.n_asym, rho_margin=self.rho_margin, kappa0=self.kappa0,

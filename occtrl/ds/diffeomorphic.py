@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_count, check_real
 from ..data import Demo, Demos
 from ..exceptions import InputError
 from ._norms import norms
@@ -75,16 +76,16 @@ class DiffeomorphicDS(Policy):
         n_speed_basis: int = 12,
         tol: float = 1e-4,
     ) -> None:
-        if not 0 < beta <= 1:
-            raise InputError(f"beta must be in (0, 1], got {beta}")
-        if not 0 < safety < 1:
+        if not 0 < check_real(safety, "safety", strict=True) < 1:
             raise InputError(f"safety must be in (0, 1), got {safety}")
         if speed not in ("profile", "constant"):
             raise InputError(f"speed must be 'profile' or 'constant', got {speed!r}")
-        if return_gain < 0:
-            raise InputError(f"return_gain must be >= 0 (1/s), got {return_gain}")
-        self.n_iter, self.beta, self.n_points, self.safety = int(n_iter), float(beta), int(n_points), float(safety)
-        self.speed, self.return_gain, self.n_speed_basis, self.tol = speed, float(return_gain), int(n_speed_basis), float(tol)
+        return_gain = check_real(return_gain, "return_gain", unit="1/s")
+        self.n_iter, self.n_points = check_count(n_iter, "n_iter", maximum=10**5), check_count(n_points, "n_points", minimum=2)
+        # beta: the fraction of the remaining distance a step removes (below 1e-6 no step moves)
+        self.beta, self.safety = check_real(beta, "beta", minimum=1e-6, maximum=1.0), float(safety)
+        self.speed, self.return_gain = speed, float(return_gain)
+        self.n_speed_basis, self.tol = check_count(n_speed_basis, "n_speed_basis"), check_real(tol, "tol")
 
     def _config(self) -> dict[str, Any]:
         return dict(n_iter=self.n_iter, beta=self.beta, n_points=self.n_points, safety=self.safety, speed=self.speed,

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_count, check_real
 from ..data import Demo, Demos
 from ..exceptions import InputError
 from ..models import GMM
@@ -128,7 +129,8 @@ class GMRDS(Policy):
     """
 
     def __init__(self, n_components: int = 8, reg: float = 1e-3, subsample: int = 5, random_state: int | None = 0) -> None:
-        self.n_components, self.reg, self.subsample, self.random_state = int(n_components), float(reg), int(subsample), random_state
+        self.n_components, self.reg = check_count(n_components, "n_components"), check_real(reg, "reg")
+        self.subsample, self.random_state = check_count(subsample, "subsample"), random_state
 
     def _config(self) -> dict[str, Any]:
         return dict(n_components=self.n_components, reg=self.reg, subsample=self.subsample, random_state=self.random_state)

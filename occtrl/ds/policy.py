@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_finite
-from ..exceptions import InputError
+from .._validation import as_array, check_count, check_finite, check_magnitude, check_real
+from ..exceptions import InputError, SolverError
 from ..models.base import Model
 from ._norms import norms
 
@@ -94,6 +94,7 @@ class Policy(Model):
         if arr.ndim != 2 or arr.shape[1] != self.D:
             raise InputError(f"{name}: expected (N, {self.D}) or ({self.D},), got shape {np.shape(x)}")
         check_finite(arr, name)
+        check_magnitude(arr, name)
         return arr, single
 
     def f(self, x: np.ndarray) -> np.ndarray:
@@ -151,18 +152,16 @@ class Policy(Model):
             A :class:`Rollout` with up to ``T + 1`` samples.
         """
         x, _ = self._states(x0, "x0")
-        if not dt > 0:
-            raise InputError(f"rollout: dt must be > 0, got {dt}")
-        if int(T) != T or T < 1:
-            raise InputError(f"rollout: T must be an integer >= 1, got {T}")
+        dt, T = check_real(dt, "rollout: dt (s)", strict=True), check_count(T, "rollout: T")
         if method not in ("euler", "rk4"):
             raise InputError(f"rollout: method must be 'euler' or 'rk4', got {method!r}")
-        if int(max_substeps) != max_substeps or max_substeps < 1:
-            raise InputError(f"rollout: max_substeps must be an integer >= 1, got {max_substeps}")
-        if not (tol >= 0 and speed_tol > 0):
-            raise InputError(f"rollout: need tol >= 0 and speed_tol > 0, got {tol}, {speed_tol}")
-        self._max_substeps = int(max_substeps)
-        run = self._integrate(x, float(dt), int(T), float(tol), stop, method)
+        self._max_substeps = check_count(max_substeps, "rollout: max_substeps", maximum=10**4)
+        tol = check_real(tol, "rollout: tol")
+        if not (isinstance(speed_tol, (int, float, np.integer, np.floating)) and speed_tol > 0):
+            raise InputError(f"rollout: speed_tol must be > 0, got {speed_tol!r}")
+        run = self._integrate(x, dt, T, tol, stop, method)
+        if not np.isfinite(run.x).all():  # the integration left float64: dt is too long for this field
+            raise SolverError(f"rollout: the states diverged to non-finite values with dt={dt:g} s; use a shorter dt")
         speed = norms(self._velocity(run.x[-1]), axis=1)
         converged = run.converged if stop else run.converged & (speed < speed_tol)
         return Rollout(run.t, run.x, converged, run.steps, run.final_distance, speed)
@@ -179,9 +178,10 @@ class Policy(Model):
             state units per second.
         """
         x, _ = self._states(x0, "x0")
-        if not dt > 0 or int(T) != T or T < 1 or method not in ("euler", "rk4"):
-            raise InputError(f"settle: need dt > 0, an integer T >= 1 and method 'euler' or 'rk4', got {dt}, {T}, {method!r}")
-        xf = self._final_state(x, float(dt), int(T), method)
+        dt, T = check_real(dt, "settle: dt (s)", strict=True), check_count(T, "settle: T")
+        if method not in ("euler", "rk4"):
+            raise InputError(f"settle: method must be 'euler' or 'rk4', got {method!r}")
+        xf = self._final_state(x, dt, T, method)
         dist = norms(xf - self.attractor, axis=1)
         speed = norms(self._velocity(xf), axis=1)
         return (dist < tol) & (speed < speed_tol), dist, speed

@@ -34,6 +34,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .._validation import check_count, check_real
 from ..data import Demo, Demos
 from ..exceptions import ConvergenceWarning, InputError
 from .component_selection import select_n_components
@@ -136,18 +137,15 @@ class SEDS(Policy):
             raise InputError(f"eps must be > 0 (1/s), got {eps}")
         if hessian not in ("limited-memory", "exact"):
             raise InputError(f"hessian must be 'limited-memory' or 'exact', got {hessian!r}")
-        if n_components != "bic" and (isinstance(n_components, (str, bool)) or int(n_components) != n_components or n_components < 1):
-            raise InputError(f"n_components must be a positive integer or 'bic', got {n_components!r}")
-        if int(k_max) != k_max or k_max < 2:
-            raise InputError(f"k_max must be an integer >= 2, got {k_max!r}")
-        self.n_components = n_components if n_components == "bic" else int(n_components)
-        self.n_components_ = None if n_components == "bic" else int(n_components)
-        self.k_max = int(k_max)
-        if int(n_init) != n_init or n_init < 1:
-            raise InputError(f"n_init must be an integer >= 1, got {n_init!r}")
-        self.n_init = int(n_init)
-        self.objective, self.eps, self.reg = objective, float(eps), float(reg)
-        self.subsample, self.max_iter, self.hessian, self.random_state = int(subsample), int(max_iter), hessian, random_state
+        if n_components != "bic":
+            n_components = check_count(n_components, "n_components (a positive integer or 'bic')")
+        self.n_components = n_components
+        self.n_components_ = None if n_components == "bic" else n_components
+        self.k_max = check_count(k_max, "k_max", minimum=2)
+        self.n_init = check_count(n_init, "n_init")
+        self.objective, self.eps, self.reg = objective, float(eps), check_real(reg, "reg")
+        self.subsample, self.hessian, self.random_state = check_count(subsample, "subsample"), hessian, random_state
+        self.max_iter = check_count(max_iter, "max_iter", minimum=0, maximum=10**6)
         self.log_var_bounds = float(log_var_bounds)
         self.jit = jit
 

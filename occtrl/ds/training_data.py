@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite
 from ..data import Demo, Demos
 from ..exceptions import DegenerateDataWarning, InputError
 from ._norms import norms
@@ -101,11 +101,12 @@ def training_data(
     """
     if isinstance(demos, Demo):
         demos = [demos]
+    if isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+        raise InputError(f"training_data: expected demonstrations (Demos or a list of Demo), got {type(demos).__name__}")
     demos = list(demos)
     if not demos:
         raise InputError("training_data: no demonstration given")
-    if int(subsample) != subsample or subsample < 1:
-        raise InputError(f"training_data: subsample must be an integer >= 1, got {subsample}")
+    subsample = check_count(subsample, "training_data: subsample")
     xs, vs, dts = [], [], []
     for i, d in enumerate(demos):
         if not isinstance(d, Demo):

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from .._validation import as_array, check_real
 from ..exceptions import InputError, JointLimitWarning, UnknownNameError
 from ..qp import QPProblem, make_solver
 from ..qp.level_rows import LevelRows, new_version
@@ -155,8 +156,7 @@ class IK:
             raise UnknownNameError("IK hierarchy", hierarchy, HIERARCHIES)
         if hierarchy == "daqp" and mode != "strict":
             raise InputError("IK: hierarchy='daqp' is DAQP's hierarchical QP: it needs mode='strict'")
-        if not damping >= 0:
-            raise InputError(f"IK: damping must be >= 0, got {damping}")
+        damping = check_real(damping, "IK: damping")
         self.robot = robot
         self.mode, self.solver, self.hierarchy = mode, solver, hierarchy
         self.damping = float(damping)
@@ -212,7 +212,7 @@ class IK:
             and q.tobytes() == last.tobytes()
         if self._continuing:  # the configuration our last step returned: checked already
             return last.copy(), False
-        q = np.array(q, dtype=float)  # copy: never touch the caller's array
+        q = as_array(q, "IK.step: q")  # copy: never touch the caller's array
         if q.shape != (robot.nq,):
             raise InputError(f"IK.step: q must have shape ({robot.nq},), got {q.shape}")
         if not math.isfinite(q.sum()):  # one reduction; NaN and inf propagate through the sum

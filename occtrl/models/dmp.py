@@ -114,14 +114,10 @@ class DMP(Model):
         given_derivatives: bool = False,
     ) -> None:
         n_basis = check_count(n_basis, "n_basis", minimum=2)
-        if not (np.isfinite(stiffness) and stiffness > 0):
-            raise InputError(f"stiffness must be positive, got {stiffness}")
-        damping = 2.0 * np.sqrt(stiffness) if damping is None else float(damping)
-        if not (np.isfinite(damping) and damping > 0):
-            raise InputError(f"damping must be positive, got {damping}")
-        alpha = float(np.log(100.0)) if alpha is None else float(alpha)
-        if not (np.isfinite(alpha) and alpha > 0):
-            raise InputError(f"alpha must be positive, got {alpha}")
+        # beyond 1e8 1/s^2 the transformation system's rate sqrt(K) exceeds any sampling rate
+        stiffness = check_real(stiffness, "stiffness", strict=True, unit="1/s^2", maximum=1e8)
+        damping = 2.0 * np.sqrt(stiffness) if damping is None else check_real(damping, "damping", strict=True, unit="1/s")
+        alpha = float(np.log(100.0)) if alpha is None else check_real(alpha, "alpha", strict=True)
         if scaling not in ("amplitude", "none"):
             raise InputError(f"scaling must be 'amplitude' or 'none', got {scaling!r}")
         if regression not in ("lwr", "global"):
@@ -367,8 +363,8 @@ class DMP(Model):
         self._check_fitted()
         T = self.T_ if T is None else T
         T = check_count(T, "T", minimum=2)
-        tau = self.tau_ if tau is None else float(tau)
-        duration = tau if duration is None else float(duration)
+        tau = self.tau_ if tau is None else check_real(tau, "tau", strict=True, unit="s")
+        duration = tau if duration is None else check_real(duration, "duration", strict=True, unit="s")
         if not (np.isfinite(tau) and tau > 0 and np.isfinite(duration) and duration > 0):
             raise InputError(f"tau and duration must be positive, got {tau}, {duration}")
         D = self.D_
@@ -533,7 +529,7 @@ class DMP(Model):
         to the inputs ``a * L_t[:, i]``: D extra zero-state rollouts.
         """
         T, D = r.x.shape
-        tau = self.tau_ if tau is None else float(tau)
+        tau = self.tau_ if tau is None else check_real(tau, "tau", strict=True, unit="s")
         x0 = self.start_ if start is None else _vec(start, D, "start")
         g = self.goal_ if goal is None else _vec(goal, D, "goal")
         a = self._amplitude(x0, g)

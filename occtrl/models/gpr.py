@@ -28,7 +28,7 @@ from scipy.linalg.lapack import dpotri
 from scipy.optimize import minimize
 from scipy.spatial.distance import squareform
 
-from .._validation import as_array, check_count, check_finite
+from .._validation import as_array, check_count, check_finite, check_real
 from ..exceptions import ConvergenceWarning, DegenerateDataWarning, InputError, SolverError
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
@@ -146,12 +146,11 @@ class GPR(Model):
             if not 0 < lo <= hi < np.inf:
                 raise InputError(f"noise_bounds: need 0 < low <= high < inf, got {noise_bounds!r}")
             noise_bounds = (lo, hi)
-        if noise is not None and not (np.isfinite(noise) and noise >= 0):
-            raise InputError(f"noise: must be a finite variance >= 0, got {noise!r}")
+        if noise is not None:
+            noise = check_real(noise, "noise (a variance)")
         if noise is not None and noise == 0 and noise_bounds != "fixed":
             raise InputError("noise: 0 is only allowed with noise_bounds='fixed' (it is optimized in log space)")
-        if not (np.isfinite(jitter) and jitter >= 0):
-            raise InputError(f"jitter: must be >= 0, got {jitter!r}")
+        jitter = check_real(jitter, "jitter")
         n_restarts = check_count(n_restarts, "n_restarts", minimum=0)
         self.noise = None if noise is None else float(noise)
         self.noise_bounds = noise_bounds

@@ -27,7 +27,7 @@ from typing import Any, Literal
 import numpy as np
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
-from .._validation import as_array, check_count, check_finite
+from .._validation import as_array, check_count, check_finite, check_real
 from ..exceptions import DegenerateDataWarning, InputError
 from .base import Model
 
@@ -47,7 +47,7 @@ def polynomial_features(x: np.ndarray, degree: int, center: np.ndarray | float |
     Returns:
         shape (N, 1 + d I).
     """
-    degree = check_count(degree, "degree", minimum=0)
+    degree = check_count(degree, "degree", minimum=0, maximum=_MAX_DEGREE)
     x = as_array(x, "x")
     if x.ndim == 1:
         x = x[:, None]
@@ -59,7 +59,7 @@ def polynomial_features(x: np.ndarray, degree: int, center: np.ndarray | float |
     N = x.shape[0]
     cols = [np.ones((N, 1))]
     p = np.ones_like(x)
-    for _ in range(int(degree)):
+    for _ in range(degree):
         p = p * x
         cols.append(p)
     return np.hstack(cols)
@@ -99,10 +99,13 @@ def _check_weights(weights: Any, N: int) -> np.ndarray | None:
     return w
 
 
+#: Highest polynomial degree: x**d leaves float64 beyond it for |x| > 2 (and no fit is
+#: conditioned well enough to use it).
+_MAX_DEGREE = 50
+
+
 def _check_ridge(ridge: float) -> float:
-    if not (np.isfinite(ridge) and ridge >= 0):
-        raise InputError(f"ridge must be finite and >= 0, got {ridge}")
-    return float(ridge)
+    return check_real(ridge, "ridge")
 
 
 def _spd_solve(G: np.ndarray, B: np.ndarray, what: str) -> np.ndarray:

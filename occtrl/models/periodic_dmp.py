@@ -84,8 +84,7 @@ class PeriodicDMP(Model):
     def __init__(self, n_basis: int = 30, stiffness: float = 156.25, damping: float | None = None,
                  overlap: float = 0.5, regression: str = "global", ridge: float = 1e-10) -> None:
         n_basis = check_count(n_basis, "n_basis", minimum=2)
-        if not (np.isfinite(stiffness) and stiffness > 0):
-            raise InputError(f"stiffness must be positive, got {stiffness}")
+        stiffness = check_real(stiffness, "stiffness", strict=True, unit="1/s^2")
         damping = 2.0 * np.sqrt(stiffness) if damping is None else check_real(damping, "damping", strict=True)
         if regression not in ("lwr", "global"):
             raise InputError(f"regression must be 'lwr' or 'global', got {regression!r}")
@@ -102,9 +101,7 @@ class PeriodicDMP(Model):
         """
         demos = as_demos(demos)
         d0 = demos[0]
-        period = estimate_period(d0.t, d0.x) if period is None else float(period)
-        if not (np.isfinite(period) and period > 0):
-            raise InputError(f"period must be positive, got {period}")
+        period = estimate_period(d0.t, d0.x) if period is None else check_real(period, "period", strict=True, unit="s")
         tau = period / (2.0 * np.pi)
         self.D_ = demos.D
         # anchor and amplitude over the whole cycles of the first demo
@@ -176,10 +173,8 @@ class PeriodicDMP(Model):
         """
         self._check_fitted()
         T = check_count(T, "T", minimum=2)
-        period = self.period_ if period is None else float(period)
-        duration = 5.0 * period if duration is None else float(duration)
-        if not (np.isfinite(period) and period > 0 and np.isfinite(duration) and duration > 0):
-            raise InputError(f"period and duration must be positive, got {period}, {duration}")
+        period = self.period_ if period is None else check_real(period, "period", strict=True, unit="s")
+        duration = 5.0 * period if duration is None else check_real(duration, "duration", strict=True, unit="s")
         tau = period / (2.0 * np.pi)
         D = self.D_
         g = self.anchor_ if anchor is None else _vec(anchor, D, "anchor")

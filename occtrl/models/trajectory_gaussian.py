@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_dims, check_spread
+from .._validation import as_array, check_count, check_dims, check_real, check_spread
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
@@ -47,14 +47,9 @@ class TrajectoryGaussian(Model):
         reg: float = 0.0,
         random_state: int | np.random.Generator | None = None,
     ) -> None:
-        if not (np.isfinite(min_eigenvalue) and min_eigenvalue > 0):
-            raise InputError(f"min_eigenvalue must be > 0 (squared data units), got {min_eigenvalue}")
-        n_eig = None if n_eig is None else check_count(n_eig, "n_eig")
-        if not (np.isfinite(reg) and reg >= 0):
-            raise InputError(f"reg must be >= 0, got {reg}")
-        self.min_eigenvalue = float(min_eigenvalue)
-        self.n_eig = None if n_eig is None else int(n_eig)
-        self.reg = float(reg)
+        self.min_eigenvalue = check_real(min_eigenvalue, "min_eigenvalue", strict=True, unit="squared data units")
+        self.n_eig = None if n_eig is None else check_count(n_eig, "n_eig")
+        self.reg = check_real(reg, "reg")
         self.random_state = random_state
 
     def fit(self, demos: Any) -> TrajectoryGaussian:

@@ -36,7 +36,7 @@ BORDERS = ("shift", "zero")
 
 
 def _check_C(C: int) -> int:
-    return check_count(C, "C")  # the number of derivatives, the position included
+    return check_count(C, "C", maximum=10)  # the number of derivatives, the position included
 
 
 def difference_operator(T: int, C: int, dt: float, border: str = "shift") -> sp.csr_matrix:
@@ -62,6 +62,10 @@ def difference_operator(T: int, C: int, dt: float, border: str = "shift") -> sp.
     if T < C:
         raise InputError(f"difference_operator: T={T} steps is fewer than C={C}")
     dt = check_real(dt, "dt", strict=True, unit="s")
+    with np.errstate(all="ignore"):
+        top = np.float64(dt) ** (C - 1)  # the highest derivative divides by it
+    if not (np.isfinite(top) and np.isfinite(1.0 / top)):
+        raise InputError(f"dt={dt:g} s: dt^{C - 1} of the order-{C - 1} differences leaves the float64 range")
     if border not in BORDERS:
         raise InputError(f"border must be one of {BORDERS}, got {border!r}")
     rows, cols, vals = [], [], []
@@ -165,6 +169,7 @@ def trajectory_from_states(
     means = as_array(means, "means", ndim=2)
     covariances = as_array(covariances, "covariances", ndim=3)
     C = _check_C(C)
+    scale = check_real(scale, "scale (sigma of eq. 36)", strict=True)
     K, DC = means.shape
     if DC % C:
         raise InputError(f"means have {DC} columns, not a multiple of C={C}")

@@ -6,8 +6,9 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_count
 from .optimizer import Optimizer
-from .weights import cem_weights, check_count
+from .weights import cem_weights
 
 
 class CEM(Optimizer):

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import check_real, finite_array
 from ..exceptions import InputError
 
 
@@ -56,7 +57,16 @@ class CovarianceUpdate:
 
 
 def floor_eigenvalues(cov: np.ndarray, floor: float) -> np.ndarray:
-    """Symmetrize and lift every eigenvalue below ``floor`` to ``floor``."""
+    """Symmetrize and lift every eigenvalue below ``floor`` to ``floor``.
+
+    Raises:
+        InputError: ``cov`` not a finite square (P, P) array with P >= 1, or ``floor``
+            not finite and >= 0.
+    """
+    cov = finite_array(cov, "cov", ndim=2)
+    if cov.shape[0] != cov.shape[1] or cov.shape[0] == 0:
+        raise InputError(f"cov: expected a square (P, P) matrix, got shape {cov.shape}")
+    floor = check_real(floor, "floor (an eigenvalue)")
     S = 0.5 * (cov + cov.T)
     w, V = np.linalg.eigh(S)
     if w.min() >= floor:

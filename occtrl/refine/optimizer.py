@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import finite_array
+from .._validation import as_array, check_count, check_real, finite_array
 from ..exceptions import InputError
 from .covariance_update import CovarianceUpdate, floor_eigenvalues
 
@@ -52,17 +52,17 @@ class Optimizer(ABC):
         self.mirrored = bool(mirrored)
         self.mean = finite_array(mean, "mean", ndim=1)
         P = self.mean.size
-        cov_arr = np.asarray(cov, dtype=float)
-        cov_arr = cov_arr * np.eye(P) if cov_arr.ndim == 0 else finite_array(cov_arr, "cov", ndim=2)
+        if P == 0:
+            raise InputError("mean: expected at least one parameter, got an empty vector")
+        cov_arr = as_array(cov, "cov")
+        cov_arr = check_real(cov_arr[()], "cov (a variance)", strict=True) * np.eye(P) if cov_arr.ndim == 0 else finite_array(cov_arr, "cov", ndim=2)
         if cov_arr.shape != (P, P):
             raise InputError(f"cov: expected ({P}, {P}), got {cov_arr.shape}")
         self.covariance = covariance or CovarianceUpdate()
         if np.linalg.eigvalsh(0.5 * (cov_arr + cov_arr.T)).min() <= 0:
             raise InputError("cov: the initial covariance must be positive definite (a zero-variance start cannot explore)")
         self.cov = floor_eigenvalues(cov_arr, self.covariance.floor)
-        if int(n_samples) != n_samples or n_samples < 2:
-            raise InputError(f"n_samples must be an integer >= 2, got {n_samples}")
-        self.n_samples = int(n_samples)
+        self.n_samples = check_count(n_samples, "n_samples", minimum=2)
         self.rng = random_state if isinstance(random_state, np.random.Generator) else np.random.default_rng(random_state)
         self.n_updates = 0
         self.n_rollouts = 0

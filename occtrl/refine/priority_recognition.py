@@ -42,7 +42,7 @@ import numpy as np
 from .._validation import as_array, check_finite
 from ..exceptions import InputError
 from ..ik.robot_state import RobotState
-from ..ik.solvers.nullspace import damped_pinv_svd
+from ..ik.solvers.nullspace import _damped_pinv_svd
 from ..ik.tasks.task import Task
 from ..robots.robot import Robot
 
@@ -175,7 +175,7 @@ def recognize_priorities(
         bases = []
         for t in range(T):  # one SVD per step: sequential in the level, tight
             M = As[k][t] @ N[t]
-            pinv, basis = damped_pinv_svd(M, damping)
+            pinv, basis = _damped_pinv_svd(M, damping)
             if damping == 0.0:  # undamped: drop the numerically-zero singular directions
                 pinv = basis.T @ (basis @ pinv)
             r = dq[t] - explained[t]

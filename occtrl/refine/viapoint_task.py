@@ -24,6 +24,7 @@ from typing import Literal
 import numpy as np
 import scipy.optimize
 
+from .._validation import check_count, finite_array
 from ..exceptions import InputError
 
 
@@ -50,13 +51,13 @@ class ViapointTask:
     acceleration_weight = 5e-5
 
     def __init__(self, n_dims: int = 1, n_basis: int = 10, gating: Literal["current", "2018"] = "current") -> None:
-        if n_dims not in (1, 2):
-            raise InputError(f"n_dims must be 1 or 2, got {n_dims}")
+        if isinstance(n_dims, (bool, np.bool_)) or n_dims not in (1, 2):
+            raise InputError(f"n_dims must be 1 or 2, got {n_dims!r}")
+        n_dims = int(n_dims)
         if gating not in ("current", "2018"):
             raise InputError(f"gating must be 'current' or '2018', got {gating!r}")
-        if int(n_basis) != n_basis or n_basis < 2:
-            raise InputError(f"n_basis must be an integer >= 2, got {n_basis}")
-        self.n_dims, self.n_basis, self.gating_version = n_dims, int(n_basis), gating
+        n_basis = check_count(n_basis, "n_basis", minimum=2, maximum=10**4)
+        self.n_dims, self.n_basis, self.gating_version = n_dims, n_basis, gating
         self.y_init = np.linspace(1.8, 2.0, n_dims)
         self.y_attr = np.linspace(4.0, 3.0, n_dims)
         self.viapoint = np.full(n_dims, 3.0)
@@ -99,8 +100,8 @@ class ViapointTask:
         Returns:
             ``y`` (N, T, D) and ``ydd`` (N, T, D).
         """
-        th = np.atleast_2d(np.asarray(thetas, dtype=float))
-        if th.shape[1] != self.n_params:
+        th = np.atleast_2d(finite_array(thetas, "thetas"))
+        if th.ndim != 2 or th.shape[1] != self.n_params:
             raise InputError(f"thetas: expected (N, {self.n_params}), got {th.shape}")
         N, D, T = th.shape[0], self.n_dims, self.T
         f = np.einsum("tb,ndb->ntd", self.psi, th.reshape(N, D, self.n_basis)) * self.gating[None, :, None]

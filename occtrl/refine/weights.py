@@ -8,7 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import as_array, check_count, check_real
 from ..exceptions import InputError
+
+
+def _costs(costs: object) -> np.ndarray:
+    """Costs (N,) or (N, T) as a float copy, at least one sample."""
+    c = as_array(costs, "costs")
+    if c.ndim not in (1, 2) or c.shape[0] == 0:
+        raise InputError(f"costs: expected shape (N,) or (N, T) with N >= 1 samples, got {c.shape}")
+    return c
 
 
 def _finite(costs: np.ndarray) -> np.ndarray:
@@ -16,15 +25,6 @@ def _finite(costs: np.ndarray) -> np.ndarray:
     if not ok.any(axis=0).all():
         raise InputError("every sample's cost is non-finite: no update is possible")
     return ok
-
-
-def check_count(value: object, name: str, low: int, high: float = np.inf) -> int:
-    """``value`` as an int in ``[low, high]``, or an InputError naming it (no silent ``int()``)."""
-    ok = isinstance(value, (int, np.integer, float, np.floating)) and not isinstance(value, bool)
-    if not (ok and np.isfinite(value) and int(value) == value and low <= value <= high):  # type: ignore[arg-type]
-        span = f"[{low}, {int(high)}]" if np.isfinite(high) else f"[{low}, inf)"
-        raise InputError(f"{name} must be an integer in {span}, got {value!r}")
-    return int(value)  # type: ignore[arg-type]
 
 
 def cem_weights(costs: np.ndarray, n_elite: int) -> np.ndarray:
@@ -36,8 +36,8 @@ def cem_weights(costs: np.ndarray, n_elite: int) -> np.ndarray:
     Raises:
         InputError: ``n_elite`` not an integer in ``[1, N]``, or no finite cost.
     """
-    costs = np.asarray(costs, dtype=float)
-    N = costs.shape[0] if costs.ndim else 0
+    costs = _costs(costs)
+    N = costs.shape[0]
     n_elite = check_count(n_elite, "n_elite (elites among the samples)", 1, N)
     ok = _finite(costs)
     order = np.argsort(np.where(ok, costs, np.inf), axis=0, kind="stable")
@@ -52,7 +52,8 @@ def pibb_weights(costs: np.ndarray, eliteness: float = 10.0) -> np.ndarray:
 
     Equal costs give equal weights.
     """
-    costs = np.asarray(costs, dtype=float)
+    costs = _costs(costs)
+    eliteness = check_real(eliteness, "eliteness", strict=True)
     ok = _finite(costs)
     c = np.where(ok, costs, np.nan)
     lo = np.nanmin(c, axis=0)
@@ -86,5 +87,12 @@ def time_weights(T: int) -> np.ndarray:
 
 
 def cost_to_go(step_costs: np.ndarray) -> np.ndarray:
-    """``S_{n,t} = sum_{s >= t} c_{n,s}`` for step costs of shape (N, T)."""
-    return np.cumsum(np.asarray(step_costs, dtype=float)[:, ::-1], axis=1)[:, ::-1]
+    """``S_{n,t} = sum_{s >= t} c_{n,s}`` for step costs of shape (N, T).
+
+    A non-finite step cost (a failed rollout) makes the cost-to-go of that sample
+    non-finite up to that step, where the weights give it 0.
+    """
+    c = as_array(step_costs, "step_costs", ndim=2)
+    if c.shape[0] == 0 or c.shape[1] == 0:
+        raise InputError(f"step_costs: expected shape (N, T) with N, T >= 1, got {c.shape}")
+    return np.cumsum(c[:, ::-1], axis=1)[:, ::-1]

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..._validation import check_real, finite_array
 from ...qp.level_rows import LevelRows
 
 
@@ -16,7 +17,18 @@ def damped_pinv_svd(M: np.ndarray, damping: float, rank_tol: float = 1e-9) -> tu
 
     Without damping, directions with singular values below ``rank_tol`` (relative) are
     dropped from the inverse: round-off singular values (1e-16) of an exhausted nullspace
-    would otherwise be inverted and break the higher levels."""
+    would otherwise be inverted and break the higher levels.
+
+    Raises:
+        InputError: ``M`` not a finite 2-D array, ``damping`` or ``rank_tol`` not finite and >= 0.
+    """
+    M = finite_array(M, "damped_pinv_svd: M", ndim=2)
+    damping = check_real(damping, "damped_pinv_svd: damping")
+    return _damped_pinv_svd(M, damping, check_real(rank_tol, "damped_pinv_svd: rank_tol"))
+
+
+def _damped_pinv_svd(M: np.ndarray, damping: float, rank_tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`damped_pinv_svd` without the checks (the solvers' inner loop)."""
     U, s, Vt = np.linalg.svd(M, full_matrices=False)
     keep = s > rank_tol * max(1.0, s.max(initial=0.0))
     inv = s / (s * s + damping) if damping > 0 else np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
@@ -112,7 +124,7 @@ def solve_nullspace(
             else:
                 P = generalized_projector(Js, [priorities[k, j] for j in ids]) if Js else np.eye(nv)
             M = Jt @ P
-            pinv, row_basis = damped_pinv_svd(M, damping + lv.damping)
+            pinv, row_basis = _damped_pinv_svd(M, damping + lv.damping)
             dq += Wf @ (P @ (pinv @ (lv.b - lv.A @ dq)))
             if priorities is None:
                 N = N - row_basis.T @ row_basis  # rows of M lie in range(N): exact projector update

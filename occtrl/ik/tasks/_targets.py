@@ -12,16 +12,20 @@ from ...exceptions import InputError
 
 
 def as_position(value: Any, name: str) -> np.ndarray:
-    """A finite (3,) position in metres (copied)."""
+    """A finite (3,) position in metres (copied), within 1e150 m of the origin (its squared
+    norm, an error, stays finite)."""
     if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:  # the per-step case
-        if not math.isfinite(value.sum()):
-            raise InputError(f"{name}: target position has non-finite entries {value}")
+        if not math.isfinite(value @ value):  # NaN, inf and |p| > 1e154 in one reduction
+            raise InputError(f"{name}: target position has non-finite or out-of-range entries {value}")
         return value.copy()
-    p = np.array(value, dtype=float).reshape(-1) if np.ndim(value) else None
+    try:
+        p = np.array(value, dtype=float).reshape(-1) if np.ndim(value) else None
+    except (TypeError, ValueError):
+        p = None
     if p is None or p.shape != (3,):
-        raise InputError(f"{name}: expected a (3,) position, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(p)):
-        raise InputError(f"{name}: target position has non-finite entries {p}")
+        raise InputError(f"{name}: expected a (3,) position of numbers, got {type(value).__name__} of shape {np.shape(value)}")
+    if not math.isfinite(p @ p):
+        raise InputError(f"{name}: target position has non-finite or out-of-range entries {p}")
     return p
 
 
