@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from occtrl.exceptions import InputError
-from occtrl.refine.weights import cem_weights, check_count, cost_to_go, pibb_weights, power_weights, time_weights
+from occtrl._validation import check_count
+from occtrl.refine.weights import cem_weights, cost_to_go, pibb_weights, power_weights, time_weights
 
 
 def test_pibb_closed_form_and_equal_costs():

@@ -126,6 +126,8 @@ def _demos(X: Any, n: int | None = None) -> np.ndarray:
         X = X[None]
     if isinstance(X, np.ndarray):
         arr = as_array(X, "demos", ndim=3)
+    elif isinstance(X, (str, bytes)) or not hasattr(X, "__iter__"):
+        raise InputError(f"demos: expected an array (M, T, n) or a list of (T, n) arrays, got {type(X).__name__}")
     else:
         items = [as_array(x, f"demo {j}", ndim=2) for j, x in enumerate(X)]
         if not items:

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from .._validation import as_array, finite_array
+from .._validation import as_array, check_count, check_magnitude, finite_array
 from ..exceptions import InputError, SolverError
 from . import _riccati
 from .lqt import control_weights
@@ -62,6 +62,8 @@ class LQRSolution:
 def _check_qr(A: Any, B: Any, Q: Any, R: Any) -> tuple[np.ndarray, ...]:
     A = finite_array(A, "A", ndim=2)
     B = finite_array(B, "B", ndim=2)
+    check_magnitude(A, "A")
+    check_magnitude(B, "B")  # (B R^-1 B' is formed)
     n, m = B.shape
     if A.shape != (n, n):
         raise InputError(f"A: expected ({n}, {n}) to match B {B.shape}, got {A.shape}")
@@ -248,8 +250,7 @@ def finite_horizon_lqr(
         gains K (T-1, m, n) (``u_t = -K_t x_t``) and value matrices P (T, n, n). As T grows,
         ``K_0`` converges to :func:`lqr`'s gain.
     """
-    if int(T) != T or T < 2:
-        raise InputError(f"T must be an integer >= 2, got {T}")
+    T = check_count(T, "finite_horizon_lqr: T (steps)", minimum=2, maximum=10**6)
     n, m = system.n, system.m
     _, _, Qm, _ = _check_qr(np.eye(n), np.zeros((n, m)), Q, 1.0)
     Qs = np.broadcast_to(Qm, (T, n, n)).copy()

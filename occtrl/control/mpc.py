@@ -244,7 +244,7 @@ class MPC:
             raise InputError(f"reference: expected a Reference, got {type(reference).__name__}")
         if reference.n != n:
             raise InputError(f"reference has {reference.n} dimensions but the system state has {n}; use reference.embed({n}, dims) to place it in the state")
-        x = np.asarray(x, dtype=float)
+        x = as_array(x, "x")
         if x.shape != (n,):
             raise InputError(f"x: expected shape ({n},), got {x.shape}")
         if not np.isfinite(x).all():

@@ -153,8 +153,12 @@ class Integrator(LinearSystem):
     """
 
     def __init__(self, dim: int, order: int = 2, dt: float = 0.01) -> None:
-        dim, order = check_count(dim, "Integrator: dim"), check_count(order, "Integrator: order", maximum=20)
+        dim, order = check_count(dim, "Integrator: dim", maximum=1000), check_count(order, "Integrator: order", maximum=20)
         dt = check_real(dt, "Integrator: dt (s)", strict=True)
+        try:
+            dt**order  # the input column's first entry
+        except OverflowError:
+            raise InputError(f"Integrator: dt={dt:g} s: dt^{order} leaves the float64 range") from None
         A1 = np.zeros((order, order))
         for i in range(order):
             for j in range(i, order):

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_finite
+from .._validation import as_array, check_count, check_finite, check_magnitude
 from ..exceptions import InputError
 
 
@@ -23,6 +23,7 @@ def check_time_stamps(t: Any, n: int | None = None, label: str = "t", min_sample
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         raise InputError(f"{label}: non-finite t ({t[bad[0]]}) at sample {bad[0]}")
+    check_magnitude(t, f"{label} t")  # durations are squared (accelerations)
     steps = np.diff(t)
     if (steps <= 0).any():
         i = int(np.flatnonzero(steps <= 0)[0])

@@ -27,6 +27,8 @@ class Demos(Sequence[Demo]):
 
     def __init__(self, demos: Iterable[Demo | tuple[np.ndarray, np.ndarray]], names: Sequence[str] | None = None) -> None:
         items: list[Demo] = []
+        if isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+            raise InputError(f"Demos: expected an iterable of Demo or (t, x) pairs, got {type(demos).__name__}")
         for i, d in enumerate(demos):
             if not isinstance(d, Demo):
                 try:

@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import finite_array
+from .._validation import check_magnitude, finite_array
 from ..exceptions import InputError
 
 
 def _pair(a: np.ndarray, b: np.ndarray, name_a: str, name_b: str, same_length: bool = True) -> tuple[np.ndarray, np.ndarray]:
     a = finite_array(a, name_a, ndim=2)
     b = finite_array(b, name_b, ndim=2)
+    for arr, name in ((a, name_a), (b, name_b)):
+        if arr.shape[0] == 0:
+            raise InputError(f"{name}: expected at least one sample, got shape {arr.shape}")
+        check_magnitude(arr, name)  # distances are square roots of squares
     if a.shape[1] != b.shape[1]:
         raise InputError(f"{name_a} has dimension {a.shape[1]}, {name_b} has {b.shape[1]}")
     if same_length and a.shape[0] != b.shape[0]:

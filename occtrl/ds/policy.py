@@ -91,8 +91,8 @@ class Policy(Model):
         single = arr.ndim == 1
         if single:
             arr = arr[None]
-        if arr.ndim != 2 or arr.shape[1] != self.D:
-            raise InputError(f"{name}: expected (N, {self.D}) or ({self.D},), got shape {np.shape(x)}")
+        if arr.ndim != 2 or arr.shape[1] != self.D or arr.shape[0] == 0:
+            raise InputError(f"{name}: expected (N, {self.D}) with N >= 1 or ({self.D},), got shape {np.shape(x)}")
         check_finite(arr, name)
         check_magnitude(arr, name)
         return arr, single

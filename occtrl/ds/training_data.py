@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_finite
+from .._validation import as_array, check_count, check_finite, check_spread
 from ..data import Demo, Demos
 from ..exceptions import DegenerateDataWarning, InputError
 from ._norms import norms
@@ -155,4 +155,6 @@ def training_data(
     keep = [np.unique(np.r_[np.arange(0, x.shape[0], subsample), x.shape[0] - 1]) for x in xs]
     xs = [x[k] for x, k in zip(xs, keep)]
     vs = [v[k] for v, k in zip(vs, keep)]
-    return TrainingData(np.vstack(xs), np.vstack(vs), tgt, xs, vs, float(np.mean(dts)))
+    X = np.vstack(xs)
+    check_spread(X, "training_data: demo positions")  # the models' covariances are its squares
+    return TrainingData(X, np.vstack(vs), tgt, xs, vs, float(np.mean(dts)))

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_dims, check_finite
+from .._validation import as_array, check_dims, check_finite, check_magnitude
 from ..exceptions import InputError
 from .gaussian import condition_gaussian
 
@@ -83,11 +83,15 @@ def gmr(
     if x.ndim != 2 or x.shape[1] != i_dims.size:
         raise InputError(f"x_in: expected (N, {i_dims.size}) for in_dims {i_dims.tolist()}, got shape {np.shape(x_in)}")
     check_finite(x, "x_in")
+    check_magnitude(x, "x_in")
     if priors.ndim == 2 and priors.shape[0] != x.shape[0]:
         raise InputError(f"gmr: {priors.shape[0]} rows of priors for {x.shape[0]} queries")
     if means.ndim == 3 and means.shape[0] != x.shape[0]:
         raise InputError(f"gmr: {means.shape[0]} per-query mixtures for {x.shape[0]} queries")
-    mu, sigma, log_h = condition_gaussian(means, covariances, x, i_dims, o_dims)
+    try:
+        mu, sigma, log_h = condition_gaussian(means, covariances, x, i_dims, o_dims)
+    except np.linalg.LinAlgError:  # (checked here, not before: the factorization is the check)
+        raise InputError(f"gmr: covariances: the input block (in_dims {i_dims.tolist()}) of a component is not positive definite") from None
     with np.errstate(divide="ignore"):
         log_w = log_h + np.log(priors)
     # eq. 17; normalized by the sum (not by exp(logsumexp)) so rows sum to one even when

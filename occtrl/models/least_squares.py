@@ -27,7 +27,7 @@ from typing import Any, Literal
 import numpy as np
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
-from .._validation import as_array, check_count, check_finite, check_real
+from .._validation import as_array, check_count, check_finite, check_magnitude, check_real
 from ..exceptions import DegenerateDataWarning, InputError
 from .base import Model
 
@@ -77,8 +77,9 @@ def _check_xy(X: Any, Y: Any) -> tuple[np.ndarray, np.ndarray, bool]:
         Y = Y[:, None]
     if Y.ndim != 2 or Y.shape[0] != X.shape[0]:
         raise InputError(f"Y: expected shape ({X.shape[0]}, D_O), got {Y.shape}")
-    check_finite(X, "X")
-    check_finite(Y, "Y")
+    for arr, name in ((X, "X"), (Y, "Y")):
+        check_finite(arr, name)
+        check_magnitude(arr, name)  # the normal equations hold its squares
     return X, Y, vec
 
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_finite
+from .._validation import as_array, check_count, check_finite, check_magnitude
 from ..exceptions import InputError
 from .base import Model
 from .basis import BasisFunctions, RadialBasis
@@ -83,8 +83,9 @@ class LWR(Model):
             y = y[:, None]
         if x.ndim != 2 or y.ndim != 2 or x.shape[0] != y.shape[0]:
             raise InputError(f"LWR: x {x.shape} and y {y.shape} must be (N, I) and (N, O) with the same N")
-        check_finite(x, "x")
-        check_finite(y, "y")
+        for arr, name in ((x, "x"), (y, "y")):
+            check_finite(arr, name)
+            check_magnitude(arr, name)
         return x, y, vec
 
     def _make_basis(self, x: np.ndarray) -> BasisFunctions:
@@ -204,6 +205,7 @@ class LWR(Model):
         if x.ndim == 1:
             x = x[:, None]
         check_finite(x, "x")
+        check_magnitude(x, "x")
         Xk = self._local_design(x)
         W = self._blend_weights(x)
         out = np.einsum("kn,kni,kio->no", W, Xk, self.coef_)

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_finite, check_real
+from .._validation import SPREAD_RANGE, as_array, check_count, check_finite, check_real
 from .._validation import finite_vector as _vec
 from ..data.demo import check_time_stamps
 from ..exceptions import InputError
@@ -101,7 +101,7 @@ class PeriodicDMP(Model):
         """
         demos = as_demos(demos)
         d0 = demos[0]
-        period = estimate_period(d0.t, d0.x) if period is None else check_real(period, "period", strict=True, unit="s")
+        period = estimate_period(d0.t, d0.x) if period is None else check_real(period, "period", strict=True, unit="s", maximum=SPREAD_RANGE[1])
         tau = period / (2.0 * np.pi)
         self.D_ = demos.D
         # anchor and amplitude over the whole cycles of the first demo
@@ -173,7 +173,7 @@ class PeriodicDMP(Model):
         """
         self._check_fitted()
         T = check_count(T, "T", minimum=2)
-        period = self.period_ if period is None else check_real(period, "period", strict=True, unit="s")
+        period = self.period_ if period is None else check_real(period, "period", strict=True, unit="s", maximum=SPREAD_RANGE[1])
         duration = 5.0 * period if duration is None else check_real(duration, "duration", strict=True, unit="s")
         tau = period / (2.0 * np.pi)
         D = self.D_

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_dims, check_real, check_spread
+from .._validation import check_count, check_dims, check_magnitude, check_real, check_spread, finite_array
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .base import Model
@@ -132,7 +132,8 @@ class TrajectoryGaussian(Model):
             t = int(step) + self.T if int(step) < 0 else int(step)
             if not 0 <= t < self.T:
                 raise InputError(f"condition: step {step} outside the horizon T={self.T}")
-            v = np.atleast_1d(as_array(value, f"via-point at step {step}"))
+            v = np.atleast_1d(finite_array(value, f"via-point at step {step}"))
+            check_magnitude(v, f"via-point at step {step}")
             if v.shape != (d.size,):
                 raise InputError(f"condition: value at step {step} has shape {v.shape}, expected ({d.size},)")
             idx.append(t * self.D + d)

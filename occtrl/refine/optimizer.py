@@ -91,7 +91,9 @@ class Optimizer(ABC):
             costs: (N,) total costs, or (N, T) per-time-step costs.
         """
         samples = finite_array(samples, "samples", ndim=2)
-        costs = np.array(costs, dtype=float)
+        costs = as_array(costs, "costs")
+        if costs.ndim not in (1, 2):
+            raise InputError(f"tell: costs: expected (N,) or (N, T), got shape {costs.shape}")
         if samples.shape[1] != self.dim or costs.shape[0] != samples.shape[0] or costs.ndim not in (1, 2):
             raise InputError(f"tell: samples {samples.shape} and costs {costs.shape} do not match (P={self.dim})")
         ok = np.isfinite(costs) if costs.ndim == 1 else np.isfinite(costs).all(axis=1)

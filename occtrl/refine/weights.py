@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_real
+from .._validation import as_array, check_count, check_real, finite_array
 from ..exceptions import InputError
 
 
@@ -87,12 +87,13 @@ def time_weights(T: int) -> np.ndarray:
 
 
 def cost_to_go(step_costs: np.ndarray) -> np.ndarray:
-    """``S_{n,t} = sum_{s >= t} c_{n,s}`` for step costs of shape (N, T).
+    """``S_{n,t} = sum_{s >= t} c_{n,s}`` for finite step costs of shape (N, T).
 
-    A non-finite step cost (a failed rollout) makes the cost-to-go of that sample
-    non-finite up to that step, where the weights give it 0.
+    Raises:
+        InputError: not (N, T) with N, T >= 1, or a non-finite step cost (the sample and
+            step are named; :meth:`Optimizer.tell` drops such rollouts before the update).
     """
-    c = as_array(step_costs, "step_costs", ndim=2)
+    c = finite_array(step_costs, "step_costs", ndim=2)
     if c.shape[0] == 0 or c.shape[1] == 0:
         raise InputError(f"step_costs: expected shape (N, T) with N, T >= 1, got {c.shape}")
     return np.cumsum(c[:, ::-1], axis=1)[:, ::-1]

@@ -47,7 +47,10 @@ def split_target(value: Any, name: str) -> tuple[np.ndarray | None, np.ndarray |
         return as_position(value, name), None
     if isinstance(value, pin.SE3):
         return as_position(value.translation, name), as_rotation(value.rotation, name)
-    shape = np.shape(value)
+    try:
+        shape = np.shape(value)
+    except ValueError:  # ragged nested lists
+        shape = None
     if shape == (4, 4):
         M = np.asarray(value, dtype=float)
         return as_position(M[:3, 3], name), as_rotation(M[:3, :3], name)
