@@ -160,7 +160,7 @@ def check_magnitude(arr: np.ndarray, name: str) -> None:
     hi = SPREAD_RANGE[1]
     big = np.abs(arr) > hi
     if big.any():
-        idx = tuple(np.argwhere(big)[0])
+        idx = tuple(int(i) for i in np.argwhere(big)[0])
         raise InputError(
             f"{name}: value {arr[idx]:.3g} at index {list(idx)} exceeds {hi:g} in magnitude; its square leaves "
             "the float64 range: rescale the data"

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from occtrl.exceptions import InputError
-from occtrl._validation import check_count
 from occtrl.refine.weights import cem_weights, cost_to_go, pibb_weights, power_weights, time_weights
 
 
@@ -108,8 +107,21 @@ def test_cost_to_go_brute_force():
             assert S[n, t] == pytest.approx(sum(c[n, s] for s in range(t, 9)), abs=1e-12)
 
 
-def test_check_count():
-    assert check_count(3, "k", 1, 5) == 3 and check_count(np.int64(2), "k", 1) == 2 and check_count(4.0, "k", 1) == 4
-    for bad in (0, 6, 2.5, np.nan, np.inf, "3", True, None):
-        with pytest.raises(InputError, match="k must be an integer in"):
-            check_count(bad, "k", 1, 5)
+def test_bad_costs_and_settings_are_named_errors():
+    # issue 15: strings and ragged lists reached float() (raw ValueError), a NaN eliteness
+    # or NaN step costs returned NaN weights / cost-to-go silently
+    for bad in ("abc", [[1.0, 2.0], [3.0]], None, 1.0, np.empty(0)):
+        with pytest.raises(InputError, match="costs"):
+            cem_weights(bad, 1)
+        with pytest.raises(InputError, match="costs"):
+            pibb_weights(bad)
+    for h in (np.nan, np.inf, -1.0, None):
+        with pytest.raises(InputError, match="eliteness"):
+            pibb_weights(np.arange(4.0), h)
+        with pytest.raises(InputError, match="eliteness"):
+            power_weights(np.arange(4.0), h)
+    for bad in (np.array([[1.0, np.nan]]), np.array([[np.inf, 1.0]]), None, np.ones(3), np.empty((0, 3))):
+        with pytest.raises(InputError, match="step_costs"):
+            cost_to_go(bad)
+    with pytest.raises(InputError, match="T"):
+        time_weights(10**9)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_finite, check_magnitude, check_real
+from .._validation import as_array, check_count, check_finite, check_real
 from ..exceptions import InputError, SolverError
 from ..models.base import Model
 from ._norms import norms
@@ -94,7 +94,6 @@ class Policy(Model):
         if arr.ndim != 2 or arr.shape[1] != self.D or arr.shape[0] == 0:
             raise InputError(f"{name}: expected (N, {self.D}) with N >= 1 or ({self.D},), got shape {np.shape(x)}")
         check_finite(arr, name)
-        check_magnitude(arr, name)
         return arr, single
 
     def f(self, x: np.ndarray) -> np.ndarray:
@@ -160,8 +159,11 @@ class Policy(Model):
         if not (isinstance(speed_tol, (int, float, np.integer, np.floating)) and speed_tol > 0):
             raise InputError(f"rollout: speed_tol must be > 0, got {speed_tol!r}")
         run = self._integrate(x, dt, T, tol, stop, method)
-        if not np.isfinite(run.x).all():  # the integration left float64: dt is too long for this field
-            raise SolverError(f"rollout: the states diverged to non-finite values with dt={dt:g} s; use a shorter dt")
+        if not np.isfinite(run.x).all():  # the integration left float64 (the field is learned near the data)
+            raise SolverError(
+                f"rollout: the states left the float64 range with dt={dt:g} s from starts up to "
+                f"{np.abs(x).max():.3g} (state units); use a shorter dt or starts nearer the demonstrations"
+            )
         speed = norms(self._velocity(run.x[-1]), axis=1)
         converged = run.converged if stop else run.converged & (speed < speed_tol)
         return Rollout(run.t, run.x, converged, run.steps, run.final_distance, speed)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_finite, check_spread
+from .._validation import SPREAD_RANGE, as_array, check_count, check_finite
 from ..data import Demo, Demos
 from ..exceptions import DegenerateDataWarning, InputError
 from ._norms import norms
@@ -156,5 +156,9 @@ def training_data(
     xs = [x[k] for x, k in zip(xs, keep)]
     vs = [v[k] for v, k in zip(vs, keep)]
     X = np.vstack(xs)
-    check_spread(X, "training_data: demo positions")  # the models' covariances are its squares
+    # the models normalize by the data's extent (scale-equivariant up to 1e160); below
+    # SPREAD_RANGE's low end, 1 / extent overflows
+    spread = float(np.abs(X - tgt).max(initial=0.0))
+    if 0.0 < spread < SPREAD_RANGE[0]:
+        raise InputError(f"training_data: the demonstrations span {spread:.3g} (state units), below {SPREAD_RANGE[0]:g}: rescale the data")
     return TrainingData(X, np.vstack(vs), tgt, xs, vs, float(np.mean(dts)))

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_dims, check_real
+from .._validation import as_array, check_count, check_dims, check_magnitude, check_real
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .em import VARIANCE_FLOOR, EMModel
@@ -267,6 +267,7 @@ class GMM(EMModel):
         D = self.means_.shape[1]
         if X.shape[1] != D:
             raise InputError(f"{name}: has D={X.shape[1]} but the model was fitted on D={D}")
+        check_magnitude(X, name)  # squared distances to the means must stay finite
         return X
 
     def score_samples(self, X: Any) -> np.ndarray:

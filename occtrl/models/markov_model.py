@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_finite, check_real, check_states
+from .._validation import as_array, check_count, check_finite, check_magnitude, check_real, check_states
 from ..exceptions import InputError
 from ..reference import Reference
 from .em import VARIANCE_FLOOR, EMModel
@@ -45,6 +45,9 @@ def check_sequences(sequences: Any, name: str = "sequences", n_features: int | N
     seqs = as_sequences(sequences, name=name)
     if n_features is not None and seqs[0].shape[1] != n_features:
         raise InputError(f"{name}: sequences have D={seqs[0].shape[1]} dimensions but the model was fitted on D={n_features}")
+    if n_features is not None:  # queries of a fitted model: squared distances must stay finite
+        for m, s in enumerate(seqs):
+            check_magnitude(s, f"{name} sequence {m}")
     return seqs
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_magnitude
+from .._validation import as_array
 from ..exceptions import InputError
 
 
@@ -81,6 +81,5 @@ def as_sequences(
         if bad.any():
             t, d = np.argwhere(bad)[0]
             raise InputError(f"{name} sequence {m}: non-finite value ({s[t, d]}) at sample {t}, dimension {d}")
-        check_magnitude(s, f"{name} sequence {m}")
         out.append(s)
     return out

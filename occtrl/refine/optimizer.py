@@ -55,7 +55,7 @@ class Optimizer(ABC):
         if P == 0:
             raise InputError("mean: expected at least one parameter, got an empty vector")
         cov_arr = as_array(cov, "cov")
-        cov_arr = check_real(cov_arr[()], "cov (a variance)", strict=True) * np.eye(P) if cov_arr.ndim == 0 else finite_array(cov_arr, "cov", ndim=2)
+        cov_arr = check_real(cov_arr[()], "cov (a variance)") * np.eye(P) if cov_arr.ndim == 0 else finite_array(cov_arr, "cov", ndim=2)
         if cov_arr.shape != (P, P):
             raise InputError(f"cov: expected ({P}, {P}), got {cov_arr.shape}")
         self.covariance = covariance or CovarianceUpdate()

@@ -53,7 +53,7 @@ def pibb_weights(costs: np.ndarray, eliteness: float = 10.0) -> np.ndarray:
     Equal costs give equal weights.
     """
     costs = _costs(costs)
-    eliteness = check_real(eliteness, "eliteness", strict=True)
+    eliteness = check_real(eliteness, "eliteness")
     ok = _finite(costs)
     c = np.where(ok, costs, np.nan)
     lo = np.nanmin(c, axis=0)
