@@ -22,8 +22,10 @@ def as_array(value: Any, name: str, ndim: int | None = None, dtype: type = float
         dtype: element type.
 
     Raises:
-        InputError: on a wrong number of dimensions or non-numeric content.
+        InputError: on a wrong number of dimensions, non-numeric or complex content.
     """
+    if getattr(value, "dtype", None) is not None and np.dtype(value.dtype).kind == "c" and np.dtype(dtype).kind != "c":
+        raise InputError(f"{name}: complex values (the imaginary part would be dropped), expected real numbers")
     try:
         arr = np.array(value, dtype=dtype, copy=True)
     except (TypeError, ValueError) as exc:

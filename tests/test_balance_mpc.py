@@ -209,3 +209,12 @@ def test_bad_input_is_named():
         BalanceMPC(MODEL, feet(), cop_weight=-1.0)
     with pytest.raises(InputError, match="state x"):
         BalanceMPC(MODEL, feet()).solve(0.0, np.array([0.0, np.nan, 0.0, 0.0]))
+
+
+def test_horizon_is_a_checked_number_of_seconds():
+    # issue 15 (catalogue): horizon=None/"abc" gave "must be real number", 1e300 s a casadi error
+    lipm = LIPM(0.8)
+    poly = SupportPolygon(np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]))
+    for horizon in (None, "abc", 1e300, 0.001, 1 + 1j):
+        with pytest.raises(InputError, match="horizon"):
+            BalanceMPC(lipm, poly, horizon=horizon, dt=0.05)

@@ -103,3 +103,14 @@ def test_target_is_an_equilibrium_of_the_corrected_field_near_it(sharpc):
     raw.settle_sigma_, raw.settle_gain_ = 0.0, 0.0
     raw._mark_fitted()
     assert np.linalg.norm(raw.f(m.attractor + 1e-6 * dirs), axis=1).min() > 1.0  # mm/s at 1 nm from the target
+
+
+def test_settings_are_checked_without_int():
+    # issue 15 (catalogue): n_asym=-1 / 10**9 reached casadi (assertion / bad_alloc),
+    # n_components=None int()
+    from occtrl.exceptions import InputError
+
+    for kw in (dict(n_components=None), dict(n_asym=-1), dict(n_asym=10**9), dict(subsample=0), dict(max_iter="abc"),
+               dict(rho_margin="abc"), dict(w=np.nan)):
+        with pytest.raises(InputError, match=next(iter(kw))):
+            CLFDM(**kw)

@@ -30,3 +30,16 @@ def test_bad_settings():
         CovarianceUpdate("grow")
     with pytest.raises(InputError):
         CovarianceUpdate(learning_rate=2.0)
+
+
+def test_floor_eigenvalues_checks_its_inputs():
+    # issue 15 (catalogue): a vector or None gave AttributeError/LinAlgError, NaN a NaN matrix
+    from occtrl.refine import floor_eigenvalues
+
+    np.testing.assert_allclose(floor_eigenvalues(np.diag([1.0, 1e-9]), 1e-6), np.diag([1.0, 1e-6]))
+    for cov in (np.ones(2), None, "abc", np.empty((0, 0)), np.array([[1.0, np.nan], [np.nan, 1.0]]), np.ones((2, 3))):
+        with pytest.raises(InputError, match="cov"):
+            floor_eigenvalues(cov, 1e-6)
+    for floor in (np.nan, np.inf, -1.0, None):
+        with pytest.raises(InputError, match="floor"):
+            floor_eigenvalues(np.eye(2), floor)

@@ -98,3 +98,12 @@ def test_finite_difference_is_exact_on_quadratics_at_any_spacing():
     np.testing.assert_array_equal(finite_difference(t, y, 0), y)
     with pytest.raises(InputError, match="order must be an integer >= 0"):
         finite_difference(t, y, 1.5)
+
+
+def test_time_stamps_beyond_1e150_and_huge_orders_are_named():
+    # issue 15 (catalogue): t at 1e160 overflowed in tau**2 (DMP.fit), order=10**9 looped
+    t = np.linspace(0, 1, 10)
+    with pytest.raises(InputError, match="t: value"):
+        Demo(t * 1e160, np.ones((10, 2)))
+    with pytest.raises(InputError, match="order"):
+        finite_difference(t, t, order=10**9)

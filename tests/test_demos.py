@@ -86,3 +86,10 @@ def test_load_of_corrupt_or_foreign_files_names_the_file(tmp_path):
         Demos.load(tmp_path / "nan.npz")
     with pytest.raises(DataFileError, match="absent.npz"):
         Demos.load(tmp_path / "absent.npz")
+
+
+def test_not_an_iterable_is_named():
+    # issue 15 (catalogue): Demos(None) gave "'NoneType' object is not iterable"
+    for bad in (None, 3.0, "abc"):
+        with pytest.raises(InputError, match="Demos"):
+            Demos(bad)

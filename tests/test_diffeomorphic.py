@@ -92,3 +92,12 @@ def test_bad_options():
         DiffeomorphicDS(beta=0.0)
     with pytest.raises(InputError, match="return_gain"):
         DiffeomorphicDS(return_gain=-1.0)
+
+
+def test_settings_are_checked_without_int():
+    # issue 15 (catalogue): n_iter=None/10**30 reached int() or looped, beta=1e-300 returned
+    # a non-finite model, beta="abc" a raw TypeError
+    for kw in (dict(n_iter=None), dict(n_iter=10**30), dict(beta=1e-300), dict(beta="abc"), dict(beta=2.0),
+               dict(n_points=1), dict(safety="abc"), dict(return_gain=-1.0)):
+        with pytest.raises(InputError, match=next(iter(kw))):
+            DiffeomorphicDS(**kw)

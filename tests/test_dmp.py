@@ -345,3 +345,18 @@ def test_reference_time_step_and_sizes(dmp):
         dmp.reference(10, dt=-1.0)
     with pytest.raises(InputError, match="n_basis must be an integer >= 2"):
         DMP(n_basis=7.5)
+
+
+def test_real_settings_are_named_errors():
+    # issue 15 (catalogue): stiffness=None/"abc" gave a ufunc TypeError, 1e300 an SVD failure,
+    # rollout tau="abc" a raw float() error
+    for kw in (dict(stiffness=None), dict(stiffness="abc"), dict(stiffness=1e300), dict(damping="abc"), dict(alpha="abc")):
+        with pytest.raises(InputError, match=next(iter(kw))):
+            DMP(10, **kw)
+    t = np.linspace(0, 1, 40)
+    dmp = DMP(10).fit([(t, np.column_stack([t, 1 - t**2]))])
+    for tau in ("abc", np.array([1.0, 2.0]), 1 + 1j, -1.0):
+        with pytest.raises(InputError, match="tau"):
+            dmp.rollout(50, tau=tau)
+    with pytest.raises(InputError, match="t: value"):
+        DMP(10).fit([(t * 1e160, np.column_stack([t, 1 - t**2]))])

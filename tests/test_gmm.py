@@ -361,3 +361,12 @@ def test_load_names_the_file(tmp_path):
     np.savez(tmp_path / "partial.npz", **parts)
     with pytest.raises(DataFileError, match="partial.npz: invalid GMM data"):
         GMM.load(tmp_path / "partial.npz")
+
+
+def test_queries_beyond_1e150_are_named_not_minus_inf():
+    # issue 15 (catalogue): score/predict of data at 1e160 returned -inf / NaN silently
+    rng = np.random.default_rng(0)
+    gmm = GMM(2, random_state=0).fit(rng.normal(size=(40, 2)))
+    for f in (gmm.score, gmm.predict, gmm.score_samples):
+        with pytest.raises(InputError, match="X: value 1e\\+160"):
+            f(np.array([[1e160, 0.0]]))

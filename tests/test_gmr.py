@@ -127,3 +127,15 @@ def test_bad_priors_are_named():
     m, c = gmr(np.array([0.0, 1.0]), np.array([[0.0, 5.0], [0.0, -1.0]]), covs, q, [0], [1])
     np.testing.assert_allclose(m[:, 0], -1.0)
     np.testing.assert_allclose(c[:, 0, 0], 1.0)
+
+
+def test_non_pd_input_block_and_far_queries_are_named():
+    # issue 15 (catalogue): an indefinite or zero covariance gave a raw LinAlgError, queries at
+    # 1e160 NaN outputs
+    means = np.array([[0.0, 0.0], [1.0, 2.0]])
+    covs = np.stack([np.eye(2)] * 2)
+    for bad in (covs - 3 * np.eye(2), np.zeros_like(covs)):
+        with pytest.raises(InputError, match="not positive definite"):
+            gmr(np.array([0.5, 0.5]), means, bad, np.linspace(0, 1, 4), [0], [1])
+    with pytest.raises(InputError, match="x_in: value"):
+        gmr(np.array([0.5, 0.5]), means, covs, np.array([0.0, 1e160]), [0], [1])

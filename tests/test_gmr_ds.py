@@ -66,3 +66,12 @@ def test_gmr_ds_fits_lasa_and_matches_the_gmm_regression():
     assert np.sqrt(np.mean((m.f(X) - Vd) ** 2)) < 0.3 * np.sqrt(np.mean(Vd**2))
     with pytest.raises(NotImplementedError):
         m.energy(X)
+
+
+def test_settings_are_checked_without_int():
+    # issue 15 (catalogue): n_components=None / subsample="abc" reached int()
+    from occtrl.exceptions import InputError
+
+    for kw in (dict(n_components=None), dict(n_components=0), dict(subsample="abc"), dict(subsample=10**30), dict(reg=np.nan)):
+        with pytest.raises(InputError, match=next(iter(kw))):
+            GMRDS(**kw)

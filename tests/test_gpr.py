@@ -219,3 +219,10 @@ def test_bad_input_and_caller_arrays() -> None:
         GPR(noise=-1.0)
     with pytest.raises(NotFittedError):
         GPR().predict(Xs)
+
+
+def test_noise_and_jitter_are_named_errors():
+    # issue 15 (catalogue): noise="abc" gave a ufunc TypeError, an array an ambiguous truth value
+    for kw in (dict(noise="abc"), dict(noise=np.array([1.0, 2.0])), dict(noise=1 + 1j), dict(jitter="abc")):
+        with pytest.raises(InputError, match=next(iter(kw))):
+            GPR(**kw)

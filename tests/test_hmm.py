@@ -279,3 +279,11 @@ def test_flushing_denormals_changes_nothing_and_is_undone(monkeypatch):
     np.testing.assert_allclose(flushed[0], plain[0], rtol=1e-12)
     for a, b in zip(flushed[1:], plain[1:]):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-60)
+
+
+def test_queries_beyond_1e150_are_named_not_minus_inf():
+    # issue 15 (catalogue): HMM.score of a sequence at 1e160 returned -inf silently
+    rng = np.random.default_rng(0)
+    hmm = HMM(2, random_state=0, max_iter=5).fit([rng.normal(size=(30, 2))])
+    with pytest.raises(InputError, match="value 1e\\+160"):
+        hmm.score([np.full((5, 2), 1e160)])

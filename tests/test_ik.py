@@ -346,3 +346,20 @@ def test_bad_input(robot):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         ik.step(q, 0.01)  # inside the limits: no warning
+
+
+def test_q_damping_and_targets_are_named_errors():
+    # issue 15 (catalogue): q="abc" a raw float() error, damping=None a raw TypeError, a
+    # ragged target a numpy error, a target at 1e160 non-finite residuals
+    robot = oc.robots.planar_arm(3)
+    hand = FrameTask(robot, "tool", mask="position")
+    for target in ([[1.0, 2.0], [3.0]], np.array([1e160, 0.0, 0.0]), [1e160, 0.0, 0.0], "abc"):
+        with pytest.raises(InputError, match="target"):
+            hand.set_target(target)
+    with pytest.raises(InputError, match="damping"):
+        IK(robot, levels=[[hand]], damping=None)
+    hand.set_target(np.array([0.8, 0.5, 0.0]))
+    ik = IK(robot, levels=[[hand]])
+    for q in ("abc", [[1.0, 2.0], [3.0]], {"a": 1}):
+        with pytest.raises(InputError, match="q"):
+            ik.step(q, 0.01)

@@ -249,3 +249,10 @@ def test_bilevel_weights_stay_in_their_box():
     res = ioc_bilevel(SYSTEM, X, mu=ref, init=ioc_kkt(SYSTEM, X, mu=ref), max_iter=300)
     assert np.all(np.linalg.eigvalsh(res.Q) > 0)
     res.reference()  # a valid Reference
+
+
+def test_demos_that_are_not_arrays_are_named():
+    # issue 15 (catalogue): X=None or a scalar gave "'NoneType' object is not iterable"
+    for X in (None, 1.0, "abc"):
+        with pytest.raises(InputError, match="demos"):
+            ioc_variability(X)

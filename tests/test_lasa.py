@@ -28,3 +28,12 @@ def test_unknown_shape_suggests_close_names():
     with pytest.raises(UnknownNameError, match="Snake"):
         oc.data.lasa("Snak")
     assert len(oc.data.lasa("snake")) == 7  # case-insensitive
+
+
+def test_name_that_is_not_a_string_is_named():
+    # issue 15 (catalogue): lasa(None) / lasa(3) gave "object has no attribute 'lower'"
+    from occtrl.exceptions import InputError
+
+    for bad in (None, 3, {"a": 1}):
+        with pytest.raises(InputError, match="shape name must be a string"):
+            oc.data.lasa(bad)

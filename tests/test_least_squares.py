@@ -149,3 +149,18 @@ def test_caller_arrays_untouched():
     parameter_covariance(X, Y, weighted_least_squares(X, Y, w), w)
     for a, c in zip((X, Y, w), copies):
         np.testing.assert_array_equal(a, c)
+
+
+def test_ridge_degree_and_magnitudes_are_checked():
+    # issue 15 (catalogue): ridge=None a ufunc TypeError, degree=10**9 an endless loop, data
+    # at 1e160 an SVD failure or a NaN fit
+    from occtrl.models.least_squares import LeastSquares
+
+    x = np.linspace(0, 1, 20)
+    for kw in (dict(ridge=None), dict(ridge="abc"), dict(degree=10**9), dict(degree=51)):
+        with pytest.raises(InputError, match=next(iter(kw))):
+            LeastSquares(**{"degree": 2, **kw}).fit(x, x**2)
+    with pytest.raises(InputError, match="X: value"):
+        weighted_least_squares(np.column_stack([np.ones(20), x]) * 1e160, x)
+    with pytest.raises(InputError, match="Y: value"):
+        LeastSquares(2).fit(x, x * 1e160)

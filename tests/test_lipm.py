@@ -50,3 +50,11 @@ def test_bad_input():
         LIPM(1.0).matrices(-0.1)
     with pytest.raises(InputError, match="state"):
         LIPM(1.0).capture_point(np.zeros(3))
+
+
+def test_height_must_be_a_number_above_a_millimetre():
+    # issue 15 (catalogue): height=None a raw TypeError, 1e-300 an OverflowError in the
+    # pendulum's exponentials
+    for h in (None, "abc", 1e-300, 0.0, np.nan):
+        with pytest.raises(InputError, match="LIPM height"):
+            LIPM(h)

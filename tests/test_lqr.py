@@ -110,3 +110,16 @@ def test_dare_checks_stabilizability_residual_and_detectability():
     # a marginal mode that Q does not see: no stabilizing solution, named as such
     with pytest.raises(SolverError, match="not detectable"):
         solve_dare(np.diag([1.0, 0.5]), np.array([[1.0], [0.0]]), np.diag([0.0, 1.0]), 1.0)
+
+
+def test_horizon_and_magnitudes_are_checked():
+    # issue 15 (catalogue): finite_horizon_lqr T=inf/10**9 gave OverflowError/MemoryError;
+    # solve_care with B at 1e160 a raw "array must not contain infs" from scipy
+    system = Integrator(2, order=2, dt=0.05)
+    for T in (float("inf"), 10**9, None, "abc", 1):
+        with pytest.raises(InputError, match="T"):
+            finite_horizon_lqr(system, np.eye(4), np.eye(2), T)
+    K, P = finite_horizon_lqr(system, np.eye(4), np.eye(2), 5.0)
+    assert K.shape == (4, 2, 4)
+    with pytest.raises(InputError, match="B: value"):
+        solve_care(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1e160]]), np.eye(2), np.eye(1))

@@ -106,3 +106,15 @@ def test_bad_input_and_no_mutation():
     LWR(n_basis=4).fit(xc, yc)
     np.testing.assert_array_equal(xc, x)
     np.testing.assert_array_equal(yc, Y)
+
+
+def test_inputs_beyond_1e150_are_named():
+    # issue 15 (catalogue): LWR fit/predict at 1e160 returned NaN silently
+    x = np.linspace(0, 1, 30)
+    with pytest.raises(InputError, match="y: value"):
+        LWR(5).fit(x, np.sin(x) * 1e160)
+    model = LWR(5).fit(x, np.sin(x))
+    with pytest.raises(InputError, match="x: value"):
+        model.predict(np.array([0.5, 1e160]))
+    with pytest.raises(InputError, match="ridge"):
+        LWR(5, ridge="abc")

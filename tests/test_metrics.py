@@ -61,3 +61,13 @@ def test_metrics_reject_bad_shapes_and_nan():
         velocity_rmse(np.zeros((3, 2)), np.zeros((4, 2)))
     with pytest.raises(InputError, match="non-finite"):
         dtw(np.array([[0.0, np.nan]]), np.zeros((2, 2)))
+
+
+def test_empty_and_overflowing_curves_are_named():
+    # issue 15 (catalogue): dtw of an empty curve returned inf, curves at 1e160 inf/NaN
+    a = np.column_stack([np.linspace(0, 1, 5), np.zeros(5)])
+    for bad in (np.empty((0, 2)), a * 1e160):
+        with pytest.raises(InputError, match="b"):
+            dtw(a, bad)
+        with pytest.raises(InputError, match="a"):
+            swept_error_area(bad, a) if len(bad) else dtw(bad, a)

@@ -352,3 +352,17 @@ def test_public_call_from_design(system):
     ctrl = oc.control.MPCController(mpc, ref)  # the controller convention: u = ctrl(t, x)
     np.testing.assert_allclose(ctrl(0, np.zeros(4)), res.u, atol=1e-9)
     assert ctrl.last.status == "solved"
+
+
+def test_horizon_and_state_are_named_errors():
+    # issue 15 (catalogue): horizon=None/inf reached int(), 10**9 a casadi bad_alloc; a string
+    # or ragged state a raw float() error
+    system = Integrator(2, order=2, dt=0.05)
+    for horizon in (None, "abc", float("inf"), 10**9, 2.5):
+        with pytest.raises(InputError, match="horizon"):
+            MPC(system, horizon, 1e-2)
+    mpc = MPC(system, 10, 1e-2, solver="osqp")
+    ref = oc.Reference(np.zeros((20, 4)), np.broadcast_to(np.eye(4), (20, 4, 4)))
+    for x in ("abc", [[1.0, 2.0], [3.0]], {"a": 1}):
+        with pytest.raises(InputError, match="x"):
+            mpc.solve(0, x, ref)

@@ -68,3 +68,18 @@ def test_undamped_pinv_ignores_round_off_directions():
     pinv, basis = damped_pinv_svd(M, 0.0)
     np.testing.assert_allclose(pinv, np.linalg.pinv(M, rcond=1e-9), atol=1e-10)
     assert basis.shape[0] == 2
+
+
+def test_damped_pinv_svd_checks_its_inputs():
+    # issue 15 (catalogue): None gave a LinAlgError, inf entries a NaN inverse, damping="abc"
+    # a raw TypeError
+    import pytest
+
+    from occtrl.exceptions import InputError
+
+    for M in (None, "abc", np.array([[np.inf, 0.0], [0.0, 1.0]]), np.ones(3)):
+        with pytest.raises(InputError, match="M"):
+            damped_pinv_svd(M, 1e-6)
+    for damping in (None, "abc", np.nan, -1.0):
+        with pytest.raises(InputError, match="damping"):
+            damped_pinv_svd(np.eye(2), damping)

@@ -96,3 +96,18 @@ def test_pi2_update_is_eq65_by_explicit_loops():
         Sig += wt * sum(w[n] * np.outer(S[n] - mean0, S[n] - mean0) for n in range(N))
     np.testing.assert_allclose(opt.mean, mu, rtol=1e-12)
     np.testing.assert_allclose(opt.cov, Sig, rtol=1e-10)
+
+
+def test_bad_mean_cov_samples_and_costs_are_named_errors():
+    # issue 15 (catalogue): an empty mean gave a zero-size reduction, cov="abc" / None a raw
+    # float() error or LinAlgError, n_samples=None int(), costs="abc" a raw ValueError
+    for kw, match in [(dict(mean=np.zeros(0)), "mean"), (dict(cov="abc"), "cov"), (dict(cov=None), "cov"),
+                      (dict(cov=np.nan), "cov"), (dict(n_samples=None), "n_samples"), (dict(n_samples=10**9), "n_samples")]:
+        args = {"mean": np.zeros(3), "cov": 0.5, "n_samples": 6, **kw}
+        with pytest.raises(InputError, match=match):
+            PIBB(args.pop("mean"), args.pop("cov"), random_state=0, **args)
+    opt = PIBB(np.zeros(3), 0.5, n_samples=6, random_state=0)
+    samples = opt.ask()
+    for costs in ("abc", None, [[1.0, 2.0], [3.0]], {"a": 1}):
+        with pytest.raises(InputError, match="costs"):
+            opt.tell(samples, costs)

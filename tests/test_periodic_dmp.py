@@ -122,3 +122,17 @@ def test_reference_time_step(pdmp):
     np.testing.assert_allclose(pdmp.reference(51).dt, 5 * pdmp.period_ / 50)
     with pytest.raises(InputError, match="T must be an integer >= 2"):
         pdmp.reference(2.5)
+
+
+def test_period_and_stiffness_are_named_errors():
+    # issue 15 (catalogue): period="abc" a raw float() error, 1e300 an OverflowError
+    t = np.linspace(0, 1, 40)
+    x = np.column_stack([np.sin(2 * np.pi * t)] * 2)
+    for period in ("abc", 1e300, 1 + 1j, np.nan):
+        with pytest.raises(InputError, match="period"):
+            PeriodicDMP(10).fit([(t, x)], period=period)
+    with pytest.raises(InputError, match="stiffness"):
+        PeriodicDMP(10, stiffness="abc")
+    model = PeriodicDMP(10).fit([(t, x)], period=1.0)
+    with pytest.raises(InputError, match="period"):
+        model.rollout(40, period="abc")

@@ -183,3 +183,23 @@ def test_settle_is_the_rollout_verdict_without_the_trajectories():
     ok, dist, speed = m.settle(x0, 0.01, 400)
     np.testing.assert_array_equal(ok, run.converged)
     np.testing.assert_allclose(dist, run.final_distance, rtol=1e-9, atol=1e-12)
+
+
+def test_rollout_settings_and_divergence_are_reported():
+    # issue 15 (catalogue): dt=None a raw TypeError, dt=inf / 1e300 or a start at 1e160
+    # returned non-finite states silently, an empty start a reshape error
+    from occtrl.exceptions import SolverError
+
+    lin = Linear(a=2.0)
+    x0 = np.array([[3.0, 4.0]])
+    for dt in (None, "abc", np.inf, 0.0, 1 + 1j):
+        with pytest.raises(InputError, match="dt"):
+            lin.rollout(x0, dt, 10)
+    for T in (None, 2.5, 10**9):
+        with pytest.raises(InputError, match="T"):
+            lin.rollout(x0, 0.01, T)
+    with pytest.raises(InputError, match="x0"):
+        lin.rollout(np.empty((0, 2)), 0.01, 10)
+    with pytest.raises(SolverError, match="float64 range"):
+        lin.rollout(x0, 1e300, 10)
+    assert np.isfinite(lin.rollout(x0 * 1e150, 0.01, 10).x).all()  # far but representable: fine

@@ -129,3 +129,14 @@ def test_load_names_the_file(tmp_path):
     np.savez(tmp_path / "nan.npz", mu=np.full((2, 1), np.nan), Q=np.ones((2, 1, 1)))
     with pytest.raises(DataFileError, match="nan.npz: invalid reference"):
         Reference.load(tmp_path / "nan.npz")
+
+
+def test_bad_steps_raise_an_occtrl_index_error():
+    # issue 15 (catalogue): a raw IndexError; now an OcctrlError that is still an IndexError
+    from occtrl.exceptions import OcctrlError, OutOfRangeError
+
+    ref = Reference(np.zeros((5, 2)), np.broadcast_to(np.eye(2), (5, 2, 2)))
+    for index in (100, -100, None, "abc", 1.5, slice(4, 2)):
+        with pytest.raises(OutOfRangeError) as info:
+            ref[index]
+        assert isinstance(info.value, IndexError) and isinstance(info.value, OcctrlError)

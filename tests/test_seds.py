@@ -86,3 +86,12 @@ def test_multi_start_keeps_the_lowest_objective_and_bic_selects_k():
         SEDS(n_components="aic")
     with pytest.raises(InputError, match="n_init"):
         SEDS(n_init=0)
+
+
+def test_settings_are_checked_without_int():
+    # issue 15 (catalogue): n_components=None/inf, subsample="abc", max_iter=-1 reached int()
+    # or IPOPT
+    for kw in (dict(n_components=None), dict(n_components=float("inf")), dict(n_components=2.5), dict(subsample="abc"),
+               dict(max_iter=-1), dict(max_iter=10**30), dict(reg="abc")):
+        with pytest.raises(InputError, match=next(iter(kw))):
+            SEDS(**kw)

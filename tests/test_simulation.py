@@ -182,3 +182,16 @@ def test_bad_input(system, reference):
         LQTController(oc.control.lqt(system, reference, 1e-4, np.zeros(4), method="batch"))
     with pytest.raises(InputError, match="returned shape"):
         simulate(system, Constant([0.0]), np.zeros(4), 5)
+
+
+def test_step_counts_are_checked():
+    # issue 15 (catalogue): steps=None / "abc" / 2.5 reached int() (raw TypeError/ValueError)
+    system = Integrator(1, order=1, dt=0.1)
+    for steps in (None, "abc", 2.5, float("inf"), 10**9):
+        with pytest.raises(InputError, match="steps"):
+            simulate(system, lambda t, x: np.zeros(1), np.zeros(1), steps)
+    for bad in (None, "abc", 1.5):
+        with pytest.raises(InputError, match="Delay: steps"):
+            Delay(bad)
+        with pytest.raises(InputError, match="Push: step"):
+            Push(bad, np.zeros(1))

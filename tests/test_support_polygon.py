@@ -99,3 +99,12 @@ def test_hull_of_rectangles_with_rounding_noise():
         poly = SupportPolygon(noisy)
         assert poly.n_edges == 4
         np.testing.assert_allclose(np.sort(poly.vertices[:, 0]), [-0.1198] * 2 + [0.0914] * 2, atol=1e-12)
+
+
+def test_convex_hull_of_bad_points_is_a_named_error():
+    # issue 15 (catalogue): None/strings gave raw TypeErrors, NaN points a NaN hull
+    from occtrl.ik import convex_hull_2d
+
+    for pts in (None, "abc", [], np.array([[0.0, 0.0], [np.nan, 1.0], [1.0, 0.0]]), np.ones((4, 3)), np.empty((0, 2))):
+        with pytest.raises(InputError, match="points"):
+            convex_hull_2d(pts)

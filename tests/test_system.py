@@ -59,3 +59,16 @@ def test_system_bad_inputs():
         Integrator(2).simulate(np.array([np.nan, 0, 0, 0]), np.zeros((3, 2)))
     with pytest.raises(InputError, match="method"):
         LinearSystem.from_continuous(np.eye(2), np.ones((2, 1)), 0.1, "rk4")
+
+
+def test_sizes_and_time_steps_are_checked():
+    # issue 15 (catalogue): Integrator(None) / ("abc") reached int(), dt=1e300 overflowed in
+    # dt**order, LinearSystem kept dt=nan
+    for kw in (dict(dim=None), dict(dim="abc"), dict(dim=float("inf")), dict(dim=10**9), dict(order=2.5), dict(dt=1e300),
+               dict(dt="abc"), dict(dt=np.nan)):
+        with pytest.raises(InputError, match="Integrator"):
+            Integrator(**{"dim": 2, **kw})
+    for dt in (np.nan, np.inf, -1.0, 0.0, "abc"):
+        with pytest.raises(InputError, match="dt"):
+            LinearSystem(np.eye(2), np.ones((2, 1)), dt=dt)
+    assert LinearSystem(np.eye(2), np.ones((2, 1)), dt=np.float64(0.1)).dt == 0.1

@@ -88,3 +88,19 @@ def test_normalized_units_overflow_free():
     np.testing.assert_allclose(np.sqrt(np.mean(norm.x**2)), 1.0, rtol=1e-12)  # RMS distance to the target is 1
     np.testing.assert_allclose(norm.x * s + data.target, data.x, rtol=1e-12)
     np.testing.assert_allclose(norm.xdot * s, data.xdot, rtol=1e-12)
+
+
+def test_not_demos_subsample_and_sub_1e150_spread_are_named():
+    # issue 15 (catalogue): demos=None "not iterable", subsample="abc" int(), positions at
+    # 1e-160 an OverflowError inside the DS fits
+    for demos in (None, 3.0):
+        with pytest.raises(InputError, match="training_data"):
+            training_data(demos)
+    demos = oc.data.lasa("Angle")[:2]
+    with pytest.raises(InputError, match="subsample"):
+        training_data(demos, subsample="abc")
+    tiny = [Demo(d.t, d.x * 1e-160) for d in demos]
+    with pytest.raises(InputError, match="below 1e-150"):
+        training_data(tiny)
+    with pytest.raises(InputError, match="below 1e-150"):
+        GMRDS(n_components=2).fit(tiny)

@@ -92,3 +92,15 @@ def test_bad_input():
         TrajectoryGaussian().fit(X)
     with pytest.raises(InputError, match="min_eigenvalue"):
         TrajectoryGaussian(min_eigenvalue=0.0)
+
+
+def test_settings_and_via_points_are_checked():
+    # issue 15 (catalogue): min_eigenvalue=None a ufunc TypeError; a NaN via-point returned a
+    # NaN trajectory distribution silently
+    with pytest.raises(InputError, match="min_eigenvalue"):
+        TrajectoryGaussian(min_eigenvalue=None)
+    t = np.linspace(0, 1, 20)
+    model = TrajectoryGaussian().fit([np.column_stack([t + 0.05 * m, t**2]) for m in range(3)])
+    for value in (np.array([np.nan, 0.0]), np.array([np.inf, 0.0]), np.array([1e160, 0.0])):
+        with pytest.raises(InputError, match="via-point"):
+            model.condition({5: value})

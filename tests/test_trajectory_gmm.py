@@ -158,3 +158,17 @@ def test_far_data_fit_and_out_of_range_rejected():
         base.reference(states=states, dt=0.02)
     with pytest.raises(InputError, match="n_components must be an integer"):
         TrajectoryGMM(2.5)
+
+
+def test_scale_and_time_step_ranges_are_checked():
+    # issue 15 (catalogue): dt=1e-300 gave an infinite difference operator, scale=None a raw
+    # TypeError, C=10**9 an endless build
+    x = np.column_stack([np.linspace(0, 1, 20), np.linspace(0, 1, 20) ** 2])
+    with pytest.raises(InputError, match="float64 range"):
+        dynamic_features(x, 3, 1e-300)
+    with pytest.raises(InputError, match="C must be"):
+        dynamic_features(x, 10**9, 0.1)
+    model = TrajectoryGMM(2, n_derivatives=2, dt=0.05).fit([x, x + 0.01])
+    for scale in (None, "abc", 0.0, np.nan):
+        with pytest.raises(InputError, match="scale"):
+            model.reference(states=np.repeat([0, 1], 5), scale=scale)

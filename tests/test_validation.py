@@ -39,3 +39,13 @@ def test_check_magnitude_names_the_entry_whose_square_overflows():
     with pytest.raises(InputError, match=r"X: value -1e\+160 at index \[1, 0\]"):
         check_magnitude(np.array([[0.0, 1.0], [-1e160, 2.0]]), "X")
     assert np.isfinite(hi**2) and not np.isfinite((10 * hi) ** 2 * 1e10)
+
+
+def test_as_array_rejects_complex_arrays_instead_of_dropping_the_imaginary_part():
+    from occtrl._validation import as_array
+
+    with pytest.raises(InputError, match="x: complex values"):
+        as_array(np.array([1.0 + 1j, 2.0]), "x")
+    with pytest.raises(InputError, match="x: cannot be read"):
+        as_array([1.0 + 1j], "x")
+    assert as_array(np.array([1 + 0j]), "z", dtype=complex)[0] == 1

@@ -86,3 +86,15 @@ def test_gating_is_dmpbbos_sigmoid_system():
     np.testing.assert_allclose(cur.gating, sol.y[0], atol=2e-6)
     with pytest.raises(InputError, match="gating"):
         ViapointTask(1, gating="2023")
+
+
+def test_sizes_and_weights_are_checked():
+    # issue 15 (catalogue): n_basis=None/"abc"/inf reached int(), n_dims=True passed as 1,
+    # NaN weights returned a NaN cost
+    for kw in (dict(n_basis=None), dict(n_basis="abc"), dict(n_basis=float("inf")), dict(n_basis=10**9), dict(n_dims=True)):
+        with pytest.raises(InputError, match="n_basis|n_dims"):
+            ViapointTask(**kw)
+    task = ViapointTask(1, 5)
+    for theta in (np.full(5, np.nan), "abc", [[1.0, 2.0], [3.0]]):
+        with pytest.raises(InputError, match="thetas"):
+            task(theta)
