@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import zipfile
 from collections.abc import Iterator
 from typing import Any
@@ -173,7 +174,10 @@ def check_magnitude(arr: np.ndarray, name: str) -> None:
 def open_npz(path: Any, what: str) -> Iterator[Any]:
     """``numpy.load`` of an ``.npz`` archive (no pickle) whose failures name the file: a
     missing, corrupt or non-archive file, or a missing key read inside the block, raise
-    :class:`~occtrl.exceptions.DataFileError` with ``path`` and ``what`` it should hold."""
+    :class:`~occtrl.exceptions.DataFileError` with ``path`` and ``what`` it should hold;
+    a ``path`` that is not a path (nor an open file) raises :class:`InputError`."""
+    if not isinstance(path, (str, bytes, os.PathLike)) and not hasattr(path, "read"):
+        raise InputError(f"path: expected a file path (str or os.PathLike) of a saved {what}, got {type(path).__name__} {path!r}"[:200])
     try:
         f = np.load(path, allow_pickle=False)
     except FileNotFoundError:

@@ -11,6 +11,8 @@ process rebuilds the same list.
 from __future__ import annotations
 
 import functools
+import os
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -119,6 +121,36 @@ def _reference(T: int = 20, n: int = 4) -> Any:
 @functools.cache
 def _arm() -> Any:
     return oc.robots.planar_arm(3)
+
+
+@functools.cache
+def _folder() -> str:
+    """A temporary folder of this worker for the saved files of the loader cases."""
+    return tempfile.mkdtemp(prefix="occtrl-catalogue-")
+
+
+def _saved(kind: str) -> str:
+    """A valid file of ``kind`` (a fresh path per call: cases may rewrite it)."""
+    path = tempfile.mktemp(dir=_folder(), suffix=".csv" if kind == "csv" else ".npz")
+    if kind == "reference":
+        _reference().save(path)
+    elif kind == "demos":
+        oc.data.Demos([(_t(), _curve(0)), (_t(), _curve(1))]).save(path)
+    elif kind == "csv":
+        np.savetxt(path, np.column_stack([_t(), _curve(0)]), delimiter=",", header="t,x,y", comments="")
+    else:
+        _fitted(kind).save(path)
+    return path
+
+
+def _write(path: str, data: bytes) -> str:
+    with open(path, "wb") as fh:
+        fh.write(data)
+    return path
+
+
+def _sibling(path: str, suffix: str) -> str:
+    return tempfile.mktemp(dir=os.path.dirname(path) or _folder(), suffix=suffix)
 
 
 # ---------------------------------------------------------------- calls
@@ -323,6 +355,13 @@ APIS: list[Api] = [
     Api("Demos", lambda: dict(demos=[(_t(), _curve(0)), (_t(), _curve(1))]), d_.Demos, dict(demos="dsdemos")),
     Api("finite_difference", lambda: dict(t=_t(), y=_curve(0), order=1), d_.finite_difference, dict(t="time", y="data", order="count")),
     Api("lasa", lambda: dict(name="Angle"), d_.lasa, dict(name="choice")),
+    Api("Reference.load", lambda: dict(path=_saved("reference")), oc.Reference.load, dict(path="path")),
+    Api("Demos.load", lambda: dict(path=_saved("demos")), d_.Demos.load, dict(path="path")),
+    Api("Demos.from_csv", lambda: dict(paths=_saved("csv")), d_.Demos.from_csv, dict(paths="csv")),
+    Api("GMM.load", lambda: dict(path=_saved("gmm")), m_.GMM.load, dict(path="path")),
+    Api("HMM.load", lambda: dict(path=_saved("hmm")), m_.HMM.load, dict(path="path")),
+    Api("DMP.load", lambda: dict(path=_saved("dmp")), m_.DMP.load, dict(path="path")),
+    Api("GPR.load", lambda: dict(path=_saved("gpr")), m_.GPR.load, dict(path="path")),
     # ---- refinement
     Api("PIBB.ask/tell", lambda: dict(mean=np.zeros(3), cov=0.5, n_samples=6, costs=np.arange(6.0)), _optimizer_step,
         dict(mean="vector", cov="real", n_samples="count", costs="vector")),
@@ -440,6 +479,38 @@ _INDEX: dict[str, Callable[[Any], Any]] = {
     "slice": lambda v: slice(2, 5), "empty_slice": lambda v: slice(5, 2), "array": lambda v: np.array([0, 2]),
 }
 
+_PATH: dict[str, Callable[[Any], Any]] = {
+    "missing": lambda v: _sibling(v, ".npz"),
+    "folder": lambda v: os.path.dirname(v),
+    "empty_file": lambda v: _write(v, b""),
+    "text_file": lambda v: _write(v, b"mu,Q\n1,2\n"),
+    "random_bytes": lambda v: _write(v, np.random.default_rng(0).bytes(512)),
+    "truncated": lambda v: _write(v, open(v, "rb").read()[: os.path.getsize(v) // 2]),
+    "zip_header_only": lambda v: _write(v, open(v, "rb").read()[:30]),
+    "other_keys": lambda v: (np.savez(v, a=np.ones(3)), v)[1],
+    "other_type": lambda v: (oc.data.Demos([(_t(), _curve(0))]).save(v) if "demos" not in v else _reference().save(v), v)[1],
+    "nan_content": lambda v: (np.savez(v, **{k: np.full_like(a, np.nan) if a.dtype.kind == "f" else a
+                                             for k, a in dict(np.load(v)).items()}), v)[1],
+    "object_array": lambda v: (np.savez(v, mu=np.array([{"a": 1}], dtype=object)), v)[1],
+    "number": lambda v: 3,
+    "bytes_path": lambda v: os.fsencode(v),
+}
+_CSV: dict[str, Callable[[Any], Any]] = {
+    "missing": lambda v: _sibling(v, ".csv"),
+    "empty_file": lambda v: _write(v, b""),
+    "header_only": lambda v: _write(v, b"t,x,y\n"),
+    "no_time_column": lambda v: _write(v, b"a,x,y\n0,1,2\n1,2,3\n"),
+    "text_cell": lambda v: _write(v, b"t,x,y\n0,1,2\n1,abc,3\n"),
+    "ragged_rows": lambda v: _write(v, b"t,x,y\n0,1,2\n1,2\n"),
+    "nan_cell": lambda v: _write(v, b"t,x,y\n0,1,2\n1,nan,3\n2,1,1\n"),
+    "repeated_time": lambda v: _write(v, b"t,x,y\n0,1,2\n0,2,3\n"),
+    "one_row": lambda v: _write(v, b"t,x,y\n0,1,2\n"),
+    "binary": lambda v: _write(v, np.random.default_rng(0).bytes(256)),
+    "list_with_missing": lambda v: [v, _sibling(v, ".csv")],
+    "empty_list": lambda v: [],
+    "number": lambda v: 3,
+}
+
 VARIANTS: dict[str, dict[str, Callable[[Any], Any]]] = {
     "data": {**_COMMON, **_ARRAY, **_DATA},
     "array": {**_COMMON, **_ARRAY},
@@ -461,6 +532,8 @@ VARIANTS: dict[str, dict[str, Callable[[Any], Any]]] = {
     "dims": {**_COMMON, **_DIMS},
     "index": {**_COMMON, **_INDEX},
     "states": {**_COMMON, **_STATES},
+    "path": {"none": lambda v: None, "dict": lambda v: {"a": 1}, **_PATH},
+    "csv": {"none": lambda v: None, **_CSV},
 }
 VARIANTS["dsdemos"] = {k: v for k, v in VARIANTS["seqs"].items() if k not in ("bare_array",)}
 VARIANTS["dsdemos"]["stationary"] = _seq_map(lambda v: np.zeros_like(np.asarray(v)))

@@ -93,3 +93,10 @@ def test_not_an_iterable_is_named():
     for bad in (None, 3.0, "abc"):
         with pytest.raises(InputError, match="Demos"):
             Demos(bad)
+
+
+def test_from_csv_of_no_path_is_named():
+    # issue 15 (catalogue): from_csv(None) / (3) gave "'NoneType' object is not iterable"
+    for bad in (None, 3, []):
+        with pytest.raises(InputError, match="from_csv: paths"):
+            Demos.from_csv(bad)

@@ -148,6 +148,8 @@ class Demos(Sequence[Demo]):
         """
         if isinstance(paths, (str, Path)):
             paths = [paths]
+        if not isinstance(paths, Sequence) or isinstance(paths, bytes) or not paths:
+            raise InputError(f"from_csv: paths: expected a file path or a non-empty list of them, got {paths!r}"[:200])
         demos, names = [], None
         for i, p in enumerate(paths):
             p = Path(p)

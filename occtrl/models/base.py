@@ -62,6 +62,9 @@ class Model:
         return f"{type(self).__name__}({cfg}) [{status}]"
 
     # -- persistence
+    #: State entries whose NaN means "unknown" (e.g. a GMM's data range after ``from_params``).
+    _nan_state: tuple[str, ...] = ()
+
     def save(self, path: str | Path) -> None:
         """Write the configuration and fitted parameters to ``.npz`` (no pickle)."""
         self._check_fitted()
@@ -87,9 +90,13 @@ class Model:
                 raise DataFileError(f"{path}: unreadable model metadata ({exc})") from None
             if name != cls.__name__:
                 raise DataFileError(f"{path}: holds a {name}, not a {cls.__name__}")
+            state = {k: f[k] for k in f.files if k != "__meta__"}
+            for k, a in state.items():  # a fitted model holds finite numbers (but its documented unknowns)
+                if a.dtype.kind in "fc" and k not in cls._nan_state and not np.isfinite(a).all():
+                    raise DataFileError(f"{path}: invalid {cls.__name__} data (non-finite values in {k!r})")
             try:
                 model = cls(**config)
-                model._set_state({k: f[k] for k in f.files if k != "__meta__"})
+                model._set_state(state)
             except (KeyError, TypeError, ValueError, IndexError) as exc:
                 raise DataFileError(f"{path}: invalid {cls.__name__} data ({type(exc).__name__}: {exc})") from None
         model._mark_fitted()

@@ -260,6 +260,8 @@ class GMM(EMModel):
         return self
 
     # ------------------------------------------------------------------ evaluation
+    _nan_state = ("data_min", "data_max")  # unknown after from_params without data_range
+
     def _check_X(self, X: Any, name: str = "X") -> np.ndarray:
         self._check_fitted()
         seqs = as_sequences(X, name=name)
