@@ -70,6 +70,10 @@ def precision_to_covariance(Q: np.ndarray, reg: float = DEFAULT_REG) -> np.ndarr
     return covariance_to_precision(Q, reg)
 
 
+#: Largest state dimension a Reference is built with (its precisions are (T, n, n)).
+_MAX_DIM = 10**4
+
+
 @dataclass(frozen=True, eq=False)
 class Reference:
     """Time-varying targets and precisions for a horizon of ``T`` steps.
@@ -157,18 +161,20 @@ class Reference:
         T = check_count(T, "via_points: T")
         if not points:
             raise InputError("via_points: no via-point given")
-        first = np.atleast_1d(np.asarray(next(iter(points.values()))[0], dtype=float))
-        n = first.size if n is None else n
+        first = np.atleast_1d(as_array(next(iter(points.values()))[0], "via_points: target"))
+        n = first.size if n is None else check_count(n, "via_points: n (dimension)", maximum=_MAX_DIM)
         mu = np.zeros((T, n))
         Q = np.zeros((T, n, n))
         for step, (target, prec) in points.items():
             t = step + T if step < 0 else step
             if not 0 <= t < T:
                 raise InputError(f"via_points: step {step} outside horizon {T}")
-            target = np.atleast_1d(np.asarray(target, dtype=float))
+            target = np.atleast_1d(as_array(target, f"via_points: target at step {step}"))
             if target.shape != (n,):
                 raise InputError(f"via_points: target at step {step} has shape {target.shape}, expected ({n},)")
-            prec = np.asarray(prec, dtype=float)
+            prec = as_array(prec, f"via_points: precision at step {step}")
+            if prec.ndim != 0 and prec.shape != (n, n):
+                raise InputError(f"via_points: precision at step {step} has shape {prec.shape}, expected a scalar or ({n}, {n})")
             mu[t] = target
             Q[t] = prec * np.eye(n) if prec.ndim == 0 else prec
         return cls(mu, Q, dt=dt)
@@ -261,6 +267,7 @@ class Reference:
         E.g. a position reference into the state ``[x, dx]`` of a double integrator:
         ``ref.embed(4, [0, 1])``.
         """
+        n = check_count(n, "Reference.embed: n (dimension)", maximum=_MAX_DIM)
         d = check_dims(dims, n, "Reference.embed")
         if d.size != self.n:
             raise InputError(f"Reference.embed: {d.size} dims given for a {self.n}-D reference")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import functools
 import os
 import tempfile
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -95,6 +96,8 @@ def _fitted(kind: str) -> Any:
         "tpgmm": lambda: m.TPGMM(2, random_state=0).fit([_tx(0), _tx(1)], [_frames(0), _frames(1)]),
         "gmrds": lambda: oc.ds.GMRDS(n_components=2, subsample=2).fit(_as_demos(_ds_demos())),
         "lwr": lambda: m.LWR(5).fit(_t(), _curve(0)),
+        "tphsmm": lambda: m.TPHSMM(3, max_iter=10, random_state=0).fit([_tx(0), _tx(1)], [_frames(0), _frames(1)]),
+        "lqt": lambda: oc.control.lqt(_system(), _reference(), 1e-2 * np.eye(2), np.zeros(4)),
     }
     return fits[kind]()
 
@@ -362,7 +365,63 @@ APIS: list[Api] = [
     Api("HMM.load", lambda: dict(path=_saved("hmm")), m_.HMM.load, dict(path="path")),
     Api("DMP.load", lambda: dict(path=_saved("dmp")), m_.DMP.load, dict(path="path")),
     Api("GPR.load", lambda: dict(path=_saved("gpr")), m_.GPR.load, dict(path="path")),
+    Api("LQTSolution.rollout", lambda: dict(model=_fitted("lqt"), x0=np.zeros(4)), lambda model, x0: model.rollout(x0),
+        dict(x0="vector")),
+    Api("LQTSolution()", lambda: dict(model=_fitted("lqt"), t=3, x=np.zeros(4)), lambda model, t, x: model(t, x),
+        dict(t="index", x="vector")),
+    Api("lqr_continuous", lambda: dict(A=np.array([[0.0, 1.0], [0.0, 0.0]]), B=np.array([[0.0], [1.0]]), Q=np.eye(2), R=np.eye(1)),
+        c_.lqr_continuous, dict(A="square", B="array", Q="cov", R="cov")),
+    Api("solve_dare", lambda: dict(A=np.array([[1.0, 0.1], [0.0, 1.0]]), B=np.array([[0.0], [0.1]]), Q=np.eye(2), R=np.eye(1),
+                                   method="doubling"),
+        c_.solve_dare, dict(A="square", B="array", Q="cov", R="cov", method="choice")),
+    Api("ioc_kkt", lambda: dict(X=np.stack([np.column_stack([np.linspace(0, 1, 20), np.zeros(20), np.full(20, 1.0), np.zeros(20)])] * 2)),
+        lambda X: c_.ioc_kkt(_system(), X), dict(X="array")),
+    Api("LinearConstraint", lambda: dict(G=np.array([[1.0, 0.0, 0.0, 0.0]]), upper=np.array([1.0]), lower=np.array([-1.0])),
+        lambda G, upper, lower: c_.LinearConstraint(G=G, upper=upper, lower=lower), dict(G="array", upper="bound", lower="bound")),
+    Api("SupportPolygon", lambda: dict(points=np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])),
+        c_.SupportPolygon, dict(points="data")),
+    Api("Reference.via_points", lambda: dict(T=20, point=np.array([1.0, 0.0]), precision=np.eye(2) * 1e3, n=2),
+        lambda T, point, precision, n: oc.Reference.via_points(T, {10: (point, precision), -1: (point, precision)}, n=n),
+        dict(T="count", point="vector", precision="cov", n="count")),
+    Api("Reference.select/embed", lambda: dict(ref=_reference(), dims=[0, 1], n=6),
+        lambda ref, dims, n: ref.select(dims).embed(n, [0, 1]), dict(dims="dims", n="count")),
+    # ---- more models
+    Api("TPHSMM.fit", lambda: dict(n_states=3, demos=[_tx(0), _tx(1)], frames=[_frames(0), _frames(1)]),
+        lambda n_states, demos, frames: m_.TPHSMM(n_states, max_iter=10, random_state=0).fit(demos, frames),
+        dict(n_states="count", demos="seqs"), timeout=30),
+    Api("TPHSMM.reference", lambda: dict(model=_fitted("tphsmm"), T=30, A=np.stack([np.eye(3)] * 2), b=np.zeros((2, 3))),
+        lambda model, T, A, b: model.reference(T, frames=m_.Frames(A, b)), dict(T="count", A="array", b="array")),
+    Api("HSMM.predict", lambda: dict(model=_fitted("hsmm"), sequence=_curve(2)), lambda model, sequence: model.predict(sequence),
+        dict(sequence="data")),
+    Api("ProMP.sample", lambda: dict(model=_fitted("promp"), n=3, phase=20), lambda model, n, phase: model.sample(n, phase, random_state=0),
+        dict(n="count", phase="count")),
+    Api("GMM.fit[lengths]", lambda: dict(X=np.vstack([_tx(0), _tx(1)]), lengths=[40, 40]),
+        lambda X, lengths: m_.GMM(2, init="kbins", random_state=0).fit(X, lengths=lengths), dict(X="data", lengths="vector")),
+    Api("Policy.f", lambda: dict(model=_fitted("gmrds"), x=np.array([[-3.0, 2.0], [0.5, 0.1]])), lambda model, x: model.f(x),
+        dict(x="data")),
+    Api("RadialBasis.cover", lambda: dict(n_basis=6, low=0.0, high=1.0, x=_t(9)),
+        lambda n_basis, low, high, x: m_.RadialBasis.cover(n_basis, low, high)(x), dict(n_basis="count", low="real", high="real", x="vector")),
+    Api("polynomial_features", lambda: dict(x=_t(9), degree=3), m_.polynomial_features, dict(x="vector", degree="count")),
+    Api("RBF kernel", lambda: dict(length_scale=0.3, X=_t(9)[:, None]), lambda length_scale, X: m_.RBF(length_scale)(X),
+        dict(length_scale="real", X="data")),
+    Api("product_of_frames", lambda: dict(means=np.zeros((2, 2, 3)), covariances=np.broadcast_to(np.eye(3), (2, 2, 3, 3)).copy()),
+        lambda means, covariances: m_.product_of_frames(means, covariances, _frames(0)), dict(means="array", covariances="cov")),
+    Api("velocity_rmse", lambda: dict(pred=_curve(0), true=_curve(1)), ds_.velocity_rmse, dict(pred="data", true="data")),
+    Api("perturbed_starts", lambda: dict(starts=_curve(0)[:3], n=5, scale=1.0),
+        lambda starts, n, scale: ds_.perturbed_starts(starts, n, 0.1, 0.3, scale), dict(starts="data", n="count", scale="real")),
     # ---- refinement
+    Api("optimize", lambda: dict(n_updates=3, mean=np.zeros(3)),
+        lambda n_updates, mean: r_.optimize(r_.PIBB(mean, 0.5, n_samples=6, random_state=0), lambda th: float(th @ th), n_updates,
+                                            executor=None, progress=False), dict(n_updates="count", mean="vector")),
+    Api("CMAES", lambda: dict(mean=np.zeros(3), cov=0.5 * np.eye(3)), lambda mean, cov: r_.CMAES(mean, cov, random_state=0).ask(),
+        dict(mean="vector", cov="cov")),
+    Api("PoWER", lambda: dict(mean=np.zeros(3), cov=0.5 * np.eye(3), n_best=4),
+        lambda mean, cov, n_best: r_.PoWER(mean, cov, n_best=n_best, n_samples=6, random_state=0).ask(),
+        dict(mean="vector", cov="cov", n_best="count")),
+    Api("recognize_priorities", lambda: dict(dq=np.tile([0.1, 0.2, 0.0], (5, 1)), A1=np.tile([[[1.0, 0.0, 0.0]]], (5, 1, 1)),
+                                             b1=np.full((5, 1), 0.1)),
+        lambda dq, A1, b1: r_.recognize_priorities(dq, [A1, np.tile([[[0.0, 1.0, 0.0]]], (5, 1, 1))], [b1, np.full((5, 1), 0.2)]).order,
+        dict(dq="vector", A1="array", b1="vector")),
     Api("PIBB.ask/tell", lambda: dict(mean=np.zeros(3), cov=0.5, n_samples=6, costs=np.arange(6.0)), _optimizer_step,
         dict(mean="vector", cov="real", n_samples="count", costs="vector")),
     Api("CEM", lambda: dict(mean=np.zeros(3), cov=np.eye(3), n_elite=3),
@@ -456,9 +515,15 @@ _BOUND: dict[str, Callable[[Any], Any]] = {
     "plus_inf": lambda v: np.inf, "minus_inf": lambda v: -np.inf, "nan": lambda v: np.nan, "crossed": lambda v: 6.0 if v is None or v < 0 else -6.0,
     "wrong_size": lambda v: np.ones(7), "zero": lambda v: 0.0, "huge": lambda v: 1e300,
 }
+def _square(v: Any) -> np.ndarray:
+    """A covariance-like argument as matrices (a scalar as 1 x 1)."""
+    a = np.asarray(v, dtype=float)
+    return a.reshape(1, 1) if a.ndim < 2 else a
+
+
 _COV: dict[str, Callable[[Any], Any]] = {
-    "indefinite": lambda v: np.asarray(v, dtype=float) - 2 * np.abs(np.asarray(v, dtype=float)).max() * np.eye(np.shape(v)[-1]),
-    "asymmetric": lambda v: np.asarray(v, dtype=float) + np.triu(np.ones(np.shape(v)[-2:]), 1),
+    "indefinite": lambda v: _square(v) - 2 * np.abs(_square(v)).max() * np.eye(_square(v).shape[-1]),
+    "asymmetric": lambda v: _square(v) + np.triu(np.ones(_square(v).shape[-2:]), 1) + (np.ndim(v) < 2),
     "singular": lambda v: np.asarray(v, dtype=float) * np.eye(np.shape(v)[-1])[0] if np.ndim(v) >= 2 else 0.0 * np.asarray(v),
     "nan": lambda v: _nan_at(v, np.nan), "inf": lambda v: _nan_at(v, np.inf), "zeros": lambda v: np.zeros_like(np.asarray(v, float)),
     "wrong_size": lambda v: np.eye(np.shape(v)[-1] + 1) if np.ndim(v) >= 2 else np.eye(3), "scale_1e-160": _scaled(1e-160),
@@ -550,7 +615,13 @@ def cases() -> list[tuple[str, str, str]]:
     return out
 
 
-API_BY_NAME = {a.name: a for a in APIS}
+#: Two probes of the runner itself (not in :func:`cases`): a call that kills its process
+#: and one that never returns.
+PROBES = [
+    Api("_probe_crash", lambda: {}, lambda: os._exit(3), {}),
+    Api("_probe_hang", lambda: {}, lambda: time.sleep(3600), {}, timeout=2.0),
+]
+API_BY_NAME = {a.name: a for a in APIS + PROBES}
 
 
 def build(case: tuple[str, str, str]) -> tuple[Api, Args]:

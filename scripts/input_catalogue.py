@@ -80,8 +80,13 @@ def _numbers(obj: Any, depth: int = 0, seen: set[int] | None = None) -> list[np.
     if not attrs:
         return []
     skip = _SENTINELS.get(type(obj).__name__, frozenset())
+    inf_ok = _INFINITE_OK.get(type(obj).__name__, frozenset())
     public = {k: v for k, v in attrs.items() if (not k.startswith("_") or k.endswith("_")) and k not in skip}
-    return [a for v in public.values() for a in _numbers(v, depth + 1, seen)]
+    out = []
+    for k, v in public.items():
+        arrays = _numbers(v, depth + 1, seen)
+        out += [np.where(np.isinf(a), 0.0, a) if k in inf_ok else a for a in arrays]  # (NaN stays)
+    return out
 
 
 def _all_finite(result: Any) -> bool:
@@ -93,6 +98,11 @@ def _all_finite(result: Any) -> bool:
 _SENTINELS = {
     "GMM": frozenset({"data_min_", "data_max_"}),
     "IOCResult": frozenset({"residual", "kkt_residual"}),
+}
+#: Attributes where +-inf means "no bound" / "none yet" (NaN is still a non-finite result).
+_INFINITE_OK = {
+    "LinearConstraint": frozenset({"upper", "lower"}),
+    "OptimizationResult": frozenset({"best_cost"}),  # before any rollout (n_updates=0)
 }
 
 
@@ -138,7 +148,10 @@ def classify(case: tuple[str, str, str]) -> dict[str, Any]:
 
     import occtrl as oc
 
-    api, args = build(case)
+    try:
+        api, args = build(case)
+    except Exception as exc:  # a bug of the catalogue, not of occtrl: reported, never hidden
+        return {"case": list(case), "category": "crash", "error": f"catalogue: case not built ({type(exc).__name__}: {exc})"}
     before = copy.deepcopy(args)
     out: dict[str, Any] = {"case": list(case)}
     t0 = time.perf_counter()
@@ -214,19 +227,19 @@ class Worker:
     def run(self, case: tuple[str, str, str], timeout: float) -> dict[str, Any]:
         self.conn.send(case)
         t0 = time.perf_counter()
-        while time.perf_counter() - t0 < timeout + 30.0:  # (the first case imports occtrl)
+        limit = timeout if self._started else timeout + 30.0  # (the first case imports occtrl)
+        while time.perf_counter() - t0 < limit:
             if self.conn.poll(0.05):
                 try:
                     return self.conn.recv()
-                except EOFError:
+                except (EOFError, OSError):  # the worker died
                     break
             if not self.proc.is_alive():
                 break
-            if time.perf_counter() - t0 > timeout and self._started:
-                break
         else:
             return self._lost(case, "hang", timeout)
-        return self._lost(case, "crash" if not self.proc.is_alive() else "hang", timeout)
+        self.proc.join(10)  # a dying worker closes its pipe before it exits
+        return self._lost(case, "crash", timeout)
 
     _started = False
 

@@ -109,3 +109,12 @@ def test_bad_input():
         RadialBasis.cover(5)(np.array([0.1, np.nan]))
     with pytest.raises(InputError):
         BernsteinBasis(0)
+
+
+def test_cover_range_must_be_numbers():
+    # issue 15 (catalogue): low=None / "abc" gave a ufunc TypeError, an array an ambiguous truth value
+    from occtrl.models import RadialBasis
+
+    for kw in (dict(low=None), dict(low="abc"), dict(high=np.array([1.0, 2.0])), dict(high=1 + 1j)):
+        with pytest.raises(InputError, match="cover: (low|high)"):
+            RadialBasis.cover(5, **{"low": 0.0, "high": 1.0, **kw})

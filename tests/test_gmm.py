@@ -370,3 +370,10 @@ def test_queries_beyond_1e150_are_named_not_minus_inf():
     for f in (gmm.score, gmm.predict, gmm.score_samples):
         with pytest.raises(InputError, match="X: value 1e\\+160"):
             f(np.array([[1e160, 0.0]]))
+
+
+def test_ragged_lengths_are_named():
+    # issue 15 (catalogue): ragged lengths gave numpy's "inhomogeneous shape" error
+    X = np.random.default_rng(0).normal(size=(20, 2))
+    with pytest.raises(InputError, match="lengths must be"):
+        GMM(2, random_state=0).fit(X, lengths=[[1.0, 2.0], [3.0]])

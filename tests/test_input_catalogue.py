@@ -55,3 +55,9 @@ def test_formerly_bad_cases_are_clear_errors(case):
     # 1e9 time steps: a 7 GiB allocation (MemoryError) before sizes were bounded; NaN step
     # costs: a silent NaN cost-to-go
     assert catalogue.classify(case)["category"] == "clear"
+
+
+def test_a_dead_or_stuck_worker_is_a_crash_or_a_hang_and_is_replaced():
+    results = catalogue.run_cases([("_probe_crash", "valid", "valid"), ("time_weights", "valid", "valid"),
+                                   ("_probe_hang", "valid", "valid"), ("time_weights", "valid", "valid")])
+    assert [r["category"] for r in results] == ["crash", "ok", "hang", "ok"]

@@ -79,3 +79,13 @@ def test_bad_hyperparameters_raise() -> None:
         RBF(1.0) + "a"
     with pytest.raises(InputError, match="theta"):
         RBF(1.0).clone_with_theta([0.0, 1.0])
+
+
+def test_bad_length_scales_and_inputs_are_named():
+    # issue 15 (catalogue): length_scale="abc" a raw float() error, NaN inputs a NaN Gram matrix
+    for ls in ("abc", {"a": 1}, 1 + 1j, -1.0):
+        with pytest.raises(InputError, match="length_scale"):
+            RBF(ls)
+    for X in (np.array([[0.0], [np.nan]]), "abc", [[1.0, 2.0], [3.0]]):
+        with pytest.raises(InputError, match="X"):
+            RBF(0.3)(X)

@@ -164,3 +164,12 @@ def test_ridge_degree_and_magnitudes_are_checked():
         weighted_least_squares(np.column_stack([np.ones(20), x]) * 1e160, x)
     with pytest.raises(InputError, match="Y: value"):
         LeastSquares(2).fit(x, x * 1e160)
+
+
+def test_polynomial_features_overflow_is_named():
+    # issue 15 (catalogue): x at 1e160 with degree 3 returned inf features silently
+    from occtrl.models.least_squares import polynomial_features
+
+    np.testing.assert_array_equal(polynomial_features(np.array([2.0]), 3), [[1.0, 2.0, 4.0, 8.0]])
+    with pytest.raises(InputError, match="x\\^3 leaves the float64 range"):
+        polynomial_features(np.array([1e160]), 3)

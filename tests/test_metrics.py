@@ -71,3 +71,17 @@ def test_empty_and_overflowing_curves_are_named():
             dtw(a, bad)
         with pytest.raises(InputError, match="a"):
             swept_error_area(bad, a) if len(bad) else dtw(bad, a)
+
+
+def test_perturbed_starts_checks_its_inputs():
+    # issue 15 (catalogue): n=None/2.5 reached numpy's random (raw TypeError), scale=NaN
+    # returned NaN starts, no starts an IndexError
+    s = np.zeros((2, 2))
+    out = perturbed_starts(s, 4, 0.1, 0.3, 2.0)
+    r = np.linalg.norm(out - s[[0, 1, 0, 1]], axis=1)
+    assert out.shape == (4, 2) and np.all((r >= 0.2 - 1e-12) & (r <= 0.6 + 1e-12))
+    for kw, match in ((dict(n=None), "n"), (dict(n=2.5), "n"), (dict(n=10**9), "n"), (dict(scale=np.nan), "scale"),
+                      (dict(scale="abc"), "scale"), (dict(starts=np.empty((0, 2))), "starts")):
+        args = {"starts": s, "n": 4, "low": 0.1, "high": 0.3, "scale": 1.0, **kw}
+        with pytest.raises(InputError, match=match):
+            perturbed_starts(**args)

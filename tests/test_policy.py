@@ -203,3 +203,13 @@ def test_rollout_settings_and_divergence_are_reported():
     with pytest.raises(SolverError, match="float64 range"):
         lin.rollout(x0, 1e300, 10)
     assert np.isfinite(lin.rollout(x0 * 1e150, 0.01, 10).x).all()  # far but representable: fine
+
+
+def test_field_overflow_far_from_the_data_is_reported():
+    # issue 15 (catalogue): f at 1e160 returned inf velocities silently
+    from occtrl.exceptions import SolverError
+
+    lin = Linear(a=2.0)
+    np.testing.assert_allclose(lin.f(np.array([3.0, 4.0])), -2.0 * np.array([3.0, 4.0]))
+    with pytest.raises(SolverError, match="float64 range"):
+        lin.f(np.array([[1e308, 0.0]]))

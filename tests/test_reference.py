@@ -140,3 +140,17 @@ def test_bad_steps_raise_an_occtrl_index_error():
         with pytest.raises(OutOfRangeError) as info:
             ref[index]
         assert isinstance(info.value, IndexError) and isinstance(info.value, OcctrlError)
+
+
+def test_via_points_and_embed_check_their_inputs():
+    # issue 15 (catalogue): a string target or precision gave a raw float() error, a (3, 3)
+    # precision for n = 2 a broadcast error, n = 10**9 a 149 GiB allocation
+    ref = Reference.via_points(10, {3: (np.array([1.0, 2.0]), 5.0)})
+    np.testing.assert_array_equal(ref.Q[3], 5.0 * np.eye(2))
+    for target, prec in (("abc", 1.0), ([[1.0, 2.0], [3.0]], 1.0), (np.ones(2), "abc"), (np.ones(2), np.eye(3))):
+        with pytest.raises(InputError, match="via_points"):
+            Reference.via_points(10, {3: (target, prec)})
+    with pytest.raises(InputError, match="n \\(dimension\\)"):
+        Reference.via_points(10, {3: (np.ones(2), 1.0)}, n=10**9)
+    with pytest.raises(InputError, match="embed: n"):
+        ref.embed(10**9, [0, 1])

@@ -54,3 +54,15 @@ def test_executor_failure_keeps_state_and_resumes():
     assert opt.n_updates == 2 and len(info.value.result.rollouts) == 2
     res = optimize(opt, lambda th: float((th**2).sum()), 3, executor="serial", progress=False, result=info.value.result)
     assert opt.n_updates == 5 and len(res.rollouts) == 5
+
+
+def test_n_updates_is_checked_without_int():
+    # issue 15 (catalogue): n_updates=None / inf reached int(), 10**30 a C ssize_t overflow
+    import numpy as np
+
+    from occtrl.exceptions import InputError
+    from occtrl.refine import PIBB, optimize
+
+    for n in (None, "abc", float("inf"), 2.5, 10**30, -1):
+        with pytest.raises(InputError, match="n_updates"):
+            optimize(PIBB(np.zeros(2), 0.5, n_samples=4, random_state=0), lambda th: float(th @ th), n, executor=None, progress=False)

@@ -8,6 +8,7 @@ multi-integrator), acceleration or jerk limits (``H`` only, or a mixed ``G``/``H
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -38,6 +39,14 @@ def soft_weights(soft: float | tuple[float, float] | None, name: str) -> tuple[f
     if not (np.isfinite(w1) and np.isfinite(w2) and w1 >= 0 and w2 > 0):
         raise InputError(f"{name}: slack weights must be finite with linear >= 0 and quadratic > 0, got {soft!r}")
     return w1, w2
+
+
+def _bound(value: Any, p: int, name: str) -> np.ndarray:
+    """A bound: a scalar or (p,) values (a copy)."""
+    b = as_array(value, name)
+    if b.ndim > 1 or b.size not in (1, p):
+        raise InputError(f"{name}: expected a scalar or {p} values, got shape {b.shape}")
+    return np.broadcast_to(b.reshape(-1), (p,)).copy()
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,8 +81,8 @@ class LinearConstraint:
         p = (G if G is not None else H).shape[0]
         if G is not None and H is not None and G.shape[0] != H.shape[0]:
             raise InputError(f"{self.name}: G has {G.shape[0]} rows but H has {H.shape[0]}")
-        up = np.full(p, np.inf) if self.upper is None else np.broadcast_to(as_array(self.upper, f"{self.name}.upper"), (p,)).copy()
-        lo = np.full(p, -np.inf) if self.lower is None else np.broadcast_to(as_array(self.lower, f"{self.name}.lower"), (p,)).copy()
+        up = np.full(p, np.inf) if self.upper is None else _bound(self.upper, p, f"{self.name}.upper")
+        lo = np.full(p, -np.inf) if self.lower is None else _bound(self.lower, p, f"{self.name}.lower")
         for M, label in ((G, "G"), (H, "H")):
             if M is not None and not np.isfinite(M).all():
                 raise InputError(f"{self.name}.{label}: non-finite entry")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -82,9 +83,17 @@ class LQTSolution:
         """
         self._need_gains("the feedback policy")
         T1 = self.T - 1
+        if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer)):
+            raise InputError(f"LQT policy: step t must be an integer, got {type(t).__name__} {t!r}")
         if not -T1 <= t < T1:
             raise InputError(f"LQT policy: step {t} outside 0 .. {T1 - 1}")
-        return self.k[t] - np.asarray(x, float) @ self.K[t].T
+        x = np.asarray(x, float) if type(x) is np.ndarray else as_array(x, "LQT policy: x")
+        n = self.K.shape[-1]
+        if x.shape[-1:] != (n,) or x.ndim > 2:
+            raise InputError(f"LQT policy: x: expected a state ({n},) or states (N, {n}), got shape {x.shape}")
+        if not math.isfinite(x.sum()):  # one reduction: NaN and inf propagate
+            raise InputError("LQT policy: x: non-finite state")
+        return self.k[t] - x @ self.K[t].T
 
     def cost(self, x: np.ndarray | None = None, u: np.ndarray | None = None) -> float:
         """Cost (eq. 47) of a trajectory (default: this solution), the ``x_0`` term included."""

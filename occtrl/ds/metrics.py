@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_magnitude, finite_array
+from .._validation import check_count, check_magnitude, check_real, finite_array
 from ..exceptions import InputError
 
 
@@ -111,7 +111,11 @@ def perturbed_starts(
         Starts, shape (n, D).
     """
     s = finite_array(starts, "starts", ndim=2)
-    if not 0 <= low <= high:
+    if s.shape[0] == 0:
+        raise InputError("perturbed_starts: starts: expected at least one start, got shape (0, D)")
+    n, scale = check_count(n, "perturbed_starts: n"), check_real(scale, "perturbed_starts: scale")
+    low, high = check_real(low, "perturbed_starts: low"), check_real(high, "perturbed_starts: high")
+    if not low <= high:
         raise InputError(f"perturbed_starts: need 0 <= low <= high, got {low}, {high}")
     rng = np.random.default_rng(seed)
     u = rng.standard_normal((n, s.shape[1]))

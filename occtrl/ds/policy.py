@@ -100,6 +100,8 @@ class Policy(Model):
         """Velocity command at states ``x`` (N, D) or (D,), in state units per second."""
         arr, single = self._states(x)
         v = self._velocity(arr)
+        if not np.isfinite(v).all():  # far from the data the learned field can overflow
+            raise SolverError(f"f: the velocity at states up to {np.abs(arr).max():.3g} (state units) leaves the float64 range")
         return v[0] if single else v
 
     def __call__(self, x: np.ndarray) -> np.ndarray:

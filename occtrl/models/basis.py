@@ -23,7 +23,7 @@ from math import comb
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_finite
+from .._validation import as_array, check_count, check_finite, check_real
 from ..exceptions import InputError
 
 
@@ -165,7 +165,8 @@ class RadialBasis(BasisFunctions):
             normalized: rescaled form (eq. 8).
         """
         K = _check_count(n_basis)
-        if not (np.isfinite(low) and np.isfinite(high) and high > low):
+        low, high = check_real(low, "cover: low", minimum=-np.inf), check_real(high, "cover: high", minimum=-np.inf)
+        if not high > low:
             raise InputError(f"cover: need a finite range with high > low, got [{low}, {high}]")
         centers = np.linspace(low, high, K) if K > 1 else np.array([0.5 * (low + high)])
         if width is None:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array
+from .._validation import as_array, finite_array
 from ..exceptions import InputError
 from .gaussian import gaussian_product
 from .sequences import as_sequences
@@ -182,15 +182,20 @@ def product_of_frames(
         ``(means, covariances)`` in the world: shapes (K, D) and (K, D, D) for constant
         frames, (T, K, D) and (T, K, D, D) for time-varying ones.
     """
-    means = np.asarray(means, dtype=float)
-    covariances = np.asarray(covariances, dtype=float)
+    means = finite_array(means, "product_of_frames: means", ndim=3)
+    covariances = finite_array(covariances, "product_of_frames: covariances", ndim=4)
+    if not isinstance(frames, Frames):
+        raise InputError(f"product_of_frames: frames: expected a Frames, got {type(frames).__name__}")
     K, P, D = means.shape
     if (P, D) != (frames.P, frames.D) or covariances.shape != (K, P, D, D):
         raise InputError(
             f"product_of_frames: model has means {means.shape}, covariances {covariances.shape}; "
             f"frames have P={frames.P}, D={frames.D}"
         )
-    L = np.linalg.cholesky(covariances)
+    try:
+        L = np.linalg.cholesky(covariances)
+    except np.linalg.LinAlgError:
+        raise InputError("product_of_frames: covariances: a frame-local covariance is not positive definite") from None
     Linv = np.linalg.inv(L)
     Q_local = np.swapaxes(Linv, -1, -2) @ Linv  # (K, P, D, D)
     b, Ainv = frames.b, frames._Ainv

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.distance import cdist, pdist, squareform
 
+from .._validation import as_array, check_finite
 from ..exceptions import InputError
 
 #: Default bounds of a hyperparameter (in its own units; log space uses their logs).
@@ -76,18 +77,19 @@ def _check_bounds(bounds: Bounds, name: str) -> tuple[float, float] | None:
 
 
 def _positive(value: Any, name: str) -> np.ndarray:
-    v = np.atleast_1d(np.array(value, dtype=float))
+    v = np.atleast_1d(as_array(value, name))
     if v.ndim != 1 or v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
         raise InputError(f"{name}: must be positive and finite, got {value!r}")
     return v
 
 
 def _as_inputs(X: Any, name: str = "X") -> np.ndarray:
-    X = np.asarray(X, dtype=float)
+    X = as_array(X, name)
     if X.ndim == 1:
         X = X[:, None]
     if X.ndim != 2:
         raise InputError(f"{name}: expected shape (N, D) or (N,), got {X.shape}")
+    check_finite(X, name)
     return X
 
 

@@ -62,6 +62,8 @@ def polynomial_features(x: np.ndarray, degree: int, center: np.ndarray | float |
     for _ in range(degree):
         p = p * x
         cols.append(p)
+    if degree and not np.isfinite(p).all():
+        raise InputError(f"x: x^{degree} leaves the float64 range (|x| up to {np.abs(x).max():.3g}); rescale the inputs")
     return np.hstack(cols)
 
 

@@ -58,7 +58,10 @@ def as_sequences(
         if lengths is None:
             seqs = [arr]
         else:
-            ln = np.asarray(lengths)
+            try:
+                ln = np.asarray(lengths)
+            except ValueError:  # ragged nested lists
+                raise InputError(f"{name}: lengths must be a non-empty list of non-negative integers, got {lengths!r}"[:200]) from None
             if ln.ndim != 1 or ln.size == 0 or ln.dtype.kind not in "iu" or (ln < 0).any():
                 raise InputError(f"{name}: lengths must be a non-empty list of non-negative integers, got {lengths!r}")
             if int(ln.sum()) != arr.shape[0]:

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_count, check_real
 from .optimizer import Optimizer
 from .weights import power_weights
 
@@ -25,8 +26,8 @@ class PoWER(Optimizer):
 
     def __init__(self, mean: np.ndarray, cov: Any, eliteness: float = 10.0, n_best: int = 10, **kwargs: Any) -> None:
         super().__init__(mean, cov, **kwargs)
-        self.eliteness = float(eliteness)
-        self.n_best = int(n_best)
+        self.eliteness = check_real(eliteness, "eliteness")
+        self.n_best = check_count(n_best, "n_best")
         self._memory_theta = np.empty((0, self.dim))
         self._memory_cost = np.empty(0)
 

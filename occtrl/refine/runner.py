@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_count
 from ..exceptions import InputError, OcctrlError
 from ..progress import Progress
 from .optimizer import Optimizer
@@ -95,8 +96,7 @@ def optimize(
     Returns:
         the :class:`OptimizationResult`.
     """
-    if int(n_updates) != n_updates or n_updates < 0:
-        raise InputError(f"n_updates must be a non-negative integer, got {n_updates}")
+    n_updates = check_count(n_updates, "n_updates", minimum=0)
     result = result or OptimizationResult()
     own = False
     if vectorized or executor in (None, "serial"):
