@@ -103,6 +103,7 @@ _SENTINELS = {
 _INFINITE_OK = {
     "LinearConstraint": frozenset({"upper", "lower"}),
     "OptimizationResult": frozenset({"best_cost"}),  # before any rollout (n_updates=0)
+    "JointVelocityLimit": frozenset({"velocity_limit"}),  # inf: an unbounded joint
 }
 
 

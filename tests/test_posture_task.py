@@ -27,3 +27,11 @@ def test_default_target_is_q0():
     np.testing.assert_allclose(task.compute_error(st), 0.0, atol=1e-14)
     with pytest.raises(InputError):
         task.set_target(np.zeros(3))
+
+
+def test_target_that_is_not_numbers_is_named():
+    # issue 15 (catalogue): a string or ragged target gave a raw numpy error
+    robot = oc.robots.planar_arm(3)
+    for target in ("abc", [[1.0, 2.0], [3.0]], {"a": 1}):
+        with pytest.raises(InputError, match="PostureTask: target"):
+            PostureTask(robot, target=target)

@@ -68,3 +68,22 @@ def test_clamp_and_geometry_lazy():
     talos = oc.robots.load("talos")
     assert "visual_model" not in vars(talos)  # meshes load on first use only
     assert talos.visual_model.ngeoms > 0
+
+
+def test_names_that_are_not_strings_and_bad_arm_sizes_are_named():
+    # issue 15 (catalogue): load(None) failed inside difflib, a dict frame name was
+    # "unhashable", planar_arm(None) / (2.5) / (-1) gave raw TypeErrors, 10**9 links looped
+    import numpy as np
+
+    from occtrl.exceptions import InputError
+
+    for name in (None, 3, {"a": 1}):
+        with pytest.raises(InputError, match="robot name must be a string"):
+            oc.robots.load(name)
+    arm = oc.robots.planar_arm(2)
+    with pytest.raises(InputError, match="frame name must be a string"):
+        arm.frame_name({"a": 1})
+    for kw in (dict(n_links=None), dict(n_links=2.5), dict(n_links=-1), dict(n_links=10**9), dict(length=np.nan),
+               dict(length="abc"), dict(mass=0.0)):
+        with pytest.raises(InputError, match=next(iter(kw))):
+            oc.robots.planar_arm(**kw)

@@ -91,3 +91,20 @@ def test_drift_needs_a_velocity():
     st.update(robot.q0)
     with pytest.raises(InputError, match="velocity"):
         oc.ik.FrameTask(robot, "right_hand").compute_drift(st)
+
+
+def test_gain_damping_and_weight_are_checked_at_construction():
+    # issue 15 (catalogue): gain=None / "abc" a raw float() error, a NaN weight accepted
+    # until the first IK step
+    import numpy as np
+    import pytest
+
+    import occtrl as oc
+    from occtrl.exceptions import InputError
+
+    robot = oc.robots.planar_arm(3)
+    for kw, match in ((dict(gain=None), "gain"), (dict(gain="abc"), "gain"), (dict(gain=1.5), "gain"), (dict(gain=np.nan), "gain"),
+                      (dict(weight=np.nan), "weight"), (dict(weight=[1.0, np.inf, 1.0]), "weight"), (dict(weight="abc"), "weight"),
+                      (dict(lm_damping=-1.0), "lm_damping")):
+        with pytest.raises(InputError, match=match):
+            oc.ik.FrameTask(robot, "tool", mask="position", **kw)

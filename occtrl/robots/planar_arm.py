@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .._validation import check_count, check_real
 from .robot import Robot
 
 
@@ -14,6 +15,9 @@ def planar_arm(n_links: int = 2, length: float = 0.5, mass: float = 1.0) -> Robo
 
     Frames: ``"tool"`` at the tip (common names ``right_hand`` and ``base``).
     """
+    n_links = check_count(n_links, "planar_arm: n_links", maximum=1000)
+    length = check_real(length, "planar_arm: length", strict=True, unit="m", maximum=1e6)
+    mass = check_real(mass, "planar_arm: mass", strict=True, unit="kg", maximum=1e12)
     model = pin.Model()
     parent = 0
     inertia = pin.Inertia(mass, np.array([length / 2, 0.0, 0.0]), np.diag([1e-4, mass * length**2 / 12, mass * length**2 / 12]))

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import DataFileError, UnknownNameError
+from ..exceptions import DataFileError, InputError, UnknownNameError
 from .robot import Robot
 
 
@@ -221,6 +221,8 @@ def load(name: str) -> Robot:
     Raises:
         UnknownNameError: listing the nearest valid names.
     """
+    if not isinstance(name, str):
+        raise InputError(f"robots.load: the robot name must be a string, got {type(name).__name__} {name!r}"[:200])
     if name not in SPECS:
         raise UnknownNameError("robot", name, names())
     model, q0, frames, urdf, share = _load_model(name)

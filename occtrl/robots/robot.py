@@ -121,6 +121,8 @@ class Robot:
     # ------------------------------------------------------------------ frames
     def frame_name(self, name: str) -> str:
         """Resolve a common name (``"right_hand"``) or a URDF frame name to the URDF name."""
+        if not isinstance(name, str):
+            raise InputError(f"{self.name}: a frame name must be a string, got {type(name).__name__} {name!r}"[:200])
         if name in self.frames:
             return self.frames[name]
         if self.model.existFrame(name):

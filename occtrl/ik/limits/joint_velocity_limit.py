@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._validation import as_array, check_real
 from ...exceptions import InputError
 from ...robots.robot import Robot
 from ..robot_state import RobotState
@@ -20,12 +21,12 @@ class JointVelocityLimit(Limit):
     """
 
     def __init__(self, robot: Robot, velocity_limit: np.ndarray | None = None, scale: float = 1.0) -> None:
-        v = robot.velocity_limit if velocity_limit is None else np.array(velocity_limit, dtype=float)
+        v = robot.velocity_limit if velocity_limit is None else as_array(velocity_limit, "JointVelocityLimit: velocity_limit")
         if v.shape != (robot.nv,):
             raise InputError(f"JointVelocityLimit: velocity_limit must have shape ({robot.nv},), got {v.shape}")
         if (v <= 0).any() or np.isnan(v).any():
             raise InputError("JointVelocityLimit: velocity limits must be > 0")
-        self.velocity_limit = scale * v
+        self.velocity_limit = check_real(scale, "JointVelocityLimit: scale", strict=True) * v
         self._dt, self._d = None, None
 
     def compute_bounds(self, state: RobotState, dt: float) -> tuple[np.ndarray, np.ndarray]:

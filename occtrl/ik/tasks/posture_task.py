@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..._validation import as_array
 from ...exceptions import InputError
 from ...robots.robot import Robot
 from ..robot_state import RobotState
@@ -41,7 +42,7 @@ class PostureTask(Task):
 
     def set_target(self, target: np.ndarray) -> None:
         """New reference configuration (nq,)."""
-        q = np.array(target, dtype=float)
+        q = as_array(target, "PostureTask: target")
         if q.shape != (self.model.nq,):
             raise InputError(f"PostureTask: target must have shape ({self.model.nq},), got {q.shape}")
         if not np.all(np.isfinite(q)):

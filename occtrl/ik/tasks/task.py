@@ -6,6 +6,7 @@ import abc
 
 import numpy as np
 
+from ..._validation import as_array, check_finite, check_real
 from ...exceptions import InputError
 from ..robot_state import RobotState
 
@@ -70,13 +71,11 @@ class Task(abc.ABC):
     fixed_dim: bool = False
 
     def __init__(self, weight: float | np.ndarray = 1.0, gain: float = 1.0, lm_damping: float = 0.0) -> None:
-        if not 0.0 < float(gain) <= 1.0:
-            raise InputError(f"{type(self).__name__}: gain must be in (0, 1], got {gain}")
-        if not float(lm_damping) >= 0.0:
-            raise InputError(f"{type(self).__name__}: lm_damping must be >= 0, got {lm_damping}")
-        self.gain = float(gain)
-        self.lm_damping = float(lm_damping)
-        self.name = type(self).__name__
+        who = type(self).__name__
+        self.gain = check_real(gain, f"{who}: gain", strict=True, maximum=1.0)
+        self.lm_damping = check_real(lm_damping, f"{who}: lm_damping")
+        check_finite(as_array(weight, f"{who}: weight"), f"{who}: weight")  # (its shape is checked once dim is known)
+        self.name = who
         self._weight: float | np.ndarray = weight
         self._sqrt: np.ndarray | None = None
         self.weight_version = 0  # counts set_weight calls (caches of weighted rows key on it)
