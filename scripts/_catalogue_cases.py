@@ -129,7 +129,7 @@ def _arm() -> Any:
 @functools.cache
 def _folder() -> str:
     """A temporary folder of this worker for the saved files of the loader cases."""
-    return tempfile.mkdtemp(prefix="occtrl-catalogue-")
+    return tempfile.mkdtemp(prefix="worker-", dir=os.environ.get("OCCTRL_CATALOGUE_TMP"))
 
 
 def _saved(kind: str) -> str:

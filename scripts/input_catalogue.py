@@ -15,10 +15,14 @@ obscure         any other exception (numpy/scipy/linalg, ZeroDivision, Index/Key
 nonfinite       returned with a NaN or inf in the result
 mutation        changed one of its inputs (arguments compared before and after)
 hang            did not return within the case's timeout
-crash           the worker process died
+crash           the worker process died (or the catalogue could not build the case)
 ==============  ==========================================================================
 
-Run (about 10 minutes on one core)::
+NaN and inf with a documented meaning are not non-finite results: a GMM's unknown data
+range (``from_params`` without one), the IOC residuals a method does not compute, ``+-inf``
+bounds (no bound: constraints, joint velocity limits) and ``best_cost`` before any rollout.
+
+Run (5848 cases; under a minute on one core)::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 PYTHONPATH=. nice -n 10 python scripts/input_catalogue.py
 
@@ -136,11 +140,17 @@ def _same(a: Any, b: Any, depth: int = 0) -> bool:
 
 
 def _names_input(message: str, slot: str) -> bool:
-    """Whether an error message names the argument (or its last word: ``n_components`` ->
-    ``components``)."""
-    msg = message.lower()
-    keys = {slot.lower(), slot.lower().split("_")[-1]}
-    return any(k and k in msg for k in keys)
+    """Whether an error message names the argument as a word (or its last word:
+    ``n_components`` -> ``components``); names of one or two letters (``C``, ``dt``) must
+    match with their case."""
+    import re
+
+    keys = {slot, slot.split("_")[-1]}
+    for k in keys:
+        flags = 0 if len(k) <= 2 else re.IGNORECASE
+        if k and re.search(rf"(?<![A-Za-z0-9_]){re.escape(k)}(?![A-Za-z0-9_])", message, flags):
+            return True
+    return False
 
 
 def classify(case: tuple[str, str, str]) -> dict[str, Any]:
@@ -224,11 +234,12 @@ class Worker:
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_worker, args=(child,), daemon=True)
         self.proc.start()
+        self.started = False  # until its first case (the import of occtrl) has run
 
     def run(self, case: tuple[str, str, str], timeout: float) -> dict[str, Any]:
         self.conn.send(case)
         t0 = time.perf_counter()
-        limit = timeout if self._started else timeout + 30.0  # (the first case imports occtrl)
+        limit = timeout if self.started else timeout + 30.0  # (the first case imports occtrl)
         while time.perf_counter() - t0 < limit:
             if self.conn.poll(0.05):
                 try:
@@ -241,8 +252,6 @@ class Worker:
             return self._lost(case, "hang", timeout)
         self.proc.join(10)  # a dying worker closes its pipe before it exits
         return self._lost(case, "crash", timeout)
-
-    _started = False
 
     def _lost(self, case: tuple[str, str, str], cat: str, timeout: float) -> dict[str, Any]:
         code = self.proc.exitcode
@@ -261,25 +270,34 @@ class Worker:
                 self.proc.kill()
 
 
-def run_cases(cases: list[tuple[str, str, str]], progress: bool = False) -> list[dict[str, Any]]:
-    """Classify ``cases`` in one worker process, restarted after a hang or a crash."""
-    from _catalogue_cases import API_BY_NAME
-
-    worker, results = Worker(), []
+def _fresh_worker() -> Worker:
+    worker = Worker()
     warm = worker.run(("time_weights", "valid", "valid"), 60.0)  # imports occtrl before the clock runs
     if warm["category"] in ("hang", "crash"):
         raise RuntimeError(f"the worker process does not start: {warm}")
-    worker._started = True
-    for i, case in enumerate(cases):
-        res = worker.run(case, API_BY_NAME[case[0]].timeout)
-        if res["category"] in ("hang", "crash"):
-            worker = Worker()
-            worker.run(("time_weights", "valid", "valid"), 60.0)
-            worker._started = True
-        results.append(res)
-        if progress and (i + 1) % 50 == 0:
-            print(f"  {i + 1}/{len(cases)}", file=sys.stderr, flush=True)
-    worker.close()
+    worker.started = True
+    return worker
+
+
+def run_cases(cases: list[tuple[str, str, str]], progress: bool = False) -> list[dict[str, Any]]:
+    """Classify ``cases`` in one worker process, restarted after a hang or a crash; the
+    files the loader cases write go to a temporary folder removed at the end."""
+    import tempfile
+
+    from _catalogue_cases import API_BY_NAME
+
+    results = []
+    with tempfile.TemporaryDirectory(prefix="occtrl-catalogue-") as tmp:
+        os.environ["OCCTRL_CATALOGUE_TMP"] = tmp  # (inherited by the workers)
+        worker = _fresh_worker()
+        for i, case in enumerate(cases):
+            res = worker.run(case, API_BY_NAME[case[0]].timeout)
+            if res["category"] in ("hang", "crash"):
+                worker = _fresh_worker()
+            results.append(res)
+            if progress and (i + 1) % 50 == 0:
+                print(f"  {i + 1}/{len(cases)}", file=sys.stderr, flush=True)
+        worker.close()
     return results
 
 
@@ -325,7 +343,11 @@ def main(argv: list[str] | None = None) -> int:
     count = Counter(r["category"] for r in results)
     out = Path(a.json)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"counts": dict(count), "seconds": round(wall, 1), "results": results}, indent=1))
+    per_api: dict[str, Counter[str]] = {}
+    for r in results:
+        per_api.setdefault(r["case"][0], Counter())[r["category"]] += 1
+    report = {"counts": dict(count), "per_api": {k: dict(v) for k, v in per_api.items()}, "seconds": round(wall, 1), "results": results}
+    out.write_text(json.dumps(report, indent=1))
     bad = sum(count[c] for c in ("nonfinite", "mutation", "hang", "crash"))
     return int(bad > 0 or count["obscure"] > a.max_obscure)
 

@@ -111,7 +111,6 @@ class Demos(Sequence[Demo]):
         Raises:
             DataFileError: a missing, corrupt or foreign file (the message names it).
         """
-        path = Path(path)
         with open_npz(path, "Demos") as f:
             if "n" not in f.files or "names" not in f.files:
                 raise DataFileError(f"{path}: not saved Demos (no 'n' or 'names' entry)")

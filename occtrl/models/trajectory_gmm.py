@@ -98,7 +98,8 @@ def dynamic_features(x: Any, C: int, dt: float, border: str = "shift") -> np.nda
     list of trajectories (a list back). Uses the same operator as the retrieval, so a model
     trained on these features is consistent with :func:`trajectory_from_states`."""
     single = not isinstance(x, (list, tuple)) and not hasattr(x, "features")
-    seqs = as_sequences(x, name="x", min_length=_check_C(C))
+    C = _check_C(C)
+    seqs = as_sequences(x, name="x", min_length=C)
     out = []
     for s in seqs:
         T, D = s.shape
