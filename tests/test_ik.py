@@ -353,7 +353,7 @@ def test_q_damping_and_targets_are_named_errors():
     # ragged target a numpy error, a target at 1e160 non-finite residuals
     robot = oc.robots.planar_arm(3)
     hand = FrameTask(robot, "tool", mask="position")
-    for target in ([[1.0, 2.0], [3.0]], np.array([1e160, 0.0, 0.0]), [1e160, 0.0, 0.0], "abc"):
+    for target in ([[1.0, 2.0], [3.0]], np.array([1e160, 0.0, 0.0]), [1e160, 0.0, 0.0], "abc", np.array([1 + 1j, 0.0, 0.0])):
         with pytest.raises(InputError, match="target"):
             hand.set_target(target)
     with pytest.raises(InputError, match="damping"):

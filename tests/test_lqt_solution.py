@@ -24,7 +24,7 @@ def test_policy_is_the_affine_feedback_and_checks_step_and_state():
     x = np.array([0.1, -0.2, 0.3, 0.0])
     np.testing.assert_allclose(sol(3, x), sol.k[3] - sol.K[3] @ x, rtol=1e-14)
     np.testing.assert_allclose(sol(3, np.stack([x, 2 * x])), [sol(3, x), sol(3, 2 * x)], rtol=1e-14)
-    for bad in (np.array([np.nan, 0, 0, 0]), np.array([np.inf, 0, 0, 0]), "abc", None, np.zeros(0), np.zeros(3),
+    for bad in (np.array([np.nan, 0, 0, 0]), np.array([np.inf, 0, 0, 0]), np.array([1j, 0, 0, 0]), "abc", None, np.zeros(0), np.zeros(3),
                 [[1.0, 2.0], [3.0]], np.zeros((2, 2, 4))):
         with pytest.raises(InputError, match="LQT policy: x"):
             sol(3, bad)

@@ -87,7 +87,8 @@ class LQTSolution:
             raise InputError(f"LQT policy: step t must be an integer, got {type(t).__name__} {t!r}")
         if not -T1 <= t < T1:
             raise InputError(f"LQT policy: step {t} outside 0 .. {T1 - 1}")
-        x = np.asarray(x, float) if type(x) is np.ndarray else as_array(x, "LQT policy: x")
+        if not (type(x) is np.ndarray and x.dtype == np.float64):  # (the per-step case reads x as it is)
+            x = as_array(x, "LQT policy: x")
         n = self.K.shape[-1]
         if x.shape[-1:] != (n,) or x.ndim > 2:
             raise InputError(f"LQT policy: x: expected a state ({n},) or states (N, {n}), got shape {x.shape}")

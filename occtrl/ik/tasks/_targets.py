@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..._validation import as_array
 from ...exceptions import InputError
 
 
@@ -18,12 +19,10 @@ def as_position(value: Any, name: str) -> np.ndarray:
         if not math.isfinite(value @ value):  # NaN, inf and |p| > 1e154 in one reduction
             raise InputError(f"{name}: target position has non-finite or out-of-range entries {value}")
         return value.copy()
-    try:
-        p = np.array(value, dtype=float).reshape(-1) if np.ndim(value) else None
-    except (TypeError, ValueError):
-        p = None
-    if p is None or p.shape != (3,):
-        raise InputError(f"{name}: expected a (3,) position of numbers, got {type(value).__name__} of shape {np.shape(value)}")
+    p = as_array(value, f"{name}: target position")  # names non-numeric, ragged and complex input
+    p = p.reshape(-1) if p.ndim else p  # (a (3, 1) column too)
+    if p.shape != (3,):
+        raise InputError(f"{name}: expected a (3,) target position, got shape {p.shape}")
     if not math.isfinite(p @ p):
         raise InputError(f"{name}: target position has non-finite or out-of-range entries {p}")
     return p
