@@ -347,6 +347,17 @@ APIS: list[Api] = [
         lambda X, reg: c_.ioc_variability(X, reg=reg), dict(X="array", reg="real")),
     Api("simulate", lambda: dict(x0=np.zeros(4), steps=15), lambda x0, steps: c_.simulate(
         _system(), c_.lqt(_system(), _reference(), 1e-2 * np.eye(2), np.zeros(4)), x0, steps), dict(x0="vector", steps="count")),
+    Api("simulate[effects]", lambda: dict(lower=-1.0, upper=1.0, std=0.01, factor=1.0),
+        lambda lower, upper, std, factor: c_.simulate(c_.Plant(_system(), [c_.ActuatorLimits(lower, upper), c_.MeasurementNoise(std),
+                                                                           c_.ProcessNoise(std), c_.MassScale(factor)]),
+                                                      _fitted("lqt"), np.zeros(4), 10),
+        dict(lower="bound", upper="bound", std="real", factor="real")),
+    Api("MPCController", lambda: dict(t=0, x=np.zeros(4)),
+        lambda t, x: c_.MPCController(c_.MPC(_system(), 10, 1e-2, solver="osqp"), _reference(30))(t, x), dict(t="index", x="vector")),
+    Api("ioc_bilevel", lambda: dict(X=np.stack([np.column_stack([np.linspace(0, 1, 20), np.zeros(20), np.full(20, 1.0), np.zeros(20)])] * 2),
+                                    mu=np.column_stack([np.linspace(0, 1, 20), np.zeros(20), np.full(20, 1.0), np.zeros(20)]), max_iter=5),
+        lambda X, mu, max_iter: c_.ioc_bilevel(_system(), X, mu, max_iter=max_iter), dict(X="array", mu="data", max_iter="count"),
+        timeout=40),
     # ---- inverse kinematics
     Api("IK.step", lambda: dict(q=np.array([0.1, 0.2, 0.3]), dt=0.01, target=np.array([0.8, 0.5, 0.0]), damping=1e-6),
         _ik_step, dict(q="vector", dt="real", target="vector", damping="real")),

@@ -256,3 +256,12 @@ def test_demos_that_are_not_arrays_are_named():
     for X in (None, 1.0, "abc"):
         with pytest.raises(InputError, match="demos"):
             ioc_variability(X)
+
+
+def test_bilevel_max_iter_is_checked_without_int():
+    # issue 15 (catalogue): max_iter=None / inf reached int(), -1 an IPOPT option error
+    system = Integrator(2, order=2, dt=0.05)
+    X = np.zeros((2, 10, 4))
+    for max_iter in (None, "abc", float("inf"), -1, 2.5):
+        with pytest.raises(InputError, match="max_iter"):
+            ioc_bilevel(system, X, X[0], max_iter=max_iter)

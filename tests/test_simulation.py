@@ -195,3 +195,21 @@ def test_step_counts_are_checked():
             Delay(bad)
         with pytest.raises(InputError, match="Push: step"):
             Push(bad, np.zeros(1))
+
+
+def test_effect_settings_are_checked():
+    # issue 15 (catalogue): string bounds / std a raw float() error, bounds or std of the
+    # wrong size a broadcast error in the first step, factor=None a ufunc TypeError
+    system = Integrator(2, order=2, dt=0.05)
+    ctrl = lambda t, x: np.zeros(2)  # noqa: E731
+    for make, match in ((lambda: ActuatorLimits("abc", 1.0), "ActuatorLimits: lower"), (lambda: ActuatorLimits(-1.0, np.nan), "NaN"),
+                        (lambda: ProcessNoise("abc"), "ProcessNoise: std"), (lambda: MeasurementNoise(np.full(4, np.inf)), "std"),
+                        (lambda: MassScale(None), "MassScale: factor"), (lambda: MassScale(np.ones(2)), "factor")):
+        with pytest.raises(InputError, match=match):
+            make()
+    for effect, match in ((ActuatorLimits(-np.ones(7), 1.0), "7 values for 2 commands"), (ProcessNoise(np.ones(2)), "2 values for 4 states"),
+                          (MeasurementNoise(np.ones(3)), "3 values for 4 states")):
+        with pytest.raises(InputError, match=match):
+            simulate(Plant(system, [effect]), ctrl, np.zeros(4), 5)
+    log = simulate(Plant(system, [ActuatorLimits(-np.ones(2), 1.0), ProcessNoise(np.zeros(4))]), ctrl, np.zeros(4), 5)
+    assert np.all(log.x == 0.0)

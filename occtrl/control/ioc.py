@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import as_array, check_count, check_finite
 from ..exceptions import ConvergenceWarning, InputError, SolverError
 from ..reference import DEFAULT_REG, Reference, covariance_to_precision
 from .lqt import lifted
@@ -508,6 +508,7 @@ def ioc_bilevel(
         raise InputError(f"system: expected an occtrl LinearSystem, got {type(system).__name__}")
     if formulation not in ("full-space", "condensed"):
         raise InputError(f"formulation must be 'full-space' or 'condensed', got {formulation!r}")
+    max_iter = check_count(max_iter, "ioc_bilevel: max_iter (IPOPT iterations)", minimum=0, maximum=10**6)
     X, seg, mu_arr = _prepare(system, X, mu, segments)
     M, T, n = X.shape
     m = system.m
@@ -576,7 +577,7 @@ def ioc_bilevel(
     if g is not None:
         nlp["g"] = g
     opts = {
-        "ipopt.max_iter": int(max_iter),
+        "ipopt.max_iter": max_iter,
         "ipopt.tol": 1e-12,
         "ipopt.print_level": 5 if verbose else 0,
         "print_time": bool(verbose),

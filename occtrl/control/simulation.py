@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_count, finite_array
+from .._validation import as_array, check_count, check_real, finite_array
 from ..exceptions import InputError
 from ..reference import Reference
 from .linear_constraint import LinearConstraint
@@ -54,14 +54,20 @@ class PlantEffect:
         return x
 
 
+def _std(std: Any, who: str) -> np.ndarray:
+    """A noise standard deviation: a finite scalar or (n,) vector >= 0 (state units)."""
+    s = finite_array(std, f"{who}: std")
+    if s.ndim > 1 or (s < 0).any():
+        raise InputError(f"{who}: std must be a scalar or (n,) values >= 0, got shape {s.shape}")
+    return s
+
+
 class MassScale(PlantEffect):
     """The real mass (inertia) is ``factor`` times the model's: a command yields
     ``1/factor`` of the modelled acceleration (``B_true = B / factor``)."""
 
     def __init__(self, factor: float) -> None:
-        if not (np.isfinite(factor) and factor > 0):
-            raise InputError(f"MassScale: factor must be positive, got {factor}")
-        self.factor = float(factor)
+        self.factor = check_real(factor, "MassScale: factor", strict=True)
 
     def command(self, u, t, rng):
         return u / self.factor
@@ -87,9 +93,18 @@ class ActuatorLimits(PlantEffect):
     """Saturation of the commands at ``[lower, upper]`` (scalars or (m,))."""
 
     def __init__(self, lower: float | np.ndarray, upper: float | np.ndarray) -> None:
-        self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        self.lower, self.upper = as_array(lower, "ActuatorLimits: lower"), as_array(upper, "ActuatorLimits: upper")
+        if np.isnan(self.lower).any() or np.isnan(self.upper).any():
+            raise InputError("ActuatorLimits: NaN bound")
+        if self.lower.ndim > 1 or self.upper.ndim > 1 or ((self.lower.size > 1 < self.upper.size) and self.lower.size != self.upper.size):
+            raise InputError(f"ActuatorLimits: lower {self.lower.shape} and upper {self.upper.shape} must be scalars or (m,)")
         if (self.lower > self.upper).any():
             raise InputError("ActuatorLimits: lower > upper")
+
+    def reset(self, n, m):
+        for label, b in (("lower", self.lower), ("upper", self.upper)):
+            if b.size not in (1, m):
+                raise InputError(f"ActuatorLimits: {label} has {b.size} values for {m} commands")
 
     def command(self, u, t, rng):
         return np.clip(u, self.lower, self.upper)
@@ -99,9 +114,11 @@ class ProcessNoise(PlantEffect):
     """Additive Gaussian noise on the state after each step, std (scalar or (n,)) in state units."""
 
     def __init__(self, std: float | np.ndarray) -> None:
-        self.std = np.asarray(std, float)
-        if (self.std < 0).any() or not np.isfinite(self.std).all():
-            raise InputError("ProcessNoise: std must be finite and >= 0")
+        self.std = _std(std, "ProcessNoise")
+
+    def reset(self, n, m):
+        if self.std.size not in (1, n):
+            raise InputError(f"ProcessNoise: std has {self.std.size} values for {n} states")
 
     def state(self, x, t, rng):
         return x + self.std * rng.standard_normal(x.shape)
@@ -111,9 +128,11 @@ class MeasurementNoise(PlantEffect):
     """Additive Gaussian noise on what the controller measures, std (scalar or (n,))."""
 
     def __init__(self, std: float | np.ndarray) -> None:
-        self.std = np.asarray(std, float)
-        if (self.std < 0).any() or not np.isfinite(self.std).all():
-            raise InputError("MeasurementNoise: std must be finite and >= 0")
+        self.std = _std(std, "MeasurementNoise")
+
+    def reset(self, n, m):
+        if self.std.size not in (1, n):
+            raise InputError(f"MeasurementNoise: std has {self.std.size} values for {n} states")
 
     def measure(self, x, t, rng):
         return x + self.std * rng.standard_normal(x.shape)
