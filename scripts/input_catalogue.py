@@ -22,7 +22,7 @@ NaN and inf with a documented meaning are not non-finite results: a GMM's unknow
 range (``from_params`` without one), the IOC residuals a method does not compute, ``+-inf``
 bounds (no bound: constraints, joint velocity limits) and ``best_cost`` before any rollout.
 
-Run (5848 cases; under a minute on one core)::
+Run (about 6000 cases; under a minute on one core)::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 PYTHONPATH=. nice -n 10 python scripts/input_catalogue.py
 
