@@ -6,6 +6,7 @@ import contextlib
 import os
 import zipfile
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -171,7 +172,7 @@ def check_magnitude(arr: np.ndarray, name: str) -> None:
 
 
 @contextlib.contextmanager
-def open_npz(path: Any, what: str) -> Iterator[Any]:
+def open_npz(path: str | Path, what: str) -> Iterator[Any]:
     """``numpy.load`` of an ``.npz`` archive (no pickle) whose failures name the file: a
     missing, corrupt or non-archive file, or a missing key read inside the block, raise
     :class:`~occtrl.exceptions.DataFileError` with ``path`` and ``what`` it should hold;

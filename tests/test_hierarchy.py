@@ -129,3 +129,99 @@ def test_daqp_native_hierarchy_matches_reference_and_keeps_hard_rows():
     exact = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp"), damping=1e-12)
     # level 0 is infeasible within the bounds: DAQP freezes an approximate slack (documented)
     assert exact.residuals[0] - 1e-9 <= res.residuals[0] <= 1.01 * exact.residuals[0]
+
+
+@pytest.mark.parametrize("pinned_first", [True, False])
+def test_metric_modified_in_place_is_not_served_from_the_cache(pinned_first):
+    """The Hessian cache is keyed on the metric's values: a metric array changed in place
+    between two solves gives the answer of a fresh workspace (oracle), not the old one."""
+    rng = np.random.default_rng(21)
+    n = 6
+    levels = random_levels(rng, n, [(2, 0), (2, 0)])  # the last level leaves 2 free directions
+    hard = HardConstraints.bounds(-10 * np.ones(n), 10 * np.ones(n))
+    metric = np.eye(n)
+    ws = HierarchyWorkspace("daqp", pinned_first=pinned_first)
+    first = solve_hierarchy(levels, hard, ws, damping=1e-2, metric=metric)
+    metric[...] = np.diag(np.linspace(0.1, 10.0, n))  # in place: same id, new values
+    again = solve_hierarchy(levels, hard, ws, damping=1e-2, metric=metric)
+    fresh = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=pinned_first), damping=1e-2, metric=metric.copy())
+    assert np.abs(first.x - fresh.x).max() > 1e-3  # the metric matters here
+    np.testing.assert_allclose(again.x, fresh.x, atol=1e-9)
+
+
+def degenerate_vertex(seed, n, m, r0):
+    """``m`` hard rows through one vertex p (a cone around d: far more rows than variables
+    active there), level 0 pulling through p along d (relaxed, optimum at the vertex or on a
+    degenerate face of it), level 1 pulling elsewhere, level 2 a posture."""
+    rng = np.random.default_rng(seed)
+    p, d = rng.standard_normal(n), rng.standard_normal(n)
+    d /= np.linalg.norm(d)
+    a = 0.5 * rng.standard_normal((m, n))
+    a += np.outer(1.0 - a @ d, d)  # a_i'd = 1: -d points into the cone (a feasible interior)
+    a /= np.linalg.norm(a, axis=1)[:, None]
+    hard = HardConstraints(n, C=a, l=np.full(m, -np.inf), u=a @ p)
+    A0, A1 = rng.standard_normal((r0, n)), rng.standard_normal((2, n))
+    none = (np.zeros((0, n)), np.zeros(0))
+    levels = [LevelRows(A0, A0 @ (p + 3 * d), *none), LevelRows(A1, A1 @ (p + 3 * rng.standard_normal(n)), *none),
+              LevelRows(np.eye(n), np.zeros(n), *none)]  # fmt: skip
+    return levels, hard
+
+
+def damped_cost(lv, y, damping):
+    return level_cost(lv, y) + 0.5 * damping * float(y @ y)
+
+
+def slsqp_level_residual(lv, hard, damping, x0, A=None, b=None):
+    """Level ``lv``'s residual at the least damped cost over the hard rows (and ``A x = b``),
+    by SLSQP from x0 and from 0 (scipy's sequential quadratic programming: another algorithm
+    than the hierarchy's dual active set)."""
+    from scipy.optimize import minimize
+
+    cons = [{"type": "ineq", "fun": lambda y: hard.u - hard.C @ y, "jac": lambda y: -hard.C}]
+    if A is not None:
+        cons.append({"type": "eq", "fun": lambda y: A @ y - b, "jac": lambda y: A})
+    best, residual = np.inf, np.nan
+    for y0 in (x0, np.zeros_like(x0)):
+        sol = minimize(lambda y: damped_cost(lv, y, damping), y0, jac=lambda y: lv.A.T @ (lv.A @ y - lv.b) + damping * y,
+                       constraints=cons, method="SLSQP", options={"ftol": 1e-15, "maxiter": 2000})  # fmt: skip
+        ok = hard.violation(sol.x) < 1e-9 and (A is None or np.abs(A @ sol.x - b).max() < 1e-9)
+        if ok and damped_cost(lv, sol.x, damping) < best:
+            best, residual = damped_cost(lv, sol.x, damping), lv.residual(sol.x)
+    return residual
+
+
+@pytest.mark.parametrize("n,m,r0", [(6, 30, 2), (10, 60, 4)])
+def test_degenerate_vertices_are_never_falsely_infeasible_and_stay_strict(n, m, r0):
+    """At a vertex where many more hard rows are active than there are variables, a lower
+    level's QP (its pins plus the hard rows admit the higher level's answer) is solved, never
+    declared infeasible or failed (without the face and proximal retries: 7 and 6 of these 30); the final x
+    keeps the hard rows, level 0's least residual and, with level 0's rows where x has them,
+    level 1's (SLSQP, another algorithm)."""
+    mu = 1e-9
+    for seed in range(30):
+        levels, hard = degenerate_vertex(seed, n, m, r0)
+        res = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", options={"primal_tol": 1e-8}, pinned_first=False), damping=mu)
+        assert res.status == "solved", (seed, res.status)
+        assert hard.violation(res.x) < 1e-9
+        best0 = slsqp_level_residual(levels[0], hard, mu, res.x)
+        best1 = slsqp_level_residual(levels[1], hard, mu, res.x, levels[0].A, levels[0].A @ res.x)
+        assert res.residuals[0] == pytest.approx(best0, rel=1e-6, abs=1e-7), seed
+        assert res.residuals[1] == pytest.approx(best1, rel=1e-6, abs=1e-7), seed
+
+
+def test_skipping_a_missed_box_qp_keeps_every_answer():
+    """A workspace whose levels' box QP misses (an inequality binds) and then would hit again
+    answers each problem of a sequence as a fresh workspace does (the skip changes the route
+    of a QP, never its answer)."""
+    rng = np.random.default_rng(30)
+    n = 8
+    base = random_levels(rng, n, [(2, 2), (3, 0), (8, 0)])
+    hard = HardConstraints.bounds(-np.ones(n), np.ones(n))
+    ws = HierarchyWorkspace("daqp", pinned_first=False)
+    for step in range(25):
+        levels = [LevelRows(lv.A, 0.05 * lv.b * (1.0 + 0.1 * step), lv.G, lv.h - (3.0 if step < 12 else -3.0)) for lv in base]
+        res = solve_hierarchy(levels, hard, ws, damping=1e-4)
+        fresh = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=False), damping=1e-4)
+        assert res.ok and fresh.ok
+        np.testing.assert_allclose(res.x, fresh.x, atol=1e-8, err_msg=f"step {step}")
+    assert ws.box_misses[("cascade", 0)] == 0  # the box QP was probed again and answered

@@ -3,6 +3,10 @@
 Functional core: :func:`forward_backward` (scaled, batched over sequences) and
 :func:`viterbi`; :class:`HMM` is the thin EM (Baum-Welch) wrapper.
 
+:func:`forward_backward` runs Rabiner's scaled recursion as one compiled loop per sequence
+(:mod:`occtrl.models._hmm_kernel`) when a C compiler is available. The numpy fallback,
+and the second implementation the kernel is checked against, is a block scan:
+
 The scaled forward recursion ``alpha_t = (alpha_{t-1} A) * b_t`` is linear in ``alpha``: a
 chain of products with ``G_t = A diag(b_t)``; the backward one, ``beta_{t-1} = G_t beta_t``,
 is the same chain read the other way. Instead of ``T`` Python steps on K-vectors per
@@ -25,11 +29,15 @@ emission likelihoods.
 
 from __future__ import annotations
 
+import ctypes
 from typing import Any
 
 import numpy as np
 
+from .. import _kernel
 from ..exceptions import InputError
+from . import _hmm_kernel
+from ._hmm_kernel import forward_backward_c
 from ._hsmm_kernel import flush_denormals
 from .gaussian import logsumexp, max_last
 from .init import as_rng
@@ -144,9 +152,13 @@ def scaled_emissions(log_b: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, 
 
 
 def forward_backward(
-    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, *, filtered: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """Scaled forward-backward of a batch of sequences (Rabiner's alpha-beta recursion).
+
+    Runs in the compiled kernel (:mod:`occtrl.models._hmm_kernel`) when it is available,
+    else as the numpy block scan of this module's docstring; both give the same numbers to
+    rounding.
 
     Args:
         log_b: log emission likelihoods ``log p(x_t | s_t = k)``, shape (M, T_max, K), any
@@ -154,6 +166,8 @@ def forward_backward(
         lengths: T_m of each sequence, shape (M,).
         startprob: initial distribution Pi (eq. 40), shape (K,).
         transmat: transition matrix A (eq. 39), shape (K, K), rows summing to one.
+        filtered: also return the filtered posteriors (False: ``alpha`` is None, which
+            saves a buffer, e.g. in EM).
 
     Returns:
         ``(log_lik (M,), gamma (M, T_max, K), xi_sum (K, K), alpha (M, T_max, K))``: per-sequence
@@ -161,13 +175,64 @@ def forward_backward(
         expected transition counts summed over sequences and time, filtered
         ``p(s_t | x_{1:t})``.
     """
-    with flush_denormals():  # see occtrl.models._hsmm_kernel.flush_denormals
-        return _forward_backward(log_b, lengths, startprob, np.asarray(transmat, dtype=float))
+    A = np.asarray(transmat, dtype=float)
+    lengths = np.asarray(lengths)
+    lib = kernel_lib()
+    if lib is not None:
+        valid = np.arange(log_b.shape[1])[None] < lengths[:, None]
+        bt, off = scaled_emissions(log_b, valid)
+        log_c, alpha, gamma, xi_sum, bad = forward_backward_c(lib, bt, lengths, startprob, A, filtered)
+        log_lik = log_c + off.sum(1)
+    else:
+        with flush_denormals():  # see occtrl.models._hsmm_kernel.flush_denormals
+            log_lik, gamma, xi_sum, alpha, bad = _forward_backward(log_b, lengths, startprob, A)
+    # the scaled emissions underflow for states more than 700 nats below the best one;
+    # when the chain has to go through such a state (e.g. a left-right model whose first
+    # sample is far from state 0) the scaled pass collapses: redo those sequences exactly
+    # in the log domain
+    for m in np.flatnonzero(bad):
+        k = int(lengths[m])
+        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :k], startprob, A)
+        xi_sum += xi_m
+        log_lik[m], gamma[m, :k] = ll_m, g_m
+        if filtered:
+            alpha[m, :k] = a_m
+    return log_lik, gamma, xi_sum, (alpha if filtered else None)
+
+
+def _self_test(lib: ctypes.CDLL) -> bool:
+    """The kernel against the numpy block scan on small batches (different lengths, a
+    forbidden transition, emissions hundreds of nats apart; K = 4 takes a compiled-K path,
+    K = 13 the generic loop): a wrong or stale build fails."""
+    rng = np.random.default_rng(11)
+    close = lambda a, b: np.allclose(a, b, rtol=1e-10, atol=1e-13)  # noqa: E731
+    for M, T, K in ((3, 23, 4), (2, 9, 13)):
+        log_b = -300.0 * rng.random((M, T, K))
+        lengths = np.array([T, 7, 1][:M])
+        A = rng.dirichlet(np.ones(K), size=K)
+        A[0, 2] = 0.0
+        A /= A.sum(1, keepdims=True)
+        pi = rng.dirichlet(np.ones(K))
+        valid = np.arange(T)[None] < lengths[:, None]
+        bt, off = scaled_emissions(log_b, valid)
+        log_c, alpha, gamma, xi, bad = forward_backward_c(lib, bt, lengths, pi, A)
+        ll, g_ref, xi_ref, a_ref, bad_ref = _forward_backward(log_b, lengths, pi, A)
+        same = close(log_c + off.sum(1), ll) and close(gamma, g_ref) and close(xi, xi_ref) and close(alpha[valid], a_ref[valid])
+        if not same or bad.any() or bad_ref.any():
+            return False
+    return True
+
+
+def kernel_lib() -> ctypes.CDLL | None:
+    """The compiled forward-backward, or None (numpy then runs; see :mod:`occtrl._kernel`)."""
+    return _kernel.load("hmm", _hmm_kernel.C_SOURCE, _hmm_kernel.declare, _self_test)
 
 
 def _forward_backward(
     log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, A: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The numpy block scan (module docstring): ``forward_backward``'s results and the
+    (M,) mask of sequences whose scaled pass collapsed (left for the log domain)."""
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]  # (M, T)
     bt, off = scaled_emissions(log_b, valid)
@@ -200,17 +265,13 @@ def _forward_backward(
     # xi_t(i, j) ~ alpha_t(i) a_ij beta'_{t+1}(j), normalized by z_t = alpha_t . beta_t
     w = alpha[:, :-1] * (inv_z[:, :-1] * valid[:, 1:, None])  # the step t -> t+1 exists where t+1 is valid
     xi_sum = A * (w.reshape(-1, K).T @ bprime[:, :n].reshape(-1, K))
-    # the scaled emissions underflow for states more than 700 nats below the best one;
-    # when the chain has to go through such a state (e.g. a left-right model whose first
-    # sample is far from state 0) the scaled pass collapses: redo those sequences exactly
-    # in the log domain
+    # sequences whose scaled pass collapsed (see forward_backward): their share of xi_sum
+    # is taken out here, the caller redoes them in the log domain
     bad = ~np.isfinite(log_lik) | ((z[..., 0] <= _TINY) & valid).any(1)
     for m in np.flatnonzero(bad):
         k = int(lengths[m])
-        ll_m, g_m, xi_m, a_m = _forward_backward_log(log_b[m, :k], startprob, A)
-        xi_sum += xi_m - A * (w[m, : k - 1].T @ bprime[m, : k - 1])
-        log_lik[m], gamma[m, :k], alpha[m, :k] = ll_m, g_m, a_m
-    return log_lik, gamma, xi_sum, alpha
+        xi_sum -= A * (w[m, : k - 1].T @ bprime[m, : k - 1])
+    return log_lik, gamma, xi_sum, alpha, bad
 
 
 def _forward_backward_log(
@@ -325,7 +386,7 @@ class HMM(MarkovModel):
 
     def _em_e_step(self, X: np.ndarray, lengths: list[int]) -> tuple[float, Any]:
         log_b, padded = self._batch(lengths, X)
-        ll, gamma, xi_sum, _ = forward_backward(log_b, padded, self.startprob_, self.transmat_)
+        ll, gamma, xi_sum, _ = forward_backward(log_b, padded, self.startprob_, self.transmat_, filtered=False)
         return float(ll.sum()), (gamma, xi_sum, padded)
 
     def _em_m_step(self, X: np.ndarray, lengths: list[int], stats: Any) -> None:
@@ -350,14 +411,14 @@ class HMM(MarkovModel):
         self._check_fitted()
         seqs = check_sequences(sequences, "HMM.score", self.n_features_)
         log_b, lengths = self._batch([len(s) for s in seqs], np.vstack(seqs))
-        return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[0]
+        return forward_backward(log_b, lengths, self.startprob_, self.transmat_, filtered=False)[0]
 
     def predict_proba(self, sequence: np.ndarray) -> np.ndarray:
         """State posteriors ``p(s_t | x_{1:T})`` of one sequence, shape (T, K)."""
         self._check_fitted()
         seqs = check_sequences([sequence], "HMM.predict_proba", self.n_features_)
         log_b, lengths = self._batch([len(seqs[0])], seqs[0])
-        return forward_backward(log_b, lengths, self.startprob_, self.transmat_)[1][0]
+        return forward_backward(log_b, lengths, self.startprob_, self.transmat_, filtered=False)[1][0]
 
     def decode(self, sequence: np.ndarray) -> tuple[np.ndarray, float]:
         """Viterbi path of one sequence: ``(states (T,), log p(x, s*))``."""

@@ -24,7 +24,7 @@ class PoWER(Optimizer):
         **kwargs: see :class:`Optimizer`.
     """
 
-    def __init__(self, mean: np.ndarray, cov: Any, eliteness: float = 10.0, n_best: int = 10, **kwargs: Any) -> None:
+    def __init__(self, mean: np.ndarray, cov: np.ndarray | float, eliteness: float = 10.0, n_best: int = 10, **kwargs: Any) -> None:
         super().__init__(mean, cov, **kwargs)
         self.eliteness = check_real(eliteness, "eliteness")
         self.n_best = check_count(n_best, "n_best")
