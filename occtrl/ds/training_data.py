@@ -68,11 +68,27 @@ class TrainingData:
 
 
 def _check_motion(x: np.ndarray, target: np.ndarray) -> None:
-    if not np.abs(x - target).max() > 0:
+    spread = float(np.abs(x - target).max())
+    if not spread > 0:
         raise InputError(
             f"training_data: the demonstrations do not move: every position equals the target {target.tolist()} "
             "(a dynamical system needs motion towards the target to learn from)"
         )
+    # the models normalize by the data's extent (scale-equivariant up to 1e160); below
+    # SPREAD_RANGE's low end, 1 / extent overflows
+    if spread < SPREAD_RANGE[0]:
+        raise InputError(f"training_data: the demonstrations span {spread:.3g} (state units), below {SPREAD_RANGE[0]:g}: rescale the data")
+
+
+def _demo_list(demos: Demos | Sequence[Demo]) -> list[Demo]:
+    if isinstance(demos, Demo):
+        demos = [demos]
+    if isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+        raise InputError(f"training_data: expected demonstrations (Demos or a list of Demo), got {type(demos).__name__}")
+    demos = list(demos)
+    if not demos:
+        raise InputError("training_data: no demonstration given")
+    return demos
 
 
 def training_data(
@@ -99,13 +115,7 @@ def training_data(
             not end at the target (naming the demo and the distance, offering ``shift=True``),
             or a target outside the bounding box of the data.
     """
-    if isinstance(demos, Demo):
-        demos = [demos]
-    if isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
-        raise InputError(f"training_data: expected demonstrations (Demos or a list of Demo), got {type(demos).__name__}")
-    demos = list(demos)
-    if not demos:
-        raise InputError("training_data: no demonstration given")
+    demos = _demo_list(demos)
     subsample = check_count(subsample, "training_data: subsample")
     xs, vs, dts = [], [], []
     for i, d in enumerate(demos):
@@ -155,10 +165,4 @@ def training_data(
     keep = [np.unique(np.r_[np.arange(0, x.shape[0], subsample), x.shape[0] - 1]) for x in xs]
     xs = [x[k] for x, k in zip(xs, keep)]
     vs = [v[k] for v, k in zip(vs, keep)]
-    X = np.vstack(xs)
-    # the models normalize by the data's extent (scale-equivariant up to 1e160); below
-    # SPREAD_RANGE's low end, 1 / extent overflows
-    spread = float(np.abs(X - tgt).max(initial=0.0))
-    if 0.0 < spread < SPREAD_RANGE[0]:
-        raise InputError(f"training_data: the demonstrations span {spread:.3g} (state units), below {SPREAD_RANGE[0]:g}: rescale the data")
-    return TrainingData(X, np.vstack(vs), tgt, xs, vs, float(np.mean(dts)))
+    return TrainingData(np.vstack(xs), np.vstack(vs), tgt, xs, vs, float(np.mean(dts)))
