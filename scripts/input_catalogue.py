@@ -70,7 +70,9 @@ def _numbers(obj: Any, depth: int = 0, seen: set[int] | None = None) -> list[np.
     seen.add(id(obj))
     if isinstance(obj, (bool, np.bool_, str, bytes)) or obj is None:
         return []
-    if isinstance(obj, (int, float, complex, np.number)):
+    if isinstance(obj, (int, np.integer)):
+        return []  # (finite; 10**30 would make an object array)
+    if isinstance(obj, (float, complex, np.number)):
         return [np.asarray(obj)]
     if isinstance(obj, np.ndarray):
         return [obj] if obj.dtype.kind in "iufc" else []
@@ -180,7 +182,10 @@ def classify(case: tuple[str, str, str]) -> dict[str, Any]:
             cat = "obscure"
         out.update(category=cat, error=f"{type(exc).__name__}: {msg}"[:300], where=_origin(exc))
     else:
-        out["category"] = "ok" if _all_finite(result) else "nonfinite"
+        try:
+            out["category"] = "ok" if _all_finite(result) else "nonfinite"
+        except Exception as exc:  # a result the inspection cannot read: reported, never hidden
+            out.update(category="crash", error=f"catalogue: result not inspected ({type(exc).__name__}: {exc})"[:300])
     mutated = [k for k in args if not _same(before[k], args[k])]
     if mutated:
         out.update(category="mutation", mutated=mutated)
