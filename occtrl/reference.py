@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ._validation import as_array, check_count, check_dims, check_finite, check_real, open_npz
-from .exceptions import DataFileError, InputError
+from .exceptions import DataFileError, InputError, OutOfRangeError
 
 #: Default regularization added to covariances before inversion, in squared units of the
 #: reference's coordinates (for LASA data in mm, 1e-6 mm^2).
@@ -68,6 +68,10 @@ def precision_to_covariance(Q: np.ndarray, reg: float = DEFAULT_REG) -> np.ndarr
     """Covariances from precisions; a diagonal ``reg`` (in inverse squared units) is added
     so that zero (free) precisions map to a large finite covariance ``1/reg``."""
     return covariance_to_precision(Q, reg)
+
+
+#: Largest state dimension a Reference is built with (its precisions are (T, n, n)).
+_MAX_DIM = 10**4
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,18 +161,20 @@ class Reference:
         T = check_count(T, "via_points: T")
         if not points:
             raise InputError("via_points: no via-point given")
-        first = np.atleast_1d(np.asarray(next(iter(points.values()))[0], dtype=float))
-        n = first.size if n is None else n
+        first = np.atleast_1d(as_array(next(iter(points.values()))[0], "via_points: target"))
+        n = first.size if n is None else check_count(n, "via_points: n (dimension)", maximum=_MAX_DIM)
         mu = np.zeros((T, n))
         Q = np.zeros((T, n, n))
         for step, (target, prec) in points.items():
             t = step + T if step < 0 else step
             if not 0 <= t < T:
                 raise InputError(f"via_points: step {step} outside horizon {T}")
-            target = np.atleast_1d(np.asarray(target, dtype=float))
+            target = np.atleast_1d(as_array(target, f"via_points: target at step {step}"))
             if target.shape != (n,):
                 raise InputError(f"via_points: target at step {step} has shape {target.shape}, expected ({n},)")
-            prec = np.asarray(prec, dtype=float)
+            prec = as_array(prec, f"via_points: precision at step {step}")
+            if prec.ndim != 0 and prec.shape != (n, n):
+                raise InputError(f"via_points: precision at step {step} has shape {prec.shape}, expected a scalar or ({n}, {n})")
             mu[t] = target
             Q[t] = prec * np.eye(n) if prec.ndim == 0 else prec
         return cls(mu, Q, dt=dt)
@@ -209,12 +215,12 @@ class Reference:
         or one step ``ref[3]``.
 
         Raises:
-            IndexError: a step outside the horizon, or a window without any step.
+            OutOfRangeError: (an IndexError) a step outside the horizon, or a window without any step.
         """
         if isinstance(index, (int, np.integer)):
             t = int(index)
             if not -self.T <= t < self.T:
-                raise IndexError(f"Reference: step {t} outside the horizon of T={self.T} steps")
+                raise OutOfRangeError(f"Reference: step {t} outside the horizon of T={self.T} steps")
             t %= self.T
             index = slice(t, t + 1)
         elif not isinstance(index, slice):
@@ -222,14 +228,14 @@ class Reference:
             if idx.dtype.kind == "b" and idx.shape == (self.T,):  # a mask over the steps
                 idx = np.flatnonzero(idx)
             if idx.dtype.kind not in "iu" or idx.ndim != 1:
-                raise IndexError(f"Reference: index with a slice, a step or a 1-D list of steps, got {index!r}")
+                raise OutOfRangeError(f"Reference: index with a slice, a step or a 1-D list of steps, got {index!r}")
             bad = np.flatnonzero((idx < -self.T) | (idx >= self.T))
             if bad.size:
-                raise IndexError(f"Reference: step {int(idx[bad[0]])} outside the horizon of T={self.T} steps")
+                raise OutOfRangeError(f"Reference: step {int(idx[bad[0]])} outside the horizon of T={self.T} steps")
             index = idx
         steps = np.arange(self.T)[index]
         if steps.size == 0:
-            raise IndexError(f"Reference: the window {index!r} holds no step of the horizon T={self.T}")
+            raise OutOfRangeError(f"Reference: the window {index!r} holds no step of the horizon T={self.T}")
         return Reference._unchecked(
             self.mu[index],
             self.Q[index],
@@ -261,6 +267,7 @@ class Reference:
         E.g. a position reference into the state ``[x, dx]`` of a double integrator:
         ``ref.embed(4, [0, 1])``.
         """
+        n = check_count(n, "Reference.embed: n (dimension)", maximum=_MAX_DIM)
         d = check_dims(dims, n, "Reference.embed")
         if d.size != self.n:
             raise InputError(f"Reference.embed: {d.size} dims given for a {self.n}-D reference")

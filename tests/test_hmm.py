@@ -342,3 +342,11 @@ def test_kernel_falls_back_to_log_domain_like_the_scan(monkeypatch):
             for t in range(1, n):
                 la = logsumexp(la[:, None] + np.log(A), axis=0) + log_b[m, t]
             np.testing.assert_allclose(fast[0][m], logsumexp(la, axis=0), rtol=1e-12)
+
+
+def test_queries_beyond_1e150_are_named_not_minus_inf():
+    # issue 15 (catalogue): HMM.score of a sequence at 1e160 returned -inf silently
+    rng = np.random.default_rng(0)
+    hmm = HMM(2, random_state=0, max_iter=5).fit([rng.normal(size=(30, 2))])
+    with pytest.raises(InputError, match="value 1e\\+160"):
+        hmm.score([np.full((5, 2), 1e160)])

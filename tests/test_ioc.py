@@ -249,3 +249,19 @@ def test_bilevel_weights_stay_in_their_box():
     res = ioc_bilevel(SYSTEM, X, mu=ref, init=ioc_kkt(SYSTEM, X, mu=ref), max_iter=300)
     assert np.all(np.linalg.eigvalsh(res.Q) > 0)
     res.reference()  # a valid Reference
+
+
+def test_demos_that_are_not_arrays_are_named():
+    # issue 15 (catalogue): X=None or a scalar gave "'NoneType' object is not iterable"
+    for X in (None, 1.0, "abc"):
+        with pytest.raises(InputError, match="demos"):
+            ioc_variability(X)
+
+
+def test_bilevel_max_iter_is_checked_without_int():
+    # issue 15 (catalogue): max_iter=None / inf reached int(), -1 an IPOPT option error
+    system = Integrator(2, order=2, dt=0.05)
+    X = np.zeros((2, 10, 4))
+    for max_iter in (None, "abc", float("inf"), -1, 2.5):
+        with pytest.raises(InputError, match="max_iter"):
+            ioc_bilevel(system, X, X[0], max_iter=max_iter)

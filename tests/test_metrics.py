@@ -61,3 +61,27 @@ def test_metrics_reject_bad_shapes_and_nan():
         velocity_rmse(np.zeros((3, 2)), np.zeros((4, 2)))
     with pytest.raises(InputError, match="non-finite"):
         dtw(np.array([[0.0, np.nan]]), np.zeros((2, 2)))
+
+
+def test_empty_and_overflowing_curves_are_named():
+    # issue 15 (catalogue): dtw of an empty curve returned inf, curves at 1e160 inf/NaN
+    a = np.column_stack([np.linspace(0, 1, 5), np.zeros(5)])
+    for bad in (np.empty((0, 2)), a * 1e160):
+        with pytest.raises(InputError, match="b"):
+            dtw(a, bad)
+        with pytest.raises(InputError, match="a"):
+            swept_error_area(bad, a) if len(bad) else dtw(bad, a)
+
+
+def test_perturbed_starts_checks_its_inputs():
+    # issue 15 (catalogue): n=None/2.5 reached numpy's random (raw TypeError), scale=NaN
+    # returned NaN starts, no starts an IndexError
+    s = np.zeros((2, 2))
+    out = perturbed_starts(s, 4, 0.1, 0.3, 2.0)
+    r = np.linalg.norm(out - s[[0, 1, 0, 1]], axis=1)
+    assert out.shape == (4, 2) and np.all((r >= 0.2 - 1e-12) & (r <= 0.6 + 1e-12))
+    for kw, match in ((dict(n=None), "n"), (dict(n=2.5), "n"), (dict(n=10**9), "n"), (dict(scale=np.nan), "scale"),
+                      (dict(scale="abc"), "scale"), (dict(starts=np.empty((0, 2))), "starts")):
+        args = {"starts": s, "n": 4, "low": 0.1, "high": 0.3, "scale": 1.0, **kw}
+        with pytest.raises(InputError, match=match):
+            perturbed_starts(**args)

@@ -129,3 +129,28 @@ def test_load_names_the_file(tmp_path):
     np.savez(tmp_path / "nan.npz", mu=np.full((2, 1), np.nan), Q=np.ones((2, 1, 1)))
     with pytest.raises(DataFileError, match="nan.npz: invalid reference"):
         Reference.load(tmp_path / "nan.npz")
+
+
+def test_bad_steps_raise_an_occtrl_index_error():
+    # issue 15 (catalogue): a raw IndexError; now an OcctrlError that is still an IndexError
+    from occtrl.exceptions import OcctrlError, OutOfRangeError
+
+    ref = Reference(np.zeros((5, 2)), np.broadcast_to(np.eye(2), (5, 2, 2)))
+    for index in (100, -100, None, "abc", 1.5, slice(4, 2)):
+        with pytest.raises(OutOfRangeError) as info:
+            ref[index]
+        assert isinstance(info.value, IndexError) and isinstance(info.value, OcctrlError)
+
+
+def test_via_points_and_embed_check_their_inputs():
+    # issue 15 (catalogue): a string target or precision gave a raw float() error, a (3, 3)
+    # precision for n = 2 a broadcast error, n = 10**9 a 149 GiB allocation
+    ref = Reference.via_points(10, {3: (np.array([1.0, 2.0]), 5.0)})
+    np.testing.assert_array_equal(ref.Q[3], 5.0 * np.eye(2))
+    for target, prec in (("abc", 1.0), ([[1.0, 2.0], [3.0]], 1.0), (np.ones(2), "abc"), (np.ones(2), np.eye(3))):
+        with pytest.raises(InputError, match="via_points"):
+            Reference.via_points(10, {3: (target, prec)})
+    with pytest.raises(InputError, match="n \\(dimension\\)"):
+        Reference.via_points(10, {3: (np.ones(2), 1.0)}, n=10**9)
+    with pytest.raises(InputError, match="embed: n"):
+        ref.embed(10**9, [0, 1])

@@ -182,3 +182,34 @@ def test_bad_input(system, reference):
         LQTController(oc.control.lqt(system, reference, 1e-4, np.zeros(4), method="batch"))
     with pytest.raises(InputError, match="returned shape"):
         simulate(system, Constant([0.0]), np.zeros(4), 5)
+
+
+def test_step_counts_are_checked():
+    # issue 15 (catalogue): steps=None / "abc" / 2.5 reached int() (raw TypeError/ValueError)
+    system = Integrator(1, order=1, dt=0.1)
+    for steps in (None, "abc", 2.5, float("inf"), 10**9):
+        with pytest.raises(InputError, match="steps"):
+            simulate(system, lambda t, x: np.zeros(1), np.zeros(1), steps)
+    for bad in (None, "abc", 1.5):
+        with pytest.raises(InputError, match="Delay: steps"):
+            Delay(bad)
+        with pytest.raises(InputError, match="Push: step"):
+            Push(bad, np.zeros(1))
+
+
+def test_effect_settings_are_checked():
+    # issue 15 (catalogue): string bounds / std a raw float() error, bounds or std of the
+    # wrong size a broadcast error in the first step, factor=None a ufunc TypeError
+    system = Integrator(2, order=2, dt=0.05)
+    ctrl = lambda t, x: np.zeros(2)  # noqa: E731
+    for make, match in ((lambda: ActuatorLimits("abc", 1.0), "ActuatorLimits: lower"), (lambda: ActuatorLimits(-1.0, np.nan), "NaN"),
+                        (lambda: ProcessNoise("abc"), "ProcessNoise: std"), (lambda: MeasurementNoise(np.full(4, np.inf)), "std"),
+                        (lambda: MassScale(None), "MassScale: factor"), (lambda: MassScale(np.ones(2)), "factor")):
+        with pytest.raises(InputError, match=match):
+            make()
+    for effect, match in ((ActuatorLimits(-np.ones(7), 1.0), "7 values for 2 commands"), (ProcessNoise(np.ones(2)), "2 values for 4 states"),
+                          (MeasurementNoise(np.ones(3)), "3 values for 4 states")):
+        with pytest.raises(InputError, match=match):
+            simulate(Plant(system, [effect]), ctrl, np.zeros(4), 5)
+    log = simulate(Plant(system, [ActuatorLimits(-np.ones(2), 1.0), ProcessNoise(np.zeros(4))]), ctrl, np.zeros(4), 5)
+    assert np.all(log.x == 0.0)

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array
+from .._validation import as_array, check_count
 from ..exceptions import ConvergenceWarning, InputError, SolverError
 from ..reference import Reference
 from ._ioc_basis import psd_projection, sym_basis
@@ -81,6 +81,7 @@ def ioc_bilevel(
         raise InputError(f"system: expected an occtrl LinearSystem, got {type(system).__name__}")
     if formulation not in ("full-space", "condensed"):
         raise InputError(f"formulation must be 'full-space' or 'condensed', got {formulation!r}")
+    max_iter = check_count(max_iter, "ioc_bilevel: max_iter (IPOPT iterations)", minimum=0, maximum=10**6)
     X, seg, mu_arr = prepare(system, X, mu, segments)
     m = system.m
     if mu_arr is None:
@@ -223,7 +224,7 @@ def _solve(
     if outer.g is not None:
         nlp["g"] = outer.g
     opts = {
-        "ipopt.max_iter": int(max_iter),
+        "ipopt.max_iter": max_iter,
         "ipopt.tol": 1e-12,
         "ipopt.print_level": 5 if verbose else 0,
         "print_time": bool(verbose),

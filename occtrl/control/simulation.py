@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import finite_array
+from .._validation import as_array, check_count, check_real, finite_array
 from ..exceptions import InputError
 from ..reference import Reference
 from .linear_constraint import LinearConstraint
@@ -55,14 +55,20 @@ class PlantEffect:
         return x
 
 
+def _std(std: Any, who: str) -> np.ndarray:
+    """A noise standard deviation: a finite scalar or (n,) vector >= 0 (state units)."""
+    s = finite_array(std, f"{who}: std")
+    if s.ndim > 1 or (s < 0).any():
+        raise InputError(f"{who}: std must be a scalar or (n,) values >= 0, got shape {s.shape}")
+    return s
+
+
 class MassScale(PlantEffect):
     """The real mass (inertia) is ``factor`` times the model's: a command yields
     ``1/factor`` of the modelled acceleration (``B_true = B / factor``)."""
 
     def __init__(self, factor: float) -> None:
-        if not (np.isfinite(factor) and factor > 0):
-            raise InputError(f"MassScale: factor must be positive, got {factor}")
-        self.factor = float(factor)
+        self.factor = check_real(factor, "MassScale: factor", strict=True)
 
     def command(self, u, t, rng):
         return u / self.factor
@@ -72,9 +78,7 @@ class Delay(PlantEffect):
     """The command reaches the plant ``steps`` steps late (zeros before the first arrives)."""
 
     def __init__(self, steps: int) -> None:
-        if int(steps) != steps or steps < 0:
-            raise InputError(f"Delay: steps must be a non-negative integer, got {steps}")
-        self.steps = int(steps)
+        self.steps = check_count(steps, "Delay: steps", minimum=0)
 
     def reset(self, n, m):
         self._queue: deque[np.ndarray] = deque([np.zeros(m)] * self.steps)
@@ -90,9 +94,18 @@ class ActuatorLimits(PlantEffect):
     """Saturation of the commands at ``[lower, upper]`` (scalars or (m,))."""
 
     def __init__(self, lower: float | np.ndarray, upper: float | np.ndarray) -> None:
-        self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        self.lower, self.upper = as_array(lower, "ActuatorLimits: lower"), as_array(upper, "ActuatorLimits: upper")
+        if np.isnan(self.lower).any() or np.isnan(self.upper).any():
+            raise InputError("ActuatorLimits: NaN bound")
+        if self.lower.ndim > 1 or self.upper.ndim > 1 or ((self.lower.size > 1 < self.upper.size) and self.lower.size != self.upper.size):
+            raise InputError(f"ActuatorLimits: lower {self.lower.shape} and upper {self.upper.shape} must be scalars or (m,)")
         if (self.lower > self.upper).any():
             raise InputError("ActuatorLimits: lower > upper")
+
+    def reset(self, n, m):
+        for label, b in (("lower", self.lower), ("upper", self.upper)):
+            if b.size not in (1, m):
+                raise InputError(f"ActuatorLimits: {label} has {b.size} values for {m} commands")
 
     def command(self, u, t, rng):
         return np.clip(u, self.lower, self.upper)
@@ -102,9 +115,11 @@ class ProcessNoise(PlantEffect):
     """Additive Gaussian noise on the state after each step, std (scalar or (n,)) in state units."""
 
     def __init__(self, std: float | np.ndarray) -> None:
-        self.std = np.asarray(std, float)
-        if (self.std < 0).any() or not np.isfinite(self.std).all():
-            raise InputError("ProcessNoise: std must be finite and >= 0")
+        self.std = _std(std, "ProcessNoise")
+
+    def reset(self, n, m):
+        if self.std.size not in (1, n):
+            raise InputError(f"ProcessNoise: std has {self.std.size} values for {n} states")
 
     def state(self, x, t, rng):
         return x + self.std * rng.standard_normal(x.shape)
@@ -114,9 +129,11 @@ class MeasurementNoise(PlantEffect):
     """Additive Gaussian noise on what the controller measures, std (scalar or (n,))."""
 
     def __init__(self, std: float | np.ndarray) -> None:
-        self.std = np.asarray(std, float)
-        if (self.std < 0).any() or not np.isfinite(self.std).all():
-            raise InputError("MeasurementNoise: std must be finite and >= 0")
+        self.std = _std(std, "MeasurementNoise")
+
+    def reset(self, n, m):
+        if self.std.size not in (1, n):
+            raise InputError(f"MeasurementNoise: std has {self.std.size} values for {n} states")
 
     def measure(self, x, t, rng):
         return x + self.std * rng.standard_normal(x.shape)
@@ -127,9 +144,7 @@ class Push(PlantEffect):
     (e.g. a velocity jump ``[0, 0, 0.5, 0]`` for a 2-D double integrator)."""
 
     def __init__(self, step: int, dx: np.ndarray) -> None:
-        if int(step) != step or step < 1:
-            raise InputError(f"Push: step must be an integer >= 1, got {step}")
-        self.step, self.dx = int(step), finite_array(dx, "Push.dx", ndim=1)
+        self.step, self.dx = check_count(step, "Push: step"), finite_array(dx, "Push.dx", ndim=1)
 
     def reset(self, n, m):
         if self.dx.shape != (n,):
@@ -236,8 +251,7 @@ def simulate(plant: Plant | LinearSystem, controller: Callable[[int, np.ndarray]
     x0 = finite_array(x0, "x0", ndim=1)
     if x0.shape != (n,):
         raise InputError(f"x0: expected shape ({n},), got {x0.shape}")
-    if int(steps) != steps or steps < 1:
-        raise InputError(f"steps must be a positive integer, got {steps}")
+    steps = check_count(steps, "simulate: steps")
     if not callable(controller):
         raise InputError(f"controller: expected a callable u = controller(t, x), got {type(controller).__name__}")
     rng = np.random.default_rng(seed)

@@ -27,6 +27,8 @@ class Demos(Sequence[Demo]):
 
     def __init__(self, demos: Iterable[Demo | tuple[np.ndarray, np.ndarray]], names: Sequence[str] | None = None) -> None:
         items: list[Demo] = []
+        if isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+            raise InputError(f"Demos: expected an iterable of Demo or (t, x) pairs, got {type(demos).__name__}")
         for i, d in enumerate(demos):
             if not isinstance(d, Demo):
                 try:
@@ -109,7 +111,6 @@ class Demos(Sequence[Demo]):
         Raises:
             DataFileError: a missing, corrupt or foreign file (the message names it).
         """
-        path = Path(path)
         with open_npz(path, "Demos") as f:
             if "n" not in f.files or "names" not in f.files:
                 raise DataFileError(f"{path}: not saved Demos (no 'n' or 'names' entry)")
@@ -146,6 +147,8 @@ class Demos(Sequence[Demo]):
         """
         if isinstance(paths, (str, Path)):
             paths = [paths]
+        if not isinstance(paths, Sequence) or isinstance(paths, bytes) or not paths:
+            raise InputError(f"from_csv: paths: expected a file path or a non-empty list of them, got {paths!r}"[:200])
         demos, names = [], None
         for i, p in enumerate(paths):
             p = Path(p)

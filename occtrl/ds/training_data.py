@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_array, check_finite
+from .._validation import SPREAD_RANGE, as_array, check_count, check_finite
 from ..data import Demo, Demos
 from ..exceptions import DegenerateDataWarning, InputError
 from ._norms import norms
@@ -68,11 +68,27 @@ class TrainingData:
 
 
 def _check_motion(x: np.ndarray, target: np.ndarray) -> None:
-    if not np.abs(x - target).max() > 0:
+    spread = float(np.abs(x - target).max())
+    if not spread > 0:
         raise InputError(
             f"training_data: the demonstrations do not move: every position equals the target {target.tolist()} "
             "(a dynamical system needs motion towards the target to learn from)"
         )
+    # the models normalize by the data's extent (scale-equivariant up to 1e160); below
+    # SPREAD_RANGE's low end, 1 / extent overflows
+    if spread < SPREAD_RANGE[0]:
+        raise InputError(f"training_data: the demonstrations span {spread:.3g} (state units), below {SPREAD_RANGE[0]:g}: rescale the data")
+
+
+def _demo_list(demos: Demos | Sequence[Demo]) -> list[Demo]:
+    if isinstance(demos, Demo):
+        demos = [demos]
+    if isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+        raise InputError(f"training_data: expected demonstrations (Demos or a list of Demo), got {type(demos).__name__}")
+    demos = list(demos)
+    if not demos:
+        raise InputError("training_data: no demonstration given")
+    return demos
 
 
 def training_data(
@@ -99,13 +115,8 @@ def training_data(
             not end at the target (naming the demo and the distance, offering ``shift=True``),
             or a target outside the bounding box of the data.
     """
-    if isinstance(demos, Demo):
-        demos = [demos]
-    demos = list(demos)
-    if not demos:
-        raise InputError("training_data: no demonstration given")
-    if int(subsample) != subsample or subsample < 1:
-        raise InputError(f"training_data: subsample must be an integer >= 1, got {subsample}")
+    demos = _demo_list(demos)
+    subsample = check_count(subsample, "training_data: subsample")
     xs, vs, dts = [], [], []
     for i, d in enumerate(demos):
         if not isinstance(d, Demo):

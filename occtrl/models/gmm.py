@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_array, check_count, check_dims, check_real
+from .._validation import as_array, check_count, check_dims, check_magnitude, check_real
 from ..exceptions import InputError
 from ..reference import DEFAULT_REG, Reference
 from .em import VARIANCE_FLOOR, EMModel
@@ -260,6 +260,8 @@ class GMM(EMModel):
         return self
 
     # ------------------------------------------------------------------ evaluation
+    _nan_state = ("data_min", "data_max")  # unknown after from_params without data_range
+
     def _check_X(self, X: Any, name: str = "X") -> np.ndarray:
         self._check_fitted()
         seqs = as_sequences(X, name=name)
@@ -267,6 +269,7 @@ class GMM(EMModel):
         D = self.means_.shape[1]
         if X.shape[1] != D:
             raise InputError(f"{name}: has D={X.shape[1]} but the model was fitted on D={D}")
+        check_magnitude(X, name)  # squared distances to the means must stay finite
         return X
 
     def score_samples(self, X: Any) -> np.ndarray:

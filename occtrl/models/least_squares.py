@@ -27,7 +27,7 @@ from typing import Any, Literal
 import numpy as np
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
-from .._validation import as_array, check_count, check_finite
+from .._validation import as_array, check_count, check_finite, check_magnitude, check_real
 from ..exceptions import DegenerateDataWarning, InputError
 from .base import Model
 
@@ -47,7 +47,7 @@ def polynomial_features(x: np.ndarray, degree: int, center: np.ndarray | float |
     Returns:
         shape (N, 1 + d I).
     """
-    degree = check_count(degree, "degree", minimum=0)
+    degree = check_count(degree, "degree", minimum=0, maximum=_MAX_DEGREE)
     x = as_array(x, "x")
     if x.ndim == 1:
         x = x[:, None]
@@ -59,9 +59,11 @@ def polynomial_features(x: np.ndarray, degree: int, center: np.ndarray | float |
     N = x.shape[0]
     cols = [np.ones((N, 1))]
     p = np.ones_like(x)
-    for _ in range(int(degree)):
+    for _ in range(degree):
         p = p * x
         cols.append(p)
+    if degree and not np.isfinite(p).all():
+        raise InputError(f"x: x^{degree} leaves the float64 range (|x| up to {np.abs(x).max():.3g}); rescale the inputs")
     return np.hstack(cols)
 
 
@@ -77,8 +79,9 @@ def _check_xy(X: Any, Y: Any) -> tuple[np.ndarray, np.ndarray, bool]:
         Y = Y[:, None]
     if Y.ndim != 2 or Y.shape[0] != X.shape[0]:
         raise InputError(f"Y: expected shape ({X.shape[0]}, D_O), got {Y.shape}")
-    check_finite(X, "X")
-    check_finite(Y, "Y")
+    for arr, name in ((X, "X"), (Y, "Y")):
+        check_finite(arr, name)
+        check_magnitude(arr, name)  # the normal equations hold its squares
     return X, Y, vec
 
 
@@ -99,10 +102,13 @@ def _check_weights(weights: Any, N: int) -> np.ndarray | None:
     return w
 
 
+#: Highest polynomial degree: x**d leaves float64 beyond it for |x| > 2 (and no fit is
+#: conditioned well enough to use it).
+_MAX_DEGREE = 50
+
+
 def _check_ridge(ridge: float) -> float:
-    if not (np.isfinite(ridge) and ridge >= 0):
-        raise InputError(f"ridge must be finite and >= 0, got {ridge}")
-    return float(ridge)
+    return check_real(ridge, "ridge")
 
 
 def _spd_solve(G: np.ndarray, B: np.ndarray, what: str) -> np.ndarray:

@@ -8,20 +8,23 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..._validation import as_array
 from ...exceptions import InputError
 
 
 def as_position(value: Any, name: str) -> np.ndarray:
-    """A finite (3,) position in metres (copied)."""
+    """A finite (3,) position in metres (copied), within 1e150 m of the origin (its squared
+    norm, an error, stays finite)."""
     if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:  # the per-step case
-        if not math.isfinite(value.sum()):
-            raise InputError(f"{name}: target position has non-finite entries {value}")
+        if not math.isfinite(value @ value):  # NaN, inf and |p| > 1e154 in one reduction
+            raise InputError(f"{name}: target position has non-finite or out-of-range entries {value}")
         return value.copy()
-    p = np.array(value, dtype=float).reshape(-1) if np.ndim(value) else None
-    if p is None or p.shape != (3,):
-        raise InputError(f"{name}: expected a (3,) position, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(p)):
-        raise InputError(f"{name}: target position has non-finite entries {p}")
+    p = as_array(value, f"{name}: target position")  # names non-numeric, ragged and complex input
+    p = p.reshape(-1) if p.ndim else p  # (a (3, 1) column too)
+    if p.shape != (3,):
+        raise InputError(f"{name}: expected a (3,) target position, got shape {p.shape}")
+    if not math.isfinite(p @ p):
+        raise InputError(f"{name}: target position has non-finite or out-of-range entries {p}")
     return p
 
 
@@ -43,7 +46,10 @@ def split_target(value: Any, name: str) -> tuple[np.ndarray | None, np.ndarray |
         return as_position(value, name), None
     if isinstance(value, pin.SE3):
         return as_position(value.translation, name), as_rotation(value.rotation, name)
-    shape = np.shape(value)
+    try:
+        shape = np.shape(value)
+    except ValueError:  # ragged nested lists
+        shape = None
     if shape == (4, 4):
         M = np.asarray(value, dtype=float)
         return as_position(M[:3, 3], name), as_rotation(M[:3, :3], name)
