@@ -16,8 +16,16 @@ Two controllers on the same whole-body inverse dynamics (:func:`occtrl.loops.sta
   CoM, the momentum damped to zero.
 
 ``top_level=torso`` gives both the torso orientation at the top level instead (then the MPC
-plans on the LIPM). Besides the largest impulse, the metrics give the torso's tilt at the end
-of each recovered trial: how it was recovered.
+plans on the LIPM).
+
+A push is recovered when the robot does not fall and its torso ends the trial within
+``upright_tilt`` (0.3 rad) of upright: with the momentum top level, the baseline's CoM PD,
+asked for more than the ankles give, folds the robot at the hips and stays folded (standing,
+not recovered), where the MPC's plan bends the upper body and brings it back.
+``max_impulse_Ns`` / ``max_impulse_baseline_Ns`` use that criterion;
+``max_impulse_no_fall_Ns`` / ``max_impulse_baseline_no_fall_Ns`` count every trial that did
+not fall (the fall detector's criterion, the one the Crocoddyl peer is measured with), and
+the torso tilt at the end of every standing trial is in the metrics.
 """
 
 from __future__ import annotations
@@ -27,7 +35,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-import pinocchio as pin
 
 import occtrl as oc
 from occtrl.loops import ComPDBalance, MPCBalance, centroidal_path, sole_polygon
@@ -41,23 +48,31 @@ from occtrl.viz.plots import plt, save_figure
 MPC_DT = 0.04
 FLYWHEEL: dict[str, Any] = {}
 
+#: recovered = not fallen and the torso back within 0.3 rad (17 deg) of upright at the end of the trial
+UPRIGHT_TILT = 0.3
+
 NAME = "balance_push_talos"
 DESCRIPTION = "Talos on MuJoCo, torso pushes of increasing impulse: balance MPC (LIPM + flywheel, CoP polygon, capture point) + whole-body QP vs a CoM PD"
 
 
 def _trials(plant: MujocoPlant, protocol: PushProtocol, make: Callable[[], Any], label: str) -> dict[str, Any]:
-    """Push trials of one controller: the protocol's search for the largest recovered impulse."""
+    """Push trials of one controller: the protocol's search for the largest recovered impulse
+    (no fall and upright at the end), then the same search counting every trial that did not
+    fall (the runs are deterministic: an impulse tried by both is run once)."""
     runs: dict[float, tuple[Trajectory, Any]] = {}
 
-    def recovers(impulse: float) -> bool:
-        ctrl = make()
-        tr = protocol.trial(plant, ctrl, impulse, record_every=10)
-        runs[impulse] = (tr, ctrl)
-        stage(f"{label}: {impulse:.2f} N·s {'fell (' + tr.fall_reason + ')' if tr.fell else 'recovered'}, realtime factor {tr.realtime_factor:.2f}")
-        return not tr.fell
+    def trial(impulse: float) -> Trajectory:
+        if impulse not in runs:
+            ctrl = make()
+            tr = protocol.trial(plant, ctrl, impulse, record_every=10)
+            runs[impulse] = (tr, ctrl)
+            how = "fell (" + tr.fall_reason + ")" if tr.fell else f"stood, torso tilt {protocol.final_tilt(plant, tr):.2f} rad"
+            stage(f"{label}: {impulse:.2f} N·s {how}, realtime factor {tr.realtime_factor:.2f}")
+        return runs[impulse][0]
 
-    best, trials = protocol.largest_recovered(recovers)
-    return {"best": best, "trials": trials, "runs": runs}
+    best, trials = protocol.largest_recovered(lambda J: protocol.recovered(plant, trial(J)))
+    best_no_fall, trials_no_fall = protocol.largest_recovered(lambda J: not trial(J).fell)
+    return {"best": best, "trials": trials, "best_no_fall": best_no_fall, "trials_no_fall": trials_no_fall, "runs": runs}
 
 
 def _physics(result: dict[str, Any]) -> dict[str, float]:
@@ -83,6 +98,7 @@ def run(
     top_level: Annotated[str, Choices(("momentum", "torso"), what="top level")] = "momentum",
     momentum_damping: Annotated[float, Range(0.0, 100.0)] = 5.0,
     flywheel: bool = True,
+    upright_tilt: Annotated[float, Range(0.05, 3.14)] = UPRIGHT_TILT,
     standing: Annotated[float, Range(0.1, 60.0)] = 5.0,
     html: bool = True,
 ) -> dict[str, Any]:
@@ -102,11 +118,13 @@ def run(
             angular momentum ("momentum") or the torso orientation ("torso").
         momentum_damping: the momentum task's rate (1/s), both controllers.
         flywheel: the MPC plans on the LIPM plus flywheel (with top_level=momentum), else the LIPM.
+        upright_tilt: a push is recovered when the robot does not fall and its torso ends
+            within this tilt (rad) of standing upright.
         standing: seconds of unpushed standing (MPC + WBC) for the drift.
         html: write the Meshcat replay of the MPC's largest recovered push.
     """
     plant = MujocoPlant("talos")
-    protocol = PushProtocol(step=step, resolution=resolution, max_impulse=max_impulse, observe=observe)
+    protocol = PushProtocol(step=step, resolution=resolution, max_impulse=max_impulse, observe=observe, upright_tilt=upright_tilt)
     kd = None if top_level == "torso" else momentum_damping
     fly = dict(flywheel=True, **FLYWHEEL) if flywheel and kd is not None else {}
 
@@ -141,13 +159,10 @@ def run(
     return _metrics(plant, mpc, base, drift, still.fell, shown, ctrl_mpc.report(), protocol)
 
 
-def _final_tilt(plant: MujocoPlant, result: dict[str, Any]) -> dict[str, float]:
-    """Torso tilt from upright (rad) at the end of every recovered trial: how the push was
-    recovered (standing up again, or folded at the hips)."""
-    robot = plant.robot
-    R0 = robot.frame_placement(plant.q0, "torso_2_link").rotation
-    return {f"{J:g}": float(np.linalg.norm(pin.log3(robot.frame_placement(tr.q[-1], "torso_2_link").rotation @ R0.T)))
-            for J, (tr, _) in sorted(result["runs"].items()) if not tr.fell}  # fmt: skip
+def _final_tilt(plant: MujocoPlant, protocol: PushProtocol, result: dict[str, Any]) -> dict[str, float]:
+    """Torso tilt from upright (rad) at the end of every trial that did not fall: how the
+    push was taken (standing up again, or folded at the hips)."""
+    return {f"{J:g}": protocol.final_tilt(plant, tr) for J, (tr, _) in sorted(result["runs"].items()) if not tr.fell}
 
 
 def _metrics(plant: MujocoPlant, mpc: dict[str, Any], base: dict[str, Any], drift: float, standing_fell: bool, shown: float,
@@ -159,13 +174,18 @@ def _metrics(plant: MujocoPlant, mpc: dict[str, Any], base: dict[str, Any], drif
         "max_impulse_baseline_Ns": base["best"],
         "standing_drift_m": drift,
         "realtime_factor": float(np.median(rtf)),
+        "max_impulse_no_fall_Ns": mpc["best_no_fall"],
+        "max_impulse_baseline_no_fall_Ns": base["best_no_fall"],
+        "upright_tilt_rad": protocol.upright_tilt,
         "standing_fell": standing_fell,
         "trials_mpc": mpc["trials"],
         "trials_baseline": base["trials"],
+        "trials_no_fall_mpc": mpc["trials_no_fall"],
+        "trials_no_fall_baseline": base["trials_no_fall"],
         "falls_mpc": {f"{J:g}": tr.fall_reason for J, (tr, _) in mpc["runs"].items() if tr.fell},
         "falls_baseline": {f"{J:g}": tr.fall_reason for J, (tr, _) in base["runs"].items() if tr.fell},
-        "final_torso_tilt_rad_mpc": _final_tilt(plant, mpc),
-        "final_torso_tilt_rad_baseline": _final_tilt(plant, base),
+        "final_torso_tilt_rad_mpc": _final_tilt(plant, protocol, mpc),
+        "final_torso_tilt_rad_baseline": _final_tilt(plant, protocol, base),
         "physics_mpc": _physics(mpc),
         "physics_baseline": _physics(base),
         "shown_impulse_Ns": shown,
@@ -218,17 +238,18 @@ def _figure(plant: MujocoPlant, protocol: PushProtocol, impulse: float, mpc: dic
     axes[1].set_ylabel("x [m]")
     axes[1].set_title("sagittal: CoM, capture point, CoP; black: polygon edges")
     axes[1].legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.13))
-    for k, ((name, res), color) in enumerate(((("MPC + WBC", mpc), "tab:blue"), (("CoM PD + WBC", base), "tab:red"))):
-        J = np.array([j for j, _ in res["trials"]])
-        ok = np.array([o for _, o in res["trials"]], dtype=bool)
-        y = np.full(len(J), 1.0 - 0.1 * k)
-        axes[2].scatter(J[ok], y[ok], color=color, marker="o", label=f"{name}: recovered (max {res['best']:.1f} N·s)")
-        axes[2].scatter(J[~ok], y[~ok] - 1.0, color=color, marker="x", label=f"{name}: fell")
+    for (name, res), color in ((("MPC + WBC", mpc), "tab:blue"), (("CoM PD + WBC", base), "tab:red")):
+        J = np.array(sorted(res["runs"]))
+        fell = np.array([res["runs"][j][0].fell for j in J], dtype=bool)
+        tilt = np.array([np.nan if f else protocol.final_tilt(plant, res["runs"][j][0]) for j, f in zip(J, fell)])
+        axes[2].plot(J[~fell], tilt[~fell], "o-", color=color, ms=4, label=f"{name}: stood (recovered up to {res['best']:.1f} N·s)")
+        axes[2].plot(J[fell], np.full(fell.sum(), 2.0), "x", color=color, ms=7, label=f"{name}: fell")
         axes[2].axvline(res["best"], color=color, lw=0.8, ls="--")
-    axes[2].set_yticks([-0.05, 0.95], ["fell", "recovered"])
-    axes[2].set_ylim(-0.5, 1.5)
+    axes[2].axhline(protocol.upright_tilt, color="k", lw=0.8, ls=":", label=f"upright: tilt <= {protocol.upright_tilt:g} rad")
+    axes[2].set_ylim(-0.05, 2.15)
     axes[2].set_xlabel("torso impulse [N·s]")
-    axes[2].set_title("recovered vs impulse")
-    axes[2].legend(fontsize=7, loc="center left")
+    axes[2].set_ylabel("torso tilt at the end [rad] (fell: 2)")
+    axes[2].set_title("recovered = stood and upright, vs impulse")
+    axes[2].legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.13))
     fig.tight_layout()
     return fig
