@@ -19,7 +19,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .. import _kernel
-from .segment_recursions import _backward_numpy, _segment_forward_numpy
+from .segment_recursions import _backward_numpy, _posteriors_numpy, _segment_forward_numpy
 
 _C_SOURCE = r"""
 #include <string.h>
@@ -160,6 +160,49 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const do
     return 0;
 }
 
+/* Posterior assembly (segment_forward_backward): for sequence m of length len[m],
+   seg_start = wst Bs, seg_end = ce ends V (eq. 44's segment posteriors); gamma (M, T, K)
+   = cumulative starts minus the ends before t, clipped at 0, normalized per step (0 after the
+   end); init (K) the starts at t = 0; C (K, K) the sums over t of c_t ends_{t-1}(i) Bs_t(j)
+   (times a_ij: the expected transitions). Same order of sums as the numpy code. */
+int occtrl_hsmm_posteriors(int T, int M, int K, const int *len, const double *wst, const double *Bs,
+                           const double *ends, const double *V, const double *c, const double *ce,
+                           double *gamma, double *init, double *C, double *work) {
+    FTZ_ON;
+    double *cs = work, *cz = work + K, *g = cz + K;
+    for (int k = 0; k < K; ++k) init[k] = 0.0;
+    for (int k = 0; k < K * K; ++k) C[k] = 0.0;
+    for (int m = 0; m < M; ++m) {
+        double *go = gamma + (long)m * T * K;
+        for (int k = 0; k < K; ++k) { cs[k] = 0.0; cz[k] = 0.0; }
+        for (int t = 0; t < T; ++t) {
+            const long tm = (long)t * M + m;
+            const double *ws = wst + tm * K, *bs = Bs + tm * K;
+            double tot = 0.0;
+            for (int k = 0; k < K; ++k) {
+                cs[k] += ws[k] * bs[k];
+                const double v = t ? cs[k] - cz[k] : cs[k];
+                g[k] = v > 0.0 ? v : 0.0;
+                tot += g[k];
+            }
+            if (t == 0) for (int k = 0; k < K; ++k) init[k] += ws[k] * bs[k];
+            const double sc = t < len[m] ? 1.0 / (tot > 2.2250738585072014e-308 ? tot : 2.2250738585072014e-308) : 0.0;
+            for (int k = 0; k < K; ++k) go[(long)t * K + k] = g[k] * sc;
+            const double *en = ends + tm * K, *vv = V + tm * K;
+            for (int k = 0; k < K; ++k) cz[k] += ce[tm] * en[k] * vv[k];
+            if (t && c[tm] != 0.0) {
+                const double *ep = ends + ((long)(t - 1) * M + m) * K;
+                for (int i = 0; i < K; ++i) {
+                    const double f = c[tm] * ep[i];
+                    if (f != 0.0) for (int j = 0; j < K; ++j) C[i * K + j] += f * bs[j];
+                }
+            }
+        }
+    }
+    FTZ_OFF;
+    return 0;
+}
+
 /* Flush-to-zero for a block of numpy work (see flush_denormals): returns the old MXCSR. */
 unsigned occtrl_ftz_enter(void) {
 #if defined(__SSE2__)
@@ -191,6 +234,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.occtrl_hsmm_forward.argtypes = [i, i, i, i] + [p] * 11
     lib.occtrl_hsmm_backward.restype = i
     lib.occtrl_hsmm_backward.argtypes = [i, i, i, i] + [p] * 11
+    lib.occtrl_hsmm_posteriors.restype = i
+    lib.occtrl_hsmm_posteriors.argtypes = [i, i, i] + [p] * 11
     lib.occtrl_ftz_enter.restype = ctypes.c_uint
     lib.occtrl_ftz_enter.argtypes = []
     lib.occtrl_ftz_exit.restype = None
@@ -259,6 +304,21 @@ def backward_c(
     return V, Bs, P * R
 
 
+def posteriors_c(
+    lib: ctypes.CDLL, lengths: np.ndarray, wst: np.ndarray, Bs: np.ndarray, ends: np.ndarray, V: np.ndarray, c: np.ndarray, ce: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The posterior assembly of ``segment_forward_backward`` by the C kernel (the numbers of
+    ``_posteriors_numpy`` from ``seg_start = wst Bs``, ``seg_end = ce ends V``,
+    ``cF = c ends_{t-1}``): ``(gamma (M, T, K), init (K,), C (K, K))``."""
+    T, M, K = wst.shape
+    wst, Bs, ends, V, c, ce = (np.ascontiguousarray(x, dtype=float) for x in (wst, Bs, ends, V, c, ce))
+    n = np.ascontiguousarray(lengths, dtype=np.int32)
+    gamma, init, C = np.empty((M, T, K)), np.empty(K), np.empty((K, K))
+    work = np.empty(3 * K)
+    lib.occtrl_hsmm_posteriors(T, M, K, *map(_ptr, (n, wst, Bs, ends, V, c, ce, gamma, init, C, work)))
+    return gamma, init, C
+
+
 def _self_test(lib: ctypes.CDLL) -> bool:
     """Both passes against the numpy loops on a small random batch (sequences of different
     lengths, a sparse pmf): a wrong or stale build fails."""
@@ -276,6 +336,13 @@ def _self_test(lib: ctypes.CDLL) -> bool:
     flags[-1, 0], flags[8, 1], flags[9:, 1] = 1, 1, 0
     wst = rng.uniform(0.0, 1.0, (T, M, K))
     got, ref = backward_c(lib, bt, wst, flags, A, pmf), _backward_numpy(bt, wst, flags, A, pmf)
+    ok = ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
+    lengths = np.array([T, 9])
+    c, ce = rng.uniform(0.5, 2.0, (2, T, M))
+    c[9:, 1] = ce[9:, 1] = 0.0
+    V, Bs = got[:2]
+    ref = _posteriors_numpy(wst * Bs, ce[..., None] * bt * V, c[1:, :, None] * bt[:-1], Bs, np.arange(T)[None] < lengths[:, None])
+    got = posteriors_c(lib, lengths, wst, Bs, bt, V, c, ce)
     return ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
 
 

@@ -97,3 +97,29 @@ def _backward_numpy(
     R = np.zeros((K, D))
     R[:, lo - 1 : hi] = RK[:, 0, :]
     return V, Bs, pmf * R
+
+
+def _posteriors_numpy(
+    seg_start: np.ndarray, seg_end: np.ndarray, cF: np.ndarray, Bs: np.ndarray, valid: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The posterior assembly of :func:`segment_forward_backward` (numpy).
+
+    Args:
+        seg_start, seg_end: p(a segment of k starts / ends at t | X), (T, M, K) (overwritten).
+        cF: the forward end masses times the backward scale, ``c_t ends_{t-1}`` (T - 1, M, K).
+        Bs: backward values of the segment starts (T, M, K).
+        valid: (M, T) True before each sequence's end.
+
+    Returns:
+        ``(gamma (M, T, K), init (K,), C (K, K))``: state posteriors, expected first states
+        and ``sum_t c_t ends_{t-1}(i) Bs_t(j)`` (times ``a_ij``: the expected transitions).
+    """
+    T, M, K = seg_start.shape
+    init = seg_start[0].sum(0)  # expected first states
+    gamma = np.cumsum(seg_start, axis=0, out=seg_start)  # segments started by t ...
+    gamma[1:] -= np.cumsum(seg_end, axis=0, out=seg_end)[:-1]  # ... minus those ended before t
+    np.maximum(gamma, 0.0, out=gamma)
+    total = gamma.reshape(-1, K) @ np.ones(K)
+    gamma *= np.where(valid.T.reshape(-1), 1.0 / np.maximum(total, np.finfo(float).tiny), 0.0).reshape(T, M, 1)
+    gamma = np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
+    return gamma, init, cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K)

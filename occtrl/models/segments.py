@@ -19,7 +19,7 @@ import numpy as np
 
 from . import _hsmm_kernel
 from .gaussian import logsumexp, max_last
-from .segment_recursions import _backward_numpy, _segment_forward_numpy
+from .segment_recursions import _backward_numpy, _posteriors_numpy, _segment_forward_numpy
 
 #: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
 EMISSION_FLOOR = 600.0
@@ -167,19 +167,16 @@ def _segment_forward_backward(
         V, Bs, dur = _backward_numpy(btb, wst, flags, transmat, pmf)
     # p(segment starts at t in state k | X), p(segment ends at t in state k | X), and
     # p(segment of i ends at t - 1, segment of k starts at t | X) = c_t F_{t-1}(i) a_ik Bs_t(k)
-    if in_range:
-        seg_start, seg_end, cF = wst * Bs, ce[..., None] * ends * V, c[1:, :, None] * ends[:-1]
+    if in_range and lib is not None:
+        gamma, init, C = _hsmm_kernel.posteriors_c(lib, lengths, wst, Bs, ends, V, c, ce)
     else:
-        seg_start, seg_end = _log_product(logc, starts, Bs), _log_product(lce, ends, V)
-        cF = _log_product(logc[1:], ends[:-1])
-    init = seg_start[0].sum(0)  # expected first states
-    gamma = np.cumsum(seg_start, axis=0, out=seg_start)  # segments started by t ...
-    gamma[1:] -= np.cumsum(seg_end, axis=0, out=seg_end)[:-1]  # ... minus those ended before t
-    np.maximum(gamma, 0.0, out=gamma)
-    total = gamma.reshape(-1, K) @ np.ones(K)
-    gamma *= np.where(valid.T.reshape(-1), 1.0 / np.maximum(total, _TINY), 0.0).reshape(T, M, 1)
-    gamma = np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
-    trans = transmat * (cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K))
+        if in_range:
+            seg_start, seg_end, cF = wst * Bs, ce[..., None] * ends * V, c[1:, :, None] * ends[:-1]
+        else:
+            seg_start, seg_end = _log_product(logc, starts, Bs), _log_product(lce, ends, V)
+            cF = _log_product(logc[1:], ends[:-1])
+        gamma, init, C = _posteriors_numpy(seg_start, seg_end, cF, Bs, valid)
+    trans = transmat * C
     return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
 
 
