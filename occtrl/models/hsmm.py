@@ -123,7 +123,8 @@ class HSMM(MarkovModel):
     def duration_pmf_(self) -> np.ndarray:
         """``p_k(d)`` for d = 1..max_duration_, shape (K, max_duration_)."""
         self._check_fitted_or_fitting()
-        return duration_pmf(self.duration, self.duration_mean_, self.duration_var_, self.max_duration_)
+        tail = 1.0 - CAP_QUANTILE if self.max_duration is None else 0.0  # the data rule: per-state caps
+        return duration_pmf(self.duration, self.duration_mean_, self.duration_var_, self.max_duration_, tail)
 
     @property
     def expected_durations_(self) -> np.ndarray:

@@ -25,10 +25,9 @@ from .segment_recursions import _backward_numpy, _posteriors_numpy, _segment_for
 EMISSION_FLOOR = 600.0
 #: Duration probabilities below this fraction of a state's most likely duration are set to 0.
 PMF_CUTOFF = 1e-16
-_TINY = np.finfo(float).tiny
 
 
-def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int) -> np.ndarray:
+def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int, tail: float = 0.0) -> np.ndarray:
     """Discretized duration distributions ``p_k(d)``, d = 1..max_duration, shape (K, D).
 
     Args:
@@ -36,6 +35,9 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
             ``var`` of ``log d``).
         mean, var: shape (K,).
         max_duration: D, the cap.
+        tail: per-state truncation (probability, < 0.5): the durations of each row's lower
+            and upper tails holding less than ``tail`` of its mass are set to 0 (each state's
+            own cap, removing at most ``2 tail`` of its mass; 0 keeps ``1..D``).
 
     Returns:
         rows summing to one (normalized over the cap in the log domain: no NaN even when the
@@ -51,7 +53,13 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
     # durations below PMF_CUTOFF of a state's most likely one are impossible: exact zeros
     # let the forward-backward windows span only the support of the pmfs
     p[p < PMF_CUTOFF * p.max(1, keepdims=True)] = 0.0
-    return p / p.sum(1, keepdims=True)
+    p /= p.sum(1, keepdims=True)
+    if tail > 0.0:
+        # the recursions cost each state its support: cut each row's own negligible tails
+        # (the entry where the cumulative mass reaches `tail` stays, so no row empties)
+        p[(np.cumsum(p, axis=1) < tail) | (np.cumsum(p[:, ::-1], axis=1)[:, ::-1] < tail)] = 0.0
+        p /= p.sum(1, keepdims=True)
+    return p
 
 
 def scaled_likelihoods(log_b: np.ndarray) -> np.ndarray:
