@@ -199,6 +199,38 @@ def test_duration_pmf_normalized_without_nan():
     np.testing.assert_allclose(g @ np.arange(1, 41), 10.0, rtol=1e-6)
 
 
+def test_per_state_caps_cut_each_tail_below_the_quantile():
+    """duration_pmf(tail=q): per state, exactly the durations whose lower or upper tail mass
+    (from the full pmf) stays below q are removed, each state at its own place."""
+    mean, var = np.log([6.0, 20.0]), np.array([0.3, 0.05])
+    full = duration_pmf("lognormal", mean, var, 60)
+    cut = duration_pmf("lognormal", mean, var, 60, tail=1e-3)
+    below = np.cumsum(full, 1) < 1e-3
+    above = np.cumsum(full[:, ::-1], 1)[:, ::-1] < 1e-3
+    np.testing.assert_array_equal(cut == 0, (full == 0) | below | above)
+    removed = 1.0 - np.where(cut > 0, full, 0.0).sum(1)
+    assert np.all(removed < 2e-3) and np.all(removed > 0)
+    np.testing.assert_allclose(cut[cut > 0], (full / (1.0 - removed)[:, None])[cut > 0], rtol=1e-12)
+    hi = 60 - np.argmax(cut[:, ::-1] > 0, axis=1)
+    assert hi[0] != hi[1]  # each state its own cap
+
+
+def test_per_state_caps_recursion_equals_enumeration():
+    """The recursion with per-state truncated pmfs (different supports per state, as the
+    data cap rule makes them) against brute force over every state path."""
+    pi, A, _ = _random_hsmm(4)
+    pmf = duration_pmf("gaussian", np.array([2.0, 4.0, 3.0]), np.array([0.6, 1.5, 0.4]), 7, tail=0.02)
+    assert len({tuple(np.flatnonzero(r)) for r in pmf}) == 3
+    log_b = 2.0 * np.random.default_rng(5).standard_normal((1, 8, 3))
+    ref = _enumerate(log_b[0], pi, A, pmf)
+    kept = log_b.copy()
+    ll, gamma, trans, init, dur = segment_forward_backward(log_b, np.array([8]), pi, A, pmf)
+    np.testing.assert_array_equal(log_b, kept)  # one sequence: the caller's array untouched
+    np.testing.assert_allclose(ll[0], ref[0], rtol=1e-12)
+    for got, want in zip((gamma[0], trans, init, dur), ref[1:]):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+
+
 def test_cap_warning_and_bad_input():
     true = _known_hsmm()
     seqs = [true.sample(90, random_state=s)[0] for s in range(3)]

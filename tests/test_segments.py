@@ -85,9 +85,10 @@ def _hsmm_data(seed=0):
 
 def test_data_cap_is_a_high_quantile_and_changes_the_fit_by_less_than_1e_6():
     """The rule: the 1 - 1e-6 quantile of the broadest state's current duration
-    distribution. The fitted model matches the one with the full cap (the longest
-    sequence: no duration is excluded): log-likelihoods within 1e-6 nat per segment,
-    parameters within 1e-6 relative, mean durations within 1e-3 step."""
+    distribution, and each state's own pmf cut where either tail holds less than 1e-6.
+    The fitted model matches the one with the full cap (the longest sequence: no duration
+    is excluded): log-likelihoods within 2e-6 nat per segment, parameters within 1e-6
+    relative, mean durations within 1e-3 step."""
     seqs = _hsmm_data()
     T_max = max(len(s) for s in seqs)
     with warnings.catch_warnings():
@@ -97,8 +98,8 @@ def test_data_cap_is_a_high_quantile_and_changes_the_fit_by_less_than_1e_6():
     assert rule.max_duration_ < T_max
     q = np.exp(rule.duration_mean_ + 4.753424 * np.sqrt(rule.duration_var_))  # ndtri(1 - 1e-6)
     assert rule.max_duration_ == int(np.ceil(q.max()))
-    # each of the 24 segments loses at most 1e-6 of its duration probability to the cap
-    np.testing.assert_allclose(rule.log_likelihood_history_, full.log_likelihood_history_, rtol=0, atol=24 * 1e-6)
+    # each of the 24 segments loses at most 2e-6 of its duration probability (1e-6 per tail)
+    np.testing.assert_allclose(rule.log_likelihood_history_, full.log_likelihood_history_, rtol=0, atol=24 * 2e-6)
     np.testing.assert_allclose(rule.means_, full.means_, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(rule.duration_mean_, full.duration_mean_, rtol=1e-6)
     # the mean of the truncated pmf moves by (tail mass 1e-6) x (tail distance ~100 steps)

@@ -25,7 +25,8 @@ __all__ = ["EMISSION_FLOOR", "PMF_CUTOFF", "HSMM", "duration_pmf", "scaled_likel
 
 DURATIONS = ("gaussian", "lognormal")
 #: ``max_duration=None``: durations are capped at this quantile of the broadest state's
-#: duration distribution, chosen again before every E-step (see :meth:`HSMM.duration_cap`).
+#: duration distribution, chosen again before every E-step (see :meth:`HSMM.duration_cap`);
+#: each state's own tails below ``1 - CAP_QUANTILE`` are cut too (per-state caps).
 CAP_QUANTILE = 1.0 - 1e-6
 CAP_Z = float(ndtri(CAP_QUANTILE))
 
@@ -39,9 +40,12 @@ class HSMM(MarkovModel):
         max_duration: cap D of the durations, in steps. None (default): chosen from the
             data and the fitted durations, before every E-step, as the (1 - 1e-6)-quantile
             of the broadest state's duration distribution (at most the longest sequence;
-            :meth:`duration_cap`), so the cap removes at most 1e-6 of any state's mass while
-            the recursion only spans durations the data make possible. The cost of an
-            E-step is linear in each state's duration support.
+            :meth:`duration_cap`), and each state's pmf is cut further to its own support:
+            the durations in either tail holding less than 1e-6 of its mass are dropped
+            (``duration_pmf(..., tail=1e-6)``). At most 2e-6 of any state's mass is removed
+            (a log-likelihood change of at most ~2e-6 nat per segment) while the recursion
+            only spans durations the data make possible. The cost of an E-step is linear in
+            each state's duration support. An integer cap keeps the whole of ``1..D``.
         covariance_type: emission covariance type (Fig. 5).
         topology: "left-right" (default: segments in order, the usual model of a discrete
             movement; training sequences end in the last state, which is held when

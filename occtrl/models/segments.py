@@ -76,7 +76,7 @@ def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
     """(M, T, K) log-likelihoods -> time-major emissions scaled to max 1, offsets, validity."""
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]
-    lb = np.ascontiguousarray(np.swapaxes(log_b, 0, 1))  # (T, M, K), a copy
+    lb = np.swapaxes(log_b, 0, 1).copy()  # (T, M, K), always a copy (M = 1: already contiguous)
     off = max_last(lb)
     lb -= off[..., None]
     np.maximum(lb, -EMISSION_FLOOR, out=lb)
