@@ -37,27 +37,34 @@ _C_SOURCE = r"""
 
 /* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; logz: (T, M);
    A: (K, K) row-major; pmf: (K, D); lo, hi: 1-based support of each state's pmf.
-   work: K * (T + D) + 4 K doubles. Returns 0. */
+   work: K * (T + D) + 6 K doubles. Returns 0.
+   Lazy scaling: every entry of state k's window is multiplied by the same f_k(t) = b_k(t) / z_t
+   at every step, so the window is stored divided by their running product sc[k]
+   (true value = stored * sc[k]); a step then only adds the new segments (c / sc) p(d), over
+   the pmf's support, instead of also rescaling every ongoing segment. The product is folded
+   into the stored values (the plain step: (w sc) f) whenever it would leave [1e-100, 1e100]. */
+#define SC_LO 1e-100
+#define SC_HI 1e100
 int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const double *pi, const double *A,
                         const double *pmf, const int *lo, const int *hi, double *ends, double *starts,
                         double *filt, double *logz, double *work) {
     FTZ_ON;
     const int W = T + D;
-    double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K;
-    int *s_lo = (int *)(q + K), *s_hi = s_lo + K; /* first and last step a segment of k started */
+    double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K, *sc = q + K, *F = sc + K;
+    int *s_lo = (int *)(F + K), *s_hi = s_lo + K; /* first and last step a segment of k started */
     for (int m = 0; m < M; ++m) {
         memset(Wn, 0, sizeof(double) * K * W);
-        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; s_lo[k] = T; s_hi[k] = -1; }
+        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; F[k] = 0.0; sc[k] = 1.0; s_lo[k] = T; s_hi[k] = -1; }
         for (int t = 0; t < T; ++t) {
             const double *b = bt + ((long)t * M + m) * K;
             if (t) {
                 for (int j = 0; j < K; ++j) {
                     double s = 0.0;
-                    for (int i = 0; i < K; ++i) s += A[i * K + j] * Wn[i * W + t - 1];
+                    for (int i = 0; i < K; ++i) s += A[i * K + j] * F[i];
                     st[j] = s;
                 }
                 for (int k = 0; k < K; ++k) {
-                    double r = g[k] - Wn[k * W + t - 1];
+                    double r = g[k] - F[k];
                     q[k] = (r > 0.0 ? r : 0.0) + st[k];
                 }
             } else {
@@ -72,7 +79,7 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
             for (int k = 0; k < K; ++k) {
                 /* new segments of k starting at t end at t + d - 1 (d in [lo, hi]); then every
                    ongoing segment of k (ending in [t, t + hi)) takes the emission of step t.
-                   Only entries some start can have reached are touched: segments of k started
+                   Only entries some start can have reached are live: segments of k started
                    in [s_lo, s_hi] end in [s_lo + lo - 1, s_hi + hi - 1]; the rest are zeros (a
                    left-right state is live only part of the time). */
                 double *restrict w = Wn + k * W + t;
@@ -80,18 +87,28 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
                 const double c = st[k], f = b[k] / z;
                 const int l = lo[k] - 1, h = hi[k];
                 if (c != 0.0) { if (s_lo[k] > t) s_lo[k] = t; s_hi[k] = t; }
-                if (s_hi[k] < 0) continue;
+                if (s_hi[k] < 0) { F[k] = 0.0; continue; }
                 int e0 = s_lo[k] + l - t, e1 = s_hi[k] + h - t; /* [e0, e1) relative to t */
                 if (e0 < 0) e0 = 0;
                 if (e1 > h) e1 = h;
-                if (c != 0.0) {
-                    for (int e = e0; e < l && e < e1; ++e) w[e] *= f;
-                    for (int e = l; e < h; ++e) w[e] = (w[e] + c * p[e]) * f;
-                } else {
-                    for (int e = e0; e < e1; ++e) w[e] *= f;
+                double a = c / sc[k];
+                if (c != 0.0 && !(a > SC_LO && a < SC_HI)) { /* fold first: a stays representable */
+                    for (int e = e0; e < e1; ++e) w[e] *= sc[k];
+                    sc[k] = 1.0;
+                    a = c;
                 }
+                if (c != 0.0) for (int e = l; e < h; ++e) w[e] += a * p[e];
+                const double ns = sc[k] * f;
+                if (ns > SC_LO && ns < SC_HI) {
+                    sc[k] = ns;
+                } else {
+                    const double s0 = sc[k];
+                    for (int e = e0; e < e1; ++e) w[e] = (w[e] * s0) * f;
+                    sc[k] = 1.0;
+                }
+                F[k] = w[0] * sc[k];
             }
-            for (int k = 0; k < K; ++k) ends[((long)t * M + m) * K + k] = Wn[k * W + t];
+            for (int k = 0; k < K; ++k) ends[((long)t * M + m) * K + k] = F[k];
         }
     }
     FTZ_OFF;
@@ -282,7 +299,7 @@ def forward_c(lib: ctypes.CDLL, bt: np.ndarray, startprob: np.ndarray, transmat:
     lo, hi = support(P)
     ends, starts, filt = (np.empty((T, M, K)) for _ in range(3))
     logz = np.empty((T, M))
-    work = np.empty(K * (T + D) + 4 * K)
+    work = np.empty(K * (T + D) + 6 * K)
     lib.occtrl_hsmm_forward(T, M, K, D, *map(_ptr, (bt, pi, A, P, lo, hi, ends, starts, filt, logz, work)))
     return ends, starts, filt, logz
 
