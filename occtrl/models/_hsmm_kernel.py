@@ -91,19 +91,18 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
                 int e0 = s_lo[k] + l - t, e1 = s_hi[k] + h - t; /* [e0, e1) relative to t */
                 if (e0 < 0) e0 = 0;
                 if (e1 > h) e1 = h;
-                double a = c / sc[k];
-                if (c != 0.0 && !(a > SC_LO && a < SC_HI)) { /* fold first: a stays representable */
-                    for (int e = e0; e < e1; ++e) w[e] *= sc[k];
-                    sc[k] = 1.0;
-                    a = c;
-                }
-                if (c != 0.0) for (int e = l; e < h; ++e) w[e] += a * p[e];
-                const double ns = sc[k] * f;
-                if (ns > SC_LO && ns < SC_HI) {
+                const double ns = sc[k] * f, a = c / sc[k];
+                if (ns > SC_LO && ns < SC_HI && a < SC_HI) { /* lazy step: add the new segments */
+                    if (c != 0.0) for (int e = l; e < h; ++e) w[e] += a * p[e];
                     sc[k] = ns;
-                } else {
+                } else { /* fold: the plain step on the true values, (w sc + c p) f */
                     const double s0 = sc[k];
-                    for (int e = e0; e < e1; ++e) w[e] = (w[e] * s0) * f;
+                    if (c != 0.0) {
+                        for (int e = e0; e < l && e < e1; ++e) w[e] = (w[e] * s0) * f;
+                        for (int e = l; e < h; ++e) w[e] = (w[e] * s0 + c * p[e]) * f;
+                    } else {
+                        for (int e = e0; e < e1; ++e) w[e] = (w[e] * s0) * f;
+                    }
                     sc[k] = 1.0;
                 }
                 F[k] = w[0] * sc[k];
