@@ -161,6 +161,11 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const do
                 const double s = (s0 + s1) + (s2 + s3);
                 bs[k] = s;
                 Bs[tm * K + k] = s;
+                /* drop the far end of the live range where it has underflowed to 0 (or left
+                   the window for good): zeros stay zeros, so the sums are unchanged */
+                int nh = n_hi[k] < t + hi[k] - 1 ? n_hi[k] : t + hi[k] - 1;
+                while (nh >= t && U[k * W + nh] == 0.0) --nh;
+                if (nh < t) { n_lo[k] = T; n_hi[k] = -1; } else n_hi[k] = nh;
             }
             if (t) {
                 const int fl = flags[(long)(t - 1) * M + m];
