@@ -8,7 +8,8 @@
    K in {3, 6, 10}, data 5 x 200 (resampled), 5 x 1000 and 20 x 1000 (demos of Snake,
    Sshape and Angle), dimensions 2 (``x``) and 6 (``[x, dx, ddx]``). Goal: ratio <= 0.8.
 2. HSMM EM (explicit durations, lognormal, left-right), K = 6, 50 iterations on LASA Snake
-   (5 x 1000 samples) vs our HMM EM on the same data. Goal: ratio <= 3.
+   (5 x 1000 samples) vs our HMM EM on the same data (goal: ratio <= 3), then Snake with
+   K = 3 and 10, and Sshape and Angle with K = 6.
 3. The data-chosen duration cap (``max_duration=None``) against the full cap (the longest
    sequence, 1000 steps): time and the difference of the fitted models.
 4. HSMM cost against T: one E-step on Snake resampled to T samples per demo (durations grow
@@ -20,7 +21,7 @@ time of this process (``time.process_time``; BLAS runs on one thread, so it equa
 time of an idle machine and is steadier than it on a shared one), or wall time with
 ``--wall``.
 
-Usage: ``PYTHONPATH=. python scripts/bench_hmm.py [--repeat N] [--n-iter N] [--quick] [--wall]``
+Usage: ``PYTHONPATH=. python scripts/bench_hmm.py [--repeat N] [--n-iter N] [--quick] [--wall] [--hsmm]``
 """
 
 from __future__ import annotations
@@ -105,11 +106,20 @@ def hsmm_fit(seqs: list[np.ndarray], K: int, n_iter: int, max_duration: int | No
         return HSMM(K, duration="lognormal", max_duration=max_duration, max_iter=n_iter, tol=0.0).fit(seqs)
 
 
-def hsmm_vs_hmm(repeat: int, K: int = 6, n_iter: int = 50) -> tuple[tuple, HSMM, list[np.ndarray]]:
-    seqs = oc.data.lasa("Snake")[:5].features(order=1)
+HSMM_CASES = (("Snake", 6), ("Snake", 3), ("Snake", 10), ("Sshape", 6), ("Angle", 6))  # the issue's case first
+
+
+def hsmm_vs_hmm(repeat: int, shape: str = "Snake", K: int = 6, n_iter: int = 50) -> tuple[tuple, HSMM, list[np.ndarray]]:
+    seqs = oc.data.lasa(shape)[:5].features(order=1)
     h = hsmm_fit(seqs, K, n_iter)
-    t_hsmm, t_hmm = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), lambda: HMM(K, max_iter=n_iter, tol=0.0).fit(seqs), repeat=repeat, clock=CLOCK)
-    row = (f"HSMM EM Snake K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_hmm,
+
+    def hmm() -> HMM:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return HMM(K, max_iter=n_iter, tol=0.0).fit(seqs)
+
+    t_hsmm, t_hmm = _bench.interleaved(lambda: hsmm_fit(seqs, K, n_iter), hmm, repeat=repeat, clock=CLOCK)
+    row = (f"HSMM EM {shape} K={K} lognormal, {n_iter} it (vs our HMM)", t_hsmm, t_hmm,
            f"cap {h.max_duration_} (data rule), log-lik {h.log_likelihood_history_[-1]:.2f}")  # fmt: skip
     return row, h, seqs
 
@@ -149,16 +159,21 @@ def main() -> None:
     ap.add_argument("--n-iter", type=int, default=50, help="EM iterations of the HMM grid")
     ap.add_argument("--quick", action="store_true", help="a corner of the HMM grid, the HSMM vs HMM row only")
     ap.add_argument("--wall", action="store_true", help="wall time instead of this process's CPU time")
+    ap.add_argument("--hsmm", action="store_true", help="only the HSMM tables (every case of HSMM_CASES, the cap rule)")
     args = ap.parse_args()
     global CLOCK
     CLOCK = time.perf_counter if args.wall else time.process_time
     clock = "wall time" if args.wall else "CPU time"
-    rows = hmm_grid(args.repeat, args.n_iter, args.quick)
-    _bench.table(rows, f"HMM EM vs hmmlearn (scaling), LASA, same init, {args.n_iter} it, {clock}, BLAS 1 thread")
-    summary(rows)
-    row, h, seqs = hsmm_vs_hmm(args.repeat)
-    rows = [row] + ([] if args.quick else [cap_rule(h, seqs, args.repeat)])
-    _bench.table(rows, f"HSMM EM vs our HMM EM (LASA Snake, 5 x 1000 samples), {clock}, BLAS 1 thread")
+    if not args.hsmm:
+        rows = hmm_grid(args.repeat, args.n_iter, args.quick)
+        _bench.table(rows, f"HMM EM vs hmmlearn (scaling), LASA, same init, {args.n_iter} it, {clock}, BLAS 1 thread")
+        summary(rows)
+    cases = HSMM_CASES[:1] if args.quick else HSMM_CASES
+    results = [hsmm_vs_hmm(args.repeat, shape, K) for shape, K in cases]
+    rows = [r[0] for r in results] + ([] if args.quick else [cap_rule(results[0][1], results[0][2], args.repeat)])
+    _bench.table(rows, f"HSMM EM vs our HMM EM (LASA, 5 x 1000 samples of [x, dx]), {clock}, BLAS 1 thread")
+    if args.hsmm:
+        return
     if not args.quick:
         _bench.table(cost_vs_T([100, 300, 1000, 3000, 10000], args.repeat), f"Cost against T: one E-step, HSMM (ours) vs HMM (ours), {clock}")
 

@@ -116,6 +116,30 @@ def test_data_cap_is_a_high_quantile_and_changes_the_fit_by_less_than_1e_6():
     np.testing.assert_allclose(rule.transmat_, full.transmat_, atol=1e-9)
 
 
+def test_data_cap_on_lasa_snake_matches_the_full_cap():
+    """The issue's case (LASA Snake, 5 x 1000 samples of [x, dx], K = 6, lognormal, 50
+    iterations): the data rule (global cap and per-state tails, below 1/3 of the full
+    support) fits the model the full cap (1000 steps) fits. Tolerances: log-likelihood
+    within 2e-6 nat per segment (30 segments; measured 5.1e-5), means within 1e-9 of the
+    data range (measured 2e-13), duration parameters within 1e-8 relative (measured 1e-13),
+    mean durations of the truncated pmfs within 1e-3 step (measured 1.6e-4)."""
+    import occtrl as oc
+
+    seqs = oc.data.lasa("Snake")[:5].features(order=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rule = HSMM(6, duration="lognormal", max_iter=50, tol=0.0).fit(seqs)
+        full = HSMM(6, duration="lognormal", max_duration=1000, max_iter=50, tol=0.0).fit(seqs)
+    lo, hi = _hsmm_kernel.support(rule.duration_pmf_)
+    assert (hi - lo + 1).sum() < 6 * 1000 / 3  # the recursion's cost: the per-state supports
+    np.testing.assert_allclose(rule.log_likelihood_history_, full.log_likelihood_history_, rtol=0, atol=30 * 2e-6)
+    extent = np.ptp(np.vstack(seqs), axis=0)
+    np.testing.assert_array_less(np.abs(rule.means_ - full.means_) / extent, 1e-9)
+    np.testing.assert_allclose(rule.duration_mean_, full.duration_mean_, rtol=1e-8)
+    np.testing.assert_allclose(rule.duration_var_, full.duration_var_, rtol=1e-8)
+    np.testing.assert_allclose(rule.expected_durations_, full.expected_durations_, rtol=0, atol=1e-3)
+
+
 def test_gaussian_cap_rule():
     seqs = _hsmm_data(1)
     with warnings.catch_warnings():
