@@ -114,10 +114,12 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
     return 0;
 }
 
-/* Backward pass (segment_forward_backward). btb, wst, V, Bs: (T, M, K); flags: (T, M),
-   1 where the sequence ends at t, 2 where it goes on after t, 0 after its end;
+/* Backward pass (segment_forward_backward). bt, S, V, Bs: (T, M, K); ys, cw, flags: (T, M);
+   the emissions are btb = bt ys, the start weights wst = cw S (the products numpy forms);
+   flags: 1 where the sequence ends at t, 2 where it goes on after t, 0 after its end;
    R: (K, D) accumulated (callers zero it). work: K * (T + D) + 3 K doubles. */
-int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const double *wst, const int *flags,
+int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, const double *ys, const double *cw,
+                         const double *S, const int *flags,
                          const double *A, const double *pmf, const int *lo, const int *hi, double *V,
                          double *Bs, double *R, double *work) {
     FTZ_ON;
@@ -141,7 +143,7 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const do
                 double *restrict u = U + k * W + t;
                 double *restrict r = R + (long)k * D;
                 const double *restrict p = pmf + (long)k * D;
-                const double f = btb[tm * K + k], c = wst[tm * K + k];
+                const double f = bt[tm * K + k] * ys[tm], c = cw[tm] * S[tm * K + k];
                 const int l = lo[k] - 1;
                 /* only entries between the first and last non-zero end value can be non-zero */
                 int e0 = n_lo[k] - t, h = n_hi[k] - t + 1;
@@ -182,11 +184,11 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const do
 }
 
 /* Posterior assembly (segment_forward_backward): for sequence m of length len[m],
-   seg_start = wst Bs, seg_end = ce ends V (eq. 44's segment posteriors); gamma (M, T, K)
+   seg_start = (c starts) Bs, seg_end = ce ends V (eq. 44's segment posteriors); gamma (M, T, K)
    = cumulative starts minus the ends before t, clipped at 0, normalized per step (0 after the
    end); init (K) the starts at t = 0; C (K, K) the sums over t of c_t ends_{t-1}(i) Bs_t(j)
    (times a_ij: the expected transitions). Same order of sums as the numpy code. */
-int occtrl_hsmm_posteriors(int T, int M, int K, const int *len, const double *wst, const double *Bs,
+int occtrl_hsmm_posteriors(int T, int M, int K, const int *len, const double *starts, const double *Bs,
                            const double *ends, const double *V, const double *c, const double *ce,
                            double *gamma, double *init, double *C, double *work) {
     FTZ_ON;
@@ -198,15 +200,15 @@ int occtrl_hsmm_posteriors(int T, int M, int K, const int *len, const double *ws
         for (int k = 0; k < K; ++k) { cs[k] = 0.0; cz[k] = 0.0; }
         for (int t = 0; t < T; ++t) {
             const long tm = (long)t * M + m;
-            const double *ws = wst + tm * K, *bs = Bs + tm * K;
+            const double *sw = starts + tm * K, *bs = Bs + tm * K;
             double tot = 0.0;
             for (int k = 0; k < K; ++k) {
-                cs[k] += ws[k] * bs[k];
+                cs[k] += (c[tm] * sw[k]) * bs[k];
                 const double v = t ? cs[k] - cz[k] : cs[k];
                 g[k] = v > 0.0 ? v : 0.0;
                 tot += g[k];
             }
-            if (t == 0) for (int k = 0; k < K; ++k) init[k] += ws[k] * bs[k];
+            if (t == 0) for (int k = 0; k < K; ++k) init[k] += (c[tm] * sw[k]) * bs[k];
             const double sc = t < len[m] ? 1.0 / (tot > 2.2250738585072014e-308 ? tot : 2.2250738585072014e-308) : 0.0;
             for (int k = 0; k < K; ++k) go[(long)t * K + k] = g[k] * sc;
             const double *en = ends + tm * K, *vv = V + tm * K;
@@ -254,7 +256,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.occtrl_hsmm_forward.restype = i
     lib.occtrl_hsmm_forward.argtypes = [i, i, i, i] + [p] * 11
     lib.occtrl_hsmm_backward.restype = i
-    lib.occtrl_hsmm_backward.argtypes = [i, i, i, i] + [p] * 11
+    lib.occtrl_hsmm_backward.argtypes = [i, i, i, i] + [p] * 13
     lib.occtrl_hsmm_posteriors.restype = i
     lib.occtrl_hsmm_posteriors.argtypes = [i, i, i] + [p] * 11
     lib.occtrl_ftz_enter.restype = ctypes.c_uint
@@ -309,34 +311,36 @@ def forward_c(lib: ctypes.CDLL, bt: np.ndarray, startprob: np.ndarray, transmat:
 
 
 def backward_c(
-    lib: ctypes.CDLL, btb: np.ndarray, wst: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+    lib: ctypes.CDLL, bt: np.ndarray, ys: np.ndarray, cw: np.ndarray, S: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The backward loop of ``segment_forward_backward`` by the C kernel: ``(V, Bs, dur)``
-    with ``dur`` (K, D) the expected segment counts per state and duration."""
-    T, M, K = btb.shape
+    with ``dur`` (K, D) the expected segment counts per state and duration; the arguments
+    of ``_backward_numpy`` are ``btb = bt ys[..., None]``, ``wst = cw[..., None] S``
+    (formed in the loop: no (T, M, K) temporaries)."""
+    T, M, K = bt.shape
     D = pmf.shape[1]
-    btb, wst, A, P = (np.ascontiguousarray(x, dtype=float) for x in (btb, wst, transmat, pmf))
+    bt, ys, cw, S, A, P = (np.ascontiguousarray(x, dtype=float) for x in (bt, ys, cw, S, transmat, pmf))
     flags = np.ascontiguousarray(flags, dtype=np.int32)
     lo, hi = support(P)
     V, Bs = np.empty((T, M, K)), np.empty((T, M, K))
     R = np.zeros((K, D))
     work = np.empty(K * (T + D) + 3 * K)
-    lib.occtrl_hsmm_backward(T, M, K, D, *map(_ptr, (btb, wst, flags, A, P, lo, hi, V, Bs, R, work)))
+    lib.occtrl_hsmm_backward(T, M, K, D, *map(_ptr, (bt, ys, cw, S, flags, A, P, lo, hi, V, Bs, R, work)))
     return V, Bs, P * R
 
 
 def posteriors_c(
-    lib: ctypes.CDLL, lengths: np.ndarray, wst: np.ndarray, Bs: np.ndarray, ends: np.ndarray, V: np.ndarray, c: np.ndarray, ce: np.ndarray
+    lib: ctypes.CDLL, lengths: np.ndarray, starts: np.ndarray, Bs: np.ndarray, ends: np.ndarray, V: np.ndarray, c: np.ndarray, ce: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The posterior assembly of ``segment_forward_backward`` by the C kernel (the numbers of
-    ``_posteriors_numpy`` from ``seg_start = wst Bs``, ``seg_end = ce ends V``,
+    ``_posteriors_numpy`` from ``seg_start = (c starts) Bs``, ``seg_end = ce ends V``,
     ``cF = c ends_{t-1}``): ``(gamma (M, T, K), init (K,), C (K, K))``."""
-    T, M, K = wst.shape
-    wst, Bs, ends, V, c, ce = (np.ascontiguousarray(x, dtype=float) for x in (wst, Bs, ends, V, c, ce))
+    T, M, K = starts.shape
+    starts, Bs, ends, V, c, ce = (np.ascontiguousarray(x, dtype=float) for x in (starts, Bs, ends, V, c, ce))
     n = np.ascontiguousarray(lengths, dtype=np.int32)
     gamma, init, C = np.empty((M, T, K)), np.empty(K), np.empty((K, K))
     work = np.empty(3 * K)
-    lib.occtrl_hsmm_posteriors(T, M, K, *map(_ptr, (n, wst, Bs, ends, V, c, ce, gamma, init, C, work)))
+    lib.occtrl_hsmm_posteriors(T, M, K, *map(_ptr, (n, starts, Bs, ends, V, c, ce, gamma, init, C, work)))
     return gamma, init, C
 
 
@@ -355,15 +359,16 @@ def _self_test(lib: ctypes.CDLL) -> bool:
     ok = all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(forward_c(lib, bt, pi, A, pmf), _segment_forward_numpy(bt, pi, A, pmf)))
     flags = np.full((T, M), 2, dtype=np.int32)
     flags[-1, 0], flags[8, 1], flags[9:, 1] = 1, 1, 0
-    wst = rng.uniform(0.0, 1.0, (T, M, K))
-    got, ref = backward_c(lib, bt, wst, flags, A, pmf), _backward_numpy(bt, wst, flags, A, pmf)
+    S, ys, cw = rng.uniform(0.0, 1.0, (T, M, K)), rng.uniform(0.5, 2.0, (T, M)), rng.uniform(0.5, 2.0, (T, M))
+    got = backward_c(lib, bt, ys, cw, S, flags, A, pmf)
+    ref = _backward_numpy(bt * ys[..., None], cw[..., None] * S, flags, A, pmf)
     ok = ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
     lengths = np.array([T, 9])
     c, ce = rng.uniform(0.5, 2.0, (2, T, M))
     c[9:, 1] = ce[9:, 1] = 0.0
     V, Bs = got[:2]
-    ref = _posteriors_numpy(wst * Bs, ce[..., None] * bt * V, c[1:, :, None] * bt[:-1], Bs, np.arange(T)[None] < lengths[:, None])
-    got = posteriors_c(lib, lengths, wst, Bs, bt, V, c, ce)
+    ref = _posteriors_numpy(c[..., None] * S * Bs, ce[..., None] * bt * V, c[1:, :, None] * bt[:-1], Bs, np.arange(T)[None] < lengths[:, None])
+    got = posteriors_c(lib, lengths, S, Bs, bt, V, c, ce)
     return ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
 
 

@@ -157,8 +157,8 @@ def _segment_forward_backward(
     # spread of the likelihoods or the sharpness of the duration distributions
     logy = np.where(live, log_z, 0.0)  # (T, M); 0 after each end
     logY = np.cumsum(logy[::-1], axis=0)[::-1] - logy  # log prod_{s > t} y_s
-    btb = bt.copy()
-    btb[:-1] *= np.exp(-logy[1:])[..., None]
+    ys = np.ones((T, M))  # btb = bt ys: emissions scaled by the next step's normalizer
+    ys[:-1] = np.exp(-logy[1:])
     with np.errstate(divide="ignore"):
         logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
         lce = np.where(live, Lf + np.vstack([logY[1:], np.zeros((1, M))]) - log_p_safe, -np.inf)
@@ -166,20 +166,21 @@ def _segment_forward_backward(
     # unless the model finds the end very unlikely; then the products are formed in logs
     in_range = max(logc.max(), lce.max()) < 700.0
     c, ce = (np.exp(logc), np.exp(lce)) if in_range else (None, None)
-    wst = c[..., None] * starts if in_range else _log_product(logc, starts)
+    # start weights wst = cw S: c_t starts_t, or formed in logs
+    cw, S = (c, starts) if in_range else (np.ones((T, M)), _log_product(logc, starts))
     flags = np.where(is_end[..., 0], 1, np.where(before[..., 0], 2, 0)).astype(np.int32)  # (T, M)
     lib = _hsmm_kernel.lib()
     if lib is not None:
-        V, Bs, dur = _hsmm_kernel.backward_c(lib, btb, wst, flags, transmat, pmf)
+        V, Bs, dur = _hsmm_kernel.backward_c(lib, bt, ys, cw, S, flags, transmat, pmf)
     else:
-        V, Bs, dur = _backward_numpy(btb, wst, flags, transmat, pmf)
+        V, Bs, dur = _backward_numpy(bt * ys[..., None], cw[..., None] * S, flags, transmat, pmf)
     # p(segment starts at t in state k | X), p(segment ends at t in state k | X), and
     # p(segment of i ends at t - 1, segment of k starts at t | X) = c_t F_{t-1}(i) a_ik Bs_t(k)
     if in_range and lib is not None:
-        gamma, init, C = _hsmm_kernel.posteriors_c(lib, lengths, wst, Bs, ends, V, c, ce)
+        gamma, init, C = _hsmm_kernel.posteriors_c(lib, lengths, starts, Bs, ends, V, c, ce)
     else:
         if in_range:
-            seg_start, seg_end, cF = wst * Bs, ce[..., None] * ends * V, c[1:, :, None] * ends[:-1]
+            seg_start, seg_end, cF = c[..., None] * starts * Bs, ce[..., None] * ends * V, c[1:, :, None] * ends[:-1]
         else:
             seg_start, seg_end = _log_product(logc, starts, Bs), _log_product(lce, ends, V)
             cF = _log_product(logc[1:], ends[:-1])
