@@ -3,11 +3,13 @@
 The forward and backward passes over segments are sequential in time; in numpy every step
 costs a dozen calls of a few microseconds on (K, M, D) windows, which is most of an HSMM
 EM iteration. The same loops are written here in C (one sequence at a time, each state's
-window restricted to the durations its pmf allows), compiled and cached by
-:mod:`occtrl._kernel`. They compute what the numpy loops compute, in the same order of
-operations per window entry, except that values below the smallest normal double
-(2.2e-308) are flushed to zero (x86 only); the numpy code stays the fallback (and the second
-implementation the tests compare against).
+window restricted to the durations its pmf allows and to the entries that can be non-zero),
+compiled and cached by :mod:`occtrl._kernel`, with the posterior assembly. They compute what
+the numpy loops compute: the backward pass and the assembly in the same order of operations
+per entry, the forward pass with its windows lazily scaled (one running scale per state
+instead of rescaling every entry each step: equal to rounding); values below the smallest
+normal double (2.2e-308) are flushed to zero (x86 only). The numpy code stays the fallback
+(and the second implementation the tests and the build's self-test compare against).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .. import _kernel
-from .segment_recursions import _backward_numpy, _segment_forward_numpy
+from .segment_recursions import _backward_numpy, _posteriors_numpy, _segment_forward_numpy
 
 _C_SOURCE = r"""
 #include <string.h>
@@ -37,27 +39,34 @@ _C_SOURCE = r"""
 
 /* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; logz: (T, M);
    A: (K, K) row-major; pmf: (K, D); lo, hi: 1-based support of each state's pmf.
-   work: K * (T + D) + 4 K doubles. Returns 0. */
+   work: K * (T + D) + 6 K doubles. Returns 0.
+   Lazy scaling: every entry of state k's window is multiplied by the same f_k(t) = b_k(t) / z_t
+   at every step, so the window is stored divided by their running product sc[k]
+   (true value = stored * sc[k]); a step then only adds the new segments (c / sc) p(d), over
+   the pmf's support, instead of also rescaling every ongoing segment. The product is folded
+   into the stored values (the plain step: (w sc) f) whenever it would leave [1e-100, 1e100]. */
+#define SC_LO 1e-100
+#define SC_HI 1e100
 int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const double *pi, const double *A,
                         const double *pmf, const int *lo, const int *hi, double *ends, double *starts,
                         double *filt, double *logz, double *work) {
     FTZ_ON;
     const int W = T + D;
-    double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K;
-    int *s_lo = (int *)(q + K), *s_hi = s_lo + K; /* first and last step a segment of k started */
+    double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K, *sc = q + K, *F = sc + K;
+    int *s_lo = (int *)(F + K), *s_hi = s_lo + K; /* first and last step a segment of k started */
     for (int m = 0; m < M; ++m) {
         memset(Wn, 0, sizeof(double) * K * W);
-        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; s_lo[k] = T; s_hi[k] = -1; }
+        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; F[k] = 0.0; sc[k] = 1.0; s_lo[k] = T; s_hi[k] = -1; }
         for (int t = 0; t < T; ++t) {
             const double *b = bt + ((long)t * M + m) * K;
             if (t) {
                 for (int j = 0; j < K; ++j) {
                     double s = 0.0;
-                    for (int i = 0; i < K; ++i) s += A[i * K + j] * Wn[i * W + t - 1];
+                    for (int i = 0; i < K; ++i) s += A[i * K + j] * F[i];
                     st[j] = s;
                 }
                 for (int k = 0; k < K; ++k) {
-                    double r = g[k] - Wn[k * W + t - 1];
+                    double r = g[k] - F[k];
                     q[k] = (r > 0.0 ? r : 0.0) + st[k];
                 }
             } else {
@@ -72,7 +81,7 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
             for (int k = 0; k < K; ++k) {
                 /* new segments of k starting at t end at t + d - 1 (d in [lo, hi]); then every
                    ongoing segment of k (ending in [t, t + hi)) takes the emission of step t.
-                   Only entries some start can have reached are touched: segments of k started
+                   Only entries some start can have reached are live: segments of k started
                    in [s_lo, s_hi] end in [s_lo + lo - 1, s_hi + hi - 1]; the rest are zeros (a
                    left-right state is live only part of the time). */
                 double *restrict w = Wn + k * W + t;
@@ -80,28 +89,39 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
                 const double c = st[k], f = b[k] / z;
                 const int l = lo[k] - 1, h = hi[k];
                 if (c != 0.0) { if (s_lo[k] > t) s_lo[k] = t; s_hi[k] = t; }
-                if (s_hi[k] < 0) continue;
+                if (s_hi[k] < 0) { F[k] = 0.0; continue; }
                 int e0 = s_lo[k] + l - t, e1 = s_hi[k] + h - t; /* [e0, e1) relative to t */
                 if (e0 < 0) e0 = 0;
                 if (e1 > h) e1 = h;
-                if (c != 0.0) {
-                    for (int e = e0; e < l && e < e1; ++e) w[e] *= f;
-                    for (int e = l; e < h; ++e) w[e] = (w[e] + c * p[e]) * f;
-                } else {
-                    for (int e = e0; e < e1; ++e) w[e] *= f;
+                const double ns = sc[k] * f, a = c / sc[k];
+                if (ns > SC_LO && ns < SC_HI && a < SC_HI) { /* lazy step: add the new segments */
+                    if (c != 0.0) for (int e = l; e < h; ++e) w[e] += a * p[e];
+                    sc[k] = ns;
+                } else { /* fold: the plain step on the true values, (w sc + c p) f */
+                    const double s0 = sc[k];
+                    if (c != 0.0) {
+                        for (int e = e0; e < l && e < e1; ++e) w[e] = (w[e] * s0) * f;
+                        for (int e = l; e < h; ++e) w[e] = (w[e] * s0 + c * p[e]) * f;
+                    } else {
+                        for (int e = e0; e < e1; ++e) w[e] = (w[e] * s0) * f;
+                    }
+                    sc[k] = 1.0;
                 }
+                F[k] = w[0] * sc[k];
             }
-            for (int k = 0; k < K; ++k) ends[((long)t * M + m) * K + k] = Wn[k * W + t];
+            for (int k = 0; k < K; ++k) ends[((long)t * M + m) * K + k] = F[k];
         }
     }
     FTZ_OFF;
     return 0;
 }
 
-/* Backward pass (segment_forward_backward). btb, wst, V, Bs: (T, M, K); flags: (T, M),
-   1 where the sequence ends at t, 2 where it goes on after t, 0 after its end;
+/* Backward pass (segment_forward_backward). bt, S, V, Bs: (T, M, K); ys, cw, flags: (T, M);
+   the emissions are btb = bt ys, the start weights wst = cw S (the products numpy forms);
+   flags: 1 where the sequence ends at t, 2 where it goes on after t, 0 after its end;
    R: (K, D) accumulated (callers zero it). work: K * (T + D) + 3 K doubles. */
-int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const double *wst, const int *flags,
+int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, const double *ys, const double *cw,
+                         const double *S, const int *flags,
                          const double *A, const double *pmf, const int *lo, const int *hi, double *V,
                          double *Bs, double *R, double *work) {
     FTZ_ON;
@@ -125,7 +145,7 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const do
                 double *restrict u = U + k * W + t;
                 double *restrict r = R + (long)k * D;
                 const double *restrict p = pmf + (long)k * D;
-                const double f = btb[tm * K + k], c = wst[tm * K + k];
+                const double f = bt[tm * K + k] * ys[tm], c = cw[tm] * S[tm * K + k];
                 const int l = lo[k] - 1;
                 /* only entries between the first and last non-zero end value can be non-zero */
                 int e0 = n_lo[k] - t, h = n_hi[k] - t + 1;
@@ -145,6 +165,11 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const do
                 const double s = (s0 + s1) + (s2 + s3);
                 bs[k] = s;
                 Bs[tm * K + k] = s;
+                /* drop the far end of the live range where it has underflowed to 0 (or left
+                   the window for good): zeros stay zeros, so the sums are unchanged */
+                int nh = n_hi[k] < t + hi[k] - 1 ? n_hi[k] : t + hi[k] - 1;
+                while (nh >= t && U[k * W + nh] == 0.0) --nh;
+                if (nh < t) { n_lo[k] = T; n_hi[k] = -1; } else n_hi[k] = nh;
             }
             if (t) {
                 const int fl = flags[(long)(t - 1) * M + m];
@@ -152,6 +177,49 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *btb, const do
                     double s = 0.0;
                     if (fl == 2) for (int j = 0; j < K; ++j) s += A[i * K + j] * bs[j];
                     v[i] = fl == 1 ? 1.0 : s;
+                }
+            }
+        }
+    }
+    FTZ_OFF;
+    return 0;
+}
+
+/* Posterior assembly (segment_forward_backward): for sequence m of length len[m],
+   seg_start = (c starts) Bs, seg_end = ce ends V (eq. 44's segment posteriors); gamma (M, T, K)
+   = cumulative starts minus the ends before t, clipped at 0, normalized per step (0 after the
+   end); init (K) the starts at t = 0; C (K, K) the sums over t of c_t ends_{t-1}(i) Bs_t(j)
+   (times a_ij: the expected transitions). Same order of sums as the numpy code. */
+int occtrl_hsmm_posteriors(int T, int M, int K, const int *len, const double *starts, const double *Bs,
+                           const double *ends, const double *V, const double *c, const double *ce,
+                           double *gamma, double *init, double *C, double *work) {
+    FTZ_ON;
+    double *cs = work, *cz = work + K, *g = cz + K;
+    for (int k = 0; k < K; ++k) init[k] = 0.0;
+    for (int k = 0; k < K * K; ++k) C[k] = 0.0;
+    for (int m = 0; m < M; ++m) {
+        double *go = gamma + (long)m * T * K;
+        for (int k = 0; k < K; ++k) { cs[k] = 0.0; cz[k] = 0.0; }
+        for (int t = 0; t < T; ++t) {
+            const long tm = (long)t * M + m;
+            const double *sw = starts + tm * K, *bs = Bs + tm * K;
+            double tot = 0.0;
+            for (int k = 0; k < K; ++k) {
+                cs[k] += (c[tm] * sw[k]) * bs[k];
+                const double v = t ? cs[k] - cz[k] : cs[k];
+                g[k] = v > 0.0 ? v : 0.0;
+                tot += g[k];
+            }
+            if (t == 0) for (int k = 0; k < K; ++k) init[k] += (c[tm] * sw[k]) * bs[k];
+            const double sc = t < len[m] ? 1.0 / (tot > 2.2250738585072014e-308 ? tot : 2.2250738585072014e-308) : 0.0;
+            for (int k = 0; k < K; ++k) go[(long)t * K + k] = g[k] * sc;
+            const double *en = ends + tm * K, *vv = V + tm * K;
+            for (int k = 0; k < K; ++k) cz[k] += ce[tm] * en[k] * vv[k];
+            if (t && c[tm] != 0.0) {
+                const double *ep = ends + ((long)(t - 1) * M + m) * K;
+                for (int i = 0; i < K; ++i) {
+                    const double f = c[tm] * ep[i];
+                    if (f != 0.0) for (int j = 0; j < K; ++j) C[i * K + j] += f * bs[j];
                 }
             }
         }
@@ -190,7 +258,9 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.occtrl_hsmm_forward.restype = i
     lib.occtrl_hsmm_forward.argtypes = [i, i, i, i] + [p] * 11
     lib.occtrl_hsmm_backward.restype = i
-    lib.occtrl_hsmm_backward.argtypes = [i, i, i, i] + [p] * 11
+    lib.occtrl_hsmm_backward.argtypes = [i, i, i, i] + [p] * 13
+    lib.occtrl_hsmm_posteriors.restype = i
+    lib.occtrl_hsmm_posteriors.argtypes = [i, i, i] + [p] * 11
     lib.occtrl_ftz_enter.restype = ctypes.c_uint
     lib.occtrl_ftz_enter.argtypes = []
     lib.occtrl_ftz_exit.restype = None
@@ -237,26 +307,43 @@ def forward_c(lib: ctypes.CDLL, bt: np.ndarray, startprob: np.ndarray, transmat:
     lo, hi = support(P)
     ends, starts, filt = (np.empty((T, M, K)) for _ in range(3))
     logz = np.empty((T, M))
-    work = np.empty(K * (T + D) + 4 * K)
+    work = np.empty(K * (T + D) + 6 * K)
     lib.occtrl_hsmm_forward(T, M, K, D, *map(_ptr, (bt, pi, A, P, lo, hi, ends, starts, filt, logz, work)))
     return ends, starts, filt, logz
 
 
 def backward_c(
-    lib: ctypes.CDLL, btb: np.ndarray, wst: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+    lib: ctypes.CDLL, bt: np.ndarray, ys: np.ndarray, cw: np.ndarray, S: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The backward loop of ``segment_forward_backward`` by the C kernel: ``(V, Bs, dur)``
-    with ``dur`` (K, D) the expected segment counts per state and duration."""
-    T, M, K = btb.shape
+    with ``dur`` (K, D) the expected segment counts per state and duration; the arguments
+    of ``_backward_numpy`` are ``btb = bt ys[..., None]``, ``wst = cw[..., None] S``
+    (formed in the loop: no (T, M, K) temporaries)."""
+    T, M, K = bt.shape
     D = pmf.shape[1]
-    btb, wst, A, P = (np.ascontiguousarray(x, dtype=float) for x in (btb, wst, transmat, pmf))
+    bt, ys, cw, S, A, P = (np.ascontiguousarray(x, dtype=float) for x in (bt, ys, cw, S, transmat, pmf))
     flags = np.ascontiguousarray(flags, dtype=np.int32)
     lo, hi = support(P)
     V, Bs = np.empty((T, M, K)), np.empty((T, M, K))
     R = np.zeros((K, D))
     work = np.empty(K * (T + D) + 3 * K)
-    lib.occtrl_hsmm_backward(T, M, K, D, *map(_ptr, (btb, wst, flags, A, P, lo, hi, V, Bs, R, work)))
+    lib.occtrl_hsmm_backward(T, M, K, D, *map(_ptr, (bt, ys, cw, S, flags, A, P, lo, hi, V, Bs, R, work)))
     return V, Bs, P * R
+
+
+def posteriors_c(
+    lib: ctypes.CDLL, lengths: np.ndarray, starts: np.ndarray, Bs: np.ndarray, ends: np.ndarray, V: np.ndarray, c: np.ndarray, ce: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The posterior assembly of ``segment_forward_backward`` by the C kernel (the numbers of
+    ``_posteriors_numpy`` from ``seg_start = (c starts) Bs``, ``seg_end = ce ends V``,
+    ``cF = c ends_{t-1}``): ``(gamma (M, T, K), init (K,), C (K, K))``."""
+    T, M, K = starts.shape
+    starts, Bs, ends, V, c, ce = (np.ascontiguousarray(x, dtype=float) for x in (starts, Bs, ends, V, c, ce))
+    n = np.ascontiguousarray(lengths, dtype=np.int32)
+    gamma, init, C = np.empty((M, T, K)), np.empty(K), np.empty((K, K))
+    work = np.empty(3 * K)
+    lib.occtrl_hsmm_posteriors(T, M, K, *map(_ptr, (n, starts, Bs, ends, V, c, ce, gamma, init, C, work)))
+    return gamma, init, C
 
 
 def _self_test(lib: ctypes.CDLL) -> bool:
@@ -274,8 +361,16 @@ def _self_test(lib: ctypes.CDLL) -> bool:
     ok = all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(forward_c(lib, bt, pi, A, pmf), _segment_forward_numpy(bt, pi, A, pmf)))
     flags = np.full((T, M), 2, dtype=np.int32)
     flags[-1, 0], flags[8, 1], flags[9:, 1] = 1, 1, 0
-    wst = rng.uniform(0.0, 1.0, (T, M, K))
-    got, ref = backward_c(lib, bt, wst, flags, A, pmf), _backward_numpy(bt, wst, flags, A, pmf)
+    S, ys, cw = rng.uniform(0.0, 1.0, (T, M, K)), rng.uniform(0.5, 2.0, (T, M)), rng.uniform(0.5, 2.0, (T, M))
+    got = backward_c(lib, bt, ys, cw, S, flags, A, pmf)
+    ref = _backward_numpy(bt * ys[..., None], cw[..., None] * S, flags, A, pmf)
+    ok = ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
+    lengths = np.array([T, 9])
+    c, ce = rng.uniform(0.5, 2.0, (2, T, M))
+    c[9:, 1] = ce[9:, 1] = 0.0
+    V, Bs = got[:2]
+    ref = _posteriors_numpy(c[..., None] * S * Bs, ce[..., None] * bt * V, c[1:, :, None] * bt[:-1], Bs, np.arange(T)[None] < lengths[:, None])
+    got = posteriors_c(lib, lengths, S, Bs, bt, V, c, ce)
     return ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
 
 

@@ -19,16 +19,15 @@ import numpy as np
 
 from . import _hsmm_kernel
 from .gaussian import logsumexp, max_last
-from .segment_recursions import _backward_numpy, _segment_forward_numpy
+from .segment_recursions import _backward_numpy, _posteriors_numpy, _segment_forward_numpy
 
 #: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
 EMISSION_FLOOR = 600.0
 #: Duration probabilities below this fraction of a state's most likely duration are set to 0.
 PMF_CUTOFF = 1e-16
-_TINY = np.finfo(float).tiny
 
 
-def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int) -> np.ndarray:
+def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int, tail: float = 0.0) -> np.ndarray:
     """Discretized duration distributions ``p_k(d)``, d = 1..max_duration, shape (K, D).
 
     Args:
@@ -36,6 +35,9 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
             ``var`` of ``log d``).
         mean, var: shape (K,).
         max_duration: D, the cap.
+        tail: per-state truncation (probability, < 0.5): the durations of each row's lower
+            and upper tails holding less than ``tail`` of its mass are set to 0 (each state's
+            own cap, removing at most ``2 tail`` of its mass; 0 keeps ``1..D``).
 
     Returns:
         rows summing to one (normalized over the cap in the log domain: no NaN even when the
@@ -51,7 +53,13 @@ def duration_pmf(kind: str, mean: np.ndarray, var: np.ndarray, max_duration: int
     # durations below PMF_CUTOFF of a state's most likely one are impossible: exact zeros
     # let the forward-backward windows span only the support of the pmfs
     p[p < PMF_CUTOFF * p.max(1, keepdims=True)] = 0.0
-    return p / p.sum(1, keepdims=True)
+    p /= p.sum(1, keepdims=True)
+    if tail > 0.0:
+        # the recursions cost each state its support: cut each row's own negligible tails
+        # (the entry where the cumulative mass reaches `tail` stays, so no row empties)
+        p[(np.cumsum(p, axis=1) < tail) | (np.cumsum(p[:, ::-1], axis=1)[:, ::-1] < tail)] = 0.0
+        p /= p.sum(1, keepdims=True)
+    return p
 
 
 def scaled_likelihoods(log_b: np.ndarray) -> np.ndarray:
@@ -68,7 +76,7 @@ def _scaled_emissions(log_b: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
     """(M, T, K) log-likelihoods -> time-major emissions scaled to max 1, offsets, validity."""
     M, T, K = log_b.shape
     valid = np.arange(T)[None] < lengths[:, None]
-    lb = np.ascontiguousarray(np.swapaxes(log_b, 0, 1))  # (T, M, K), a copy
+    lb = np.swapaxes(log_b, 0, 1).copy()  # (T, M, K), always a copy (M = 1: already contiguous)
     off = max_last(lb)
     lb -= off[..., None]
     np.maximum(lb, -EMISSION_FLOOR, out=lb)
@@ -149,8 +157,8 @@ def _segment_forward_backward(
     # spread of the likelihoods or the sharpness of the duration distributions
     logy = np.where(live, log_z, 0.0)  # (T, M); 0 after each end
     logY = np.cumsum(logy[::-1], axis=0)[::-1] - logy  # log prod_{s > t} y_s
-    btb = bt.copy()
-    btb[:-1] *= np.exp(-logy[1:])[..., None]
+    ys = np.ones((T, M))  # btb = bt ys: emissions scaled by the next step's normalizer
+    ys[:-1] = np.exp(-logy[1:])
     with np.errstate(divide="ignore"):
         logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
         lce = np.where(live, Lf + np.vstack([logY[1:], np.zeros((1, M))]) - log_p_safe, -np.inf)
@@ -158,28 +166,26 @@ def _segment_forward_backward(
     # unless the model finds the end very unlikely; then the products are formed in logs
     in_range = max(logc.max(), lce.max()) < 700.0
     c, ce = (np.exp(logc), np.exp(lce)) if in_range else (None, None)
-    wst = c[..., None] * starts if in_range else _log_product(logc, starts)
+    # start weights wst = cw S: c_t starts_t, or formed in logs
+    cw, S = (c, starts) if in_range else (np.ones((T, M)), _log_product(logc, starts))
     flags = np.where(is_end[..., 0], 1, np.where(before[..., 0], 2, 0)).astype(np.int32)  # (T, M)
     lib = _hsmm_kernel.lib()
     if lib is not None:
-        V, Bs, dur = _hsmm_kernel.backward_c(lib, btb, wst, flags, transmat, pmf)
+        V, Bs, dur = _hsmm_kernel.backward_c(lib, bt, ys, cw, S, flags, transmat, pmf)
     else:
-        V, Bs, dur = _backward_numpy(btb, wst, flags, transmat, pmf)
+        V, Bs, dur = _backward_numpy(bt * ys[..., None], cw[..., None] * S, flags, transmat, pmf)
     # p(segment starts at t in state k | X), p(segment ends at t in state k | X), and
     # p(segment of i ends at t - 1, segment of k starts at t | X) = c_t F_{t-1}(i) a_ik Bs_t(k)
-    if in_range:
-        seg_start, seg_end, cF = wst * Bs, ce[..., None] * ends * V, c[1:, :, None] * ends[:-1]
+    if in_range and lib is not None:
+        gamma, init, C = _hsmm_kernel.posteriors_c(lib, lengths, starts, Bs, ends, V, c, ce)
     else:
-        seg_start, seg_end = _log_product(logc, starts, Bs), _log_product(lce, ends, V)
-        cF = _log_product(logc[1:], ends[:-1])
-    init = seg_start[0].sum(0)  # expected first states
-    gamma = np.cumsum(seg_start, axis=0, out=seg_start)  # segments started by t ...
-    gamma[1:] -= np.cumsum(seg_end, axis=0, out=seg_end)[:-1]  # ... minus those ended before t
-    np.maximum(gamma, 0.0, out=gamma)
-    total = gamma.reshape(-1, K) @ np.ones(K)
-    gamma *= np.where(valid.T.reshape(-1), 1.0 / np.maximum(total, _TINY), 0.0).reshape(T, M, 1)
-    gamma = np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
-    trans = transmat * (cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K))
+        if in_range:
+            seg_start, seg_end, cF = c[..., None] * starts * Bs, ce[..., None] * ends * V, c[1:, :, None] * ends[:-1]
+        else:
+            seg_start, seg_end = _log_product(logc, starts, Bs), _log_product(lce, ends, V)
+            cF = _log_product(logc[1:], ends[:-1])
+        gamma, init, C = _posteriors_numpy(seg_start, seg_end, cF, Bs, valid)
+    trans = transmat * C
     return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
 
 
