@@ -66,18 +66,35 @@ def sharpc():
     return d, make_policy("clf_dm").fit(d[:4])
 
 
-def test_sharpc_settles_with_plain_euler_without_freezing(sharpc):
-    # issue 15 item 18d: before, a plain Euler rollout without freezing ended 3.4-3.6 mm from
-    # the target, still moving at 4.6 mm/s, from every one of the benchmark's 55 starts
+def _benchmark_rollout(d, m):
+    """Plain Euler rollouts without freezing from the LASA benchmark's 55 starts (48 perturbed,
+    7 demo starts), with the demos' step, for 30 demo lengths."""
     from occtrl.ds.metrics import perturbed_starts
 
-    d, m = sharpc
     starts = np.array([x.x[0] for x in d])
     allx = np.vstack([x.x for x in d])
     diag = float(np.linalg.norm(allx.max(0) - allx.min(0)))
     x0 = np.vstack([perturbed_starts(starts, 12, 0.01, 0.02, diag, 0), perturbed_starts(starts, 36, 0.05, 0.0625, diag, 1), starts])
     dt = float(np.mean([x.duration / (x.T - 1) for x in d]))
-    run = m.rollout(x0, dt, 30 * 1000, tol=1.0, stop=False, max_substeps=1, speed_tol=1.0)
+    return m.rollout(x0, dt, 30 * 1000, tol=1.0, stop=False, max_substeps=1, speed_tol=1.0)
+
+
+def test_sharpc_settles_with_plain_euler_without_freezing(sharpc):
+    # issue 15 item 18d: before, a plain Euler rollout without freezing ended 3.4-3.6 mm from
+    # the target, still moving at 4.6 mm/s, from every one of the benchmark's 55 starts
+    run = _benchmark_rollout(*sharpc)
+    assert run.converged.all()
+    assert run.final_distance.max() < 1e-6 and run.final_speed.max() < 1e-5
+
+
+def test_khamesh_settles_with_plain_euler_without_freezing():
+    # issue 15 item 18d: with unbounded centers, V grew a one-sided wall (|P^l mu^l| = 80) that
+    # 7 of the 48 perturbed starts' Euler rollouts cycled across, 5.6 mm from the target
+    from occtrl.ds.benchmark import make_policy
+
+    d = oc.data.lasa("Khamesh")
+    m = make_policy("clf_dm").fit(d[:4])
+    run = _benchmark_rollout(d, m)
     assert run.converged.all()
     assert run.final_distance.max() < 1e-6 and run.final_speed.max() < 1e-5
 

@@ -66,6 +66,9 @@ class CLFDM(Policy):
             (55 starts each, the demos' step, 30 demo lengths): every start settles on 29
             shapes with 1 (Khamesh 48/55), on 27 with 2, Leaf_2 0/55 with 3; the test
             velocity error is the same to 1 %.
+        mu_max: bound on the centers of the asymmetric terms, as a multiple of the data's
+            largest distance to the target (:meth:`WSAQF.fit`; ``np.inf``: the original
+            method, where Khamesh's V grew a wall that 7 of 48 Euler rollouts cycle across).
         lyapunov_subsample: further subsampling of the training points for the Lyapunov
             learning (its cost is linear in the points).
         settle_radius: ``sigma`` of the blend into the linear system near the target (module
@@ -89,6 +92,7 @@ class CLFDM(Policy):
         trace_max: float = 1.0,
         lyapunov_subsample: int = 4,
         settle_radius: float = 0.05,
+        mu_max: float = 3.0,
     ) -> None:
         if rho_margin <= 0 or kappa0 <= 0:
             raise InputError(f"rho_margin and kappa0 must be > 0, got {rho_margin}, {kappa0}")
@@ -97,12 +101,13 @@ class CLFDM(Policy):
         self.settle_radius = float(settle_radius)
         self.n_components, self.n_asym, self.rho_margin, self.kappa0 = int(n_components), int(n_asym), float(rho_margin), float(kappa0)
         self.w, self.reg, self.subsample, self.random_state, self.max_iter = float(w), float(reg), int(subsample), random_state, int(max_iter)
-        self.trace_max, self.lyapunov_subsample = float(trace_max), int(lyapunov_subsample)
+        self.trace_max, self.lyapunov_subsample, self.mu_max = float(trace_max), int(lyapunov_subsample), float(mu_max)
 
     def _config(self) -> dict[str, Any]:
         return dict(n_components=self.n_components, n_asym=self.n_asym, rho_margin=self.rho_margin, kappa0=self.kappa0,
                     w=self.w, reg=self.reg, subsample=self.subsample, random_state=self.random_state, max_iter=self.max_iter,
-                    trace_max=self.trace_max, lyapunov_subsample=self.lyapunov_subsample, settle_radius=self.settle_radius)
+                    trace_max=self.trace_max, lyapunov_subsample=self.lyapunov_subsample, settle_radius=self.settle_radius,
+                    mu_max=self.mu_max)
 
     def _state(self) -> dict[str, np.ndarray]:
         m = self.mixture_
@@ -122,7 +127,8 @@ class CLFDM(Policy):
         data = training_data(demos, target, subsample=self.subsample, shift=shift)
         norm, self.scale_ = data.normalized()  # V and the GMR live in these units
         q = self.lyapunov_subsample
-        self.lyapunov_ = WSAQF.fit(norm.x[::q], norm.xdot[::q], self.n_asym, self.w, max_iter=self.max_iter, trace_max=self.trace_max)
+        self.lyapunov_ = WSAQF.fit(norm.x[::q], norm.xdot[::q], self.n_asym, self.w, max_iter=self.max_iter, trace_max=self.trace_max,
+                                   mu_max=self.mu_max)
         gmm = fit_joint_gmm(norm, self.n_components, self.reg * (1.0 / self.scale_) ** 2, self.random_state)
         self.mixture_ = LinearMixture.from_joint(gmm.weights_, gmm.means_, gmm.full_covariances_)
         self.attractor = data.target

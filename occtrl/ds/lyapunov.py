@@ -19,6 +19,14 @@ over Cholesky factors of the ``P^l`` and the ``mu^l`` under the explicit constra
 without the bound, IPOPT drives some ``P^l`` large, which gives V narrow curved valleys
 (where ``beta_l`` switches on) that an explicit integrator with the demos' time step
 zig-zags across instead of descending.
+
+The centers are bounded too, ``|mu^l_d| <= mu_max max_n |x_n|``: every switching surface
+``s_l = 0`` passes through the target, where ``s_l ~ -x^T P^l mu^l``, so a term is a
+one-sided wall ``max(-a_l . x, 0)^2`` of steepness ``|a_l| = |P^l mu^l|``, which the trace
+bound alone does not limit. Unbounded, IPOPT moved a center of LASA Khamesh to 90 times the
+data's extent (``|P^l mu^l| = 80``: a Hessian jump of 1.3e4 against ``trace(P^0) = 1``), and
+Euler rollouts with the demos' step locked into a 5-cycle across that wall 5.6 mm from the
+target (7 of 48 perturbed starts), although V decreases along the continuous flow.
 """
 
 from __future__ import annotations
@@ -71,6 +79,7 @@ class WSAQF:
         max_iter: int = 300,
         mu0: np.ndarray | None = None,
         trace_max: float = 5.0,
+        mu_max: float = 1.0,
     ) -> WSAQF:
         """Learn ``P^l, mu^l`` from positions relative to the target and velocities.
 
@@ -83,76 +92,114 @@ class WSAQF:
             max_iter: IPOPT iterations.
             mu0: initial centers (L, D); default: points of the data at regular quantiles of |x|.
             trace_max: bound on ``trace(P^l)``, l >= 1 (with ``trace(P^0) = 1``).
+            mu_max: bound on the centers' coordinates, ``|mu^l_d| <= mu_max max_n |x_n|``
+                (module docstring: the steepness of a term at the target is ``|P^l mu^l|``);
+                ``np.inf``: unbounded, the original method.
 
         Raises:
-            InputError: fewer than 2 moving samples.
+            InputError: fewer than 2 moving samples, or ``mu_max`` not > 0.
         """
-        x = finite_array(x, "x", ndim=2)
-        v = finite_array(xdot, "xdot", ndim=2)
-        speed = np.linalg.norm(v, axis=1)
-        keep = (speed > 1e-9 * max(speed.max(), 1e-300)) & (np.linalg.norm(x, axis=1) > 0)
-        if keep.sum() < 2:
-            raise InputError("WSAQF.fit: fewer than 2 samples with nonzero velocity away from the target")
-        x, v = x[keep], v[keep] / speed[keep, None]
+        if not mu_max > 0:  # np.inf: unbounded (the original method)
+            raise InputError(f"WSAQF.fit: mu_max must be > 0 (fraction of the data's largest distance to the target), got {mu_max}")
+        x, v = _moving_samples(x, xdot)
         N, D = x.shape
         L = int(n_asym)
-        t = D * (D + 1) // 2
-        rows, cols = np.tril_indices(D)
-        ps = ca.SX.sym("p", t * (L + 1) + L * D)
-        xs, vs = ca.SX.sym("x", D), ca.SX.sym("v", D)
-
-        def P_of(l: int) -> ca.SX:
-            Lm = ca.SX.zeros(D, D)
-            for n, (r, c) in enumerate(zip(rows, cols)):
-                Lm[int(r), int(c)] = ps[l * t + n]
-            return Lm @ Lm.T + eps * ca.DM.eye(D)
-
-        Ps = [P_of(l) for l in range(L + 1)]
-        mus = [ps[t * (L + 1) + l * D : t * (L + 1) + (l + 1) * D] for l in range(L)]
-        g = 2.0 * Ps[0] @ xs
-        for Pl, ml in zip(Ps[1:], mus):
-            s = ca.dot(xs, Pl @ (xs - ml))
-            g = g + 2.0 * ca.fmax(s, 0.0) * (Pl @ (2.0 * xs - ml))
-        psi = ca.dot(g, vs) / ca.sqrt(ca.sumsqr(g) + 1e-12)
-        point = ca.Function("point", [ps, xs, vs], [(1 + w) / 2 * ca.sign(psi) * psi**2 + (1 - w) / 2 * psi**2])
-        p = ca.MX.sym("p", ps.shape[0])
-        J = ca.sum2(point.map(N, "serial")(p, ca.DM(x.T), ca.DM(v.T))) / N
-        traces = ca.Function("tr", [ps], [ca.vertcat(*[ca.trace(P) for P in Ps])])(p)
-        # initial guess: P^0 = I / D, P^l = I, mu^l at quantiles of the distance to the target
-        L0 = np.linalg.cholesky(np.eye(D) * (1.0 / D - eps))
-        Ll = np.eye(D)
+        nlp = _Problem(D, L, eps)
+        J = nlp.objective(x, v, w)
         if mu0 is None:
-            r = np.linalg.norm(x, axis=1)
-            order = np.argsort(r)
+            order = np.argsort(np.linalg.norm(x, axis=1))
             mu0 = x[order[((np.arange(1, L + 1) / (L + 1)) * (N - 1)).astype(int)]] if L else np.zeros((0, D))
-        p0 = np.r_[L0[rows, cols], np.tile(Ll[rows, cols], L), np.asarray(mu0, float).ravel()]
-        solver = ca.nlpsol("wsaqf", "ipopt", {"x": p, "f": J, "g": traces},
+        p0 = nlp.initial_guess(np.asarray(mu0, float), trace_max)
+        bound = float(mu_max) * float(np.linalg.norm(x, axis=1).max())
+        lbx, ubx = nlp.bounds(bound)
+        solver = ca.nlpsol("wsaqf", "ipopt", {"x": nlp.p, "f": J, "g": nlp.traces()},
                            {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": int(max_iter),
                             "ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-8})
-        Ll = np.eye(D) * np.sqrt(min(1.0, trace_max / D) * 0.5)
-        p0 = np.r_[L0[rows, cols], np.tile(Ll[rows, cols], L), np.asarray(mu0, float).ravel()]
-        sol = solver(x0=p0, lbg=np.r_[1.0, np.zeros(L)], ubg=np.r_[1.0, np.full(L, trace_max)])
+        sol = solver(x0=np.clip(p0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=np.r_[1.0, np.zeros(L)], ubg=np.r_[1.0, np.full(L, trace_max)])
         stats = solver.stats()
-        popt = np.asarray(sol["x"]).ravel()
         status = str(stats.get("return_status", ""))
+        popt = np.asarray(sol["x"]).ravel()
         if not np.all(np.isfinite(popt)):
             warnings.warn(f"WSAQF: IPOPT returned non-finite values ({status}); using the quadratic start", ConvergenceWarning, stacklevel=2)
             popt = p0
         elif not stats.get("success", False) and status != "Maximum_Iterations_Exceeded":
             warnings.warn(f"WSAQF: IPOPT stopped with {status}; keeping its last iterate", ConvergenceWarning, stacklevel=2)
-        Pf = ca.Function("P", [ps], Ps)
-        P = np.array([np.asarray(m) for m in Pf(popt)]) if L else np.asarray(Pf(popt))[None]
-        mu = popt[t * (L + 1) :].reshape(L, D)
-        # an iterate stopped by max_iter may violate the (normalization) constraints slightly:
-        # project back onto them (any positive definite P^l still gives a valid V)
+        P, mu, violation = nlp.feasible(popt, trace_max)
+        out = cls(P, mu)
+        Jf = ca.Function("J", [nlp.p], [J])
+        out.constraint_violation_, out.status_ = violation, status
+        out.objective_, out.objective_init_ = float(Jf(popt)), float(Jf(p0))
+        return out
+
+
+def _moving_samples(x: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The samples that move and are away from the target, velocities as unit vectors."""
+    x = finite_array(x, "x", ndim=2)
+    v = finite_array(xdot, "xdot", ndim=2)
+    speed = np.linalg.norm(v, axis=1)
+    keep = (speed > 1e-9 * max(speed.max(), 1e-300)) & (np.linalg.norm(x, axis=1) > 0)
+    if keep.sum() < 2:
+        raise InputError("WSAQF.fit: fewer than 2 samples with nonzero velocity away from the target")
+    return x[keep], v[keep] / speed[keep, None]
+
+
+class _Problem:
+    """The learning NLP's decision vector: Cholesky factors of ``P^0 .. P^L`` (lower
+    triangles, ``P = L L^T + eps I``), then the centers ``mu^1 .. mu^L``."""
+
+    def __init__(self, D: int, L: int, eps: float) -> None:
+        self.D, self.L, self.eps = D, L, float(eps)
+        self.t = D * (D + 1) // 2
+        self.rows, self.cols = np.tril_indices(D)
+        self.ps = ca.SX.sym("p", self.t * (L + 1) + L * D)
+        self.p = ca.MX.sym("p", self.ps.shape[0])
+        self.Ps = [self._P_of(l) for l in range(L + 1)]
+        off = self.t * (L + 1)
+        self.mus = [self.ps[off + l * D : off + (l + 1) * D] for l in range(L)]
+
+    def _P_of(self, l: int) -> ca.SX:
+        Lm = ca.SX.zeros(self.D, self.D)
+        for n, (r, c) in enumerate(zip(self.rows, self.cols)):
+            Lm[int(r), int(c)] = self.ps[l * self.t + n]
+        return Lm @ Lm.T + self.eps * ca.DM.eye(self.D)
+
+    def objective(self, x: np.ndarray, v: np.ndarray, w: float) -> ca.MX:
+        """J of the module docstring at the unit velocities ``v`` (N, D)."""
+        xs, vs = ca.SX.sym("x", self.D), ca.SX.sym("v", self.D)
+        g = 2.0 * self.Ps[0] @ xs
+        for Pl, ml in zip(self.Ps[1:], self.mus):
+            s = ca.dot(xs, Pl @ (xs - ml))
+            g = g + 2.0 * ca.fmax(s, 0.0) * (Pl @ (2.0 * xs - ml))
+        psi = ca.dot(g, vs) / ca.sqrt(ca.sumsqr(g) + 1e-12)
+        point = ca.Function("point", [self.ps, xs, vs], [(1 + w) / 2 * ca.sign(psi) * psi**2 + (1 - w) / 2 * psi**2])
+        return ca.sum2(point.map(x.shape[0], "serial")(self.p, ca.DM(x.T), ca.DM(v.T))) / x.shape[0]
+
+    def traces(self) -> ca.MX:
+        return ca.Function("tr", [self.ps], [ca.vertcat(*[ca.trace(P) for P in self.Ps])])(self.p)
+
+    def bounds(self, mu_bound: float) -> tuple[np.ndarray, np.ndarray]:
+        """Box bounds: the factors free, the centers' coordinates within ``+-mu_bound``."""
+        n_f = self.t * (self.L + 1)
+        lb = np.r_[np.full(n_f, -np.inf), np.full(self.L * self.D, -mu_bound)]
+        return lb, -lb
+
+    def initial_guess(self, mu0: np.ndarray, trace_max: float) -> np.ndarray:
+        """``P^0 = I / D``, ``P^l = min(1, trace_max / D) I / 2``, the centers ``mu0``."""
+        D = self.D
+        L0 = np.linalg.cholesky(np.eye(D) * (1.0 / D - self.eps))
+        Ll = np.eye(D) * np.sqrt(min(1.0, trace_max / D) * 0.5)
+        return np.r_[L0[self.rows, self.cols], np.tile(Ll[self.rows, self.cols], self.L), mu0.ravel()]
+
+    def feasible(self, popt: np.ndarray, trace_max: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(P (L + 1, D, D), mu (L, D), violation)``: an iterate stopped by max_iter may
+        violate the (normalization) constraints slightly; it is projected back onto them (any
+        positive definite ``P^l`` still gives a valid V)."""
+        Pf = ca.Function("P", [self.ps], self.Ps)
+        P = np.array([np.asarray(m) for m in Pf(popt)]) if self.L else np.asarray(Pf(popt))[None]
+        mu = popt[self.t * (self.L + 1) :].reshape(self.L, self.D)
         tr = np.trace(P, axis1=1, axis2=2)
         violation = float(max(abs(tr[0] - 1.0), *(np.maximum(tr[1:] - trace_max, 0.0)), 0.0))
         P[0] /= tr[0]
-        if L:
+        if self.L:
             P[1:] *= np.minimum(1.0, trace_max / tr[1:])[:, None, None]
-        out = cls(P, mu)
-        out.constraint_violation_ = violation
-        out.objective_ = float(ca.Function("J", [p], [J])(popt))
-        out.objective_init_ = float(ca.Function("J", [p], [J])(p0))
-        out.status_ = status
-        return out
+        return P, mu, violation
