@@ -86,3 +86,70 @@ def test_multi_start_keeps_the_lowest_objective_and_bic_selects_k():
         SEDS(n_components="aic")
     with pytest.raises(InputError, match="n_init"):
         SEDS(n_init=0)
+
+
+def _regression_problem(unstable: bool, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    N, K, D = 200, 2, 2
+    x = rng.normal(size=(N, D))
+    logits = x @ rng.normal(size=(D, K)) * 2.0
+    h = np.exp(logits - logits.max(1, keepdims=True))
+    h /= h.sum(1, keepdims=True)
+    A = np.array([[[-1.0, 2.0], [-2.5, -0.5]], [[-0.3, 0.0], [0.4, -2.0]]])
+    if unstable:
+        A[0, 0, 0] = 1.5  # sym part with a positive eigenvalue
+    v = np.einsum("nk,kij,nj->ni", h, A, x) + 0.01 * rng.normal(size=(N, D))
+    return h, x, v, A
+
+
+def _mse(A, h, x, v):
+    return float(np.mean(((np.einsum("nk,kij,nj->ni", h, A, x) - v) ** 2).sum(1)))
+
+
+def test_stable_regression_recovers_stable_systems_as_least_squares():
+    from occtrl.ds.seds import stable_regression
+
+    h, x, v, A_true = _regression_problem(unstable=False)
+    A = stable_regression(h, x, v, margin=1e-3)
+    Z = (h[:, :, None] * x[:, None, :]).reshape(len(x), -1)
+    lsq = np.linalg.lstsq(Z, v, rcond=None)[0].reshape(2, 2, 2).transpose(0, 2, 1)  # unconstrained optimum: feasible here
+    np.testing.assert_allclose(A, lsq, atol=1e-6)
+    np.testing.assert_allclose(A, A_true, atol=0.02)
+
+
+def test_stable_regression_is_the_constrained_optimum():
+    from scipy.optimize import minimize
+
+    from occtrl.ds.seds import stable_regression
+
+    h, x, v, _ = _regression_problem(unstable=True)
+    margin = 0.05
+    A = stable_regression(h, x, v, margin=margin)
+    for Ak in A:
+        assert np.linalg.eigvalsh(Ak + Ak.T).max() <= -2 * margin * (1 - 1e-9)
+
+    def of(p):  # a second algorithm: BFGS over A_k = -(B B^T + margin I) + (S - S^T), every A feasible
+        out = []
+        for q in p.reshape(2, 4):
+            B = np.array([[q[0], 0.0], [q[1], q[2]]])
+            S = np.array([[0.0, -q[3]], [q[3], 0.0]])
+            out.append(-(B @ B.T + margin * np.eye(2)) + S)
+        return np.array(out)
+
+    best = min((minimize(lambda p: _mse(of(p), h, x, v), np.random.default_rng(r).normal(size=8), method="BFGS",
+                         options={"gtol": 1e-10, "maxiter": 5000}) for r in range(5)), key=lambda r: r.fun)
+    assert _mse(A, h, x, v) <= best.fun + 1e-9
+    assert _mse(A, h, x, v) == pytest.approx(best.fun, rel=1e-5)
+    rng = np.random.default_rng(3)  # and no feasible perturbation does better
+    for _ in range(50):
+        P = A + 0.05 * rng.normal(size=A.shape)
+        if all(np.linalg.eigvalsh(Pk + Pk.T).max() <= -2 * margin for Pk in P):
+            assert _mse(P, h, x, v) >= _mse(A, h, x, v)
+
+
+def test_stable_regression_margin_must_be_positive():
+    from occtrl.ds.seds import stable_regression
+
+    h, x, v, _ = _regression_problem(unstable=False)
+    with pytest.raises(InputError, match="margin"):
+        stable_regression(h, x, v, margin=0.0)

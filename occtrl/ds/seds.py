@@ -17,7 +17,13 @@ With these, the joint density of component k factors as
 function ``V = |x - x*|^2``: ``Vdot = sum_k h_k (x - x*)^T (A_k + A_k^T) (x - x*) < 0``).
 Both objectives of the original method are available: the log-likelihood of the joint
 ``[x, xdot]`` data and the mean squared velocity error. The optimization is warm-started
-from an EM fit, projected onto the stable set.
+from an EM fit whose ``A_k`` are replaced by the best stable ones for its activations
+(:func:`stable_regression`: with the Gaussians fixed, the velocity error is a convex
+quadratic in the ``A_k`` over a convex set, solved to its global optimum). Projecting EM's
+own regression matrices onto the stable set instead (they fit ``xdot`` with a free offset,
+which ``b_k = -A_k x*`` removes): on LASA Sine (K = 6, 300 iterations) all five starts then
+ended at objectives 0.36-0.37 and 7.2 mm/s test RMSE, against 0.022-0.041 and 2.8 mm/s from
+the convex start.
 """
 
 from __future__ import annotations
@@ -83,6 +89,59 @@ def _pack_tri(M: np.ndarray, strict: bool, upper: bool, log_diag: bool) -> np.nd
     return v
 
 
+def stable_regression(h: np.ndarray, x: np.ndarray, v: np.ndarray, margin: float, max_iter: int = 3000,
+                      tol: float = 1e-10) -> np.ndarray:
+    """The stable linear systems that best explain the velocities for fixed activations:
+
+        min_A  1/N sum_n |sum_k h_nk A_k x_n - v_n|^2   s.t.  A_k + A_k^T <= -2 margin I,
+
+    a convex problem (a quadratic over a convex set; the velocity-error objective of SEDS with
+    the Gaussians held fixed), solved by accelerated projected gradient (FISTA). The
+    projection onto the set is exact and per component: the symmetric part's eigenvalues
+    clipped at ``-margin``, the skew part kept (the two parts are orthogonal).
+
+    Args:
+        h: activations ``h_k(x_n)``, shape (N, K).
+        x: positions relative to the target, shape (N, D).
+        v: velocities, shape (N, D).
+        margin: ``> 0``, in the units of ``v / x`` (1/s).
+        max_iter: bound on the iterations.
+        tol: stop when an iteration changes the objective by less than ``tol`` (relative).
+
+    Returns:
+        ``A``, shape (K, D, D).
+    """
+    N, K = h.shape
+    D = x.shape[1]
+    if not margin > 0:
+        raise InputError(f"stable_regression: margin must be > 0, got {margin}")
+    Z = (h[:, :, None] * x[:, None, :]).reshape(N, K * D)  # f_n,i = sum_(k,j) A_k[i, j] Z[n, (k, j)]
+    G = Z.T @ Z / N  # the same Gram matrix for every output dimension i
+    C = Z.T @ v / N  # (K D, D)
+    step = 1.0 / max(float(np.linalg.eigvalsh(G)[-1]), 1e-300)
+
+    def project(T: np.ndarray) -> np.ndarray:  # T: (K D, D) = stacked A_k^T
+        A = T.reshape(K, D, D).transpose(0, 2, 1)
+        sym, skew = 0.5 * (A + A.transpose(0, 2, 1)), 0.5 * (A - A.transpose(0, 2, 1))
+        lam, U = np.linalg.eigh(sym)
+        sym = np.einsum("kij,kj,klj->kil", U, np.minimum(lam, -margin), U)
+        return (sym + skew).transpose(0, 2, 1).reshape(K * D, D)
+
+    obj = lambda T: float(np.einsum("ij,ij->", T, G @ T) - 2.0 * np.einsum("ij,ij->", T, C))  # noqa: E731  (+ const)
+    T = project(np.linalg.lstsq(G + 1e-12 * np.eye(K * D), C, rcond=None)[0])
+    Y, t, J = T.copy(), 1.0, obj(T)
+    for _ in range(int(max_iter)):
+        T_new = project(Y - step * (G @ Y - C))
+        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        Y = T_new + ((t - 1.0) / t_new) * (T_new - T)
+        T, t = T_new, t_new
+        J_new = obj(T)
+        if abs(J - J_new) <= tol * max(abs(J_new), 1e-300):
+            break
+        J = J_new
+    return T.reshape(K, D, D).transpose(0, 2, 1)
+
+
 class SEDS(Policy):
     """Stable GMR dynamical system, optimized by IPOPT under the SEDS constraints.
 
@@ -108,6 +167,10 @@ class SEDS(Policy):
             segments of the demos, the others from EM with k-means++ seeds); the lowest
             objective is kept. SEDS is non-convex: on LASA single starts land 2-3x apart in
             test error.
+        init_margin: stability margin of the warm start's ``A_k`` (:func:`stable_regression`),
+            in 1/s in normalized units (``max(2 eps, init_margin)``); IPOPT may then go down
+            to ``eps``. On 6 LASA shapes 0.05 gave lower test RMSE than 2 eps on 5 (Saeghe
+            5.37 against 6.85 mm/s).
 
     Attributes (after ``fit``):
         n_components_: the K used; ``bic_``: the BIC curve (K = 1..k_max) when selected.
@@ -129,6 +192,7 @@ class SEDS(Policy):
         jit: bool | str = "auto",
         k_max: int = 15,
         n_init: int = 1,
+        init_margin: float = 0.05,
     ) -> None:
         if objective not in OBJECTIVES:
             raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
@@ -150,11 +214,15 @@ class SEDS(Policy):
         self.subsample, self.max_iter, self.hessian, self.random_state = int(subsample), int(max_iter), hessian, random_state
         self.log_var_bounds = float(log_var_bounds)
         self.jit = jit
+        if not init_margin >= 0:
+            raise InputError(f"init_margin must be >= 0 (1/s in normalized units), got {init_margin}")
+        self.init_margin = float(init_margin)
 
     def _config(self) -> dict[str, Any]:
         return dict(n_components=self.n_components, objective=self.objective, eps=self.eps, reg=self.reg,
                     subsample=self.subsample, max_iter=self.max_iter, hessian=self.hessian,
-                    random_state=self.random_state, log_var_bounds=self.log_var_bounds, jit=self.jit, k_max=self.k_max, n_init=self.n_init)
+                    random_state=self.random_state, log_var_bounds=self.log_var_bounds, jit=self.jit, k_max=self.k_max, n_init=self.n_init,
+                    init_margin=self.init_margin)
 
     def _state(self) -> dict[str, np.ndarray]:
         m = self.mixture_
@@ -187,16 +255,17 @@ class SEDS(Policy):
             comps.append((part[0], part[1], Wx, part[2], A, Wc, part[5]))
         return comps
 
-    def _initial_guess(self, priors: np.ndarray, means: np.ndarray, covs: np.ndarray, D: int) -> np.ndarray:
-        """Project an EM fit (normalized units) onto the stable set and pack it."""
+    def _initial_guess(self, gmm: Any, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Pack an EM fit (normalized units) with the stable ``A_k`` that fit the data best
+        given its activations (:func:`stable_regression`), a start inside the stable set."""
+        priors, means, covs = gmm.weights_, gmm.means_, gmm.full_covariances_
+        D = x.shape[1]
         lin = LinearMixture.from_joint(priors, means, covs)
+        A = stable_regression(lin.weights(x), x, v, max(2.0 * self.eps, self.init_margin))
         out = []
         for k in range(self.n_components_):
-            A = lin.A[k]
-            sym, skew = 0.5 * (A + A.T), 0.5 * (A - A.T)
-            lam, U = np.linalg.eigh(sym)
-            lam = np.minimum(lam, -max(2.0 * self.eps, 0.05 * np.abs(lam).max(initial=0.0), 1e-2))
-            Bm = np.linalg.cholesky(-(U * lam) @ U.T - self.eps * np.eye(D))
+            sym, skew = 0.5 * (A[k] + A[k].T), 0.5 * (A[k] - A[k].T)
+            Bm = np.linalg.cholesky(-sym - self.eps * np.eye(D))  # sym <= -2 eps I: positive definite
             Wx = np.linalg.cholesky(np.linalg.inv(lin.covariances[k])).T
             Svv = covs[k, D:, D:] - covs[k, D:, :D] @ np.linalg.solve(covs[k, :D, :D], covs[k, :D, D:])
             Wc = np.linalg.cholesky(np.linalg.inv(0.5 * (Svv + Svv.T))).T
@@ -309,7 +378,7 @@ class SEDS(Policy):
         D, K = norm.D, self.n_components_
         gmm = fit_joint_gmm(norm, K, self.reg * (1.0 / s) ** 2, seed, init=init)
         solver, Jf, lb, ub = self._solver(D, norm.x.shape[0])
-        p0 = np.clip(self._initial_guess(gmm.weights_, gmm.means_, gmm.full_covariances_, D), lb + 1e-9, ub - 1e-9)
+        p0 = np.clip(self._initial_guess(gmm, norm.x, norm.xdot), lb + 1e-9, ub - 1e-9)
         sol = solver(x0=p0, lbx=lb, ubx=ub, p=data_p)
         stats = solver.stats()
         status, n_iter = str(stats.get("return_status", "")), int(stats.get("iter_count", -1))
