@@ -63,9 +63,12 @@ class CLFDM(Policy):
             Larger bounds let V grow narrow valleys (creases where an asymmetric term
             switches on) that a fixed-step Euler rollout bounces across instead of sliding
             down: 2- to 5-cycles 3-12 mm from the target. Measured on the 30 LASA shapes
-            (55 starts each, the demos' step, 30 demo lengths): every start settles on 29
-            shapes with 1 (Khamesh 48/55), on 27 with 2, Leaf_2 0/55 with 3; the test
-            velocity error is the same to 1 %.
+            (55 starts each, the demos' step, 30 demo lengths) with unbounded centers: every
+            start settles on 29 shapes with 1 (Khamesh 48/55), on 27 with 2, Leaf_2 0/55
+            with 3; the test velocity error is the same to 1 %. With ``mu_max = 3`` every
+            start settles on all 30 (mean test RMSE on the 26 single-pattern shapes 4.07
+            against 4.11 mm/s unbounded); ``mu_max = 1`` broke BendedLine (25/48) and
+            DoubleBendedLine (0/48: a degenerate ``P^0`` and a 2-cycle 14 mm out).
         mu_max: bound on the centers of the asymmetric terms, as a multiple of the data's
             largest distance to the target (:meth:`WSAQF.fit`; ``np.inf``: the original
             method, where Khamesh's V grew a wall that 7 of 48 Euler rollouts cycle across).
