@@ -89,8 +89,7 @@ def _pack_tri(M: np.ndarray, strict: bool, upper: bool, log_diag: bool) -> np.nd
     return v
 
 
-def stable_regression(h: np.ndarray, x: np.ndarray, v: np.ndarray, margin: float, max_iter: int = 3000,
-                      tol: float = 1e-10) -> np.ndarray:
+def stable_regression(h: np.ndarray, x: np.ndarray, v: np.ndarray, margin: float, n_iter: int = 2000) -> np.ndarray:
     """The stable linear systems that best explain the velocities for fixed activations:
 
         min_A  1/N sum_n |sum_k h_nk A_k x_n - v_n|^2   s.t.  A_k + A_k^T <= -2 margin I,
@@ -105,8 +104,9 @@ def stable_regression(h: np.ndarray, x: np.ndarray, v: np.ndarray, margin: float
         x: positions relative to the target, shape (N, D).
         v: velocities, shape (N, D).
         margin: ``> 0``, in the units of ``v / x`` (1/s).
-        max_iter: bound on the iterations.
-        tol: stop when an iteration changes the objective by less than ``tol`` (relative).
+        n_iter: iterations, a fixed number: no data-dependent stopping rule, so the result
+            is a smooth function of the data (equivariant to a change of units to round-off,
+            where a tolerance test would stop scaled copies at different iterations).
 
     Returns:
         ``A``, shape (K, D, D).
@@ -127,18 +127,13 @@ def stable_regression(h: np.ndarray, x: np.ndarray, v: np.ndarray, margin: float
         sym = np.einsum("kij,kj,klj->kil", U, np.minimum(lam, -margin), U)
         return (sym + skew).transpose(0, 2, 1).reshape(K * D, D)
 
-    obj = lambda T: float(np.einsum("ij,ij->", T, G @ T) - 2.0 * np.einsum("ij,ij->", T, C))  # noqa: E731  (+ const)
     T = project(np.linalg.lstsq(G + 1e-12 * np.eye(K * D), C, rcond=None)[0])
-    Y, t, J = T.copy(), 1.0, obj(T)
-    for _ in range(int(max_iter)):
+    Y, t = T.copy(), 1.0
+    for _ in range(int(n_iter)):
         T_new = project(Y - step * (G @ Y - C))
         t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
         Y = T_new + ((t - 1.0) / t_new) * (T_new - T)
         T, t = T_new, t_new
-        J_new = obj(T)
-        if abs(J - J_new) <= tol * max(abs(J_new), 1e-300):
-            break
-        J = J_new
     return T.reshape(K, D, D).transpose(0, 2, 1)
 
 
