@@ -22,8 +22,8 @@ from an EM fit whose ``A_k`` are replaced by the best stable ones for its activa
 quadratic in the ``A_k`` over a convex set, solved to its global optimum). Projecting EM's
 own regression matrices onto the stable set instead (they fit ``xdot`` with a free offset,
 which ``b_k = -A_k x*`` removes): on LASA Sine (K = 6, 300 iterations) all five starts then
-ended at objectives 0.36-0.37 and 7.2 mm/s test RMSE, against 0.022-0.041 and 2.8 mm/s from
-the convex start.
+ended at objectives 0.36-0.37 and 7.2 mm/s test RMSE, against 0.020-0.042 and 2.6 mm/s from
+the convex start (MATLAB SEDS: 2.62).
 """
 
 from __future__ import annotations
