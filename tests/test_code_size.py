@@ -12,8 +12,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parent.parent
 LIBRARY = ROOT / "occtrl"
 MAX_MODULE_LINES = 600
@@ -21,7 +19,6 @@ MAX_FUNCTION_LINES = 80
 
 # "path relative to the repository" (a module) or "path::Class.function" -> why it stays over the limit
 ALLOWED: dict[str, str] = {
-    "occtrl/ds/lyapunov.py::WSAQF.fit": "pending: occtrl/ds is another engineer's branch (issue 12, item 6), not split here",
 }
 
 
@@ -96,6 +93,7 @@ def test_no_module_over_600_lines_and_no_function_over_80():
     )
 
 
-@pytest.mark.parametrize("key", sorted(ALLOWED))
-def test_allowed_entries_are_still_needed(key):
-    assert key in oversized(), f"{key} is within the limits now: remove it from ALLOWED in tests/test_code_size.py"
+def test_allowed_entries_are_still_needed():
+    found = oversized()
+    stale = [key for key in ALLOWED if key not in found]
+    assert not stale, f"{stale} within the limits now: remove them from ALLOWED in tests/test_code_size.py"

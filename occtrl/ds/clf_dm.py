@@ -63,9 +63,15 @@ class CLFDM(Policy):
             Larger bounds let V grow narrow valleys (creases where an asymmetric term
             switches on) that a fixed-step Euler rollout bounces across instead of sliding
             down: 2- to 5-cycles 3-12 mm from the target. Measured on the 30 LASA shapes
-            (55 starts each, the demos' step, 30 demo lengths): every start settles on 29
-            shapes with 1 (Khamesh 48/55), on 27 with 2, Leaf_2 0/55 with 3; the test
-            velocity error is the same to 1 %.
+            (55 starts each, the demos' step, 30 demo lengths) with unbounded centers: every
+            start settles on 29 shapes with 1 (Khamesh 48/55), on 27 with 2, Leaf_2 0/55
+            with 3; the test velocity error is the same to 1 %. With ``mu_max = 3`` every
+            start settles on all 30 (mean test RMSE on the 26 single-pattern shapes 4.07
+            against 4.11 mm/s unbounded); ``mu_max = 1`` broke BendedLine (25/48) and
+            DoubleBendedLine (0/48: a degenerate ``P^0`` and a 2-cycle 14 mm out).
+        mu_max: bound on the centers of the asymmetric terms, as a multiple of the data's
+            largest distance to the target (:meth:`WSAQF.fit`; ``np.inf``: the original
+            method, where Khamesh's V grew a wall that 7 of 48 Euler rollouts cycle across).
         lyapunov_subsample: further subsampling of the training points for the Lyapunov
             learning (its cost is linear in the points).
         settle_radius: ``sigma`` of the blend into the linear system near the target (module
@@ -89,6 +95,7 @@ class CLFDM(Policy):
         trace_max: float = 1.0,
         lyapunov_subsample: int = 4,
         settle_radius: float = 0.05,
+        mu_max: float = 3.0,
     ) -> None:
         rho_margin, kappa0 = check_real(rho_margin, "rho_margin", strict=True), check_real(kappa0, "kappa0", strict=True)
         self.settle_radius = check_real(settle_radius, "settle_radius", unit="fraction of the RMS distance to the target")
@@ -98,11 +105,13 @@ class CLFDM(Policy):
         self.subsample, self.max_iter = check_count(subsample, "subsample"), check_count(max_iter, "max_iter", maximum=10**6)
         self.trace_max = check_real(trace_max, "trace_max", strict=True)
         self.lyapunov_subsample = check_count(lyapunov_subsample, "lyapunov_subsample")
+        self.mu_max = float(mu_max)
 
     def _config(self) -> dict[str, Any]:
         return dict(n_components=self.n_components, n_asym=self.n_asym, rho_margin=self.rho_margin, kappa0=self.kappa0,
                     w=self.w, reg=self.reg, subsample=self.subsample, random_state=self.random_state, max_iter=self.max_iter,
-                    trace_max=self.trace_max, lyapunov_subsample=self.lyapunov_subsample, settle_radius=self.settle_radius)
+                    trace_max=self.trace_max, lyapunov_subsample=self.lyapunov_subsample, settle_radius=self.settle_radius,
+                    mu_max=self.mu_max)
 
     def _state(self) -> dict[str, np.ndarray]:
         m = self.mixture_
@@ -122,7 +131,8 @@ class CLFDM(Policy):
         data = training_data(demos, target, subsample=self.subsample, shift=shift)
         norm, self.scale_ = data.normalized()  # V and the GMR live in these units
         q = self.lyapunov_subsample
-        self.lyapunov_ = WSAQF.fit(norm.x[::q], norm.xdot[::q], self.n_asym, self.w, max_iter=self.max_iter, trace_max=self.trace_max)
+        self.lyapunov_ = WSAQF.fit(norm.x[::q], norm.xdot[::q], self.n_asym, self.w, max_iter=self.max_iter, trace_max=self.trace_max,
+                                   mu_max=self.mu_max)
         gmm = fit_joint_gmm(norm, self.n_components, self.reg * (1.0 / self.scale_) ** 2, self.random_state)
         self.mixture_ = LinearMixture.from_joint(gmm.weights_, gmm.means_, gmm.full_covariances_)
         self.attractor = data.target
