@@ -64,7 +64,8 @@ def difference_operator(T: int, C: int, dt: float, border: str = "shift") -> sp.
     dt = check_real(dt, "dt", strict=True, unit="s")
     with np.errstate(all="ignore"):
         top = np.float64(dt) ** (C - 1)  # the highest derivative divides by it
-    if not (np.isfinite(top) and np.isfinite(1.0 / top)):
+        inverse = np.float64(1.0) / top
+    if not (np.isfinite(top) and np.isfinite(inverse)):
         raise InputError(f"dt={dt:g} s: dt^{C - 1} of the order-{C - 1} differences leaves the float64 range")
     if border not in BORDERS:
         raise InputError(f"border must be one of {BORDERS}, got {border!r}")
