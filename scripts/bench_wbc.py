@@ -284,8 +284,17 @@ def _problem(name: str):
     return catalog.get(name).module
 
 
+def _timed(fn):
+    """``fn()``'s value, and the process CPU seconds and wall seconds it took."""
+    c0, w0 = time.process_time(), time.perf_counter()
+    out = fn()
+    return out, time.process_time() - c0, time.perf_counter() - w0
+
+
 def loops_rtf(repeats: int, duration: float) -> list[tuple[str, dict]]:
-    """Realtime factors of the loops (see the module docstring), median of ``repeats``."""
+    """Realtime factors of the loops (see the module docstring), median of ``repeats``:
+    simulated seconds per wall second (``rtf``) and per process CPU second (``rtf_cpu``:
+    what the loop costs on a core of its own, less sensitive to the load)."""
     import tempfile
 
     import numpy as np
@@ -293,49 +302,65 @@ def loops_rtf(repeats: int, duration: float) -> list[tuple[str, dict]]:
     rows = []
     plant = MujocoPlant("talos")
     pd = StandingPD(plant.robot)
-    bare = []
+    bare, bare_cpu = [], []
     for _ in range(repeats):
         plant.reset()
-        bare.append(run(plant, pd, duration).realtime_factor)
-    rows.append(("bare plant loop (StandingPD, peer)", {"rtf": bare, "step_ms": float("nan")}))
+        tr, cpu, _ = _timed(lambda: run(plant, pd, duration))
+        bare.append(tr.realtime_factor)
+        bare_cpu.append(plant.t / cpu)
+    rows.append(("bare plant loop (StandingPD, peer)", {"rtf": bare, "rtf_cpu": bare_cpu, "step_ms": float("nan")}))
 
     w = _problem("hsmm_wbc_talos")
     m = w._model(7, 200, 5, 0, 1e-4, "position", 1.0)
     c = w._controller(plant, m, 100.0, 1.5, 0.3)
-    rtf, step = [], []
+    rtf, rtf_cpu, step = [], [], []
     for _ in range(repeats):
         plant.reset()
-        r, _ = c.loop.run(c.policy, c.t_plan + duration)
+        (r, _), cpu, _ = _timed(lambda: c.loop.run(c.policy, c.t_plan + duration))
         rtf.append(r.realtime_factor)
+        rtf_cpu.append(plant.t / cpu)
         step.append(1e3 * float(np.nanmedian(r.step_times)))
-    rows.append(("physical: learned impedance (hsmm_wbc_talos)", {"rtf": rtf, "step_ms": statistics.median(step)}))
+    rows.append(("physical: learned impedance (hsmm_wbc_talos)", {"rtf": rtf, "rtf_cpu": rtf_cpu, "step_ms": statistics.median(step)}))
 
     b = _problem("mpc_bimanual_talos")
-    rtf = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(repeats):
-            rtf.append(b.run(Path(tmp), html=False, compare_unpushed=False)["realtime_factor"])
-    rows.append(("physical: MPC 50 Hz + WBC (mpc_bimanual_talos)", {"rtf": rtf, "step_ms": float("nan")}))
+    rtf, rtf_cpu = [], []
+    loop_run = b._physical
+
+    def physical(*args, **kwargs):  # the loop alone: the CPU time of the physical run, MPC included
+        out, cpu, _ = _timed(lambda: loop_run(*args, **kwargs))
+        rtf_cpu.append(len(out.run.t) * out.run.trajectory.dt / cpu)
+        return out
+
+    b._physical = physical
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for _ in range(repeats):
+                rtf.append(b.run(Path(tmp), html=False, compare_unpushed=False)["realtime_factor"])
+    finally:
+        b._physical = loop_run
+    rows.append(("physical: MPC 50 Hz + WBC (mpc_bimanual_talos)", {"rtf": rtf, "rtf_cpu": rtf_cpu, "step_ms": float("nan")}))
 
     k = _problem("hsmm_lqt_talos")
     p = k._plan(7, 200, 5, 0, 1e-3, {})
-    rtf, step = [], []
+    rtf, rtf_cpu, step = [], [], []
     for _ in range(repeats):
         times: dict = {}
-        tracked = k._track(p.sol.x[:, :2], p.extent, 50, p.dt, times)
+        tracked, cpu, _ = _timed(lambda: k._track(p.sol.x[:, :2], p.extent, 50, p.dt, times))
         rtf.append(len(tracked.targets) * p.dt / times["ik_s"])
+        rtf_cpu.append(len(tracked.targets) * p.dt / cpu)
         step.append(1e3 * float(np.median(tracked.step_times)))
-    rows.append(("kinematic: strict IK (hsmm_lqt_talos)", {"rtf": rtf, "step_ms": statistics.median(step)}))
+    rows.append(("kinematic: strict IK (hsmm_lqt_talos)", {"rtf": rtf, "rtf_cpu": rtf_cpu, "step_ms": statistics.median(step)}))
     return rows
 
 
 def print_loops(rows: list[tuple[str, dict]]) -> None:
     peer = statistics.median(rows[0][1]["rtf"])
     print(f"\nrealtime factor of the loops (BLAS 1 thread, median of {len(rows[0][1]['rtf'])}; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
-    print(f"{'loop':48s} {'RTF':>7s} {'min':>7s} {'max':>7s} {'WBC/IK step [ms]':>17s} {'RTF / bare loop':>16s}")
+    print(f"{'loop':48s} {'RTF':>7s} {'min':>7s} {'max':>7s} {'RTF (CPU)':>10s} {'WBC/IK step [ms]':>17s} {'RTF / bare loop':>16s}")
     for name, r in rows:
         med = statistics.median(r["rtf"])
-        print(f"{name:48s} {med:7.3f} {min(r['rtf']):7.3f} {max(r['rtf']):7.3f} {r['step_ms']:17.3f} {med / peer:16.3f}")
+        print(f"{name:48s} {med:7.3f} {min(r['rtf']):7.3f} {max(r['rtf']):7.3f} {statistics.median(r['rtf_cpu']):10.3f} "
+              f"{r['step_ms']:17.3f} {med / peer:16.3f}")  # fmt: skip
 
 
 def main() -> None:

@@ -101,6 +101,8 @@ class AccelerationTask:
         self.acceleration = np.zeros(d) if acceleration is None else self._vector(acceleration, "acceleration")
 
     def _vector(self, value: Any, what: str) -> np.ndarray:
+        if type(value) is np.ndarray and value.shape == (self.dim,) and value.dtype == np.float64 and np.isfinite(value).all():
+            return value.copy()  # the per-step case; anything else takes the checks that name what is wrong
         v = finite_array(value, f"{self.name} reference {what}").reshape(-1)
         if v.shape != (self.dim,):
             raise InputError(f"{self.name}: reference {what} must have shape ({self.dim},), got {np.shape(value)}")

@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 
 _EDGES = np.arange(4)  # a dimension-3 pyramidal contact has 4 edge forces in efc_force
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])  # (r × f)_i = r_{i+1} f_{i+2} - r_{i+2} f_{i+1}
 
 
 def ground_pairs(ngeom: int, ground: int, sole_of_geom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -45,41 +46,49 @@ def sole_wrenches(m: mujoco.MjModel, d: mujoco.MjData, pairs: tuple[np.ndarray, 
     Returns:
         (n_soles, 6): force (N) then torque about the sole frame's origin (N·m), world frame.
     """
-    out = np.zeros((len(origins), 6))
+    n = len(origins)
     if d.ncon == 0:
-        return out
-    geom = d.contact.geom
-    sole = pairs[0][geom[:, 0], geom[:, 1]]
-    idx = np.flatnonzero(sole >= 0)
-    if idx.size == 0:
-        return out
-    sole, sign = sole[idx], pairs[1][geom[idx, 0], geom[idx, 1]]
-    local = _contact_forces(m, d, idx)
-    frame = d.contact.frame[idx].reshape(-1, 3, 3)
-    wrench = np.empty((idx.size, 6))
-    f = wrench[:, :3] = sign[:, None] * np.einsum("kji,kj->ki", frame, local[:, :3])  # frameᵀ f_local
-    r = d.contact.pos[idx] - origins[sole]
-    t = wrench[:, 3:]
-    t[:, 0] = r[:, 1] * f[:, 2] - r[:, 2] * f[:, 1]  # r × f, by columns (np.cross costs ~10 µs a call)
-    t[:, 1] = r[:, 2] * f[:, 0] - r[:, 0] * f[:, 2]
-    t[:, 2] = r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]
+        return np.zeros((n, 6))
+    con = d.contact  # each attribute read of the binding builds a view: read each once
+    geom = con.geom
+    g1, g2 = geom[:, 0], geom[:, 1]
+    sole = pairs[0][g1, g2]
+    if sole.min() >= 0:  # every contact is a sole's (standing): views, no gathers
+        idx, sign = slice(None), pairs[1][g1, g2]
+    else:
+        idx = np.flatnonzero(sole >= 0)
+        if idx.size == 0:
+            return np.zeros((n, 6))
+        sole, sign = sole[idx], pairs[1][g1[idx], g2[idx]]
+    local = _contact_forces(m, d, con, idx)
+    k = local.shape[0]
+    frame = con.frame[idx].reshape(k, 3, 3)
+    f = (local[:, None, :3] @ frame)[:, 0]  # frameᵀ f_local, row by row
+    f *= sign[:, None]
+    r = con.pos[idx] - origins[sole]
+    wrench = np.empty((k, 6))
+    wrench[:, :3] = f
+    np.subtract(r[:, _NEXT] * f[:, _PREV], r[:, _PREV] * f[:, _NEXT], out=wrench[:, 3:])  # r × f (np.cross costs ~10 µs a call)
     if local.shape[1] > 3:
-        t += sign[:, None] * np.einsum("kji,kj->ki", frame, local[:, 3:])
-    return (sole == np.arange(len(origins))[:, None]) @ wrench  # sum per sole
+        wrench[:, 3:] += sign[:, None] * (local[:, None, 3:] @ frame)[:, 0]
+    out = np.zeros((n, 6))
+    np.add.at(out, sole, wrench)  # sum per sole
+    return out
 
 
-def _contact_forces(m: mujoco.MjModel, d: mujoco.MjData, idx: np.ndarray) -> np.ndarray:
-    """Contact-frame forces of contacts ``idx``: (k, 3) for pyramidal cones of dimension 3,
+def _contact_forces(m: mujoco.MjModel, d: mujoco.MjData, con, idx: np.ndarray) -> np.ndarray:
+    """Contact-frame forces of contacts ``idx`` (``con`` is ``d.contact``): (k, 3) for pyramidal cones of dimension 3,
     decoded from ``efc_force`` as ``mj_contactForce`` does (normal = sum of the four edge
     forces, tangent j = (edge 2j - edge 2j+1) μ_j), else (k, 6) from ``mj_contactForce``."""
-    if m.opt.cone == 0 and (d.contact.dim[idx] == 3).all():  # mjCONE_PYRAMIDAL
-        edges = d.efc_force[d.contact.efc_address[idx][:, None] + _EDGES]
-        mu = d.contact.friction[idx]
-        out = np.empty((idx.size, 3))
-        out[:, 0] = edges.sum(axis=1)
-        out[:, 1] = (edges[:, 0] - edges[:, 1]) * mu[:, 0]
-        out[:, 2] = (edges[:, 2] - edges[:, 3]) * mu[:, 1]
+    if m.opt.cone == 0 and (con.dim[idx] == 3).all():  # mjCONE_PYRAMIDAL
+        edges = d.efc_force[con.efc_address[idx][:, None] + _EDGES]
+        mu = con.friction[idx]
+        out = np.empty((edges.shape[0], 3))
+        edges.sum(axis=1, out=out[:, 0])
+        diff = edges[:, 0::2] - edges[:, 1::2]  # (edge 0 - edge 1, edge 2 - edge 3)
+        np.multiply(diff, mu[:, :2], out=out[:, 1:])
         return out
+    idx = np.arange(d.ncon)[idx]
     local = np.empty((idx.size, 6))
     for r, i in enumerate(idx):
         mujoco.mj_contactForce(m, d, int(i), local[r])

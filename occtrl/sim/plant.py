@@ -260,7 +260,7 @@ class MujocoPlant:
         torque (N·m) about the sole frame's origin, world frame."""
         d = self.data
         R = d.xmat[self._sole_bodies].reshape(-1, 3, 3)
-        origins = d.xpos[self._sole_bodies] + np.einsum("kij,kj->ki", R, self._sole_offsets)
+        origins = d.xpos[self._sole_bodies] + (R @ self._sole_offsets[:, :, None])[:, :, 0]
         return sole_wrenches(self.model, d, self._pairs, origins)
 
     def __repr__(self) -> str:

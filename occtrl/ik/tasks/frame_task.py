@@ -207,6 +207,8 @@ class FrameTask(Task):
         self.prepare(state)
         M = state.placement(self.frame_id)
         V, a = state.frame_velocity(self.frame_id), state.frame_bias_acceleration(self.frame_id)
+        if self._position_only:  # pose_drift's position rows, without its orientation part
+            return (M.rotation @ (a[:3] + cross(V[3:], V[:3])))[self._rows]
         return pose_drift(M.rotation, self.R_target, V, a)[self._rows]
 
     def write_rows(self, state: RobotState, A: np.ndarray, b: np.ndarray) -> None:
