@@ -29,11 +29,14 @@ def joint_acceleration_bounds(
     """
     T = horizon
     v = state.v
-    iv = position_limit.idx_v
-    dq_lo, dq_hi = position_limit.compute_bounds(state, 1.0)  # (nv,) displacement bounds, ±inf where none
+    pl = position_limit
+    iv = pl.sel_v  # a view when the bounded joints are contiguous
+    q = state.q[pl.sel_q]
+    # the displacement bounds of JointPositionLimit.compute_bounds, on the bounded joints only
+    dq_lo, dq_hi = np.minimum(pl.gain * (pl.q_lower - q), 0.0), np.maximum(pl.gain * (pl.q_upper - q), 0.0)
     vb = v[iv]
     k = 2.0 / (T * T)
-    lo_p, hi_p = k * (dq_lo[iv] - vb * T), k * (dq_hi[iv] - vb * T)
+    lo_p, hi_p = k * (dq_lo - vb * T), k * (dq_hi - vb * T)
     vmax = velocity_limit.velocity_limit
     with np.errstate(invalid="ignore"):  # (inf - v is inf: v is finite)
         lo, hi = (-vmax - v) / T, (vmax - v) / T
