@@ -126,6 +126,7 @@ class FrameTask(Task):
         self._rows = np.flatnonzero(m)
         self._position_only = not m[3:].any()
         self._full_rows = bool(m.all() or self._position_only)  # the rows the fast paths write
+        self._orientation_only = bool(m[3:].all() and not m[:3].any())
         self.name = f"{type(self).__name__}({frame!r})"
         self._p_target: np.ndarray | None = None
         self._R_target: np.ndarray | None = None
@@ -207,11 +208,22 @@ class FrameTask(Task):
         self.prepare(state)
         M = state.placement(self.frame_id)
         V, a = state.frame_velocity(self.frame_id), state.frame_bias_acceleration(self.frame_id)
-        if self._position_only:  # pose_drift's position rows, without its orientation part
+        if self._position_only:  # pose_drift's rows without the parts the mask drops
             return (M.rotation @ (a[:3] + cross(V[3:], V[:3])))[self._rows]
+        if self._orientation_only:
+            R_err = self.R_target.T @ M.rotation
+            return pin.Jlog3(R_err) @ a[3:] + jlog3_rate(R_err, V[3:])
         return pose_drift(M.rotation, self.R_target, V, a)[self._rows]
 
     def write_rows(self, state: RobotState, A: np.ndarray, b: np.ndarray) -> None:
+        if self._orientation_only and self._unit_weight and type(self)._full is FrameTask._full:
+            # pose_error_jacobian's orientation rows alone: (Jlog3(R_err) J_w, -gain log3(R_err))
+            self.prepare(state)
+            M = state.placement(self.frame_id)
+            R_err = self.R_target.T @ M.rotation
+            np.matmul(pin.Jlog3(R_err), state.local_jacobian(self.frame_id)[3:], out=A)
+            np.multiply(pin.log3(R_err), -self.gain, out=b)
+            return
         if not self._plain:  # masked rows, weights, subclasses: the general path
             super().write_rows(state, A, b)
             return
