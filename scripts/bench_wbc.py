@@ -48,7 +48,13 @@ ceiling of a Python loop at 1 kHz) in the same run:
 - physical, MPC: ``mpc_bimanual_talos`` on MuJoCo (MPC at 50 Hz -> inverse dynamics at 1 kHz);
 - kinematic: ``hsmm_lqt_talos``'s strict-IK tracking (one IK step per LQT step).
 
-Run: ``PYTHONPATH=$PWD python scripts/bench_wbc.py [--repeat 5] [--push] [--peer-python PATH] [--skip-peer] [--tune] [--loops | --loops-only]``
+``--loops`` reports both realtime factors: simulated s per wall s and per process CPU s (the
+loop on a core of its own: what the load does not change). ``--breakdown``: the CPU time
+per plant step of those loops and of the balance loop (MPC 100 Hz + WBC, a 20 N·s push), by
+piece (WBC step and its hierarchy solve, policy / MPC, plant step, recorded sole wrenches,
+the rest), measured by wrapping the methods with ``time.thread_time``.
+
+Run: ``PYTHONPATH=$PWD python scripts/bench_wbc.py [--repeat 5] [--push] [--peer-python PATH] [--skip-peer] [--tune] [--loops | --loops-only | --breakdown]``
 """
 
 from __future__ import annotations
@@ -353,6 +359,100 @@ def loops_rtf(repeats: int, duration: float) -> list[tuple[str, dict]]:
     return rows
 
 
+class _Meter:
+    """CPU seconds (``time.thread_time``) spent in methods of classes, wrapped for a run
+    and restored after (``with``): the per-step breakdown of ``--breakdown``."""
+
+    def __init__(self, parts: list[tuple[type, str, str]]) -> None:
+        self.parts, self.seconds = parts, {label: 0.0 for _, _, label in parts}
+        self._saved: list[tuple[type, str, object]] = []
+
+    def _wrap(self, cls: type, name: str, label: str) -> None:
+        f = getattr(cls, name)
+        self._saved.append((cls, name, f))
+
+        def timed(*args, **kwargs):
+            c0 = time.thread_time()
+            try:
+                return f(*args, **kwargs)
+            finally:
+                self.seconds[label] += time.thread_time() - c0
+
+        setattr(cls, name, timed)
+
+    def __enter__(self) -> _Meter:
+        for cls, name, label in self.parts:
+            self._wrap(cls, name, label)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for cls, name, f in reversed(self._saved):
+            setattr(cls, name, f)
+
+
+def breakdown(duration: float) -> dict:
+    """CPU time per plant step of each loop, by piece (``_Meter``; the run after a warm-up)."""
+    import tempfile
+
+    from occtrl.loops import MPCPolicy, PolicySequence
+
+    common = [(InverseDynamics, "step", "WBC step"), (InverseDynamics, "_solve", "  of which the hierarchy (assemble + closed form / QPs)"),
+              (MujocoPlant, "step", "plant.step (mj_step, clamps, fall check)"), (MujocoPlant, "sole_wrenches", "plant.sole_wrenches (recorded)")]  # fmt: skip
+    plant = MujocoPlant("talos")
+    w = _problem("hsmm_wbc_talos")
+    c = w._controller(plant, w._model(7, 200, 5, 0, 1e-4, "position", 1.0), 100.0, 1.5, 0.3)
+    b = _problem("mpc_bimanual_talos")
+    kd = problem_default("momentum_damping")
+
+    def hsmm():  # (steps, CPU s, wall s) of the loop alone
+        plant.reset()
+        (r, _), cpu, wall = _timed(lambda: c.loop.run(c.policy, c.t_plan + duration))
+        return len(r.t), cpu, wall
+
+    def mpc():
+        timed, loop_run = [], b._physical
+
+        def physical(*args, **kwargs):
+            out, cpu, wall = _timed(lambda: loop_run(*args, **kwargs))
+            timed.append((len(out.run.t), cpu, wall))
+            return out
+
+        b._physical = physical
+        try:
+            with tempfile.TemporaryDirectory() as tmp:
+                b.run(Path(tmp), html=False, compare_unpushed=False)
+        finally:
+            b._physical = loop_run
+        return timed[-1]
+
+    def balance():
+        plant.reset()
+        ctrl = MPCBalance(plant, problem_default("mpc_stiffness"), momentum_damping=kd, flywheel=True, dt=MPC_DT, **FLYWHEEL)
+        tr, cpu, wall = _timed(lambda: run(plant, ctrl, duration, [Push("torso", [20.0, 0.0, 0.0], 0.1, 0.5)]))
+        return len(tr.t), cpu, wall
+
+    loops = {"physical: learned impedance (hsmm_wbc_talos)": (hsmm, [(PolicySequence, "__call__", "policy (replans)")]),
+             "physical: MPC 50 Hz + WBC (mpc_bimanual_talos)": (mpc, [(MPCPolicy, "__call__", "policy (MPC replans)")]),
+             "balance: MPC 100 Hz + WBC, 20 N·s push": (balance, [(MPCBalance, "set_references", "MPC + references (set_references)")])}  # fmt: skip
+    out = {}
+    for name, (fn, extra) in loops.items():
+        fn()  # warm-up: imports, caches
+        with _Meter(extra + common) as meter:
+            n, cpu, wall = fn()
+        parts = {k: 1e3 * v / n for k, v in meter.seconds.items()}
+        parts["rest (glue, logging, state read, recording)"] = 1e3 * cpu / n - sum(v for k, v in parts.items() if not k.startswith("  "))
+        out[name] = {"steps": n, "cpu_ms_per_step": 1e3 * cpu / n, "rtf_cpu": n * plant.dt / cpu, "rtf": n * plant.dt / wall, "parts_ms": parts}
+    return out
+
+
+def print_breakdown(rows: dict) -> None:
+    print(f"\nCPU per plant step of the loops, by piece (thread time; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
+    for name, r in rows.items():
+        print(f"{name}: {r['steps']} steps, {r['cpu_ms_per_step']:.3f} ms/step, RTF (CPU) {r['rtf_cpu']:.3f}, RTF (wall) {r['rtf']:.3f}")
+        for part, ms in r["parts_ms"].items():
+            print(f"    {part:58s} {ms:7.3f} ms")
+
+
 def print_loops(rows: list[tuple[str, dict]]) -> None:
     peer = statistics.median(rows[0][1]["rtf"])
     print(f"\nrealtime factor of the loops (BLAS 1 thread, median of {len(rows[0][1]['rtf'])}; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
@@ -375,7 +475,13 @@ def main() -> None:
     parser.add_argument("--loops", action="store_true", help="also measure the realtime factors of the tracking loops")
     parser.add_argument("--loops-only", action="store_true", help="only the tracking loops")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds per loop measurement")
+    parser.add_argument("--breakdown", action="store_true", help="only the CPU time per plant step of the loops, by piece")
     args = parser.parse_args()
+    if args.breakdown:
+        rows = breakdown(args.duration)
+        print_breakdown(rows)
+        print("\n" + json.dumps(rows))
+        return
     if args.loops or args.loops_only:
         loops = loops_rtf(args.repeat, args.duration)
         print_loops(loops)

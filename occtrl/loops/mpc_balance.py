@@ -32,6 +32,14 @@ FLYWHEEL_LIMITS = (40.0, 300.0, 10.0)
 TORSO_INERTIA = 6.0
 
 
+
+def _append(v: np.ndarray, z: float) -> np.ndarray:
+    """``[v, z]`` (3,) from a (2,) vector (``np.r_`` costs ~5 µs a call; this runs at 1 kHz)."""
+    out = np.empty(3)
+    out[:2] = v
+    out[2] = z
+    return out
+
 class MPCBalance(BalanceController):
     """The balance MPC every ``replan`` s from the measured centroidal state, the inverse
     dynamics every plant step. ``tau = controller(t, x)``.
@@ -96,15 +104,15 @@ class MPCBalance(BalanceController):
         (m, m/s), with a flywheel followed by ``lambda`` (m·s) and ``phi`` (m·s^2)."""
         q, v = x[: self._nq], x[self._nq :]
         pin.centerOfMass(self.model, self.data, q, v)
-        s = np.r_[self.data.com[0][:2], self.data.vcom[0][:2]]
+        s = np.concatenate((self.data.com[0][:2], self.data.vcom[0][:2]))
         if not self.flywheel:
             return s
         if self.torso_inertia is None:
-            return np.r_[s, self._lambda(x), self.phi]
+            return np.concatenate((s, self._lambda(x), self.phi))
         pin.framesForwardKinematics(self.model, self.data, q)
         th = pin.log3(self.data.oMf[self._torso].rotation @ self._R0.T)  # world rotation vector from standing, rad
         phi = self.torso_inertia * np.array([th[1], -th[0]]) / (self.mpc.model.mass * self.mpc.model.gravity)
-        return np.r_[s, self._lambda(x), phi]
+        return np.concatenate((s, self._lambda(x), phi))
 
     def _lambda(self, x: np.ndarray) -> np.ndarray:
         L = pin.computeCentroidalMomentum(self.model, self.data, x[: self._nq], x[self._nq :]).angular
@@ -123,10 +131,10 @@ class MPCBalance(BalanceController):
                              plan.iterations, plan.cmp[0].copy()))  # fmt: skip
             self._next = t + self.replan
         c, cd, cdd = self.plan.reference(t)
-        self.com.set_reference(np.r_[c, self.z0], np.r_[cd, 0.0], np.r_[cdd, 0.0])
+        self.com.set_reference(_append(c, self.z0), _append(cd, 0.0), _append(cdd, 0.0))
         if self.momentum is not None:
             L, dL = self.plan.momentum_reference(t)
-            self.momentum.set_reference(velocity=np.r_[L, 0.0], acceleration=np.r_[dL, 0.0])
+            self.momentum.set_reference(velocity=_append(L, 0.0), acceleration=_append(dL, 0.0))
 
     def report(self) -> dict[str, Any]:
         """The inverse dynamics' record and the MPC's: steps, median step time, infeasible
