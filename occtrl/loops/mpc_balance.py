@@ -32,13 +32,13 @@ FLYWHEEL_LIMITS = (40.0, 300.0, 10.0)
 TORSO_INERTIA = 6.0
 
 
-
 def _append(v: np.ndarray, z: float) -> np.ndarray:
     """``[v, z]`` (3,) from a (2,) vector (``np.r_`` costs ~5 µs a call; this runs at 1 kHz)."""
     out = np.empty(3)
     out[:2] = v
     out[2] = z
     return out
+
 
 class MPCBalance(BalanceController):
     """The balance MPC every ``replan`` s from the measured centroidal state, the inverse

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
@@ -76,9 +78,9 @@ def sole_wrenches(m: mujoco.MjModel, d: mujoco.MjData, pairs: tuple[np.ndarray, 
     return out
 
 
-def _contact_forces(m: mujoco.MjModel, d: mujoco.MjData, con, idx: np.ndarray) -> np.ndarray:
-    """Contact-frame forces of contacts ``idx`` (``con`` is ``d.contact``): (k, 3) for pyramidal cones of dimension 3,
-    decoded from ``efc_force`` as ``mj_contactForce`` does (normal = sum of the four edge
+def _contact_forces(m: mujoco.MjModel, d: mujoco.MjData, con: Any, idx: np.ndarray | slice) -> np.ndarray:
+    """Contact-frame forces of contacts ``idx`` of ``con`` (``d.contact``, read once by the
+    caller): (k, 3) for pyramidal cones of dimension 3, decoded from ``efc_force`` as ``mj_contactForce`` does (normal = sum of the four edge
     forces, tangent j = (edge 2j - edge 2j+1) μ_j), else (k, 6) from ``mj_contactForce``."""
     if m.opt.cone == 0 and (con.dim[idx] == 3).all():  # mjCONE_PYRAMIDAL
         edges = d.efc_force[con.efc_address[idx][:, None] + _EDGES]
