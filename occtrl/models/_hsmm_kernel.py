@@ -87,10 +87,11 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
                 double *restrict w = Wn + k * W + t;
                 const double *restrict p = pmf + (long)k * D;
                 const double c = st[k], f = b[k] / z;
-                const int l = lo[k] - 1, h = hi[k];
+                /* entries past the last step (t + e >= T) are never read: not formed */
+                const int l = lo[k] - 1, h = hi[k] < T - t ? hi[k] : T - t;
                 if (c != 0.0) { if (s_lo[k] > t) s_lo[k] = t; s_hi[k] = t; }
                 if (s_hi[k] < 0) { F[k] = 0.0; continue; }
-                int e0 = s_lo[k] + l - t, e1 = s_hi[k] + h - t; /* [e0, e1) relative to t */
+                int e0 = s_lo[k] + l - t, e1 = s_hi[k] + hi[k] - t; /* [e0, e1) relative to t */
                 if (e0 < 0) e0 = 0;
                 if (e1 > h) e1 = h;
                 const double ns = sc[k] * f, a = c / sc[k];
