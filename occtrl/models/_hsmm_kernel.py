@@ -21,7 +21,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .. import _kernel
-from .segment_recursions import _backward_numpy, _posteriors_numpy, _segment_forward_numpy
+from .segment_recursions import _backward_numpy, _posteriors_numpy, _scales_numpy, _segment_forward_numpy
 
 _C_SOURCE = r"""
 #include <string.h>
@@ -186,6 +186,49 @@ int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, const dou
     return 0;
 }
 
+/* Scales of the backward pass (segment_forward_backward, _scales_numpy): from the forward's
+   logz (T, M) and ends (T, M, K), per sequence of length len[m]: the cumulative normalizers
+   Lf_t (forward) and logY_t (the steps after t, backward), log_p (M) = Lf_last + log sum_k
+   ends_last, ys (T, M) = exp(-logy_{t+1}), c = exp(Lf_{t-1} + logY_t - log_p) and
+   ce = exp(Lf_t + logY_{t+1} - log_p) (0 after the end or for an impossible sequence), the
+   flags of the backward pass. Same order of sums as numpy. work: 3 T doubles. Returns 1, or 0
+   when some log weight is not below 700 (the caller then forms the products in logs). */
+int occtrl_hsmm_scales(int T, int M, int K, const int *len, const double *logz, const double *ends,
+                       double *log_p, double *ys, double *c, double *ce, int *flags, double *work) {
+    double *Lf = work, *logy = work + T, *logY = work + 2 * T;
+    int in_range = 1;
+    for (int m = 0; m < M; ++m) {
+        const int n = len[m], last = n - 1;
+        double s = 0.0;
+        for (int t = 0; t < T; ++t) { s += logz[(long)t * M + m]; Lf[t] = s; }
+        double e = 0.0;
+        for (int k = 0; k < K; ++k) e += ends[((long)last * M + m) * K + k];
+        const double lp = Lf[last] + __builtin_log(e);
+        log_p[m] = lp;
+        const int ok = __builtin_isfinite(lp);
+        const double lps = ok ? lp : 0.0;
+        for (int t = 0; t < T; ++t) logy[t] = ok && t < n ? logz[(long)t * M + m] : 0.0;
+        double r = 0.0;
+        for (int t = T - 1; t >= 0; --t) { r += logy[t]; logY[t] = r - logy[t]; }
+        for (int t = 0; t < T; ++t) {
+            const long tm = (long)t * M + m;
+            ys[tm] = t < T - 1 ? __builtin_exp(-logy[t + 1]) : 1.0;
+            flags[tm] = t == last ? 1 : (t < last ? 2 : 0);
+            if (ok && t < n) {
+                const double a = ((t ? Lf[t - 1] : 0.0) + logY[t]) - lps;
+                const double b = (Lf[t] + (t < T - 1 ? logY[t + 1] : 0.0)) - lps;
+                if (!(a < 700.0 && b < 700.0)) in_range = 0;
+                c[tm] = __builtin_exp(a);
+                ce[tm] = __builtin_exp(b);
+            } else {
+                c[tm] = 0.0;
+                ce[tm] = 0.0;
+            }
+        }
+    }
+    return in_range;
+}
+
 /* Posterior assembly (segment_forward_backward): for sequence m of length len[m],
    seg_start = (c starts) Bs, seg_end = ce ends V (eq. 44's segment posteriors); gamma (M, T, K)
    = cumulative starts minus the ends before t, clipped at 0, normalized per step (0 after the
@@ -260,6 +303,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.occtrl_hsmm_forward.argtypes = [i, i, i, i] + [p] * 11
     lib.occtrl_hsmm_backward.restype = i
     lib.occtrl_hsmm_backward.argtypes = [i, i, i, i] + [p] * 13
+    lib.occtrl_hsmm_scales.restype = i
+    lib.occtrl_hsmm_scales.argtypes = [i, i, i] + [p] * 9
     lib.occtrl_hsmm_posteriors.restype = i
     lib.occtrl_hsmm_posteriors.argtypes = [i, i, i] + [p] * 11
     lib.occtrl_ftz_enter.restype = ctypes.c_uint
@@ -300,12 +345,15 @@ def support(pmf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo.astype(np.int32), hi.astype(np.int32)
 
 
-def forward_c(lib: ctypes.CDLL, bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray) -> tuple[np.ndarray, ...]:
-    """``segment_forward`` by the C kernel: ``(ends, starts, filtered, log_z)``."""
+def forward_c(
+    lib: ctypes.CDLL, bt: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray, sup: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, ...]:
+    """``segment_forward`` by the C kernel: ``(ends, starts, filtered, log_z)``; ``sup``:
+    ``support(pmf)`` if the caller has it."""
     T, M, K = bt.shape
     D = pmf.shape[1]
     bt, pi, A, P = (np.ascontiguousarray(x, dtype=float) for x in (bt, startprob, transmat, pmf))
-    lo, hi = support(P)
+    lo, hi = support(P) if sup is None else sup
     ends, starts, filt = (np.empty((T, M, K)) for _ in range(3))
     logz = np.empty((T, M))
     work = np.empty(K * (T + D) + 6 * K)
@@ -314,22 +362,43 @@ def forward_c(lib: ctypes.CDLL, bt: np.ndarray, startprob: np.ndarray, transmat:
 
 
 def backward_c(
-    lib: ctypes.CDLL, bt: np.ndarray, ys: np.ndarray, cw: np.ndarray, S: np.ndarray, flags: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+    lib: ctypes.CDLL,
+    bt: np.ndarray,
+    ys: np.ndarray,
+    cw: np.ndarray,
+    S: np.ndarray,
+    flags: np.ndarray,
+    transmat: np.ndarray,
+    pmf: np.ndarray,
+    sup: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The backward loop of ``segment_forward_backward`` by the C kernel: ``(V, Bs, dur)``
     with ``dur`` (K, D) the expected segment counts per state and duration; the arguments
     of ``_backward_numpy`` are ``btb = bt ys[..., None]``, ``wst = cw[..., None] S``
-    (formed in the loop: no (T, M, K) temporaries)."""
+    (formed in the loop: no (T, M, K) temporaries); ``sup``: ``support(pmf)`` if known."""
     T, M, K = bt.shape
     D = pmf.shape[1]
     bt, ys, cw, S, A, P = (np.ascontiguousarray(x, dtype=float) for x in (bt, ys, cw, S, transmat, pmf))
     flags = np.ascontiguousarray(flags, dtype=np.int32)
-    lo, hi = support(P)
+    lo, hi = support(P) if sup is None else sup
     V, Bs = np.empty((T, M, K)), np.empty((T, M, K))
     R = np.zeros((K, D))
     work = np.empty(K * (T + D) + 3 * K)
     lib.occtrl_hsmm_backward(T, M, K, D, *map(_ptr, (bt, ys, cw, S, flags, A, P, lo, hi, V, Bs, R, work)))
     return V, Bs, P * R
+
+
+def scales_c(lib: ctypes.CDLL, log_z: np.ndarray, ends: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, ...] | None:
+    """The scales of ``_scales_numpy`` by the C kernel, with the weights exponentiated:
+    ``(log_p, ys, c, ce, flags)`` (``c = exp(logc)``, ``ce = exp(lce)``), or None when some
+    log weight reaches 700 (the caller then forms the products in logs)."""
+    T, M, K = ends.shape
+    log_z, ends = np.ascontiguousarray(log_z, dtype=float), np.ascontiguousarray(ends, dtype=float)
+    n = np.ascontiguousarray(lengths, dtype=np.int32)
+    log_p, (ys, c, ce), flags = np.empty(M), (np.empty((T, M)) for _ in range(3)), np.empty((T, M), dtype=np.int32)
+    work = np.empty(3 * T)
+    ok = lib.occtrl_hsmm_scales(T, M, K, *map(_ptr, (n, log_z, ends, log_p, ys, c, ce, flags, work)))
+    return (log_p, ys, c, ce, flags) if ok else None
 
 
 def posteriors_c(
@@ -372,7 +441,13 @@ def _self_test(lib: ctypes.CDLL) -> bool:
     V, Bs = got[:2]
     ref = _posteriors_numpy(c[..., None] * S * Bs, ce[..., None] * bt * V, c[1:, :, None] * bt[:-1], Bs, np.arange(T)[None] < lengths[:, None])
     got = posteriors_c(lib, lengths, S, Bs, bt, V, c, ce)
-    return ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
+    ok = ok and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
+    # the scales, with an impossible sequence (no mass ending at its last step)
+    ends = rng.uniform(0.1, 1.0, (T, M, K))
+    ends[lengths[1] - 1, 1] = 0.0
+    got, ref = scales_c(lib, np.log(bt[..., 0]), ends, lengths), _scales_numpy(np.log(bt[..., 0]), ends, lengths)
+    ref = ref[:2] + (np.exp(ref[2]), np.exp(ref[3])) + ref[4:]
+    return ok and got is not None and all(np.allclose(a, b, rtol=1e-10, atol=1e-13) for a, b in zip(got, ref))
 
 
 def lib() -> ctypes.CDLL | None:

@@ -123,3 +123,43 @@ def _posteriors_numpy(
     gamma *= np.where(valid.T.reshape(-1), 1.0 / np.maximum(total, np.finfo(float).tiny), 0.0).reshape(T, M, 1)
     gamma = np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
     return gamma, init, cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K)
+
+
+def _scales_numpy(log_z: np.ndarray, ends: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The scales of the backward pass of :func:`segment_forward_backward` (numpy).
+
+    The backward pass is scaled by the forward normalizers (Rabiner's choice): products of
+    forward and backward quantities are then posteriors up to O(1) factors, whatever the
+    spread of the likelihoods or the sharpness of the duration distributions.
+
+    Args:
+        log_z: the forward's per-step log normalizers (T, M); ends: its end masses (T, M, K).
+        lengths: T_m, shape (M,).
+
+    Returns:
+        ``(log_p, ys, logc, lce, flags)``: the scaled log p(X) per sequence (M,) (-inf:
+        impossible), the next step's inverse normalizer ``ys_t = 1 / z_{t+1}`` (T, M), the
+        log weights of segment starts ``logc_t = log(Z_{t-1} Y_t / p)`` and of segment ends
+        ``lce_t = log(Z_t Y_{t+1} / p)`` (T, M; -inf after each end), with ``Z_t`` the
+        product of the normalizers up to t and ``Y_t`` that of those after t, and the flags
+        of :func:`_backward_numpy` (T, M).
+    """
+    T, M = log_z.shape
+    Lf = np.cumsum(log_z, axis=0)  # (T, M)
+    last = lengths - 1
+    m_idx = np.arange(M)
+    with np.errstate(divide="ignore"):
+        log_p = Lf[last, m_idx] + np.log(ends[last, m_idx].sum(1))  # scaled log p(X)
+    ok = np.isfinite(log_p)
+    log_p_safe = np.where(ok, log_p, 0.0)
+    Lf_prev = np.vstack([np.zeros((1, M)), Lf[:-1]])  # Lf_{t-1}
+    tgrid = np.arange(T)[:, None]
+    live = (tgrid < lengths[None]) & ok[None]  # (T, M)
+    logy = np.where(live, log_z, 0.0)  # (T, M); 0 after each end
+    logY = np.cumsum(logy[::-1], axis=0)[::-1] - logy  # log prod_{s > t} y_s
+    ys = np.ones((T, M))  # btb = bt ys: emissions scaled by the next step's normalizer
+    ys[:-1] = np.exp(-logy[1:])
+    logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)
+    lce = np.where(live, Lf + np.vstack([logY[1:], np.zeros((1, M))]) - log_p_safe, -np.inf)
+    flags = np.where(tgrid == last[None], 1, np.where(tgrid < last[None], 2, 0)).astype(np.int32)
+    return log_p, ys, logc, lce, flags

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import _hsmm_kernel
 from .gaussian import logsumexp, max_last
-from .segment_recursions import _backward_numpy, _posteriors_numpy, _segment_forward_numpy
+from .segment_recursions import _backward_numpy, _posteriors_numpy, _scales_numpy, _segment_forward_numpy
 
 #: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
 EMISSION_FLOOR = 600.0
@@ -138,40 +138,27 @@ def _segment_forward_backward(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     M, T, K = log_b.shape
     bt, off, valid = _scaled_emissions(log_b, lengths)
-    ends, starts, _, log_z = segment_forward(bt, startprob, transmat, pmf)
-    Lf = np.cumsum(log_z, axis=0)  # (T, M)
-    last = lengths - 1
-    m_idx = np.arange(M)
-    with np.errstate(divide="ignore"):
-        log_p = Lf[last, m_idx] + np.log(ends[last, m_idx].sum(1))  # scaled log p(X)
+    lib = _hsmm_kernel.lib()
+    sup = None if lib is None else _hsmm_kernel.support(pmf)  # each state's durations, for both passes
+    if lib is None:
+        ends, starts, _, log_z = _segment_forward_numpy(bt, startprob, transmat, pmf)
+    else:
+        ends, starts, _, log_z = _hsmm_kernel.forward_c(lib, bt, startprob, transmat, pmf, sup)
+    scales = None if lib is None else _hsmm_kernel.scales_c(lib, log_z, ends, lengths)
+    if scales is not None:
+        log_p, ys, c, ce, flags = scales
+        in_range = True
+    else:
+        log_p, ys, logc, lce, flags = _scales_numpy(log_z, ends, lengths)
+        # c_t = exp(logc_t) is -log z_t - log(mass ending at the last step): it fits in a double
+        # unless the model finds the end very unlikely; then the products are formed in logs
+        in_range = max(logc.max(), lce.max()) < 700.0
+        c, ce = (np.exp(logc), np.exp(lce)) if in_range else (None, None)
     ok = np.isfinite(log_p)
-    log_p_safe = np.where(ok, log_p, 0.0)
-    Lf_prev = np.vstack([np.zeros((1, M)), Lf[:-1]])  # Lf_{t-1}
-    tgrid = np.arange(T)[:, None]
-    is_end = (tgrid == last[None])[..., None]  # (T, M, 1)
-    before = (tgrid < last[None])[..., None]
-    live = (tgrid < lengths[None]) & ok[None]  # (T, M)
-
-    # the backward pass is scaled by the forward normalizers (Rabiner's choice): products of
-    # forward and backward quantities are then posteriors up to O(1) factors, whatever the
-    # spread of the likelihoods or the sharpness of the duration distributions
-    logy = np.where(live, log_z, 0.0)  # (T, M); 0 after each end
-    logY = np.cumsum(logy[::-1], axis=0)[::-1] - logy  # log prod_{s > t} y_s
-    ys = np.ones((T, M))  # btb = bt ys: emissions scaled by the next step's normalizer
-    ys[:-1] = np.exp(-logy[1:])
-    with np.errstate(divide="ignore"):
-        logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)  # (T, M)
-        lce = np.where(live, Lf + np.vstack([logY[1:], np.zeros((1, M))]) - log_p_safe, -np.inf)
-    # c_t = exp(logc_t) is -log z_t - log(mass ending at the last step): it fits in a double
-    # unless the model finds the end very unlikely; then the products are formed in logs
-    in_range = max(logc.max(), lce.max()) < 700.0
-    c, ce = (np.exp(logc), np.exp(lce)) if in_range else (None, None)
     # start weights wst = cw S: c_t starts_t, or formed in logs
     cw, S = (c, starts) if in_range else (np.ones((T, M)), _log_product(logc, starts))
-    flags = np.where(is_end[..., 0], 1, np.where(before[..., 0], 2, 0)).astype(np.int32)  # (T, M)
-    lib = _hsmm_kernel.lib()
     if lib is not None:
-        V, Bs, dur = _hsmm_kernel.backward_c(lib, bt, ys, cw, S, flags, transmat, pmf)
+        V, Bs, dur = _hsmm_kernel.backward_c(lib, bt, ys, cw, S, flags, transmat, pmf, sup)
     else:
         V, Bs, dur = _backward_numpy(bt * ys[..., None], cw[..., None] * S, flags, transmat, pmf)
     # p(segment starts at t in state k | X), p(segment ends at t in state k | X), and
