@@ -37,6 +37,15 @@ _C_SOURCE = r"""
 #define FTZ_OFF
 #endif
 
+/* The two passes' inner loops are runs of independent multiply-adds over durations: gcc
+   builds them twice, for SSE2 and for AVX2 (4 doubles a step; no FMA, so the same roundings),
+   and picks one at load time. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define WIDE __attribute__((target_clones("avx2", "default")))
+#else
+#define WIDE
+#endif
+
 /* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; logz: (T, M);
    A: (K, K) row-major; pmf: (K, D); lo, hi: 1-based support of each state's pmf.
    work: K * (T + D) + 6 K doubles. Returns 0.
@@ -47,7 +56,7 @@ _C_SOURCE = r"""
    into the stored values (the plain step: (w sc) f) whenever it would leave [1e-100, 1e100]. */
 #define SC_LO 1e-100
 #define SC_HI 1e100
-int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const double *pi, const double *A,
+WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const double *pi, const double *A,
                         const double *pmf, const int *lo, const int *hi, double *ends, double *starts,
                         double *filt, double *logz, double *work) {
     FTZ_ON;
@@ -121,7 +130,7 @@ int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const doub
    the emissions are btb = bt ys, the start weights wst = cw S (the products numpy forms);
    flags: 1 where the sequence ends at t, 2 where it goes on after t, 0 after its end;
    R: (K, D) accumulated (callers zero it). work: K * (T + D) + 3 K doubles. */
-int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, const double *ys, const double *cw,
+WIDE int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, const double *ys, const double *cw,
                          const double *S, const int *flags,
                          const double *A, const double *pmf, const int *lo, const int *hi, double *V,
                          double *Bs, double *R, double *work) {
