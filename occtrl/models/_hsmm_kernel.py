@@ -4,11 +4,13 @@ The forward and backward passes over segments are sequential in time; in numpy e
 costs a dozen calls of a few microseconds on (K, M, D) windows, which is most of an HSMM
 EM iteration. The same loops are written here in C (one sequence at a time, each state's
 window restricted to the durations its pmf allows and to the entries that can be non-zero),
-compiled and cached by :mod:`occtrl._kernel`, with the posterior assembly. They compute what
-the numpy loops compute: the backward pass and the assembly in the same order of operations
-per entry, the forward pass with its windows lazily scaled (one running scale per state
-instead of rescaling every entry each step: equal to rounding); values below the smallest
-normal double (2.2e-308) are flushed to zero (x86 only). The numpy code stays the fallback
+compiled and cached by :mod:`occtrl._kernel`, with the backward pass's scales and the
+posterior assembly. They compute what the numpy loops compute: the backward pass, the scales
+and the assembly in the same order of operations per entry (the scales' exp and log are the C
+library's; numpy's may differ in the last bit), the forward pass with its windows lazily scaled (one
+running scale per state instead of rescaling every entry each step: equal to rounding) and
+without the entries past the last step (never read); values below the smallest normal double
+(2.2e-308) are flushed to zero (x86 only). The numpy code stays the fallback
 (and the second implementation the tests and the build's self-test compare against).
 """
 
