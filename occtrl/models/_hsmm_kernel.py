@@ -64,10 +64,10 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
     FTZ_ON;
     const int W = T + D;
     double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K, *sc = q + K, *F = sc + K;
-    int *s_lo = (int *)(F + K), *s_hi = s_lo + K; /* first and last step a segment of k started */
+    int *n_lo = (int *)(F + K), *n_hi = n_lo + K; /* [n_lo, n_hi): the entries that can be non-zero */
     for (int m = 0; m < M; ++m) {
         memset(Wn, 0, sizeof(double) * K * W);
-        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; F[k] = 0.0; sc[k] = 1.0; s_lo[k] = T; s_hi[k] = -1; }
+        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; F[k] = 0.0; sc[k] = 1.0; n_lo[k] = T; n_hi[k] = 0; }
         for (int t = 0; t < T; ++t) {
             const double *b = bt + ((long)t * M + m) * K;
             if (t) {
@@ -92,32 +92,38 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
             for (int k = 0; k < K; ++k) {
                 /* new segments of k starting at t end at t + d - 1 (d in [lo, hi]); then every
                    ongoing segment of k (ending in [t, t + hi)) takes the emission of step t.
-                   Only entries some start can have reached are live: segments of k started
-                   in [s_lo, s_hi] end in [s_lo + lo - 1, s_hi + hi - 1]; the rest are zeros (a
-                   left-right state is live only part of the time). */
+                   Only the entries in [n_lo, n_hi) (absolute end steps) can be non-zero: the
+                   range grows with the new segments and is trimmed of the exact zeros at its
+                   ends after every fold (a state far below the best one underflows to 0 and
+                   then costs nothing; zeros stay zeros, so the results are unchanged). */
                 double *restrict w = Wn + k * W + t;
                 const double *restrict p = pmf + (long)k * D;
                 const double c = st[k], f = b[k] / z;
                 /* entries past the last step (t + e >= T) are never read: not formed */
-                const int l = lo[k] - 1, h = hi[k] < T - t ? hi[k] : T - t;
-                if (c != 0.0) { if (s_lo[k] > t) s_lo[k] = t; s_hi[k] = t; }
-                if (s_hi[k] < 0) { F[k] = 0.0; continue; }
-                int e0 = s_lo[k] + l - t, e1 = s_hi[k] + hi[k] - t; /* [e0, e1) relative to t */
-                if (e0 < 0) e0 = 0;
-                if (e1 > h) e1 = h;
+                const int l = lo[k] - 1, h = hi[k] < T - t ? hi[k] : T - t, add = c != 0.0 && l < h;
+                if (add) {
+                    if (n_lo[k] >= n_hi[k]) { n_lo[k] = t + l; n_hi[k] = t + h; }
+                    else { if (n_lo[k] > t + l) n_lo[k] = t + l; if (n_hi[k] < t + h) n_hi[k] = t + h; }
+                }
+                if (n_lo[k] < t) n_lo[k] = t;
+                if (n_lo[k] >= n_hi[k]) { F[k] = 0.0; sc[k] = 1.0; continue; } /* an all-zero window */
+                const int e0 = n_lo[k] - t, e1 = n_hi[k] - t < h ? n_hi[k] - t : h; /* [e0, e1) relative to t */
                 const double ns = sc[k] * f, a = c / sc[k];
                 if (ns > SC_LO && ns < SC_HI && a < SC_HI) { /* lazy step: add the new segments */
-                    if (c != 0.0) for (int e = l; e < h; ++e) w[e] += a * p[e];
+                    if (add) for (int e = l; e < h; ++e) w[e] += a * p[e];
                     sc[k] = ns;
                 } else { /* fold: the plain step on the true values, (w sc + c p) f */
                     const double s0 = sc[k];
-                    if (c != 0.0) {
+                    if (add) {
                         for (int e = e0; e < l && e < e1; ++e) w[e] = (w[e] * s0) * f;
                         for (int e = l; e < h; ++e) w[e] = (w[e] * s0 + c * p[e]) * f;
                     } else {
                         for (int e = e0; e < e1; ++e) w[e] = (w[e] * s0) * f;
                     }
                     sc[k] = 1.0;
+                    const double *wk = Wn + k * W;
+                    while (n_lo[k] < n_hi[k] && wk[n_lo[k]] == 0.0) ++n_lo[k];
+                    while (n_hi[k] > n_lo[k] && wk[n_hi[k] - 1] == 0.0) --n_hi[k];
                 }
                 F[k] = w[0] * sc[k];
             }
