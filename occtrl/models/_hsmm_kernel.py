@@ -206,12 +206,13 @@ WIDE int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, cons
 /* Scales of the backward pass (segment_forward_backward, _scales_numpy): from the forward's
    logz (T, M) and ends (T, M, K), per sequence of length len[m]: the cumulative normalizers
    Lf_t (forward) and logY_t (the steps after t, backward), log_p (M) = Lf_last + log sum_k
-   ends_last, ys (T, M) = exp(-logy_{t+1}), c = exp(Lf_{t-1} + logY_t - log_p) and
-   ce = exp(Lf_t + logY_{t+1} - log_p) (0 after the end or for an impossible sequence), the
-   flags of the backward pass. Same order of sums as numpy. work: 3 T doubles. Returns 1, or 0
-   when some log weight is not below 700 (the caller then forms the products in logs). */
+   ends_last, lys (T, M) = -logy_{t+1}, logc = Lf_{t-1} + logY_t - log_p and
+   lce = Lf_t + logY_{t+1} - log_p (-inf after the end or for an impossible sequence), the
+   flags of the backward pass; the caller exponentiates (numpy's exp, as in the numpy code).
+   Same order of sums as numpy. work: 3 T doubles. Returns 1, or 0 when some log weight is
+   not below 700 (the caller then forms the products in logs). */
 int occtrl_hsmm_scales(int T, int M, int K, const int *len, const double *logz, const double *ends,
-                       double *log_p, double *ys, double *c, double *ce, int *flags, double *work) {
+                       double *log_p, double *lys, double *logc, double *lce, int *flags, double *work) {
     double *Lf = work, *logy = work + T, *logY = work + 2 * T;
     int in_range = 1;
     for (int m = 0; m < M; ++m) {
@@ -229,17 +230,17 @@ int occtrl_hsmm_scales(int T, int M, int K, const int *len, const double *logz, 
         for (int t = T - 1; t >= 0; --t) { r += logy[t]; logY[t] = r - logy[t]; }
         for (int t = 0; t < T; ++t) {
             const long tm = (long)t * M + m;
-            ys[tm] = t < T - 1 ? __builtin_exp(-logy[t + 1]) : 1.0;
+            lys[tm] = t < T - 1 ? -logy[t + 1] : 0.0;
             flags[tm] = t == last ? 1 : (t < last ? 2 : 0);
             if (ok && t < n) {
                 const double a = ((t ? Lf[t - 1] : 0.0) + logY[t]) - lps;
                 const double b = (Lf[t] + (t < T - 1 ? logY[t + 1] : 0.0)) - lps;
                 if (!(a < 700.0 && b < 700.0)) in_range = 0;
-                c[tm] = __builtin_exp(a);
-                ce[tm] = __builtin_exp(b);
+                logc[tm] = a;
+                lce[tm] = b;
             } else {
-                c[tm] = 0.0;
-                ce[tm] = 0.0;
+                logc[tm] = -__builtin_inf();
+                lce[tm] = -__builtin_inf();
             }
         }
     }
@@ -415,7 +416,11 @@ def scales_c(lib: ctypes.CDLL, log_z: np.ndarray, ends: np.ndarray, lengths: np.
     log_p, (ys, c, ce), flags = np.empty(M), (np.empty((T, M)) for _ in range(3)), np.empty((T, M), dtype=np.int32)
     work = np.empty(3 * T)
     ok = lib.occtrl_hsmm_scales(T, M, K, *map(_ptr, (n, log_z, ends, log_p, ys, c, ce, flags, work)))
-    return (log_p, ys, c, ce, flags) if ok else None
+    if not ok:
+        return None
+    for x in (ys, c, ce):  # numpy's exp (vectorized), as in _scales_numpy
+        np.exp(x, out=x)
+    return log_p, ys, c, ce, flags
 
 
 def posteriors_c(
