@@ -48,8 +48,8 @@ _C_SOURCE = r"""
 #define WIDE
 #endif
 
-/* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; logz: (T, M);
-   A: (K, K) row-major; pmf: (K, D); lo, hi: 1-based support of each state's pmf.
+/* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; z_out: (T, M)
+   the normalizers (the caller takes their logs); A: (K, K) row-major; pmf: (K, D); lo, hi: 1-based support of each state's pmf.
    work: K * (T + D) + 6 K doubles. Returns 0.
    Lazy scaling: every entry of state k's window is multiplied by the same f_k(t) = b_k(t) / z_t
    at every step, so the window is stored divided by their running product sc[k]
@@ -60,7 +60,7 @@ _C_SOURCE = r"""
 #define SC_HI 1e100
 WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const double *pi, const double *A,
                         const double *pmf, const int *lo, const int *hi, double *ends, double *starts,
-                        double *filt, double *logz, double *work) {
+                        double *filt, double *z_out, double *work) {
     FTZ_ON;
     const int W = T + D;
     double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K, *sc = q + K, *F = sc + K;
@@ -86,7 +86,7 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
             double z = 0.0;
             for (int k = 0; k < K; ++k) { q[k] *= b[k]; z += q[k]; }
             if (z == 0.0) z = 1.0;
-            logz[(long)t * M + m] = __builtin_log(z);
+            z_out[(long)t * M + m] = z; /* the caller takes the logs (numpy's vectorized log) */
             double *so = starts + ((long)t * M + m) * K, *fo = filt + ((long)t * M + m) * K;
             for (int k = 0; k < K; ++k) { so[k] = st[k]; g[k] = q[k] / z; fo[k] = g[k]; }
             for (int k = 0; k < K; ++k) {
@@ -376,6 +376,7 @@ def forward_c(
     logz = np.empty((T, M))
     work = np.empty(K * (T + D) + 6 * K)
     lib.occtrl_hsmm_forward(T, M, K, D, *map(_ptr, (bt, pi, A, P, lo, hi, ends, starts, filt, logz, work)))
+    np.log(logz, out=logz)  # the kernel wrote the normalizers z
     return ends, starts, filt, logz
 
 
