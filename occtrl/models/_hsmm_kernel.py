@@ -49,7 +49,8 @@ _C_SOURCE = r"""
 #endif
 
 /* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; z_out: (T, M)
-   the normalizers (the caller takes their logs); A: (K, K) row-major; pmf: (K, D); lo, hi: 1-based support of each state's pmf.
+   the normalizers (the caller takes their logs); A: (K, K) row-major; pmf: (K, D); lo, hi:
+   1-based support of each state's pmf.
    work: K * (T + D) + 6 K doubles. Returns 0.
    Lazy scaling: every entry of state k's window is multiplied by the same f_k(t) = b_k(t) / z_t
    at every step, so the window is stored divided by their running product sc[k]
