@@ -40,10 +40,9 @@ def _numpy(monkeypatch):
 def test_kernel_equals_numpy_recursion(monkeypatch, left_right):
     """The C passes (lazily scaled windows) and the numpy loops agree to rounding.
 
-    The left-right case follows its states in blocks of 20 steps, as data do: on random
-    emissions most of it would be states of mass ~1e-16, where the forward's "state mass
-    minus ending mass" is rounding residue in any code (both differ there from an 80-bit
-    run by up to 1e-2), so two operation orders cannot be compared."""
+    The left-right case follows its states in blocks of 20 steps, as data do (random
+    emissions, where most states are nearly dead, are the next test's: there both agree
+    with an 80-bit oracle to 1e-9 relative, not to each other's 1e-10)."""
     log_b, lengths, pi, A, pmf = _case(1, left_right=left_right)
     if left_right:
         log_b, lengths = log_b[:, :80].copy(), np.array([80, 70, 60])
@@ -60,6 +59,48 @@ def test_kernel_equals_numpy_recursion(monkeypatch, left_right):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
     for a, b in zip(fc, fn):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+
+
+def _remaining_duration_forward(bt, pi, A, pmf):
+    """Oracle: the filtered state probabilities by the other explicit-duration forward (over
+    (state, remaining duration) pairs, no subtraction), in 80-bit extended precision."""
+    T, M, K = bt.shape
+    L = np.longdouble
+    P, AL = pmf.astype(L), A.astype(L)
+    out = np.empty((T, M, K), dtype=L)
+    for m in range(M):
+        alpha = pi.astype(L)[:, None] * P * bt[0, m].astype(L)[:, None]  # (K, remaining)
+        alpha /= alpha.sum()
+        out[0, m] = alpha.sum(1)
+        for t in range(1, T):
+            nxt = np.zeros_like(alpha)
+            nxt[:, :-1] = alpha[:, 1:]  # one step less to go
+            nxt += (alpha[:, 0] @ AL)[:, None] * P  # the segments that ended start new ones
+            nxt *= bt[t, m].astype(L)[:, None]
+            alpha = nxt / nxt.sum()
+            out[t, m] = alpha.sum(1)
+    return out
+
+
+@pytest.mark.skipif(np.finfo(np.longdouble).eps > 1e-18, reason="no extended precision for the oracle")
+@pytest.mark.parametrize("implementation", ["kernel", "numpy"])
+def test_filtered_mass_of_nearly_dead_states_is_accurate(monkeypatch, implementation):
+    """A left-right model on random emissions spends most steps in states of mass 1e-20 to
+    1e-250: the mass of a state's ongoing segments, its mass minus the one ending, would
+    there be rounding residue (errors up to 1e37 times the value); the forward replaces the
+    difference by the window's sum where its error bound passes 1e-10. Every filtered
+    probability above 1e-250 matches the 80-bit oracle to 1e-9 relative."""
+    if implementation == "kernel" and _hsmm_kernel.lib() is None:
+        pytest.skip("no C compiler")
+    if implementation == "numpy":
+        _numpy(monkeypatch)
+    log_b, lengths, pi, A, pmf = _case(3, lengths=(80, 80, 80), left_right=True)
+    bt = np.exp(log_b - log_b.max(-1, keepdims=True)).swapaxes(0, 1).copy()
+    ref = _remaining_duration_forward(bt, pi, A, pmf).astype(float)
+    filt = segment_forward(bt, pi, A, pmf)[2]
+    seen = ref > 1e-250
+    assert (ref[seen] < 1e-20).sum() > 100  # the case does exercise nearly dead states
+    np.testing.assert_allclose(filt[seen], ref[seen], rtol=1e-9, atol=0.0)
 
 
 def test_unlikely_end_goes_through_the_log_products(monkeypatch):

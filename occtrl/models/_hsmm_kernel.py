@@ -6,12 +6,16 @@ EM iteration. The same loops are written here in C (one sequence at a time, each
 window restricted to the durations its pmf allows and to the entries that can be non-zero),
 compiled and cached by :mod:`occtrl._kernel`, with the backward pass's scales and the
 posterior assembly. They compute what the numpy loops compute: the backward pass, the scales
-and the assembly in the same order of operations per entry (the scales' exp and log are the C
-library's; numpy's may differ in the last bit), the forward pass with its windows lazily scaled (one
-running scale per state instead of rescaling every entry each step: equal to rounding) and
-without the entries past the last step (never read); values below the smallest normal double
-(2.2e-308) are flushed to zero (x86 only). The numpy code stays the fallback
-(and the second implementation the tests and the build's self-test compare against).
+and the assembly in the same order of operations per entry (the log of each sequence's final
+mass is the C library's; numpy's may differ in the last bit), the forward pass with its
+windows lazily scaled (one running scale per state instead of rescaling every entry each
+step: equal to rounding) and without the entries past the last step (never read). Both
+forwards take a state's ongoing mass as its mass minus the mass ending, and the window's sum
+instead where a bound on the accumulated rounding error of that difference passes 1e-10 of
+it (nearly dead states: tests/test_segments.py checks them against an 80-bit oracle). Values
+below the smallest normal double (2.2e-308) are flushed to zero (x86 only). The numpy code
+stays the fallback (and the second implementation the tests and the build's self-test
+compare against).
 """
 
 from __future__ import annotations
@@ -51,7 +55,7 @@ _C_SOURCE = r"""
 /* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; z_out: (T, M)
    the normalizers (the caller takes their logs); A: (K, K) row-major; pmf: (K, D); lo, hi:
    1-based support of each state's pmf.
-   work: K * (T + D) + 6 K doubles. Returns 0.
+   work: K * (T + D) + 9 K + K * (D + 1) doubles. Returns 0.
    Lazy scaling: every entry of state k's window is multiplied by the same f_k(t) = b_k(t) / z_t
    at every step, so the window is stored divided by their running product sc[k]
    (true value = stored * sc[k]); a step then only adds the new segments (c / sc) p(d), over
@@ -65,10 +69,18 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
     FTZ_ON;
     const int W = T + D;
     double *Wn = work, *st = work + K * W, *g = st + K, *q = g + K, *sc = q + K, *F = sc + K;
-    int *n_lo = (int *)(F + K), *n_hi = n_lo + K; /* [n_lo, n_hi): the entries that can be non-zero */
+    double *bz = F + K; /* per state: the (stored) mass of the segments ending after the last step */
+    double *er = bz + K; /* per state: a bound on the rounding error of g (see the step) */
+    double *tl = er + K; /* tl[k (D + 1) + e] = sum_{j >= e} p_k[j]: the pmf's mass from e on */
+    int *n_lo = (int *)(tl + (long)K * (D + 1)), *n_hi = n_lo + K; /* [n_lo, n_hi): the entries that can be non-zero */
+    for (int k = 0; k < K; ++k) {
+        double s = 0.0;
+        tl[(long)k * (D + 1) + D] = 0.0;
+        for (int e = D - 1; e >= 0; --e) { s += pmf[(long)k * D + e]; tl[(long)k * (D + 1) + e] = s; }
+    }
     for (int m = 0; m < M; ++m) {
         memset(Wn, 0, sizeof(double) * K * W);
-        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; F[k] = 0.0; sc[k] = 1.0; n_lo[k] = T; n_hi[k] = 0; }
+        for (int k = 0; k < K; ++k) { st[k] = pi[k]; g[k] = 0.0; F[k] = 0.0; sc[k] = 1.0; bz[k] = 0.0; er[k] = 0.0; n_lo[k] = T; n_hi[k] = 0; }
         for (int t = 0; t < T; ++t) {
             const double *b = bt + ((long)t * M + m) * K;
             if (t) {
@@ -78,7 +90,21 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
                     st[j] = s;
                 }
                 for (int k = 0; k < K; ++k) {
+                    /* the mass of k's segments going on at t: its mass minus the one ending at
+                       t - 1. While k's segments end, step after step, the rounding errors of
+                       these differences add up against a shrinking mass (the error is eps times
+                       the state's past mass, however small its present one); er[k] bounds that
+                       error, and past 1e-10 of the difference the window's sum replaces it */
                     double r = g[k] - F[k];
+                    const double ea = er[k] + 4.5e-16 * g[k];
+                    if (g[k] > 0.0 && !(ea <= 1e-10 * r)) {
+                        double s = bz[k];
+                        for (int i = n_lo[k] > t ? n_lo[k] : t; i < n_hi[k]; ++i) s += Wn[(long)k * W + i];
+                        r = s * sc[k];
+                        er[k] = 0.0;
+                    } else {
+                        er[k] = ea;
+                    }
                     q[k] = (r > 0.0 ? r : 0.0) + st[k];
                 }
             } else {
@@ -100,18 +126,22 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
                 double *restrict w = Wn + k * W + t;
                 const double *restrict p = pmf + (long)k * D;
                 const double c = st[k], f = b[k] / z;
+                er[k] *= f; /* the error bound follows the mass */
                 /* entries past the last step (t + e >= T) are never read: not formed */
                 const int l = lo[k] - 1, h = hi[k] < T - t ? hi[k] : T - t, add = c != 0.0 && l < h;
+                const int beyond = c != 0.0 && h < hi[k]; /* new segments ending after the last step */
+                const double tb = beyond ? tl[(long)k * (D + 1) + h] : 0.0;
                 if (add) {
                     if (n_lo[k] >= n_hi[k]) { n_lo[k] = t + l; n_hi[k] = t + h; }
                     else { if (n_lo[k] > t + l) n_lo[k] = t + l; if (n_hi[k] < t + h) n_hi[k] = t + h; }
                 }
                 if (n_lo[k] < t) n_lo[k] = t;
-                if (n_lo[k] >= n_hi[k]) { F[k] = 0.0; sc[k] = 1.0; continue; } /* an all-zero window */
+                if (n_lo[k] >= n_hi[k] && bz[k] == 0.0 && !beyond) { F[k] = 0.0; sc[k] = 1.0; continue; } /* an all-zero window */
                 const int e0 = n_lo[k] - t, e1 = n_hi[k] - t < h ? n_hi[k] - t : h; /* [e0, e1) relative to t */
                 const double ns = sc[k] * f, a = c / sc[k];
                 if (ns > SC_LO && ns < SC_HI && a < SC_HI) { /* lazy step: add the new segments */
                     if (add) for (int e = l; e < h; ++e) w[e] += a * p[e];
+                    if (beyond) bz[k] += a * tb;
                     sc[k] = ns;
                 } else { /* fold: the plain step on the true values, (w sc + c p) f */
                     const double s0 = sc[k];
@@ -121,6 +151,7 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
                     } else {
                         for (int e = e0; e < e1; ++e) w[e] = (w[e] * s0) * f;
                     }
+                    bz[k] = beyond ? (bz[k] * s0 + c * tb) * f : (bz[k] * s0) * f;
                     sc[k] = 1.0;
                     const double *wk = Wn + k * W;
                     while (n_lo[k] < n_hi[k] && wk[n_lo[k]] == 0.0) ++n_lo[k];
@@ -375,7 +406,7 @@ def forward_c(
     lo, hi = support(P) if sup is None else sup
     ends, starts, filt = (np.empty((T, M, K)) for _ in range(3))
     logz = np.empty((T, M))
-    work = np.empty(K * (T + D) + 6 * K)
+    work = np.empty(K * (T + D) + 9 * K + K * (D + 1))
     lib.occtrl_hsmm_forward(T, M, K, D, *map(_ptr, (bt, pi, A, P, lo, hi, ends, starts, filt, logz, work)))
     np.log(logz, out=logz)  # the kernel wrote the normalizers z
     return ends, starts, filt, logz

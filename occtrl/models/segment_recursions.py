@@ -33,14 +33,24 @@ def _segment_forward_numpy(
     log_z = np.empty((T, M))
     st = np.repeat(np.asarray(startprob, dtype=float)[:, None], M, axis=1)  # (K, M)
     g = np.zeros((K, M))  # per-state mass of the window after the previous step
+    er = np.zeros((K, M))  # a bound on the rounding error of g
     with np.errstate(divide="ignore"):
         for t in range(T):
             if t:
                 F = W[:, :, t - 1]  # segments that ended at t - 1
                 st = AT @ F
                 # mass of the segments still going on at t: the window's per-state sums are
-                # the previous filtered state, minus the segments that ended at t - 1
-                q = np.maximum(g - F, 0.0)
+                # the previous filtered state, minus the segments that ended at t - 1; while
+                # a state's segments end, the rounding errors of these differences add up
+                # against its shrinking mass: past 1e-10 of it, the window's sum instead
+                r = g - F
+                er += 4.5e-16 * g
+                redo = (g > 0.0) & ~(er <= 1e-10 * r)
+                if redo.any():
+                    kk, mm = np.nonzero(redo)
+                    r[kk, mm] = W[kk, mm, t : t + hi].sum(-1)
+                    er[redo] = 0.0
+                q = np.maximum(r, 0.0)
                 q += st
             else:
                 q = st.copy()
@@ -53,7 +63,9 @@ def _segment_forward_numpy(
             filt[t] = g.T
             np.multiply(st[:, :, None], P, out=tmp)
             W[:, :, t + lo - 1 : t + hi] += tmp
-            W[:, :, t : t + hi] *= (btT[t] / z)[:, :, None]
+            f = btT[t] / z
+            W[:, :, t : t + hi] *= f[:, :, None]
+            er *= f
     return np.ascontiguousarray(W[:, :, :T].transpose(2, 1, 0)), starts, filt, log_z
 
 
