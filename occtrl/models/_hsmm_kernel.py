@@ -55,7 +55,7 @@ _C_SOURCE = r"""
 /* Forward pass (segment_forward). bt, ends, starts, filt: (T, M, K) time-major; z_out: (T, M)
    the normalizers (the caller takes their logs); A: (K, K) row-major; pmf: (K, D); lo, hi:
    1-based support of each state's pmf.
-   work: K * (T + D) + 9 K + K * (D + 1) doubles. Returns 0.
+   work: K * (T + D) + 11 K + K * (D + 1) + K * K doubles. Returns 0.
    Lazy scaling: every entry of state k's window is multiplied by the same f_k(t) = b_k(t) / z_t
    at every step, so the window is stored divided by their running product sc[k]
    (true value = stored * sc[k]); a step then only adds the new segments (c / sc) p(d), over
@@ -73,6 +73,11 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
     double *er = bz + K; /* per state: a bound on the rounding error of g (see the step) */
     double *tl = er + K; /* tl[k (D + 1) + e] = sum_{j >= e} p_k[j]: the pmf's mass from e on */
     int *n_lo = (int *)(tl + (long)K * (D + 1)), *n_hi = n_lo + K; /* [n_lo, n_hi): the entries that can be non-zero */
+    int *nz = n_hi + K, *ix = nz + K; /* column j of A: its nz[j] non-zero rows ix[j K ...] (left-right: one) */
+    for (int j = 0; j < K; ++j) {
+        nz[j] = 0;
+        for (int i = 0; i < K; ++i) if (A[i * K + j] != 0.0) ix[j * K + nz[j]++] = i;
+    }
     for (int k = 0; k < K; ++k) {
         double s = 0.0;
         tl[(long)k * (D + 1) + D] = 0.0;
@@ -86,7 +91,7 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
             if (t) {
                 for (int j = 0; j < K; ++j) {
                     double s = 0.0;
-                    for (int i = 0; i < K; ++i) s += A[i * K + j] * F[i];
+                    for (int n = 0; n < nz[j]; ++n) s += A[ix[j * K + n] * K + j] * F[ix[j * K + n]]; /* zeros skipped */
                     st[j] = s;
                 }
                 for (int k = 0; k < K; ++k) {
@@ -169,7 +174,7 @@ WIDE int occtrl_hsmm_forward(int T, int M, int K, int D, const double *bt, const
 /* Backward pass (segment_forward_backward). bt, S, V, Bs: (T, M, K); ys, cw, flags: (T, M);
    the emissions are btb = bt ys, the start weights wst = cw S (the products numpy forms);
    flags: 1 where the sequence ends at t, 2 where it goes on after t, 0 after its end;
-   R: (K, D) accumulated (callers zero it). work: K * (T + D) + 3 K doubles. */
+   R: (K, D) accumulated (callers zero it). work: K * (T + D) + 4 K + K * K doubles. */
 WIDE int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, const double *ys, const double *cw,
                          const double *S, const int *flags,
                          const double *A, const double *pmf, const int *lo, const int *hi, double *V,
@@ -178,6 +183,11 @@ WIDE int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, cons
     const int W = T + D;
     double *U = work, *v = work + K * W, *bs = v + K;
     int *n_lo = (int *)(bs + K), *n_hi = n_lo + K; /* first and last step with a non-zero end value */
+    int *nz = n_hi + K, *ix = nz + K; /* row i of A: its nz[i] non-zero columns ix[i K ...] */
+    for (int i = 0; i < K; ++i) {
+        nz[i] = 0;
+        for (int j = 0; j < K; ++j) if (A[i * K + j] != 0.0) ix[i * K + nz[i]++] = j;
+    }
     for (int m = 0; m < M; ++m) {
         memset(U, 0, sizeof(double) * K * W);
         for (int k = 0; k < K; ++k) { v[k] = flags[(long)(T - 1) * M + m] == 1 ? 1.0 : 0.0; n_lo[k] = T; n_hi[k] = -1; }
@@ -225,7 +235,7 @@ WIDE int occtrl_hsmm_backward(int T, int M, int K, int D, const double *bt, cons
                 const int fl = flags[(long)(t - 1) * M + m];
                 for (int i = 0; i < K; ++i) {
                     double s = 0.0;
-                    if (fl == 2) for (int j = 0; j < K; ++j) s += A[i * K + j] * bs[j];
+                    if (fl == 2) for (int n = 0; n < nz[i]; ++n) s += A[i * K + ix[i * K + n]] * bs[ix[i * K + n]];
                     v[i] = fl == 1 ? 1.0 : s;
                 }
             }
@@ -406,7 +416,7 @@ def forward_c(
     lo, hi = support(P) if sup is None else sup
     ends, starts, filt = (np.empty((T, M, K)) for _ in range(3))
     logz = np.empty((T, M))
-    work = np.empty(K * (T + D) + 9 * K + K * (D + 1))
+    work = np.empty(K * (T + D) + 11 * K + K * (D + 1) + K * K)
     lib.occtrl_hsmm_forward(T, M, K, D, *map(_ptr, (bt, pi, A, P, lo, hi, ends, starts, filt, logz, work)))
     np.log(logz, out=logz)  # the kernel wrote the normalizers z
     return ends, starts, filt, logz
@@ -434,7 +444,7 @@ def backward_c(
     lo, hi = support(P) if sup is None else sup
     V, Bs = np.empty((T, M, K)), np.empty((T, M, K))
     R = np.zeros((K, D))
-    work = np.empty(K * (T + D) + 3 * K)
+    work = np.empty(K * (T + D) + 4 * K + K * K)
     lib.occtrl_hsmm_backward(T, M, K, D, *map(_ptr, (bt, ys, cw, S, flags, A, P, lo, hi, V, Bs, R, work)))
     return V, Bs, P * R
 
