@@ -33,14 +33,24 @@ def _segment_forward_numpy(
     log_z = np.empty((T, M))
     st = np.repeat(np.asarray(startprob, dtype=float)[:, None], M, axis=1)  # (K, M)
     g = np.zeros((K, M))  # per-state mass of the window after the previous step
+    er = np.zeros((K, M))  # a bound on the rounding error of g
     with np.errstate(divide="ignore"):
         for t in range(T):
             if t:
                 F = W[:, :, t - 1]  # segments that ended at t - 1
                 st = AT @ F
                 # mass of the segments still going on at t: the window's per-state sums are
-                # the previous filtered state, minus the segments that ended at t - 1
-                q = np.maximum(g - F, 0.0)
+                # the previous filtered state, minus the segments that ended at t - 1; while
+                # a state's segments end, the rounding errors of these differences add up
+                # against its shrinking mass: past 1e-10 of it, the window's sum instead
+                r = g - F
+                er += 4.5e-16 * g
+                redo = (g > 0.0) & ~(er <= 1e-10 * r)
+                if redo.any():
+                    kk, mm = np.nonzero(redo)
+                    r[kk, mm] = W[kk, mm, t : t + hi].sum(-1)
+                    er[redo] = 0.0
+                q = np.maximum(r, 0.0)
                 q += st
             else:
                 q = st.copy()
@@ -53,7 +63,9 @@ def _segment_forward_numpy(
             filt[t] = g.T
             np.multiply(st[:, :, None], P, out=tmp)
             W[:, :, t + lo - 1 : t + hi] += tmp
-            W[:, :, t : t + hi] *= (btT[t] / z)[:, :, None]
+            f = btT[t] / z
+            W[:, :, t : t + hi] *= f[:, :, None]
+            er *= f
     return np.ascontiguousarray(W[:, :, :T].transpose(2, 1, 0)), starts, filt, log_z
 
 
@@ -123,3 +135,43 @@ def _posteriors_numpy(
     gamma *= np.where(valid.T.reshape(-1), 1.0 / np.maximum(total, np.finfo(float).tiny), 0.0).reshape(T, M, 1)
     gamma = np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
     return gamma, init, cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K)
+
+
+def _scales_numpy(log_z: np.ndarray, ends: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The scales of the backward pass of :func:`segment_forward_backward` (numpy).
+
+    The backward pass is scaled by the forward normalizers (Rabiner's choice): products of
+    forward and backward quantities are then posteriors up to O(1) factors, whatever the
+    spread of the likelihoods or the sharpness of the duration distributions.
+
+    Args:
+        log_z: the forward's per-step log normalizers (T, M); ends: its end masses (T, M, K).
+        lengths: T_m, shape (M,).
+
+    Returns:
+        ``(log_p, ys, logc, lce, flags)``: the scaled log p(X) per sequence (M,) (-inf:
+        impossible), the next step's inverse normalizer ``ys_t = 1 / z_{t+1}`` (T, M), the
+        log weights of segment starts ``logc_t = log(Z_{t-1} Y_t / p)`` and of segment ends
+        ``lce_t = log(Z_t Y_{t+1} / p)`` (T, M; -inf after each end), with ``Z_t`` the
+        product of the normalizers up to t and ``Y_t`` that of those after t, and the flags
+        of :func:`_backward_numpy` (T, M).
+    """
+    T, M = log_z.shape
+    Lf = np.cumsum(log_z, axis=0)  # (T, M)
+    last = lengths - 1
+    m_idx = np.arange(M)
+    with np.errstate(divide="ignore"):
+        log_p = Lf[last, m_idx] + np.log(ends[last, m_idx].sum(1))  # scaled log p(X)
+    ok = np.isfinite(log_p)
+    log_p_safe = np.where(ok, log_p, 0.0)
+    Lf_prev = np.vstack([np.zeros((1, M)), Lf[:-1]])  # Lf_{t-1}
+    tgrid = np.arange(T)[:, None]
+    live = (tgrid < lengths[None]) & ok[None]  # (T, M)
+    logy = np.where(live, log_z, 0.0)  # (T, M); 0 after each end
+    logY = np.cumsum(logy[::-1], axis=0)[::-1] - logy  # log prod_{s > t} y_s
+    ys = np.ones((T, M))  # btb = bt ys: emissions scaled by the next step's normalizer
+    ys[:-1] = np.exp(-logy[1:])
+    logc = np.where(live, Lf_prev + logY - log_p_safe, -np.inf)
+    lce = np.where(live, Lf + np.vstack([logY[1:], np.zeros((1, M))]) - log_p_safe, -np.inf)
+    flags = np.where(tgrid == last[None], 1, np.where(tgrid < last[None], 2, 0)).astype(np.int32)
+    return log_p, ys, logc, lce, flags
