@@ -1,0 +1,186 @@
+"""Mutation testing of the numerical core, one module at a time (long: not part of CI).
+
+For each module the script prepares ``build/mutation/<module>/``: a ``pyproject.toml`` with
+the repository's ``[tool.pytest.ini_options]`` and ``[tool.mutmut]``, except that
+``only_mutate`` is that one module and the test selection is only its mirror tests, and
+links to ``occtrl/`` and ``tests/``. It runs ``mutmut run`` there (mutmut copies the code
+into ``mutants/``, so the checkout is never changed), reads the verdicts mutmut stores beside
+each mutated file (``mutants/<path>.meta``) and prints one table row per module and the
+surviving mutants (``--diff`` shows each one's diff). A second run reuses mutmut's cache:
+only mutants whose function or tests changed are run again. ``--fresh`` starts over.
+
+Usage::
+
+    nice -n 10 python scripts/mutation.py                        # every module of the table
+    nice -n 10 python scripts/mutation.py weights nullspace      # modules by stem or path
+    python scripts/mutation.py --report weights                  # table of the last run only
+    python scripts/mutation.py --list
+
+Score = (killed + timeout) / (mutants - skipped), as mutmut computes it. ``--max-children``
+(default 1) is mutmut's number of worker processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+WORK = ROOT / "build" / "mutation"
+
+# module -> its mirror tests (tests/test_<module>.py, plus the tests of the module it was split from)
+MIRROR_TESTS: dict[str, list[str]] = {
+    "occtrl/refine/weights.py": ["tests/test_weights.py"],
+    "occtrl/ik/solvers/nullspace.py": ["tests/test_nullspace.py"],
+    "occtrl/models/segment_recursions.py": ["tests/test_segments.py"],
+    "occtrl/models/segments.py": ["tests/test_segments.py"],
+    "occtrl/control/lqt_solution.py": ["tests/test_lqt.py"],
+    "occtrl/control/lqt.py": ["tests/test_lqt.py"],
+    "occtrl/models/gaussian.py": ["tests/test_gaussian.py"],
+    "occtrl/qp/equality_box_qp.py": ["tests/test_equality_box_qp.py"],
+    "occtrl/models/hsmm.py": ["tests/test_hsmm.py"],
+    "occtrl/models/markov_model.py": ["tests/test_hmm.py", "tests/test_hsmm.py"],
+    "occtrl/models/promp.py": ["tests/test_promp.py"],
+    "occtrl/models/gmm.py": ["tests/test_gmm.py"],
+    "occtrl/control/_riccati.py": ["tests/test_riccati.py"],
+    "occtrl/qp/hierarchy.py": ["tests/test_hierarchy.py"],
+}
+
+# mutmut's exit-code verdicts (mutmut.stats.status_by_exit_code), grouped as the table shows them
+_KILLED, _SURVIVED, _TIMEOUT, _SKIPPED = {1, 3}, {0}, {24, -24, 36, 152, 255}, {34}
+
+
+def _toml_value(value: object) -> str:
+    # strings, numbers, booleans and lists of them: JSON spells them as TOML does
+    return json.dumps(value)
+
+
+def _project_config() -> dict:
+    with open(ROOT / "pyproject.toml", "rb") as f:
+        data = tomllib.load(f)
+    return data.get("tool", {})
+
+
+def _module_dir(module: str) -> Path:
+    return WORK / module.removesuffix(".py").replace("/", ".")
+
+
+def _prepare(module: str, tool: dict, fresh: bool) -> Path:
+    """The module's project folder: links to the sources and tests, its own pyproject.toml."""
+    folder = _module_dir(module)
+    if fresh and folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("occtrl", "tests"):
+        link = folder / name
+        if not link.is_symlink():
+            link.symlink_to(ROOT / name, target_is_directory=True)
+    mutmut = dict(tool.get("mutmut", {}))
+    mutmut["only_mutate"] = [module]
+    mutmut["pytest_add_cli_args_test_selection"] = MIRROR_TESTS[module]
+    lines = ["[tool.pytest.ini_options]"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in tool.get("pytest", {}).get("ini_options", {}).items() if k != "testpaths"]
+    lines += ["", "[tool.mutmut]"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in mutmut.items()]
+    (folder / "pyproject.toml").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def _verdicts(module: str) -> dict[str, int | None]:
+    meta = _module_dir(module) / "mutants" / (module + ".meta")
+    if not meta.exists():
+        return {}
+    return json.loads(meta.read_text())["exit_code_by_key"]
+
+
+def _row(module: str) -> dict[str, object]:
+    codes = _verdicts(module)
+    count = lambda group: sum(c in group for c in codes.values())  # noqa: E731
+    killed, survived, timeout, skipped = count(_KILLED), count(_SURVIVED), count(_TIMEOUT), count(_SKIPPED)
+    other = len(codes) - killed - survived - timeout - skipped  # no tests, not checked, suspicious, segfault
+    tested = len(codes) - skipped
+    score = 100.0 * (killed + timeout) / tested if tested else float("nan")
+    survivors = sorted(k for k, c in codes.items() if c not in _KILLED | _TIMEOUT | _SKIPPED)
+    return dict(module=module, mutants=len(codes), killed=killed, survived=survived, timeout=timeout, other=other, score=score, survivors=survivors)
+
+
+def _print_table(rows: list[dict[str, object]]) -> None:
+    print(f"\n{'module':40s} {'mutants':>7s} {'killed':>6s} {'survived':>8s} {'timeout':>7s} {'other':>5s} {'score %':>7s}")
+    for r in rows:
+        print(f"{r['module']:40s} {r['mutants']:7d} {r['killed']:6d} {r['survived']:8d} {r['timeout']:7d} {r['other']:5d} {r['score']:7.1f}")
+
+
+def _print_survivors(rows: list[dict[str, object]], diff: bool) -> None:
+    for r in rows:
+        if not r["survivors"]:
+            continue
+        codes = _verdicts(str(r["module"]))
+        print(f"\nsurvivors of {r['module']} (verdict code in brackets: 0 survived, 33/5 no tests, None not run):")
+        for name in r["survivors"]:
+            print(f"  {name} [{codes[name]}]")
+            if diff:
+                out = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=_module_dir(str(r["module"])), capture_output=True, text=True)
+                print("    " + out.stdout.strip().replace("\n", "\n    "))
+
+
+def _select(names: list[str]) -> list[str]:
+    if not names:
+        return list(MIRROR_TESTS)
+    chosen = []
+    for name in names:
+        hits = [m for m in MIRROR_TESTS if name in (m, Path(m).stem, m.removesuffix(".py").replace("/", "."))]
+        if not hits:
+            raise SystemExit(f"unknown module {name!r}; --list shows the modules")
+        chosen += [h for h in hits if h not in chosen]
+    return chosen
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("modules", nargs="*", help="stems (weights) or paths (occtrl/refine/weights.py); default: all")
+    parser.add_argument("--list", action="store_true", help="list the modules and their mirror tests")
+    parser.add_argument("--report", action="store_true", help="only print the table of the last run")
+    parser.add_argument("--fresh", action="store_true", help="discard mutmut's cache of these modules first")
+    parser.add_argument("--diff", action="store_true", help="show the diff of every survivor")
+    parser.add_argument("--max-children", type=int, default=1, help="mutmut worker processes (default 1)")
+    args = parser.parse_args()
+    if args.list:
+        for m, tests in MIRROR_TESTS.items():
+            print(f"{m:40s} {' '.join(tests)}")
+        return
+    modules = _select(args.modules)
+    tool = _project_config()
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    env.pop("PYTHONPATH", None)  # mutmut puts its mutants/ copy first on sys.path
+    failed = []
+    for module in modules:
+        if args.report:
+            continue
+        folder = _prepare(module, tool, args.fresh)
+        log = folder / "mutmut.log"
+        print(f"=== {module}: mutmut run with {' '.join(MIRROR_TESTS[module])} (output in {log.relative_to(ROOT)})", flush=True)
+        with open(log, "w") as out:
+            cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children)]
+            rc = subprocess.run(cmd, cwd=folder, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
+        if rc != 0:
+            failed.append(module)
+            print(log.read_text()[-3000:])
+    rows = [_row(m) for m in modules]
+    _print_table(rows)
+    _print_survivors(rows, args.diff)
+    if failed:
+        raise SystemExit(f"mutmut failed on: {', '.join(failed)}")
+
+
+if __name__ == "__main__":
+    main()
