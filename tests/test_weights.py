@@ -112,3 +112,55 @@ def test_check_count():
     for bad in (0, 6, 2.5, np.nan, np.inf, "3", True, None):
         with pytest.raises(InputError, match="k must be an integer in"):
             check_count(bad, "k", 1, 5)
+
+
+def test_cem_ties_by_sample_order_on_many_samples():
+    # beyond ~16 samples numpy's default sort is not stable: the tie rule needs the stable one
+    c = np.random.default_rng(0).integers(0, 3, 40).astype(float)
+    w = cem_weights(c, 10)
+    lowest = [n for n in range(40) if c[n] == 0.0][:10]  # the first 10 zeros in sample order
+    assert (c == 0.0).sum() > 10
+    np.testing.assert_array_equal(np.flatnonzero(w), lowest)
+
+
+def test_cem_shares_per_column_when_few_are_finite():
+    # column 1 has one finite cost: it alone gets the weight, whatever the other column has
+    C = np.array([[1.0, np.nan], [2.0, np.nan], [3.0, 1.0]])
+    np.testing.assert_array_equal(cem_weights(C, 2), [[0.5, 0.0], [0.5, 0.0], [0.0, 1.0]])
+
+
+def test_cem_rejects_a_scalar_cost():
+    with pytest.raises(InputError, match=r"^n_elite \(elites among the samples\) must be an integer in \[1, 0\]"):
+        cem_weights(np.float64(3.0), 1)
+
+
+def test_weights_are_computed_in_double():
+    # float32 costs are up-cast first: the weights equal those of the same values in float64
+    c = np.random.default_rng(2).normal(size=(6, 3)).astype(np.float32)
+    for f in (pibb_weights, lambda x: cem_weights(x, 2)):
+        got = f(c)
+        assert got.dtype == np.float64
+        np.testing.assert_allclose(got, f(c.astype(float)), rtol=1e-15, atol=0)
+    S = cost_to_go(c)
+    assert S.dtype == np.float64 and cost_to_go(np.array([[1, 2, 3]])).dtype == np.float64
+    np.testing.assert_array_equal(S, cost_to_go(c.astype(float)))
+
+
+def test_pibb_is_shift_invariant_far_from_zero():
+    # exp(-h (c - min c) / range): the offset min c cancels before exp, so costs near 1e6
+    # give the weights of costs near 0 (no underflow of every exp to 0)
+    c = np.array([0.0, 1.0, 2.0, 0.5])
+    np.testing.assert_allclose(pibb_weights(c + 1e6, 10.0), pibb_weights(c, 10.0), rtol=1e-9)
+
+
+def test_power_uses_its_eliteness():
+    c = np.array([0.3, 0.1, 0.7])
+    r = np.exp(-3.0 * (c - 0.1) / 0.6)
+    np.testing.assert_allclose(power_weights(c, 3.0), r / r.sum(), rtol=1e-14)
+
+
+def test_count_messages_name_the_range():
+    with pytest.raises(InputError, match=r"^T \(time steps\) must be an integer in \[1, inf\), got 0$"):
+        time_weights(0)
+    with pytest.raises(InputError, match=r"^k must be an integer in \[1, 5\], got 6$"):
+        check_count(6, "k", 1, 5)
