@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from occtrl.models import HSMM, _hsmm_kernel
-from occtrl.models.segments import segment_forward, segment_forward_backward
+from occtrl.models.segments import duration_pmf, segment_forward, segment_forward_backward
 
 needs_kernel = pytest.mark.skipif(_hsmm_kernel.lib() is None, reason="no C compiler: the numpy recursion is the only one")
 
@@ -114,3 +114,160 @@ def test_gaussian_cap_rule():
     q = h.duration_mean_ + 4.753424 * np.sqrt(h.duration_var_)
     assert h.max_duration_ == int(np.ceil(q.max()))
     assert h.duration_cap(10) == 10  # never beyond the longest sequence
+
+
+def _brute_force(log_b, length, pi, A, pmf):
+    """Every segmentation of the first ``length`` steps (last segment ends at the last step):
+    log p(X), state posteriors, expected first states, transitions and durations."""
+    K, D = pmf.shape
+    paths = []  # (log prob, [(state, start, duration)])
+
+    def extend(t, segs, logp):
+        if t == length:
+            paths.append((logp, segs))
+            return
+        for k in range(K):
+            head = np.log(pi[k]) if not segs else np.log(A[segs[-1][0], k])
+            for d in range(1, min(D, length - t) + 1):
+                lp = logp + head + np.log(pmf[k, d - 1]) + log_b[t : t + d, k].sum()
+                if np.isfinite(lp):
+                    extend(t + d, segs + [(k, t, d)], lp)
+
+    with np.errstate(divide="ignore"):
+        extend(0, [], 0.0)
+    lps = np.array([lp for lp, _ in paths])
+    ll = np.logaddexp.reduce(lps)
+    w = np.exp(lps - ll)
+    gamma, init, trans, dur = np.zeros((length, K)), np.zeros(K), np.zeros((K, K)), np.zeros((K, D))
+    for wi, (_, segs) in zip(w, paths):
+        init[segs[0][0]] += wi
+        for (k, s, d), nxt in zip(segs, segs[1:] + [None]):
+            gamma[s : s + d, k] += wi
+            dur[k, d - 1] += wi
+            if nxt is not None:
+                trans[k, nxt[0]] += wi
+    return ll, gamma, init, trans, dur
+
+
+@pytest.mark.parametrize("backend", ["kernel", "numpy"])
+def test_forward_backward_equals_brute_force(monkeypatch, backend):
+    """Three sequences of different lengths (garbage after each end), emissions spread over
+    40 nats on offsets of hundreds, durations 1..4 (support from d = 1), full transitions:
+    every output against the enumeration of all segmentations."""
+    if backend == "numpy":
+        _numpy(monkeypatch)
+    elif _hsmm_kernel.lib() is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(7)
+    K, D, lengths = 3, 4, np.array([7, 5, 3])
+    log_b = -40.0 * rng.random((3, 7, K)) - 300.0 * rng.random((3, 7, 1))
+    for m, n in enumerate(lengths):
+        log_b[m, n:] = 1e3 * rng.standard_normal((7 - n, K))  # any value after an end
+    pi, A = rng.dirichlet(np.ones(K)), rng.dirichlet(np.ones(K), size=K)
+    pmf = rng.dirichlet(np.ones(D), size=K)
+    ll, gamma, trans, init, dur = segment_forward_backward(log_b, lengths, pi, A, pmf)
+    sums = [np.zeros((K, K)), np.zeros(K), np.zeros((K, D))]
+    for m, n in enumerate(lengths):
+        ll_m, gamma_m, init_m, trans_m, dur_m = _brute_force(log_b[m], n, pi, A, pmf)
+        np.testing.assert_allclose(ll[m], ll_m, rtol=1e-12)
+        np.testing.assert_allclose(gamma[m, :n], gamma_m, rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(gamma[m, n:], 0.0)
+        for s, x in zip(sums, (trans_m, init_m, dur_m)):
+            s += x
+    for got, ref in zip((trans, init, dur), sums):
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
+    # integer start probabilities are read as floats
+    left_right = np.eye(K, k=1)
+    left_right[-1, -1] = 1.0
+    a = segment_forward_backward(log_b, lengths, [1, 0, 0], left_right, pmf)
+    b = segment_forward_backward(log_b, lengths, np.array([1.0, 0.0, 0.0]), left_right, pmf)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("backend", ["kernel", "numpy"])
+def test_impossible_sequence_has_no_nan(monkeypatch, backend):
+    # left-right, two states of at most 3 steps: 8 steps cannot be covered (forward mass 0)
+    if backend == "numpy":
+        _numpy(monkeypatch)
+    pmf = np.full((2, 3), 1 / 3)
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    ll, gamma, trans, init, dur = segment_forward_backward(np.zeros((1, 8, 2)), np.array([8]), np.array([1.0, 0.0]), A, pmf)
+    assert ll[0] == -np.inf
+    for x in (gamma, trans, init, dur):
+        assert np.isfinite(x).all()
+
+
+def test_emission_floor_keeps_a_forced_state_possible():
+    # the only path ends in state 1, 800 nats below state 0 at the last step: exp(-800)
+    # underflows, the floor at exp(-600) (relative to the best state) keeps the path
+    pmf = np.zeros((2, 3))
+    pmf[0, 2], pmf[1, 0] = 1.0, 1.0  # state 0 lasts 3 steps, state 1 one
+    log_b = np.zeros((1, 4, 2))
+    log_b[0, 3, 1] = -800.0
+    ll, gamma, *_ = segment_forward_backward(log_b, np.array([4]), np.array([1.0, 0.0]), np.array([[0.0, 1.0], [1.0, 0.0]]), pmf)
+    np.testing.assert_allclose(ll[0], -600.0, rtol=1e-12)
+    np.testing.assert_allclose(gamma[0], [[1, 0], [1, 0], [1, 0], [0, 1]], atol=1e-12)
+
+
+@pytest.mark.xfail(strict=True, reason="known: the backward scaling exp(-log z) overflows when a forced state is > ~355 nats below the best on 2 steps")
+def test_forced_state_far_below_the_best_on_two_steps():
+    pmf = np.zeros((2, 4))
+    pmf[:, 1] = 1.0  # duration 2
+    log_b = np.zeros((1, 4, 2))
+    log_b[0, 2:, 1] = -400.0
+    with np.errstate(all="ignore"):
+        ll, gamma, *_ = segment_forward_backward(log_b, np.array([4]), np.array([1.0, 0.0]), np.array([[0.0, 1.0], [1.0, 0.0]]), pmf)
+    np.testing.assert_allclose(ll[0], -800.0, rtol=1e-12)
+    np.testing.assert_allclose(gamma[0], [[1, 0], [1, 0], [0, 1], [0, 1]], atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["kernel", "numpy"])
+def test_end_less_likely_than_exp_minus_700_uses_log_products(monkeypatch, backend):
+    """Two alternating states whose durations are 3 with probability 1e-153 (else 20): six
+    steps are 3 + 3, p(X) = 1e-306 < e^-700. The posterior products then go through logs; the
+    closed form is one segmentation."""
+    if backend == "numpy":
+        _numpy(monkeypatch)
+    pmf = np.zeros((2, 20))
+    pmf[:, 2], pmf[:, 19] = 1e-153, 1.0 - 1e-153
+    ll, gamma, trans, init, dur = segment_forward_backward(
+        np.zeros((1, 6, 2)), np.array([6]), np.array([1.0, 0.0]), np.array([[0.0, 1.0], [1.0, 0.0]]), pmf
+    )
+    np.testing.assert_allclose(ll[0], np.log(1e-153) * 2, rtol=1e-12)
+    np.testing.assert_allclose(gamma[0], np.repeat(np.eye(2), 3, axis=0), atol=1e-12)
+    np.testing.assert_allclose(trans, [[0, 1], [0, 0]], atol=1e-12)
+    np.testing.assert_allclose(init, [1, 0], atol=1e-12)
+    expect = np.zeros((2, 20))
+    expect[:, 2] = 1.0
+    np.testing.assert_allclose(dur, expect, atol=1e-12)
+
+
+def test_duration_pmf_closed_forms():
+    D = 30
+    d = np.arange(1, D + 1)
+    mean, var = np.array([5.0, 12.0]), np.array([4.0, 30.0])
+    g = np.exp(-0.5 * (d[None] - mean[:, None]) ** 2 / var[:, None])
+    g[g < 1e-16 * g.max(1, keepdims=True)] = 0.0  # per row
+    np.testing.assert_allclose(duration_pmf("gaussian", mean, var, D), g / g.sum(1, keepdims=True), rtol=1e-12, atol=1e-300)
+    lm, lv = np.array([np.log(4.0), np.log(10.0)]), np.array([0.1, 0.5])
+    ln = np.exp(-0.5 * (np.log(d)[None] - lm[:, None]) ** 2 / lv[:, None]) / d[None]  # density of d
+    ln[ln < 1e-16 * ln.max(1, keepdims=True)] = 0.0
+    np.testing.assert_allclose(duration_pmf("lognormal", lm, lv, D), ln / ln.sum(1, keepdims=True), rtol=1e-12, atol=1e-300)
+    # a mode far outside 1..D: normalized in logs, no NaN; all mass at the nearest end
+    p = duration_pmf("gaussian", np.array([-200.0]), np.array([1.0]), D)
+    np.testing.assert_array_equal(p[0, :1], 1.0)
+    np.testing.assert_array_equal(p[0, 1:], 0.0)
+
+
+def test_duration_pmf_cutoff_is_per_row():
+    # a sharp row (max ~0.5) and a broad one (max ~0.05): the cutoff is relative to each
+    # row's own maximum (the case is chosen so that a global maximum would cut more)
+    D = 200
+    p = duration_pmf("gaussian", np.array([3.0, 100.0]), np.array([0.5, 60.0]), D)
+    row = np.exp(-0.5 * (np.arange(1, D + 1) - 100.0) ** 2 / 60.0)
+    row /= row.sum()
+    keep = row >= 1e-16 * row.max()
+    assert (~keep).any() and (keep != (row >= 1e-16 * p.max())).any() and (keep != (row >= 1e-16 / row.max())).any()
+    np.testing.assert_array_equal(p[1] > 0, keep)
+    np.testing.assert_allclose(p.sum(1), 1.0, rtol=1e-15)
