@@ -291,3 +291,79 @@ def test_methods_agree_any_shape(n, m):
     sols.append(lqt(system, ref, R=R, x0=x0, backend="numpy"))
     for s in sols[1:]:
         assert rel(s.x, sols[0].x) < 1e-8 and rel(s.u, sols[0].u) < 1e-8, s.method
+
+
+def test_solution_arrays_are_read_only_and_covariances_cached(double_integrator):
+    rng = np.random.default_rng(10)
+    ref = random_reference(rng, 12, 4)
+    for m in METHODS:
+        s = lqt(double_integrator, ref, R=1e-2, x0=np.zeros(4), method=m)
+        for name in ("x", "u", "R", "K", "k", "P", "p", "K_augmented"):
+            value = getattr(s, name)
+            assert value is None or not value.flags.writeable, (m, name)
+    s = lqt(double_integrator, ref, R=1e-2, x0=np.zeros(4), method="batch")
+    assert s.cov_u is s.cov_u and s.cov_x is s.cov_x  # computed once
+    assert not s.cov_u.flags.writeable and not s.cov_x.flags.writeable
+    cu, cx = s.covariances(sigma=0.5)
+    np.testing.assert_allclose(cu, 0.5 * s.cov_u, rtol=1e-15)
+    np.testing.assert_allclose(cx, 0.5 * s.cov_x, rtol=1e-15)
+
+
+def test_policy_steps_count_from_the_end(double_integrator):
+    rng = np.random.default_rng(11)
+    s = lqt(double_integrator, random_reference(rng, 10, 4), R=1e-2, x0=np.zeros(4))
+    x = rng.normal(size=4)
+    np.testing.assert_array_equal(s(-9, x), s(0, x))  # -(T-1) is step 0
+    np.testing.assert_array_equal(s(-1, x), s(8, x))
+    for bad in (9, -10):
+        with pytest.raises(InputError, match=rf"^LQT policy: step {bad} outside 0 \.\. 8$"):
+            s(bad, x)
+    with pytest.raises(InputError, match="^the feedback policy: the batch solution is open loop"):
+        lqt(double_integrator, random_reference(rng, 10, 4), R=1e-2, x0=np.zeros(4), method="batch")(0, x)
+
+
+def test_cost_with_stepwise_R_is_the_sum_of_eq47():
+    rng = np.random.default_rng(12)
+    T, n, m = 8, 3, 2
+    system = LinearSystem(np.eye(n) + 0.1 * rng.normal(size=(n, n)), rng.normal(size=(n, m)))
+    ref = random_reference(rng, T, n)
+    L = rng.normal(size=(T - 1, m, m))
+    R = L @ np.swapaxes(L, 1, 2) + 0.1 * np.eye(m)
+    s = lqt(system, ref, R=R, x0=rng.normal(size=n))
+    x, u = rng.normal(size=(T, n)), rng.normal(size=(T - 1, m))
+    e = ref.mu - x
+    expect = sum(e[t] @ ref.Q[t] @ e[t] for t in range(T)) + sum(u[t] @ R[t] @ u[t] for t in range(T - 1))
+    np.testing.assert_allclose(s.cost(x, u), expect, rtol=1e-12)
+
+
+def test_rollout_shapes_and_bad_starts():
+    # time-varying system: the recursive policy's rollout equals the batch re-solve, for one
+    # start (T, n) and for a batch (N, T, n)
+    rng = np.random.default_rng(13)
+    T, n, m = 15, 3, 2
+    system = LinearSystem(np.eye(n) + 0.1 * rng.normal(size=(T - 1, n, n)), rng.normal(size=(T - 1, n, m)))
+    ref = random_reference(rng, T, n)
+    x0, starts = rng.normal(size=n), rng.normal(size=(2, n))
+    rec, bat = (lqt(system, ref, R=1e-2, x0=x0, method=me) for me in ("recursive", "batch"))
+    for s in (rec, bat):
+        x, u = s.rollout(starts[0])
+        assert x.shape == (T, n) and u.shape == (T - 1, m)
+        np.testing.assert_allclose(x, lqt(system, ref, R=1e-2, x0=starts[0], method="batch").x, rtol=1e-8, atol=1e-10)
+        xs, us = s.rollout(starts)
+        assert xs.shape == (2, T, n) and us.shape == (2, T - 1, m)
+        np.testing.assert_allclose(xs[0], x, rtol=1e-8, atol=1e-10)
+    for bad, match in [(np.zeros((2, 2, n)), r"^x0: expected shape \(3,\) or \(N, 3\)"), (np.array([0.0, np.nan, 0.0]), "^x0: non-finite"),
+                       ("abc", "^x0: cannot be read")]:
+        with pytest.raises(InputError, match=match):
+            rec.rollout(bad)
+
+
+def test_sample_seed_and_zero_sigma(double_integrator):
+    ref = Reference.via_points(12, {-1: ([1.0, 0.0], 10.0)}).embed(4, [0, 1])
+    s = lqt(double_integrator, ref, R=1.0, x0=np.zeros(4), method="batch")
+    a, b = s.sample(3, random_state=5), s.sample(3, random_state=5)
+    np.testing.assert_array_equal(a[1], b[1])
+    assert not np.array_equal(a[1], s.sample(3, random_state=6)[1])
+    xs, us = s.sample(2, sigma=0.0, random_state=0)  # no spread: the optimum itself
+    np.testing.assert_array_equal(us, np.broadcast_to(s.u, us.shape))
+    np.testing.assert_allclose(xs, np.broadcast_to(s.x, xs.shape), atol=1e-12)
