@@ -1,5 +1,7 @@
 """Tests of occtrl.models.gaussian against scipy and closed forms."""
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
@@ -165,3 +167,123 @@ def test_log_gaussian_far_from_the_origin(ct):
     cov = _native(ct)
     pc = precision_cholesky(cov, ct)
     np.testing.assert_allclose(log_gaussian(X + 1e9, means + 1e9, pc, ct), log_gaussian(X, means, pc, ct), rtol=1e-6, atol=1e-6)
+
+
+def _repair_cases():
+    """Per type: a well-conditioned set, one with an eigenvalue (variance) below 0.6 but
+    positive definite, and one that is not positive definite."""
+    full = _spd(K, D)
+    low = full.copy()
+    low[1] = np.diag([2.0, 0.5, 1.0, 3.0])
+    singular = full.copy()
+    singular[2] = np.outer(np.arange(1.0, D + 1), np.arange(1.0, D + 1))
+    return {
+        "full": [full, low, singular],
+        "tied": [full[0], low[1], singular[2]],
+        "diag": [np.full((K, D), 1.5), np.array([[1.0, 0.5, 2.0, 1.0]] * K), np.array([[1.0, 0.0, 2.0, -1.0]] * K)],
+        "spherical": [np.full(K, 1.5), np.array([1.0, 0.5, 2.0]), np.array([1.0, 0.0, -2.0])],
+    }
+
+
+@pytest.mark.parametrize("ct", ["full", "diag", "spherical", "tied"])
+@pytest.mark.parametrize("floor", [0.0, 0.6])
+def test_covariance_factors_equal_repair_then_precision_cholesky(ct, floor):
+    # the one-pass function against the two-step definition (a second algorithm)
+    from occtrl.models.gaussian import covariance_factors, repair_covariances
+
+    for cov in _repair_cases()[ct]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DegenerateDataWarning)
+            ref_cov = repair_covariances(cov, ct, floor)
+            ref_U = precision_cholesky(ref_cov, ct)
+            got_cov, got_U = covariance_factors(cov, ct, floor)
+        assert got_cov.shape == cov.shape and got_U.shape == cov.shape
+        np.testing.assert_allclose(got_cov, ref_cov, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(got_U, ref_U, rtol=1e-9, atol=1e-12)
+
+
+def test_covariance_factors_skip_eigenvalues_when_the_bound_clears_the_floor(monkeypatch):
+    # lambda_min >= 1 / ||L^-1||_F^2: a matrix whose bound clears the floor needs no eigh;
+    # 1 x 1 covariance 0.5 has the bound 0.5 exactly, below a floor of 0.6: repaired to 0.6
+    from occtrl.models.gaussian import covariance_factors
+
+    cov = np.array([[[4.0, 0.0], [0.0, 5.0]]])  # ||L^-1||_F^2 = 0.45: bound 2.2 > 1
+    calls = []
+    real = np.linalg.eigh
+    monkeypatch.setattr(np.linalg, "eigh", lambda *a, **k: calls.append(1) or real(*a, **k))
+    c, U = covariance_factors(cov, "full", floor=1.0)
+    assert c is cov and not calls
+    with pytest.warns(DegenerateDataWarning):
+        c, U = covariance_factors(np.array([[[0.5]]]), "full", floor=0.6)
+    np.testing.assert_allclose(c, [[[0.6]]], rtol=1e-14)
+    np.testing.assert_allclose(U, [[[1 / np.sqrt(0.6)]]], rtol=1e-14)
+
+
+def test_repair_tied_asymmetric_and_relative_floor():
+    from occtrl.models.gaussian import repair_covariances
+
+    # tied: one (D, D) matrix in, one out
+    bad = np.outer([1.0, 2.0], [1.0, 2.0])  # eigenvalues 5, 0
+    with pytest.warns(DegenerateDataWarning, match="component 0"):
+        fixed = repair_covariances(bad, "tied", floor=0.1)
+    assert fixed.shape == (2, 2)
+    np.testing.assert_allclose(np.linalg.eigvalsh(fixed), [0.1, 5.0], rtol=1e-12)
+    # an asymmetric input is repaired as its symmetric part
+    asym = np.array([[[1.0, 3.0], [1.0, 1.0]]])  # symmetric part [[1, 2], [2, 1]]: eigenvalues -1, 3
+    with pytest.warns(DegenerateDataWarning):
+        got = repair_covariances(asym, "full", floor=0.5)
+    with pytest.warns(DegenerateDataWarning):
+        ref = repair_covariances(np.array([[[1.0, 2.0], [2.0, 1.0]]]), "full", floor=0.5)
+    np.testing.assert_allclose(got, ref, rtol=1e-14)
+    np.testing.assert_allclose(np.linalg.eigvalsh(got[0]), [0.5, 3.0], rtol=1e-12)
+    # without a floor a collapsed component gets 1e-12 x its trace
+    with pytest.warns(DegenerateDataWarning):
+        got = repair_covariances(np.diag([10.0, 0.0])[None], "full")
+    np.testing.assert_allclose(np.linalg.eigvalsh(got[0]), [1e-11, 10.0], rtol=1e-9)
+    # positive definite by Cholesky with eigenvalue 1e-14 < 1e-12 trace: left as it is
+    tiny = np.diag([1.0, 1e-14])[None]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert repair_covariances(tiny, "full") is tiny
+    # the warning names the first failing component
+    with pytest.warns(DegenerateDataWarning, match="variance of component 1 "):
+        repair_covariances(np.array([[1.0, 1.0], [0.0, 1.0], [-1.0, 1.0]]), "diag", 0.1)
+
+
+def test_products_and_conditionals_are_exactly_symmetric():
+    r = np.random.default_rng(3)
+    # a single product (P, D) and a batch (N, M, P, D) with M != D
+    Q = np.linalg.inv(_spd(3, D, r))
+    means = r.normal(size=(3, D))
+    _, cov, prec = gaussian_product(means, Q)
+    assert np.array_equal(cov, cov.T) and np.array_equal(prec, prec.T)
+    Qb = np.linalg.inv(_spd(2 * 5 * 3, D, r)).reshape(2, 5, 3, D, D)
+    mb = r.normal(size=(2, 5, 3, D))
+    mean_b, cov_b, prec_b = gaussian_product(mb, Qb)
+    assert np.array_equal(cov_b, np.swapaxes(cov_b, -1, -2))
+    for i in range(2):
+        for j in range(5):
+            m1, c1, _ = gaussian_product(mb[i, j], Qb[i, j])
+            np.testing.assert_allclose(cov_b[i, j], c1, rtol=1e-12)
+            np.testing.assert_allclose(mean_b[i, j], m1, rtol=1e-11)
+    cov = _spd(K, D, r)
+    x = r.normal(size=(5, 2))
+    _, sigma, _ = condition_gaussian(r.normal(size=(K, D)), cov, x, np.array([0, 2]), np.array([3, 1]))
+    assert np.array_equal(sigma, np.swapaxes(sigma, -1, -2))
+    _, sigma_q, _ = condition_gaussian(r.normal(size=(5, K, D)), np.broadcast_to(cov, (5, K, D, D)), x, np.array([0, 2]), np.array([3, 1]))
+    assert np.array_equal(sigma_q, np.swapaxes(sigma_q, -1, -2))
+
+
+def test_log_gaussian_far_from_the_origin_in_opposite_directions():
+    # the shift is the mean of the means per dimension (a scalar shift would leave 1e9 here)
+    Xs = rng.normal(size=(N, 2))
+    means = rng.normal(size=(K, 2))
+    off = np.array([1e9, -1e9])
+    pc = precision_cholesky(_spd(K, 2), "full")
+    np.testing.assert_allclose(log_gaussian(Xs + off, means + off, pc, "full"), log_gaussian(Xs, means, pc, "full"), rtol=1e-6, atol=1e-6)
+
+
+def test_small_shapes_and_dtypes():
+    assert logsumexp(np.zeros((1, 3)), axis=1).shape == (1,)
+    np.testing.assert_allclose(logsumexp(np.zeros((1, 3)), axis=1), [np.log(3.0)])
+    assert to_full(np.array([[[2]]]), "full", 1, 1).dtype == np.float64
