@@ -1,5 +1,6 @@
 """EqualityBoxQP (the pinned route's exact QP) against qpsolvers' ProxQP, and its C loop against its numpy loop."""
 
+import ctypes
 import shutil
 
 import numpy as np
@@ -106,3 +107,40 @@ def test_the_c_loop_agrees_with_the_numpy_loop():
 def test_a_bad_backend_is_named():
     with pytest.raises(InputError, match="backend"):
         EqualityBoxQP(3, backend="fortran")
+
+
+class _WrongBuild:
+    """A stand-in for the compiled library that runs the real loop, then breaks one thing:
+    what the self-test has to catch before a build is kept."""
+
+    def __init__(self, lib, fault):
+        self.lib, self.fault = lib, fault
+
+    def occtrl_box_solve(self, address):
+        args = _k.BoxArgs.from_address(address)
+        if self.fault == "refuses":
+            return 0
+        ok = self.lib.occtrl_box_solve(address)
+        x = np.ctypeslib.as_array((ctypes.c_double * args.n).from_address(args.x))
+        side = np.ctypeslib.as_array((ctypes.c_int8 * args.n).from_address(args.side))
+        if self.fault == "accepts" and not ok:
+            return 1  # an answer where the numpy loop declines
+        if ok and self.fault == "moves":
+            x[0] += 1e-6
+        if ok and self.fault == "leaves_box":  # within the answer tolerance, outside the box
+            ub = np.ctypeslib.as_array((ctypes.c_double * args.n).from_address(args.ub))
+            at = np.flatnonzero(x == ub)
+            x[at] += 1e-13
+        if ok and self.fault == "working_set":
+            side[-1] = 1 if side[-1] != 1 else 0
+        return ok
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+def test_self_test_keeps_the_build_and_rejects_wrong_ones():
+    from occtrl.qp.equality_box_qp import _kernel_lib, _self_test
+
+    lib = _kernel_lib()
+    assert lib is not None and _self_test(lib)
+    for fault in ("refuses", "accepts", "moves", "leaves_box", "working_set"):
+        assert not _self_test(_WrongBuild(lib, fault)), fault
