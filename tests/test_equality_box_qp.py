@@ -144,3 +144,25 @@ def test_self_test_keeps_the_build_and_rejects_wrong_ones():
     assert lib is not None and _self_test(lib)
     for fault in ("refuses", "accepts", "moves", "leaves_box", "working_set"):
         assert not _self_test(_WrongBuild(lib, fault)), fault
+
+
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+@pytest.mark.parametrize("scale", [1e-6, 1e-7, 1e-8])
+def test_stiff_schur_complement_against_the_kkt_system(backend, scale):
+    """A diagonal H with one direction of curvature ``scale`` touched by the rows: S = E H^-1 E'
+    has condition ~1/scale and the Cholesky solve may need its refinement step. No active
+    bound: the answer is that of the dense KKT system (numpy's LU), to its accuracy, or None."""
+    rng = np.random.default_rng(int(-np.log10(scale)))
+    n, m = 6, 3
+    H = np.diag([scale, 1.0, 2.0, 3.0, 4.0, 5.0])
+    E = rng.standard_normal((m, n))
+    f, g = E @ rng.uniform(-0.1, 0.1, n), rng.standard_normal(n)
+    inf = np.full(n, np.inf)
+    x = EqualityBoxQP(n, backend=backend).solve(H, g, E, f, -inf, inf)
+    kkt = np.block([[H, E.T], [E, np.zeros((m, m))]])
+    ref = np.linalg.solve(kkt, np.r_[-g, f])[:n]
+    if x is None:  # declining is allowed where H^-1 keeps fewer than 8 digits
+        assert scale < 1e-7
+        return
+    np.testing.assert_allclose(x, ref, rtol=1e-6, atol=1e-9 / scale)
+    np.testing.assert_allclose(E @ x, f, atol=1e-6)
