@@ -116,10 +116,10 @@ def test_check_count():
 
 def test_cem_ties_by_sample_order_on_many_samples():
     # beyond ~16 samples numpy's default sort is not stable: the tie rule needs the stable one
-    c = np.random.default_rng(0).integers(0, 3, 40).astype(float)
-    w = cem_weights(c, 10)
-    lowest = [n for n in range(40) if c[n] == 0.0][:10]  # the first 10 zeros in sample order
-    assert (c == 0.0).sum() > 10
+    c = np.random.default_rng(1).integers(0, 3, 300).astype(float)
+    w = cem_weights(c, 50)
+    lowest = [n for n in range(300) if c[n] == 0.0][:50]  # the first 50 zeros in sample order
+    assert (c == 0.0).sum() > 50
     np.testing.assert_array_equal(np.flatnonzero(w), lowest)
 
 
@@ -164,3 +164,9 @@ def test_count_messages_name_the_range():
         time_weights(0)
     with pytest.raises(InputError, match=r"^k must be an integer in \[1, 5\], got 6$"):
         check_count(6, "k", 1, 5)
+
+
+def test_pibb_default_eliteness_is_10():
+    c = np.array([0.3, 0.1, 0.7])
+    r = np.exp(-10.0 * (c - 0.1) / 0.6)
+    np.testing.assert_allclose(pibb_weights(c), r / r.sum(), rtol=1e-14)
