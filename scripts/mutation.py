@@ -28,6 +28,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 try:
@@ -169,9 +170,11 @@ def main() -> None:
         folder = _prepare(module, tool, args.fresh)
         log = folder / "mutmut.log"
         print(f"=== {module}: mutmut run with {' '.join(MIRROR_TESTS[module])} (output in {log.relative_to(ROOT)})", flush=True)
+        start = time.monotonic()
         with open(log, "w") as out:
             cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children)]
             rc = subprocess.run(cmd, cwd=folder, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
+        print(f"    mutmut exit code {rc}, {time.monotonic() - start:.0f} s", flush=True)
         if rc != 0:
             failed.append(module)
             print(log.read_text()[-3000:])
