@@ -3,6 +3,7 @@ solution of stiff problems, scipy's DARE, and factorization identities. Both bac
 
 from __future__ import annotations
 
+import ctypes
 import warnings
 
 import mpmath
@@ -204,3 +205,46 @@ def test_hopeless_batch_is_reported_not_returned_silently():
         lqt(tiny, ref, 1e-300, np.zeros(6), method="batch")
     sol = lqt(tiny, ref, 1e-300, np.zeros(6))  # the square-root recursion still hits the via points
     np.testing.assert_allclose(sol.x[[5, 12, -1], :2], [[1.0, 2.0], [0.0, 1.0], [3.0, -1.0]], atol=1e-9)
+
+
+class _WrongBuild:
+    """The compiled library with one output perturbed after the real call: a wrong or stale
+    build that the self-test must reject before it is kept."""
+
+    def __init__(self, lib, fault):
+        self.lib, self.fault = lib, fault
+
+    @staticmethod
+    def _nudge(address, size):
+        out = np.ctypeslib.as_array((ctypes.c_double * size).from_address(address))
+        out[-1] += 1e-6 * (1.0 + abs(out[-1]))
+
+    def occtrl_psd_factor(self, T, n, Q, W, work):
+        self.lib.occtrl_psd_factor(T, n, Q, W, work)
+        if self.fault == "factor":
+            self._nudge(W, T * n * n)
+
+    def occtrl_riccati(self, T, n, m, *args):
+        status = self.lib.occtrl_riccati(T, n, m, *args)
+        affine, (P, p, K, k) = args[8], args[9:13]
+        if self.fault == "gain":
+            self._nudge(K, (T - 1) * m * n)
+        if self.fault == "feedforward_affine" and affine:
+            self._nudge(k, (T - 1) * m)
+        if self.fault == "value":
+            self._nudge(P, T * n * n)
+            self._nudge(p, T * n)
+        return status
+
+    def occtrl_rollout(self, T, n, m, *args):
+        self.lib.occtrl_rollout(T, n, m, *args)
+        if self.fault == "rollout":
+            self._nudge(args[-2], T * n)
+
+
+@pytest.mark.skipif("c" not in BACKENDS, reason="no C compiler")
+def test_self_test_keeps_the_build_and_rejects_wrong_ones():
+    lib = _riccati._lib()
+    assert _riccati._self_test(lib)
+    for fault in ("factor", "gain", "feedforward_affine", "value", "rollout"):
+        assert not _riccati._self_test(_WrongBuild(lib, fault)), fault
