@@ -196,6 +196,15 @@ def test_impossible_sequence_has_no_nan(monkeypatch, backend):
     assert ll[0] == -np.inf
     for x in (gamma, trans, init, dur):
         assert np.isfinite(x).all()
+    # the forward pass with durations of exactly 3: steps 6, 7 have no mass (exactly); their
+    # normalizer is taken as 1 (log 0)
+    pmf3 = np.zeros((2, 3))
+    pmf3[:, 2] = 1.0
+    ends, starts, filt, log_z = segment_forward(np.ones((8, 1, 2)), np.array([1.0, 0.0]), A, pmf3)
+    np.testing.assert_array_equal(filt[:6, 0], np.repeat(np.eye(2), 3, axis=0))
+    np.testing.assert_array_equal(filt[6:], 0.0)
+    np.testing.assert_array_equal(log_z[6:], 0.0)
+    assert np.isfinite(ends).all() and np.isfinite(starts).all()
 
 
 def test_emission_floor_keeps_a_forced_state_possible():
