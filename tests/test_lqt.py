@@ -304,6 +304,7 @@ def test_solution_arrays_are_read_only_and_covariances_cached(double_integrator)
     s = lqt(double_integrator, ref, R=1e-2, x0=np.zeros(4), method="batch")
     assert s.cov_u is s.cov_u and s.cov_x is s.cov_x  # computed once
     assert not s.cov_u.flags.writeable and not s.cov_x.flags.writeable
+    assert all(a is b or np.array_equal(a, b) for a, b in zip(s.covariances(), (s.cov_u, s.cov_x)))  # sigma = 1
     cu, cx = s.covariances(sigma=0.5)
     np.testing.assert_allclose(cu, 0.5 * s.cov_u, rtol=1e-15)
     np.testing.assert_allclose(cx, 0.5 * s.cov_x, rtol=1e-15)
