@@ -274,16 +274,21 @@ def test_products_and_conditionals_are_exactly_symmetric():
     assert np.array_equal(sigma_q, np.swapaxes(sigma_q, -1, -2))
 
 
-def test_log_gaussian_far_from_the_origin_in_opposite_directions():
+@pytest.mark.parametrize("ct", ["full", "diag", "spherical", "tied"])
+def test_log_gaussian_far_from_the_origin_in_opposite_directions(ct):
     # the shift is the mean of the means per dimension (a scalar shift would leave 1e9 here)
-    Xs = rng.normal(size=(N, 2))
-    means = rng.normal(size=(K, 2))
-    off = np.array([1e9, -1e9])
-    pc = precision_cholesky(_spd(K, 2), "full")
-    np.testing.assert_allclose(log_gaussian(Xs + off, means + off, pc, "full"), log_gaussian(Xs, means, pc, "full"), rtol=1e-6, atol=1e-6)
+    Xs = rng.normal(size=(N, D))
+    means = rng.normal(size=(K, D))
+    off = 1e9 * np.array([1.0, -1.0, 1.0, -1.0])
+    pc = precision_cholesky(_native(ct), ct)
+    np.testing.assert_allclose(log_gaussian(Xs + off, means + off, pc, ct), log_gaussian(Xs, means, pc, ct), rtol=1e-6, atol=1e-6)
 
 
 def test_small_shapes_and_dtypes():
     assert logsumexp(np.zeros((1, 3)), axis=1).shape == (1,)
     np.testing.assert_allclose(logsumexp(np.zeros((1, 3)), axis=1), [np.log(3.0)])
     assert to_full(np.array([[[2]]]), "full", 1, 1).dtype == np.float64
+    from occtrl.models.gaussian import covariance_factors
+
+    cov = np.diag([2.0, 0.5])[None]  # positive definite: no floor by default, nothing repaired
+    assert covariance_factors(cov, "full")[0] is cov
