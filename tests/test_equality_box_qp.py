@@ -25,7 +25,8 @@ def reference(H, g, E, f, lb, ub):
     return qpsolvers.solve_qp(H, g, A=E, b=f, lb=lb, ub=ub, solver="proxqp", eps_abs=1e-12, eps_rel=0)
 
 
-def test_exact_or_declined_and_warm_starts():
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_exact_or_declined_and_warm_starts(backend):
     """Random QPs with active bounds (4 of 12 on average): every answer equals a general
     solver's; the fast path answers most (the rest go to a general solver), and a warm start
     from the working set on a nearby problem gives the cold answer."""
@@ -33,7 +34,7 @@ def test_exact_or_declined_and_warm_starts():
     for seed in range(40):
         rng = np.random.default_rng(seed)
         H, g, E, f, lb, ub = problem(rng)
-        box = EqualityBoxQP(len(g))
+        box = EqualityBoxQP(len(g), backend=backend)
         x = box.solve(H, g, E, f, lb, ub)
         if x is None:
             continue
@@ -46,38 +47,42 @@ def test_exact_or_declined_and_warm_starts():
     assert answered >= 36
 
 
-def test_dependent_consistent_rows_are_solved_inconsistent_ones_declined():
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_dependent_consistent_rows_are_solved_inconsistent_ones_declined(backend):
     rng = np.random.default_rng(7)
     H, g, E, f, lb, ub = problem(rng)
     E2 = np.vstack([E, E[0] + E[1]])  # a dependent row ...
-    x = EqualityBoxQP(len(g)).solve(H, g, E2, np.r_[f, f[0] + f[1]], lb, ub)  # ... consistent
+    x = EqualityBoxQP(len(g), backend=backend).solve(H, g, E2, np.r_[f, f[0] + f[1]], lb, ub)  # ... consistent
     np.testing.assert_allclose(x, reference(H, g, E, f, lb, ub), atol=1e-7)
-    assert EqualityBoxQP(len(g)).solve(H, g, E2, np.r_[f, f[0] + f[1] + 0.1], lb, ub) is None  # inconsistent
+    assert EqualityBoxQP(len(g), backend=backend).solve(H, g, E2, np.r_[f, f[0] + f[1] + 0.1], lb, ub) is None  # inconsistent
 
 
-def test_infeasible_bounds_and_bad_hessian_are_declined():
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_infeasible_bounds_and_bad_hessian_are_declined(backend):
     rng = np.random.default_rng(8)
     H, g, E, f, lb, ub = problem(rng)
-    assert EqualityBoxQP(len(g)).solve(H, g, E, f + 10.0, lb, ub) is None  # rows out of the box
-    assert EqualityBoxQP(len(g)).solve(-H, g, E, f, lb, ub) is None  # not positive definite
+    assert EqualityBoxQP(len(g), backend=backend).solve(H, g, E, f + 10.0, lb, ub) is None  # rows out of the box
+    assert EqualityBoxQP(len(g), backend=backend).solve(-H, g, E, f, lb, ub) is None  # not positive definite
 
 
-def test_ill_conditioned_hessian_is_exact_or_declined():
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_ill_conditioned_hessian_is_exact_or_declined(backend):
     """H = A'A + 1e-12 I with a 4-row A on 10 variables and no rows: H^-1 loses its digits;
     the stationarity check declines rather than return a wrong answer."""
     rng = np.random.default_rng(9)
     A = rng.standard_normal((4, 10))
     H, g = A.T @ A + 1e-12 * np.eye(10), -A.T @ rng.standard_normal(4)
     inf = np.full(10, np.inf)
-    x = EqualityBoxQP(10).solve(H, g, np.zeros((0, 10)), np.zeros(0), -inf, inf)
+    x = EqualityBoxQP(10, backend=backend).solve(H, g, np.zeros((0, 10)), np.zeros(0), -inf, inf)
     if x is not None:
         np.testing.assert_allclose(H @ x + g, 0.0, atol=1e-7)
 
 
-def test_a_stale_working_set_does_not_stick():
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_a_stale_working_set_does_not_stick(backend):
     rng = np.random.default_rng(10)
     H, g, E, f, lb, ub = problem(rng)
-    box = EqualityBoxQP(len(g))
+    box = EqualityBoxQP(len(g), backend=backend)
     box.side[:] = 1  # every variable "at its upper bound": inconsistent with the rows
     x = box.solve(H, g, E, f, lb, ub)
     np.testing.assert_allclose(x, reference(H, g, E, f, lb, ub), atol=1e-7)
@@ -166,3 +171,28 @@ def test_stiff_schur_complement_against_the_kkt_system(backend, scale):
         return
     np.testing.assert_allclose(x, ref, rtol=1e-6, atol=1e-9 / scale)
     np.testing.assert_allclose(E @ x, f, atol=1e-6)
+
+
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_without_rows_and_with_vanishing_bounds(backend):
+    """No equality rows: the box-constrained minimiser (for a diagonal H: the clipped
+    unconstrained one, a closed form); a bound of the working set that became infinite
+    frees its variable."""
+    rng = np.random.default_rng(11)
+    n = 7
+    d = rng.uniform(0.5, 2.0, n)
+    H, g = np.diag(d), 2 * rng.standard_normal(n)
+    lb, ub = -0.3 * np.ones(n), 0.3 * np.ones(n)
+    box = EqualityBoxQP(n, backend=backend)
+    none = np.zeros((0, n))
+    x = box.solve(H, g, none, np.zeros(0), lb, ub)
+    np.testing.assert_allclose(x, np.clip(-g / d, lb, ub), atol=1e-12)
+    assert np.any(box.side != 0)
+    inf = np.full(n, np.inf)
+    x = box.solve(H, g, none, np.zeros(0), -inf, inf)  # warm working set, bounds gone
+    np.testing.assert_allclose(x, -g / d, rtol=1e-12)
+    np.testing.assert_array_equal(box.side, 0)
+    # a full H with rows and one side of the box removed: against the general solver
+    H2, g2, E, f, lb2, ub2 = problem(rng)
+    ub2[::2] = np.inf
+    np.testing.assert_allclose(EqualityBoxQP(len(g2), backend=backend).solve(H2, g2, E, f, lb2, ub2), reference(H2, g2, E, f, lb2, ub2), atol=1e-7)
