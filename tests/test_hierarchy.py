@@ -129,3 +129,78 @@ def test_daqp_native_hierarchy_matches_reference_and_keeps_hard_rows():
     exact = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp"), damping=1e-12)
     # level 0 is infeasible within the bounds: DAQP freezes an approximate slack (documented)
     assert exact.residuals[0] - 1e-9 <= res.residuals[0] <= 1.01 * exact.residuals[0]
+
+
+def _check_result_fields(res, levels, route, iterations=None):
+    assert res.route == route and not res.x.flags.writeable and res.x.dtype == np.float64
+    assert res.residuals == tuple(lv.residual(res.x) for lv in levels)
+    assert isinstance(res.iterations, int) and (iterations is None or res.iterations == iterations)
+    assert isinstance(res.solve_time, float) and 0.0 <= res.solve_time < 3600.0
+
+
+def test_closed_form_fields_and_default_damping():
+    rng = np.random.default_rng(20)
+    n = 10
+    levels = random_levels(rng, n, [(3, 0), (3, 0), (6, 0)])  # 3 + 3 + 6 > 10: the last level in least squares
+    res = solve_hierarchy_closed_form(levels, HardConstraints(n), damping=1e-12)
+    _check_result_fields(res, levels, "closed_form", iterations=0)
+    assert res.status == "solved" and res.relaxed == (False,) * 3
+    ref = lexicographic_reference([lv.A for lv in levels], [lv.b for lv in levels], n)
+    np.testing.assert_allclose(res.x, ref, atol=1e-9)
+    # no damping by default: one square level is solved exactly
+    sq = random_levels(rng, 3, [(3, 0)])
+    np.testing.assert_allclose(solve_hierarchy_closed_form(sq, HardConstraints(3)).x, np.linalg.solve(sq[0].A, sq[0].b), rtol=1e-10)
+
+
+def test_closed_form_damping_metric_and_hard_rows_match_the_cascade():
+    # damping 0.05 on every level, 0.1 more on level 1, a diagonal metric and hard equalities:
+    # the same damped level problems as the cascade (a second algorithm)
+    rng = np.random.default_rng(21)
+    n = 8
+    levels = random_levels(rng, n, [(2, 0), (3, 0), (5, 0)])
+    levels[1].damping = 0.1
+    metric = np.diag(rng.uniform(0.5, 2.0, n))
+    hard = HardConstraints(n, A=rng.standard_normal((2, n)), b=0.1 * rng.standard_normal(2))
+    closed = solve_hierarchy_closed_form(levels, hard, damping=0.05, metric=metric)
+    cascade = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=False), damping=0.05, metric=metric)
+    assert closed is not None and cascade.route == "cascade"
+    np.testing.assert_allclose(hard.A @ closed.x, hard.b, atol=1e-10)  # the hard rows exactly, undamped
+    np.testing.assert_allclose(closed.x, cascade.x, atol=1e-7)
+    # one level: x = (A'A + (mu + mu_k) M)^-1 A'b in closed form
+    lv = levels[1]
+    one = solve_hierarchy_closed_form([lv], HardConstraints(n), damping=0.05, metric=metric)
+    np.testing.assert_allclose(one.x, np.linalg.solve(lv.A.T @ lv.A + 0.15 * metric, lv.A.T @ lv.b), rtol=1e-10)
+
+
+def test_closed_form_rank_threshold_and_empty_levels():
+    # level 0 = diag(2, s2), target 0; level 1 wants x2 = 1. The rank of level 0 (singular
+    # values above rank_tol * max(1, s_max)) decides whether level 1 may move x2.
+    hard = HardConstraints(2)
+    up = LevelRows(np.array([[0.0, 1.0]]), np.ones(1), np.zeros((0, 2)), np.zeros(0))
+    for s, kept in [((2.0, 0.15), False), ((2.0, 0.2), False), ((1.5, 0.17), True)]:
+        top = LevelRows(np.diag(s), np.zeros(2), np.zeros((0, 2)), np.zeros(0))
+        x = solve_hierarchy_closed_form([top, up], hard, rank_tol=0.1).x
+        np.testing.assert_allclose(x, [0.0, 0.0] if kept else [0.0, 1.0], atol=1e-12)
+    # a level without rows is skipped (no damping needed before a square level)
+    empty = LevelRows(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0))
+    square = LevelRows(np.eye(2), np.array([0.0, 1.0]), np.zeros((0, 2)), np.zeros(0))
+    x = solve_hierarchy_closed_form([empty, square], hard).x
+    np.testing.assert_allclose(x, [0.0, 1.0], atol=1e-12)
+
+
+def test_daqp_route_fields_and_statuses():
+    rng = np.random.default_rng(22)
+    n = 7
+    levels = random_levels(rng, n, [(1, 3), (2, 2), (3, 1)])
+    levels[1].h -= 3.0  # level 1's inequalities conflict with level 0's: relaxed
+    res = solve_hierarchy_daqp(levels, hard_rows(rng, n))
+    _check_result_fields(res, levels, "daqp_hierarchical")
+    assert res.status == "solved" and res.iterations > 0
+    assert res.relaxed == tuple(lv.violation(res.x) > 1e-7 for lv in levels) and res.relaxed[1]
+    bad = HardConstraints(3, C=np.array([[1.0, 1.0, 0]]), l=np.ones(1), ub=0.4 * np.ones(3))  # x0 + x1 >= 1, x <= 0.4
+    one = [LevelRows(np.eye(3), np.ones(3), np.zeros((0, 3)), np.zeros(0))]
+    res = solve_hierarchy_daqp(one, bad)
+    assert res.status == "infeasible" and not res.ok
+    np.testing.assert_array_equal(res.x, 0.0)
+    res = solve_hierarchy_daqp(levels, hard_rows(rng, n), max_iter=1)
+    assert res.status == "failed" and not res.ok
