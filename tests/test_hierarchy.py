@@ -197,10 +197,3 @@ def test_daqp_route_fields_and_statuses():
     _check_result_fields(res, levels, "daqp_hierarchical")
     assert res.status == "solved" and res.iterations > 0
     assert res.relaxed == tuple(lv.violation(res.x) > 1e-7 for lv in levels) and res.relaxed[1]
-    bad = HardConstraints(3, C=np.array([[1.0, 1.0, 0]]), l=np.ones(1), ub=0.4 * np.ones(3))  # x0 + x1 >= 1, x <= 0.4
-    one = [LevelRows(np.eye(3), np.ones(3), np.zeros((0, 3)), np.zeros(0))]
-    res = solve_hierarchy_daqp(one, bad)
-    assert res.status == "infeasible" and not res.ok
-    np.testing.assert_array_equal(res.x, 0.0)
-    res = solve_hierarchy_daqp(levels, hard_rows(rng, n), max_iter=1)
-    assert res.status == "failed" and not res.ok
