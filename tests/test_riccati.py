@@ -248,3 +248,37 @@ def test_self_test_keeps_the_build_and_rejects_wrong_ones():
     assert _riccati._self_test(lib)
     for fault in ("factor", "gain", "feedforward_affine", "value", "rollout"):
         assert not _riccati._self_test(_WrongBuild(lib, fault)), fault
+
+
+def test_rollout_batch_default_backend_and_constant_system():
+    # a batch of starts equals one rollout per start; the default backend and a constant
+    # (A, B) give the closed loop of the same gains
+    A, B, Q, mu, R = time_varying_problem(6)
+    rng = np.random.default_rng(6)
+    K, k, X0 = rng.normal(size=(8, 2, 4)), rng.normal(size=(8, 2)), rng.normal(size=(3, 4))
+    xs, us = _riccati.rollout(A, B, K, k, X0)
+    assert xs.shape == (3, 9, 4) and us.shape == (3, 8, 2)
+    for j in range(3):
+        x, u = _riccati.rollout(A, B, K, k, X0[j])
+        np.testing.assert_allclose(xs[j], x, atol=1e-12)
+        np.testing.assert_allclose(us[j], u, atol=1e-12)
+        np.testing.assert_allclose(u, k - np.einsum("tij,tj->ti", K, x[:-1]), atol=1e-12)
+    x, u = _riccati.rollout(A[0], B[0], K, k, X0[0])
+    np.testing.assert_allclose(x, LinearSystem(np.broadcast_to(A[0], A.shape), np.broadcast_to(B[0], B.shape)).simulate(X0[0], u), atol=1e-12)
+
+
+@pytest.mark.skipif("c" not in BACKENDS, reason="no C compiler")
+def test_declared_signatures_carry_the_calls():
+    # declaring the library again (as the loader does) leaves every entry point callable
+    lib = _riccati._lib()
+    _riccati._declare(lib)
+    assert _riccati.kernel_available()
+    A, B, Q, mu, R = time_varying_problem(7)
+    W = _riccati.psd_factor(Q, backend="c")
+    np.testing.assert_allclose(np.swapaxes(W, 1, 2) @ W, Q, atol=1e-12)
+    args = (A, B, W, np.einsum("tij,tj->ti", W, mu), _riccati.control_factor(R))
+    for got, ref in zip(_riccati.riccati(*args, backend="c"), _riccati.riccati(*args, backend="numpy")):
+        np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-10)
+    K, k = _riccati.riccati(*args, backend="c")[2:]
+    for got, ref in zip(_riccati.rollout(A, B, K, k, np.ones(4), backend="c"), _riccati.rollout(A, B, K, k, np.ones(4), backend="numpy")):
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
