@@ -16,7 +16,9 @@ Usage::
     python scripts/mutation.py --report weights                  # table of the last run only
     python scripts/mutation.py --list
 
-Score = (killed + timeout) / (mutants - skipped), as mutmut computes it. ``--max-children``
+Score = (killed + crashed + timeout) / (mutants - skipped): mutmut's score, with mutants that crash
+the test process (a mutated call into a C kernel) counted as killed; "no test" mutants (no test
+reaches their function, or not run yet) count as not killed. ``--max-children``
 (default 1) is mutmut's number of worker processes.
 """
 
@@ -57,8 +59,12 @@ MIRROR_TESTS: dict[str, list[str]] = {
     "occtrl/qp/hierarchy.py": ["tests/test_hierarchy.py"],
 }
 
-# mutmut's exit-code verdicts (mutmut.stats.status_by_exit_code), grouped as the table shows them
+# mutmut's exit-code verdicts (mutmut.stats.status_by_exit_code), grouped as the table shows them.
+# A mutant whose tests crash the process (SIGSEGV -11, SIGABRT -6, SIGKILL -9: a mutated call
+# into the C kernels) failed the suite: counted as killed here (mutmut reports it as
+# "segfault" / "suspicious" and leaves it out of its own score).
 _KILLED, _SURVIVED, _TIMEOUT, _SKIPPED = {1, 3}, {0}, {24, -24, 36, 152, 255}, {34}
+_CRASHED = {-11, -6, -9}
 
 
 def _toml_value(value: object) -> str:
@@ -107,18 +113,21 @@ def _verdicts(module: str) -> dict[str, int | None]:
 def _row(module: str) -> dict[str, object]:
     codes = _verdicts(module)
     count = lambda group: sum(c in group for c in codes.values())  # noqa: E731
-    killed, survived, timeout, skipped = count(_KILLED), count(_SURVIVED), count(_TIMEOUT), count(_SKIPPED)
-    other = len(codes) - killed - survived - timeout - skipped  # no tests, not checked, suspicious, segfault
+    killed, crashed, survived = count(_KILLED), count(_CRASHED), count(_SURVIVED)
+    timeout, skipped = count(_TIMEOUT), count(_SKIPPED)
+    other = len(codes) - killed - crashed - survived - timeout - skipped  # no tests (5, 33), not run (None)
     tested = len(codes) - skipped
-    score = 100.0 * (killed + timeout) / tested if tested else float("nan")
-    survivors = sorted(k for k, c in codes.items() if c not in _KILLED | _TIMEOUT | _SKIPPED)
-    return dict(module=module, mutants=len(codes), killed=killed, survived=survived, timeout=timeout, other=other, score=score, survivors=survivors)
+    score = 100.0 * (killed + crashed + timeout) / tested if tested else float("nan")
+    survivors = sorted(k for k, c in codes.items() if c not in _KILLED | _CRASHED | _TIMEOUT | _SKIPPED)
+    return dict(module=module, mutants=len(codes), killed=killed, crashed=crashed, survived=survived, timeout=timeout, other=other,
+                score=score, survivors=survivors)
 
 
 def _print_table(rows: list[dict[str, object]]) -> None:
-    print(f"\n{'module':40s} {'mutants':>7s} {'killed':>6s} {'survived':>8s} {'timeout':>7s} {'other':>5s} {'score %':>7s}")
+    print(f"\n{'module':40s} {'mutants':>7s} {'killed':>6s} {'crashed':>7s} {'timeout':>7s} {'survived':>8s} {'no test':>7s} {'score %':>7s}")
     for r in rows:
-        print(f"{r['module']:40s} {r['mutants']:7d} {r['killed']:6d} {r['survived']:8d} {r['timeout']:7d} {r['other']:5d} {r['score']:7.1f}")
+        print(f"{r['module']:40s} {r['mutants']:7d} {r['killed']:6d} {r['crashed']:7d} {r['timeout']:7d} {r['survived']:8d} {r['other']:7d} "
+              f"{r['score']:7.1f}")
 
 
 def _print_survivors(rows: list[dict[str, object]], diff: bool) -> None:
