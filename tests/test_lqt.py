@@ -368,3 +368,66 @@ def test_sample_seed_and_zero_sigma(double_integrator):
     xs, us = s.sample(2, sigma=0.0, random_state=0)  # no spread: the optimum itself
     np.testing.assert_array_equal(us, np.broadcast_to(s.u, us.shape))
     np.testing.assert_allclose(xs, np.broadcast_to(s.x, xs.shape), atol=1e-12)
+
+
+def test_solution_fields_per_method(double_integrator):
+    rng = np.random.default_rng(14)
+    ref = random_reference(rng, 15, 4)
+    R = np.diag([1e-2, 2e-2])
+    x0 = rng.normal(size=4)
+    rec, bat, aug = (lqt(double_integrator, ref, R=R, x0=x0, method=m) for m in METHODS)
+    for s, name in zip((rec, bat, aug), METHODS):
+        assert s.method == name and s.reference is ref and s.system is double_integrator
+        np.testing.assert_array_equal(s.R, R)
+    assert bat.backend == "banded" and rec.backend in ("c", "numpy") and aug.backend == rec.backend
+    assert aug.P.shape == (15, 5, 5) and aug.K_augmented.shape == (14, 2, 5)
+    # eq. (62)-(63): u_t = -K~_t [x_t; 1]; the augmented value matrix holds the recursive
+    # P and -p, and (the cost's constant dropped) P~[n, n] = p' P^-1 p
+    xa = np.concatenate([aug.x[:-1], np.ones((14, 1))], axis=1)
+    np.testing.assert_allclose(-np.einsum("tij,tj->ti", aug.K_augmented, xa), aug.u, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(aug.P[:, :4, :4], rec.P, rtol=1e-8, atol=1e-8 * np.abs(rec.P).max())
+    np.testing.assert_allclose(-aug.P[:, :4, 4], rec.p, rtol=1e-8, atol=1e-8 * np.abs(rec.p).max())
+    for t in range(13):
+        np.testing.assert_allclose(aug.P[t, 4, 4], rec.p[t] @ np.linalg.solve(rec.P[t], rec.p[t]), rtol=1e-7)
+
+
+def test_numpy_backend_reaches_every_kernel_call(double_integrator, monkeypatch):
+    # backend="numpy" must keep the factor, the pass and the rollout off the C kernel
+    def no_c(*args, **kwargs):
+        raise AssertionError("the C kernel was called with backend='numpy'")
+
+    for name in ("_psd_factor_c", "_riccati_c", "_rollout_c"):
+        monkeypatch.setattr(_riccati, name, no_c)
+    rng = np.random.default_rng(15)
+    ref = random_reference(rng, 12, 4)
+    for m in ("recursive", "augmented"):
+        s = lqt(double_integrator, ref, R=1e-2, x0=np.ones(4), method=m, backend="numpy")
+        assert s.backend == "numpy"
+
+
+def test_control_weight_checks_are_relative():
+    m, T = 2, 6
+    base = np.array([[1.0, 0.2], [0.2, 1.0]])
+    from occtrl.control.lqt import control_weights
+
+    off = np.array([[0.0, 1.0], [0.0, 0.0]])
+    with pytest.raises(InputError, match="^R is not symmetric"):
+        control_weights(base + 1.5e-10 * off, m, T)  # above 1e-10 x max(1, |R|) = 1e-10
+    control_weights(100 * base + 5e-9 * off, m, T)  # below 1e-10 x 100: accepted
+    Rs = np.broadcast_to(base, (T - 1, m, m)).copy()
+    Rs[1] *= 100.0
+    Rs[1] += 5e-9 * off  # step 1 scaled by 100: its own tolerance 1e-8
+    np.testing.assert_allclose(control_weights(Rs, m, T)[1], 0.5 * (Rs[1] + Rs[1].T), rtol=1e-15)
+    Rs[3] += 5e-9 * off  # step 3 at scale 1: asymmetric
+    with pytest.raises(InputError, match="step 3"):
+        control_weights(Rs, m, T)
+    with pytest.raises(InputError, match=r"^R: non-finite value \(nan\) at sample 0, dimension 3$"):
+        control_weights(np.array([[1.0, 0.0], [0.0, np.nan]]), m, T)
+    with pytest.raises(InputError, match="^R: cannot be read"):
+        control_weights("abc", m, T)
+
+
+def test_start_is_named(double_integrator):
+    ref = Reference.via_points(10, {-1: (np.ones(4), 1.0)})
+    with pytest.raises(InputError, match="^x0: cannot be read"):
+        lqt(double_integrator, ref, R=1.0, x0="abc")
