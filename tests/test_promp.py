@@ -235,3 +235,39 @@ def test_scale_equivariant_and_out_of_range_rejected():
         ref.sample(2.5)
     with pytest.raises(InputError, match="T must be an integer >= 2"):
         ref.reference(1)
+
+
+def test_positions_and_velocities_at_several_phases_at_once(promp):
+    # x and dx at two phases in one conditioning = x first, then dx (Gaussian conditioning is
+    # order-free), whatever the row layout
+    X, dX = np.array([[30.0, 5.0], [5.0, 0.0]]), np.array([[-5.0, 3.0], [1.0, -2.0]])
+    a = promp.condition([0.2, 0.7], X, 1e-3 * np.eye(2), dx=dX, dx_cov=1e-2 * np.eye(2))
+    b = promp.condition([0.2, 0.7], X, 1e-3 * np.eye(2)).condition([0.2, 0.7], dx=dX, dx_cov=1e-2 * np.eye(2))
+    np.testing.assert_allclose(a.mean_w, b.mean_w, atol=1e-6)
+    np.testing.assert_allclose(a.cov_w, b.cov_w, atol=1e-6)
+
+
+def test_covariance_forms_and_the_exact_default(promp):
+    xv = [20.0, 3.0]
+    base = promp.condition(0.4, xv, 1e-2 * np.eye(2))
+    for same in (promp.condition(0.4, xv, 1e-2), promp.condition(0.4, xv, 1e-2 * np.eye(2)[None])):  # scalar, (P, D, D)
+        np.testing.assert_allclose(same.mean_w, base.mean_w, rtol=1e-12)
+        np.testing.assert_allclose(same.cov_w, base.cov_w, rtol=1e-12, atol=1e-12)
+    exact = promp.condition(0.4, xv)  # no covariance: exact (1e-12)
+    ref = promp.condition(0.4, xv, 1e-12 * np.eye(2))
+    np.testing.assert_allclose(exact.mean_w, ref.mean_w, rtol=1e-12)
+    assert exact.noise == promp.noise and exact.n_basis == promp.n_basis
+    assert f"{promp.n_basis * promp.D_} weights" in repr(promp)
+    r = promp.reference(50)
+    np.testing.assert_allclose(r.dt, promp.duration_ / 49, rtol=1e-14)
+
+
+def test_bad_input_names_the_argument(promp):
+    for kwargs, name in [(dict(x=[0.0, 0.0, 0.0]), "x"), (dict(x=[0.0, 0.0], cov=np.eye(3)), "cov"), (dict(dx=[0.0]), "dx"),
+                         (dict(dx=[0.0, 0.0], dx_cov="abc"), "dx_cov"), (dict(x="abc"), "x")]:
+        with pytest.raises(InputError, match=f"^{name}"):
+            promp.condition(0.5, **kwargs)
+    with pytest.raises(InputError, match="^phase"):
+        promp.condition(np.nan, [0.0, 0.0])
+    with pytest.raises(InputError, match="^phase"):
+        promp.condition("abc", [0.0, 0.0])
