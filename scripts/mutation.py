@@ -130,6 +130,15 @@ def _print_table(rows: list[dict[str, object]]) -> None:
               f"{r['score']:7.1f}")
 
 
+def _print_markdown(rows: list[dict[str, object]]) -> None:
+    print("\n| module | mirror tests | mutants | killed | crashed | timeout | survived | no test | score |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        tests = ", ".join(Path(t).name for t in MIRROR_TESTS[str(r["module"])])
+        print(f"| `{r['module']}` | {tests} | {r['mutants']} | {r['killed']} | {r['crashed']} | {r['timeout']} | {r['survived']} | {r['other']} "
+              f"| {r['score']:.1f} % |")
+
+
 def _print_survivors(rows: list[dict[str, object]], diff: bool) -> None:
     for r in rows:
         if not r["survivors"]:
@@ -162,6 +171,7 @@ def main() -> None:
     parser.add_argument("--report", action="store_true", help="only print the table of the last run")
     parser.add_argument("--fresh", action="store_true", help="discard mutmut's cache of these modules first")
     parser.add_argument("--diff", action="store_true", help="show the diff of every survivor")
+    parser.add_argument("--markdown", action="store_true", help="print the table as Markdown (no survivors)")
     parser.add_argument("--max-children", type=int, default=1, help="mutmut worker processes (default 1)")
     args = parser.parse_args()
     if args.list:
@@ -188,8 +198,11 @@ def main() -> None:
             failed.append(module)
             print(log.read_text()[-3000:])
     rows = [_row(m) for m in modules]
-    _print_table(rows)
-    _print_survivors(rows, args.diff)
+    if args.markdown:
+        _print_markdown(rows)
+    else:
+        _print_table(rows)
+        _print_survivors(rows, args.diff)
     if failed:
         raise SystemExit(f"mutmut failed on: {', '.join(failed)}")
 
