@@ -271,3 +271,44 @@ def test_bad_input_names_the_argument(promp):
         promp.condition(np.nan, [0.0, 0.0])
     with pytest.raises(InputError, match="^phase"):
         promp.condition("abc", [0.0, 0.0])
+
+
+def test_defaults_settings_and_their_checks():
+    p = ProMP()
+    assert p.n_basis == 20 and p.min_eigenvalue == 1e-6 and p.noise is None
+    from occtrl.models.basis import RadialBasis
+
+    z = np.linspace(0, 1, 7)
+    np.testing.assert_allclose(ProMP(overlap=0.3).basis(z), RadialBasis.cover(20, 0.0, 1.0, 0.3, normalized=True)(z), rtol=1e-14)
+    for bad in (0.0, 1.0, 1.5):
+        with pytest.raises(InputError, match="^overlap"):
+            ProMP(overlap=bad)
+    for kwargs in (dict(ridge="a"), dict(min_eigenvalue=-1.0), dict(noise=-1.0), dict(overlap="a")):
+        name = next(iter(kwargs))
+        with pytest.raises(InputError, match=f"^{name} must"):
+            ProMP(**kwargs)
+    for kwargs in (dict(min_eigenvalue=-1.0), dict(noise=-1.0)):
+        with pytest.raises(InputError, match=r"\(squared units of x\)"):
+            ProMP(**kwargs)
+
+
+def test_noise_phases_and_single_demo():
+    # demos starting at t = 5 s with non-uniform samples: phases are (t - t0) / duration;
+    # the noise is the mean squared residual of the per-demo ridge fits (eq. 29)
+    rng = np.random.default_rng(3)
+    demos = []
+    for _ in range(3):
+        t = 5.0 + np.sort(np.r_[0.0, rng.uniform(0, 2.0, 58), 2.0])
+        demos.append(Demo(t, np.c_[np.sin(t), np.cos(2 * t)] + 0.01 * rng.standard_normal((60, 2))))
+    p = ProMP(n_basis=10, ridge=1e-6).fit(demos)
+    sse, n = 0.0, 0
+    for m, d in enumerate(demos):
+        Phi = p.basis((d.t - d.t[0]) / d.duration)
+        W = np.linalg.solve(Phi.T @ Phi + 1e-6 * np.eye(10), Phi.T @ d.x)
+        np.testing.assert_allclose(p.weights_[m].reshape(10, 2), W, rtol=1e-7, atol=1e-9)
+        sse, n = sse + ((d.x - Phi @ W) ** 2).sum(), n + d.x.size
+    np.testing.assert_allclose(p.noise_, sse / n, rtol=1e-8)
+    assert p.T_ == 60
+    assert ProMP(n_basis=10, noise=0.25).fit(demos).noise_ == 0.25
+    one = ProMP(n_basis=10, ridge=1e-6).fit(demos[:1])  # one demo: no spread, the floor alone
+    np.testing.assert_allclose(np.linalg.eigvalsh(one.cov_w), 1e-6, rtol=1e-9)
