@@ -196,3 +196,30 @@ def test_without_rows_and_with_vanishing_bounds(backend):
     H2, g2, E, f, lb2, ub2 = problem(rng)
     ub2[::2] = np.inf
     np.testing.assert_allclose(EqualityBoxQP(len(g2), backend=backend).solve(H2, g2, E, f, lb2, ub2), reference(H2, g2, E, f, lb2, ub2), atol=1e-7)
+
+
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_iteration_count_limit_and_reset(backend, monkeypatch):
+    """A problem that takes 5 active-set iterations: max_iter=5 answers (in 5), max_iter=4
+    gives up; a problem with no active bound takes 1; a working set of bounds that vanished
+    is freed in one iteration (2 in all, no retry); reset() empties the working set."""
+    if backend == "numpy":  # the numpy loop never enters the C one
+        monkeypatch.setattr(EqualityBoxQP, "_solve_c", lambda *a, **k: pytest.fail("C loop called with backend='numpy'"))
+    H, g, E, f, lb, ub = problem(np.random.default_rng(0))
+    box = EqualityBoxQP(len(g), max_iter=5, backend=backend)
+    np.testing.assert_allclose(box.solve(H, g, E, f, lb, ub), reference(H, g, E, f, lb, ub), atol=1e-7)
+    assert box.iterations == 5 and box.side.any()
+    assert EqualityBoxQP(len(g), max_iter=4, backend=backend).solve(H, g, E, f, lb, ub) is None
+    box.reset()
+    np.testing.assert_array_equal(box.side, 0)
+    free = EqualityBoxQP(len(g), backend=backend)
+    free.solve(H, 0 * g, E, 0 * f, lb, ub)
+    assert free.iterations == 1 and not free.side.any()
+    n = 7
+    d = np.random.default_rng(11).uniform(0.5, 2.0, n)
+    box = EqualityBoxQP(n, backend=backend)
+    box.solve(np.diag(d), np.r_[5.0, -5.0, np.zeros(n - 2)], np.zeros((0, n)), np.zeros(0), -0.3 * np.ones(n), 0.3 * np.ones(n))
+    assert box.side[0] == -1 and box.side[1] == 1
+    inf = np.full(n, np.inf)
+    box.solve(np.diag(d), np.r_[5.0, -5.0, np.zeros(n - 2)], np.zeros((0, n)), np.zeros(0), -inf, inf)
+    assert box.iterations == 2 and not box.side.any()
