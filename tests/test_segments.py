@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from occtrl.models import HSMM, _hsmm_kernel
-from occtrl.models.segments import duration_pmf, segment_forward, segment_forward_backward
+from occtrl.models.segments import duration_pmf, scaled_likelihoods, segment_forward, segment_forward_backward
 
 needs_kernel = pytest.mark.skipif(_hsmm_kernel.lib() is None, reason="no C compiler: the numpy recursion is the only one")
 
@@ -280,3 +280,10 @@ def test_duration_pmf_cutoff_is_per_row():
     assert (~keep).any() and (keep != (row >= 1e-16 * p.max())).any() and (keep != (row >= 1e-16 / row.max())).any()
     np.testing.assert_array_equal(p[1] > 0, keep)
     np.testing.assert_allclose(p.sum(1), 1.0, rtol=1e-15)
+
+
+def test_scaled_likelihoods_closed_form():
+    # exp(log b - max_k log b) per step, floored at exp(-600) below the best state
+    log_b = np.array([[[-1.0, -3.0, -1000.0]], [[5.0, 5.0, 4.0]]])
+    expect = np.exp(np.array([[[0.0, -2.0, -600.0]], [[0.0, 0.0, -1.0]]]))
+    np.testing.assert_array_equal(scaled_likelihoods(log_b), expect)
