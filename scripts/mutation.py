@@ -18,7 +18,7 @@ Usage::
 
 Score = (killed + crashed + timeout) / (mutants - skipped): mutmut's score, with mutants that crash
 the test process (a mutated call into a C kernel) counted as killed; "no test" mutants (no test
-reaches their function, or not run yet) count as not killed. ``--max-children``
+reaches their function) and "not run" ones (a stopped run) count as not killed. ``--max-children``
 (default 1) is mutmut's number of worker processes.
 """
 
@@ -115,19 +115,20 @@ def _row(module: str) -> dict[str, object]:
     count = lambda group: sum(c in group for c in codes.values())  # noqa: E731
     killed, crashed, survived = count(_KILLED), count(_CRASHED), count(_SURVIVED)
     timeout, skipped = count(_TIMEOUT), count(_SKIPPED)
-    other = len(codes) - killed - crashed - survived - timeout - skipped  # no tests (5, 33), not run (None)
+    not_run = sum(c is None for c in codes.values())  # a run that was stopped
+    other = len(codes) - killed - crashed - survived - timeout - skipped - not_run  # no test reaches the function (5, 33)
     tested = len(codes) - skipped
     score = 100.0 * (killed + crashed + timeout) / tested if tested else float("nan")
     survivors = sorted(k for k, c in codes.items() if c not in _KILLED | _CRASHED | _TIMEOUT | _SKIPPED)
     return dict(module=module, mutants=len(codes), killed=killed, crashed=crashed, survived=survived, timeout=timeout, other=other,
-                score=score, survivors=survivors)
+                not_run=not_run, score=score, survivors=survivors)
 
 
 def _print_table(rows: list[dict[str, object]]) -> None:
-    print(f"\n{'module':40s} {'mutants':>7s} {'killed':>6s} {'crashed':>7s} {'timeout':>7s} {'survived':>8s} {'no test':>7s} {'score %':>7s}")
+    print(f"\n{'module':40s} {'mutants':>7s} {'killed':>6s} {'crashed':>7s} {'timeout':>7s} {'survived':>8s} {'no test':>7s} {'not run':>7s} {'score %':>7s}")
     for r in rows:
         print(f"{r['module']:40s} {r['mutants']:7d} {r['killed']:6d} {r['crashed']:7d} {r['timeout']:7d} {r['survived']:8d} {r['other']:7d} "
-              f"{r['score']:7.1f}")
+              f"{r['not_run']:7d} {r['score']:7.1f}")
 
 
 def _print_markdown(rows: list[dict[str, object]]) -> None:
@@ -135,6 +136,10 @@ def _print_markdown(rows: list[dict[str, object]]) -> None:
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         tests = ", ".join(Path(t).name for t in MIRROR_TESTS[str(r["module"])])
+        if not r["mutants"] or r["not_run"]:
+            done = "not run" if not r["mutants"] else f"stopped after {r['mutants'] - r['not_run']} of {r['mutants']}"
+            print(f"| `{r['module']}` | {tests} | {done} | | | | | | |")
+            continue
         print(f"| `{r['module']}` | {tests} | {r['mutants']} | {r['killed']} | {r['crashed']} | {r['timeout']} | {r['survived']} | {r['other']} "
               f"| {r['score']:.1f} % |")
 
@@ -144,7 +149,7 @@ def _print_survivors(rows: list[dict[str, object]], diff: bool) -> None:
         if not r["survivors"]:
             continue
         codes = _verdicts(str(r["module"]))
-        print(f"\nsurvivors of {r['module']} (verdict code in brackets: 0 survived, 33/5 no tests, None not run):")
+        print(f"\nsurvivors of {r['module']} (mutmut's verdict code in brackets: 0 survived, 33/5 no test, None not run):")
         for name in r["survivors"]:
             print(f"  {name} [{codes[name]}]")
             if diff:

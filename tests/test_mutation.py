@@ -52,10 +52,10 @@ def test_score_from_verdicts(mutation, tmp_path, monkeypatch):
     module = "occtrl/refine/weights.py"
     meta = tmp_path / "occtrl.refine.weights" / "mutants" / (module + ".meta")
     meta.parent.mkdir(parents=True)
-    # 5 killed (1, 3), 2 crashed (-11, -6), 1 timeout (36), 2 survived (0), 1 no test (33), 1 skipped (34)
-    codes = [1, 1, 1, 3, 1, -11, -6, 36, 0, 0, 33, 34]
+    # 5 killed (1, 3), 2 crashed (-11, -6), 1 timeout (36), 2 survived (0), 1 no test (33), 1 skipped (34), 1 not run
+    codes = [1, 1, 1, 3, 1, -11, -6, 36, 0, 0, 33, 34, None]
     meta.write_text(json.dumps({"exit_code_by_key": {f"m{i}": c for i, c in enumerate(codes)}}))
     row = mutation._row(module)
-    assert (row["mutants"], row["killed"], row["crashed"], row["timeout"], row["survived"], row["other"]) == (12, 5, 2, 1, 2, 1)
-    assert row["score"] == pytest.approx(100.0 * 8 / 11)
-    assert row["survivors"] == ["m10", "m8", "m9"]
+    assert (row["mutants"], row["killed"], row["crashed"], row["timeout"], row["survived"], row["other"], row["not_run"]) == (13, 5, 2, 1, 2, 1, 1)
+    assert row["score"] == pytest.approx(100.0 * 8 / 12)
+    assert row["survivors"] == ["m10", "m12", "m8", "m9"]
