@@ -279,3 +279,37 @@ def test_flushing_denormals_changes_nothing_and_is_undone(monkeypatch):
     np.testing.assert_allclose(flushed[0], plain[0], rtol=1e-12)
     for a, b in zip(flushed[1:], plain[1:]):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-60)
+
+
+@pytest.mark.parametrize("topology", ["left-right", "periodic"])
+def test_topology_keeps_its_allowed_transitions(topology):
+    # the superdiagonal (and the wrap-around of a periodic model) is allowed and used
+    m = HMM(4, topology=topology, max_iter=10, tol=0.0).fit(_walks(3))
+    assert np.all(np.diag(m.transmat_, k=1) > 0.0)
+    if topology == "periodic":
+        assert m.transmat_[3, 0] >= 0.0 and m._transition_mask()[3, 0]
+
+
+@pytest.mark.parametrize("ct", TYPES)
+def test_full_precision_factors_and_saved_state(ct, tmp_path):
+    # U U' = Sigma^-1 per state whatever the covariance type; the saved state restores
+    # the state weights too (the default priors of regress)
+    m = HMM(3, covariance_type=ct, max_iter=5).fit(_walks(4))
+    U = m._prec_chol_full()
+    assert U.shape == (3, 3, 3)
+    np.testing.assert_allclose(U @ np.swapaxes(U, 1, 2), np.linalg.inv(m.full_covariances_), rtol=1e-8, atol=1e-10)
+    m.save(tmp_path / "m.npz")
+    m2 = HMM.load(tmp_path / "m.npz")
+    np.testing.assert_array_equal(m2.state_weights_, m.state_weights_)
+    assert m2.state_weights_.dtype == np.float64
+
+
+def test_initial_parameters_and_horizon_are_named():
+    from occtrl.models.markov_model import check_horizon, finite_init
+
+    with pytest.raises(InputError, match=r"^T \(steps\) must"):
+        check_horizon(0)
+    for value, match in [(np.nan, "^means_init: non-finite"), ([[1.0, np.nan]], "^means_init: non-finite"), ("a", "^means_init: cannot be read")]:
+        with pytest.raises(InputError, match=match):
+            finite_init(value, "means_init", np.shape(value) if not isinstance(value, str) else ())
+    np.testing.assert_array_equal(finite_init([[1.0, 2.0]], "means_init", (1, 2)), [[1.0, 2.0]])
