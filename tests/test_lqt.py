@@ -418,7 +418,7 @@ def test_control_weight_checks_are_relative():
     Rs[1] *= 100.0
     Rs[1] += 5e-9 * off  # step 1 scaled by 100: its own tolerance 1e-8
     np.testing.assert_allclose(control_weights(Rs, m, T)[1], 0.5 * (Rs[1] + Rs[1].T), rtol=1e-15)
-    Rs[3] += 5e-9 * off  # step 3 at scale 1: asymmetric
+    Rs[3] += 1.5e-10 * off  # step 3 at scale 1: above its tolerance 1e-10
     with pytest.raises(InputError, match="step 3"):
         control_weights(Rs, m, T)
     with pytest.raises(InputError, match=r"^R: non-finite value \(nan\) at sample 0, dimension 3$"):
