@@ -282,3 +282,39 @@ def test_declared_signatures_carry_the_calls():
     K, k = _riccati.riccati(*args, backend="c")[2:]
     for got, ref in zip(_riccati.rollout(A, B, K, k, np.ones(4), backend="c"), _riccati.rollout(A, B, K, k, np.ones(4), backend="numpy")):
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stepwise_control_weights_and_their_factors(backend):
+    # R_t per step: the factors are upper triangular with U_t' U_t = R_t, and the pass equals
+    # the textbook eq. (53)-(57) with R_t in place of R
+    A, B, Q, mu, R = time_varying_problem(8)
+    rng = np.random.default_rng(8)
+    L = rng.normal(size=(8, 2, 2))
+    Rs = L @ np.swapaxes(L, 1, 2) + 0.3 * np.eye(2)
+    U = _riccati.control_factor(Rs)
+    np.testing.assert_array_equal(np.tril(U, -1), 0.0)
+    np.testing.assert_allclose(np.swapaxes(U, 1, 2) @ U, Rs, rtol=1e-13)
+    W = _riccati.psd_factor(Q, backend=backend)
+    got = _riccati.riccati(A, B, W, np.einsum("tij,tj->ti", W, mu), U, backend=backend)
+    T, n = mu.shape
+    P, p = np.empty((T, n, n)), np.empty((T, n))
+    K, k = np.empty((T - 1, 2, n)), np.empty((T - 1, 2))
+    P[-1], p[-1] = Q[-1], Q[-1] @ mu[-1]
+    for t in range(T - 2, -1, -1):
+        Hinv = np.linalg.inv(Rs[t] + B[t].T @ P[t + 1] @ B[t])
+        K[t], k[t] = Hinv @ B[t].T @ P[t + 1] @ A[t], Hinv @ B[t].T @ p[t + 1]
+        P[t] = Q[t] + A[t].T @ P[t + 1] @ (A[t] - B[t] @ K[t])
+        p[t] = Q[t] @ mu[t] + (A[t] - B[t] @ K[t]).T @ p[t + 1]
+    for name, a, b in zip("PpKk", got, (P, p, K, k)):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-10 * np.abs(b).max(), err_msg=name)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_psd_factor_drops_rounding_per_step(backend):
+    # the rank threshold is relative to each step's largest eigenvalue: a 1e-6 eigenvalue
+    # next to a step of scale 1e10 is kept
+    Q = np.stack([np.diag([1e10, 1.0, 2.0]), np.diag([1.0, 1e-6, 2.0]), np.zeros((3, 3))])
+    W = _riccati.psd_factor(Q, backend=backend)
+    for t in range(3):
+        np.testing.assert_allclose(W[t].T @ W[t], Q[t], rtol=1e-12, atol=1e-13 * max(1.0, np.abs(Q[t]).max()))
