@@ -312,3 +312,34 @@ def test_noise_phases_and_single_demo():
     assert ProMP(n_basis=10, noise=0.25).fit(demos).noise_ == 0.25
     one = ProMP(n_basis=10, ridge=1e-6).fit(demos[:1])  # one demo: no spread, the floor alone
     np.testing.assert_allclose(np.linalg.eigvalsh(one.cov_w), 1e-6, rtol=1e-9)
+
+
+def test_reference_time_step_regularization_and_defaults(promp):
+    # an explicit dt sets the duration dt (T - 1): the velocity rows are the derivative of the
+    # position mean over that duration (finite differences); reg is added before inversion
+    T, dt = 400, 0.01
+    r = promp.reference(T, dt=dt, order=2)
+    assert r.dt == dt
+    pos, vel = r.mu[:, :2], r.mu[:, 2:]
+    np.testing.assert_allclose(vel[1:-1], (pos[2:] - pos[:-2]) / (2 * dt), rtol=1e-3, atol=1e-3 * np.abs(vel).max())
+    mu, cov = promp.mean_cov(50)
+    r1 = promp.reference(50, reg=1.0)
+    np.testing.assert_allclose(r1.Q[10], np.linalg.inv(cov[10] + np.eye(2)), rtol=1e-9)
+    r2 = promp.reference(50, order=2, reg=1.0)
+    np.testing.assert_allclose(np.linalg.inv(r2.Q[10])[:2, :2], cov[10] + np.eye(2), rtol=1e-8)
+    assert promp.reference().T == promp.T_
+    with pytest.raises(InputError, match=r"^dt must be finite and > 0 \(s\)"):
+        promp.reference(50, dt=0.0)
+    with pytest.raises(InputError, match=r"^T \(phase steps\) must"):
+        promp.mean(0)
+    assert promp.mean(0.5).shape == (1, 2)
+
+
+def test_sample_defaults_seed_and_noise(promp):
+    assert promp.sample().shape == (1, promp.T_, 2)
+    np.testing.assert_array_equal(promp.sample(2, phase=30, random_state=4), promp.sample(2, phase=30, random_state=4))
+    clean = promp.sample(3, phase=30, random_state=4)
+    noisy = promp.sample(3, phase=30, random_state=4, noise=True)
+    assert noisy.shape == clean.shape and np.isfinite(noisy).all()
+    d = noisy - clean  # the same weights, then N(0, noise) per sample
+    assert 0.5 * promp.noise_ < d.var() < 2.0 * promp.noise_
