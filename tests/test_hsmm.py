@@ -262,3 +262,48 @@ def test_far_outlier_sample_keeps_the_sequence_possible():
     assert np.isfinite(true.score([X]))
     fit = HSMM(3, max_duration=80, max_iter=5).fit([X, true.sample(90, random_state=1)[0]])
     assert np.isfinite(fit.log_likelihood_history_).all()
+
+
+def test_defaults_and_settings_are_named():
+    h = HSMM(3)
+    assert (h.max_iter, h.verbose, h.reg, h.duration_reg, h.max_duration) == (100, False, 1e-6, 1e-3, None)
+    with pytest.raises(InputError, match=r"^duration_reg must be finite and > 0 \(squared steps or log-steps\)"):
+        HSMM(3, duration_reg=0.0)
+    with pytest.raises(InputError, match=r"^max_duration \(steps\) must"):
+        HSMM(3, max_duration=0)
+
+
+def test_segment_masks_of_the_topologies():
+    K = 4
+    np.testing.assert_array_equal(HSMM(K, topology="ergodic")._segment_mask(), ~np.eye(K, dtype=bool))
+    np.testing.assert_array_equal(HSMM(1, topology="ergodic")._segment_mask(), [[True]])
+    np.testing.assert_array_equal(HSMM(K, topology="left-right")._segment_mask(), np.eye(K, k=1, dtype=bool))
+    periodic = np.eye(K, k=1, dtype=bool)
+    periodic[K - 1, 0] = True
+    np.testing.assert_array_equal(HSMM(K, topology="periodic")._segment_mask(), periodic)
+
+
+def test_user_initial_parameters_are_masked_and_normalized():
+    # a user's start and transition probabilities are restricted to the topology and
+    # renormalized; user durations are taken as given; state weights start uniform
+    rng = np.random.default_rng(5)
+    seqs = [rng.standard_normal((40, 2)).cumsum(0) for _ in range(2)]
+    A = rng.uniform(0.1, 1.0, (3, 3))
+    init = dict(startprob=[0.2, 0.3, 0.5], transmat=A, duration_mean=[10.0, 12.0, 15.0], duration_var=[4.0, 5.0, 6.0])
+    h = HSMM(3, topology="periodic", init=init)
+    h._em_initialize(np.concatenate(seqs), [40, 40], rng)
+    np.testing.assert_allclose(h.startprob_, [0.2, 0.3, 0.5], rtol=1e-15)
+    mask = h._segment_mask()
+    np.testing.assert_allclose(h.transmat_, (A * mask) / (A * mask).sum(1, keepdims=True), rtol=1e-15)
+    np.testing.assert_array_equal(h.duration_mean_, [10.0, 12.0, 15.0])
+    np.testing.assert_array_equal(h.duration_var_, [4.0, 5.0, 6.0])
+    np.testing.assert_allclose(h.state_weights_, 1 / 3)
+    lr = HSMM(3, init=dict(startprob=[0.2, 0.3, 0.5]))  # left-right: only state 0 may start
+    lr._em_initialize(np.concatenate(seqs), [40, 40], rng)
+    np.testing.assert_array_equal(lr.startprob_, [1.0, 0.0, 0.0])
+    for key, bad, match in [("startprob", [np.nan, 0.5, 0.5], r"^init\['startprob'\]: non-finite"),
+                            ("transmat", np.ones((2, 2)), r"^init\['transmat'\]: expected shape"),
+                            ("duration_mean", [1.0, 2.0], r"^init\['duration_mean'\]: expected shape"),
+                            ("duration_var", [1.0, np.inf, 2.0], r"^init\['duration_var'\]: non-finite")]:
+        with pytest.raises(InputError, match=match):
+            HSMM(3, init={key: bad})._em_initialize(np.concatenate(seqs), [40, 40], rng)
