@@ -361,3 +361,58 @@ def test_load_names_the_file(tmp_path):
     np.savez(tmp_path / "partial.npz", **parts)
     with pytest.raises(DataFileError, match="partial.npz: invalid GMM data"):
         GMM.load(tmp_path / "partial.npz")
+
+
+def test_defaults_and_settings_are_named():
+    g = GMM()
+    assert (g.n_components, g.reg, g.max_iter, g.tol, g.verbose) == (1, 1e-6, 100, 1e-6, False)
+    with pytest.raises(InputError, match=r"^n_components must"):
+        GMM(0)
+    with pytest.raises(InputError, match=r"^reg must be finite and >= 0 \(squared data units\)"):
+        GMM(reg=-1.0)
+
+
+@pytest.mark.parametrize("ct", ["full", "diag", "spherical", "tied"])
+def test_from_params_state_and_checks(ct):
+    # weights normalized, parameters kept, the fitted state of a model never fitted by EM;
+    # every check names what is wrong (shapes, signs, definiteness, symmetry)
+    K, D = 2, 3
+    means = np.array([[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]])
+    cov = {"full": np.stack([np.eye(D), 2 * np.eye(D)]), "diag": np.ones((K, D)), "spherical": np.ones(K), "tied": np.eye(D)}[ct]
+    g = GMM.from_params([1.0, 3.0], means, cov, covariance_type=ct, reg=0.5, data_range=([0.0] * 3, [1.0] * 3))
+    np.testing.assert_allclose(g.weights_, [0.25, 0.75], rtol=1e-15)
+    np.testing.assert_array_equal(g.means_, means)
+    np.testing.assert_array_equal(g.covariances_, cov)
+    assert g.reg == 0.5 and g.covariance_type == ct and g.n_features_ == D
+    np.testing.assert_array_equal(g.data_min_, 0.0)
+    np.testing.assert_array_equal(g.data_max_, 1.0)
+    assert (g.n_iter_, g.converged_, g.n_reseeded_, g.log_likelihood_history_) == (0, False, 0, [])
+    assert np.isnan(GMM.from_params(None, means, cov, covariance_type=ct).data_min_).all()
+    np.testing.assert_allclose(GMM.from_params(None, means, cov, covariance_type=ct).weights_, 0.5)
+    for kwargs, match in [(dict(weights=[1.0, -1.0]), "^init weights"), (dict(weights=[0.0, 0.0]), "^init weights"),
+                          (dict(weights=[1.0, 2.0, 3.0]), "^init weights"), (dict(means=np.zeros(3)), "^means"),
+                          (dict(covariances=np.ones(5)), "^init covariances: expected shape")]:
+        args = dict(weights=[1.0, 1.0], means=means, covariances=cov) | kwargs
+        with pytest.raises(InputError, match=match):
+            GMM.from_params(args["weights"], args["means"], args["covariances"], covariance_type=ct)
+    GMM.from_params([0.0, 1.0], means, cov, covariance_type=ct)  # a zero weight is allowed
+    bad = np.array(cov, dtype=float)
+    if ct in ("diag", "spherical"):
+        bad[(1,) + (0,) * (bad.ndim - 1)] = 0.0
+        match = "^covariances: component 1 has a non-positive variance"
+    elif ct == "full":
+        bad[1] = np.diag([1.0, -1.0, 1.0])
+        match = "^covariances: component 1 is not positive definite"
+    else:
+        bad = np.diag([1.0, -1.0, 1.0])
+        match = "^covariances: component 0 is not positive definite"
+    with pytest.raises(InputError, match=match):
+        GMM.from_params(None, means, bad, covariance_type=ct)
+    if ct in ("full", "tied"):
+        asym = np.array(cov, dtype=float)
+        asym[..., 0, 1] += 1.5e-8  # above 1e-8 x max(1, |C|) = 1e-8 (|C| <= 2 here: not for full's component 1)
+        with pytest.raises(InputError, match="is not symmetric"):
+            GMM.from_params(None, means, asym, covariance_type=ct)
+        ok = 100.0 * np.array(cov, dtype=float)
+        ok[..., 0, 1] += 5e-7  # below 1e-8 x 100: accepted
+        GMM.from_params(None, means, ok, covariance_type=ct)
