@@ -318,3 +318,16 @@ def test_psd_factor_drops_rounding_per_step(backend):
     W = _riccati.psd_factor(Q, backend=backend)
     for t in range(3):
         np.testing.assert_allclose(W[t].T @ W[t], Q[t], rtol=1e-12, atol=1e-13 * max(1.0, np.abs(Q[t]).max()))
+
+
+def test_numpy_backend_never_enters_the_kernel(monkeypatch):
+    def no_c(*args, **kwargs):
+        raise AssertionError("the C kernel was called with backend='numpy'")
+
+    for name in ("_psd_factor_c", "_riccati_c", "_rollout_c"):
+        monkeypatch.setattr(_riccati, name, no_c)
+    A, B, Q, mu, R = time_varying_problem(9)
+    W = _riccati.psd_factor(Q, backend="numpy")
+    P, p, K, k = _riccati.riccati(A, B, W, np.einsum("tij,tj->ti", W, mu), _riccati.control_factor(R), backend="numpy")
+    x, u = _riccati.rollout(A, B, K, k, np.ones(4), backend="numpy")
+    assert np.isfinite(x).all() and np.isfinite(P).all()
