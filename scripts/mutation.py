@@ -6,8 +6,9 @@ the repository's ``[tool.pytest.ini_options]`` and ``[tool.mutmut]``, except tha
 links to ``occtrl/`` and ``tests/``. It runs ``mutmut run`` there (mutmut copies the code
 into ``mutants/``, so the checkout is never changed), reads the verdicts mutmut stores beside
 each mutated file (``mutants/<path>.meta``) and prints one table row per module and the
-surviving mutants (``--diff`` shows each one's diff). A second run reuses mutmut's cache:
-only mutants whose function or tests changed are run again. ``--fresh`` starts over.
+surviving mutants (``--diff`` shows each one's diff). Without ``--fresh`` a second run lets
+mutmut reuse its cache (it reruns the mutants whose function or tests it finds changed; a
+changed test file reruns all of its module); ``--fresh`` starts over, as the README's figures do.
 
 Usage::
 
