@@ -291,3 +291,143 @@ def test_methods_agree_any_shape(n, m):
     sols.append(lqt(system, ref, R=R, x0=x0, backend="numpy"))
     for s in sols[1:]:
         assert rel(s.x, sols[0].x) < 1e-8 and rel(s.u, sols[0].u) < 1e-8, s.method
+
+
+def test_solution_arrays_are_read_only_and_covariances_cached(double_integrator):
+    rng = np.random.default_rng(10)
+    ref = random_reference(rng, 12, 4)
+    for m in METHODS:
+        s = lqt(double_integrator, ref, R=1e-2, x0=np.zeros(4), method=m)
+        for name in ("x", "u", "R", "K", "k", "P", "p", "K_augmented"):
+            value = getattr(s, name)
+            assert value is None or not value.flags.writeable, (m, name)
+    s = lqt(double_integrator, ref, R=1e-2, x0=np.zeros(4), method="batch")
+    assert s.cov_u is s.cov_u and s.cov_x is s.cov_x  # computed once
+    assert not s.cov_u.flags.writeable and not s.cov_x.flags.writeable
+    assert all(a is b or np.array_equal(a, b) for a, b in zip(s.covariances(), (s.cov_u, s.cov_x)))  # sigma = 1
+    cu, cx = s.covariances(sigma=0.5)
+    np.testing.assert_allclose(cu, 0.5 * s.cov_u, rtol=1e-15)
+    np.testing.assert_allclose(cx, 0.5 * s.cov_x, rtol=1e-15)
+
+
+def test_policy_steps_count_from_the_end(double_integrator):
+    rng = np.random.default_rng(11)
+    s = lqt(double_integrator, random_reference(rng, 10, 4), R=1e-2, x0=np.zeros(4))
+    x = rng.normal(size=4)
+    np.testing.assert_array_equal(s(-9, x), s(0, x))  # -(T-1) is step 0
+    np.testing.assert_array_equal(s(-1, x), s(8, x))
+    for bad in (9, -10):
+        with pytest.raises(InputError, match=rf"^LQT policy: step {bad} outside 0 \.\. 8$"):
+            s(bad, x)
+    with pytest.raises(InputError, match="^the feedback policy: the batch solution is open loop"):
+        lqt(double_integrator, random_reference(rng, 10, 4), R=1e-2, x0=np.zeros(4), method="batch")(0, x)
+
+
+def test_cost_with_stepwise_R_is_the_sum_of_eq47():
+    rng = np.random.default_rng(12)
+    T, n, m = 8, 3, 2
+    system = LinearSystem(np.eye(n) + 0.1 * rng.normal(size=(n, n)), rng.normal(size=(n, m)))
+    ref = random_reference(rng, T, n)
+    L = rng.normal(size=(T - 1, m, m))
+    R = L @ np.swapaxes(L, 1, 2) + 0.1 * np.eye(m)
+    s = lqt(system, ref, R=R, x0=rng.normal(size=n))
+    x, u = rng.normal(size=(T, n)), rng.normal(size=(T - 1, m))
+    e = ref.mu - x
+    expect = sum(e[t] @ ref.Q[t] @ e[t] for t in range(T)) + sum(u[t] @ R[t] @ u[t] for t in range(T - 1))
+    np.testing.assert_allclose(s.cost(x, u), expect, rtol=1e-12)
+
+
+def test_rollout_shapes_and_bad_starts():
+    # time-varying system: the recursive policy's rollout equals the batch re-solve, for one
+    # start (T, n) and for a batch (N, T, n)
+    rng = np.random.default_rng(13)
+    T, n, m = 15, 3, 2
+    system = LinearSystem(np.eye(n) + 0.1 * rng.normal(size=(T - 1, n, n)), rng.normal(size=(T - 1, n, m)))
+    ref = random_reference(rng, T, n)
+    x0, starts = rng.normal(size=n), rng.normal(size=(2, n))
+    rec, bat = (lqt(system, ref, R=1e-2, x0=x0, method=me) for me in ("recursive", "batch"))
+    for s in (rec, bat):
+        x, u = s.rollout(starts[0])
+        assert x.shape == (T, n) and u.shape == (T - 1, m)
+        np.testing.assert_allclose(x, lqt(system, ref, R=1e-2, x0=starts[0], method="batch").x, rtol=1e-8, atol=1e-10)
+        xs, us = s.rollout(starts)
+        assert xs.shape == (2, T, n) and us.shape == (2, T - 1, m)
+        np.testing.assert_allclose(xs[0], x, rtol=1e-8, atol=1e-10)
+    for bad, match in [(np.zeros((2, 2, n)), r"^x0: expected shape \(3,\) or \(N, 3\)"), (np.array([0.0, np.nan, 0.0]), "^x0: non-finite"),
+                       ("abc", "^x0: cannot be read")]:
+        with pytest.raises(InputError, match=match):
+            rec.rollout(bad)
+
+
+def test_sample_seed_and_zero_sigma(double_integrator):
+    ref = Reference.via_points(12, {-1: ([1.0, 0.0], 10.0)}).embed(4, [0, 1])
+    s = lqt(double_integrator, ref, R=1.0, x0=np.zeros(4), method="batch")
+    a, b = s.sample(3, random_state=5), s.sample(3, random_state=5)
+    np.testing.assert_array_equal(a[1], b[1])
+    assert not np.array_equal(a[1], s.sample(3, random_state=6)[1])
+    xs, us = s.sample(2, sigma=0.0, random_state=0)  # no spread: the optimum itself
+    np.testing.assert_array_equal(us, np.broadcast_to(s.u, us.shape))
+    np.testing.assert_allclose(xs, np.broadcast_to(s.x, xs.shape), atol=1e-12)
+
+
+def test_solution_fields_per_method(double_integrator):
+    rng = np.random.default_rng(14)
+    ref = random_reference(rng, 15, 4)
+    R = np.diag([1e-2, 2e-2])
+    x0 = rng.normal(size=4)
+    rec, bat, aug = (lqt(double_integrator, ref, R=R, x0=x0, method=m) for m in METHODS)
+    for s, name in zip((rec, bat, aug), METHODS):
+        assert s.method == name and s.reference is ref and s.system is double_integrator
+        np.testing.assert_array_equal(s.R, R)
+    assert bat.backend == "banded" and rec.backend in ("c", "numpy") and aug.backend == rec.backend
+    assert aug.P.shape == (15, 5, 5) and aug.K_augmented.shape == (14, 2, 5)
+    # eq. (62)-(63): u_t = -K~_t [x_t; 1]; the augmented value matrix holds the recursive
+    # P and -p, and (the cost's constant dropped) P~[n, n] = p' P^-1 p
+    xa = np.concatenate([aug.x[:-1], np.ones((14, 1))], axis=1)
+    np.testing.assert_allclose(-np.einsum("tij,tj->ti", aug.K_augmented, xa), aug.u, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(aug.P[:, :4, :4], rec.P, rtol=1e-8, atol=1e-8 * np.abs(rec.P).max())
+    np.testing.assert_allclose(-aug.P[:, :4, 4], rec.p, rtol=1e-8, atol=1e-8 * np.abs(rec.p).max())
+    for t in range(13):
+        np.testing.assert_allclose(aug.P[t, 4, 4], rec.p[t] @ np.linalg.solve(rec.P[t], rec.p[t]), rtol=1e-7)
+
+
+def test_numpy_backend_reaches_every_kernel_call(double_integrator, monkeypatch):
+    # backend="numpy" must keep the factor, the pass and the rollout off the C kernel
+    def no_c(*args, **kwargs):
+        raise AssertionError("the C kernel was called with backend='numpy'")
+
+    for name in ("_psd_factor_c", "_riccati_c", "_rollout_c"):
+        monkeypatch.setattr(_riccati, name, no_c)
+    rng = np.random.default_rng(15)
+    ref = random_reference(rng, 12, 4)
+    for m in ("recursive", "augmented"):
+        s = lqt(double_integrator, ref, R=1e-2, x0=np.ones(4), method=m, backend="numpy")
+        assert s.backend == "numpy"
+
+
+def test_control_weight_checks_are_relative():
+    m, T = 2, 6
+    base = np.array([[1.0, 0.2], [0.2, 1.0]])
+    from occtrl.control.lqt import control_weights
+
+    off = np.array([[0.0, 1.0], [0.0, 0.0]])
+    with pytest.raises(InputError, match="^R is not symmetric"):
+        control_weights(base + 1.5e-10 * off, m, T)  # above 1e-10 x max(1, |R|) = 1e-10
+    control_weights(100 * base + 5e-9 * off, m, T)  # below 1e-10 x 100: accepted
+    Rs = np.broadcast_to(base, (T - 1, m, m)).copy()
+    Rs[1] *= 100.0
+    Rs[1] += 5e-9 * off  # step 1 scaled by 100: its own tolerance 1e-8
+    np.testing.assert_allclose(control_weights(Rs, m, T)[1], 0.5 * (Rs[1] + Rs[1].T), rtol=1e-15)
+    Rs[3] += 1.5e-10 * off  # step 3 at scale 1: above its tolerance 1e-10
+    with pytest.raises(InputError, match="step 3"):
+        control_weights(Rs, m, T)
+    with pytest.raises(InputError, match=r"^R: non-finite value \(nan\) at sample 0, dimension 3$"):
+        control_weights(np.array([[1.0, 0.0], [0.0, np.nan]]), m, T)
+    with pytest.raises(InputError, match="^R: cannot be read"):
+        control_weights("abc", m, T)
+
+
+def test_start_is_named(double_integrator):
+    ref = Reference.via_points(10, {-1: (np.ones(4), 1.0)})
+    with pytest.raises(InputError, match="^x0: cannot be read"):
+        lqt(double_integrator, ref, R=1.0, x0="abc")

@@ -235,3 +235,111 @@ def test_scale_equivariant_and_out_of_range_rejected():
         ref.sample(2.5)
     with pytest.raises(InputError, match="T must be an integer >= 2"):
         ref.reference(1)
+
+
+def test_positions_and_velocities_at_several_phases_at_once(promp):
+    # x and dx at two phases in one conditioning = x first, then dx (Gaussian conditioning is
+    # order-free), whatever the row layout
+    X, dX = np.array([[30.0, 5.0], [5.0, 0.0]]), np.array([[-5.0, 3.0], [1.0, -2.0]])
+    a = promp.condition([0.2, 0.7], X, 1e-3 * np.eye(2), dx=dX, dx_cov=1e-2 * np.eye(2))
+    b = promp.condition([0.2, 0.7], X, 1e-3 * np.eye(2)).condition([0.2, 0.7], dx=dX, dx_cov=1e-2 * np.eye(2))
+    np.testing.assert_allclose(a.mean_w, b.mean_w, atol=1e-6)
+    np.testing.assert_allclose(a.cov_w, b.cov_w, atol=1e-6)
+
+
+def test_covariance_forms_and_the_exact_default(promp):
+    xv = [20.0, 3.0]
+    base = promp.condition(0.4, xv, 1e-2 * np.eye(2))
+    for same in (promp.condition(0.4, xv, 1e-2), promp.condition(0.4, xv, 1e-2 * np.eye(2)[None])):  # scalar, (P, D, D)
+        np.testing.assert_allclose(same.mean_w, base.mean_w, rtol=1e-12)
+        np.testing.assert_allclose(same.cov_w, base.cov_w, rtol=1e-12, atol=1e-12)
+    exact = promp.condition(0.4, xv)  # no covariance: exact (1e-12)
+    ref = promp.condition(0.4, xv, 1e-12 * np.eye(2))
+    np.testing.assert_allclose(exact.mean_w, ref.mean_w, rtol=1e-12)
+    assert exact.noise == promp.noise and exact.n_basis == promp.n_basis
+    assert f"{promp.n_basis * promp.D_} weights" in repr(promp)
+    r = promp.reference(50)
+    np.testing.assert_allclose(r.dt, promp.duration_ / 49, rtol=1e-14)
+
+
+def test_bad_input_names_the_argument(promp):
+    for kwargs, name in [(dict(x=[0.0, 0.0, 0.0]), "x"), (dict(x=[0.0, 0.0], cov=np.eye(3)), "cov"), (dict(dx=[0.0]), "dx"),
+                         (dict(dx=[0.0, 0.0], dx_cov="abc"), "dx_cov"), (dict(x="abc"), "x")]:
+        with pytest.raises(InputError, match=f"^{name}"):
+            promp.condition(0.5, **kwargs)
+    with pytest.raises(InputError, match="^phase"):
+        promp.condition(np.nan, [0.0, 0.0])
+    with pytest.raises(InputError, match="^phase"):
+        promp.condition("abc", [0.0, 0.0])
+
+
+def test_defaults_settings_and_their_checks():
+    p = ProMP()
+    assert p.n_basis == 20 and p.min_eigenvalue == 1e-6 and p.noise is None
+    from occtrl.models.basis import RadialBasis
+
+    z = np.linspace(0, 1, 7)
+    np.testing.assert_allclose(ProMP(overlap=0.3).basis(z), RadialBasis.cover(20, 0.0, 1.0, 0.3, normalized=True)(z), rtol=1e-14)
+    for bad in (0.0, 1.0, 1.5):
+        with pytest.raises(InputError, match="^overlap"):
+            ProMP(overlap=bad)
+    for kwargs in (dict(ridge="a"), dict(min_eigenvalue=-1.0), dict(noise=-1.0), dict(overlap="a")):
+        name = next(iter(kwargs))
+        with pytest.raises(InputError, match=f"^{name} must"):
+            ProMP(**kwargs)
+    for kwargs in (dict(min_eigenvalue=-1.0), dict(noise=-1.0)):
+        with pytest.raises(InputError, match=r"\(squared units of x\)"):
+            ProMP(**kwargs)
+
+
+def test_noise_phases_and_single_demo():
+    # demos starting at t = 5 s with non-uniform samples: phases are (t - t0) / duration;
+    # the noise is the mean squared residual of the per-demo ridge fits (eq. 29)
+    rng = np.random.default_rng(3)
+    demos = []
+    for _ in range(3):
+        t = 5.0 + np.sort(np.r_[0.0, rng.uniform(0, 2.0, 58), 2.0])
+        demos.append(Demo(t, np.c_[np.sin(t), np.cos(2 * t)] + 0.01 * rng.standard_normal((60, 2))))
+    p = ProMP(n_basis=10, ridge=1e-6).fit(demos)
+    sse, n = 0.0, 0
+    for m, d in enumerate(demos):
+        Phi = p.basis((d.t - d.t[0]) / d.duration)
+        W = np.linalg.solve(Phi.T @ Phi + 1e-6 * np.eye(10), Phi.T @ d.x)
+        np.testing.assert_allclose(p.weights_[m].reshape(10, 2), W, rtol=1e-7, atol=1e-9)
+        sse, n = sse + ((d.x - Phi @ W) ** 2).sum(), n + d.x.size
+    np.testing.assert_allclose(p.noise_, sse / n, rtol=1e-8)
+    assert p.T_ == 60
+    assert ProMP(n_basis=10, noise=0.25).fit(demos).noise_ == 0.25
+    one = ProMP(n_basis=10, ridge=1e-6).fit(demos[:1])  # one demo: no spread, the floor alone
+    np.testing.assert_allclose(np.linalg.eigvalsh(one.cov_w), 1e-6, rtol=1e-9)
+
+
+def test_reference_time_step_regularization_and_defaults(promp):
+    # an explicit dt sets the duration dt (T - 1): the velocity rows are the derivative of the
+    # position mean over that duration (finite differences); reg is added before inversion
+    T, dt = 400, 0.01
+    r = promp.reference(T, dt=dt, order=2)
+    assert r.dt == dt
+    pos, vel = r.mu[:, :2], r.mu[:, 2:]
+    np.testing.assert_allclose(vel[1:-1], (pos[2:] - pos[:-2]) / (2 * dt), rtol=1e-3, atol=1e-3 * np.abs(vel).max())
+    mu, cov = promp.mean_cov(50)
+    r1 = promp.reference(50, reg=1.0)
+    np.testing.assert_allclose(r1.Q[10], np.linalg.inv(cov[10] + np.eye(2)), rtol=1e-9)
+    r2 = promp.reference(50, order=2, reg=1.0)
+    np.testing.assert_allclose(np.linalg.inv(r2.Q[10])[:2, :2], cov[10] + np.eye(2), rtol=1e-8)
+    assert promp.reference().T == promp.T_
+    with pytest.raises(InputError, match=r"^dt must be finite and > 0 \(s\)"):
+        promp.reference(50, dt=0.0)
+    with pytest.raises(InputError, match=r"^T \(phase steps\) must"):
+        promp.mean(0)
+    assert promp.mean(0.5).shape == (1, 2)
+
+
+def test_sample_defaults_seed_and_noise(promp):
+    assert promp.sample().shape == (1, promp.T_, 2)
+    np.testing.assert_array_equal(promp.sample(2, phase=30, random_state=4), promp.sample(2, phase=30, random_state=4))
+    clean = promp.sample(3, phase=30, random_state=4)
+    noisy = promp.sample(3, phase=30, random_state=4, noise=True)
+    assert noisy.shape == clean.shape and np.isfinite(noisy).all()
+    d = noisy - clean  # the same weights, then N(0, noise) per sample
+    assert 0.5 * promp.noise_ < d.var() < 2.0 * promp.noise_

@@ -3,6 +3,7 @@ solution of stiff problems, scipy's DARE, and factorization identities. Both bac
 
 from __future__ import annotations
 
+import ctypes
 import warnings
 
 import mpmath
@@ -204,3 +205,129 @@ def test_hopeless_batch_is_reported_not_returned_silently():
         lqt(tiny, ref, 1e-300, np.zeros(6), method="batch")
     sol = lqt(tiny, ref, 1e-300, np.zeros(6))  # the square-root recursion still hits the via points
     np.testing.assert_allclose(sol.x[[5, 12, -1], :2], [[1.0, 2.0], [0.0, 1.0], [3.0, -1.0]], atol=1e-9)
+
+
+class _WrongBuild:
+    """The compiled library with one output perturbed after the real call: a wrong or stale
+    build that the self-test must reject before it is kept."""
+
+    def __init__(self, lib, fault):
+        self.lib, self.fault = lib, fault
+
+    @staticmethod
+    def _nudge(address, size):
+        out = np.ctypeslib.as_array((ctypes.c_double * size).from_address(address))
+        out[-1] += 1e-6 * (1.0 + abs(out[-1]))
+
+    def occtrl_psd_factor(self, T, n, Q, W, work):
+        self.lib.occtrl_psd_factor(T, n, Q, W, work)
+        if self.fault == "factor":
+            self._nudge(W, T * n * n)
+
+    def occtrl_riccati(self, T, n, m, *args):
+        status = self.lib.occtrl_riccati(T, n, m, *args)
+        affine, (P, p, K, k) = args[8], args[9:13]
+        if self.fault == "gain":
+            self._nudge(K, (T - 1) * m * n)
+        if self.fault == "feedforward_affine" and affine:
+            self._nudge(k, (T - 1) * m)
+        if self.fault == "value":
+            self._nudge(P, T * n * n)
+            self._nudge(p, T * n)
+        return status
+
+    def occtrl_rollout(self, T, n, m, *args):
+        self.lib.occtrl_rollout(T, n, m, *args)
+        if self.fault == "rollout":
+            self._nudge(args[-2], T * n)
+
+
+@pytest.mark.skipif("c" not in BACKENDS, reason="no C compiler")
+def test_self_test_keeps_the_build_and_rejects_wrong_ones():
+    lib = _riccati._lib()
+    assert _riccati._self_test(lib)
+    for fault in ("factor", "gain", "feedforward_affine", "value", "rollout"):
+        assert not _riccati._self_test(_WrongBuild(lib, fault)), fault
+
+
+def test_rollout_batch_default_backend_and_constant_system():
+    # a batch of starts equals one rollout per start; the default backend and a constant
+    # (A, B) give the closed loop of the same gains
+    A, B, Q, mu, R = time_varying_problem(6)
+    rng = np.random.default_rng(6)
+    K, k, X0 = rng.normal(size=(8, 2, 4)), rng.normal(size=(8, 2)), rng.normal(size=(3, 4))
+    xs, us = _riccati.rollout(A, B, K, k, X0)
+    assert xs.shape == (3, 9, 4) and us.shape == (3, 8, 2)
+    for j in range(3):
+        x, u = _riccati.rollout(A, B, K, k, X0[j])
+        np.testing.assert_allclose(xs[j], x, atol=1e-12)
+        np.testing.assert_allclose(us[j], u, atol=1e-12)
+        np.testing.assert_allclose(u, k - np.einsum("tij,tj->ti", K, x[:-1]), atol=1e-12)
+    x, u = _riccati.rollout(A[0], B[0], K, k, X0[0])
+    np.testing.assert_allclose(x, LinearSystem(np.broadcast_to(A[0], A.shape), np.broadcast_to(B[0], B.shape)).simulate(X0[0], u), atol=1e-12)
+
+
+@pytest.mark.skipif("c" not in BACKENDS, reason="no C compiler")
+def test_declared_signatures_carry_the_calls():
+    # declaring the library again (as the loader does) leaves every entry point callable
+    lib = _riccati._lib()
+    _riccati._declare(lib)
+    assert _riccati.kernel_available()
+    A, B, Q, mu, R = time_varying_problem(7)
+    W = _riccati.psd_factor(Q, backend="c")
+    np.testing.assert_allclose(np.swapaxes(W, 1, 2) @ W, Q, atol=1e-12)
+    args = (A, B, W, np.einsum("tij,tj->ti", W, mu), _riccati.control_factor(R))
+    for got, ref in zip(_riccati.riccati(*args, backend="c"), _riccati.riccati(*args, backend="numpy")):
+        np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-10)
+    K, k = _riccati.riccati(*args, backend="c")[2:]
+    for got, ref in zip(_riccati.rollout(A, B, K, k, np.ones(4), backend="c"), _riccati.rollout(A, B, K, k, np.ones(4), backend="numpy")):
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stepwise_control_weights_and_their_factors(backend):
+    # R_t per step: the factors are upper triangular with U_t' U_t = R_t, and the pass equals
+    # the textbook eq. (53)-(57) with R_t in place of R
+    A, B, Q, mu, R = time_varying_problem(8)
+    rng = np.random.default_rng(8)
+    L = rng.normal(size=(8, 2, 2))
+    Rs = L @ np.swapaxes(L, 1, 2) + 0.3 * np.eye(2)
+    U = _riccati.control_factor(Rs)
+    np.testing.assert_array_equal(np.tril(U, -1), 0.0)
+    np.testing.assert_allclose(np.swapaxes(U, 1, 2) @ U, Rs, rtol=1e-13)
+    W = _riccati.psd_factor(Q, backend=backend)
+    got = _riccati.riccati(A, B, W, np.einsum("tij,tj->ti", W, mu), U, backend=backend)
+    T, n = mu.shape
+    P, p = np.empty((T, n, n)), np.empty((T, n))
+    K, k = np.empty((T - 1, 2, n)), np.empty((T - 1, 2))
+    P[-1], p[-1] = Q[-1], Q[-1] @ mu[-1]
+    for t in range(T - 2, -1, -1):
+        Hinv = np.linalg.inv(Rs[t] + B[t].T @ P[t + 1] @ B[t])
+        K[t], k[t] = Hinv @ B[t].T @ P[t + 1] @ A[t], Hinv @ B[t].T @ p[t + 1]
+        P[t] = Q[t] + A[t].T @ P[t + 1] @ (A[t] - B[t] @ K[t])
+        p[t] = Q[t] @ mu[t] + (A[t] - B[t] @ K[t]).T @ p[t + 1]
+    for name, a, b in zip("PpKk", got, (P, p, K, k)):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-10 * np.abs(b).max(), err_msg=name)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_psd_factor_drops_rounding_per_step(backend):
+    # the rank threshold is relative to each step's largest eigenvalue: a 1e-6 eigenvalue
+    # next to a step of scale 1e10 is kept
+    Q = np.stack([np.diag([1e10, 1.0, 2.0]), np.diag([1.0, 1e-6, 2.0]), np.zeros((3, 3))])
+    W = _riccati.psd_factor(Q, backend=backend)
+    for t in range(3):
+        np.testing.assert_allclose(W[t].T @ W[t], Q[t], rtol=1e-12, atol=1e-13 * max(1.0, np.abs(Q[t]).max()))
+
+
+def test_numpy_backend_never_enters_the_kernel(monkeypatch):
+    def no_c(*args, **kwargs):
+        raise AssertionError("the C kernel was called with backend='numpy'")
+
+    for name in ("_psd_factor_c", "_riccati_c", "_rollout_c"):
+        monkeypatch.setattr(_riccati, name, no_c)
+    A, B, Q, mu, R = time_varying_problem(9)
+    W = _riccati.psd_factor(Q, backend="numpy")
+    P, p, K, k = _riccati.riccati(A, B, W, np.einsum("tij,tj->ti", W, mu), _riccati.control_factor(R), backend="numpy")
+    x, u = _riccati.rollout(A, B, K, k, np.ones(4), backend="numpy")
+    assert np.isfinite(x).all() and np.isfinite(P).all()
