@@ -293,3 +293,96 @@ def test_daqp_route_fields_and_statuses():
     _check_result_fields(res, levels, "daqp_hierarchical")
     assert res.status == "solved" and res.iterations > 0
     assert res.relaxed == tuple(lv.violation(res.x) > 1e-7 for lv in levels) and res.relaxed[1]
+
+
+def _bounded_hierarchy(seed=0, n=10):
+    """Bounds only (no hard rows); level 0 cannot hold within them, so DAQP needs several
+    active-set iterations (12 here)."""
+    rng = np.random.default_rng(seed)
+    levels = [LevelRows(rng.standard_normal((me, n)), rng.standard_normal(me), rng.standard_normal((mi, n)),
+                        rng.standard_normal(mi) - 0.5) for me, mi in [(2, 4), (3, 3), (4, 2)]]  # fmt: skip
+    return levels, HardConstraints.bounds(-0.3 * np.ones(n), 0.3 * np.ones(n))
+
+
+def test_daqp_route_never_reports_infeasible_hard_constraints_solved():
+    n = 3
+    hard = HardConstraints(n, C=np.array([[1.0, 1.0, 0]]), l=np.ones(1), ub=0.4 * np.ones(n))  # x0 + x1 >= 1, x <= 0.4
+    levels = [LevelRows(np.eye(n), np.ones(n), np.zeros((0, n)), np.zeros(0))]
+    res = solve_hierarchy_daqp(levels, hard)
+    assert res.status == "infeasible" and not res.ok and np.all(np.isfinite(res.x))
+
+
+def test_daqp_route_stopped_by_its_iteration_bound_is_not_solved():
+    levels, hard = _bounded_hierarchy()
+    full = solve_hierarchy_daqp(levels, hard)
+    assert full.status == "solved" and full.iterations > 1
+    res = solve_hierarchy_daqp(levels, hard, max_iter=1)
+    assert res.status == "max_iter" and not res.ok and hard.violation(res.x) <= 1e-12
+
+
+def test_daqp_route_with_bounds_only_relaxes_level_zero_like_the_cascade():
+    # without hard rows the bounds alone are DAQP's hard level: level 0 is still a soft level
+    levels, hard = _bounded_hierarchy()
+    res = solve_hierarchy_daqp(levels, hard)
+    exact = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=False), damping=1e-12)
+    assert res.status == "solved" and exact.status == "solved" and hard.violation(res.x) < 1e-8
+    assert exact.residuals[0] - 1e-9 <= res.residuals[0] <= 1.01 * exact.residuals[0]  # DAQP's approximate slack
+    # a feasible hierarchy with a unique answer (2 + 3 + 5 = n rows, all inside the bounds): the cascade's x
+    rng = np.random.default_rng(3)
+    n = 10
+    levels = [LevelRows(rng.standard_normal((m, n)), 0.05 * rng.standard_normal(m), np.zeros((0, n)), np.zeros(0)) for m in (2, 3, 5)]
+    x_star = np.linalg.solve(np.vstack([lv.A for lv in levels]), np.concatenate([lv.b for lv in levels]))
+    hard = HardConstraints.bounds(-np.abs(x_star) - 0.1, np.abs(x_star) + 0.1)
+    res = solve_hierarchy_daqp(levels, hard)
+    cascade = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=False), damping=1e-12)
+    assert res.status == "solved" and cascade.status == "solved"
+    np.testing.assert_allclose(res.x, cascade.x, atol=1e-5)
+    np.testing.assert_allclose(res.x, x_star, atol=1e-5)
+
+
+def siciliano_slotine(As, bs, n, rcond=1e-10):
+    """The classical recursive task-priority solution with projectors and pseudo-inverses
+    (Siciliano & Slotine 1991): x_k = x_{k-1} + (A_k P_{k-1})^+ (b_k - A_k x_{k-1})."""
+    x, P = np.zeros(n), np.eye(n)
+    for A, b in zip(As, bs):
+        if np.linalg.norm(P, 2) < 1e-8:
+            break  # no freedom left: P is rounding noise, whose relative pseudo-inverse would blow up
+        J = np.linalg.pinv(A @ P, rcond=rcond)
+        x = x + J @ (b - A @ x)
+        P = P - J @ A @ P
+    return x
+
+
+def rank_deficient_levels(rng, n, shapes):
+    """Levels (rows, rank) with A = (rows x rank)(rank x n): exactly rank deficient."""
+    return [LevelRows(rng.standard_normal((m, r)) @ rng.standard_normal((r, n)), rng.standard_normal(m), np.zeros((0, n)),
+                      np.zeros(0)) for m, r in shapes]  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("n,shapes", [(6, [(2, 2), (3, 2)]), (8, [(3, 2), (4, 2), (5, 3)]), (10, [(2, 1), (6, 4), (4, 4), (3, 2)])])
+def test_closed_form_undamped_is_the_minimum_norm_hierarchical_solution(seed, n, shapes):
+    rng = np.random.default_rng(seed)
+    levels = rank_deficient_levels(rng, n, shapes)
+    res = solve_hierarchy_closed_form(levels, HardConstraints(n))  # damping 0 by default
+    assert res is not None and res.status == "solved"
+    ref = siciliano_slotine([lv.A for lv in levels], [lv.b for lv in levels], n)
+    np.testing.assert_allclose(res.x, ref, atol=1e-8)
+    # with rank-deficient hard equalities (consistent): they come first, exactly
+    A_h = rng.standard_normal((2, 1)) @ rng.standard_normal((1, n))
+    hard = HardConstraints(n, A=A_h, b=A_h @ rng.standard_normal(n))
+    res = solve_hierarchy_closed_form(levels, hard)
+    ref = siciliano_slotine([A_h] + [lv.A for lv in levels], [hard.b] + [lv.b for lv in levels], n)
+    np.testing.assert_allclose(res.x, ref, atol=1e-8)
+    cascade = solve_hierarchy(levels, hard, HierarchyWorkspace("daqp", pinned_first=False), damping=1e-12)
+    for lv, r in zip(levels, cascade.residuals):
+        assert lv.residual(res.x) <= r + 1e-6
+
+
+def test_closed_form_damped_on_rank_deficient_levels_matches_the_cascade():
+    rng = np.random.default_rng(7)
+    n = 8
+    levels = rank_deficient_levels(rng, n, [(3, 2), (4, 2), (5, 3)])
+    closed = solve_hierarchy_closed_form(levels, HardConstraints(n), damping=1e-2)
+    cascade = solve_hierarchy(levels, HardConstraints(n), HierarchyWorkspace("daqp", pinned_first=False), damping=1e-2)
+    np.testing.assert_allclose(closed.x, cascade.x, atol=1e-7)

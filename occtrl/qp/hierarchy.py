@@ -477,6 +477,23 @@ def solve_hierarchy_closed_form(
     ``||A_k x - b_k||^2 + mu_k ||x||^2_M`` over z in closed form. If the result satisfies every
     bound and inequality it is also the constrained lexicographic optimum (the optimum of a
     relaxation that is feasible); otherwise None.
+
+    An undamped level (``mu_k = 0``, the default, and the hard equalities always) is solved by
+    the pseudo-inverse of ``A_k Z_k`` from its SVD, keeping the singular values above
+    ``rank_tol * max(1, s_max)`` (the same rank that shrinks Z_k): rank-deficient levels and
+    levels with fewer rows than free dimensions give the minimum-(Euclidean-)norm exact
+    hierarchical solution, that of Siciliano & Slotine's recursive formula.
+
+    Args:
+        levels: rows of each level, highest priority first (n columns each).
+        hard: its equalities are solved first, exactly; its bounds and rows only checked.
+        damping: Tikhonov weight mu on ``||x||^2_M`` at every level (0: none).
+        metric: (n, n) positive definite metric M of the damping (identity when None).
+        tol: violation of a bound, hard row or inequality (row units) that rejects x.
+        rank_tol: relative singular-value threshold of the rank (see above).
+
+    Returns:
+        :class:`HierarchyResult` (route ``"closed_form"``), or None.
     """
     t0 = time.perf_counter()
     n = hard.n
@@ -488,12 +505,15 @@ def solve_hierarchy_closed_form(
         if lv.n_eq and Z.shape[1]:
             M = lv.A @ Z
             r = lv.b - lv.A @ x
-            mu = damping + lv.damping
-            ZM = Z.T @ metric
-            z = np.linalg.lstsq(M, r, rcond=None)[0] if (i == 0 and rows) else np.linalg.solve(M.T @ M + mu * (ZM @ Z), M.T @ r - mu * (ZM @ x))
-            x = x + Z @ z
-            _, s, Vt = np.linalg.svd(M, full_matrices=True)
+            mu = 0.0 if (i == 0 and rows) else damping + lv.damping  # the hard equalities undamped
+            U, s, Vt = np.linalg.svd(M, full_matrices=True)
             rank = int(np.sum(s > rank_tol * max(1.0, s.max(initial=0.0))))
+            if mu == 0.0:  # minimum-norm least squares: M'M is singular on rank-deficient levels
+                z = Vt[:rank].T @ ((U[:, :rank].T @ r) / s[:rank])
+            else:
+                ZM = Z.T @ metric
+                z = np.linalg.solve(M.T @ M + mu * (ZM @ Z), M.T @ r - mu * (ZM @ x))
+            x = x + Z @ z
             Z = Z @ Vt[rank:].T
     if hard.n_eq and np.abs(hard.A @ x - hard.b).max() > tol:
         return None  # inconsistent hard equalities: the cascade reports it
