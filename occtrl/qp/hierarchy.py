@@ -32,7 +32,7 @@ from .active_face import solve_on_active_face, solve_proximal, strong_rows
 from .equality_box_qp import EqualityBoxQP
 from .hard_constraints import HardConstraints
 from .level_rows import LevelRows, StackedRows
-from .problem import QPProblem
+from .problem import QPProblem, primal_violation
 from .registry import make_solver
 from .solver import TIME_LIMIT, QPSolver
 
@@ -51,8 +51,8 @@ class HierarchyResult:
         residuals: per level, norm of its equality error and inequality violation at x.
         relaxed: per level, True when its inequalities could not all hold (slack > tol).
         status: ``"solved"``, ``"inaccurate"`` (a level QP was inaccurate), ``"failed"`` (a
-            level fell back to the higher levels' answer) or ``"infeasible"`` (the hard
-            constraints cannot hold).
+            level fell back to the higher levels' answer), ``"infeasible"`` (the hard
+            constraints cannot hold), or (DAQP's route) ``"max_iter"`` / ``"time_limit"``.
         route: ``"pinned"``, ``"cascade"``, ``"closed_form"`` or ``"daqp_hierarchical"``.
         iterations: solver iterations summed over the QPs.
         solve_time: wall time in seconds.
@@ -524,8 +524,32 @@ def solve_hierarchy_closed_form(
                            time.perf_counter() - t0)  # fmt: skip
 
 
+def _daqp_status(x: np.ndarray, flag: int, iters: int, max_iter: int, timed_out: bool, hard: HardConstraints,
+                 first: tuple, tol: float) -> tuple[np.ndarray, str]:  # fmt: skip
+    """x (finite) and the status of DAQP's hierarchical solve, checked on the hard constraints.
+
+    DAQP's exit flags (``include/constants.h``): 1 optimal, 2 soft optimal, -1 infeasible, -2
+    cycling, -3 unbounded, -4 iteration limit, -5 nonconvex, -6 initial working set
+    overdetermined, -7 time limit; its hierarchical loop (``src/hierarchical.c``) turns any
+    failed level (also the iteration limit, counted over all levels) into 3 and restores the
+    point of the levels above. A failure with the hard rows violated is ``"infeasible"`` when
+    DAQP, given the hard level ``first`` alone, says so."""
+    import daqp
+
+    from .backends.daqp_solver import EXIT_FLAGS
+
+    x = np.array(x, float) if np.all(np.isfinite(x)) else np.zeros(hard.n)
+    r, size = primal_violation(x, hard.A, hard.b, hard.C, hard.l, hard.u, hard.lb, hard.ub, scale=True)
+    if flag in (1, 2):  # the solver's optimum, trusted as far as its primal residual holds (as QPSolver.solve)
+        return x, "failed" if r > np.sqrt(tol) * (1 + size) else "inaccurate" if r > tol * (1 + size) else "solved"
+    status = "max_iter" if iters >= max_iter else "time_limit" if timed_out else EXIT_FLAGS.get(flag, "failed")
+    if status == "failed" and r > tol * (1 + size) and first[0].shape[0]:
+        status = "infeasible" if int(daqp.solve(None, None, *first, iter_limit=max_iter)[2]) == -1 else "failed"
+    return x, status
+
+
 def solve_hierarchy_daqp(levels: Sequence[LevelRows], hard: HardConstraints, slack_tol: float = 1e-7,
-                         max_iter: int = 10000, time_limit: float = TIME_LIMIT) -> HierarchyResult:  # fmt: skip
+                         max_iter: int = 10000, time_limit: float = TIME_LIMIT, feasibility_tol: float = 1e-6) -> HierarchyResult:  # fmt: skip
     """DAQP 0.11's native hierarchical (lexicographic) least-distance QP (Arnstrom, Bemporad &
     Axehill, DAQP), one call.
 
@@ -534,6 +558,12 @@ def solve_hierarchy_daqp(levels: Sequence[LevelRows], hard: HardConstraints, sla
     ``||x||^2``, i.e. an implicit damping of 1e-8 that the caller cannot change) and then
     freezes it. The bounds and the hard rows are DAQP's first level: when they are feasible
     they hold at every level.
+
+    Status: ``"solved"`` only when DAQP reports an optimum and x meets the hard constraints to
+    ``feasibility_tol * (1 + max(|x|, |A x|, |C x|))`` (``"inaccurate"`` up to the square root of
+    it, else ``"failed"``, as :class:`~occtrl.qp.QPSolver`); ``"infeasible"`` (hard constraints),
+    ``"max_iter"`` (``max_iter`` iterations over all levels), ``"time_limit"``, or ``"failed"``
+    (a level failed; x is what the levels above achieved).
 
     Measured (tests/test_hierarchy.py, tests/test_ik.py): agrees with the exact lexicographic
     answer to 1e-5 on random feasible hierarchies and with the cascade to 1e-3 on a Talos
@@ -549,14 +579,12 @@ def solve_hierarchy_daqp(levels: Sequence[LevelRows], hard: HardConstraints, sla
     bu = [np.minimum(hard.ub, big), hard.b, np.minimum(hard.u, big)] + [np.r_[lv.b, lv.h] for lv in levels]
     bl = [np.maximum(hard.lb, -big), hard.b, np.maximum(hard.l, -big)] + [np.r_[lv.b, np.full(lv.n_in, -big)] for lv in levels]
     sizes = [hard.n_eq + hard.n_in] + [lv.n_eq + lv.n_in for lv in levels]
-    bp = (n + np.cumsum(sizes)).astype(np.int32)
-    if sizes[0] == 0:
-        bp = bp[1:]  # the bounds alone are DAQP's first level
+    bp = (n + np.cumsum(sizes)).astype(np.int32)  # bp[0]: end of the hard level (= n: the bounds alone)
     M, bu_, bl_ = np.vstack(blocks), np.concatenate(bu), np.concatenate(bl)
     sense = np.zeros(bu_.shape[0], dtype=np.int32)
     x, _, flag, info = daqp.solve(None, None, M, bu_, bl_, sense, break_points=bp, iter_limit=max_iter, time_limit=time_limit)
-    ok = flag >= 1 and bool(np.all(np.isfinite(x)))
-    x = np.array(x, float) if ok else np.zeros(n)
-    status = "solved" if ok else ("infeasible" if flag == -1 else "failed")
+    it, m0 = int(info["iterations"]), bp[0]
+    first = (M[: sizes[0]], bu_[:m0], bl_[:m0], sense[:m0])
+    x, status = _daqp_status(x, int(flag), it, max_iter, time.perf_counter() - t0 >= time_limit, hard, first, feasibility_tol)
     return HierarchyResult(_readonly(x), tuple(lv.residual(x) for lv in levels), tuple(lv.violation(x) > slack_tol for lv in levels),
-                           status, "daqp_hierarchical", int(info["iterations"]), time.perf_counter() - t0)  # fmt: skip
+                           status, "daqp_hierarchical", it, time.perf_counter() - t0)  # fmt: skip

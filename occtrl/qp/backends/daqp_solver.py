@@ -10,7 +10,7 @@ from ..problem import QPProblem
 from ..solver import QPSolver, clamp
 
 #: DAQP's exit flags (DAQP 0.11, ``daqp/include/constants.h``)
-_FLAGS = {1: "solved", 2: "solved", -1: "infeasible", -2: "failed", -3: "unbounded", -4: "max_iter", -5: "failed", -6: "failed", -7: "time_limit"}
+EXIT_FLAGS = {1: "solved", 2: "solved", -1: "infeasible", -2: "failed", -3: "unbounded", -4: "max_iter", -5: "failed", -6: "failed", -7: "time_limit"}
 _EQUALITY = 5
 
 
@@ -130,5 +130,5 @@ class DaqpSolver(QPSolver):
         n, me = self.n, self.n_eq
         flag = int(flag)
         lam = np.asarray(info["lam"], float)
-        status = _FLAGS.get(flag, "failed")
+        status = EXIT_FLAGS.get(flag, "failed")
         return np.array(x, float), lam[n : n + me].copy(), lam[n + me :].copy(), lam[:n].copy(), status, f"exitflag {flag}", int(info["iterations"])
