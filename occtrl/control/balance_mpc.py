@@ -46,12 +46,13 @@ inertia, as the caller measures it).
 
 Measured on Talos in MuJoCo (``balance_push_talos``, torso pushes of 0.1 s, whole-body QP
 of :mod:`occtrl.loops`): with the torso held upright at the WBC's top level both the LIPM
-MPC and a CoM PD stop at the ankle's reach (29.4 and 31.25 N·s); with the centroidal momentum
-at the top level instead, the flywheel MPC recovers 36.25 N·s and ends upright, while the
-CoM PD with the momentum damped to zero recovers up to 41.25 N·s by folding at the hips
-and staying folded (its top level relaxed: the hip strategy emerges from the least-squares
-compromise between the CoM and momentum rows). The LIPM MPC on that WBC recovers less
-(28.75 N·s): its plan, tracked faithfully, asks for no more than the ankle gives.
+MPC and a CoM PD stop upright at the ankle's reach (29.4 and 31.25 N·s); with the centroidal
+momentum at the top level instead, the flywheel MPC recovers 33.1 N·s back upright (torso
+within 0.3 rad) and stands up to 36.25 N·s, while the CoM PD with the momentum damped to
+zero folds at the hips and stays folded from about 15 N·s on (upright up to 14.4 N·s; it
+stands, folded, up to 41.25 N·s: its top level relaxed, the hip strategy emerges from the
+least-squares compromise between the CoM and momentum rows). The LIPM MPC on that WBC
+recovers less (28.75 N·s): its plan, tracked faithfully, asks for no more than the ankle gives.
 """
 
 from __future__ import annotations

@@ -112,7 +112,7 @@ class PushProtocol:
         def attempt(impulse: float) -> bool:
             ok = bool(recovers(impulse))
             trials.append((impulse, ok))
-            stage(f"push {impulse:.1f} N·s: {'recovered' if ok else 'fell'}", progress)
+            stage(f"push {impulse:.1f} N·s: {'recovered' if ok else 'not recovered'}", progress)
             return ok
 
         good, bad = 0.0, None
