@@ -294,16 +294,47 @@ def test_emission_floor_keeps_a_forced_state_possible():
     np.testing.assert_allclose(gamma[0], [[1, 0], [1, 0], [1, 0], [0, 1]], atol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="known: the backward scaling exp(-log z) overflows when a forced state is > ~355 nats below the best on 2 steps")
-def test_forced_state_far_below_the_best_on_two_steps():
-    pmf = np.zeros((2, 4))
+@pytest.mark.parametrize("backend", ["kernel", "numpy"])
+def test_forced_state_far_below_the_best_on_two_steps(monkeypatch, backend):
+    """The only path is state 0 for two steps, then state 1 for two steps 400 nats below
+    state 0: the scaled backward values of state 0 on steps 2, 3 (ruled out by the past,
+    favoured by the emissions) reach e^800 and overflow; that sequence is redone in logs, the
+    others of a batch (random emissions; like the first but 300 nats down: e^600, no
+    overflow) keep the scaled passes. Every output against the enumeration of all
+    segmentations."""
+    if backend == "numpy":
+        _numpy(monkeypatch)
+    rng = np.random.default_rng(3)
+    K, D = 2, 4
+    pmf = np.zeros((K, D))
     pmf[:, 1] = 1.0  # duration 2
-    log_b = np.zeros((1, 4, 2))
-    log_b[0, 2:, 1] = -400.0
-    with np.errstate(all="ignore"):
-        ll, gamma, *_ = segment_forward_backward(log_b, np.array([4]), np.array([1.0, 0.0]), np.array([[0.0, 1.0], [1.0, 0.0]]), pmf)
+    pmf_b = rng.dirichlet(np.ones(D), size=K)
+    log_b = -20.0 * rng.random((3, 6, K))
+    log_b[0, :4], log_b[2, :4] = 0.0, 0.0
+    log_b[0, 2:4, 1], log_b[2, 2:4, 1] = -400.0, -300.0
+    lengths, pi, A = np.array([4, 6, 4]), np.array([1.0, 0.0]), np.array([[0.0, 1.0], [1.0, 0.0]])
+    with np.errstate(over="ignore", invalid="ignore"):
+        ll, gamma, trans, init, dur = segment_forward_backward(log_b[:1, :4], lengths[:1], pi, A, pmf)
     np.testing.assert_allclose(ll[0], -800.0, rtol=1e-12)
     np.testing.assert_allclose(gamma[0], [[1, 0], [1, 0], [0, 1], [0, 1]], atol=1e-12)
+    np.testing.assert_allclose(trans, [[0, 1], [0, 0]], atol=1e-12)
+    np.testing.assert_allclose(init, [1, 0], atol=1e-12)
+    np.testing.assert_allclose(dur, [[0, 1, 0, 0], [0, 1, 0, 0]], atol=1e-12)
+    # in a batch, with this model (sequence 0 redone in logs) and with full transitions and
+    # durations 1..4 (state 0 is then possible on steps 2, 3: no overflow)
+    for P, A_m in ((pmf, A), (pmf_b, np.array([[0.3, 0.7], [0.6, 0.4]]))):
+        with np.errstate(over="ignore", invalid="ignore"):
+            ll, gamma, trans, init, dur = segment_forward_backward(log_b, lengths, pi, A_m, P)
+        sums = [np.zeros((K, K)), np.zeros(K), np.zeros((K, D))]
+        for m, n in enumerate(lengths):
+            ll_m, gamma_m, init_m, trans_m, dur_m = _brute_force(log_b[m], n, pi, A_m, P)
+            np.testing.assert_allclose(ll[m], ll_m, rtol=1e-12)
+            np.testing.assert_allclose(gamma[m, :n], gamma_m, rtol=1e-9, atol=1e-12)
+            np.testing.assert_array_equal(gamma[m, n:], 0.0)
+            for s, x in zip(sums, (trans_m, init_m, dur_m)):
+                s += x
+        for got, ref in zip((trans, init, dur), sums):
+            np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("backend", ["kernel", "numpy"])

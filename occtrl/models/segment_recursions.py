@@ -2,12 +2,15 @@
 
 These loops are the reference of the compiled kernel (:mod:`occtrl.models._hsmm_kernel`
 checks every build against them) and the fallback where no C compiler exists;
-:mod:`occtrl.models.segments` chooses between the two.
+:mod:`occtrl.models.segments` chooses between the two. The log-domain pass
+(:func:`_segment_forward_backward_log`) redoes the sequences whose scaled backward overflows.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .gaussian import logsumexp
 
 
 def _support(pmf: np.ndarray) -> tuple[int, int]:
@@ -126,15 +129,22 @@ def _posteriors_numpy(
         ``(gamma (M, T, K), init (K,), C (K, K))``: state posteriors, expected first states
         and ``sum_t c_t ends_{t-1}(i) Bs_t(j)`` (times ``a_ij``: the expected transitions).
     """
-    T, M, K = seg_start.shape
+    K = seg_start.shape[2]
     init = seg_start[0].sum(0)  # expected first states
+    return _occupancy(seg_start, seg_end, valid), init, cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K)
+
+
+def _occupancy(seg_start: np.ndarray, seg_end: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """State posteriors (M, T, K) from the segment start and end posteriors (T, M, K) (both
+    overwritten): the segments started by t minus those ended before t, normalized per step
+    (0 where ``valid`` (M, T) is False)."""
+    T, M, K = seg_start.shape
     gamma = np.cumsum(seg_start, axis=0, out=seg_start)  # segments started by t ...
     gamma[1:] -= np.cumsum(seg_end, axis=0, out=seg_end)[:-1]  # ... minus those ended before t
     np.maximum(gamma, 0.0, out=gamma)
     total = gamma.reshape(-1, K) @ np.ones(K)
     gamma *= np.where(valid.T.reshape(-1), 1.0 / np.maximum(total, np.finfo(float).tiny), 0.0).reshape(T, M, 1)
-    gamma = np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
-    return gamma, init, cF.reshape(-1, K).T @ Bs[1:].reshape(-1, K)
+    return np.ascontiguousarray(np.swapaxes(gamma, 0, 1))
 
 
 def _scales_numpy(log_z: np.ndarray, ends: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -175,3 +185,50 @@ def _scales_numpy(log_z: np.ndarray, ends: np.ndarray, lengths: np.ndarray) -> t
     lce = np.where(live, Lf + np.vstack([logY[1:], np.zeros((1, M))]) - log_p_safe, -np.inf)
     flags = np.where(tgrid == last[None], 1, np.where(tgrid < last[None], 2, 0)).astype(np.int32)
     return log_p, ys, logc, lce, flags
+
+
+def _segment_forward_backward_log(
+    lb: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The explicit-duration forward-backward of one sequence in the log domain (eq. 44).
+
+    Slower than the scaled passes (a log-sum-exp over (duration, state) every step) but free
+    of their overflow: the scaled backward values of a state that the past rules out and the
+    future favours grow like exp(nats below the best state), past the doubles' range after a
+    few steps hundreds of nats down; :func:`occtrl.models.segments.segment_forward_backward`
+    redoes such sequences here.
+
+    Args:
+        lb: log emission likelihoods of the sequence (T, K), finite.
+        startprob: Pi (K,); transmat: A (K, K) between segments; pmf: p_k(d) (K, D).
+
+    Returns:
+        ``(log_p, gamma (T, K), trans (K, K), init (K,), dur (K, D))`` as one sequence's terms
+        of ``segment_forward_backward`` (all zero, ``log_p = -inf``, for an impossible one).
+    """
+    T, K = lb.shape
+    D = pmf.shape[1]
+    with np.errstate(divide="ignore"):
+        lpi, lA, lp = np.log(startprob), np.log(transmat), np.log(pmf).T  # lp: (D, K)
+    a_st, a_end, b_st, b_end = (np.empty((T, K)) for _ in range(4))
+    E = np.empty((0, K))  # E[d - 1]: log emissions of the segment of duration d ending at t
+    for t in range(T):  # forward: a segment starts at t / ends at t (with x_{0:t})
+        a_st[t] = lpi if t == 0 else logsumexp(a_end[t - 1][:, None] + lA, axis=0)
+        E = np.vstack([np.zeros((1, K)), E[: D - 1]]) + lb[t]
+        a_end[t] = logsumexp(a_st[t - np.arange(len(E))] + lp[: len(E)] + E, axis=0)
+    log_p = float(logsumexp(a_end[T - 1], axis=0))
+    if not np.isfinite(log_p):
+        return -np.inf, np.zeros((T, K)), np.zeros((K, K)), np.zeros(K), np.zeros((K, D))
+    dur = np.zeros((D, K))
+    E = np.empty((0, K))  # E[d - 1]: log emissions of the segment of duration d starting at t
+    for t in range(T - 1, -1, -1):  # backward: x_{t:T} given a segment starts at t / ends at t - 1
+        b_end[t] = 0.0 if t == T - 1 else logsumexp(lA + b_st[t + 1], axis=1)
+        E = np.vstack([np.zeros((1, K)), E[: D - 1]]) + lb[t]
+        term = lp[: len(E)] + E + b_end[t + np.arange(len(E))]
+        b_st[t] = logsumexp(term, axis=0)
+        dur[: len(E)] += np.exp(a_st[t] + term - log_p)  # p(segment of k from t for d steps | X)
+    seg_start, seg_end = np.exp(a_st + b_st - log_p), np.exp(a_end + b_end - log_p)  # (no +inf: no NaN)
+    trans = np.exp(a_end[:-1, :, None] + lA + b_st[1:, None, :] - log_p).sum(0)
+    init = seg_start[0].copy()
+    gamma = _occupancy(seg_start[:, None], seg_end[:, None], np.ones((1, T), dtype=bool))[0]
+    return log_p, gamma, trans, init, np.ascontiguousarray(dur.T)

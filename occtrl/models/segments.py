@@ -19,7 +19,13 @@ import numpy as np
 
 from . import _hsmm_kernel
 from .gaussian import logsumexp, max_last
-from .segment_recursions import _backward_numpy, _posteriors_numpy, _scales_numpy, _segment_forward_numpy
+from .segment_recursions import (
+    _backward_numpy,
+    _posteriors_numpy,
+    _scales_numpy,
+    _segment_forward_backward_log,
+    _segment_forward_numpy,
+)
 
 #: Scaled emission likelihoods are floored at exp(-EMISSION_FLOOR) (nats below the best state).
 EMISSION_FLOOR = 600.0
@@ -136,6 +142,39 @@ def segment_forward_backward(
 def _segment_forward_backward(
     log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The scaled passes, with the sequences whose scaled backward overflowed redone in logs.
+
+    The backward values are scaled by the forward normalizers: a state that the past rules out
+    (forward mass 0) but the future favours gets backward values of exp(its nats below the best
+    state) per step, past the doubles' range after two steps ~355 nats down. The overflow shows
+    as inf or NaN in that sequence's backward values (the posteriors' assembly may clip them
+    to 0), or in the summed statistics (then every sequence is redone)."""
+    lengths = np.asarray(lengths)
+    out, bad = _scaled_forward_backward(log_b, lengths, startprob, transmat, pmf)
+    if not bad.any() and all(np.isfinite(x).all() for x in out[2:]):
+        return out
+    if not bad.any():  # only a sum is non-finite: its sequence is unknown, redo them all
+        bad[:] = True
+    ll, gamma = out[0].copy(), out[1].copy()
+    sums = [np.zeros_like(x) for x in out[2:]]  # trans, init, dur
+    if not bad.all():
+        good = np.flatnonzero(~bad)
+        (ll[good], gamma[good], *sums), _ = _scaled_forward_backward(log_b[good], lengths[good], startprob, transmat, pmf)
+    for m in np.flatnonzero(bad):
+        x = log_b[m, : lengths[m]]
+        off = x.max(axis=1, keepdims=True)  # the scaled emissions of _scaled_emissions, in logs
+        log_p, g, *terms = _segment_forward_backward_log(np.maximum(x - off, -EMISSION_FLOOR), startprob, transmat, pmf)
+        ll[m], gamma[m, : lengths[m]], gamma[m, lengths[m] :] = log_p + off.sum(), g, 0.0
+        for s, x_ in zip(sums, terms):
+            s += x_
+    return ll, gamma, *sums
+
+
+def _scaled_forward_backward(
+    log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
+) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """The outputs of :func:`segment_forward_backward` by the scaled passes, and the
+    sequences (M,) whose backward or posterior values are not finite."""
     M, T, K = log_b.shape
     bt, off, valid = _scaled_emissions(log_b, lengths)
     lib = _hsmm_kernel.lib()
@@ -173,7 +212,8 @@ def _segment_forward_backward(
             cF = _log_product(logc[1:], ends[:-1])
         gamma, init, C = _posteriors_numpy(seg_start, seg_end, cF, Bs, valid)
     trans = transmat * C
-    return np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur
+    bad = ~(np.isfinite(V).all(axis=(0, 2)) & np.isfinite(Bs).all(axis=(0, 2)) & np.isfinite(gamma).all(axis=(1, 2)))
+    return (np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur), bad
 
 
 def _log_product(log_c: np.ndarray, *factors: np.ndarray) -> np.ndarray:
