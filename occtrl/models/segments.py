@@ -212,7 +212,9 @@ def _scaled_forward_backward(
             cF = _log_product(logc[1:], ends[:-1])
         gamma, init, C = _posteriors_numpy(seg_start, seg_end, cF, Bs, valid)
     trans = transmat * C
-    bad = ~(np.isfinite(V).all(axis=(0, 2)) & np.isfinite(Bs).all(axis=(0, 2)) & np.isfinite(gamma).all(axis=(1, 2)))
+    bad = np.zeros(M, dtype=bool)
+    if not np.isfinite(V.sum() + Bs.sum() + gamma.sum()):  # one pass each on ordinary data
+        bad = ~(np.isfinite(V).all(axis=(0, 2)) & np.isfinite(Bs).all(axis=(0, 2)) & np.isfinite(gamma).all(axis=(1, 2)))
     return (np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur), bad
 
 
