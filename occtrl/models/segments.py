@@ -174,7 +174,8 @@ def _scaled_forward_backward(
     log_b: np.ndarray, lengths: np.ndarray, startprob: np.ndarray, transmat: np.ndarray, pmf: np.ndarray
 ) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
     """The outputs of :func:`segment_forward_backward` by the scaled passes, and the
-    sequences (M,) whose backward or posterior values are not finite."""
+    sequences (M,) whose backward or posterior values are not finite (all False when the
+    summed statistics are finite)."""
     M, T, K = log_b.shape
     bt, off, valid = _scaled_emissions(log_b, lengths)
     lib = _hsmm_kernel.lib()
@@ -213,7 +214,10 @@ def _scaled_forward_backward(
         gamma, init, C = _posteriors_numpy(seg_start, seg_end, cF, Bs, valid)
     trans = transmat * C
     bad = np.zeros(M, dtype=bool)
-    if not np.isfinite(V.sum() + Bs.sum() + gamma.sum()):  # one pass each on ordinary data
+    # an inf or NaN backward value reaches the duration statistics (every window entry is
+    # added to them with its start weight: inf, or NaN where that weight is 0), so the small
+    # sums are checked first and the (T, M, K) arrays only when they fail
+    if not all(np.isfinite(x).all() for x in (trans, init, dur)):
         bad = ~(np.isfinite(V).all(axis=(0, 2)) & np.isfinite(Bs).all(axis=(0, 2)) & np.isfinite(gamma).all(axis=(1, 2)))
     return (np.where(ok, log_p + off.sum(1), -np.inf), gamma, trans, init, dur), bad
 
