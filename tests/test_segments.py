@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from occtrl.models import HSMM, _hsmm_kernel
+from occtrl.models.segment_recursions import _segment_forward_backward_log
 from occtrl.models.segments import duration_pmf, scaled_likelihoods, segment_forward, segment_forward_backward
 
 needs_kernel = pytest.mark.skipif(_hsmm_kernel.lib() is None, reason="no C compiler: the numpy recursion is the only one")
@@ -258,6 +259,26 @@ def test_forward_backward_equals_brute_force(monkeypatch, backend):
     b = segment_forward_backward(log_b, lengths, np.array([1.0, 0.0, 0.0]), left_right, pmf)
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
+
+
+def test_log_domain_pass_equals_brute_force():
+    """The log-domain fallback alone, on random emissions, transitions and durations (one
+    duration impossible), against the enumeration; an impossible sequence gives -inf, zeros."""
+    rng = np.random.default_rng(11)
+    K, D, n = 3, 4, 7
+    lb = -60.0 * rng.random((n, K))
+    pi, A = rng.dirichlet(np.ones(K)), rng.dirichlet(np.ones(K), size=K)
+    pmf = rng.dirichlet(np.ones(D), size=K)
+    pmf[1, 0] = 0.0
+    pmf /= pmf.sum(1, keepdims=True)
+    log_p, gamma, trans, init, dur = _segment_forward_backward_log(lb, pi, A, pmf)
+    ll, gamma_r, init_r, trans_r, dur_r = _brute_force(lb, n, pi, A, pmf)
+    np.testing.assert_allclose(log_p, ll, rtol=1e-12)
+    for got, ref in ((gamma, gamma_r), (trans, trans_r), (init, init_r), (dur, dur_r)):
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
+    left_right = np.array([[0.0, 1.0], [0.0, 0.0]])  # 2 states of at most 3 steps: 8 cannot be covered
+    log_p, *rest = _segment_forward_backward_log(np.zeros((8, 2)), np.array([1.0, 0.0]), left_right, np.full((2, 3), 1 / 3))
+    assert log_p == -np.inf and all(np.array_equal(x, np.zeros_like(x)) for x in rest)
 
 
 @pytest.mark.parametrize("backend", ["kernel", "numpy"])

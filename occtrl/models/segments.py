@@ -10,7 +10,9 @@ segment of state k covers step t and ends at e. A new segment starting at t adds
 renormalizes; ``W[t]`` leaves the window as the mass of segments ending at t, which feeds the
 next starts through the transition matrix. The backward pass is the mirror image over
 segment start times. Expected segment counts then give the transition, initial and
-duration statistics; state posteriors follow from cumulative starts minus ends.
+duration statistics; state posteriors follow from cumulative starts minus ends. A sequence
+whose scaled backward values overflow is redone in the log domain
+(:func:`occtrl.models.segment_recursions._segment_forward_backward_log`).
 """
 
 from __future__ import annotations
@@ -122,7 +124,9 @@ def segment_forward_backward(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Explicit-duration forward-backward (exact, with the duration cap of ``pmf``).
 
-    The last segment of every sequence ends at its last sample.
+    The last segment of every sequence ends at its last sample. Scaled passes (C kernel or
+    numpy); the sequences whose scaled backward overflows (a state the past rules out, on
+    steps hundreds of nats below the best state) are redone in the log domain.
 
     Args:
         log_b: log emission likelihoods, shape (M, T_max, K) (any value after an end).
