@@ -225,6 +225,24 @@ def _brute_force(log_b, length, pi, A, pmf):
     return ll, gamma, init, trans, dur
 
 
+def _assert_enumerated(result, log_b, lengths, pi, A, pmf):
+    """``segment_forward_backward``'s outputs on a batch equal the enumeration's, sequence by
+    sequence (log p(X), posteriors, zero after the end) and summed (transitions, first
+    states, durations)."""
+    ll, gamma, trans, init, dur = result
+    K, D = pmf.shape
+    sums = [np.zeros((K, K)), np.zeros(K), np.zeros((K, D))]
+    for m, n in enumerate(lengths):
+        ll_m, gamma_m, init_m, trans_m, dur_m = _brute_force(log_b[m], n, pi, A, pmf)
+        np.testing.assert_allclose(ll[m], ll_m, rtol=1e-12)
+        np.testing.assert_allclose(gamma[m, :n], gamma_m, rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(gamma[m, n:], 0.0)
+        for total, x in zip(sums, (trans_m, init_m, dur_m)):
+            total += x
+    for got, ref in zip((trans, init, dur), sums):
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
+
+
 @pytest.mark.parametrize("backend", ["kernel", "numpy"])
 def test_forward_backward_equals_brute_force(monkeypatch, backend):
     """Three sequences of different lengths (garbage after each end), emissions spread over
@@ -241,17 +259,7 @@ def test_forward_backward_equals_brute_force(monkeypatch, backend):
         log_b[m, n:] = 1e3 * rng.standard_normal((7 - n, K))  # any value after an end
     pi, A = rng.dirichlet(np.ones(K)), rng.dirichlet(np.ones(K), size=K)
     pmf = rng.dirichlet(np.ones(D), size=K)
-    ll, gamma, trans, init, dur = segment_forward_backward(log_b, lengths, pi, A, pmf)
-    sums = [np.zeros((K, K)), np.zeros(K), np.zeros((K, D))]
-    for m, n in enumerate(lengths):
-        ll_m, gamma_m, init_m, trans_m, dur_m = _brute_force(log_b[m], n, pi, A, pmf)
-        np.testing.assert_allclose(ll[m], ll_m, rtol=1e-12)
-        np.testing.assert_allclose(gamma[m, :n], gamma_m, rtol=1e-9, atol=1e-12)
-        np.testing.assert_array_equal(gamma[m, n:], 0.0)
-        for s, x in zip(sums, (trans_m, init_m, dur_m)):
-            s += x
-    for got, ref in zip((trans, init, dur), sums):
-        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
+    _assert_enumerated(segment_forward_backward(log_b, lengths, pi, A, pmf), log_b, lengths, pi, A, pmf)
     # integer start probabilities are read as floats
     left_right = np.eye(K, k=1)
     left_right[-1, -1] = 1.0
@@ -345,17 +353,8 @@ def test_forced_state_far_below_the_best_on_two_steps(monkeypatch, backend):
     # durations 1..4 (state 0 is then possible on steps 2, 3: no overflow)
     for P, A_m in ((pmf, A), (pmf_b, np.array([[0.3, 0.7], [0.6, 0.4]]))):
         with np.errstate(over="ignore", invalid="ignore"):
-            ll, gamma, trans, init, dur = segment_forward_backward(log_b, lengths, pi, A_m, P)
-        sums = [np.zeros((K, K)), np.zeros(K), np.zeros((K, D))]
-        for m, n in enumerate(lengths):
-            ll_m, gamma_m, init_m, trans_m, dur_m = _brute_force(log_b[m], n, pi, A_m, P)
-            np.testing.assert_allclose(ll[m], ll_m, rtol=1e-12)
-            np.testing.assert_allclose(gamma[m, :n], gamma_m, rtol=1e-9, atol=1e-12)
-            np.testing.assert_array_equal(gamma[m, n:], 0.0)
-            for s, x in zip(sums, (trans_m, init_m, dur_m)):
-                s += x
-        for got, ref in zip((trans, init, dur), sums):
-            np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
+            result = segment_forward_backward(log_b, lengths, pi, A_m, P)
+        _assert_enumerated(result, log_b, lengths, pi, A_m, P)
 
 
 @pytest.mark.parametrize("backend", ["kernel", "numpy"])
