@@ -34,6 +34,7 @@ from .hard_constraints import HardConstraints
 from .level_rows import LevelRows, StackedRows
 from .problem import QPProblem, primal_violation
 from .registry import make_solver
+from .result import checked_status
 from .solver import TIME_LIMIT, QPSolver
 
 #: after a level's box QP missed twice in a row, it is tried again once in so many calls of that level
@@ -540,8 +541,8 @@ def _daqp_status(x: np.ndarray, flag: int, iters: int, max_iter: int, timed_out:
 
     x = np.array(x, float) if np.all(np.isfinite(x)) else np.zeros(hard.n)
     r, size = primal_violation(x, hard.A, hard.b, hard.C, hard.l, hard.u, hard.lb, hard.ub, scale=True)
-    if flag in (1, 2):  # the solver's optimum, trusted as far as its primal residual holds (as QPSolver.solve)
-        return x, "failed" if r > np.sqrt(tol) * (1 + size) else "inaccurate" if r > tol * (1 + size) else "solved"
+    if flag in (1, 2):  # the solver's optimum, trusted as far as its primal residual holds
+        return x, checked_status("solved", r, size, tol)
     status = "max_iter" if iters >= max_iter else "time_limit" if timed_out else EXIT_FLAGS.get(flag, "failed")
     if status == "failed" and r > tol * (1 + size) and first[0].shape[0]:
         status = "infeasible" if int(daqp.solve(None, None, *first, iter_limit=max_iter)[2]) == -1 else "failed"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,6 +14,21 @@ import numpy as np
 #: the solver's test); ``unbounded``: dual infeasible; ``max_iter`` / ``time_limit``: stopped by
 #: the iteration / time bound; ``failed``: anything else (numerical failure, bad setup).
 STATUSES = ("solved", "inaccurate", "infeasible", "unbounded", "max_iter", "time_limit", "failed")
+
+
+def checked_status(status: str, residual: float, size: float, feasibility_tol: float) -> str:
+    """A solver's claim of ``"solved"`` / ``"inaccurate"`` checked against the primal residual
+    of its x: ``"inaccurate"`` above ``feasibility_tol * (1 + size)``, ``"failed"`` above
+    ``sqrt(feasibility_tol) * (1 + size)`` or when the residual is not finite (``size``:
+    ``max(|x|, |A x|, |C x|)``). Other statuses pass through."""
+    if status not in ("solved", "inaccurate"):
+        return status
+    scale = 1.0 + size
+    if not math.isfinite(residual) or residual > math.sqrt(feasibility_tol) * scale:
+        return "failed"  # claimed optimal (or usable), misses the rows grossly
+    if status == "solved" and residual > feasibility_tol * scale:
+        return "inaccurate"  # the claim of optimality fails the primal check
+    return status
 
 
 def frozen(a: np.ndarray) -> np.ndarray:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import abc
-import math
 import time
 from typing import Any, ClassVar
 
@@ -13,7 +12,7 @@ import scipy.sparse as sp
 from ..exceptions import InputError
 from .infeasibility import certifies_infeasible
 from .problem import QPProblem, primal_violation
-from .result import STATUSES, QPResult, frozen
+from .result import STATUSES, QPResult, checked_status, frozen
 
 #: Default bound on the wall time of one solve (seconds): far above any QP of this library
 #: (IK, MPC, whole-body dynamics solve in well under 10 ms) and short enough that a
@@ -223,12 +222,7 @@ class QPSolver(abc.ABC):
         if status in ("max_iter", "time_limit") and certifies_infeasible(x, self._A, self._b, self._C, self._l, self._u, self._lb, self._ub):
             status = "infeasible"  # stopped by a bound where a Farkas certificate says why
         r, size = self._violation_and_size(x)
-        if status in ("solved", "inaccurate"):
-            scale = 1.0 + size
-            if not math.isfinite(r) or r > math.sqrt(self.feasibility_tol) * scale:
-                status = "failed"  # claimed optimal (or usable), misses the rows grossly
-            elif status == "solved" and r > self.feasibility_tol * scale:
-                status = "inaccurate"  # the solver's claim of optimality fails the primal check
+        status = checked_status(status, r, size, self.feasibility_tol)
         assert status in STATUSES, status
         return QPResult(frozen(x), frozen(y), frozen(z), frozen(zb), status, int(it), elapsed, raw, r)
 
