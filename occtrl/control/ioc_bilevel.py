@@ -267,7 +267,6 @@ def _weight_parameters(ca: Any, sym: Any, n: int, S: int, Q_form: str) -> tuple[
     raise InputError(f"Q_form must be 'diag' or 'full', got {Q_form!r}")
 
 
-
 def _rollout_mismatch(system: LinearSystem, X: np.ndarray, mu: np.ndarray, seg: np.ndarray, Qs: np.ndarray, R: np.ndarray) -> float:
     """RMS difference between the demos (M, T, n) and the LQT solutions from their starts
     under precisions ``Qs`` (S, n, n) per segment and control weight ``R``."""

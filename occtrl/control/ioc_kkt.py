@@ -44,7 +44,6 @@ def demo_controls(system: LinearSystem, X: np.ndarray) -> tuple[np.ndarray, floa
     return U, float(np.linalg.norm(res) / max(np.linalg.norm(d), 1e-300))
 
 
-
 def kkt_residual(
     system: LinearSystem, X: Any, Q_t: np.ndarray, mu: np.ndarray, R: np.ndarray, U: Any = None
 ) -> float:
@@ -68,7 +67,6 @@ def kkt_residual(
         r[:, t - 1] = U[:, t - 1] @ R.T - lam @ B[t - 1]
     Ru = np.einsum("ij,mtj->mti", R, U)
     return float(np.linalg.norm(r) / max(np.linalg.norm(Ru), 1e-300))
-
 
 
 def ioc_kkt(

@@ -134,8 +134,6 @@ def compile_spec(spec: mujoco.MjSpec, urdf: Path | str) -> mujoco.MjModel:
         raise DataFileError(f"{urdf}: MuJoCo cannot build a model from this URDF: {' '.join(str(exc).split())}") from None
 
 
-
-
 # ---------------------------------------------------------------------- inertias
 def _inertia_matrix(body: mujoco.MjsBody) -> np.ndarray:
     """A spec body's rotational inertia (3, 3) about its centre of mass, in the link frame."""
